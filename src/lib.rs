@@ -1,0 +1,6 @@
+//! pliant: deformables and water for rapier3d.
+
+pub mod error;
+pub mod math;
+
+pub use error::{PliantError, Result};
