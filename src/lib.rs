@@ -3,6 +3,8 @@
 pub mod collision;
 pub mod error;
 pub mod math;
+pub mod mesh;
+pub mod rigid;
 pub mod world;
 
 pub use error::{PliantError, Result};

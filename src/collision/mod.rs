@@ -30,7 +30,7 @@ use rapier3d::parry::query::Ray;
 use rapier3d::pipeline::{QueryFilter, QueryPipeline};
 
 use crate::math::{Real, Vector};
-pub use response::{body_inverse_mass_matrix, respond, ContactMaterial};
+pub use response::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
 pub use sdf::{signed_distance, SurfacePoint};
 
 /// A point's relation to one collider, as [`ColliderView::contact`] reports it.

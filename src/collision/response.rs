@@ -96,6 +96,55 @@ pub fn respond(
     -e * v_n + a * v_t
 }
 
+/// The contact impulse on a body whose contact point responds to an impulse `j` with a velocity
+/// change `K j` (`K` symmetric positive definite, e.g. a rigid body's
+/// `M^-1 - [r]x I^-1 [r]x`, see [`body_inverse_mass_matrix`]).
+///
+/// `v_rel` is the point's velocity relative to the collider, `v_new` the target of [`respond`];
+/// only its normal component is used as the target: `j_N = max((v_new - v_rel) . n / (n . K n), 0)`.
+/// Friction is Coulomb's law on impulses: the tangential impulse that would stop the point's
+/// sliding (after the normal impulse), capped at `mu j_N`.
+///
+/// For a point mass (`K = Id / m`) this is exactly the velocity rule of [`respond`],
+/// `a = max(1 - mu (1 + e)|v_N| / |v_T|, 0)`. For a contact point off a rigid body's centre of
+/// mass the two differ, because `K` couples normal and tangential directions: the velocity rule
+/// then asks for too little friction impulse under the centre of mass and too much at a leading
+/// edge (a box sliding at 3 m/s stopped 10.7 % short with it), while this rule gives Coulomb's
+/// stopping distance.
+pub fn coulomb_impulse(k: Matrix, v_rel: Vector, v_new: Vector, n: Vector, mu: Real) -> Vector {
+    let kn = n.dot(k * n);
+    if kn <= 0.0 {
+        return Vector::ZERO;
+    }
+    let target = v_new.dot(n);
+    // A few Gauss-Seidel passes on the accumulated normal and friction impulses: `K` couples
+    // them, so each pass corrects what the other moved.
+    let (mut jn, mut jt) = (0.0, Vector::ZERO);
+    for _ in 0..COULOMB_PASSES {
+        let v = v_rel + k * (n * jn + jt);
+        jn = (jn + (target - v.dot(n)) / kn).max(0.0);
+        let v = v_rel + k * (n * jn + jt);
+        let vt = v - n * v.dot(n);
+        let vt_len = vt.length();
+        if vt_len > 1.0e-9 {
+            let t = vt / vt_len;
+            let kt = t.dot(k * t);
+            if kt > 0.0 {
+                jt -= t * (vt_len / kt);
+            }
+        }
+        let max = mu * jn;
+        let len = jt.length();
+        if len > max {
+            jt *= max / len;
+        }
+    }
+    n * jn + jt
+}
+
+/// Gauss-Seidel passes of [`coulomb_impulse`].
+const COULOMB_PASSES: usize = 8;
+
 /// The inverse effective-mass matrix `K` of a dynamic rigid body at world point `p`:
 /// an impulse `j` at `p` changes the velocity of the material point at `p` by `K j`, with
 /// `K = M^-1 - [r]x I^-1 [r]x` and `r = p - com`.
@@ -149,6 +198,39 @@ mod tests {
         assert_eq!(slow.y, 0.0);
         let fast = respond(Vector::new(0.0, -1.0, 0.0), Vector::Y, 0.9, 0.0, 0.2);
         assert_relative_eq!(fast.y, 0.9, epsilon = 1e-6);
+    }
+
+    #[test]
+    fn coulomb_impulse_of_a_point_mass_is_the_velocity_rule() {
+        let m = 2.5;
+        let k = Matrix::IDENTITY / m;
+        for v_rel in [
+            Vector::new(5.0, -2.0, 1.0),
+            Vector::new(0.1, -2.0, 0.0),
+            Vector::new(-1.0, -0.05, 0.3),
+        ] {
+            let v_new = respond(v_rel, Vector::Y, 0.5, 0.3, 0.0);
+            let j = coulomb_impulse(k, v_rel, v_new, Vector::Y, 0.3);
+            let got = v_rel + k * j;
+            assert!((got - v_new).length() < 1e-5, "{got:?} vs {v_new:?}");
+        }
+    }
+
+    #[test]
+    fn coulomb_impulse_stays_in_the_cone_off_centre() {
+        // A cube's leading bottom edge: K couples normal and tangent.
+        let (mass, h) = (125.0, 0.25);
+        let inertia = mass * (2.0 * h) * (2.0 * h) / 6.0;
+        let rx = crate::math::cross_matrix(Vector::new(h, -h, 0.0));
+        let k = Matrix::IDENTITY / mass - rx * rx / inertia;
+        let v_rel = Vector::new(3.0, -0.05, 0.0);
+        let v_new = respond(v_rel, Vector::Y, 0.0, 0.3, 0.0);
+        let j = coulomb_impulse(k, v_rel, v_new, Vector::Y, 0.3);
+        let jn = j.y;
+        let jt = (j - Vector::Y * jn).length();
+        assert!(jn > 0.0);
+        assert!((jt - 0.3 * jn).abs() < 1e-4 * jn, "sliding: |j_T| = mu j_N");
+        assert!(((v_rel + k * j).y).abs() < 1e-3, "normal target met");
     }
 
     #[test]

@@ -1,0 +1,534 @@
+//! The impulse-method rigid body (methods.md section 1).
+
+use rapier3d::geometry::{ColliderHandle, InteractionGroups};
+
+use super::{damping_factor, integrate_rotation};
+use crate::collision::{body_inverse_mass_matrix, coulomb_impulse, points_aabb, respond, ContactMaterial};
+use crate::error::{check_param, PliantError, Result};
+use crate::math::{cross_matrix, is_finite, to_na64, Matrix, Pose, Real, Rotation, Vector};
+use crate::mesh::TriMesh;
+use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
+
+/// Where an [`ImpulseBody`]'s mass and inertia come from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MassModel {
+    /// A solid of uniform `density` (kg/m³) bounded by the (closed) mesh, by exact volume
+    /// integrals: the same mass and inertia rapier gives a collider of that shape and density.
+    Solid {
+        /// Density in kg/m³.
+        density: Real,
+    },
+    /// The classic exercise's model: equal point masses at the mesh vertices, `total_mass` kg in
+    /// all, `I = sum m (|r|^2 Id - r r^T)`. The mesh need not be closed.
+    Vertices {
+        /// Total mass in kg.
+        total_mass: Real,
+    },
+    /// Given directly.
+    Explicit {
+        /// Mass in kg.
+        mass: Real,
+        /// Centre of mass in mesh coordinates (m).
+        center_of_mass: Vector,
+        /// Inertia tensor about the centre of mass, mesh axes (kg m²).
+        inertia: Matrix,
+    },
+}
+
+impl Default for MassModel {
+    fn default() -> Self {
+        MassModel::Solid { density: 1000.0 }
+    }
+}
+
+/// The accuracy and contact knobs of an [`ImpulseBody`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImpulseParameters {
+    /// Restitution and friction, combined with each collider's by rapier's rules.
+    /// Default: restitution `0.5`, friction `0.2` (the classic exercise), both `Average`.
+    pub material: ContactMaterial,
+    /// Linear damping (1/s), applied as rapier does: `v *= 1 / (1 + dt c)` per substep.
+    /// Default `0.0667`, the classic per-step decay 0.999 at dt = 0.015. `0.0` switches it off.
+    pub linear_damping: Real,
+    /// Angular damping (1/s), as `linear_damping`. Default `1.36`, the classic per-step decay
+    /// 0.98 at dt = 0.015. `0.0` switches it off.
+    pub angular_damping: Real,
+    /// Resting-contact threshold (m/s): below this approach speed a contact gets no restitution,
+    /// which stops the jitter of a body at rest. `None` (default) uses `3 |g| dt_sub`, three
+    /// substeps' worth of gravity; `Some(0.0)` switches it off.
+    pub resting_speed: Option<Real>,
+    /// Substeps per frame (each: gravity, damping, contacts, integration). Default `4`, as
+    /// rapier's default `num_solver_iterations`. Cost: linear; accuracy: the penetration depth at
+    /// an impact and the bounce height error shrink with the substep.
+    pub substeps: u32,
+    /// Fraction (0..=1) of the penetration depth removed by moving the body out along the contact
+    /// normal after each contact. Default `1.0`; `0.0` is the classic method without projection
+    /// (vertices then rest a little inside the collider).
+    pub position_correction: Real,
+    /// Penetration depth (m) left uncorrected, as rapier's allowed linear error: correcting the
+    /// tiny penetrations of a resting or sliding body would turn its rocking into lift (and
+    /// extra friction). Default `0.001`.
+    pub penetration_slop: Real,
+    /// Multiplier on rapier's gravity. Default `1.0`.
+    pub gravity_scale: Real,
+    /// Which colliders this body collides with, as rapier's collision groups. Default: all.
+    pub groups: InteractionGroups,
+}
+
+impl Default for ImpulseParameters {
+    fn default() -> Self {
+        Self {
+            material: ContactMaterial {
+                restitution: 0.5,
+                friction: 0.2,
+                ..ContactMaterial::default()
+            },
+            linear_damping: 0.0667,
+            angular_damping: 1.36,
+            resting_speed: None,
+            substeps: 4,
+            position_correction: 1.0,
+            penetration_slop: 1.0e-3,
+            gravity_scale: 1.0,
+            groups: InteractionGroups::all(),
+        }
+    }
+}
+
+impl ImpulseParameters {
+    fn validate(&self) -> Result<()> {
+        check_param("restitution", self.material.restitution, ">= 0", |x| x >= 0.0)?;
+        check_param("friction", self.material.friction, ">= 0", |x| x >= 0.0)?;
+        check_param("linear_damping", self.linear_damping, ">= 0", |x| x >= 0.0)?;
+        check_param("angular_damping", self.angular_damping, ">= 0", |x| x >= 0.0)?;
+        if let Some(r) = self.resting_speed {
+            check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
+        }
+        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param("position_correction", self.position_correction, "in [0, 1]", |x| {
+            (0.0..=1.0).contains(&x)
+        })?;
+        check_param("penetration_slop", self.penetration_slop, ">= 0", |x| x >= 0.0)?;
+        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
+    }
+}
+
+/// Position, orientation and velocities of a rigid body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidState {
+    /// World position of the centre of mass (m).
+    pub center_of_mass: Vector,
+    /// Orientation (mesh axes to world).
+    pub rotation: Rotation,
+    /// Linear velocity of the centre of mass (m/s).
+    pub linvel: Vector,
+    /// Angular velocity, world frame (rad/s).
+    pub angvel: Vector,
+}
+
+impl RigidState {
+    fn is_finite(&self) -> bool {
+        is_finite(self.center_of_mass)
+            && is_finite(self.linvel)
+            && is_finite(self.angvel)
+            && self.rotation.is_finite()
+    }
+}
+
+/// A rigid body made of mesh vertices, integrated by pliant with the impulse method
+/// (methods.md section 1) and colliding vertex by vertex with every rapier collider.
+///
+/// Per substep: gravity and damping; for each collider the body touches, the vertices inside it
+/// (`phi < 0`) and approaching (`v_i . N < 0`) are averaged into one contact point `r` with the
+/// mean normal `N`; one impulse `j = K^-1 (v_new - v_rel)` with `v_new` from
+/// [`respond`](crate::collision::respond) brings `r` to the restitution/friction velocity, with
+/// `K = K_self + K_collider` (the collider's term is zero unless it is a dynamic rapier body, which
+/// receives `-j` at the contact point); the body is moved out of the collider by the deepest
+/// penetration; then `x += dt v`, `q += dt/2 [0, w] q`.
+pub struct ImpulseBody {
+    /// Vertex offsets from the centre of mass, mesh axes.
+    offsets: Vec<Vector>,
+    triangles: Vec<[u32; 3]>,
+    mass: Real,
+    /// Inertia about the centre of mass, mesh axes, and its inverse.
+    inertia: Matrix,
+    inv_inertia: Matrix,
+    /// Centre of mass in mesh coordinates.
+    com_local: Vector,
+    /// The knobs; may be changed between steps.
+    pub params: ImpulseParameters,
+    state: RigidState,
+    last_finite: RigidState,
+    health: Health,
+    steps: u64,
+    contacts: usize,
+    max_penetration: Real,
+    // scratch
+    candidates: Vec<ColliderHandle>,
+    rotated: Vec<Vector>,
+}
+
+/// Builds an [`ImpulseBody`] from a mesh.
+pub struct ImpulseBodyBuilder {
+    mesh: TriMesh,
+    mass: MassModel,
+    pose: Pose,
+    linvel: Vector,
+    angvel: Vector,
+    params: ImpulseParameters,
+}
+
+impl ImpulseBodyBuilder {
+    /// How mass and inertia are computed. Default: [`MassModel::Solid`] at 1000 kg/m³.
+    pub fn mass_model(mut self, mass: MassModel) -> Self {
+        self.mass = mass;
+        self
+    }
+
+    /// Shorthand for [`MassModel::Solid`] with `density` (kg/m³).
+    pub fn density(self, density: Real) -> Self {
+        self.mass_model(MassModel::Solid { density })
+    }
+
+    /// Placement of the mesh's coordinate frame in the world. Default: identity.
+    pub fn pose(mut self, pose: Pose) -> Self {
+        self.pose = pose;
+        self
+    }
+
+    /// Initial linear velocity of the centre of mass (m/s). Default zero.
+    pub fn linvel(mut self, v: Vector) -> Self {
+        self.linvel = v;
+        self
+    }
+
+    /// Initial angular velocity, world frame (rad/s). Default zero.
+    pub fn angvel(mut self, w: Vector) -> Self {
+        self.angvel = w;
+        self
+    }
+
+    /// The knobs. Default [`ImpulseParameters::default`].
+    pub fn parameters(mut self, params: ImpulseParameters) -> Self {
+        self.params = params;
+        self
+    }
+
+    /// Validates and builds.
+    ///
+    /// # Errors
+    /// A non-closed mesh with [`MassModel::Solid`], a non-positive mass or density, a degenerate
+    /// inertia tensor, non-finite pose or velocities, or a parameter out of range.
+    pub fn build(self) -> Result<ImpulseBody> {
+        self.params.validate()?;
+        for (what, v) in [("velocity", self.linvel), ("angular velocity", self.angvel)] {
+            if !is_finite(v) {
+                return Err(PliantError::NonFinite { what, index: 0 });
+            }
+        }
+        if !is_finite(self.pose.translation) || !self.pose.rotation.is_finite() {
+            return Err(PliantError::NonFinite {
+                what: "pose",
+                index: 0,
+            });
+        }
+        let positions = self.mesh.positions();
+        let (mass, com_local, inertia) = match self.mass {
+            MassModel::Solid { density } => {
+                let mp = self.mesh.mass_properties(density)?;
+                (mp.mass, mp.center_of_mass, mp.inertia)
+            }
+            MassModel::Vertices { total_mass } => {
+                check_param("total_mass", total_mass, "> 0", |m| m > 0.0)?;
+                let m = total_mass / positions.len() as Real;
+                let com = positions.iter().copied().sum::<Vector>() / positions.len() as Real;
+                let mut inertia = Matrix::ZERO;
+                for &p in positions {
+                    let r = p - com;
+                    inertia += (Matrix::IDENTITY * r.length_squared() - crate::math::outer(r, r))
+                        * m;
+                }
+                (total_mass, com, inertia)
+            }
+            MassModel::Explicit {
+                mass,
+                center_of_mass,
+                inertia,
+            } => (mass, center_of_mass, inertia),
+        };
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(PliantError::NonPositiveMass {
+                what: "impulse body".into(),
+                value: mass,
+            });
+        }
+        let inv_inertia = checked_inverse_inertia(inertia)?;
+        let offsets: Vec<Vector> = positions.iter().map(|&p| p - com_local).collect();
+        let state = RigidState {
+            center_of_mass: self.pose.transform_point(com_local),
+            rotation: self.pose.rotation,
+            linvel: self.linvel,
+            angvel: self.angvel,
+        };
+        let n = offsets.len();
+        Ok(ImpulseBody {
+            offsets,
+            triangles: self.mesh.triangles().to_vec(),
+            mass,
+            inertia,
+            inv_inertia,
+            com_local,
+            params: self.params,
+            state,
+            last_finite: state,
+            health: Health::Active,
+            steps: 0,
+            contacts: 0,
+            max_penetration: 0.0,
+            candidates: Vec::new(),
+            rotated: Vec::with_capacity(n),
+        })
+    }
+}
+
+/// Inverse of a symmetric inertia tensor, refusing one that is not positive definite.
+pub(crate) fn checked_inverse_inertia(inertia: Matrix) -> Result<Matrix> {
+    let eig = to_na64(inertia).symmetric_eigen().eigenvalues;
+    let smallest = eig.min();
+    let largest = eig.max();
+    if !(smallest.is_finite() && largest.is_finite()) || smallest <= 1.0e-9 * largest.max(1e-30) {
+        return Err(PliantError::DegenerateInertia {
+            smallest: smallest as Real,
+            largest: largest as Real,
+        });
+    }
+    Ok(inertia.inverse())
+}
+
+impl ImpulseBody {
+    /// Starts building a body from `mesh` (its vertices collide; its triangles are for display
+    /// and, with [`MassModel::Solid`], for the mass properties).
+    pub fn builder(mesh: TriMesh) -> ImpulseBodyBuilder {
+        ImpulseBodyBuilder {
+            mesh,
+            mass: MassModel::default(),
+            pose: Pose::IDENTITY,
+            linvel: Vector::ZERO,
+            angvel: Vector::ZERO,
+            params: ImpulseParameters::default(),
+        }
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &RigidState {
+        &self.state
+    }
+
+    /// The state, mutably and unvalidated (teleports, scripted motion, fault injection). A
+    /// non-finite value stops the body at the next step.
+    pub fn state_mut(&mut self) -> &mut RigidState {
+        &mut self.state
+    }
+
+    /// World pose of the mesh's coordinate frame.
+    pub fn pose(&self) -> Pose {
+        let r = self.state.rotation;
+        Pose::from_parts(self.state.center_of_mass - r * self.com_local, r)
+    }
+
+    /// Mass (kg).
+    pub fn mass(&self) -> Real {
+        self.mass
+    }
+
+    /// Inertia tensor about the centre of mass, in mesh axes (kg m²).
+    pub fn local_inertia(&self) -> Matrix {
+        self.inertia
+    }
+
+    /// Centre of mass in mesh coordinates (m).
+    pub fn local_center_of_mass(&self) -> Vector {
+        self.com_local
+    }
+
+    /// World positions of the vertices.
+    pub fn world_vertices(&self) -> Vec<Vector> {
+        let s = &self.state;
+        self.offsets
+            .iter()
+            .map(|&r| s.center_of_mass + s.rotation * r)
+            .collect()
+    }
+
+    /// The mesh's triangles (indices into [`ImpulseBody::world_vertices`]).
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// Kinetic plus gravitational potential energy (J) for gravity `g`, with zero potential at
+    /// height 0.
+    pub fn energy(&self, g: Vector) -> Real {
+        let s = &self.state;
+        let r = Matrix::from_quat(s.rotation);
+        let i_world = r * self.inertia * r.transpose();
+        0.5 * self.mass * s.linvel.length_squared()
+            + 0.5 * s.angvel.dot(i_world * s.angvel)
+            - self.mass * g.dot(s.center_of_mass)
+    }
+
+    /// Health: active, or stopped after a non-finite state.
+    pub fn health(&self) -> &Health {
+        &self.health
+    }
+
+    fn stop(&mut self, reason: &str) {
+        self.state = self.last_finite;
+        self.state.linvel = Vector::ZERO;
+        self.state.angvel = Vector::ZERO;
+        self.health = Health::Stopped {
+            reason: reason.to_string(),
+            step: self.steps,
+        };
+    }
+
+    fn substep(&mut self, ctx: &mut StepContext<'_>, dt: Real, gravity: Vector, resting: Real) {
+        let p = self.params;
+        let s = &mut self.state;
+        s.linvel = (s.linvel + gravity * dt) * damping_factor(p.linear_damping, dt);
+        s.angvel *= damping_factor(p.angular_damping, dt);
+
+        let rot = Matrix::from_quat(s.rotation);
+        let inv_i_world = rot * self.inv_inertia * rot.transpose();
+        self.rotated.clear();
+        self.rotated
+            .extend(self.offsets.iter().map(|&r| s.rotation * r));
+
+        let view = ctx.colliders;
+        for &ch in &self.candidates {
+            let Some(collider) = view.colliders().get(ch) else {
+                continue;
+            };
+            let body = collider.parent();
+            let mut sum_r = Vector::ZERO;
+            let mut sum_n = Vector::ZERO;
+            let mut count = 0u32;
+            let mut deepest: Option<(Real, Vector)> = None;
+            for &r in &self.rotated {
+                let Some(c) = view.contact(ch, s.center_of_mass + r, 0.0) else {
+                    continue;
+                };
+                if c.distance >= 0.0 {
+                    continue;
+                }
+                if deepest.is_none_or(|(d, _)| -c.distance > d) {
+                    deepest = Some((-c.distance, c.normal));
+                }
+                let v_i = s.linvel + s.angvel.cross(r) - ctx.body_velocity_at(body, c.point);
+                if v_i.dot(c.normal) < 0.0 {
+                    sum_r += r;
+                    sum_n += c.normal;
+                    count += 1;
+                }
+            }
+            if count > 0 {
+                let r = sum_r / count as Real;
+                let n = sum_n.normalize_or_zero();
+                if n != Vector::ZERO {
+                    let point = s.center_of_mass + r;
+                    let v_rel = s.linvel + s.angvel.cross(r) - ctx.body_velocity_at(body, point);
+                    let (e, mu) = p.material.combined_with(collider);
+                    let v_new = respond(v_rel, n, e, mu, resting);
+                    let rx = cross_matrix(r);
+                    let mut k = Matrix::IDENTITY * (1.0 / self.mass) - rx * inv_i_world * rx;
+                    let reactive = view.is_reactive(body);
+                    if let (true, Some(b)) = (reactive, body) {
+                        k += body_inverse_mass_matrix(&view.bodies()[b], point);
+                    }
+                    let j = coulomb_impulse(k, v_rel, v_new, n, mu);
+                    if is_finite(j) {
+                        s.linvel += j / self.mass;
+                        s.angvel += inv_i_world * r.cross(j);
+                        if let (true, Some(b)) = (reactive, body) {
+                            ctx.apply_impulse_at_point(b, -j, point);
+                        }
+                        self.contacts += 1;
+                    }
+                }
+            }
+            if let Some((depth, n)) = deepest {
+                self.max_penetration = self.max_penetration.max(depth);
+                let excess = (depth - p.penetration_slop).max(0.0);
+                s.center_of_mass += n * (excess * p.position_correction);
+            }
+        }
+
+        s.center_of_mass += s.linvel * dt;
+        s.rotation = integrate_rotation(s.rotation, s.angvel, dt);
+    }
+}
+
+impl Effect for ImpulseBody {
+    fn name(&self) -> &'static str {
+        "ImpulseBody"
+    }
+
+    fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if !self.health.is_active() {
+            return;
+        }
+        if !self.state.is_finite() {
+            self.stop("state was set to a non-finite value");
+            return;
+        }
+        self.last_finite = self.state;
+        self.contacts = 0;
+        self.max_penetration = 0.0;
+        let substeps = self.params.substeps.max(1);
+        let dt = ctx.dt / substeps as Real;
+        let gravity = ctx.gravity * self.params.gravity_scale;
+        let resting = self
+            .params
+            .resting_speed
+            .unwrap_or(3.0 * gravity.length() * dt);
+
+        // Candidates once per frame: the vertices' bounds swept by this frame's motion.
+        let world = self.world_vertices();
+        let radius = self.offsets.iter().map(|r| r.length()).fold(0.0, Real::max);
+        let sweep = (self.state.linvel.length()
+            + self.state.angvel.length() * radius
+            + gravity.length() * ctx.dt)
+            * ctx.dt;
+        if let Some(aabb) = points_aabb(&world, sweep + 1.0e-3) {
+            ctx.colliders
+                .candidates(&aabb, self.params.groups, &mut self.candidates);
+        }
+
+        for _ in 0..substeps {
+            self.substep(ctx, dt, gravity, resting);
+            if !self.state.is_finite() {
+                self.stop("state turned non-finite during a step");
+                return;
+            }
+        }
+        self.steps += 1;
+    }
+
+    fn diagnostics(&self) -> Diagnostics {
+        Diagnostics {
+            health: self.health.clone(),
+            contacts: self.contacts,
+            measures: vec![
+                Measure {
+                    name: "max_penetration",
+                    value: self.max_penetration as f64,
+                    unit: "m",
+                },
+                Measure {
+                    name: "speed",
+                    value: self.state.linvel.length() as f64,
+                    unit: "m/s",
+                },
+            ],
+        }
+    }
+}

@@ -1,0 +1,52 @@
+//! Rigid bodies integrated by pliant rather than by rapier: the impulse-method body
+//! ([`ImpulseBody`]) and the shape-matching body ([`ShapeMatchBody`], feature `shape-matching`).
+//!
+//! Both collide vertex by vertex (particle by particle) with every rapier collider through the
+//! [collision layer](crate::collision), and push the reaction onto dynamic rapier bodies. They
+//! are not rapier colliders themselves: a rapier body is pushed by their vertices, but a rapier
+//! body's corner can pass through one of their faces between two vertices.
+//!
+//! They exist to cross-check the collision layer and the coupling against rapier's own rigid
+//! bodies (see `tests/rapier_crosscheck.rs`), and as the classic "angry bunny" exercise.
+
+mod impulse;
+#[cfg(feature = "shape-matching")]
+mod shape_match;
+
+pub use impulse::{ImpulseBody, ImpulseBodyBuilder, ImpulseParameters, MassModel, RigidState};
+#[cfg(feature = "shape-matching")]
+pub use shape_match::{ShapeMatchBody, ShapeMatchBuilder, ShapeMatchParameters};
+
+use crate::math::{Real, Rotation, Vector};
+
+/// Integrates an orientation by angular velocity `w` over `dt`: `q += dt/2 [0, w] q`,
+/// normalised (methods.md section 1, step 4).
+#[inline]
+pub(crate) fn integrate_rotation(q: Rotation, w: Vector, dt: Real) -> Rotation {
+    let dq = Rotation::from_xyzw(w.x, w.y, w.z, 0.0) * q;
+    let h = 0.5 * dt;
+    Rotation::from_xyzw(q.x + h * dq.x, q.y + h * dq.y, q.z + h * dq.z, q.w + h * dq.w).normalize()
+}
+
+/// The damping factor `1 / (1 + dt c)` rapier applies for a damping coefficient `c` (1/s).
+#[inline]
+pub(crate) fn damping_factor(coefficient: Real, dt: Real) -> Real {
+    1.0 / (1.0 + dt * coefficient)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_integration_matches_axis_angle() {
+        let w = Vector::new(0.0, 2.0, 0.0);
+        let mut q = Rotation::IDENTITY;
+        let n = 1000;
+        for _ in 0..n {
+            q = integrate_rotation(q, w, 1.0 / n as Real);
+        }
+        let exact = Rotation::from_axis_angle(Vector::Y, 2.0);
+        assert!(q.angle_between(exact) < 1e-3);
+    }
+}
