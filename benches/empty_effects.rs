@@ -74,14 +74,25 @@ fn main() {
     }
     let (mb, mw) = (median(&mut t_bare), median(&mut t_world));
     println!("scene: 1000 dynamic bodies on a ground, {steps} steps after {warmup} warm-up");
-    println!("bare PhysicsWorld::step   median {:8.3} ms", mb.as_secs_f64() * 1e3);
-    println!("World::step (no effects)  median {:8.3} ms", mw.as_secs_f64() * 1e3);
+    println!(
+        "bare PhysicsWorld::step   median {:8.3} ms",
+        mb.as_secs_f64() * 1e3
+    );
+    println!(
+        "World::step (no effects)  median {:8.3} ms",
+        mw.as_secs_f64() * 1e3
+    );
     println!(
         "ratio World / bare        {:8.4}   (target <= 1.02)",
         mw.as_secs_f64() / mb.as_secs_f64()
     );
     // Both worlds must have simulated the same thing.
     let a: Vec<_> = bare.bodies.iter().map(|(_, b)| b.translation()).collect();
-    let b: Vec<_> = world.physics.bodies.iter().map(|(_, b)| b.translation()).collect();
+    let b: Vec<_> = world
+        .physics
+        .bodies
+        .iter()
+        .map(|(_, b)| b.translation())
+        .collect();
     assert_eq!(a, b, "the empty pipeline changed rapier's result");
 }

@@ -192,10 +192,16 @@ impl StepContext<'_> {
 
     /// Queue an impulse `impulse` (N s) at world point `point` on `body`. Applied after this
     /// stage; [`StepContext::body_velocity_at`] already includes it.
-    pub fn apply_impulse_at_point(&mut self, body: RigidBodyHandle, impulse: Vector, point: Vector) {
+    pub fn apply_impulse_at_point(
+        &mut self,
+        body: RigidBodyHandle,
+        impulse: Vector,
+        point: Vector,
+    ) {
         let Some(b) = self.reactive(body) else { return };
         let ang = (point - b.mass_properties().world_com).cross(impulse);
-        self.ledger.push_impulse(self.colliders.bodies(), body, impulse, ang);
+        self.ledger
+            .push_impulse(self.colliders.bodies(), body, impulse, ang);
     }
 
     /// Queue an impulse (N s) through `body`'s centre of mass.
@@ -288,7 +294,10 @@ impl Ledger {
         let mp = bodies[body].mass_properties();
         let dv = mp.effective_inv_mass * lin;
         let dw = mp.effective_world_inv_inertia * ang;
-        let e = self.pending.entry(body).or_insert((Vector::ZERO, Vector::ZERO));
+        let e = self
+            .pending
+            .entry(body)
+            .or_insert((Vector::ZERO, Vector::ZERO));
         e.0 += dv;
         e.1 += dw;
     }
@@ -715,7 +724,8 @@ impl<T: Effect> Index<EffectHandle<T>> for EffectSet {
     /// # Panics
     /// If the effect was removed.
     fn index(&self, handle: EffectHandle<T>) -> &T {
-        self.get(handle).expect("stale EffectHandle: the effect was removed")
+        self.get(handle)
+            .expect("stale EffectHandle: the effect was removed")
     }
 }
 
@@ -841,11 +851,13 @@ impl World {
             refresh = t0.elapsed();
             self.queries_fresh = true;
         }
-        self.effects.before_rigid(RapierView::of(&mut self.physics))?;
+        self.effects
+            .before_rigid(RapierView::of(&mut self.physics))?;
         let t0 = Instant::now();
         self.physics.step_with_events(hooks, events);
         let rigid = t0.elapsed();
-        self.effects.after_rigid(RapierView::of(&mut self.physics))?;
+        self.effects
+            .after_rigid(RapierView::of(&mut self.physics))?;
         let t = &mut self.effects.timings;
         t.refresh = refresh;
         t.rigid = rigid;

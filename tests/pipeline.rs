@@ -8,11 +8,16 @@ use pliant::PliantError;
 use rapier3d::prelude::*;
 
 fn cube_body(pos: Vector, v: Vector) -> ImpulseBody {
-    let mut p = ImpulseParameters::default();
-    p.linear_damping = 0.0;
-    p.angular_damping = 0.0;
-    p.material.restitution = 0.6;
-    p.material.friction = 0.4;
+    let p = ImpulseParameters {
+        linear_damping: 0.0,
+        angular_damping: 0.0,
+        material: ContactMaterial {
+            restitution: 0.6,
+            friction: 0.4,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
     ImpulseBody::builder(TriMesh::cuboid(Vector::splat(0.25)).unwrap())
         .density(1000.0)
         .pose(Pose::from_translation(pos))
@@ -21,6 +26,9 @@ fn cube_body(pos: Vector, v: Vector) -> ImpulseBody {
         .build()
         .unwrap()
 }
+
+/// Reads a body's linear momentum from the world.
+type Reader = Box<dyn Fn(&World) -> Vector>;
 
 /// Gravity off: a pliant cube hits a dynamic rapier ball off-centre; the total linear momentum
 /// of the two is conserved.
@@ -35,12 +43,17 @@ fn contact_momentum_balances_with_a_dynamic_body() {
         );
         let v0 = Vector::new(4.0, 0.0, 0.0);
         let start = Vector::new(-1.0, 0.0, 0.0);
-        let (mass, momentum): (Real, Box<dyn Fn(&World) -> Vector>) = if shape_match {
+        let (mass, momentum): (Real, Reader) = if shape_match {
             let mesh = TriMesh::cuboid_subdivided(Vector::splat(0.25), 2).unwrap();
-            let mut params = ShapeMatchParameters::default();
-            params.linear_damping = 0.0;
-            params.material.restitution = 0.6;
-            params.material.friction = 0.4;
+            let params = ShapeMatchParameters {
+                linear_damping: 0.0,
+                material: ContactMaterial {
+                    restitution: 0.6,
+                    friction: 0.4,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
             let b = ShapeMatchBody::builder_from_mesh(mesh)
                 .mass(125.0)
                 .parameters(params)
@@ -73,7 +86,11 @@ fn contact_momentum_balances_with_a_dynamic_body() {
         let rel = (p1 - p0).length() / p0.length();
         println!(
             "{}: momentum before {p0:?}, after {p1:?}, relative error {rel:.2e}",
-            if shape_match { "ShapeMatchBody" } else { "ImpulseBody" }
+            if shape_match {
+                "ShapeMatchBody"
+            } else {
+                "ImpulseBody"
+            }
         );
         assert!(rel < 1e-4, "momentum not conserved: {rel}");
         assert!(w.physics.bodies[ball].linvel().x > 0.1, "ball not pushed");
@@ -95,7 +112,10 @@ fn zero_dt_is_a_no_op() {
     for _ in 0..10 {
         w.step();
     }
-    assert_eq!(before, (*w.effects[h].state(), w.physics.bodies[rb].translation()));
+    assert_eq!(
+        before,
+        (*w.effects[h].state(), w.physics.bodies[rb].translation())
+    );
     assert_eq!(w.steps(), 0);
 }
 
@@ -261,7 +281,11 @@ fn replay() -> Vec<Vector> {
     );
     for i in 0..4 {
         w.physics.insert(
-            RigidBodyBuilder::dynamic().translation(Vector::new(i as Real * 0.3, 0.5 + i as Real, 0.0)),
+            RigidBodyBuilder::dynamic().translation(Vector::new(
+                i as Real * 0.3,
+                0.5 + i as Real,
+                0.0,
+            )),
             ColliderBuilder::ball(0.25),
         );
     }
@@ -280,7 +304,12 @@ fn replay() -> Vec<Vector> {
     for _ in 0..200 {
         w.step();
     }
-    let mut out: Vec<Vector> = w.physics.bodies.iter().map(|(_, b)| b.translation()).collect();
+    let mut out: Vec<Vector> = w
+        .physics
+        .bodies
+        .iter()
+        .map(|(_, b)| b.translation())
+        .collect();
     for h in effects {
         out.push(w.effects[h].state().center_of_mass);
         out.push(w.effects[h].state().angvel);

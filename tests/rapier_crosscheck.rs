@@ -176,7 +176,10 @@ fn drop_bounce_apex() {
     let impulse = bounce_apex(Kind::Impulse);
     let shape = bounce_apex(Kind::ShapeMatch);
     println!("drop 2 m, e = 0.5, dt = 1/480: ideal apex {ideal:.4} m");
-    println!("  rapier        {rapier:.4} m  ({:+.2} % of ideal)", pct(rapier, ideal));
+    println!(
+        "  rapier        {rapier:.4} m  ({:+.2} % of ideal)",
+        pct(rapier, ideal)
+    );
     println!(
         "  ImpulseBody   {impulse:.4} m  ({:+.2} % of ideal, {:+.2} % of rapier)",
         pct(impulse, ideal),
@@ -201,7 +204,10 @@ fn sliding_distance_is_coulomb() {
     let impulse = stopping_distance(Kind::Impulse);
     let shape = stopping_distance(Kind::ShapeMatch);
     println!("slide 3 m/s, mu = 0.3: ideal v^2/(2 mu g) = {ideal:.4} m");
-    println!("  rapier        {rapier:.4} m  ({:+.2} % of ideal)", pct(rapier, ideal));
+    println!(
+        "  rapier        {rapier:.4} m  ({:+.2} % of ideal)",
+        pct(rapier, ideal)
+    );
     println!(
         "  ImpulseBody   {impulse:.4} m  ({:+.2} % of ideal, {:+.2} % of rapier)",
         pct(impulse, ideal),
@@ -232,6 +238,9 @@ struct Tumble {
 
 const TUMBLE_HALF: Vector = Vector::new(0.3, 0.1, 0.2);
 
+/// Reads a body's centre of mass and orientation from the world.
+type PoseReader = Box<dyn Fn(&World) -> (Vector, Rotation)>;
+
 fn tumble_dt(kind: Kind, dt: Real) -> Tumble {
     let (e, mu) = (0.5, 0.3);
     let (lin_damp, ang_damp) = (0.0667, 1.36);
@@ -253,7 +262,7 @@ fn tumble_dt(kind: Kind, dt: Real) -> Tumble {
     let v0 = Vector::new(5.0, 2.0, 0.0);
     let mesh = TriMesh::cuboid(TUMBLE_HALF).expect("box");
     let mp = mesh.mass_properties(1000.0).expect("mass");
-    let get_pose: Box<dyn Fn(&World) -> (Vector, Rotation)> = match kind {
+    let get_pose: PoseReader = match kind {
         Kind::Rapier => {
             let (h, _) = w.physics.insert(
                 RigidBodyBuilder::dynamic()

@@ -18,6 +18,7 @@
 //! first step; users of their own rapier loop call `PhysicsWorld::detect_collisions` (or step
 //! once) before the first `EffectSet::before_rigid` if an effect queries in that stage.
 
+pub mod particles;
 pub mod response;
 pub mod sdf;
 
@@ -30,6 +31,9 @@ use rapier3d::parry::query::Ray;
 use rapier3d::pipeline::{QueryFilter, QueryPipeline};
 
 use crate::math::{Real, Vector};
+pub use particles::{
+    particle_candidates, resolve_particle_contacts, ParticleContactParameters, ParticleContactStats,
+};
 pub use response::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
 pub use sdf::{signed_distance, SurfacePoint};
 
@@ -208,5 +212,8 @@ pub fn points_aabb(points: &[Vector], margin: Real) -> Option<Aabb> {
         lo = lo.min(p);
         hi = hi.max(p);
     }
-    Some(Aabb::new(lo - Vector::splat(margin), hi + Vector::splat(margin)))
+    Some(Aabb::new(
+        lo - Vector::splat(margin),
+        hi + Vector::splat(margin),
+    ))
 }

@@ -86,7 +86,11 @@ pub fn respond(
     }
     let v_n = n * vn;
     let v_t = v_rel - v_n;
-    let e = if -vn < resting_speed { 0.0 } else { restitution };
+    let e = if -vn < resting_speed {
+        0.0
+    } else {
+        restitution
+    };
     let vt_len = v_t.length();
     let a = if vt_len > 1.0e-9 {
         (1.0 - friction * (1.0 + e) * (-vn) / vt_len).max(0.0)

@@ -232,11 +232,11 @@ fn heightfield_distance(
 mod tests {
     use super::*;
     use crate::math::Rotation;
-    use rapier3d::parry::utils::Array2;
     use rapier3d::parry::shape::{
         Ball, Capsule, Compound, Cone, ConvexPolyhedron, Cuboid, Cylinder, HalfSpace, SharedShape,
         TriMeshFlags,
     };
+    use rapier3d::parry::utils::Array2;
 
     const EPS: Real = 1.0e-5;
 
@@ -329,7 +329,11 @@ mod tests {
         let n = Vector::new(2.0, 1.0, 0.0).normalize();
         let d_side = (Vector::ZERO - Vector::Y).dot(n);
         let s = sd(&cone, &id, Vector::ZERO);
-        assert!((s.distance - d_side).abs() < EPS, "{} vs {d_side}", s.distance);
+        assert!(
+            (s.distance - d_side).abs() < EPS,
+            "{} vs {d_side}",
+            s.distance
+        );
     }
 
     #[test]
@@ -360,7 +364,13 @@ mod tests {
         let hs = HalfSpace::new(Vector::Y);
         let pose = Pose::from_translation(Vector::new(0.0, 0.01, 0.0));
         check(&hs, &pose, Vector::new(3.0, 0.51, -2.0), 0.5, Vector::Y);
-        check(&hs, &pose, Vector::new(3.0, -99.99, -2.0), -100.0, Vector::Y);
+        check(
+            &hs,
+            &pose,
+            Vector::new(3.0, -99.99, -2.0),
+            -100.0,
+            Vector::Y,
+        );
         assert!(signed_distance(&hs, &pose, Vector::new(0.0, 2.0, 0.0), 1.0).is_none());
     }
 
@@ -436,7 +446,13 @@ mod tests {
         check(&tm, &id, Vector::new(0.2, 0.3, 0.1), 0.3, Vector::Y);
         check(&tm, &id, Vector::new(0.2, -0.05, 0.1), -0.05, Vector::Y);
         // Past the edge: the distance to the edge, pointing away from it.
-        check(&tm, &id, Vector::new(1.3, 0.4, 0.0), 0.5, Vector::new(0.6, 0.8, 0.0));
+        check(
+            &tm,
+            &id,
+            Vector::new(1.3, 0.4, 0.0),
+            0.5,
+            Vector::new(0.6, 0.8, 0.0),
+        );
         // Behind the sheet but deeper than max_dist: not reported.
         assert!(signed_distance(&tm, &id, Vector::new(0.0, -0.5, 0.0), 0.2).is_none());
     }

@@ -3,7 +3,9 @@
 use rapier3d::geometry::{ColliderHandle, InteractionGroups};
 
 use super::{damping_factor, integrate_rotation};
-use crate::collision::{body_inverse_mass_matrix, coulomb_impulse, points_aabb, respond, ContactMaterial};
+use crate::collision::{
+    body_inverse_mass_matrix, coulomb_impulse, points_aabb, respond, ContactMaterial,
+};
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{cross_matrix, is_finite, to_na64, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::TriMesh;
@@ -97,18 +99,27 @@ impl Default for ImpulseParameters {
 
 impl ImpulseParameters {
     fn validate(&self) -> Result<()> {
-        check_param("restitution", self.material.restitution, ">= 0", |x| x >= 0.0)?;
+        check_param("restitution", self.material.restitution, ">= 0", |x| {
+            x >= 0.0
+        })?;
         check_param("friction", self.material.friction, ">= 0", |x| x >= 0.0)?;
         check_param("linear_damping", self.linear_damping, ">= 0", |x| x >= 0.0)?;
-        check_param("angular_damping", self.angular_damping, ">= 0", |x| x >= 0.0)?;
+        check_param("angular_damping", self.angular_damping, ">= 0", |x| {
+            x >= 0.0
+        })?;
         if let Some(r) = self.resting_speed {
             check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
         }
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
-        check_param("position_correction", self.position_correction, "in [0, 1]", |x| {
-            (0.0..=1.0).contains(&x)
+        check_param(
+            "position_correction",
+            self.position_correction,
+            "in [0, 1]",
+            |x| (0.0..=1.0).contains(&x),
+        )?;
+        check_param("penetration_slop", self.penetration_slop, ">= 0", |x| {
+            x >= 0.0
         })?;
-        check_param("penetration_slop", self.penetration_slop, ">= 0", |x| x >= 0.0)?;
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
     }
 }
@@ -245,8 +256,8 @@ impl ImpulseBodyBuilder {
                 let mut inertia = Matrix::ZERO;
                 for &p in positions {
                     let r = p - com;
-                    inertia += (Matrix::IDENTITY * r.length_squared() - crate::math::outer(r, r))
-                        * m;
+                    inertia +=
+                        (Matrix::IDENTITY * r.length_squared() - crate::math::outer(r, r)) * m;
                 }
                 (total_mass, com, inertia)
             }
@@ -371,8 +382,7 @@ impl ImpulseBody {
         let s = &self.state;
         let r = Matrix::from_quat(s.rotation);
         let i_world = r * self.inertia * r.transpose();
-        0.5 * self.mass * s.linvel.length_squared()
-            + 0.5 * s.angvel.dot(i_world * s.angvel)
+        0.5 * self.mass * s.linvel.length_squared() + 0.5 * s.angvel.dot(i_world * s.angvel)
             - self.mass * g.dot(s.center_of_mass)
     }
 

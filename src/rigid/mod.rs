@@ -25,7 +25,13 @@ use crate::math::{Real, Rotation, Vector};
 pub(crate) fn integrate_rotation(q: Rotation, w: Vector, dt: Real) -> Rotation {
     let dq = Rotation::from_xyzw(w.x, w.y, w.z, 0.0) * q;
     let h = 0.5 * dt;
-    Rotation::from_xyzw(q.x + h * dq.x, q.y + h * dq.y, q.z + h * dq.z, q.w + h * dq.w).normalize()
+    Rotation::from_xyzw(
+        q.x + h * dq.x,
+        q.y + h * dq.y,
+        q.z + h * dq.z,
+        q.w + h * dq.w,
+    )
+    .normalize()
 }
 
 /// The damping factor `1 / (1 + dt c)` rapier applies for a damping coefficient `c` (1/s).

@@ -4,8 +4,8 @@
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::{ColliderHandle, InteractionGroups};
 
-use super::impulse::checked_inverse_inertia;
 use super::damping_factor;
+use super::impulse::checked_inverse_inertia;
 use crate::collision::{points_aabb, ContactMaterial};
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{cross_matrix, is_finite, outer, polar_rotation, Matrix, Pose, Real, Vector};
@@ -67,8 +67,12 @@ impl Default for ShapeMatchParameters {
 impl ShapeMatchParameters {
     fn validate(&self) -> Result<()> {
         check_param("beta", self.beta, "in [0, 1]", |x| (0.0..=1.0).contains(&x))?;
-        check_param("stiffness", self.stiffness, "in (0, 1]", |x| x > 0.0 && x <= 1.0)?;
-        check_param("restitution", self.material.restitution, ">= 0", |x| x >= 0.0)?;
+        check_param("stiffness", self.stiffness, "in (0, 1]", |x| {
+            x > 0.0 && x <= 1.0
+        })?;
+        check_param("restitution", self.material.restitution, ">= 0", |x| {
+            x >= 0.0
+        })?;
         check_param("friction", self.material.friction, ">= 0", |x| x >= 0.0)?;
         check_param("linear_damping", self.linear_damping, ">= 0", |x| x >= 0.0)?;
         if let Some(r) = self.resting_speed {
@@ -383,7 +387,8 @@ impl ShapeMatchBody {
     }
 
     fn is_finite(&self) -> bool {
-        self.positions.iter().all(|&p| is_finite(p)) && self.velocities.iter().all(|&v| is_finite(v))
+        self.positions.iter().all(|&p| is_finite(p))
+            && self.velocities.iter().all(|&v| is_finite(v))
     }
 
     fn substep(&mut self, ctx: &mut StepContext<'_>, dt: Real, gravity: Vector, resting: Real) {
@@ -497,10 +502,10 @@ impl ShapeMatchBody {
                     self.velocities[i] + (dv_c + dw.cross(r)) * alpha + local * (1.0 - alpha) - vb
                 };
                 let apply = |j: Vector,
-                                 dv_c: &mut Vector,
-                                 dw: &mut Vector,
-                                 local: &mut Vector,
-                                 bodies: &mut Vec<BodyDelta>| {
+                             dv_c: &mut Vector,
+                             dw: &mut Vector,
+                             local: &mut Vector,
+                             bodies: &mut Vec<BodyDelta>| {
                     *dv_c += j * inv_m;
                     *dw += inv_i * r.cross(j);
                     *local += j / self.masses[i];
@@ -531,7 +536,8 @@ impl ShapeMatchBody {
                     }
                     None => *bv,
                 };
-                let u = self.velocities[i] + (dv_c + dw.cross(r)) * alpha
+                let u = self.velocities[i]
+                    + (dv_c + dw.cross(r)) * alpha
                     + sc.dv_local[i] * (1.0 - alpha)
                     - vb2;
                 let ut = u - k.normal * u.dot(k.normal);
