@@ -1,5 +1,7 @@
 //! pliant: deformables and water for rapier3d.
 
+#[cfg(feature = "cloth")]
+pub mod cloth;
 pub mod collision;
 pub mod error;
 pub mod math;
@@ -15,6 +17,8 @@ pub use world::{
 
 /// The names most scenes need: pliant's pipeline and rapier's builders and math.
 pub mod prelude {
+    #[cfg(feature = "cloth")]
+    pub use crate::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver};
     pub use crate::collision::{ColliderView, ContactMaterial, PointContact};
     pub use crate::world::{
         Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, StepContext, World,

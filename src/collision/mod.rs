@@ -30,9 +30,10 @@ use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 use rapier3d::parry::query::Ray;
 use rapier3d::pipeline::{QueryFilter, QueryPipeline};
 
-use crate::math::{Real, Vector};
+use crate::math::{Pose, Real, Rotation, Vector};
 pub use particles::{
-    particle_candidates, resolve_particle_contacts, ParticleContactParameters, ParticleContactStats,
+    particle_candidates, resolve_particle_contacts, resolve_particle_contacts_swept,
+    ParticleContactParameters, ParticleContactStats,
 };
 pub use response::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
 pub use sdf::{signed_distance, SurfacePoint};
@@ -52,6 +53,24 @@ pub struct PointContact {
     pub point: Vector,
     /// Velocity (m/s) of the collider's material at `point` (zero for fixed or parentless
     /// colliders).
+    pub velocity: Vector,
+}
+
+/// Where a moving point first touched a moving collider, as [`ColliderView::swept_contact`]
+/// reports it. Point, normal and velocity are given at the collider's *current* pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SweptContact {
+    /// The collider.
+    pub collider: ColliderHandle,
+    /// The rigid body the collider is attached to, if any.
+    pub body: Option<RigidBodyHandle>,
+    /// Fraction in `[0, 1)` of the relative path at which the point reached the surface.
+    pub toi: Real,
+    /// Unit outward normal of the surface at the entry point, at the current pose.
+    pub normal: Vector,
+    /// The entry point on the surface, carried to the collider's current pose.
+    pub point: Vector,
+    /// Velocity (m/s) of the collider's material at `point`.
     pub velocity: Vector,
 }
 
@@ -157,6 +176,130 @@ impl<'a> ColliderView<'a> {
             point: sp.point,
             velocity: self.velocity_at(body, sp.point),
         })
+    }
+
+    /// The pose `collider` had `dt` seconds ago, extrapolated back from its parent body's
+    /// current linear and angular velocity (rapier keeps no previous pose). Exact for a body that
+    /// moved at constant velocity over `dt`; a body under gravity is off by `g dt^2 / 2` (1.4 mm
+    /// at 1/60 s). Colliders without a parent, and fixed or sleeping bodies, did not move.
+    /// `None` for a stale handle.
+    pub fn previous_pose(&self, collider: ColliderHandle, dt: Real) -> Option<Pose> {
+        let co = self.colliders.get(collider)?;
+        let pose = *co.position();
+        let Some(b) = co.parent().and_then(|h| self.bodies.get(h)) else {
+            return Some(pose);
+        };
+        if dt == 0.0 || b.is_fixed() || b.is_sleeping() {
+            return Some(pose);
+        }
+        let (v, w) = (b.linvel(), b.angvel());
+        if v == Vector::ZERO && w == Vector::ZERO {
+            return Some(pose);
+        }
+        // Rotate about the body's centre of mass by -w dt and move it back by v dt.
+        let com = b.mass_properties().world_com;
+        let back = Rotation::from_scaled_axis(-w * dt);
+        let rotation = (back * pose.rotation).normalize();
+        let translation = com - v * dt + back * (pose.translation - com);
+        Some(Pose::from_parts(translation, rotation))
+    }
+
+    /// Continuous contact of a point that moved from `p0` to `p1` during the last `dt` seconds
+    /// against `collider`, which moved from [`ColliderView::previous_pose`]`(dt)` to its current
+    /// pose meanwhile.
+    ///
+    /// The point's path is taken relative to the collider (from `p0` in the old pose's frame to
+    /// `p1` in the new one) and ray-cast against the shape. A hit is reported only when the point
+    /// started outside and entered through the surface (`normal . path < 0`), so a point already
+    /// inside, or leaving a one-sided mesh through its back, gives `None`; so does a relative
+    /// motion shorter than `min_motion` (m), which the discrete test of
+    /// [`ColliderView::contact`] handles alone (pass the contact thickness: a point kept at least
+    /// that far outside cannot cross the surface with a shorter move). Cost: one parry ray cast.
+    pub fn swept_contact(
+        &self,
+        collider: ColliderHandle,
+        p0: Vector,
+        p1: Vector,
+        dt: Real,
+        min_motion: Real,
+    ) -> Option<SweptContact> {
+        let co = self.colliders.get(collider)?;
+        let pose = *co.position();
+        let old = self.previous_pose(collider, dt)?;
+        let l0 = old.inverse_transform_point(p0);
+        let l1 = pose.inverse_transform_point(p1);
+        let dir = l1 - l0;
+        if dir.length() <= min_motion.max(0.0) {
+            return None;
+        }
+        let hit = co
+            .shape()
+            .cast_local_ray_and_get_normal(&Ray::new(l0, dir), 1.0, true)?;
+        if hit.time_of_impact <= 0.0 || hit.normal.dot(dir) >= 0.0 {
+            return None;
+        }
+        let point = pose.transform_point(l0 + dir * hit.time_of_impact);
+        let body = co.parent();
+        Some(SweptContact {
+            collider,
+            body,
+            toi: hit.time_of_impact,
+            normal: pose.transform_vector(hit.normal).normalize_or(Vector::Y),
+            point,
+            velocity: self.velocity_at(body, point),
+        })
+    }
+
+    /// The earliest [`ColliderView::swept_contact`] of the path `p0 -> p1` among `candidates`.
+    pub fn earliest_swept_contact(
+        &self,
+        candidates: &[ColliderHandle],
+        p0: Vector,
+        p1: Vector,
+        dt: Real,
+        min_motion: Real,
+    ) -> Option<SweptContact> {
+        let mut best: Option<SweptContact> = None;
+        for &h in candidates {
+            if let Some(c) = self.swept_contact(h, p0, p1, dt, min_motion) {
+                if best.is_none_or(|b| c.toi < b.toi) {
+                    best = Some(c);
+                }
+            }
+        }
+        best
+    }
+
+    /// [`ColliderView::candidates`] for swept queries: the colliders whose bounds over the last
+    /// `dt` seconds (the union of their bounds at [`ColliderView::previous_pose`] and now) reach
+    /// `aabb`. The broad phase only knows current bounds, so it is searched with `aabb` grown by
+    /// `reach` (m): a collider that started farther than `reach` from `aabb` and crossed it
+    /// entirely within `dt` is missed. Sorted by handle.
+    pub fn swept_candidates(
+        &self,
+        aabb: &Aabb,
+        reach: Real,
+        dt: Real,
+        groups: InteractionGroups,
+        out: &mut Vec<ColliderHandle>,
+    ) {
+        out.clear();
+        let qp = self.query_pipeline(QueryFilter::default());
+        let wide = aabb.loosened(reach.max(0.0));
+        for (h, co) in qp.intersect_aabb_conservative(wide) {
+            if !self.accepts(co, groups) {
+                continue;
+            }
+            let mut swept = co.compute_aabb();
+            if let Some(old) = self.previous_pose(h, dt) {
+                swept.merge(&co.shape().compute_aabb(&old));
+            }
+            if swept.intersects(aabb) {
+                out.push(h);
+            }
+        }
+        out.sort_unstable_by_key(|h| h.into_raw_parts());
+        out.dedup();
     }
 
     /// The deepest contact of `p` among `candidates` (smallest signed distance), if any is within

@@ -57,6 +57,8 @@ struct Hit {
     body: Option<RigidBodyHandle>,
     normal: Vector,
     point: Vector,
+    /// Where the particle goes: `thickness` outside the surface.
+    target: Vector,
     depth: Real,
     reactive: bool,
 }
@@ -75,23 +77,95 @@ pub fn resolve_particle_contacts(
     inv_mass: &[Real],
     params: &ParticleContactParameters,
 ) -> ParticleContactStats {
+    resolve(
+        ctx, candidates, None, positions, velocities, inv_mass, params,
+    )
+}
+
+/// [`resolve_particle_contacts`] with a continuous (swept) test first: particle `i` moved from
+/// `previous[i]` to `positions[i]` while every collider moved over the last `dt` seconds (from
+/// [`ColliderView::previous_pose`] to its current pose). When that relative path enters a
+/// collider ([`ColliderView::earliest_swept_contact`]), the particle is put back at the entry
+/// point, `thickness` outside the surface, on the side it came from, and responds there; the
+/// other particles get the discrete test of [`resolve_particle_contacts`].
+///
+/// This is what keeps a fast collider (a ball at 50 m/s) or a thin one from passing through a
+/// cloth between two steps, and keeps a point that ended up deep inside from being pushed out of
+/// the far side. Pass `dt = 0` when the colliders have not moved since `previous` was taken (later
+/// substeps of one frame). Extra cost: one ray cast per particle and candidate for particles
+/// whose motion relative to the collider exceeds `thickness`.
+#[allow(clippy::too_many_arguments)]
+pub fn resolve_particle_contacts_swept(
+    ctx: &mut StepContext<'_>,
+    candidates: &[ColliderHandle],
+    previous: &[Vector],
+    positions: &mut [Vector],
+    velocities: &mut [Vector],
+    inv_mass: &[Real],
+    params: &ParticleContactParameters,
+    dt: Real,
+) -> ParticleContactStats {
+    assert_eq!(
+        previous.len(),
+        positions.len(),
+        "one previous position per particle"
+    );
+    resolve(
+        ctx,
+        candidates,
+        Some((previous, dt)),
+        positions,
+        velocities,
+        inv_mass,
+        params,
+    )
+}
+
+fn resolve(
+    ctx: &mut StepContext<'_>,
+    candidates: &[ColliderHandle],
+    sweep: Option<(&[Vector], Real)>,
+    positions: &mut [Vector],
+    velocities: &mut [Vector],
+    inv_mass: &[Real],
+    params: &ParticleContactParameters,
+) -> ParticleContactStats {
     let mut stats = ParticleContactStats::default();
     if candidates.is_empty() {
         return stats;
     }
     let view = ctx.colliders;
+    let thickness = params.thickness;
     let find = |i: usize| -> Option<Hit> {
         if inv_mass[i] <= 0.0 {
             return None;
         }
-        let c = view.deepest_contact(candidates, positions[i], params.thickness)?;
-        (c.distance < params.thickness).then(|| Hit {
+        let p = positions[i];
+        if let Some((previous, dt)) = sweep {
+            if let Some(c) = view.earliest_swept_contact(candidates, previous[i], p, dt, thickness)
+            {
+                let target = c.point + c.normal * thickness;
+                return Some(Hit {
+                    particle: i,
+                    collider: c.collider,
+                    body: c.body,
+                    normal: c.normal,
+                    point: c.point,
+                    target,
+                    depth: (target - p).dot(c.normal).max(0.0),
+                    reactive: view.is_reactive(c.body),
+                });
+            }
+        }
+        let c = view.deepest_contact(candidates, p, thickness)?;
+        (c.distance < thickness).then(|| Hit {
             particle: i,
             collider: c.collider,
             body: c.body,
             normal: c.normal,
             point: c.point,
-            depth: params.thickness - c.distance,
+            target: p + c.normal * (thickness - c.distance),
+            depth: thickness - c.distance,
             reactive: view.is_reactive(c.body),
         })
     };
@@ -114,7 +188,7 @@ pub fn resolve_particle_contacts(
     for h in &hits {
         let i = h.particle;
         stats.max_depth = stats.max_depth.max(h.depth);
-        positions[i] += h.normal * h.depth;
+        positions[i] = h.target;
         let collider = &view.colliders()[h.collider];
         let (e, mu) = params.material.combined_with(collider);
         let v_col = ctx.body_velocity_at(h.body, h.point);

@@ -1,0 +1,93 @@
+//! Cloth: an implicit mass-spring solver with Chebyshev acceleration and a position-based solver
+//! with strain limiting, coupled two-way with rapier (methods.md section 3).
+//!
+//! A [`Cloth`] is a triangle mesh whose unique edges are springs (optionally plus bending
+//! springs across shared edges). It is an [`Effect`](crate::Effect): it advances in
+//! [`Stage::AfterRigid`](crate::Stage), against the collider poses rapier just computed.
+//!
+//! # Per frame
+//!
+//! For each of [`ClothParameters::substeps`] substeps of `h = dt / substeps`:
+//!
+//! 1. Pinned vertices move to their targets (fixed points, or anchors on rapier bodies,
+//!    interpolated between the body's previous and current pose).
+//! 2. The solver ([`ClothSolver`]):
+//!    - **Implicit**: `v *= 1/(1 + h c)`, `x~ = x + h v`, then minimise
+//!      `F(x) = 1/(2h^2) |x - x~|_M^2 + sum_e k/2 (|x_i - x_j| - L_e)^2 - x.Mg`
+//!      by `iterations` Jacobi-Newton steps `x <- x - D^-1 g` with a diagonal Hessian `D`
+//!      ([`DiagonalHessian`]), optionally Chebyshev-accelerated ([`Chebyshev`]):
+//!      `x^(k+1) = omega_k (x^k - D^-1 g^k) + (1 - omega_k) x^(k-1)`, with `omega_k` carried
+//!      across iterations, a delay of plain iterations before it starts, and a restart (back to
+//!      plain iterations) whenever the residual grows.
+//!    - **Pbd**: `v += h g`, damping, `x += h v`, then `iterations` Jacobi passes that move
+//!      every free vertex to `(alpha x_i + sum of its edges' targets) / (alpha + n_i)`, each
+//!      edge outside its strain limits asking for the nearest limit length (mass-weighted, so a
+//!      pinned end does not move).
+//! 3. `v = (x - x_start) / h`.
+//! 4. Pins on dynamic bodies push the impulse that held their vertex onto the body.
+//! 5. Contacts through [`resolve_particle_contacts_swept`](crate::collision::resolve_particle_contacts_swept):
+//!    vertices are kept `thickness` outside every collider, with restitution and friction
+//!    relative to the collider's velocity, and the reaction (mass-split when many vertices touch
+//!    one body) goes to dynamic bodies.
+//!
+//! # What pliant guarantees about passing through colliders
+//!
+//! Vertices, not triangles, collide. With [`ClothParameters::swept_contacts`] on (the
+//! default), the first substep sweeps each vertex's motion relative to each collider's motion
+//! over the whole frame (rapier keeps no previous pose; it is extrapolated back from the body's
+//! velocity): a vertex whose path entered a collider is put back at the entry point on the side
+//! it came from, however fast the collider or the vertex moved and however thin the collider
+//! is. Later substeps sweep the vertex's own motion against the (now fixed) colliders. So **no
+//! vertex passes through a collider**, as long as the collider started the frame within
+//! [`ClothParameters::sweep_reach`] of the cloth's bounds. What is not guaranteed: a collider's
+//! sharp edge or corner may poke through a triangle *between* vertices (make the mesh finer
+//! than the features that touch it), and a collider that the cloth is wrapped around tightly
+//! sees the cloth one frame late (rapier moves it first; see the coupling contract of
+//! [`World::step`](crate::World::step)).
+//!
+//! # Accuracy and cost
+//!
+//! Each implicit iteration is one gather over the springs (two per spring, one from each end).
+//! The [`ClothReport`] of every step gives the residual `|g|` and its ratio to the starting
+//! residual; the crate's `cloth_accuracy` example prints the error against a converged
+//! reference for every solver and iteration count. The implicit solver iterates on
+//! `x - x~` rather than `x` to keep `f32` rounding from stalling it near a relative residual of
+//! `1e-3` (see [`solve`]'s docs, and the accuracy report for the measured floors).
+//!
+//! # Parallelism
+//!
+//! With the `parallel` feature the solver loops run on rayon in gather form (each vertex sums
+//! its own springs in a fixed order; reductions are summed per fixed chunk in `f64`), so a run
+//! is bitwise identical for any number of threads.
+//!
+//! ```
+//! use pliant::prelude::*;
+//! use pliant::cloth::{Cloth, ClothBuilder};
+//!
+//! let mut world = World::new();
+//! world.physics.integration_parameters.dt = 1.0 / 30.0;
+//! let cloth = world.effects.insert(ClothBuilder::classic(0.0).build().unwrap());
+//! for _ in 0..30 {
+//!     world.step();
+//! }
+//! let c: &Cloth = &world.effects[cloth];
+//! assert_eq!(c.positions().len(), 441);
+//! assert!(c.positions()[220].y < -1.0, "the free corner swung down");
+//! assert!(c.report().max_strain < 0.2);
+//! ```
+
+mod effect;
+pub mod kernels;
+mod params;
+mod rest;
+pub mod solve;
+
+#[cfg(test)]
+mod tests;
+
+pub use effect::{Cloth, ClothBuilder, ClothReport, Pin, PinTarget};
+pub use params::{
+    Chebyshev, ClothParameters, ClothSolver, DiagonalHessian, SpectralRadius, StrainLimits,
+};
+pub use rest::{ClothRest, Spring, SpringKind, DEGENERATE_SPRING_RATIO};
+pub use solve::ImplicitReport;

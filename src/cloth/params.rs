@@ -1,0 +1,273 @@
+//! The knobs of a cloth: material, solver choice and its accuracy/cost settings, contacts.
+
+use rapier3d::geometry::InteractionGroups;
+
+use crate::collision::{ContactMaterial, ParticleContactParameters};
+use crate::error::{check_param, Result};
+use crate::math::Real;
+
+/// The diagonal approximation `D` of the objective's Hessian used by the implicit solver's
+/// Newton (Jacobi) steps `x <- x - D^-1 g`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum DiagonalHessian {
+    /// The classic exercise's `D_i = m_i/h^2 + 4 k`, the same for every vertex of equal mass
+    /// (bend springs are not counted). Converges fastest on a regular grid, where interior
+    /// vertices have 6 springs but most of their stiffness acts along 4 directions; with equal
+    /// masses every Jacobi step conserves linear momentum exactly.
+    #[default]
+    Classic,
+    /// `D_i = m_i/h^2 + sum of the stiffnesses of vertex i's springs` (`k` times its degree, plus
+    /// `k_bend` per bend spring): an upper bound of the true diagonal, so the plain iteration
+    /// contracts on any mesh, at the price of slower convergence where `Classic` also works.
+    Degree,
+}
+
+/// How the Chebyshev semi-iteration gets the spectral radius `rho` of the plain iteration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SpectralRadius {
+    /// A fixed `rho` in `(0, 1)`. The classic scene uses `0.995`; on the classic cloth `0.98` to
+    /// `0.99` converges faster (see the crate's accuracy report). Too high diverges (the
+    /// restart safeguard then falls back to plain steps), too low accelerates less.
+    Fixed(Real),
+    /// Estimated from the observed convergence of the plain iterations during the
+    /// [`Chebyshev::delay`]: the residual ratio of the last delay iterations, raised towards the
+    /// asymptotic rate by the persisted estimate of previous steps (an exponential average with
+    /// weight 0.2 per step), clamped to `[0.5, max]`. `initial` is used until the first
+    /// measurement. Costs nothing extra (the residuals are computed anyway).
+    Estimated {
+        /// Estimate before the first step (`(0, 1)`). Default `0.98`.
+        initial: Real,
+        /// Upper clamp (`(0, 1)`). Default `0.995`.
+        max: Real,
+    },
+}
+
+/// Chebyshev semi-iterative acceleration of the implicit solver (Wang 2015).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Chebyshev {
+    /// The spectral radius estimate. Default `Fixed(0.98)`.
+    pub rho: SpectralRadius,
+    /// Plain iterations before the acceleration starts (and after each restart). Default `5`.
+    /// They damp the high-frequency error the plain iteration removes well anyway and, with
+    /// [`SpectralRadius::Estimated`], measure the convergence rate.
+    pub delay: u32,
+}
+
+impl Default for Chebyshev {
+    fn default() -> Self {
+        Self {
+            rho: SpectralRadius::Fixed(0.98),
+            delay: 5,
+        }
+    }
+}
+
+/// Strain limits of the PBD solver: edges whose stretch `sigma = |x_i - x_j| / L` lies outside
+/// `[1 - compress, 1 + stretch]` are projected to the nearest limit; edges inside are left alone.
+/// `0, 0` (the default) projects every edge to its exact rest length (`sigma = 1`).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct StrainLimits {
+    /// Allowed compression `s_min` (dimensionless, `[0, 1)`). Default `0`.
+    pub compress: Real,
+    /// Allowed stretch `s_max` (dimensionless, `>= 0`). Default `0`.
+    pub stretch: Real,
+}
+
+/// The cloth solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ClothSolver {
+    /// Implicit Euler on the mass-spring energy: each substep minimises
+    /// `F(x) = 1/(2h^2) |x - x~|_M^2 + E(x) - x.Mg` by Jacobi-Newton steps with a diagonal
+    /// Hessian, optionally Chebyshev-accelerated.
+    Implicit {
+        /// Newton (Jacobi) iterations per substep. Default `32`. Cost: linear (one gather over
+        /// the springs each). Accuracy: see the crate's accuracy report.
+        iterations: u32,
+        /// Acceleration; `None` for the plain iteration. Default `Some(Chebyshev::default())`.
+        chebyshev: Option<Chebyshev>,
+        /// Diagonal Hessian. Default [`DiagonalHessian::Classic`].
+        hessian: DiagonalHessian,
+    },
+    /// Position-based dynamics with Jacobi strain limiting: predict `x + h v`, then move every
+    /// free vertex to the blend `(alpha x + sum of its edges' targets) / (alpha + n)` each
+    /// iteration.
+    Pbd {
+        /// Jacobi iterations per substep. Default `32`. Cost: linear. The cloth's apparent
+        /// stiffness grows with it (and falls with resolution): that is PBD's known trait.
+        iterations: u32,
+        /// Blend weight `alpha` of the current position (dimensionless, `> 0`). Default `0.2`.
+        /// Larger is softer and slower to converge.
+        alpha: Real,
+        /// Strain limits. Default exact length.
+        strain_limits: StrainLimits,
+    },
+}
+
+impl ClothSolver {
+    /// The implicit solver with the defaults: 32 iterations, Chebyshev with `rho = 0.98`, the
+    /// classic Hessian.
+    pub fn implicit() -> Self {
+        ClothSolver::Implicit {
+            iterations: 32,
+            chebyshev: Some(Chebyshev::default()),
+            hessian: DiagonalHessian::Classic,
+        }
+    }
+
+    /// PBD with the defaults: 32 iterations, `alpha = 0.2`, exact lengths.
+    pub fn pbd() -> Self {
+        ClothSolver::Pbd {
+            iterations: 32,
+            alpha: 0.2,
+            strain_limits: StrainLimits::default(),
+        }
+    }
+
+    /// The iteration count of either solver.
+    pub fn iterations(&self) -> u32 {
+        match *self {
+            ClothSolver::Implicit { iterations, .. } | ClothSolver::Pbd { iterations, .. } => {
+                iterations
+            }
+        }
+    }
+}
+
+impl Default for ClothSolver {
+    fn default() -> Self {
+        Self::implicit()
+    }
+}
+
+/// The knobs of a [`Cloth`](super::Cloth). May be changed between steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClothParameters {
+    /// The solver and its iterations. Default [`ClothSolver::implicit`].
+    pub solver: ClothSolver,
+    /// Stiffness `k` of the stretch springs (N/m). Default `8000` (the classic scene). The
+    /// implicit solver is stable at any value; PBD ignores it (its stiffness comes from the
+    /// iteration count).
+    pub stiffness: Real,
+    /// Stiffness of the bend springs (N/m), if the cloth was built with them. Default `100`.
+    pub bending_stiffness: Real,
+    /// Linear damping of vertex velocities (1/s): `v *= 1 / (1 + h c)` each substep.
+    /// Default `0.303` (the classic `0.99` per 1/30 s step). `0` switches it off.
+    pub linear_damping: Real,
+    /// Substeps per frame. Default `1`. Cost: linear (each substep runs the whole solver and
+    /// the contacts). More substeps make PBD stiffer and contacts with fast bodies smoother;
+    /// the implicit solver is stable without.
+    pub substeps: u32,
+    /// Contact thickness, restitution, friction and resting threshold. Default: thickness
+    /// `0.02` m, restitution `0`, friction `0.5`, resting speed `0.05` m/s.
+    pub contact: ParticleContactParameters,
+    /// Continuous (swept) contacts in the first substep of each frame, against each collider's
+    /// motion over the frame. Default `true`. Cost: one ray cast per vertex and nearby collider
+    /// for vertices moving relative to it by more than the thickness. `false` switches it off
+    /// (fast or thin colliders can then pass through).
+    pub swept_contacts: bool,
+    /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
+    /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.
+    pub sweep_reach: Real,
+    /// Multiplier on rapier's gravity. Default `1.0`.
+    pub gravity_scale: Real,
+    /// Which colliders the cloth collides with, as rapier's collision groups. Default: all.
+    pub groups: InteractionGroups,
+    /// Keep each substep's residual after every iteration (see
+    /// [`Cloth::residual_history`](super::Cloth::residual_history)). Default `false`. Cost: a
+    /// small vector push per iteration.
+    pub record_residuals: bool,
+}
+
+impl Default for ClothParameters {
+    fn default() -> Self {
+        Self {
+            solver: ClothSolver::default(),
+            stiffness: 8000.0,
+            bending_stiffness: 100.0,
+            linear_damping: 0.303,
+            substeps: 1,
+            contact: ParticleContactParameters {
+                material: ContactMaterial {
+                    restitution: 0.0,
+                    friction: 0.5,
+                    ..ContactMaterial::default()
+                },
+                thickness: 0.02,
+                resting_speed: 0.05,
+            },
+            swept_contacts: true,
+            sweep_reach: 1.0,
+            gravity_scale: 1.0,
+            groups: InteractionGroups::all(),
+            record_residuals: false,
+        }
+    }
+}
+
+impl ClothParameters {
+    /// Checks every value's range.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        match self.solver {
+            ClothSolver::Implicit {
+                iterations,
+                chebyshev,
+                ..
+            } => {
+                check_param("iterations", iterations as Real, ">= 1", |x| x >= 1.0)?;
+                if let Some(c) = chebyshev {
+                    let unit = |x: Real| x > 0.0 && x < 1.0;
+                    match c.rho {
+                        SpectralRadius::Fixed(r) => check_param("rho", r, "in (0, 1)", unit)?,
+                        SpectralRadius::Estimated { initial, max } => {
+                            check_param("rho initial", initial, "in (0, 1)", unit)?;
+                            check_param("rho max", max, "in (0, 1)", unit)?;
+                        }
+                    }
+                }
+            }
+            ClothSolver::Pbd {
+                iterations,
+                alpha,
+                strain_limits,
+            } => {
+                check_param("iterations", iterations as Real, ">= 1", |x| x >= 1.0)?;
+                check_param("alpha", alpha, "> 0", |x| x > 0.0)?;
+                check_param("compress", strain_limits.compress, "in [0, 1)", |x| {
+                    (0.0..1.0).contains(&x)
+                })?;
+                check_param("stretch", strain_limits.stretch, ">= 0", |x| x >= 0.0)?;
+            }
+        }
+        check_param("stiffness", self.stiffness, "> 0 (N/m)", |x| x > 0.0)?;
+        check_param(
+            "bending_stiffness",
+            self.bending_stiffness,
+            ">= 0 (N/m)",
+            |x| x >= 0.0,
+        )?;
+        check_param("linear_damping", self.linear_damping, ">= 0 (1/s)", |x| {
+            x >= 0.0
+        })?;
+        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param("thickness", self.contact.thickness, ">= 0 (m)", |x| {
+            x >= 0.0
+        })?;
+        check_param(
+            "restitution",
+            self.contact.material.restitution,
+            ">= 0",
+            |x| x >= 0.0,
+        )?;
+        check_param("friction", self.contact.material.friction, ">= 0", |x| {
+            x >= 0.0
+        })?;
+        check_param("resting_speed", self.contact.resting_speed, ">= 0", |x| {
+            x >= 0.0
+        })?;
+        check_param("sweep_reach", self.sweep_reach, ">= 0 (m)", |x| x >= 0.0)?;
+        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
+    }
+}

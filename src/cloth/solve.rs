@@ -1,0 +1,595 @@
+//! The solver loops: implicit Jacobi-Newton with Chebyshev acceleration, and Jacobi PBD.
+//!
+//! Every loop is a *gather*: vertex `i` reads its own incidence slots (see
+//! [`ClothRest`](super::ClothRest)) and writes only its own output, so the vertices can be split
+//! among threads in any way and each result is the same bit for bit. Reductions (residual norms)
+//! are summed per fixed-size chunk of vertices, in `f64`, and the chunk sums are added in chunk
+//! order: the total does not depend on the thread count either.
+//!
+//! The implicit solver iterates on `delta = x - x~` (the displacement from the inertial
+//! prediction) rather than on `x`: in `f32` a position of 10 m carries a rounding of about
+//! `1e-6` m, which through a stiffness of `m/h^2 + 4k = 33 000` N/m is a gradient noise of about
+//! `0.03` N per vertex, a relative residual floor near `1e-3` on the classic scene. `delta` is
+//! centimetres, so its rounding is a thousand times smaller; spring vectors are formed as
+//! `(x~_i - x~_j) + (delta_i - delta_j)`, both small differences.
+
+use super::kernels::{
+    chebyshev_omega, inertial_gradient, pbd_edge_target, spring_gradient, strain_limit_target,
+};
+use super::params::{Chebyshev, DiagonalHessian, SpectralRadius, StrainLimits};
+use super::rest::ClothRest;
+use crate::math::{Real, Vector};
+use rapier3d::glamx::DVec3;
+
+/// Vertices per parallel task and per partial sum. Fixed, so sums do not depend on threads.
+pub(super) const CHUNK: usize = 256;
+
+/// Residual growth (ratio to the previous iteration's) above which Chebyshev restarts.
+pub(super) const RESTART_GROWTH: f64 = 1.0;
+
+/// Runs `f(first_vertex, chunk)` over fixed-size chunks of `out`, in parallel with the
+/// `parallel` feature, and returns the sum of the returned partials in chunk order.
+fn map_chunks<T, F>(out: &mut [T], partials: &mut Vec<f64>, f: F) -> f64
+where
+    T: Send,
+    F: Fn(usize, &mut [T]) -> f64 + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, o)| f(c * CHUNK, o))
+            .collect_into_vec(partials);
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        partials.clear();
+        partials.extend(
+            out.chunks_mut(CHUNK)
+                .enumerate()
+                .map(|(c, o)| f(c * CHUNK, o)),
+        );
+    }
+    partials.iter().sum()
+}
+
+/// Sums `f(range)` over fixed-size chunks of `0..n` (in parallel with the `parallel` feature),
+/// adding the chunk sums in chunk order.
+fn sum_chunks<F>(n: usize, partials: &mut Vec<f64>, f: F) -> f64
+where
+    F: Fn(std::ops::Range<usize>) -> f64 + Sync + Send,
+{
+    let chunks = n.div_ceil(CHUNK);
+    let range = |c: usize| c * CHUNK..((c + 1) * CHUNK).min(n);
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        (0..chunks)
+            .into_par_iter()
+            .map(|c| f(range(c)))
+            .collect_into_vec(partials);
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        partials.clear();
+        partials.extend((0..chunks).map(|c| f(range(c))));
+    }
+    partials.iter().sum()
+}
+
+/// Scratch buffers of the solvers, reused across steps.
+#[derive(Default, Clone)]
+pub(super) struct Workspace {
+    pub x_tilde: Vec<Vector>,
+    pub delta: Vec<Vector>,
+    pub delta_prev: Vec<Vector>,
+    pub delta_next: Vec<Vector>,
+    pub inv_diag: Vec<Real>,
+    /// Stiffness of each incidence slot (N/m).
+    pub k_slot: Vec<Real>,
+    pub partials: Vec<f64>,
+}
+
+impl Workspace {
+    pub fn resize(&mut self, n: usize, slots: usize) {
+        for v in [
+            &mut self.x_tilde,
+            &mut self.delta,
+            &mut self.delta_prev,
+            &mut self.delta_next,
+        ] {
+            v.resize(n, Vector::ZERO);
+        }
+        self.inv_diag.resize(n, 0.0);
+        self.k_slot.resize(slots, 0.0);
+    }
+}
+
+/// What one implicit solve did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImplicitReport {
+    /// Residual `|g|` (N) at the start (`x = x~`).
+    pub initial_residual: f64,
+    /// Residual `|g|` (N) at the returned iterate.
+    pub residual: f64,
+    /// Chebyshev restarts (residual growth) in this solve.
+    pub restarts: u32,
+    /// The `rho` used (0 without Chebyshev).
+    pub rho: Real,
+}
+
+/// The gradient of the implicit objective at vertex `i`, and its spring part alone.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn vertex_gradient(
+    rest: &ClothRest,
+    k_slot: &[Real],
+    x_tilde: &[Vector],
+    delta: &[Vector],
+    i: usize,
+    inv_h2: Real,
+    gravity: Vector,
+) -> (Vector, Vector) {
+    let (xi, di) = (x_tilde[i], delta[i]);
+    let mut springs = Vector::ZERO;
+    for s in rest.slots(i) {
+        let j = rest.inc_other[s] as usize;
+        let d = (xi - x_tilde[j]) + (di - delta[j]);
+        springs += spring_gradient(d, rest.inc_rest[s], k_slot[s]);
+    }
+    let g = inertial_gradient(di, rest.masses[i], inv_h2, gravity) + springs;
+    (g, springs)
+}
+
+/// Fills `ws.k_slot` from the two stiffnesses and `ws.inv_diag` from the Hessian choice
+/// (zero for pinned vertices).
+pub(super) fn prepare_implicit(
+    rest: &ClothRest,
+    ws: &mut Workspace,
+    inv_mass: &[Real],
+    k: Real,
+    k_bend: Real,
+    h: Real,
+    hessian: DiagonalHessian,
+) {
+    for (kk, &bend) in ws.k_slot.iter_mut().zip(&rest.inc_bend) {
+        *kk = if bend { k_bend } else { k };
+    }
+    let inv_h2 = 1.0 / (h * h);
+    for (i, d) in ws.inv_diag.iter_mut().enumerate() {
+        if inv_mass[i] <= 0.0 {
+            *d = 0.0;
+            continue;
+        }
+        let m = rest.masses[i] * inv_h2;
+        let spring = match hessian {
+            DiagonalHessian::Classic => 4.0 * k,
+            DiagonalHessian::Degree => {
+                rest.stretch_degree[i] as Real * k + rest.bend_degree[i] as Real * k_bend
+            }
+        };
+        *d = 1.0 / (m + spring);
+    }
+}
+
+/// The residual `|g|` (N) of the objective at `ws.delta`, over the free vertices.
+pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: Vector) -> f64 {
+    let inv_h2 = 1.0 / (h * h);
+    let Workspace {
+        x_tilde,
+        delta,
+        inv_diag,
+        k_slot,
+        partials,
+        ..
+    } = ws;
+    let (x_tilde, delta, inv_diag, k_slot) = (&*x_tilde, &*delta, &*inv_diag, &*k_slot);
+    sum_chunks(delta.len(), partials, |range| {
+        let mut r2 = 0.0f64;
+        for i in range {
+            if inv_diag[i] > 0.0 {
+                let (g, _) = vertex_gradient(rest, k_slot, x_tilde, delta, i, inv_h2, gravity);
+                r2 += g.as_dvec3().length_squared();
+            }
+        }
+        r2
+    })
+    .sqrt()
+}
+
+/// The spring part of the gradient at vertex `i` for the current `ws.delta` (N): the negative
+/// of the force the springs exert on `i`. Used for pin reactions.
+pub(super) fn spring_gradient_at(rest: &ClothRest, ws: &Workspace, i: usize) -> Vector {
+    vertex_gradient(
+        rest,
+        &ws.k_slot,
+        &ws.x_tilde,
+        &ws.delta,
+        i,
+        0.0,
+        Vector::ZERO,
+    )
+    .1
+}
+
+/// Minimises the implicit-Euler objective from `ws.delta = 0` (`x = x~`), leaving the result in
+/// `ws.delta`. `history`, if given, receives the residual of every iterate (before each update,
+/// then the final one).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn solve_implicit(
+    rest: &ClothRest,
+    ws: &mut Workspace,
+    h: Real,
+    gravity: Vector,
+    iterations: u32,
+    chebyshev: Option<Chebyshev>,
+    rho_estimate: &mut Real,
+    mut history: Option<&mut Vec<f64>>,
+) -> ImplicitReport {
+    let inv_h2 = 1.0 / (h * h);
+    ws.delta.fill(Vector::ZERO);
+    ws.delta_prev.fill(Vector::ZERO);
+    let mut report = ImplicitReport::default();
+    let rho = match chebyshev.map(|c| c.rho) {
+        Some(SpectralRadius::Fixed(r)) => r,
+        Some(SpectralRadius::Estimated { .. }) => *rho_estimate,
+        None => 0.0,
+    };
+    report.rho = rho;
+    let delay = chebyshev.map_or(u32::MAX, |c| c.delay);
+    let mut omega: Real = 1.0;
+    // Iterations since the last (re)start of the plain phase; Chebyshev index.
+    let mut plain_run = 0u32;
+    let mut cheb_k = 0u32;
+    let mut last_r = f64::INFINITY;
+    let mut delay_residuals: Vec<f64> = Vec::new();
+    for it in 0..iterations {
+        let accelerate = chebyshev.is_some() && plain_run >= delay;
+        if accelerate {
+            omega = chebyshev_omega(cheb_k, omega, rho);
+            cheb_k += 1;
+        } else {
+            omega = 1.0;
+        }
+        let r = {
+            let Workspace {
+                x_tilde,
+                delta,
+                delta_prev,
+                delta_next,
+                inv_diag,
+                k_slot,
+                partials,
+                ..
+            } = &mut *ws;
+            let (x_tilde, delta, delta_prev, inv_diag, k_slot) =
+                (&*x_tilde, &*delta, &*delta_prev, &*inv_diag, &*k_slot);
+            map_chunks(delta_next, partials, |first, out| {
+                let mut r2 = 0.0f64;
+                for (o, i) in out.iter_mut().zip(first..) {
+                    let w = inv_diag[i];
+                    if w <= 0.0 {
+                        *o = delta[i];
+                        continue;
+                    }
+                    let (g, _) = vertex_gradient(rest, k_slot, x_tilde, delta, i, inv_h2, gravity);
+                    r2 += g.as_dvec3().length_squared();
+                    let y = delta[i] - g * w;
+                    *o = if omega == 1.0 {
+                        y
+                    } else {
+                        y * omega + delta_prev[i] * (1.0 - omega)
+                    };
+                }
+                r2
+            })
+            .sqrt()
+        };
+        if let Some(h) = history.as_deref_mut() {
+            h.push(r);
+        }
+        if it == 0 {
+            report.initial_residual = r;
+        }
+        if !accelerate && report.restarts == 0 {
+            delay_residuals.push(r);
+        }
+        // Restart: the residual of the iterate just evaluated grew while accelerating.
+        if accelerate && cheb_k > 1 && r > last_r * RESTART_GROWTH {
+            report.restarts += 1;
+            plain_run = 0;
+            cheb_k = 0;
+        } else if !accelerate {
+            plain_run += 1;
+        }
+        last_r = r;
+        // Rotate: prev <- delta <- next.
+        std::mem::swap(&mut ws.delta_prev, &mut ws.delta);
+        std::mem::swap(&mut ws.delta, &mut ws.delta_next);
+    }
+    report.residual = residual(rest, ws, h, gravity);
+    if let Some(h) = history {
+        h.push(report.residual);
+    }
+    if iterations == 0 {
+        report.initial_residual = report.residual;
+    }
+    // Spectral-radius estimate from the plain phase's last residual ratio.
+    if let Some(Chebyshev {
+        rho: SpectralRadius::Estimated { max, .. },
+        ..
+    }) = chebyshev
+    {
+        if let [.., a, b] = delay_residuals[..] {
+            if a > 0.0 && b > 0.0 {
+                let measured = (b / a) as Real;
+                let blended = 0.8 * *rho_estimate + 0.2 * measured;
+                *rho_estimate = blended.clamp(0.5, max);
+            }
+        }
+    }
+    report
+}
+
+/// One Jacobi PBD iteration over all free vertices, from `x` into `next`; returns the
+/// `f64` norm of the correction (m).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn pbd_iteration(
+    rest: &ClothRest,
+    inv_mass: &[Real],
+    x: &[Vector],
+    next: &mut [Vector],
+    partials: &mut Vec<f64>,
+    alpha: Real,
+    limits: StrainLimits,
+) -> f64 {
+    map_chunks(next, partials, |first, out| {
+        let mut c2 = 0.0f64;
+        for (o, i) in out.iter_mut().zip(first..) {
+            let wi = inv_mass[i];
+            let xi = x[i];
+            if wi <= 0.0 {
+                *o = xi;
+                continue;
+            }
+            let mut sum = xi * alpha;
+            let mut count = alpha;
+            for s in rest.slots(i) {
+                let j = rest.inc_other[s] as usize;
+                let xj = x[j];
+                let len = (xi - xj).length();
+                let Some(target) =
+                    strain_limit_target(len, rest.inc_rest[s], limits.compress, limits.stretch)
+                else {
+                    continue;
+                };
+                sum += pbd_edge_target(xi, xj, wi, inv_mass[j], target);
+                count += 1.0;
+            }
+            let new = sum / count;
+            c2 += (new - xi).as_dvec3().length_squared();
+            *o = new;
+        }
+        c2
+    })
+    .sqrt()
+}
+
+/// The impulse-times-`h` (kg m) that the edges of pinned vertex `p` give its free neighbours in
+/// one Jacobi PBD iteration from `x`: each neighbour `j` moves by
+/// `(t_pj - x_j) / (alpha + n_j)` because of that edge, `t_pj` the edge's target for `j` and
+/// `n_j` the number of `j`'s active edges. Summed over the iterations and divided by `h`, it is
+/// the momentum the pin injects into the cloth.
+pub(super) fn pbd_pin_impulse(
+    rest: &ClothRest,
+    inv_mass: &[Real],
+    x: &[Vector],
+    p: usize,
+    alpha: Real,
+    limits: StrainLimits,
+) -> Vector {
+    let mut total = Vector::ZERO;
+    for s in rest.slots(p) {
+        let j = rest.inc_other[s] as usize;
+        let wj = inv_mass[j];
+        if wj <= 0.0 {
+            continue;
+        }
+        let xj = x[j];
+        let Some(target) = strain_limit_target(
+            (xj - x[p]).length(),
+            rest.inc_rest[s],
+            limits.compress,
+            limits.stretch,
+        ) else {
+            continue;
+        };
+        let mut count = alpha;
+        for t in rest.slots(j) {
+            let o = rest.inc_other[t] as usize;
+            let len = (xj - x[o]).length();
+            if strain_limit_target(len, rest.inc_rest[t], limits.compress, limits.stretch).is_some()
+            {
+                count += 1.0;
+            }
+        }
+        let moved = (pbd_edge_target(xj, x[p], wj, inv_mass[p], target) - xj) / count;
+        total += moved / wj;
+    }
+    total
+}
+
+/// The implicit-Euler objective `F(x)` (J) in `f64` at positions `x`, for one substep `h` from
+/// the prediction `x_tilde`, over the free vertices (`inv_mass > 0`) and all springs.
+#[allow(clippy::too_many_arguments)]
+pub fn objective64(
+    rest: &ClothRest,
+    k: f64,
+    k_bend: f64,
+    x: &[DVec3],
+    x_tilde: &[DVec3],
+    inv_mass: &[Real],
+    h: f64,
+    gravity: DVec3,
+) -> f64 {
+    let mut f = 0.0;
+    for i in 0..x.len() {
+        if inv_mass[i] > 0.0 {
+            let m = rest.masses[i] as f64;
+            f += 0.5 * m / (h * h) * (x[i] - x_tilde[i]).length_squared() - m * gravity.dot(x[i]);
+        }
+    }
+    for s in &rest.springs {
+        let kk = if s.kind == super::SpringKind::Bend {
+            k_bend
+        } else {
+            k
+        };
+        let l = (x[s.a as usize] - x[s.b as usize]).length();
+        let e = l - s.rest_length as f64;
+        f += 0.5 * kk * e * e;
+    }
+    f
+}
+
+/// The gradient of [`objective64`] (N); zero at pinned vertices.
+#[allow(clippy::too_many_arguments)]
+pub fn gradient64(
+    rest: &ClothRest,
+    k: f64,
+    k_bend: f64,
+    x: &[DVec3],
+    x_tilde: &[DVec3],
+    inv_mass: &[Real],
+    h: f64,
+    gravity: DVec3,
+) -> Vec<DVec3> {
+    let mut g: Vec<DVec3> = (0..x.len())
+        .map(|i| {
+            let m = rest.masses[i] as f64;
+            (x[i] - x_tilde[i]) * (m / (h * h)) - gravity * m
+        })
+        .collect();
+    for s in &rest.springs {
+        let kk = if s.kind == super::SpringKind::Bend {
+            k_bend
+        } else {
+            k
+        };
+        let d = x[s.a as usize] - x[s.b as usize];
+        let l = d.length();
+        if l > 0.0 {
+            let gs = d * (kk * (1.0 - s.rest_length as f64 / l));
+            g[s.a as usize] += gs;
+            g[s.b as usize] -= gs;
+        }
+    }
+    for (gi, &w) in g.iter_mut().zip(inv_mass) {
+        if w <= 0.0 {
+            *gi = DVec3::ZERO;
+        }
+    }
+    g
+}
+
+/// Minimises [`objective64`] from `x_tilde` to a relative gradient norm of `tolerance` by
+/// Newton's method in `f64`: conjugate gradients on the spring Hessian with each spring's
+/// transverse term clamped at zero (positive definite), and a backtracking line search on `F`.
+/// The reference the accuracy report and the tests compare the `f32` solvers with; not meant
+/// for simulation (it costs hundreds of gathers).
+#[allow(clippy::too_many_arguments)]
+pub fn reference_solve(
+    rest: &ClothRest,
+    k: f64,
+    k_bend: f64,
+    x_tilde: &[DVec3],
+    inv_mass: &[Real],
+    h: f64,
+    gravity: DVec3,
+    tolerance: f64,
+) -> Vec<DVec3> {
+    let n = x_tilde.len();
+    let mut x = x_tilde.to_vec();
+    let free = |i: usize| inv_mass[i] > 0.0;
+    let dot = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).map(|(a, b)| a.dot(*b)).sum::<f64>();
+    let g0 = gradient64(rest, k, k_bend, &x, x_tilde, inv_mass, h, gravity);
+    let g0n = dot(&g0, &g0).sqrt();
+    for _newton in 0..200 {
+        let g = gradient64(rest, k, k_bend, &x, x_tilde, inv_mass, h, gravity);
+        let gn = dot(&g, &g).sqrt();
+        if gn <= tolerance * g0n || gn == 0.0 {
+            break;
+        }
+        // Hessian-vector product.
+        let hess = |v: &[DVec3], out: &mut Vec<DVec3>| {
+            out.clear();
+            out.extend((0..n).map(|i| v[i] * (rest.masses[i] as f64 / (h * h))));
+            for s in &rest.springs {
+                let kk = if s.kind == super::SpringKind::Bend {
+                    k_bend
+                } else {
+                    k
+                };
+                let (a, b) = (s.a as usize, s.b as usize);
+                let d = x[a] - x[b];
+                let l = d.length();
+                if l <= 0.0 {
+                    continue;
+                }
+                let u = d / l;
+                let t = (1.0 - s.rest_length as f64 / l).max(0.0);
+                let dv = v[a] - v[b];
+                let hv = (u * u.dot(dv) * (1.0 - t) + dv * t) * kk;
+                out[a] += hv;
+                out[b] -= hv;
+            }
+            for (o, i) in out.iter_mut().zip(0..) {
+                if !free(i) {
+                    *o = DVec3::ZERO;
+                }
+            }
+        };
+        // CG on H p = -g.
+        let mut p = vec![DVec3::ZERO; n];
+        let mut r: Vec<DVec3> = g.iter().map(|&gi| -gi).collect();
+        let mut dir = r.clone();
+        let mut hd = Vec::with_capacity(n);
+        let mut rr = dot(&r, &r);
+        let rr0 = rr;
+        for _ in 0..2000 {
+            if rr <= 1e-24 * rr0 {
+                break;
+            }
+            hess(&dir, &mut hd);
+            let alpha = rr / dot(&dir, &hd);
+            for i in 0..n {
+                p[i] += dir[i] * alpha;
+                r[i] -= hd[i] * alpha;
+            }
+            let rr_new = dot(&r, &r);
+            let beta = rr_new / rr;
+            rr = rr_new;
+            for i in 0..n {
+                dir[i] = r[i] + dir[i] * beta;
+            }
+        }
+        // Backtracking line search on F.
+        let f0 = objective64(rest, k, k_bend, &x, x_tilde, inv_mass, h, gravity);
+        let slope = dot(&g, &p);
+        let mut step = 1.0;
+        let mut trial = x.clone();
+        loop {
+            for i in 0..n {
+                trial[i] = x[i] + p[i] * step;
+            }
+            let f = objective64(rest, k, k_bend, &trial, x_tilde, inv_mass, h, gravity);
+            if f <= f0 + 1e-4 * step * slope || step < 1e-8 {
+                break;
+            }
+            step *= 0.5;
+        }
+        x = trial;
+    }
+    x
+}
