@@ -59,7 +59,9 @@ pub enum PliantError {
     },
     /// The inertia tensor is singular or not positive definite (for example a flat or
     /// collinear set of points).
-    #[error("inertia tensor is degenerate (smallest principal moment {smallest}, largest {largest})")]
+    #[error(
+        "inertia tensor is degenerate (smallest principal moment {smallest}, largest {largest})"
+    )]
     DegenerateInertia {
         /// Smallest principal moment.
         smallest: Real,

@@ -2,5 +2,6 @@
 
 pub mod error;
 pub mod math;
+pub mod mesh;
 
 pub use error::{PliantError, Result};
