@@ -16,6 +16,7 @@ mod generators;
 mod mass;
 mod obj;
 
+pub use generators::{MAX_CUBOID_SUBDIVISIONS, MAX_ICOSPHERE_SUBDIVISIONS};
 pub use mass::MeshMassProperties;
 
 use rapier3d::geometry::{ColliderBuilder, TriMeshBuilderError, TriMeshFlags};
