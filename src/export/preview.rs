@@ -437,7 +437,9 @@ impl Preview {
             if normal.dot(to_eye) < 0.0 {
                 normal = -normal;
             }
-            let facing = normal.dot(to_eye.normalize_or_zero()).max(0.0);
+            // The view-dependent part uses the camera's axis, not the direction to this triangle,
+            // so coplanar triangles get exactly the same shade.
+            let facing = (-normal.dot(view.forward)).max(0.0);
             let diffuse = normal.dot(light).max(0.0);
             let intensity = ambient * (0.5 + 0.5 * facing) + (1.0 - ambient) * diffuse;
             let shaded = base_linear.map(|l| linear_to_srgb(l * intensity));

@@ -31,7 +31,7 @@ fn write_error(path: &Path, e: impl std::fmt::Display) -> PliantError {
 
 /// Renders and keeps frames of a run for a PNG snapshot or an animated GIF.
 ///
-/// GIFs get big quickly (a 640 x 400 frame is ~100 KB), so the recorder keeps only every
+/// GIFs get big quickly (a 640 x 400 frame of a simple scene is some 25 KB), so the recorder keeps only every
 /// `stride`-th frame it is offered, at most `max_frames` of them, and
 /// [`PreviewRecorder::write_gif`] can shrink frames by an integer factor.
 #[derive(Clone, Debug)]

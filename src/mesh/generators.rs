@@ -108,7 +108,8 @@ impl TriMesh {
     /// A closed sphere centred at the origin: an icosahedron whose triangles are split into four
     /// `subdivisions` times, every vertex projected onto the sphere. `10 * 4^s + 2` vertices,
     /// `20 * 4^s` triangles. The polyhedron is inscribed, so its volume is slightly below the
-    /// sphere's (about 0.3 % low at `s = 4`).
+    /// sphere's: 0.9 % low at `s = 3`, 0.2 % at `s = 4`, each step dividing the error by
+    /// about four (the inertia error is about 1.7 times the volume error).
     ///
     /// - `radius`: sphere radius (m), finite and `> 0`.
     /// - `subdivisions`: `0..=`[`MAX_ICOSPHERE_SUBDIVISIONS`]; 0 is the icosahedron, 3 (1280
