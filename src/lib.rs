@@ -2,6 +2,7 @@
 
 pub mod collision;
 pub mod error;
+pub mod export;
 pub mod math;
 pub mod mesh;
 pub mod rigid;
