@@ -5,7 +5,6 @@
 //!
 //! ```text
 //! World::step()
-//!   0. refresh      rapier's broad phase, once, before the very first step (queries need it)
 //!   1. before_rigid every effect, in insertion order: forces rapier should integrate this
 //!                   frame (buoyancy, force fields) go into the ledger
 //!      apply        ledger -> rapier: add_force / add_torque on dynamic bodies
@@ -32,6 +31,7 @@ use rapier3d::pipeline::{EventHandler, PhysicsHooks, PhysicsWorld};
 
 use crate::collision::ColliderView;
 use crate::error::{PliantError, Result};
+use crate::export::{collider_mesh, Frame, FrameMesh, MeshKind};
 use crate::math::{is_finite, Real, Vector};
 
 // ---------------------------------------------------------------------------------------------
@@ -97,6 +97,12 @@ pub trait Effect: Any + Send {
     /// What the last step measured: health, contact count, the solver's accuracy measures.
     fn diagnostics(&self) -> Diagnostics {
         Diagnostics::default()
+    }
+
+    /// Appends this effect's surfaces, in world coordinates, for mesh sequences and previews
+    /// ([`World::frame`]). Default: nothing to draw.
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        let _ = out;
     }
 }
 
@@ -380,8 +386,6 @@ pub struct EffectTiming {
 /// ([`World::timings`], [`EffectSet::timings`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StepTimings {
-    /// Broad-phase refresh before the first step (zero afterwards).
-    pub refresh: Duration,
     /// All effects' `before_rigid`, plus applying their forces.
     pub before_rigid: Duration,
     /// rapier's `PhysicsPipeline::step`.
@@ -453,6 +457,9 @@ pub struct RapierView<'a> {
     pub broad_phase: &'a BroadPhaseBvh,
     /// rapier's narrow phase, for its query dispatcher (read-only).
     pub narrow_phase: &'a NarrowPhase,
+    /// Find colliders by scanning them all rather than through rapier's broad phase (see
+    /// [`RapierView::scanning`]).
+    pub scan: bool,
 }
 
 impl<'a> RapierView<'a> {
@@ -472,7 +479,16 @@ impl<'a> RapierView<'a> {
             colliders,
             broad_phase,
             narrow_phase,
+            scan: false,
         }
+    }
+
+    /// Queries scan every collider instead of using rapier's broad phase: needed for the
+    /// `before_rigid` stage before rapier's first step (its broad phase is empty until then) and
+    /// after teleporting bodies. See [`ColliderView::scanning`].
+    pub fn scanning(mut self) -> Self {
+        self.scan = true;
+        self
     }
 
     /// Lends the sets of a rapier [`PhysicsWorld`].
@@ -484,6 +500,7 @@ impl<'a> RapierView<'a> {
             colliders: &world.colliders,
             broad_phase: &world.broad_phase,
             narrow_phase: &world.narrow_phase,
+            scan: false,
         }
     }
 }
@@ -634,12 +651,15 @@ impl EffectSet {
     }
 
     fn run_stage(&mut self, stage: Stage, view: &RapierView<'_>) {
-        let colliders = ColliderView::new(
+        let mut colliders = ColliderView::new(
             view.bodies,
             view.colliders,
             view.broad_phase,
             view.narrow_phase,
         );
+        if view.scan {
+            colliders = colliders.scanning();
+        }
         let timings = &mut self.timings.effects;
         timings.resize_with(self.slots.len(), EffectTiming::default);
         for (i, slot) in self.slots.iter_mut().enumerate() {
@@ -740,6 +760,19 @@ impl<T: Effect> IndexMut<EffectHandle<T>> for EffectSet {
 
 // ---------------------------------------------------------------------------------------------
 // World
+
+/// A stable colour per index, for telling dynamic bodies apart in previews.
+fn palette(i: u32) -> [u8; 3] {
+    const COLORS: [[u8; 3]; 6] = [
+        [90, 140, 200],
+        [210, 120, 70],
+        [110, 170, 100],
+        [190, 90, 140],
+        [200, 180, 80],
+        [120, 110, 190],
+    ];
+    COLORS[i as usize % COLORS.len()]
+}
 
 /// rapier's [`PhysicsWorld`] plus pliant's effects, stepped together.
 ///
@@ -844,22 +877,18 @@ impl World {
             self.finish_step(dt);
             return Ok(());
         }
-        let mut refresh = Duration::ZERO;
+        let mut view = RapierView::of(&mut self.physics);
         if !self.queries_fresh {
-            let t0 = Instant::now();
-            self.physics.detect_collisions(hooks, events);
-            refresh = t0.elapsed();
-            self.queries_fresh = true;
+            // rapier's broad phase is filled by its first step: scan until then.
+            view = view.scanning();
         }
-        self.effects
-            .before_rigid(RapierView::of(&mut self.physics))?;
+        self.effects.before_rigid(view)?;
         let t0 = Instant::now();
         self.physics.step_with_events(hooks, events);
         let rigid = t0.elapsed();
         self.effects
             .after_rigid(RapierView::of(&mut self.physics))?;
         let t = &mut self.effects.timings;
-        t.refresh = refresh;
         t.rigid = rigid;
         t.total = start.elapsed();
         self.finish_step(dt);
@@ -872,11 +901,42 @@ impl World {
         self.time += dt as f64;
     }
 
-    /// Refreshes rapier's broad phase now, so effect queries see bodies you moved by hand
-    /// (teleported) before the next step.
+    /// A snapshot of the scene for mesh sequences and previews: every effect's surfaces
+    /// ([`Effect::frame_meshes`]) and every rapier collider except sensors, triangulated.
+    ///
+    /// Colliders of fixed bodies are grey, kinematic ones blue-grey, dynamic ones get a colour
+    /// from their handle; the surfaces of rapier's own soft bodies count as bodies.
+    pub fn frame(&self) -> Frame {
+        let mut frame = Frame::new(self.time as Real);
+        for (_, effect) in self.effects.iter() {
+            effect.frame_meshes(&mut frame.meshes);
+        }
+        let bodies = &self.physics.bodies;
+        for (h, co) in self.physics.colliders.iter() {
+            if co.is_sensor() || !co.is_enabled() {
+                continue;
+            }
+            let parent = co.parent().and_then(|b| bodies.get(b));
+            let (color, kind) = match parent {
+                Some(b) if b.is_soft_frame() => ([205, 150, 80], MeshKind::Body),
+                Some(b) if b.is_dynamic() => (palette(h.into_raw_parts().0), MeshKind::Collider),
+                Some(b) if b.is_kinematic() => ([125, 140, 170], MeshKind::Collider),
+                _ => ([165, 165, 165], MeshKind::Collider),
+            };
+            let name = format!("collider_{}", h.into_raw_parts().0);
+            if let Some(mut m) = collider_mesh(co.shape(), co.position(), name, color) {
+                m.kind = kind;
+                frame.meshes.push(m);
+            }
+        }
+        frame
+    }
+
+    /// Makes the next `before_rigid` stage scan every collider instead of trusting rapier's
+    /// broad phase, so effect queries see bodies you moved by hand (teleported) since the last
+    /// step. (The `after_rigid` stage always follows rapier's step, which refreshes it.)
     pub fn refresh_queries(&mut self) {
-        self.physics.detect_collisions(&(), &());
-        self.queries_fresh = true;
+        self.queries_fresh = false;
     }
 
     /// Timings of the last step.

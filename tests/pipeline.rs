@@ -256,10 +256,12 @@ fn own_loop_matches_world_step() {
     let bb = scene(&mut b);
     let mut effects = EffectSet::new();
     let hb = effects.insert(cube_body(Vector::new(0.3, 1.5, 0.0), Vector::ZERO));
-    b.detect_collisions(&(), &());
-    for _ in 0..120 {
+    for i in 0..120 {
         a.step();
-        effects.before_rigid(RapierView::of(&mut b)).unwrap();
+        let view = RapierView::of(&mut b);
+        // rapier's broad phase is empty before its first step.
+        let view = if i == 0 { view.scanning() } else { view };
+        effects.before_rigid(view).unwrap();
         b.step();
         effects.after_rigid(RapierView::of(&mut b)).unwrap();
     }
@@ -338,4 +340,36 @@ fn replays_bitwise_and_across_thread_counts() {
         assert_eq!(one, two, "1 and 2 threads differ");
         assert_eq!(one, a);
     }
+}
+
+/// Regression: filling rapier's broad phase with `PhysicsWorld::detect_collisions` before the
+/// first step froze every dynamic body (rapier 0.36.1 consumes their change flags). `World`
+/// scans colliders in its first `before_rigid` instead; bodies must move from frame one, and an
+/// effect querying in that stage must already see the colliders.
+#[test]
+fn first_frame_queries_see_colliders_and_bodies_move() {
+    struct Probe {
+        seen: Vec<usize>,
+    }
+    impl Effect for Probe {
+        fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+            let mut out = Vec::new();
+            let aabb = pliant::collision::points_aabb(&[Vector::ZERO], 5.0).unwrap();
+            ctx.colliders
+                .candidates(&aabb, InteractionGroups::all(), &mut out);
+            self.seen.push(out.len());
+        }
+    }
+    let mut w = World::new();
+    let (b, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic().linvel(Vector::new(5.0, 2.0, 0.0)),
+        ColliderBuilder::ball(0.3),
+    );
+    let h = w.effects.insert(Probe { seen: Vec::new() });
+    for _ in 0..3 {
+        w.step();
+    }
+    assert_eq!(w.effects[h].seen, vec![1, 1, 1]);
+    let x = w.physics.bodies[b].translation();
+    assert!(x.x > 0.2, "the body did not move: {x:?}");
 }

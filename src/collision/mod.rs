@@ -14,9 +14,14 @@
 //! response, and the effective mass of a rigid body for the reaction, are in [`response`].
 //!
 //! Queries see the collider poses of rapier's last broad-phase update: after
-//! `PhysicsPipeline::step` they are current. `World` refreshes the broad phase itself before its
-//! first step; users of their own rapier loop call `PhysicsWorld::detect_collisions` (or step
-//! once) before the first `EffectSet::before_rigid` if an effect queries in that stage.
+//! `PhysicsPipeline::step` they are current. Before rapier's first step its broad phase is
+//! empty, so a view made then must [scan](ColliderView::scanning) every collider instead: `World`
+//! does that by itself in the `before_rigid` stage of its first frame, and
+//! [`RapierView::scanning`](crate::RapierView::scanning) does it for a hand-written loop.
+//!
+//! Do not call rapier's `PhysicsWorld::detect_collisions` (the collision pipeline) before the
+//! first `PhysicsPipeline::step` to fill the broad phase: in rapier 0.36.1 it consumes the
+//! bodies' change flags, and the physics pipeline then never activates them (they stay put).
 
 pub mod particles;
 pub mod response;
@@ -64,6 +69,7 @@ pub struct ColliderView<'a> {
     colliders: &'a ColliderSet,
     broad_phase: &'a BroadPhaseBvh,
     narrow_phase: &'a NarrowPhase,
+    scan: bool,
 }
 
 impl<'a> ColliderView<'a> {
@@ -79,7 +85,22 @@ impl<'a> ColliderView<'a> {
             colliders,
             broad_phase,
             narrow_phase,
+            scan: false,
         }
+    }
+
+    /// This view, finding [candidates](ColliderView::candidates) by testing every collider's
+    /// bounds instead of rapier's broad phase (for use before rapier's first step, when the
+    /// broad phase is still empty, or after teleporting bodies). Cost: linear in the number of
+    /// colliders per call.
+    pub fn scanning(mut self) -> Self {
+        self.scan = true;
+        self
+    }
+
+    /// Whether candidates come from a scan of all colliders (see [`ColliderView::scanning`]).
+    pub fn is_scanning(&self) -> bool {
+        self.scan
     }
 
     /// rapier's rigid bodies (read-only).
@@ -117,8 +138,9 @@ impl<'a> ColliderView<'a> {
     /// Fills `out` with the colliders an effect with groups `groups` may touch inside `aabb`,
     /// sorted by handle (so every run visits them in the same order).
     ///
-    /// Cost: one BVH traversal of rapier's broad phase; a collider's exact bounds are checked
-    /// after its (enlarged) BVH bounds.
+    /// Cost: one BVH traversal of rapier's broad phase (or a scan of all colliders, see
+    /// [`ColliderView::scanning`]); a collider's exact bounds are checked after its (enlarged)
+    /// BVH bounds.
     pub fn candidates(
         &self,
         aabb: &Aabb,
@@ -126,11 +148,21 @@ impl<'a> ColliderView<'a> {
         out: &mut Vec<ColliderHandle>,
     ) {
         out.clear();
-        let qp = self.query_pipeline(QueryFilter::default());
-        for (h, co) in qp.intersect_aabb_conservative(*aabb) {
-            if self.accepts(co, groups) && co.compute_aabb().intersects(aabb) {
-                out.push(h);
-            }
+        let keep = |co: &Collider| self.accepts(co, groups) && co.compute_aabb().intersects(aabb);
+        if self.scan {
+            out.extend(
+                self.colliders
+                    .iter()
+                    .filter(|(_, co)| keep(co))
+                    .map(|(h, _)| h),
+            );
+        } else {
+            let qp = self.query_pipeline(QueryFilter::default());
+            out.extend(
+                qp.intersect_aabb_conservative(*aabb)
+                    .filter(|(_, co)| keep(co))
+                    .map(|(h, _)| h),
+            );
         }
         out.sort_unstable_by_key(|h| h.into_raw_parts());
         out.dedup();

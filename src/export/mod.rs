@@ -33,11 +33,13 @@
 
 mod preview;
 mod recorder;
+mod scene;
 mod sequence;
 mod shapes;
 
 pub use preview::{Camera, Preview, PreviewSettings};
 pub use recorder::{save_png, PreviewRecorder};
+pub use scene::{SceneOutputs, SceneRecorder, SceneRecorderOptions};
 pub use sequence::{MeshFormat, MeshSequenceWriter};
 pub use shapes::{collider_mesh, collider_triangles, DEFAULT_SUBDIVISIONS, HALF_SPACE_SIZE};
 

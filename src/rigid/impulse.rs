@@ -7,6 +7,7 @@ use crate::collision::{
     body_inverse_mass_matrix, coulomb_impulse, points_aabb, respond, ContactMaterial,
 };
 use crate::error::{check_param, PliantError, Result};
+use crate::export::{FrameMesh, MeshKind};
 use crate::math::{cross_matrix, is_finite, to_na64, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::TriMesh;
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
@@ -521,6 +522,16 @@ impl Effect for ImpulseBody {
             }
         }
         self.steps += 1;
+    }
+
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        out.push(FrameMesh::new(
+            "impulse_body",
+            self.world_vertices(),
+            self.triangles.clone(),
+            [214, 96, 77],
+            MeshKind::Body,
+        ));
     }
 
     fn diagnostics(&self) -> Diagnostics {

@@ -8,7 +8,10 @@ use super::damping_factor;
 use super::impulse::checked_inverse_inertia;
 use crate::collision::{points_aabb, ContactMaterial};
 use crate::error::{check_param, PliantError, Result};
-use crate::math::{cross_matrix, is_finite, outer, polar_rotation, Matrix, Pose, Real, Vector};
+use crate::export::{FrameMesh, MeshKind};
+use crate::math::{
+    cross_matrix, is_finite, outer, polar_rotation, Matrix, Pose, Real, Rotation, Vector,
+};
 use crate::mesh::TriMesh;
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
@@ -372,6 +375,18 @@ impl ShapeMatchBody {
         centroid(&self.velocities, &self.masses, self.total_mass)
     }
 
+    /// Rotation of the matched motion since the start: the proper rotation of
+    /// `A_pq = sum m (x - c) r^T` (for a rigid body, its orientation relative to the initial
+    /// one).
+    pub fn rotation(&self) -> Rotation {
+        let c = self.center_of_mass();
+        let mut apq = Matrix::ZERO;
+        for ((&x, &r), &m) in self.positions.iter().zip(&self.rest).zip(&self.masses) {
+            apq += outer(x - c, r) * m;
+        }
+        Rotation::from_mat3(&polar_rotation(apq))
+    }
+
     /// Health: active, or stopped after a non-finite state.
     pub fn health(&self) -> &Health {
         &self.health
@@ -693,6 +708,18 @@ impl Effect for ShapeMatchBody {
             }
         }
         self.steps += 1;
+    }
+
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        if !self.triangles.is_empty() {
+            out.push(FrameMesh::new(
+                "shape_match_body",
+                self.positions.clone(),
+                self.triangles.clone(),
+                [96, 160, 214],
+                MeshKind::Body,
+            ));
+        }
     }
 
     fn diagnostics(&self) -> Diagnostics {
