@@ -1,4 +1,72 @@
-//! pliant: deformables and water for rapier3d.
+//! # pliant: deformables and water for rapier3d
+//!
+//! pliant adds solvers that rapier does not have, as *effects* stepped beside rapier's own
+//! `PhysicsPipeline`, coupled two-way with rapier's rigid bodies: rapier's bodies push pliant's
+//! bodies, and are pushed back with equal and opposite impulses. rapier stays the rigid-body
+//! engine; parry (through rapier) answers every geometric question.
+//!
+//! | effect | module | feature | method |
+//! |---|---|---|---|
+//! | impulse-method rigid body | [`rigid::ImpulseBody`] | always on | one averaged contact impulse per collider, Coulomb on impulses |
+//! | shape-matching body | [`rigid::ShapeMatchBody`] | `shape-matching` | Müller et al. 2005, rigid or volume-preserving deformable |
+//! | your own effect | [`Effect`] | always on | implement the trait |
+//!
+//! Feature `parallel` (default) runs effect loops on rayon and turns on `rapier3d/parallel`.
+//! Every solver is its own feature, so unused solvers do not compile; an effect that is not
+//! inserted costs nothing, and a [`World`] without effects is rapier's `PhysicsWorld::step`.
+//!
+//! ## Quick start
+//!
+//! ```
+//! use pliant::mesh::TriMesh;
+//! use pliant::prelude::*;
+//! use pliant::rigid::ImpulseBody;
+//!
+//! let mut world = World::new(); // rapier's PhysicsWorld inside, public: world.physics
+//! world.physics.insert(
+//!     RigidBodyBuilder::fixed(),
+//!     ColliderBuilder::cuboid(10.0, 0.5, 10.0).translation(Vector::new(0.0, -0.5, 0.0)),
+//! );
+//! let body = ImpulseBody::builder(TriMesh::cuboid(Vector::splat(0.25))?)
+//!     .density(500.0)
+//!     .pose(Pose::from_translation(Vector::new(0.0, 2.0, 0.0)))
+//!     .build()?;
+//! let handle = world.effects.insert(body); // a typed handle: world.effects[handle] is an ImpulseBody
+//! for _ in 0..120 {
+//!     world.step();
+//! }
+//! let rest = world.effects[handle].state().center_of_mass;
+//! assert!((rest.y - 0.25).abs() < 0.01); // resting on the ground
+//! println!("stage timings: {:?}", world.timings());
+//! # Ok::<(), pliant::PliantError>(())
+//! ```
+//!
+//! ## The coupling contract
+//!
+//! Stage 1 (before rapier's step) effects push forces, stage 2 is rapier's step, stage 3 (after
+//! it) effects advance against the new collider poses and push contact reactions as impulses.
+//! The full contract, with the one-frame lag it implies, is in the docs of [`World::step`]. Users
+//! with their own rapier loop call [`EffectSet::before_rigid`] and [`EffectSet::after_rigid`]
+//! around their own `PhysicsPipeline::step` (see [`RapierView`]).
+//!
+//! ## Modules
+//!
+//! - [`world`]: the pipeline ([`World`], [`EffectSet`], [`Effect`], [`StepContext`]).
+//! - [`collision`]: signed distance, normals and velocities on rapier's colliders; the contact
+//!   response kernel; the shared particle-contact routine.
+//! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties.
+//! - [`rigid`]: the impulse-method and shape-matching bodies.
+//! - [`export`]: mesh sequences (OBJ/PLY per frame), a headless software preview, PNG and GIF.
+//! - [`math`]: glam/nalgebra glue, SVD with rotation factors, proper polar decomposition.
+//!
+//! ## Errors and numerical trouble
+//!
+//! Builders validate their input and return a [`PliantError`] naming the offending element. At
+//! run time an effect whose state turns non-finite stops ([`Health::Stopped`]), reports it in
+//! its [`Diagnostics`], and no longer touches rapier; the ledger refuses non-finite impulses
+//! and forces, so nothing non-finite reaches rapier. A zero time step is a no-op.
+
+#![warn(missing_docs)]
 
 pub mod collision;
 pub mod error;

@@ -23,6 +23,8 @@ pub struct SceneRecorderOptions {
     pub preview_pngs: bool,
     /// Milliseconds per GIF frame. Default 40 (25 fps).
     pub gif_frame_ms: u32,
+    /// GIF frames are shrunk by this integer factor (the PNGs keep full size). Default 2.
+    pub gif_downscale: u32,
     /// Preview settings; `camera` is replaced by a fit of the first frame when
     /// `fit_camera` is set. Default [`PreviewSettings::default`].
     pub preview: PreviewSettings,
@@ -40,6 +42,7 @@ impl Default for SceneRecorderOptions {
             max_preview_frames: 240,
             preview_pngs: true,
             gif_frame_ms: 40,
+            gif_downscale: 2,
             preview: PreviewSettings::default(),
             fit_camera: true,
         }
@@ -129,7 +132,8 @@ impl SceneRecorder {
             self.preview = Some(
                 PreviewRecorder::new(Preview::new(settings)?)
                     .with_stride(self.options.preview_stride.max(1))
-                    .with_max_frames(self.options.max_preview_frames),
+                    .with_max_frames(self.options.max_preview_frames)
+                    .with_gif_downscale(self.options.gif_downscale.max(1)),
             );
         }
         let rec = self.preview.as_mut().expect("created above");
