@@ -37,7 +37,8 @@ use rapier3d::pipeline::{QueryFilter, QueryPipeline};
 
 use crate::math::{Real, Vector};
 pub use particles::{
-    particle_candidates, resolve_particle_contacts, ParticleContactParameters, ParticleContactStats,
+    particle_candidates, resolve_particle_contacts, resolve_particle_contacts_at,
+    ParticleContactParameters, ParticleContactStats,
 };
 pub use response::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
 pub use sdf::{signed_distance, SurfacePoint};
@@ -178,15 +179,38 @@ impl<'a> ColliderView<'a> {
         p: Vector,
         max_dist: Real,
     ) -> Option<PointContact> {
+        self.contact_at(collider, p, max_dist, 0.0)
+    }
+
+    /// [`ColliderView::contact`] against the collider where it was `lag` seconds before its
+    /// current pose, rewound with its body's current velocity (to first order: the query point
+    /// is moved forward along the body's velocity field by `lag`, and the answer moved back).
+    ///
+    /// Effects that substep through a frame use it so that substep `k` of `n` meets a moving
+    /// collider where it was at that time (`lag = (n - 1 - k) dt_sub`) rather than where rapier
+    /// left it at the end of the frame; without it a body riding a moving platform leads it by
+    /// one frame's motion.
+    pub fn contact_at(
+        &self,
+        collider: ColliderHandle,
+        p: Vector,
+        max_dist: Real,
+        lag: Real,
+    ) -> Option<PointContact> {
         let co = self.colliders.get(collider)?;
-        let sp = signed_distance(co.shape(), co.position(), p, max_dist)?;
         let body = co.parent();
+        let shift = if lag > 0.0 {
+            self.velocity_at(body, p) * lag
+        } else {
+            Vector::ZERO
+        };
+        let sp = signed_distance(co.shape(), co.position(), p + shift, max_dist)?;
         Some(PointContact {
             collider,
             body,
             distance: sp.distance,
             normal: sp.normal,
-            point: sp.point,
+            point: sp.point - shift,
             velocity: self.velocity_at(body, sp.point),
         })
     }
@@ -199,9 +223,21 @@ impl<'a> ColliderView<'a> {
         p: Vector,
         max_dist: Real,
     ) -> Option<PointContact> {
+        self.deepest_contact_at(candidates, p, max_dist, 0.0)
+    }
+
+    /// [`ColliderView::deepest_contact`] against the colliders `lag` seconds before their current
+    /// poses (see [`ColliderView::contact_at`]).
+    pub fn deepest_contact_at(
+        &self,
+        candidates: &[ColliderHandle],
+        p: Vector,
+        max_dist: Real,
+        lag: Real,
+    ) -> Option<PointContact> {
         let mut best: Option<PointContact> = None;
         for &h in candidates {
-            if let Some(c) = self.contact(h, p, max_dist) {
+            if let Some(c) = self.contact_at(h, p, max_dist, lag) {
                 if best.is_none_or(|b| c.distance < b.distance) {
                     best = Some(c);
                 }

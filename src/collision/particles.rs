@@ -75,6 +75,23 @@ pub fn resolve_particle_contacts(
     inv_mass: &[Real],
     params: &ParticleContactParameters,
 ) -> ParticleContactStats {
+    resolve_particle_contacts_at(
+        ctx, candidates, positions, velocities, inv_mass, params, 0.0,
+    )
+}
+
+/// [`resolve_particle_contacts`] against the colliders where they were `lag` seconds before
+/// their current poses: for substep `k` of `n` in a frame, `lag = (n - 1 - k) dt_sub` (see
+/// [`ColliderView::contact_at`]).
+pub fn resolve_particle_contacts_at(
+    ctx: &mut StepContext<'_>,
+    candidates: &[ColliderHandle],
+    positions: &mut [Vector],
+    velocities: &mut [Vector],
+    inv_mass: &[Real],
+    params: &ParticleContactParameters,
+    lag: Real,
+) -> ParticleContactStats {
     let mut stats = ParticleContactStats::default();
     if candidates.is_empty() {
         return stats;
@@ -84,7 +101,7 @@ pub fn resolve_particle_contacts(
         if inv_mass[i] <= 0.0 {
             return None;
         }
-        let c = view.deepest_contact(candidates, positions[i], params.thickness)?;
+        let c = view.deepest_contact_at(candidates, positions[i], params.thickness, lag)?;
         (c.distance < params.thickness).then(|| Hit {
             particle: i,
             collider: c.collider,

@@ -402,7 +402,14 @@ impl ImpulseBody {
         };
     }
 
-    fn substep(&mut self, ctx: &mut StepContext<'_>, dt: Real, gravity: Vector, resting: Real) {
+    fn substep(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        dt: Real,
+        gravity: Vector,
+        resting: Real,
+        lag: Real,
+    ) {
         let p = self.params;
         let s = &mut self.state;
         s.linvel = (s.linvel + gravity * dt) * damping_factor(p.linear_damping, dt);
@@ -425,7 +432,7 @@ impl ImpulseBody {
             let mut count = 0u32;
             let mut deepest: Option<(Real, Vector)> = None;
             for &r in &self.rotated {
-                let Some(c) = view.contact(ch, s.center_of_mass + r, 0.0) else {
+                let Some(c) = view.contact_at(ch, s.center_of_mass + r, 0.0, lag) else {
                     continue;
                 };
                 if c.distance >= 0.0 {
@@ -514,8 +521,10 @@ impl Effect for ImpulseBody {
                 .candidates(&aabb, self.params.groups, &mut self.candidates);
         }
 
-        for _ in 0..substeps {
-            self.substep(ctx, dt, gravity, resting);
+        for k in 0..substeps {
+            // Substep k meets moving colliders where they were at its time.
+            let lag = (substeps - 1 - k) as Real * dt;
+            self.substep(ctx, dt, gravity, resting, lag);
             if !self.state.is_finite() {
                 self.stop("state turned non-finite during a step");
                 return;

@@ -406,20 +406,27 @@ impl ShapeMatchBody {
             && self.velocities.iter().all(|&v| is_finite(v))
     }
 
-    fn substep(&mut self, ctx: &mut StepContext<'_>, dt: Real, gravity: Vector, resting: Real) {
+    fn substep(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        dt: Real,
+        gravity: Vector,
+        resting: Real,
+        lag: Real,
+    ) {
         let p = self.params;
         let damp = damping_factor(p.linear_damping, dt);
         for v in &mut self.velocities {
             *v = (*v + gravity * dt) * damp;
         }
-        self.solve_contacts(ctx, resting);
+        self.solve_contacts(ctx, resting, lag);
         for (x, v) in self.positions.iter_mut().zip(&self.velocities) {
             *x += *v * dt;
         }
         self.match_shape(dt);
     }
 
-    fn solve_contacts(&mut self, ctx: &mut StepContext<'_>, resting: Real) {
+    fn solve_contacts(&mut self, ctx: &mut StepContext<'_>, resting: Real, lag: Real) {
         let view = ctx.colliders;
         let sc = &mut self.scratch;
         sc.contacts.clear();
@@ -428,7 +435,7 @@ impl ShapeMatchBody {
             return;
         }
         for (i, &x) in self.positions.iter().enumerate() {
-            let Some(c) = view.deepest_contact(&self.candidates, x, 0.0) else {
+            let Some(c) = view.deepest_contact_at(&self.candidates, x, 0.0, lag) else {
                 continue;
             };
             if c.distance >= 0.0 {
@@ -700,8 +707,10 @@ impl Effect for ShapeMatchBody {
             ctx.colliders
                 .candidates(&aabb, self.params.groups, &mut self.candidates);
         }
-        for _ in 0..substeps {
-            self.substep(ctx, dt, gravity, resting);
+        for k in 0..substeps {
+            // Substep k meets moving colliders where they were at its time.
+            let lag = (substeps - 1 - k) as Real * dt;
+            self.substep(ctx, dt, gravity, resting, lag);
             if !self.is_finite() {
                 self.stop("state turned non-finite during a step");
                 return;
