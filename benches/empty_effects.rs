@@ -72,6 +72,14 @@ fn main() {
             t_world.push(b);
         }
     }
+    // Paired per-step ratios are less sensitive to load drifting during the run.
+    let mut paired: Vec<f64> = t_world
+        .iter()
+        .zip(&t_bare)
+        .map(|(w, b)| w.as_secs_f64() / b.as_secs_f64())
+        .collect();
+    paired.sort_by(f64::total_cmp);
+    let paired_median = paired[paired.len() / 2];
     let (mb, mw) = (median(&mut t_bare), median(&mut t_world));
     println!("scene: 1000 dynamic bodies on a ground, {steps} steps after {warmup} warm-up");
     println!(
@@ -83,9 +91,10 @@ fn main() {
         mw.as_secs_f64() * 1e3
     );
     println!(
-        "ratio World / bare        {:8.4}   (target <= 1.02)",
+        "ratio of medians          {:8.4}   (target <= 1.02)",
         mw.as_secs_f64() / mb.as_secs_f64()
     );
+    println!("median of paired ratios   {paired_median:8.4}");
     // Both worlds must have simulated the same thing.
     let a: Vec<_> = bare.bodies.iter().map(|(_, b)| b.translation()).collect();
     let b: Vec<_> = world
