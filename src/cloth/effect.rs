@@ -10,8 +10,11 @@ use super::kernels::{spring_energy, strain};
 use super::params::{ClothParameters, ClothSolver};
 use super::rest::{ClothRest, SpringKind};
 use super::solve::{self, ImplicitReport, Workspace};
-use crate::collision::{points_aabb, resolve_particle_contacts, resolve_particle_contacts_swept};
+use crate::collision::{
+    points_aabb, resolve_particle_contacts_at, resolve_particle_contacts_swept,
+};
 use crate::error::{PliantError, Result};
+use crate::export::{FrameMesh, MeshKind};
 use crate::math::{is_finite, Pose, Real, Vector};
 use crate::mesh::TriMesh;
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
@@ -89,6 +92,8 @@ pub struct Cloth {
     x_start: Vec<Vector>,
     pbd_next: Vec<Vector>,
     candidates: Vec<ColliderHandle>,
+    /// Display colour (sRGB) for [`Effect::frame_meshes`]. Default a warm red.
+    pub color: [u8; 3],
 }
 
 /// Builds a [`Cloth`]: from a grid, a [`TriMesh`] or an OBJ file.
@@ -333,6 +338,7 @@ impl ClothBuilder {
             history: Vec::new(),
             ws,
             candidates: Vec::new(),
+            color: [200, 70, 60],
         })
     }
 }
@@ -725,6 +731,9 @@ impl Cloth {
                 return;
             }
             self.pin_reactions(ctx, h, gravity, &pinned_v);
+            // Colliders are met where they were at the end of this substep (rewound from rapier's
+            // end-of-frame pose), and swept over the substep's motion.
+            let lag = (substeps - 1 - s) as Real * h;
             let stats = if p.swept_contacts {
                 resolve_particle_contacts_swept(
                     ctx,
@@ -734,16 +743,18 @@ impl Cloth {
                     &mut self.velocities,
                     &self.inv_mass,
                     &p.contact,
-                    if s == 0 { ctx.dt } else { 0.0 },
+                    h,
+                    lag,
                 )
             } else {
-                resolve_particle_contacts(
+                resolve_particle_contacts_at(
                     ctx,
                     &self.candidates,
                     &mut self.positions,
                     &mut self.velocities,
                     &self.inv_mass,
                     &p.contact,
+                    lag,
                 )
             };
             report.contacts += stats.contacts;
@@ -895,6 +906,18 @@ impl Effect for Cloth {
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         self.step(ctx);
+    }
+
+    /// The cloth's triangles at the current vertex positions, as one [`MeshKind::Body`] mesh
+    /// named "cloth" (the colour is [`Cloth::color`]).
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        out.push(FrameMesh::new(
+            "cloth",
+            self.positions.clone(),
+            self.rest.triangles.clone(),
+            self.color,
+            MeshKind::Body,
+        ));
     }
 
     fn diagnostics(&self) -> Diagnostics {

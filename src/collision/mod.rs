@@ -14,9 +14,14 @@
 //! response, and the effective mass of a rigid body for the reaction, are in [`response`].
 //!
 //! Queries see the collider poses of rapier's last broad-phase update: after
-//! `PhysicsPipeline::step` they are current. `World` refreshes the broad phase itself before its
-//! first step; users of their own rapier loop call `PhysicsWorld::detect_collisions` (or step
-//! once) before the first `EffectSet::before_rigid` if an effect queries in that stage.
+//! `PhysicsPipeline::step` they are current. Before rapier's first step its broad phase is
+//! empty, so a view made then must [scan](ColliderView::scanning) every collider instead: `World`
+//! does that by itself in the `before_rigid` stage of its first frame, and
+//! [`RapierView::scanning`](crate::RapierView::scanning) does it for a hand-written loop.
+//!
+//! Do not call rapier's `PhysicsWorld::detect_collisions` (the collision pipeline) before the
+//! first `PhysicsPipeline::step` to fill the broad phase: in rapier 0.36.1 it consumes the
+//! bodies' change flags, and the physics pipeline then never activates them (they stay put).
 
 pub mod particles;
 pub mod response;
@@ -32,8 +37,8 @@ use rapier3d::pipeline::{QueryFilter, QueryPipeline};
 
 use crate::math::{Pose, Real, Rotation, Vector};
 pub use particles::{
-    particle_candidates, resolve_particle_contacts, resolve_particle_contacts_swept,
-    ParticleContactParameters, ParticleContactStats,
+    particle_candidates, resolve_particle_contacts, resolve_particle_contacts_at,
+    resolve_particle_contacts_swept, ParticleContactParameters, ParticleContactStats,
 };
 pub use response::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
 pub use sdf::{signed_distance, SurfacePoint};
@@ -83,6 +88,7 @@ pub struct ColliderView<'a> {
     colliders: &'a ColliderSet,
     broad_phase: &'a BroadPhaseBvh,
     narrow_phase: &'a NarrowPhase,
+    scan: bool,
 }
 
 impl<'a> ColliderView<'a> {
@@ -98,7 +104,22 @@ impl<'a> ColliderView<'a> {
             colliders,
             broad_phase,
             narrow_phase,
+            scan: false,
         }
+    }
+
+    /// This view, finding [candidates](ColliderView::candidates) by testing every collider's
+    /// bounds instead of rapier's broad phase (for use before rapier's first step, when the
+    /// broad phase is still empty, or after teleporting bodies). Cost: linear in the number of
+    /// colliders per call.
+    pub fn scanning(mut self) -> Self {
+        self.scan = true;
+        self
+    }
+
+    /// Whether candidates come from a scan of all colliders (see [`ColliderView::scanning`]).
+    pub fn is_scanning(&self) -> bool {
+        self.scan
     }
 
     /// rapier's rigid bodies (read-only).
@@ -136,8 +157,9 @@ impl<'a> ColliderView<'a> {
     /// Fills `out` with the colliders an effect with groups `groups` may touch inside `aabb`,
     /// sorted by handle (so every run visits them in the same order).
     ///
-    /// Cost: one BVH traversal of rapier's broad phase; a collider's exact bounds are checked
-    /// after its (enlarged) BVH bounds.
+    /// Cost: one BVH traversal of rapier's broad phase (or a scan of all colliders, see
+    /// [`ColliderView::scanning`]); a collider's exact bounds are checked after its (enlarged)
+    /// BVH bounds.
     pub fn candidates(
         &self,
         aabb: &Aabb,
@@ -145,11 +167,21 @@ impl<'a> ColliderView<'a> {
         out: &mut Vec<ColliderHandle>,
     ) {
         out.clear();
-        let qp = self.query_pipeline(QueryFilter::default());
-        for (h, co) in qp.intersect_aabb_conservative(*aabb) {
-            if self.accepts(co, groups) && co.compute_aabb().intersects(aabb) {
-                out.push(h);
-            }
+        let keep = |co: &Collider| self.accepts(co, groups) && co.compute_aabb().intersects(aabb);
+        if self.scan {
+            out.extend(
+                self.colliders
+                    .iter()
+                    .filter(|(_, co)| keep(co))
+                    .map(|(h, _)| h),
+            );
+        } else {
+            let qp = self.query_pipeline(QueryFilter::default());
+            out.extend(
+                qp.intersect_aabb_conservative(*aabb)
+                    .filter(|(_, co)| keep(co))
+                    .map(|(h, _)| h),
+            );
         }
         out.sort_unstable_by_key(|h| h.into_raw_parts());
         out.dedup();
@@ -165,15 +197,38 @@ impl<'a> ColliderView<'a> {
         p: Vector,
         max_dist: Real,
     ) -> Option<PointContact> {
+        self.contact_at(collider, p, max_dist, 0.0)
+    }
+
+    /// [`ColliderView::contact`] against the collider where it was `lag` seconds before its
+    /// current pose, rewound with its body's current velocity (to first order: the query point
+    /// is moved forward along the body's velocity field by `lag`, and the answer moved back).
+    ///
+    /// Effects that substep through a frame use it so that substep `k` of `n` meets a moving
+    /// collider where it was at that time (`lag = (n - 1 - k) dt_sub`) rather than where rapier
+    /// left it at the end of the frame; without it a body riding a moving platform leads it by
+    /// one frame's motion.
+    pub fn contact_at(
+        &self,
+        collider: ColliderHandle,
+        p: Vector,
+        max_dist: Real,
+        lag: Real,
+    ) -> Option<PointContact> {
         let co = self.colliders.get(collider)?;
-        let sp = signed_distance(co.shape(), co.position(), p, max_dist)?;
         let body = co.parent();
+        let shift = if lag > 0.0 {
+            self.velocity_at(body, p) * lag
+        } else {
+            Vector::ZERO
+        };
+        let sp = signed_distance(co.shape(), co.position(), p + shift, max_dist)?;
         Some(PointContact {
             collider,
             body,
             distance: sp.distance,
             normal: sp.normal,
-            point: sp.point,
+            point: sp.point - shift,
             velocity: self.velocity_at(body, sp.point),
         })
     }
@@ -204,9 +259,10 @@ impl<'a> ColliderView<'a> {
         Some(Pose::from_parts(translation, rotation))
     }
 
-    /// Continuous contact of a point that moved from `p0` to `p1` during the last `dt` seconds
-    /// against `collider`, which moved from [`ColliderView::previous_pose`]`(dt)` to its current
-    /// pose meanwhile.
+    /// Continuous contact of a point that moved from `p0` to `p1` during `dt` seconds against
+    /// `collider`, which moved meanwhile from [`ColliderView::previous_pose`]`(lag + dt)` to
+    /// `previous_pose(lag)` (`lag = 0`: to its current pose; a substepping effect passes the
+    /// lag of its substep as for [`ColliderView::contact_at`]).
     ///
     /// The point's path is taken relative to the collider (from `p0` in the old pose's frame to
     /// `p1` in the new one) and ray-cast against the shape. A hit is reported only when the point
@@ -221,11 +277,12 @@ impl<'a> ColliderView<'a> {
         p0: Vector,
         p1: Vector,
         dt: Real,
+        lag: Real,
         min_motion: Real,
     ) -> Option<SweptContact> {
         let co = self.colliders.get(collider)?;
-        let pose = *co.position();
-        let old = self.previous_pose(collider, dt)?;
+        let pose = self.previous_pose(collider, lag)?;
+        let old = self.previous_pose(collider, lag + dt)?;
         let l0 = old.inverse_transform_point(p0);
         let l1 = pose.inverse_transform_point(p1);
         let dir = l1 - l0;
@@ -240,13 +297,16 @@ impl<'a> ColliderView<'a> {
         }
         let point = pose.transform_point(l0 + dir * hit.time_of_impact);
         let body = co.parent();
+        // The velocity field is rigid: the velocity at the rewound point is the current velocity
+        // at the same material point, `lag` later.
+        let now = co.position().transform_point(l0 + dir * hit.time_of_impact);
         Some(SweptContact {
             collider,
             body,
             toi: hit.time_of_impact,
             normal: pose.transform_vector(hit.normal).normalize_or(Vector::Y),
             point,
-            velocity: self.velocity_at(body, point),
+            velocity: self.velocity_at(body, now),
         })
     }
 
@@ -257,11 +317,12 @@ impl<'a> ColliderView<'a> {
         p0: Vector,
         p1: Vector,
         dt: Real,
+        lag: Real,
         min_motion: Real,
     ) -> Option<SweptContact> {
         let mut best: Option<SweptContact> = None;
         for &h in candidates {
-            if let Some(c) = self.swept_contact(h, p0, p1, dt, min_motion) {
+            if let Some(c) = self.swept_contact(h, p0, p1, dt, lag, min_motion) {
                 if best.is_none_or(|b| c.toi < b.toi) {
                     best = Some(c);
                 }
@@ -274,7 +335,8 @@ impl<'a> ColliderView<'a> {
     /// `dt` seconds (the union of their bounds at [`ColliderView::previous_pose`] and now) reach
     /// `aabb`. The broad phase only knows current bounds, so it is searched with `aabb` grown by
     /// `reach` (m): a collider that started farther than `reach` from `aabb` and crossed it
-    /// entirely within `dt` is missed. Sorted by handle.
+    /// entirely within `dt` is missed. A [scanning](ColliderView::scanning) view tests every
+    /// collider instead. Sorted by handle.
     pub fn swept_candidates(
         &self,
         aabb: &Aabb,
@@ -284,19 +346,31 @@ impl<'a> ColliderView<'a> {
         out: &mut Vec<ColliderHandle>,
     ) {
         out.clear();
-        let qp = self.query_pipeline(QueryFilter::default());
-        let wide = aabb.loosened(reach.max(0.0));
-        for (h, co) in qp.intersect_aabb_conservative(wide) {
+        let keep = |h: ColliderHandle, co: &Collider| {
             if !self.accepts(co, groups) {
-                continue;
+                return false;
             }
             let mut swept = co.compute_aabb();
             if let Some(old) = self.previous_pose(h, dt) {
                 swept.merge(&co.shape().compute_aabb(&old));
             }
-            if swept.intersects(aabb) {
-                out.push(h);
-            }
+            swept.intersects(aabb)
+        };
+        if self.scan {
+            out.extend(
+                self.colliders
+                    .iter()
+                    .filter(|(h, co)| keep(*h, co))
+                    .map(|(h, _)| h),
+            );
+        } else {
+            let qp = self.query_pipeline(QueryFilter::default());
+            let wide = aabb.loosened(reach.max(0.0));
+            out.extend(
+                qp.intersect_aabb_conservative(wide)
+                    .filter(|(h, co)| keep(*h, co))
+                    .map(|(h, _)| h),
+            );
         }
         out.sort_unstable_by_key(|h| h.into_raw_parts());
         out.dedup();
@@ -310,9 +384,21 @@ impl<'a> ColliderView<'a> {
         p: Vector,
         max_dist: Real,
     ) -> Option<PointContact> {
+        self.deepest_contact_at(candidates, p, max_dist, 0.0)
+    }
+
+    /// [`ColliderView::deepest_contact`] against the colliders `lag` seconds before their current
+    /// poses (see [`ColliderView::contact_at`]).
+    pub fn deepest_contact_at(
+        &self,
+        candidates: &[ColliderHandle],
+        p: Vector,
+        max_dist: Real,
+        lag: Real,
+    ) -> Option<PointContact> {
         let mut best: Option<PointContact> = None;
         for &h in candidates {
-            if let Some(c) = self.contact(h, p, max_dist) {
+            if let Some(c) = self.contact_at(h, p, max_dist, lag) {
                 if best.is_none_or(|b| c.distance < b.distance) {
                     best = Some(c);
                 }

@@ -77,23 +77,44 @@ pub fn resolve_particle_contacts(
     inv_mass: &[Real],
     params: &ParticleContactParameters,
 ) -> ParticleContactStats {
-    resolve(
-        ctx, candidates, None, positions, velocities, inv_mass, params,
+    resolve_particle_contacts_at(
+        ctx, candidates, positions, velocities, inv_mass, params, 0.0,
     )
 }
 
-/// [`resolve_particle_contacts`] with a continuous (swept) test first: particle `i` moved from
-/// `previous[i]` to `positions[i]` while every collider moved over the last `dt` seconds (from
-/// [`ColliderView::previous_pose`] to its current pose). When that relative path enters a
-/// collider ([`ColliderView::earliest_swept_contact`]), the particle is put back at the entry
-/// point, `thickness` outside the surface, on the side it came from, and responds there; the
-/// other particles get the discrete test of [`resolve_particle_contacts`].
+/// [`resolve_particle_contacts`] against the colliders where they were `lag` seconds before
+/// their current poses: for substep `k` of `n` in a frame, `lag = (n - 1 - k) dt_sub` (see
+/// [`ColliderView::contact_at`]).
+pub fn resolve_particle_contacts_at(
+    ctx: &mut StepContext<'_>,
+    candidates: &[ColliderHandle],
+    positions: &mut [Vector],
+    velocities: &mut [Vector],
+    inv_mass: &[Real],
+    params: &ParticleContactParameters,
+    lag: Real,
+) -> ParticleContactStats {
+    resolve(
+        ctx, candidates, None, positions, velocities, inv_mass, params, lag,
+    )
+}
+
+/// [`resolve_particle_contacts_at`] with a continuous (swept) test first: particle `i` moved
+/// from `previous[i]` to `positions[i]` during the last `dt` seconds, while every collider moved
+/// from where it was `lag + dt` seconds before its current pose to where it was `lag` before it
+/// ([`ColliderView::previous_pose`], extrapolated back from the body's velocity). When that
+/// relative path enters a collider ([`ColliderView::earliest_swept_contact`]), the particle is
+/// put back at the entry point, `thickness` outside the surface, on the side it came from, and
+/// responds there; the other particles get the discrete test.
 ///
 /// This is what keeps a fast collider (a ball at 50 m/s) or a thin one from passing through a
 /// cloth between two steps, and keeps a point that ended up deep inside from being pushed out of
-/// the far side. Pass `dt = 0` when the colliders have not moved since `previous` was taken (later
-/// substeps of one frame). Extra cost: one ray cast per particle and candidate for particles
-/// whose motion relative to the collider exceeds `thickness`.
+/// the far side. Extra cost: one ray cast per particle and candidate, only for particles whose
+/// motion relative to the collider exceeds `thickness` (shorter moves cannot cross a surface
+/// from outside the thickness layer).
+///
+/// # Panics
+/// If `previous` and `positions` differ in length.
 #[allow(clippy::too_many_arguments)]
 pub fn resolve_particle_contacts_swept(
     ctx: &mut StepContext<'_>,
@@ -104,6 +125,7 @@ pub fn resolve_particle_contacts_swept(
     inv_mass: &[Real],
     params: &ParticleContactParameters,
     dt: Real,
+    lag: Real,
 ) -> ParticleContactStats {
     assert_eq!(
         previous.len(),
@@ -118,9 +140,11 @@ pub fn resolve_particle_contacts_swept(
         velocities,
         inv_mass,
         params,
+        lag,
     )
 }
 
+#[allow(clippy::too_many_arguments)]
 fn resolve(
     ctx: &mut StepContext<'_>,
     candidates: &[ColliderHandle],
@@ -129,6 +153,7 @@ fn resolve(
     velocities: &mut [Vector],
     inv_mass: &[Real],
     params: &ParticleContactParameters,
+    lag: Real,
 ) -> ParticleContactStats {
     let mut stats = ParticleContactStats::default();
     if candidates.is_empty() {
@@ -142,7 +167,8 @@ fn resolve(
         }
         let p = positions[i];
         if let Some((previous, dt)) = sweep {
-            if let Some(c) = view.earliest_swept_contact(candidates, previous[i], p, dt, thickness)
+            if let Some(c) =
+                view.earliest_swept_contact(candidates, previous[i], p, dt, lag, thickness)
             {
                 let target = c.point + c.normal * thickness;
                 return Some(Hit {
@@ -157,7 +183,7 @@ fn resolve(
                 });
             }
         }
-        let c = view.deepest_contact(candidates, p, thickness)?;
+        let c = view.deepest_contact_at(candidates, p, thickness, lag)?;
         (c.distance < thickness).then(|| Hit {
             particle: i,
             collider: c.collider,

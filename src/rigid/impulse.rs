@@ -7,6 +7,7 @@ use crate::collision::{
     body_inverse_mass_matrix, coulomb_impulse, points_aabb, respond, ContactMaterial,
 };
 use crate::error::{check_param, PliantError, Result};
+use crate::export::{FrameMesh, MeshKind};
 use crate::math::{cross_matrix, is_finite, to_na64, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::TriMesh;
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
@@ -401,7 +402,14 @@ impl ImpulseBody {
         };
     }
 
-    fn substep(&mut self, ctx: &mut StepContext<'_>, dt: Real, gravity: Vector, resting: Real) {
+    fn substep(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        dt: Real,
+        gravity: Vector,
+        resting: Real,
+        lag: Real,
+    ) {
         let p = self.params;
         let s = &mut self.state;
         s.linvel = (s.linvel + gravity * dt) * damping_factor(p.linear_damping, dt);
@@ -424,7 +432,7 @@ impl ImpulseBody {
             let mut count = 0u32;
             let mut deepest: Option<(Real, Vector)> = None;
             for &r in &self.rotated {
-                let Some(c) = view.contact(ch, s.center_of_mass + r, 0.0) else {
+                let Some(c) = view.contact_at(ch, s.center_of_mass + r, 0.0, lag) else {
                     continue;
                 };
                 if c.distance >= 0.0 {
@@ -513,14 +521,26 @@ impl Effect for ImpulseBody {
                 .candidates(&aabb, self.params.groups, &mut self.candidates);
         }
 
-        for _ in 0..substeps {
-            self.substep(ctx, dt, gravity, resting);
+        for k in 0..substeps {
+            // Substep k meets moving colliders where they were at its time.
+            let lag = (substeps - 1 - k) as Real * dt;
+            self.substep(ctx, dt, gravity, resting, lag);
             if !self.state.is_finite() {
                 self.stop("state turned non-finite during a step");
                 return;
             }
         }
         self.steps += 1;
+    }
+
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        out.push(FrameMesh::new(
+            "impulse_body",
+            self.world_vertices(),
+            self.triangles.clone(),
+            [214, 96, 77],
+            MeshKind::Body,
+        ));
     }
 
     fn diagnostics(&self) -> Diagnostics {

@@ -1,0 +1,320 @@
+//! Cloth scenes against physics: momentum across a collision, pins on rapier bodies, the hard
+//! cases (stiff springs at a large step, a heavy box on a light cloth, a fast ball, a long run),
+//! and determinism across thread counts.
+
+use pliant::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver};
+use pliant::prelude::*;
+use rapier3d::prelude::RigidBodyType;
+
+fn world(dt: Real, gravity: Vector) -> World {
+    let mut w = World::new();
+    w.physics.gravity = gravity;
+    w.physics.integration_parameters.dt = dt;
+    w
+}
+
+const G: Vector = Vector::new(0.0, -9.8, 0.0);
+
+/// A horizontal square cloth of `n x n` vertices over `size` m centred at `(0, y, 0)`.
+fn sheet(n: u32, size: Real, y: Real) -> ClothBuilder {
+    let s = size / (n - 1) as Real;
+    ClothBuilder::grid(
+        Vector::new(-size / 2.0, y, -size / 2.0),
+        Vector::new(s, 0.0, 0.0),
+        Vector::new(0.0, 0.0, s),
+        n,
+        n,
+    )
+}
+
+fn corners(n: u32) -> [u32; 4] {
+    [0, n - 1, n * (n - 1), n * n - 1]
+}
+
+#[test]
+fn momentum_of_cloth_and_ball_is_conserved_across_a_collision() {
+    let mut w = world(1.0 / 60.0, Vector::ZERO);
+    let (ball, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.0, 0.0, 0.0))
+            .linvel(Vector::new(0.0, 3.0, 0.0)),
+        ColliderBuilder::ball(0.3).mass(2.0),
+    );
+    let params = ClothParameters {
+        linear_damping: 0.0,
+        ..Default::default()
+    };
+    let h = w.effects.insert(
+        sheet(11, 1.0, 0.6)
+            .total_mass(1.0)
+            .parameters(params)
+            .build()
+            .unwrap(),
+    );
+    let p0 = w.effects[h].momentum() + w.physics.bodies[ball].linvel() * 2.0;
+    let mut contacts = 0;
+    for _ in 0..40 {
+        w.step();
+        contacts += w.effects[h].report().contacts;
+    }
+    let p1 = w.effects[h].momentum() + w.physics.bodies[ball].linvel() * 2.0;
+    let rel = (p1 - p0).length() / p0.length();
+    println!("p0 {p0:?} p1 {p1:?} relative {rel:.2e}, {contacts} contacts");
+    assert!(contacts > 50, "the ball hit the cloth");
+    assert!(w.physics.bodies[ball].linvel().y < 2.5, "the ball slowed");
+    assert!(rel < 1e-3, "relative momentum error {rel}");
+}
+
+#[test]
+fn pins_follow_a_kinematic_body_and_pull_a_dynamic_one() {
+    // A kinematic bar moving sideways carries two pinned corners exactly.
+    let mut w = world(1.0 / 60.0, G);
+    let bar = w.physics.insert_body(
+        RigidBodyBuilder::kinematic_velocity_based()
+            .translation(Vector::new(0.0, 2.0, 0.0))
+            .linvel(Vector::new(1.0, 0.0, 0.0)),
+    );
+    let pose = *w.physics.bodies[bar].position();
+    let h = w.effects.insert(
+        sheet(9, 1.0, 2.0)
+            .total_mass(0.5)
+            .attach_here(0, bar, &pose)
+            .attach_here(8, bar, &pose)
+            .build()
+            .unwrap(),
+    );
+    let local0 = pose.inverse_transform_point(w.effects[h].positions()[0]);
+    for _ in 0..60 {
+        w.step();
+    }
+    let expect = w.physics.bodies[bar].position().transform_point(local0);
+    let got = w.effects[h].positions()[0];
+    assert!((got - expect).length() < 1e-5, "{got:?} vs {expect:?}");
+    assert!(w.effects[h].positions()[40].y < 1.7, "the free part hangs down");
+
+    // Gravity off: a dynamic ball holding one corner of a cloth moving away drags it, and
+    // ball plus cloth keep their momentum.
+    let mut w = world(1.0 / 60.0, Vector::ZERO);
+    let (ball, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(-0.6, 0.0, -0.6))
+            .linvel(Vector::new(-2.0, 0.0, 0.0)),
+        ColliderBuilder::ball(0.05).mass(1.0).sensor(true),
+    );
+    let pose = *w.physics.bodies[ball].position();
+    let params = ClothParameters {
+        linear_damping: 0.0,
+        ..Default::default()
+    };
+    let h = w.effects.insert(
+        sheet(9, 1.0, 0.0)
+            .total_mass(1.0)
+            .attach_here(0, ball, &pose)
+            .parameters(params)
+            .build()
+            .unwrap(),
+    );
+    let p0 = w.physics.bodies[ball].linvel() * 1.0 + w.effects[h].momentum();
+    for _ in 0..60 {
+        w.step();
+    }
+    let vb = w.physics.bodies[ball].linvel();
+    let p1 = vb * 1.0 + w.effects[h].momentum();
+    let rel = (p1 - p0).length() / p0.length();
+    println!("ball {vb:?}, momentum {p0:?} -> {p1:?} ({rel:.2e})");
+    assert!(vb.x > -1.9, "the cloth's pull slowed the ball: {vb:?}");
+    assert!(rel < 1e-2, "momentum error {rel}");
+}
+
+#[test]
+fn stiff_springs_at_a_large_step_stay_finite_and_bounded() {
+    let mut w = world(1.0 / 30.0, G);
+    let params = ClothParameters {
+        stiffness: 1.0e6,
+        ..Default::default()
+    };
+    let h = w
+        .effects
+        .insert(ClothBuilder::classic(0.0).parameters(params).build().unwrap());
+    let mut max_speed: Real = 0.0;
+    for _ in 0..300 {
+        w.step();
+        let c = &w.effects[h];
+        assert!(c.health().is_active());
+        max_speed = c
+            .velocities()
+            .iter()
+            .map(|v| v.length())
+            .fold(max_speed, Real::max);
+    }
+    let c = &w.effects[h];
+    let (lo, hi) = pliant_aabb(c.positions());
+    println!("k = 1e6: max speed {max_speed}, bounds {lo:?} {hi:?}, strain {:?}", c.edge_strain());
+    assert!(max_speed < 50.0, "bounded speed: {max_speed}");
+    assert!(hi.y < 0.5 && lo.y > -20.0, "bounded positions");
+}
+
+fn pliant_aabb(x: &[Vector]) -> (Vector, Vector) {
+    x.iter().fold(
+        (Vector::splat(Real::MAX), Vector::splat(Real::MIN)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    )
+}
+
+#[test]
+fn heavy_box_on_a_light_cloth_does_not_tunnel() {
+    let mut w = world(1.0 / 60.0, G);
+    let n = 21;
+    let (bx, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic().translation(Vector::new(0.0, 1.6, 0.0)),
+        ColliderBuilder::cuboid(0.3, 0.3, 0.3).mass(100.0),
+    );
+    let mut b = sheet(n, 3.0, 1.0).mass_per_vertex(0.001);
+    for c in corners(n) {
+        b = b.pin(c);
+    }
+    let params = ClothParameters {
+        stiffness: 20000.0,
+        substeps: 2,
+        ..Default::default()
+    };
+    let h = w.effects.insert(b.parameters(params).build().unwrap());
+    let mut lowest_box: Real = Real::MAX;
+    for step in 0..300 {
+        w.step();
+        let c = &w.effects[h];
+        assert!(c.health().is_active(), "stopped at {step}");
+        let body = &w.physics.bodies[bx];
+        let y = body.translation().y;
+        lowest_box = lowest_box.min(y);
+        // Every cloth vertex under the box's footprint is below its bottom face.
+        let bottom = y - 0.3;
+        for p in c.positions() {
+            let local = body.position().inverse_transform_point(*p);
+            if local.x.abs() < 0.25 && local.z.abs() < 0.25 {
+                assert!(local.y < -0.29, "vertex {p:?} inside the box at step {step}");
+            }
+        }
+        let _ = bottom;
+    }
+    let c = &w.effects[h];
+    let v = w.physics.bodies[bx].linvel();
+    println!(
+        "100 kg box: lowest centre {lowest_box}, final {:?}, v {v:?}, strain {:?}",
+        w.physics.bodies[bx].translation(),
+        c.edge_strain()
+    );
+    assert!(lowest_box > -2.0, "the box was caught");
+    assert!(v.length() < 1.0, "and is settling: {v:?}");
+}
+
+#[test]
+fn fast_ball_does_not_pass_through_a_pinned_cloth() {
+    for solver in [ClothSolver::implicit(), ClothSolver::pbd()] {
+        let mut w = world(1.0 / 60.0, G);
+        let n = 21;
+        let (ball, _) = w.physics.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(0.0, 2.0, 0.0))
+                .linvel(Vector::new(0.0, -50.0, 0.0)),
+            ColliderBuilder::ball(0.2).mass(1.0),
+        );
+        let mut b = sheet(n, 2.0, 1.0).total_mass(1.0);
+        for c in corners(n) {
+            b = b.pin(c);
+        }
+        let params = ClothParameters {
+            solver,
+            ..Default::default()
+        };
+        let h = w.effects.insert(b.parameters(params).build().unwrap());
+        for step in 0..40 {
+            w.step();
+            let c = &w.effects[h];
+            let centre = w.physics.bodies[ball].translation();
+            for p in c.positions() {
+                let d = *p - centre;
+                // Vertices in the ball's shadow stay below it, none inside it.
+                if d.x.hypot(d.z) < 0.15 {
+                    assert!(d.y < 0.0, "vertex {p:?} above the ball {centre:?} at {step}");
+                }
+                assert!(d.length() > 0.2 - 1e-3, "vertex inside the ball at {step}");
+            }
+        }
+        println!(
+            "{solver:?}: ball at {:?} v {:?}",
+            w.physics.bodies[ball].translation(),
+            w.physics.bodies[ball].linvel()
+        );
+    }
+}
+
+#[test]
+fn long_run_of_the_hanging_cloth_keeps_its_energy_bounded() {
+    let mut w = world(1.0 / 30.0, G);
+    let h = w.effects.insert(ClothBuilder::classic(0.0).build().unwrap());
+    let energy = |c: &Cloth| c.kinetic_energy() + c.elastic_energy() + c.potential_energy(G);
+    let e0 = energy(&w.effects[h]);
+    let mut max_e = e0;
+    for _ in 0..10_000 {
+        w.step();
+        max_e = max_e.max(energy(&w.effects[h]));
+    }
+    let c = &w.effects[h];
+    let e1 = energy(c);
+    println!("energy: start {e0}, max {max_e}, end {e1}, kinetic {}", c.kinetic_energy());
+    assert!(c.health().is_active());
+    assert!(max_e <= e0 + 1e-3 * e0.abs(), "energy never rises above the start");
+    assert!(c.kinetic_energy() < 1.0, "the cloth comes to rest");
+}
+
+fn replay() -> Vec<Vector> {
+    let mut w = world(1.0 / 60.0, G);
+    w.physics.insert(
+        RigidBodyBuilder::new(RigidBodyType::KinematicVelocityBased)
+            .translation(Vector::new(0.0, -1.0, 0.0))
+            .linvel(Vector::new(0.0, 0.5, 0.2)),
+        ColliderBuilder::ball(1.0),
+    );
+    w.physics.insert(
+        RigidBodyBuilder::dynamic().translation(Vector::new(1.0, 1.0, 0.0)),
+        ColliderBuilder::cuboid(0.2, 0.2, 0.2),
+    );
+    let mut out = Vec::new();
+    for solver in [ClothSolver::implicit(), ClothSolver::pbd()] {
+        let params = ClothParameters {
+            solver,
+            ..Default::default()
+        };
+        let h = w
+            .effects
+            .insert(sheet(40, 3.0, 0.5).pin(0).parameters(params).build().unwrap());
+        for _ in 0..40 {
+            w.step();
+        }
+        out.extend_from_slice(w.effects[h].positions());
+        out.extend_from_slice(w.effects[h].velocities());
+    }
+    for (_, b) in w.physics.bodies.iter() {
+        out.push(b.translation());
+        out.push(b.linvel());
+    }
+    out
+}
+
+#[test]
+fn one_and_two_threads_give_bitwise_identical_runs() {
+    let run = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(replay)
+    };
+    let a = run(1);
+    let b = run(2);
+    assert_eq!(a.len(), b.len());
+    for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(x.to_array().map(f32::to_bits), y.to_array().map(f32::to_bits), "entry {i}");
+    }
+}
