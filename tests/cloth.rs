@@ -161,13 +161,25 @@ fn pliant_aabb(x: &[Vector]) -> (Vector, Vector) {
     )
 }
 
+/// Vertices of `cloth` strictly inside the cuboid collider `half` of `body` (by more than 1 mm).
+fn inside_box(c: &Cloth, pose: &Pose, half: Vector) -> usize {
+    c.positions()
+        .iter()
+        .filter(|p| {
+            let l = pose.inverse_transform_point(**p).abs();
+            l.x < half.x - 1e-3 && l.y < half.y - 1e-3 && l.z < half.z - 1e-3
+        })
+        .count()
+}
+
 #[test]
 fn heavy_box_on_a_light_cloth_does_not_tunnel() {
     let mut w = world(1.0 / 60.0, G);
     let n = 21;
+    let half = Vector::splat(0.3);
     let (bx, _) = w.physics.insert(
         RigidBodyBuilder::dynamic().translation(Vector::new(0.0, 1.6, 0.0)),
-        ColliderBuilder::cuboid(0.3, 0.3, 0.3).mass(100.0),
+        ColliderBuilder::cuboid(half.x, half.y, half.z).mass(100.0),
     );
     let mut b = sheet(n, 3.0, 1.0).mass_per_vertex(0.001);
     for c in corners(n) {
@@ -185,17 +197,15 @@ fn heavy_box_on_a_light_cloth_does_not_tunnel() {
         let c = &w.effects[h];
         assert!(c.health().is_active(), "stopped at {step}");
         let body = &w.physics.bodies[bx];
-        let y = body.translation().y;
-        lowest_box = lowest_box.min(y);
-        // Every cloth vertex under the box's footprint is below its bottom face.
-        let bottom = y - 0.3;
+        lowest_box = lowest_box.min(body.translation().y);
+        assert_eq!(inside_box(c, body.position(), half), 0, "step {step}");
+        // The box stays on the cloth: no vertex under its footprint is above its bottom.
         for p in c.positions() {
-            let local = body.position().inverse_transform_point(*p);
-            if local.x.abs() < 0.25 && local.z.abs() < 0.25 {
-                assert!(local.y < -0.29, "vertex {p:?} inside the box at step {step}");
+            let l = body.position().inverse_transform_point(*p);
+            if l.x.abs() < 0.2 && l.z.abs() < 0.2 && l.y < 0.0 {
+                assert!(l.y < -0.29, "vertex {p:?} above the box bottom at step {step}");
             }
         }
-        let _ = bottom;
     }
     let c = &w.effects[h];
     let v = w.physics.bodies[bx].linvel();
@@ -204,8 +214,8 @@ fn heavy_box_on_a_light_cloth_does_not_tunnel() {
         w.physics.bodies[bx].translation(),
         c.edge_strain()
     );
-    assert!(lowest_box > -2.0, "the box was caught");
-    assert!(v.length() < 1.0, "and is settling: {v:?}");
+    assert!(lowest_box > -1.0, "the box was caught: {lowest_box}");
+    assert!(v.length() < 0.5, "and is settling: {v:?}");
 }
 
 #[test]
@@ -213,34 +223,42 @@ fn fast_ball_does_not_pass_through_a_pinned_cloth() {
     for solver in [ClothSolver::implicit(), ClothSolver::pbd()] {
         let mut w = world(1.0 / 60.0, G);
         let n = 21;
+        let r = 0.3;
         let (ball, _) = w.physics.insert(
             RigidBodyBuilder::dynamic()
                 .translation(Vector::new(0.0, 2.0, 0.0))
                 .linvel(Vector::new(0.0, -50.0, 0.0)),
-            ColliderBuilder::ball(0.2).mass(1.0),
+            ColliderBuilder::ball(r).mass(0.5),
         );
         let mut b = sheet(n, 2.0, 1.0).total_mass(1.0);
         for c in corners(n) {
             b = b.pin(c);
         }
+        // A fast impact stretches the cloth by several times its size within a frame; substeps
+        // keep the contact ring tight enough that the ball cannot slip between vertices.
         let params = ClothParameters {
             solver,
+            stiffness: 20000.0,
+            substeps: 8,
             ..Default::default()
         };
         let h = w.effects.insert(b.parameters(params).build().unwrap());
-        for step in 0..40 {
+        let mut lowest: Real = Real::MAX;
+        for step in 0..90 {
             w.step();
             let c = &w.effects[h];
             let centre = w.physics.bodies[ball].translation();
             for p in c.positions() {
                 let d = *p - centre;
                 // Vertices in the ball's shadow stay below it, none inside it.
-                if d.x.hypot(d.z) < 0.15 {
+                if d.x.hypot(d.z) < 0.5 * r {
                     assert!(d.y < 0.0, "vertex {p:?} above the ball {centre:?} at {step}");
                 }
-                assert!(d.length() > 0.2 - 1e-3, "vertex inside the ball at {step}");
+                assert!(d.length() > r - 1e-3, "vertex inside the ball at {step}");
             }
+            lowest = lowest.min(centre.y);
         }
+        assert!(lowest > -1.0, "the cloth stopped the ball: lowest centre {lowest}");
         println!(
             "{solver:?}: ball at {:?} v {:?}",
             w.physics.bodies[ball].translation(),

@@ -810,9 +810,23 @@ impl Cloth {
         {
             *x = *xt + *d;
         }
-        // The springs' pull on each body-held pin over the substep (N s).
-        for pin in pinned.iter_mut().filter(|p| p.body.is_some()) {
-            pin.pull = -solve::spring_gradient_at(&self.rest, &self.ws, pin.vertex) * h;
+        // The springs' pull on each body-held pin over the substep (N s), and the momentum the
+        // solve gave the free vertices beyond gravity (what all pins together delivered).
+        if pinned.iter().any(|p| p.body.is_some()) {
+            for pin in pinned.iter_mut() {
+                pin.pull = -solve::spring_gradient_at(&self.rest, &self.ws, pin.vertex) * h;
+            }
+            let mut injected = rapier3d::glamx::DVec3::ZERO;
+            let mut free_mass = 0.0f64;
+            for (i, d) in self.ws.delta.iter().enumerate() {
+                if self.inv_mass[i] > 0.0 {
+                    let m = self.rest.masses[i] as f64;
+                    injected += d.as_dvec3() * m;
+                    free_mass += m;
+                }
+            }
+            let injected = injected / h as f64 - gravity.as_dvec3() * (free_mass * h as f64);
+            share_pin_momentum(pinned, injected);
         }
         r
     }
@@ -842,10 +856,25 @@ impl Cloth {
         for pin in pinned.iter() {
             self.positions[pin.vertex] = pin.target;
         }
+        let held = pinned.iter().any(|p| p.body.is_some());
+        let free_momentum = |x: &[Vector], inv_mass: &[Real], masses: &[Real]| {
+            let mut p = rapier3d::glamx::DVec3::ZERO;
+            for ((x, &w), &m) in x.iter().zip(inv_mass).zip(masses) {
+                if w > 0.0 {
+                    p += x.as_dvec3() * m as f64;
+                }
+            }
+            p
+        };
+        let predicted = if held {
+            free_momentum(&self.positions, &self.inv_mass, &self.rest.masses)
+        } else {
+            rapier3d::glamx::DVec3::ZERO
+        };
         let mut correction = 0.0;
         for _ in 0..iterations {
             // What the pins' edges deliver to the free neighbours in this iteration.
-            for pin in pinned.iter_mut().filter(|p| p.body.is_some()) {
+            for pin in pinned.iter_mut().filter(|_| held) {
                 pin.pull -= solve::pbd_pin_impulse(
                     &self.rest,
                     &self.inv_mass,
@@ -866,6 +895,10 @@ impl Cloth {
             );
             std::mem::swap(&mut self.positions, &mut self.pbd_next);
         }
+        if held {
+            let end = free_momentum(&self.positions, &self.inv_mass, &self.rest.masses);
+            share_pin_momentum(pinned, (end - predicted) / h as f64);
+        }
         correction
     }
 
@@ -885,6 +918,21 @@ impl Cloth {
             let onto_body = pin.pull + gravity * (m * h) - (pin.v_new - pin.v_old) * m;
             ctx.apply_impulse_at_point(body, onto_body, self.positions[pin.vertex]);
         }
+    }
+}
+
+/// Makes the pins' pulls add up to `injected` (N s), the momentum the solve actually gave the
+/// free vertices: the difference from the per-pin estimates (the unconverged part of the solve)
+/// is shared equally by all pins, so cloth plus bodies conserve momentum exactly.
+fn share_pin_momentum(pinned: &mut [PinnedStep], injected: rapier3d::glamx::DVec3) {
+    if pinned.is_empty() {
+        return;
+    }
+    let estimated: rapier3d::glamx::DVec3 = pinned.iter().map(|p| p.pull.as_dvec3()).sum();
+    // Fixed pins estimate their pull too, so the share is fair between them and held ones.
+    let share = ((-injected - estimated) / pinned.len() as f64).as_vec3();
+    for p in pinned.iter_mut() {
+        p.pull += share;
     }
 }
 
