@@ -7,7 +7,7 @@ use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
 
 use super::kernels::{spring_energy, strain};
-use super::params::{ClothParameters, ClothSolver};
+use super::params::{ClothParameters, ClothSolver, DiagonalHessian};
 use super::rest::{ClothRest, SpringKind};
 use super::solve::{self, ImplicitReport, Workspace};
 use crate::collision::{
@@ -18,6 +18,9 @@ use crate::export::{FrameMesh, MeshKind};
 use crate::math::{is_finite, Pose, Real, Vector};
 use crate::mesh::TriMesh;
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
+
+/// A solve whose residual ends this many times above its start has diverged.
+const DIVERGED: f64 = 4.0;
 
 /// Where a pinned vertex is held.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -56,6 +59,9 @@ pub struct ClothReport {
     pub pbd_correction: f64,
     /// Chebyshev restarts in the last frame (all substeps).
     pub restarts: u32,
+    /// Substeps of the last frame whose [`DiagonalHessian::Classic`] solve diverged and were
+    /// solved again with [`DiagonalHessian::Degree`].
+    pub fallbacks: u32,
     /// The Chebyshev `rho` of the last substep (`0` without acceleration).
     pub rho: Real,
     /// Largest `| |x_i - x_j| / L - 1 |` over the stretch springs after the step.
@@ -92,6 +98,7 @@ pub struct Cloth {
     x_start: Vec<Vector>,
     pbd_next: Vec<Vector>,
     candidates: Vec<ColliderHandle>,
+    clamps: Vec<Clamp>,
     /// Display colour (sRGB) for [`Effect::frame_meshes`]. Default a warm red.
     pub color: [u8; 3],
 }
@@ -338,6 +345,7 @@ impl ClothBuilder {
             history: Vec::new(),
             ws,
             candidates: Vec::new(),
+            clamps: Vec::new(),
             color: [200, 70, 60],
         })
     }
@@ -678,11 +686,13 @@ impl Cloth {
                 })
                 .collect();
             let mut pinned_v = pinned_v;
+            let lag = (substeps - 1 - s) as Real * h;
+            self.find_clamps(ctx, lag);
             match p.solver {
                 ClothSolver::Implicit {
                     iterations,
                     chebyshev,
-                    ..
+                    hessian,
                 } => {
                     let r = self.implicit_substep(
                         h,
@@ -691,7 +701,13 @@ impl Cloth {
                         &mut pinned_v,
                         iterations,
                         chebyshev,
+                        hessian,
                     );
+                    report.fallbacks += r.fallback as u32;
+                    if r.residual > DIVERGED * r.initial_residual {
+                        self.stop("the implicit solve diverged");
+                        return;
+                    }
                     report.residual = r.residual;
                     report.relative_residual = if r.initial_residual > 0.0 {
                         r.residual / r.initial_residual
@@ -731,9 +747,9 @@ impl Cloth {
                 return;
             }
             self.pin_reactions(ctx, h, gravity, &pinned_v);
+            report.contacts += self.clamp_reactions(ctx, lag);
             // Colliders are met where they were at the end of this substep (rewound from rapier's
             // end-of-frame pose), and swept over the substep's motion.
-            let lag = (substeps - 1 - s) as Real * h;
             let stats = if p.swept_contacts {
                 resolve_particle_contacts_swept(
                     ctx,
@@ -775,6 +791,7 @@ impl Cloth {
         pinned: &mut [PinnedStep],
         iterations: u32,
         chebyshev: Option<super::Chebyshev>,
+        hessian: DiagonalHessian,
     ) -> ImplicitReport {
         for (i, (xt, (x, v))) in self
             .ws
@@ -792,7 +809,7 @@ impl Cloth {
             self.ws.x_tilde[pin.vertex] = pin.target;
         }
         let history = self.params.record_residuals.then_some(&mut self.history);
-        let r = solve::solve_implicit(
+        let mut r = solve::solve_implicit(
             &self.rest,
             &mut self.ws,
             h,
@@ -802,6 +819,45 @@ impl Cloth {
             &mut self.rho_estimate,
             history,
         );
+        // The classic diagonal under-estimates the Hessian of strongly stretched springs
+        // (each then stiff in every direction, 6k at an interior vertex against 4k), and the
+        // Jacobi iteration grows. Solve this substep again with the degree form, which always
+        // contracts, and go back to the classic one afterwards.
+        if r.residual > DIVERGED * r.initial_residual && hessian == DiagonalHessian::Classic {
+            let p = self.params;
+            solve::prepare_implicit(
+                &self.rest,
+                &mut self.ws,
+                &self.inv_mass,
+                p.stiffness,
+                p.bending_stiffness,
+                h,
+                DiagonalHessian::Degree,
+            );
+            let history = self.params.record_residuals.then_some(&mut self.history);
+            let restarts = r.restarts;
+            r = solve::solve_implicit(
+                &self.rest,
+                &mut self.ws,
+                h,
+                gravity,
+                iterations,
+                chebyshev,
+                &mut self.rho_estimate,
+                history,
+            );
+            r.restarts += restarts;
+            r.fallback = true;
+            solve::prepare_implicit(
+                &self.rest,
+                &mut self.ws,
+                &self.inv_mass,
+                p.stiffness,
+                p.bending_stiffness,
+                h,
+                hessian,
+            );
+        }
         for ((x, xt), d) in self
             .positions
             .iter_mut()
@@ -810,11 +866,27 @@ impl Cloth {
         {
             *x = *xt + *d;
         }
-        // The springs' pull on each body-held pin over the substep (N s), and the momentum the
-        // solve gave the free vertices beyond gravity (what all pins together delivered).
-        if pinned.iter().any(|p| p.body.is_some()) {
-            for pin in pinned.iter_mut() {
-                pin.pull = -solve::spring_gradient_at(&self.rest, &self.ws, pin.vertex) * h;
+        // What each clamp gave its vertex: the multiplier of the contact constraint, read off
+        // the gradient (`grad F = lambda n` where the vertex touches its plane).
+        for c in &mut self.clamps {
+            let i = c.vertex;
+            let x = self.ws.x_tilde[i] + self.ws.delta[i];
+            c.impulse = Vector::ZERO;
+            if c.normal.dot(x) - self.ws.clamp_c[i] <= solve::CLAMP_ACTIVE {
+                let lambda = solve::gradient_at(&self.rest, &self.ws, i, h, gravity).dot(c.normal);
+                if lambda > 0.0 {
+                    c.impulse = c.normal * (lambda * h);
+                }
+            }
+        }
+        // The springs' pull on each pin over the substep (N s), and the momentum the solve gave
+        // the free vertices beyond gravity: what all pins and clamps together delivered.
+        let held = pinned.iter().any(|p| p.body.is_some());
+        if held || self.clamps.iter().any(|c| c.reactive) {
+            if held {
+                for pin in pinned.iter_mut() {
+                    pin.pull = -solve::spring_gradient_at(&self.rest, &self.ws, pin.vertex) * h;
+                }
             }
             let mut injected = rapier3d::glamx::DVec3::ZERO;
             let mut free_mass = 0.0f64;
@@ -826,7 +898,7 @@ impl Cloth {
                 }
             }
             let injected = injected / h as f64 - gravity.as_dvec3() * (free_mass * h as f64);
-            share_pin_momentum(pinned, injected);
+            share_injected_momentum(pinned, &mut self.clamps, injected);
         }
         r
     }
@@ -856,6 +928,9 @@ impl Cloth {
         for pin in pinned.iter() {
             self.positions[pin.vertex] = pin.target;
         }
+        if self.ws.any_clamp {
+            self.ws.clamp_push.fill(0.0);
+        }
         let held = pinned.iter().any(|p| p.body.is_some());
         let free_momentum = |x: &[Vector], inv_mass: &[Real], masses: &[Real]| {
             let mut p = rapier3d::glamx::DVec3::ZERO;
@@ -866,7 +941,7 @@ impl Cloth {
             }
             p
         };
-        let predicted = if held {
+        let predicted = if held || self.clamps.iter().any(|c| c.reactive) {
             free_momentum(&self.positions, &self.inv_mass, &self.rest.masses)
         } else {
             rapier3d::glamx::DVec3::ZERO
@@ -889,17 +964,93 @@ impl Cloth {
                 &self.inv_mass,
                 &self.positions,
                 &mut self.pbd_next,
-                &mut self.ws.partials,
+                &mut self.ws,
                 alpha,
                 limits,
             );
             std::mem::swap(&mut self.positions, &mut self.pbd_next);
         }
-        if held {
+        for c in &mut self.clamps {
+            let m = self.rest.masses[c.vertex];
+            c.impulse = c.normal * (m * self.ws.clamp_push[c.vertex] / h);
+        }
+        if held || self.clamps.iter().any(|c| c.reactive) {
             let end = free_momentum(&self.positions, &self.inv_mass, &self.rest.masses);
-            share_pin_momentum(pinned, (end - predicted) / h as f64);
+            share_injected_momentum(pinned, &mut self.clamps, (end - predicted) / h as f64);
         }
         correction
+    }
+
+    /// Vertices within twice the contact thickness of a collider at the start of the substep
+    /// are held, during the solve, on the collider's tangent plane at the thickness (at the
+    /// collider's pose `lag` before rapier's end of frame). The solver then feels the contact
+    /// as a constraint, and its multiplier is the contact force, so a heavy body resting on a
+    /// light cloth is carried by the springs' tension rather than by the light vertices'
+    /// momentum.
+    fn find_clamps(&mut self, ctx: &StepContext<'_>, lag: Real) {
+        self.ws.clear_clamps();
+        self.clamps.clear();
+        if self.candidates.is_empty() {
+            return;
+        }
+        let view = ctx.colliders;
+        let t = self.params.contact.thickness;
+        let reach = 2.0 * t + 1.0e-4;
+        let (x, w, cands) = (&self.positions, &self.inv_mass, &self.candidates);
+        let material = self.params.contact.material;
+        let find = |i: usize| -> Option<Clamp> {
+            if w[i] <= 0.0 {
+                return None;
+            }
+            let c = view.deepest_contact_at(cands, x[i], reach, lag)?;
+            (c.distance < reach).then(|| Clamp {
+                vertex: i,
+                normal: c.normal,
+                point: c.point,
+                body: c.body,
+                reactive: view.is_reactive(c.body),
+                friction: material.combined_with(&view.colliders()[c.collider]).1,
+                impulse: Vector::ZERO,
+            })
+        };
+        self.clamps = collect_clamps(x.len(), find);
+        for c in &self.clamps {
+            self.ws.clamp_n[c.vertex] = c.normal;
+            self.ws.clamp_c[c.vertex] = c.normal.dot(c.point) + t;
+        }
+        self.ws.any_clamp = !self.clamps.is_empty();
+    }
+
+    /// After the solve: the clamps' impulses go (negated) to dynamic bodies, and Coulomb
+    /// friction bounded by them slows the vertices' sliding relative to the collider. Returns
+    /// the number of clamps that pushed.
+    fn clamp_reactions(&mut self, ctx: &mut StepContext<'_>, lag: Real) -> usize {
+        let mut count = 0;
+        for c in &self.clamps {
+            let jn = c.impulse.length();
+            if jn <= 0.0 {
+                continue;
+            }
+            count += 1;
+            let i = c.vertex;
+            let m = self.rest.masses[i];
+            // The body's material point here, `lag` later, moves like this one does now.
+            let v_body = ctx.body_velocity_at(c.body, c.point + ctx_velocity_shift(ctx, c, lag));
+            let v_rel = self.velocities[i] - v_body;
+            let vt = v_rel - c.normal * v_rel.dot(c.normal);
+            let vt_len = vt.length();
+            let mut friction = Vector::ZERO;
+            if vt_len > 1.0e-9 {
+                let dv = vt_len.min(c.friction * jn / m);
+                friction = -vt * (dv / vt_len);
+                self.velocities[i] += friction;
+            }
+            if c.reactive {
+                let body = c.body.expect("reactive implies a body");
+                ctx.apply_impulse_at_point(body, -(c.impulse + friction * m), c.point);
+            }
+        }
+        count
     }
 
     /// Impulses on dynamic bodies holding pinned vertices: what holding the vertex took this
@@ -921,19 +1072,81 @@ impl Cloth {
     }
 }
 
-/// Makes the pins' pulls add up to `injected` (N s), the momentum the solve actually gave the
-/// free vertices: the difference from the per-pin estimates (the unconverged part of the solve)
-/// is shared equally by all pins, so cloth plus bodies conserve momentum exactly.
-fn share_pin_momentum(pinned: &mut [PinnedStep], injected: rapier3d::glamx::DVec3) {
-    if pinned.is_empty() {
+/// How far a body's material point moves in `lag` seconds (to query its velocity where the
+/// rewound contact point will be at the end of the frame).
+fn ctx_velocity_shift(ctx: &StepContext<'_>, c: &Clamp, lag: Real) -> Vector {
+    ctx.colliders.velocity_at(c.body, c.point) * lag
+}
+
+#[cfg(feature = "parallel")]
+fn collect_clamps(n: usize, find: impl Fn(usize) -> Option<Clamp> + Sync + Send) -> Vec<Clamp> {
+    use rayon::prelude::*;
+    (0..n).into_par_iter().filter_map(find).collect()
+}
+
+#[cfg(not(feature = "parallel"))]
+fn collect_clamps(n: usize, find: impl Fn(usize) -> Option<Clamp>) -> Vec<Clamp> {
+    (0..n).filter_map(find).collect()
+}
+
+/// Makes the impulses of the pins and clamps add up to `injected` (N s), the momentum the solve
+/// actually gave the free vertices beyond gravity. Each constraint's own estimate (a pin's
+/// spring pull, a clamp's contact multiplier) is kept, and the difference (the unconverged part
+/// of the solve) goes to the fixed pins when there are any (the world absorbs it, as it absorbs
+/// everything fixed pins do), and is otherwise shared by all constraints in proportion to their
+/// estimates' sizes, so that cloth plus rapier bodies conserve linear momentum exactly.
+fn share_injected_momentum(
+    pinned: &mut [PinnedStep],
+    clamps: &mut [Clamp],
+    injected: rapier3d::glamx::DVec3,
+) {
+    use rapier3d::glamx::DVec3;
+    // Pins: `pull` is what the cloth does to the pin, so the pin gives the cloth `-pull`.
+    let estimated: DVec3 = clamps.iter().map(|c| c.impulse.as_dvec3()).sum::<DVec3>()
+        - pinned.iter().map(|p| p.pull.as_dvec3()).sum::<DVec3>();
+    let weights: f64 = clamps
+        .iter()
+        .map(|c| c.impulse.length() as f64)
+        .sum::<f64>()
+        + pinned.iter().map(|p| p.pull.length() as f64).sum::<f64>();
+    let count = clamps.len() + pinned.len();
+    if count == 0 {
         return;
     }
-    let estimated: rapier3d::glamx::DVec3 = pinned.iter().map(|p| p.pull.as_dvec3()).sum();
-    // Fixed pins estimate their pull too, so the share is fair between them and held ones.
-    let share = ((-injected - estimated) / pinned.len() as f64).as_vec3();
-    for p in pinned.iter_mut() {
-        p.pull += share;
+    let missing = injected - estimated;
+    let fixed = pinned.iter().filter(|p| p.body.is_none()).count();
+    if fixed > 0 {
+        // Fixed pins push nothing onto bodies: only their bookkeeping changes.
+        return;
     }
+    let share = |size: Real| -> Vector {
+        let w = if weights > 0.0 {
+            size as f64 / weights
+        } else {
+            1.0 / count as f64
+        };
+        (missing * w).as_vec3()
+    };
+    for c in clamps.iter_mut() {
+        c.impulse += share(c.impulse.length());
+    }
+    for p in pinned.iter_mut() {
+        p.pull -= share(p.pull.length());
+    }
+}
+
+/// A vertex held on a collider's tangent plane during one substep's solve.
+#[derive(Clone, Copy, Debug)]
+struct Clamp {
+    vertex: usize,
+    normal: Vector,
+    /// Surface point (at the substep's end pose).
+    point: Vector,
+    body: Option<RigidBodyHandle>,
+    reactive: bool,
+    friction: Real,
+    /// Impulse (N s) the contact gave the vertex in the solve.
+    impulse: Vector,
 }
 
 /// A pinned vertex during one substep.
@@ -1007,6 +1220,11 @@ impl Effect for Cloth {
                 Measure {
                     name: "restarts",
                     value: r.restarts as f64,
+                    unit: "",
+                },
+                Measure {
+                    name: "fallbacks",
+                    value: r.fallbacks as f64,
                     unit: "",
                 },
                 Measure {

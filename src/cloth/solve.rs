@@ -54,6 +54,35 @@ where
     partials.iter().sum()
 }
 
+/// [`map_chunks`] over two outputs split in lockstep.
+fn map_chunks2<A, B, F>(a: &mut [A], b: &mut [B], partials: &mut Vec<f64>, f: F) -> f64
+where
+    A: Send,
+    B: Send,
+    F: Fn(usize, &mut [A], &mut [B]) -> f64 + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (oa, ob))| f(c * CHUNK, oa, ob))
+            .collect_into_vec(partials);
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        partials.clear();
+        partials.extend(
+            a.chunks_mut(CHUNK)
+                .zip(b.chunks_mut(CHUNK))
+                .enumerate()
+                .map(|(c, (oa, ob))| f(c * CHUNK, oa, ob)),
+        );
+    }
+    partials.iter().sum()
+}
+
 /// Sums `f(range)` over fixed-size chunks of `0..n` (in parallel with the `parallel` feature),
 /// adding the chunk sums in chunk order.
 fn sum_chunks<F>(n: usize, partials: &mut Vec<f64>, f: F) -> f64
@@ -89,6 +118,14 @@ pub(super) struct Workspace {
     /// Stiffness of each incidence slot (N/m).
     pub k_slot: Vec<Real>,
     pub partials: Vec<f64>,
+    /// Contact planes of clamped vertices: outward normal (zero = not clamped) and offset `c`,
+    /// the constraint being `n . x >= c`.
+    pub clamp_n: Vec<Vector>,
+    pub clamp_c: Vec<Real>,
+    /// Whether any vertex is clamped this substep.
+    pub any_clamp: bool,
+    /// PBD: normal push (m) the clamps gave each vertex, summed over the iterations.
+    pub clamp_push: Vec<Real>,
 }
 
 impl Workspace {
@@ -103,6 +140,17 @@ impl Workspace {
         }
         self.inv_diag.resize(n, 0.0);
         self.k_slot.resize(slots, 0.0);
+        self.clamp_n.resize(n, Vector::ZERO);
+        self.clamp_c.resize(n, 0.0);
+        self.clamp_push.resize(n, 0.0);
+    }
+
+    /// Removes every clamp.
+    pub fn clear_clamps(&mut self) {
+        if self.any_clamp {
+            self.clamp_n.fill(Vector::ZERO);
+            self.any_clamp = false;
+        }
     }
 }
 
@@ -117,6 +165,8 @@ pub struct ImplicitReport {
     pub restarts: u32,
     /// The `rho` used (0 without Chebyshev).
     pub rho: Real,
+    /// Whether the classic Hessian diverged and the degree form was used instead.
+    pub fallback: bool,
 }
 
 /// The gradient of the implicit objective at vertex `i`, and its spring part alone.
@@ -141,6 +191,34 @@ fn vertex_gradient(
     let g = inertial_gradient(di, rest.masses[i], inv_h2, gravity) + springs;
     (g, springs)
 }
+
+/// Projects displacement `d` of vertex `i` (implicit form, `x = x~ + d`) onto its clamp plane.
+#[inline]
+fn clamp_delta(n: Vector, c: Real, x_tilde: Vector, d: Vector) -> Vector {
+    let b = c - n.dot(x_tilde);
+    let s = n.dot(d);
+    if s < b {
+        d + n * (b - s)
+    } else {
+        d
+    }
+}
+
+/// The gradient with its normal part removed where a clamp holds the vertex against it (the
+/// part the contact balances).
+#[inline]
+fn projected(g: Vector, n: Vector, c: Real, x: Vector) -> Vector {
+    if n != Vector::ZERO && n.dot(x) - c <= CLAMP_ACTIVE {
+        let gn = g.dot(n);
+        if gn > 0.0 {
+            return g - n * gn;
+        }
+    }
+    g
+}
+
+/// A clamped vertex this close (m) to its plane counts as touching it.
+pub(super) const CLAMP_ACTIVE: Real = 1.0e-5;
 
 /// Fills `ws.k_slot` from the two stiffnesses and `ws.inv_diag` from the Hessian choice
 /// (zero for pinned vertices).
@@ -182,14 +260,18 @@ pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: V
         inv_diag,
         k_slot,
         partials,
+        clamp_n,
+        clamp_c,
         ..
     } = ws;
     let (x_tilde, delta, inv_diag, k_slot) = (&*x_tilde, &*delta, &*inv_diag, &*k_slot);
+    let (clamp_n, clamp_c) = (&*clamp_n, &*clamp_c);
     sum_chunks(delta.len(), partials, |range| {
         let mut r2 = 0.0f64;
         for i in range {
             if inv_diag[i] > 0.0 {
                 let (g, _) = vertex_gradient(rest, k_slot, x_tilde, delta, i, inv_h2, gravity);
+                let g = projected(g, clamp_n[i], clamp_c[i], x_tilde[i] + delta[i]);
                 r2 += g.as_dvec3().length_squared();
             }
         }
@@ -229,7 +311,15 @@ pub(super) fn solve_implicit(
 ) -> ImplicitReport {
     let inv_h2 = 1.0 / (h * h);
     ws.delta.fill(Vector::ZERO);
-    ws.delta_prev.fill(Vector::ZERO);
+    if ws.any_clamp {
+        for i in 0..ws.delta.len() {
+            let n = ws.clamp_n[i];
+            if n != Vector::ZERO {
+                ws.delta[i] = clamp_delta(n, ws.clamp_c[i], ws.x_tilde[i], ws.delta[i]);
+            }
+        }
+    }
+    ws.delta_prev.clone_from(&ws.delta);
     let mut report = ImplicitReport::default();
     let rho = match chebyshev.map(|c| c.rho) {
         Some(SpectralRadius::Fixed(r)) => r,
@@ -261,10 +351,14 @@ pub(super) fn solve_implicit(
                 inv_diag,
                 k_slot,
                 partials,
+                clamp_n,
+                clamp_c,
+                any_clamp,
                 ..
             } = &mut *ws;
             let (x_tilde, delta, delta_prev, inv_diag, k_slot) =
                 (&*x_tilde, &*delta, &*delta_prev, &*inv_diag, &*k_slot);
+            let (clamp_n, clamp_c, any_clamp) = (&*clamp_n, &*clamp_c, *any_clamp);
             map_chunks(delta_next, partials, |first, out| {
                 let mut r2 = 0.0f64;
                 for (o, i) in out.iter_mut().zip(first..) {
@@ -274,13 +368,23 @@ pub(super) fn solve_implicit(
                         continue;
                     }
                     let (g, _) = vertex_gradient(rest, k_slot, x_tilde, delta, i, inv_h2, gravity);
-                    r2 += g.as_dvec3().length_squared();
+                    let n = if any_clamp { clamp_n[i] } else { Vector::ZERO };
+                    let gr = if n == Vector::ZERO {
+                        g
+                    } else {
+                        projected(g, n, clamp_c[i], x_tilde[i] + delta[i])
+                    };
+                    r2 += gr.as_dvec3().length_squared();
                     let y = delta[i] - g * w;
-                    *o = if omega == 1.0 {
+                    let mut next = if omega == 1.0 {
                         y
                     } else {
                         y * omega + delta_prev[i] * (1.0 - omega)
                     };
+                    if n != Vector::ZERO {
+                        next = clamp_delta(n, clamp_c[i], x_tilde[i], next);
+                    }
+                    *o = next;
                 }
                 r2
             })
@@ -332,7 +436,8 @@ pub(super) fn solve_implicit(
     report
 }
 
-/// One Jacobi PBD iteration over all free vertices, from `x` into `next`; returns the
+/// One Jacobi PBD iteration over all free vertices, from `x` into `next`, projecting clamped
+/// vertices onto their contact planes (and adding that push to `ws.clamp_push`); returns the
 /// `f64` norm of the correction (m).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pbd_iteration(
@@ -340,13 +445,22 @@ pub(super) fn pbd_iteration(
     inv_mass: &[Real],
     x: &[Vector],
     next: &mut [Vector],
-    partials: &mut Vec<f64>,
+    ws: &mut Workspace,
     alpha: Real,
     limits: StrainLimits,
 ) -> f64 {
-    map_chunks(next, partials, |first, out| {
+    let Workspace {
+        partials,
+        clamp_n,
+        clamp_c,
+        clamp_push,
+        any_clamp,
+        ..
+    } = ws;
+    let (clamp_n, clamp_c, any_clamp) = (&*clamp_n, &*clamp_c, *any_clamp);
+    map_chunks2(next, clamp_push, partials, |first, out, push| {
         let mut c2 = 0.0f64;
-        for (o, i) in out.iter_mut().zip(first..) {
+        for ((o, p), i) in out.iter_mut().zip(push.iter_mut()).zip(first..) {
             let wi = inv_mass[i];
             let xi = x[i];
             if wi <= 0.0 {
@@ -367,13 +481,35 @@ pub(super) fn pbd_iteration(
                 sum += pbd_edge_target(xi, xj, wi, inv_mass[j], target);
                 count += 1.0;
             }
-            let new = sum / count;
+            let mut new = sum / count;
+            if any_clamp {
+                let n = clamp_n[i];
+                if n != Vector::ZERO {
+                    let s = n.dot(new);
+                    if s < clamp_c[i] {
+                        new += n * (clamp_c[i] - s);
+                        *p += clamp_c[i] - s;
+                    }
+                }
+            }
             c2 += (new - xi).as_dvec3().length_squared();
             *o = new;
         }
         c2
     })
     .sqrt()
+}
+
+/// The full gradient of the objective at vertex `i` for the current `ws.delta` (N).
+pub(super) fn gradient_at(
+    rest: &ClothRest,
+    ws: &Workspace,
+    i: usize,
+    h: Real,
+    gravity: Vector,
+) -> Vector {
+    let inv_h2 = 1.0 / (h * h);
+    vertex_gradient(rest, &ws.k_slot, &ws.x_tilde, &ws.delta, i, inv_h2, gravity).0
 }
 
 /// The impulse-times-`h` (kg m) that the edges of pinned vertex `p` give its free neighbours in
