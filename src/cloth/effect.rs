@@ -11,7 +11,8 @@ use super::params::{ClothParameters, ClothSolver, DiagonalHessian};
 use super::rest::{ClothRest, SpringKind};
 use super::solve::{self, ImplicitReport, Workspace};
 use crate::collision::{
-    points_aabb, resolve_particle_contacts_at, resolve_particle_contacts_swept,
+    body_inverse_mass_matrix, points_aabb, resolve_particle_contacts_at,
+    resolve_particle_contacts_swept,
 };
 use crate::error::{PliantError, Result};
 use crate::export::{FrameMesh, MeshKind};
@@ -651,17 +652,6 @@ impl Cloth {
         }
 
         let damp = 1.0 / (1.0 + h * p.linear_damping);
-        if let ClothSolver::Implicit { hessian, .. } = p.solver {
-            solve::prepare_implicit(
-                &self.rest,
-                &mut self.ws,
-                &self.inv_mass,
-                p.stiffness,
-                p.bending_stiffness,
-                h,
-                hessian,
-            );
-        }
         for s in 0..substeps {
             let f = (s + 1) as Real / substeps as Real;
             self.x_start.clone_from(&self.positions);
@@ -687,7 +677,7 @@ impl Cloth {
                 .collect();
             let mut pinned_v = pinned_v;
             let lag = (substeps - 1 - s) as Real * h;
-            self.find_clamps(ctx, lag);
+            self.find_clamps(ctx, lag, h);
             match p.solver {
                 ClothSolver::Implicit {
                     iterations,
@@ -793,6 +783,16 @@ impl Cloth {
         chebyshev: Option<super::Chebyshev>,
         hessian: DiagonalHessian,
     ) -> ImplicitReport {
+        let p = self.params;
+        solve::prepare_implicit(
+            &self.rest,
+            &mut self.ws,
+            &self.inv_mass,
+            p.stiffness,
+            p.bending_stiffness,
+            h,
+            hessian,
+        );
         for (i, (xt, (x, v))) in self
             .ws
             .x_tilde
@@ -808,6 +808,7 @@ impl Cloth {
         for pin in pinned.iter() {
             self.ws.x_tilde[pin.vertex] = pin.target;
         }
+        solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
         let history = self.params.record_residuals.then_some(&mut self.history);
         let mut r = solve::solve_implicit(
             &self.rest,
@@ -822,9 +823,8 @@ impl Cloth {
         // The classic diagonal under-estimates the Hessian of strongly stretched springs
         // (each then stiff in every direction, 6k at an interior vertex against 4k), and the
         // Jacobi iteration grows. Solve this substep again with the degree form, which always
-        // contracts, and go back to the classic one afterwards.
+        // contracts (the next substep starts with the classic one again).
         if r.residual > DIVERGED * r.initial_residual && hessian == DiagonalHessian::Classic {
-            let p = self.params;
             solve::prepare_implicit(
                 &self.rest,
                 &mut self.ws,
@@ -834,6 +834,7 @@ impl Cloth {
                 h,
                 DiagonalHessian::Degree,
             );
+            solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
             let history = self.params.record_residuals.then_some(&mut self.history);
             let restarts = r.restarts;
             r = solve::solve_implicit(
@@ -848,15 +849,6 @@ impl Cloth {
             );
             r.restarts += restarts;
             r.fallback = true;
-            solve::prepare_implicit(
-                &self.rest,
-                &mut self.ws,
-                &self.inv_mass,
-                p.stiffness,
-                p.bending_stiffness,
-                h,
-                hessian,
-            );
         }
         for ((x, xt), d) in self
             .positions
@@ -872,7 +864,11 @@ impl Cloth {
             let i = c.vertex;
             let x = self.ws.x_tilde[i] + self.ws.delta[i];
             c.impulse = Vector::ZERO;
-            if c.normal.dot(x) - self.ws.clamp_c[i] <= solve::CLAMP_ACTIVE {
+            let k = self.ws.clamp_k[i];
+            if k < Real::INFINITY {
+                // Soft: the body's share moved by the depth, `M depth / h` of momentum.
+                c.impulse = c.normal * (-k * h * solve::clamp_depth(&self.ws, i));
+            } else if c.normal.dot(x) - self.ws.clamp_c[i] <= solve::CLAMP_ACTIVE {
                 let lambda = solve::gradient_at(&self.rest, &self.ws, i, h, gravity).dot(c.normal);
                 if lambda > 0.0 {
                     c.impulse = c.normal * (lambda * h);
@@ -987,7 +983,7 @@ impl Cloth {
     /// as a constraint, and its multiplier is the contact force, so a heavy body resting on a
     /// light cloth is carried by the springs' tension rather than by the light vertices'
     /// momentum.
-    fn find_clamps(&mut self, ctx: &StepContext<'_>, lag: Real) {
+    fn find_clamps(&mut self, ctx: &StepContext<'_>, lag: Real, h: Real) {
         self.ws.clear_clamps();
         self.clamps.clear();
         if self.candidates.is_empty() {
@@ -1014,9 +1010,40 @@ impl Cloth {
             })
         };
         self.clamps = collect_clamps(x.len(), find);
+        // Mass splitting: a dynamic body touched by `n` clamps lends each the share `1/n` of
+        // its effective mass along the normal at that point.
+        let mut per_body: Vec<(RigidBodyHandle, usize)> = Vec::new();
+        for c in self.clamps.iter().filter(|c| c.reactive) {
+            let b = c.body.expect("reactive implies a body");
+            match per_body.iter_mut().find(|(k, _)| *k == b) {
+                Some((_, n)) => *n += 1,
+                None => per_body.push((b, 1)),
+            }
+        }
         for c in &self.clamps {
-            self.ws.clamp_n[c.vertex] = c.normal;
-            self.ws.clamp_c[c.vertex] = c.normal.dot(c.point) + t;
+            let i = c.vertex;
+            self.ws.clamp_n[i] = c.normal;
+            self.ws.clamp_c[i] = c.normal.dot(c.point) + t;
+            let (k, share) = match (c.reactive, c.body) {
+                (true, Some(b)) => {
+                    let n = per_body
+                        .iter()
+                        .find(|(k, _)| *k == b)
+                        .map_or(1, |(_, n)| *n);
+                    let kmat = body_inverse_mass_matrix(&view.bodies()[b], c.point);
+                    let w_body = c.normal.dot(kmat * c.normal) * n as Real;
+                    let m = self.rest.masses[i];
+                    if w_body > 0.0 {
+                        let mass = 1.0 / w_body;
+                        (mass / (h * h), mass / (m + mass))
+                    } else {
+                        (Real::INFINITY, 1.0)
+                    }
+                }
+                _ => (Real::INFINITY, 1.0),
+            };
+            self.ws.clamp_k[i] = k;
+            self.ws.clamp_share[i] = share;
         }
         self.ws.any_clamp = !self.clamps.is_empty();
     }

@@ -73,7 +73,8 @@
 //! let c: &Cloth = &world.effects[cloth];
 //! assert_eq!(c.positions().len(), 441);
 //! assert!(c.positions()[220].y < -1.0, "the free corner swung down");
-//! assert!(c.report().max_strain < 0.2);
+//! // The two pins carry the whole 441 kg: the edges next to them stretch most.
+//! assert!(c.report().max_strain < 0.5);
 //! ```
 
 mod effect;

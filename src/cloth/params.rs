@@ -150,6 +150,13 @@ pub struct ClothParameters {
     pub stiffness: Real,
     /// Stiffness of the bend springs (N/m), if the cloth was built with them. Default `100`.
     pub bending_stiffness: Real,
+    /// Damping of the springs' stretching rate (N s/m per spring), implicit like the springs:
+    /// the force `c ((v_i - v_j) . d) d` along each spring's direction `d`. Default `0` (the
+    /// classic scene has none). It damps bouncing and rocking of bodies resting on the cloth,
+    /// which [`ClothParameters::linear_damping`] cannot when the vertices are light. Cost: one
+    /// more dot product per spring and iteration when on. The implicit solver only; PBD
+    /// ignores it.
+    pub spring_damping: Real,
     /// Linear damping of vertex velocities (1/s): `v *= 1 / (1 + h c)` each substep.
     /// Default `0.303` (the classic `0.99` per 1/30 s step). `0` switches it off.
     pub linear_damping: Real,
@@ -184,6 +191,7 @@ impl Default for ClothParameters {
             solver: ClothSolver::default(),
             stiffness: 8000.0,
             bending_stiffness: 100.0,
+            spring_damping: 0.0,
             linear_damping: 0.303,
             substeps: 1,
             contact: ParticleContactParameters {
@@ -248,6 +256,9 @@ impl ClothParameters {
             ">= 0 (N/m)",
             |x| x >= 0.0,
         )?;
+        check_param("spring_damping", self.spring_damping, ">= 0 (N s/m)", |x| {
+            x >= 0.0
+        })?;
         check_param("linear_damping", self.linear_damping, ">= 0 (1/s)", |x| {
             x >= 0.0
         })?;

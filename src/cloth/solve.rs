@@ -122,10 +122,20 @@ pub(super) struct Workspace {
     /// the constraint being `n . x >= c`.
     pub clamp_n: Vec<Vector>,
     pub clamp_c: Vec<Real>,
+    /// A dynamic body's share of mass behind each clamp, over `h^2` (N/m): the clamp is then
+    /// soft, the vertex pushing the body's share along; `INFINITY` for colliders that do not
+    /// move in response (a hard clamp).
+    pub clamp_k: Vec<Real>,
+    /// PBD: the fraction of a clamp violation the vertex takes, `M / (m + M)` (1 for hard).
+    pub clamp_share: Vec<Real>,
     /// Whether any vertex is clamped this substep.
     pub any_clamp: bool,
     /// PBD: normal push (m) the clamps gave each vertex, summed over the iterations.
     pub clamp_push: Vec<Real>,
+    /// Spring damping: `c / h` (N/m, 0 = off), per-vertex `x~ - x_start`, per-slot direction.
+    pub damping_c: Real,
+    pub u: Vec<Vector>,
+    pub d_hat: Vec<Vector>,
 }
 
 impl Workspace {
@@ -142,6 +152,8 @@ impl Workspace {
         self.k_slot.resize(slots, 0.0);
         self.clamp_n.resize(n, Vector::ZERO);
         self.clamp_c.resize(n, 0.0);
+        self.clamp_k.resize(n, Real::INFINITY);
+        self.clamp_share.resize(n, 1.0);
         self.clamp_push.resize(n, 0.0);
     }
 
@@ -169,7 +181,20 @@ pub struct ImplicitReport {
     pub fallback: bool,
 }
 
-/// The gradient of the implicit objective at vertex `i`, and its spring part alone.
+/// Spring damping in the implicit objective: `c/(2h) sum_e ((dx_i - dx_j) . d_e)^2` with
+/// `dx = x - x_start` and `d_e` the spring's direction at the start of the substep.
+#[derive(Clone, Copy)]
+struct Damp<'a> {
+    /// Per slot: unit direction from the other vertex to this one at the substep's start.
+    d_hat: &'a [Vector],
+    /// Per vertex: `x~ - x_start` (m).
+    u: &'a [Vector],
+    /// `c / h` (N/m).
+    c: Real,
+}
+
+/// The gradient of the implicit objective at vertex `i`, and its spring (and spring damping)
+/// part alone.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn vertex_gradient(
@@ -177,19 +202,71 @@ fn vertex_gradient(
     k_slot: &[Real],
     x_tilde: &[Vector],
     delta: &[Vector],
+    damp: Option<Damp<'_>>,
     i: usize,
     inv_h2: Real,
     gravity: Vector,
 ) -> (Vector, Vector) {
     let (xi, di) = (x_tilde[i], delta[i]);
     let mut springs = Vector::ZERO;
-    for s in rest.slots(i) {
-        let j = rest.inc_other[s] as usize;
-        let d = (xi - x_tilde[j]) + (di - delta[j]);
-        springs += spring_gradient(d, rest.inc_rest[s], k_slot[s]);
+    match damp {
+        None => {
+            for s in rest.slots(i) {
+                let j = rest.inc_other[s] as usize;
+                let d = (xi - x_tilde[j]) + (di - delta[j]);
+                springs += spring_gradient(d, rest.inc_rest[s], k_slot[s]);
+            }
+        }
+        Some(dm) => {
+            let ui = dm.u[i] + di;
+            for s in rest.slots(i) {
+                let j = rest.inc_other[s] as usize;
+                let d = (xi - x_tilde[j]) + (di - delta[j]);
+                springs += spring_gradient(d, rest.inc_rest[s], k_slot[s]);
+                let n = dm.d_hat[s];
+                springs += n * (dm.c * n.dot(ui - dm.u[j] - delta[j]));
+            }
+        }
     }
     let g = inertial_gradient(di, rest.masses[i], inv_h2, gravity) + springs;
     (g, springs)
+}
+
+fn damp_of<'a>(c: Real, u: &'a [Vector], d_hat: &'a [Vector]) -> Option<Damp<'a>> {
+    (c > 0.0).then_some(Damp { d_hat, u, c })
+}
+
+/// Sets up spring damping `c` (N s/m) for a substep of `h` from `x_start` (call after
+/// `ws.x_tilde` is filled); `c = 0` switches it off.
+pub(super) fn prepare_damping(
+    rest: &ClothRest,
+    ws: &mut Workspace,
+    x_start: &[Vector],
+    c: Real,
+    h: Real,
+) {
+    ws.damping_c = if c > 0.0 { c / h } else { 0.0 };
+    if ws.damping_c == 0.0 {
+        return;
+    }
+    ws.u.resize(x_start.len(), Vector::ZERO);
+    for ((u, xt), x0) in ws.u.iter_mut().zip(&ws.x_tilde).zip(x_start) {
+        *u = *xt - *x0;
+    }
+    // The damping adds at most `c/h` per spring to the diagonal.
+    for (i, d) in ws.inv_diag.iter_mut().enumerate() {
+        if *d > 0.0 {
+            let extra = ws.damping_c * rest.slots(i).len() as Real;
+            *d = 1.0 / (1.0 / *d + extra);
+        }
+    }
+    ws.d_hat.resize(rest.inc_other.len(), Vector::ZERO);
+    for i in 0..x_start.len() {
+        for s in rest.slots(i) {
+            let j = rest.inc_other[s] as usize;
+            ws.d_hat[s] = (x_start[i] - x_start[j]).normalize_or_zero();
+        }
+    }
 }
 
 /// Projects displacement `d` of vertex `i` (implicit form, `x = x~ + d`) onto its clamp plane.
@@ -215,6 +292,37 @@ fn projected(g: Vector, n: Vector, c: Real, x: Vector) -> Vector {
         }
     }
     g
+}
+
+/// One Jacobi step of a vertex softly clamped against a dynamic body: below its plane
+/// (`s = n . x - c < 0`) the vertex carries the body's share of mass `k h^2` along `n`, an
+/// inertial term `k s` in the gradient and `k` in the diagonal. Returns the gradient (for the
+/// residual) and the new displacement.
+#[inline]
+fn soft_clamp_step(
+    g: Vector,
+    n: Vector,
+    c: Real,
+    k: Real,
+    x_tilde: Vector,
+    d: Vector,
+    w: Real,
+) -> (Vector, Vector) {
+    let s = n.dot(x_tilde + d) - c;
+    let g = g + n * (k * s.min(0.0));
+    let gn = g.dot(n);
+    let gt = g - n * gn;
+    let wn = if s < 0.0 || s - gn * w < 0.0 {
+        1.0 / (1.0 / w + k)
+    } else {
+        w
+    };
+    (g, d - gt * w - n * (gn * wn))
+}
+
+/// The depth `min(n . x - c, 0)` (m) of a clamped vertex below its plane.
+pub(super) fn clamp_depth(ws: &Workspace, i: usize) -> Real {
+    (ws.clamp_n[i].dot(ws.x_tilde[i] + ws.delta[i]) - ws.clamp_c[i]).min(0.0)
 }
 
 /// A clamped vertex this close (m) to its plane counts as touching it.
@@ -262,16 +370,28 @@ pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: V
         partials,
         clamp_n,
         clamp_c,
+        clamp_k,
+        damping_c,
+        u,
+        d_hat,
         ..
     } = ws;
+    let damp = damp_of(*damping_c, u, d_hat);
     let (x_tilde, delta, inv_diag, k_slot) = (&*x_tilde, &*delta, &*inv_diag, &*k_slot);
-    let (clamp_n, clamp_c) = (&*clamp_n, &*clamp_c);
+    let (clamp_n, clamp_c, clamp_k) = (&*clamp_n, &*clamp_c, &*clamp_k);
     sum_chunks(delta.len(), partials, |range| {
         let mut r2 = 0.0f64;
         for i in range {
             if inv_diag[i] > 0.0 {
-                let (g, _) = vertex_gradient(rest, k_slot, x_tilde, delta, i, inv_h2, gravity);
-                let g = projected(g, clamp_n[i], clamp_c[i], x_tilde[i] + delta[i]);
+                let (g, _) =
+                    vertex_gradient(rest, k_slot, x_tilde, delta, damp, i, inv_h2, gravity);
+                let n = clamp_n[i];
+                let x = x_tilde[i] + delta[i];
+                let g = if n != Vector::ZERO && clamp_k[i] < Real::INFINITY {
+                    g + n * (clamp_k[i] * (n.dot(x) - clamp_c[i]).min(0.0))
+                } else {
+                    projected(g, n, clamp_c[i], x)
+                };
                 r2 += g.as_dvec3().length_squared();
             }
         }
@@ -288,6 +408,7 @@ pub(super) fn spring_gradient_at(rest: &ClothRest, ws: &Workspace, i: usize) -> 
         &ws.k_slot,
         &ws.x_tilde,
         &ws.delta,
+        damp_of(ws.damping_c, &ws.u, &ws.d_hat),
         i,
         0.0,
         Vector::ZERO,
@@ -314,7 +435,7 @@ pub(super) fn solve_implicit(
     if ws.any_clamp {
         for i in 0..ws.delta.len() {
             let n = ws.clamp_n[i];
-            if n != Vector::ZERO {
+            if n != Vector::ZERO && ws.clamp_k[i] == Real::INFINITY {
                 ws.delta[i] = clamp_delta(n, ws.clamp_c[i], ws.x_tilde[i], ws.delta[i]);
             }
         }
@@ -353,12 +474,18 @@ pub(super) fn solve_implicit(
                 partials,
                 clamp_n,
                 clamp_c,
+                clamp_k,
                 any_clamp,
+                damping_c,
+                u,
+                d_hat,
                 ..
             } = &mut *ws;
+            let damp = damp_of(*damping_c, u, d_hat);
             let (x_tilde, delta, delta_prev, inv_diag, k_slot) =
                 (&*x_tilde, &*delta, &*delta_prev, &*inv_diag, &*k_slot);
-            let (clamp_n, clamp_c, any_clamp) = (&*clamp_n, &*clamp_c, *any_clamp);
+            let (clamp_n, clamp_c, clamp_k, any_clamp) =
+                (&*clamp_n, &*clamp_c, &*clamp_k, *any_clamp);
             map_chunks(delta_next, partials, |first, out| {
                 let mut r2 = 0.0f64;
                 for (o, i) in out.iter_mut().zip(first..) {
@@ -367,21 +494,25 @@ pub(super) fn solve_implicit(
                         *o = delta[i];
                         continue;
                     }
-                    let (g, _) = vertex_gradient(rest, k_slot, x_tilde, delta, i, inv_h2, gravity);
+                    let (g, _) =
+                        vertex_gradient(rest, k_slot, x_tilde, delta, damp, i, inv_h2, gravity);
                     let n = if any_clamp { clamp_n[i] } else { Vector::ZERO };
-                    let gr = if n == Vector::ZERO {
-                        g
+                    let hard = n != Vector::ZERO && clamp_k[i] == Real::INFINITY;
+                    let (gr, y) = if n == Vector::ZERO {
+                        (g, delta[i] - g * w)
+                    } else if hard {
+                        let gr = projected(g, n, clamp_c[i], x_tilde[i] + delta[i]);
+                        (gr, delta[i] - g * w)
                     } else {
-                        projected(g, n, clamp_c[i], x_tilde[i] + delta[i])
+                        soft_clamp_step(g, n, clamp_c[i], clamp_k[i], x_tilde[i], delta[i], w)
                     };
                     r2 += gr.as_dvec3().length_squared();
-                    let y = delta[i] - g * w;
                     let mut next = if omega == 1.0 {
                         y
                     } else {
                         y * omega + delta_prev[i] * (1.0 - omega)
                     };
-                    if n != Vector::ZERO {
+                    if hard {
                         next = clamp_delta(n, clamp_c[i], x_tilde[i], next);
                     }
                     *o = next;
@@ -453,11 +584,13 @@ pub(super) fn pbd_iteration(
         partials,
         clamp_n,
         clamp_c,
+        clamp_share,
         clamp_push,
         any_clamp,
         ..
     } = ws;
-    let (clamp_n, clamp_c, any_clamp) = (&*clamp_n, &*clamp_c, *any_clamp);
+    let (clamp_n, clamp_c, clamp_share, any_clamp) =
+        (&*clamp_n, &*clamp_c, &*clamp_share, *any_clamp);
     map_chunks2(next, clamp_push, partials, |first, out, push| {
         let mut c2 = 0.0f64;
         for ((o, p), i) in out.iter_mut().zip(push.iter_mut()).zip(first..) {
@@ -487,8 +620,11 @@ pub(super) fn pbd_iteration(
                 if n != Vector::ZERO {
                     let s = n.dot(new);
                     if s < clamp_c[i] {
-                        new += n * (clamp_c[i] - s);
-                        *p += clamp_c[i] - s;
+                        // The vertex takes its mass-weighted share of the correction; the rest
+                        // is the body's, which rapier moves in the next frame.
+                        let push = (clamp_c[i] - s) * clamp_share[i];
+                        new += n * push;
+                        *p += push;
                     }
                 }
             }
@@ -509,7 +645,18 @@ pub(super) fn gradient_at(
     gravity: Vector,
 ) -> Vector {
     let inv_h2 = 1.0 / (h * h);
-    vertex_gradient(rest, &ws.k_slot, &ws.x_tilde, &ws.delta, i, inv_h2, gravity).0
+    let damp = damp_of(ws.damping_c, &ws.u, &ws.d_hat);
+    vertex_gradient(
+        rest,
+        &ws.k_slot,
+        &ws.x_tilde,
+        &ws.delta,
+        damp,
+        i,
+        inv_h2,
+        gravity,
+    )
+    .0
 }
 
 /// The impulse-times-`h` (kg m) that the edges of pinned vertex `p` give its free neighbours in
