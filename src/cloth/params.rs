@@ -30,10 +30,11 @@ pub enum SpectralRadius {
     /// restart safeguard then falls back to plain steps), too low accelerates less.
     Fixed(Real),
     /// Estimated from the observed convergence of the plain iterations during the
-    /// [`Chebyshev::delay`]: the residual ratio of the last delay iterations, raised towards the
-    /// asymptotic rate by the persisted estimate of previous steps (an exponential average with
-    /// weight 0.2 per step), clamped to `[0.5, max]`. `initial` is used until the first
-    /// measurement. Costs nothing extra (the residuals are computed anyway).
+    /// [`Chebyshev::delay`] of each solve (before any restart): the ratio of the last two
+    /// residuals there, which tends to the spectral radius from below as the delay grows,
+    /// averaged over steps (exponential average, weight 0.2 per step) and clamped to
+    /// `[0.5, max]`. `initial` is used until the first measurement. Needs a delay of at least
+    /// 3 (5 to 8 measure well); costs nothing extra, since the residuals are computed anyway.
     Estimated {
         /// Estimate before the first step (`(0, 1)`). Default `0.98`.
         initial: Real,
@@ -47,7 +48,7 @@ pub enum SpectralRadius {
 pub struct Chebyshev {
     /// The spectral radius estimate. Default `Fixed(0.98)`.
     pub rho: SpectralRadius,
-    /// Plain iterations before the acceleration starts (and after each restart). Default `5`.
+    /// Plain iterations before the acceleration starts (and after each restart). Default `2`.
     /// They damp the high-frequency error the plain iteration removes well anyway and, with
     /// [`SpectralRadius::Estimated`], measure the convergence rate.
     pub delay: u32,
@@ -57,7 +58,7 @@ impl Default for Chebyshev {
     fn default() -> Self {
         Self {
             rho: SpectralRadius::Fixed(0.98),
-            delay: 5,
+            delay: 2,
         }
     }
 }
@@ -232,6 +233,12 @@ impl ClothParameters {
                         SpectralRadius::Estimated { initial, max } => {
                             check_param("rho initial", initial, "in (0, 1)", unit)?;
                             check_param("rho max", max, "in (0, 1)", unit)?;
+                            check_param(
+                                "delay",
+                                c.delay as Real,
+                                ">= 3 with an estimated rho (it measures the plain rate)",
+                                |x| x >= 3.0,
+                            )?;
                         }
                     }
                 }

@@ -107,6 +107,14 @@ where
     partials.iter().sum()
 }
 
+/// One incidence slot, packed: the gather reads these in order.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Slot {
+    pub other: u32,
+    pub rest: Real,
+    pub k: Real,
+}
+
 /// Scratch buffers of the solvers, reused across steps.
 #[derive(Default, Clone)]
 pub(super) struct Workspace {
@@ -115,8 +123,10 @@ pub(super) struct Workspace {
     pub delta_prev: Vec<Vector>,
     pub delta_next: Vec<Vector>,
     pub inv_diag: Vec<Real>,
-    /// Stiffness of each incidence slot (N/m).
-    pub k_slot: Vec<Real>,
+    /// Each incidence slot's other vertex, rest length and stiffness, packed for the gather.
+    pub slot: Vec<Slot>,
+    /// Each slot's `x~_i - x~_j` for the substep (m).
+    pub d_tilde: Vec<Vector>,
     pub partials: Vec<f64>,
     /// Contact planes of clamped vertices: outward normal (zero = not clamped) and offset `c`,
     /// the constraint being `n . x >= c`.
@@ -149,7 +159,8 @@ impl Workspace {
             v.resize(n, Vector::ZERO);
         }
         self.inv_diag.resize(n, 0.0);
-        self.k_slot.resize(slots, 0.0);
+        self.slot.resize(slots, Slot::default());
+        self.d_tilde.resize(slots, Vector::ZERO);
         self.clamp_n.resize(n, Vector::ZERO);
         self.clamp_c.resize(n, 0.0);
         self.clamp_k.resize(n, Real::INFINITY);
@@ -195,41 +206,52 @@ struct Damp<'a> {
 
 /// The gradient of the implicit objective at vertex `i`, and its spring (and spring damping)
 /// part alone.
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn vertex_gradient(
     rest: &ClothRest,
-    k_slot: &[Real],
-    x_tilde: &[Vector],
+    slot: &[Slot],
+    d_tilde: &[Vector],
     delta: &[Vector],
     damp: Option<Damp<'_>>,
     i: usize,
     inv_h2: Real,
     gravity: Vector,
 ) -> (Vector, Vector) {
-    let (xi, di) = (x_tilde[i], delta[i]);
+    let di = delta[i];
+    let range = rest.slots(i);
+    let (slots, dts) = (&slot[range.clone()], &d_tilde[range.clone()]);
     let mut springs = Vector::ZERO;
     match damp {
         None => {
-            for s in rest.slots(i) {
-                let j = rest.inc_other[s] as usize;
-                let d = (xi - x_tilde[j]) + (di - delta[j]);
-                springs += spring_gradient(d, rest.inc_rest[s], k_slot[s]);
+            for (sl, dt) in slots.iter().zip(dts) {
+                let d = *dt + (di - delta[sl.other as usize]);
+                springs += spring_gradient(d, sl.rest, sl.k);
             }
         }
         Some(dm) => {
             let ui = dm.u[i] + di;
-            for s in rest.slots(i) {
-                let j = rest.inc_other[s] as usize;
-                let d = (xi - x_tilde[j]) + (di - delta[j]);
-                springs += spring_gradient(d, rest.inc_rest[s], k_slot[s]);
-                let n = dm.d_hat[s];
-                springs += n * (dm.c * n.dot(ui - dm.u[j] - delta[j]));
+            for ((sl, dt), n) in slots.iter().zip(dts).zip(&dm.d_hat[range]) {
+                let j = sl.other as usize;
+                let d = *dt + (di - delta[j]);
+                springs += spring_gradient(d, sl.rest, sl.k);
+                springs += *n * (dm.c * n.dot(ui - dm.u[j] - delta[j]));
             }
         }
     }
     let g = inertial_gradient(di, rest.masses[i], inv_h2, gravity) + springs;
     (g, springs)
+}
+
+/// Fills `ws.d_tilde` (each slot's `x~_i - x~_j`) once `ws.x_tilde` is set for the substep.
+pub(super) fn prepare_tilde(rest: &ClothRest, ws: &mut Workspace) {
+    let (x, slot, out) = (&ws.x_tilde, &ws.slot, &mut ws.d_tilde);
+    for i in 0..x.len() {
+        let xi = x[i];
+        for s in rest.slots(i) {
+            out[s] = xi - x[slot[s].other as usize];
+        }
+    }
 }
 
 fn damp_of<'a>(c: Real, u: &'a [Vector], d_hat: &'a [Vector]) -> Option<Damp<'a>> {
@@ -328,7 +350,7 @@ pub(super) fn clamp_depth(ws: &Workspace, i: usize) -> Real {
 /// A clamped vertex this close (m) to its plane counts as touching it.
 pub(super) const CLAMP_ACTIVE: Real = 1.0e-5;
 
-/// Fills `ws.k_slot` from the two stiffnesses and `ws.inv_diag` from the Hessian choice
+/// Fills `ws.slot` from the rest data and the two stiffnesses and `ws.inv_diag` from the Hessian choice
 /// (zero for pinned vertices).
 pub(super) fn prepare_implicit(
     rest: &ClothRest,
@@ -339,8 +361,12 @@ pub(super) fn prepare_implicit(
     h: Real,
     hessian: DiagonalHessian,
 ) {
-    for (kk, &bend) in ws.k_slot.iter_mut().zip(&rest.inc_bend) {
-        *kk = if bend { k_bend } else { k };
+    for (s, sl) in ws.slot.iter_mut().enumerate() {
+        *sl = Slot {
+            other: rest.inc_other[s],
+            rest: rest.inc_rest[s],
+            k: if rest.inc_bend[s] { k_bend } else { k },
+        };
     }
     let inv_h2 = 1.0 / (h * h);
     for (i, d) in ws.inv_diag.iter_mut().enumerate() {
@@ -366,7 +392,8 @@ pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: V
         x_tilde,
         delta,
         inv_diag,
-        k_slot,
+        slot,
+        d_tilde,
         partials,
         clamp_n,
         clamp_c,
@@ -377,14 +404,15 @@ pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: V
         ..
     } = ws;
     let damp = damp_of(*damping_c, u, d_hat);
-    let (x_tilde, delta, inv_diag, k_slot) = (&*x_tilde, &*delta, &*inv_diag, &*k_slot);
+    let (x_tilde, delta, inv_diag, slot, d_tilde) =
+        (&*x_tilde, &*delta, &*inv_diag, &*slot, &*d_tilde);
     let (clamp_n, clamp_c, clamp_k) = (&*clamp_n, &*clamp_c, &*clamp_k);
     sum_chunks(delta.len(), partials, |range| {
         let mut r2 = 0.0f64;
         for i in range {
             if inv_diag[i] > 0.0 {
                 let (g, _) =
-                    vertex_gradient(rest, k_slot, x_tilde, delta, damp, i, inv_h2, gravity);
+                    vertex_gradient(rest, slot, d_tilde, delta, damp, i, inv_h2, gravity);
                 let n = clamp_n[i];
                 let x = x_tilde[i] + delta[i];
                 let g = if n != Vector::ZERO && clamp_k[i] < Real::INFINITY {
@@ -405,8 +433,8 @@ pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: V
 pub(super) fn spring_gradient_at(rest: &ClothRest, ws: &Workspace, i: usize) -> Vector {
     vertex_gradient(
         rest,
-        &ws.k_slot,
-        &ws.x_tilde,
+        &ws.slot,
+        &ws.d_tilde,
         &ws.delta,
         damp_of(ws.damping_c, &ws.u, &ws.d_hat),
         i,
@@ -470,7 +498,8 @@ pub(super) fn solve_implicit(
                 delta_prev,
                 delta_next,
                 inv_diag,
-                k_slot,
+                slot,
+                d_tilde,
                 partials,
                 clamp_n,
                 clamp_c,
@@ -482,8 +511,14 @@ pub(super) fn solve_implicit(
                 ..
             } = &mut *ws;
             let damp = damp_of(*damping_c, u, d_hat);
-            let (x_tilde, delta, delta_prev, inv_diag, k_slot) =
-                (&*x_tilde, &*delta, &*delta_prev, &*inv_diag, &*k_slot);
+            let (x_tilde, delta, delta_prev, inv_diag, slot, d_tilde) = (
+                &*x_tilde,
+                &*delta,
+                &*delta_prev,
+                &*inv_diag,
+                &*slot,
+                &*d_tilde,
+            );
             let (clamp_n, clamp_c, clamp_k, any_clamp) =
                 (&*clamp_n, &*clamp_c, &*clamp_k, *any_clamp);
             map_chunks(delta_next, partials, |first, out| {
@@ -495,7 +530,7 @@ pub(super) fn solve_implicit(
                         continue;
                     }
                     let (g, _) =
-                        vertex_gradient(rest, k_slot, x_tilde, delta, damp, i, inv_h2, gravity);
+                        vertex_gradient(rest, slot, d_tilde, delta, damp, i, inv_h2, gravity);
                     let n = if any_clamp { clamp_n[i] } else { Vector::ZERO };
                     let hard = n != Vector::ZERO && clamp_k[i] == Real::INFINITY;
                     let (gr, y) = if n == Vector::ZERO {
@@ -648,8 +683,8 @@ pub(super) fn gradient_at(
     let damp = damp_of(ws.damping_c, &ws.u, &ws.d_hat);
     vertex_gradient(
         rest,
-        &ws.k_slot,
-        &ws.x_tilde,
+        &ws.slot,
+        &ws.d_tilde,
         &ws.delta,
         damp,
         i,

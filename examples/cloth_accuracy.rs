@@ -1,0 +1,364 @@
+//! Accuracy against cost of the cloth solvers on the classic scene (methods.md section 3:
+//! 21 x 21 cloth over 10 x 10 m, 1 kg per vertex, k = 8000 N/m, dt = 1/30 s, pinned at two
+//! corners, swinging).
+//!
+//! 1. The table: one step from a swinging state, solved by the implicit solver (plain, classic
+//!    and degree Hessians; Chebyshev with fixed and estimated rho) and by PBD, at 4 to 128
+//!    iterations: error against the converged reference (the same step solved by Newton's
+//!    method in f64 to a relative residual of 1e-12), relative residual, max edge strain and
+//!    ms per step (median of repeated solves).
+//! 2. The Chebyshev iteration ratio: iterations to a relative residual of 1e-2, plain against
+//!    Chebyshev, over eight states of the swing.
+//! 3. The floors: each variant run long, its lowest relative residual and error, with the
+//!    residual of the same iterate evaluated exactly (f64), and the floor of the classic
+//!    absolute-position form of the iteration for comparison.
+//!
+//! ```text
+//! cargo run --release --example cloth_accuracy
+//! ```
+
+use std::time::Duration;
+
+use pliant::cloth::{
+    Chebyshev, Cloth, ClothBuilder, ClothSolver, DiagonalHessian, SpectralRadius, StrainLimits,
+};
+use pliant::prelude::*;
+
+const DT: Real = 1.0 / 30.0;
+const G: Vector = Vector::new(0.0, -9.8, 0.0);
+
+fn world() -> World {
+    let mut w = World::new();
+    w.physics.gravity = G;
+    w.physics.integration_parameters.dt = DT;
+    w
+}
+
+/// States of the classic swing after 10, 20, ..., 80 frames (default solver).
+fn states() -> Vec<Cloth> {
+    let mut w = world();
+    let h = w.effects.insert(ClothBuilder::classic(0.0).build().expect("classic"));
+    let mut out = Vec::new();
+    for f in 1..=80 {
+        w.step();
+        if f % 10 == 0 {
+            out.push(w.effects[h].clone());
+        }
+    }
+    out
+}
+
+/// One step of `state` with `solver`; returns the cloth after it.
+fn step(state: &Cloth, solver: ClothSolver, record: bool) -> Cloth {
+    let mut c = state.clone();
+    c.params.solver = solver;
+    c.params.record_residuals = record;
+    let mut w = world();
+    let h = w.effects.insert(c);
+    w.step();
+    w.effects.remove(h).expect("cloth")
+}
+
+fn implicit(iterations: u32, chebyshev: Option<Chebyshev>, hessian: DiagonalHessian) -> ClothSolver {
+    ClothSolver::Implicit {
+        iterations,
+        chebyshev,
+        hessian,
+    }
+}
+
+fn cheb(rho: SpectralRadius, delay: u32) -> Option<Chebyshev> {
+    Some(Chebyshev { rho, delay })
+}
+
+fn pbd(iterations: u32) -> ClothSolver {
+    ClothSolver::Pbd {
+        iterations,
+        alpha: 0.2,
+        strain_limits: StrainLimits::default(),
+    }
+}
+
+/// Max and RMS distance (m) between two position lists.
+fn error(a: &[Vector], b: &[Vector]) -> (f64, f64) {
+    let mut max = 0.0f64;
+    let mut sum = 0.0f64;
+    for (a, b) in a.iter().zip(b) {
+        let d = (a.as_dvec3() - b.as_dvec3()).length();
+        max = max.max(d);
+        sum += d * d;
+    }
+    (max, (sum / a.len() as f64).sqrt())
+}
+
+/// Median wall time of `repeats` solves of one step.
+fn time(state: &Cloth, solver: ClothSolver, repeats: usize) -> Duration {
+    let mut t: Vec<Duration> = (0..repeats)
+        .map(|_| step(state, solver, false).report().time)
+        .collect();
+    t.sort_unstable();
+    t[t.len() / 2]
+}
+
+/// The relative residual of `c`'s positions as the exact (f64) gradient of the step's objective.
+fn exact_relative_residual(state: &Cloth, after: &Cloth) -> f64 {
+    use pliant::cloth::solve::gradient64;
+    use rapier3d::glamx::DVec3;
+    let damp = 1.0 / (1.0 + DT * state.params.linear_damping);
+    let w = state.inverse_masses();
+    let x_tilde: Vec<DVec3> = state
+        .positions()
+        .iter()
+        .zip(state.velocities())
+        .zip(w)
+        .map(|((x, v), &w)| {
+            if w > 0.0 {
+                (*x + *v * damp * DT).as_dvec3()
+            } else {
+                x.as_dvec3()
+            }
+        })
+        .collect();
+    let norm = |x: &[DVec3]| {
+        gradient64(
+            state.rest(),
+            state.params.stiffness as f64,
+            0.0,
+            x,
+            &x_tilde,
+            w,
+            DT as f64,
+            G.as_dvec3(),
+        )
+        .iter()
+        .map(|g| g.length_squared())
+        .sum::<f64>()
+        .sqrt()
+    };
+    let x: Vec<DVec3> = after.positions().iter().map(|p| p.as_dvec3()).collect();
+    norm(&x) / norm(&x_tilde)
+}
+
+/// The classic exercise's form of the iteration: positions stored absolutely in f32, plain
+/// Jacobi-Newton with the classic diagonal and Chebyshev (rho 0.98, delay 2). Returns the lowest
+/// relative residual (f64-accumulated) over `iterations`.
+fn absolute_form_floor(state: &Cloth, iterations: usize) -> f64 {
+    let rest = state.rest();
+    let n = state.positions().len();
+    let k = state.params.stiffness;
+    let h = DT;
+    let damp = 1.0 / (1.0 + h * state.params.linear_damping);
+    let w = state.inverse_masses();
+    let m: Vec<Real> = rest.masses().to_vec();
+    let x_tilde: Vec<Vector> = (0..n)
+        .map(|i| {
+            if w[i] > 0.0 {
+                state.positions()[i] + state.velocities()[i] * damp * h
+            } else {
+                state.positions()[i]
+            }
+        })
+        .collect();
+    let gradient = |x: &[Vector]| -> Vec<Vector> {
+        let mut g: Vec<Vector> = (0..n)
+            .map(|i| (x[i] - x_tilde[i]) * (m[i] / (h * h)) - G * m[i])
+            .collect();
+        for s in rest.springs() {
+            let d = x[s.a as usize] - x[s.b as usize];
+            let gs = d * (k * (1.0 - s.rest_length / d.length()));
+            g[s.a as usize] += gs;
+            g[s.b as usize] -= gs;
+        }
+        for i in 0..n {
+            if w[i] <= 0.0 {
+                g[i] = Vector::ZERO;
+            }
+        }
+        g
+    };
+    let norm = |g: &[Vector]| g.iter().map(|v| v.as_dvec3().length_squared()).sum::<f64>().sqrt();
+    let mut x = x_tilde.clone();
+    let mut prev = x.clone();
+    let mut omega: Real = 1.0;
+    let rho: Real = 0.98;
+    let g0 = norm(&gradient(&x));
+    let mut best = 1.0f64;
+    for it in 0..iterations {
+        let g = gradient(&x);
+        best = best.min(norm(&g) / g0);
+        omega = match it {
+            0 | 1 => 1.0,
+            2 => 2.0 / (2.0 - rho * rho),
+            _ => 4.0 / (4.0 - rho * rho * omega),
+        };
+        let next: Vec<Vector> = (0..n)
+            .map(|i| {
+                if w[i] <= 0.0 {
+                    return x[i];
+                }
+                let y = x[i] - g[i] / (m[i] / (h * h) + 4.0 * k);
+                y * omega + prev[i] * (1.0 - omega)
+            })
+            .collect();
+        prev = std::mem::replace(&mut x, next);
+    }
+    best
+}
+
+fn main() {
+    let states = states();
+    let state = &states[1]; // 20 frames into the swing
+    let reference = state.reference_positions(DT, G, 1e-12);
+    let pbd_reference = step(state, pbd(20_000), false);
+    println!(
+        "classic cloth, one step of 1/30 s from 20 frames into the swing; reference: f64 Newton-CG to a relative residual of 1e-12"
+    );
+    println!(
+        "error = max (RMS) vertex distance to the reference; rel. res. = |g| / |g(x~)| of the step's objective; strain = max edge strain after the step"
+    );
+    println!();
+    println!(
+        "| solver | iterations | max error (m) | RMS error (m) | rel. residual | max strain | ms/step |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    type Variant = (&'static str, fn(u32) -> ClothSolver);
+    let variants: [Variant; 6] = [
+        ("implicit plain, classic D", |i| implicit(i, None, DiagonalHessian::Classic)),
+        ("implicit plain, degree D", |i| implicit(i, None, DiagonalHessian::Degree)),
+        ("implicit Chebyshev rho 0.98 (default)", |i| {
+            implicit(i, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Classic)
+        }),
+        ("implicit Chebyshev rho 0.995", |i| {
+            implicit(i, cheb(SpectralRadius::Fixed(0.995), 2), DiagonalHessian::Classic)
+        }),
+        ("implicit Chebyshev rho 0.98, degree D", |i| {
+            implicit(i, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Degree)
+        }),
+        ("PBD alpha 0.2 (error vs implicit ref.)", pbd),
+    ];
+    for (name, make) in variants {
+        for its in [4u32, 8, 16, 32, 64, 128] {
+            let solver = make(its);
+            let after = step(state, solver, false);
+            let (max, rms) = error(after.positions(), &reference);
+            let rel = match solver {
+                ClothSolver::Implicit { .. } => format!("{:.2e}", after.report().relative_residual),
+                ClothSolver::Pbd { .. } => "-".to_string(),
+            };
+            let ms = time(state, solver, 15).as_secs_f64() * 1e3;
+            println!(
+                "| {name} | {its} | {max:.2e} | {rms:.2e} | {rel} | {:.4} | {ms:.3} |",
+                after.report().max_strain
+            );
+        }
+    }
+    println!();
+    println!("PBD against its own converged result (20 000 iterations), and its stiffness:");
+    println!("| PBD iterations | max error vs PBD 20 000 (m) | max strain | mean strain |");
+    println!("|---:|---:|---:|---:|");
+    for its in [4u32, 8, 16, 32, 64, 128, 1024] {
+        let after = step(state, pbd(its), false);
+        let (max, _) = error(after.positions(), pbd_reference.positions());
+        let (ms, mean) = after.edge_strain();
+        println!("| {its} | {max:.2e} | {ms:.4} | {mean:.5} |");
+    }
+    let (ms, mean) = pbd_reference.edge_strain();
+    println!("| 20000 | 0 | {ms:.4} | {mean:.5} |");
+    let (ms, mean) = {
+        let mut c = state.clone();
+        c.positions_mut().copy_from_slice(&reference);
+        c.edge_strain()
+    };
+    println!("| (implicit reference) | - | {ms:.4} | {mean:.5} |");
+
+    // 2. The Chebyshev iteration ratio to a relative residual of 1e-2.
+    println!();
+    println!("iterations to a relative residual of 1e-2, over 8 states of the swing (frames 10..80):");
+    let to_tol = |c: &Cloth| {
+        let h = c.residual_history();
+        h.iter().position(|&r| r <= 1e-2 * h[0])
+    };
+    let runs: [(&str, ClothSolver); 5] = [
+        ("plain, classic D", implicit(2000, None, DiagonalHessian::Classic)),
+        ("Chebyshev 0.98, delay 2 (default)", implicit(400, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Classic)),
+        ("Chebyshev 0.97, delay 2", implicit(400, cheb(SpectralRadius::Fixed(0.97), 2), DiagonalHessian::Classic)),
+        ("Chebyshev 0.995 (classic rho), delay 2", implicit(400, cheb(SpectralRadius::Fixed(0.995), 2), DiagonalHessian::Classic)),
+        ("Chebyshev estimated rho, delay 8", implicit(400, cheb(SpectralRadius::Estimated { initial: 0.98, max: 0.999 }, 8), DiagonalHessian::Classic)),
+    ];
+    let mut plain_counts: Vec<f64> = Vec::new();
+    for (name, solver) in runs {
+        // The estimated rho learns over steps: run the swing with it and read each state's step.
+        let counts: Vec<Option<usize>> = if matches!(
+            solver,
+            ClothSolver::Implicit { chebyshev: Some(Chebyshev { rho: SpectralRadius::Estimated { .. }, .. }), .. }
+        ) {
+            let mut w = world();
+            let mut c = ClothBuilder::classic(0.0).build().expect("classic");
+            c.params.solver = solver;
+            c.params.record_residuals = true;
+            let h = w.effects.insert(c);
+            let mut out = Vec::new();
+            for f in 1..=81 {
+                w.step();
+                if f % 10 == 1 && f > 1 {
+                    out.push(to_tol(&w.effects[h]));
+                }
+            }
+            out
+        } else {
+            states.iter().map(|s| to_tol(&step(s, solver, true))).collect()
+        };
+        let list: Vec<String> = counts
+            .iter()
+            .map(|c| c.map_or("-".into(), |n| n.to_string()))
+            .collect();
+        let mean = counts.iter().flatten().sum::<usize>() as f64 / counts.len() as f64;
+        if plain_counts.is_empty() {
+            plain_counts = counts.iter().map(|c| c.unwrap_or(2000) as f64).collect();
+            println!("  {name:40} {} (mean {mean:.1})", list.join(" "));
+        } else {
+            let ratios: Vec<f64> = counts
+                .iter()
+                .zip(&plain_counts)
+                .filter_map(|(c, p)| c.map(|c| p / c as f64))
+                .collect();
+            let mut sorted = ratios.clone();
+            sorted.sort_by(f64::total_cmp);
+            let min = sorted.first().copied().unwrap_or(0.0);
+            let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+            println!(
+                "  {name:40} {} (mean {mean:.1}); ratio plain/this: min {min:.1}, median {median:.1}",
+                list.join(" ")
+            );
+        }
+    }
+
+    // 3. Floors.
+    println!();
+    println!("floors (lowest relative residual reached, and the error then), one step from the state above:");
+    println!("| variant | iterations | lowest rel. residual (reported) | same iterate, exact f64 residual | max error (m) |");
+    println!("|---|---:|---:|---:|---:|");
+    let long: [(&str, ClothSolver); 3] = [
+        ("implicit plain, classic D", implicit(20_000, None, DiagonalHessian::Classic)),
+        ("implicit Chebyshev 0.98", implicit(2_000, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Classic)),
+        ("implicit Chebyshev 0.98, degree D", implicit(2_000, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Degree)),
+    ];
+    for (name, solver) in long {
+        let after = step(state, solver, true);
+        let h = after.residual_history();
+        let lowest = h.iter().copied().fold(f64::INFINITY, f64::min) / h[0];
+        let exact = exact_relative_residual(state, &after);
+        let (max, _) = error(after.positions(), &reference);
+        println!(
+            "| {name} | {} | {lowest:.2e} | {exact:.2e} | {max:.2e} |",
+            solver.iterations()
+        );
+    }
+    println!(
+        "| classic absolute-position form (f32 x), Chebyshev 0.98 | 2000 | {:.2e} | - | - |",
+        absolute_form_floor(state, 2000)
+    );
+    let pbd_long = step(state, pbd(20_000), false);
+    let (max, _) = error(pbd_long.positions(), &reference);
+    println!("| PBD alpha 0.2 (vs implicit reference) | 20000 | - | - | {max:.2e} |");
+}
