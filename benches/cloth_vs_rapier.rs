@@ -6,9 +6,11 @@
 //!
 //! Comparable material: rapier's edges are soft constraints of natural frequency 30 Hz and
 //! damping ratio 1 (its defaults), normalised by each edge's effective mass `m/2`; pliant's
-//! springs get the same frequency, `k = (m/2) (2 pi 30)^2`, and critical spring damping
-//! `c = 2 sqrt(k m/2)`; bending: rapier's 10 Hz bend edges (i, i + 2), pliant's bend springs
-//! across shared edges at 10 Hz. Contact skin 0.01 m for both.
+//! springs get the same frequency, `k = (m/2) (2 pi 30)^2`, same particle masses. Topology is
+//! each library's own: rapier's cloth has structural, both shear diagonals and bend edges
+//! (i, i + 2) at 10 Hz; pliant's has the mesh edges (structural and one diagonal, 3 per vertex,
+//! the classic method, no bending springs) and its default velocity damping (the implicit
+//! integration dissipates too). Contact skin 0.01 m for both.
 //!
 //! Reported: median ms per step (after a 10 % warm-up), max edge strain at rest (over the grid's
 //! horizontal and vertical neighbour edges, which both meshes have), lowest distance from the
@@ -37,7 +39,10 @@ const BEND_HZ: Real = 10.0;
 
 fn ball_world() -> PhysicsWorld {
     let mut w = PhysicsWorld::new();
-    w.insert(RigidBodyBuilder::fixed(), ColliderBuilder::ball(RADIUS).friction(0.5));
+    w.insert(
+        RigidBodyBuilder::fixed(),
+        ColliderBuilder::ball(RADIUS).friction(0.5),
+    );
     w
 }
 
@@ -54,9 +59,6 @@ fn pliant_world(n: u32, solver: ClothSolver) -> (World, EffectHandle<pliant::clo
     let params = ClothParameters {
         solver,
         stiffness: k,
-        bending_stiffness: stiffness(BEND_HZ, m),
-        spring_damping: 2.0 * (k * m / 2.0).sqrt(),
-        linear_damping: 0.0,
         contact: ParticleContactParameters {
             material: ContactMaterial::default(),
             thickness: SKIN,
@@ -71,7 +73,6 @@ fn pliant_world(n: u32, solver: ClothSolver) -> (World, EffectHandle<pliant::clo
         n,
         n,
     )
-    .bending(true)
     .mass_per_vertex(m)
     .parameters(params)
     .build()
@@ -213,8 +214,14 @@ fn main() {
     println!();
     println!("| grid | pliant implicit 1 thread ms/step | 2 threads ms/step | speedup |");
     println!("|---|---:|---:|---:|");
-    let pool1 = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
-    let pool2 = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
+    let pool1 = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    let pool2 = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("pool");
     for &n in sizes {
         let (mut w1, h1) = pliant_world(n, implicit());
         let (mut w2, h2) = pliant_world(n, implicit());

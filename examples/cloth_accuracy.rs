@@ -37,7 +37,9 @@ fn world() -> World {
 /// States of the classic swing after 10, 20, ..., 80 frames (default solver).
 fn states() -> Vec<Cloth> {
     let mut w = world();
-    let h = w.effects.insert(ClothBuilder::classic(0.0).build().expect("classic"));
+    let h = w
+        .effects
+        .insert(ClothBuilder::classic(0.0).build().expect("classic"));
     let mut out = Vec::new();
     for f in 1..=80 {
         w.step();
@@ -59,7 +61,11 @@ fn step(state: &Cloth, solver: ClothSolver, record: bool) -> Cloth {
     w.effects.remove(h).expect("cloth")
 }
 
-fn implicit(iterations: u32, chebyshev: Option<Chebyshev>, hessian: DiagonalHessian) -> ClothSolver {
+fn implicit(
+    iterations: u32,
+    chebyshev: Option<Chebyshev>,
+    hessian: DiagonalHessian,
+) -> ClothSolver {
     ClothSolver::Implicit {
         iterations,
         chebyshev,
@@ -176,7 +182,12 @@ fn absolute_form_floor(state: &Cloth, iterations: usize) -> f64 {
         }
         g
     };
-    let norm = |g: &[Vector]| g.iter().map(|v| v.as_dvec3().length_squared()).sum::<f64>().sqrt();
+    let norm = |g: &[Vector]| {
+        g.iter()
+            .map(|v| v.as_dvec3().length_squared())
+            .sum::<f64>()
+            .sqrt()
+    };
     let mut x = x_tilde.clone();
     let mut prev = x.clone();
     let mut omega: Real = 1.0;
@@ -223,16 +234,32 @@ fn main() {
     println!("|---|---:|---:|---:|---:|---:|---:|");
     type Variant = (&'static str, fn(u32) -> ClothSolver);
     let variants: [Variant; 6] = [
-        ("implicit plain, classic D", |i| implicit(i, None, DiagonalHessian::Classic)),
-        ("implicit plain, degree D", |i| implicit(i, None, DiagonalHessian::Degree)),
+        ("implicit plain, classic D", |i| {
+            implicit(i, None, DiagonalHessian::Classic)
+        }),
+        ("implicit plain, degree D", |i| {
+            implicit(i, None, DiagonalHessian::Degree)
+        }),
         ("implicit Chebyshev rho 0.98 (default)", |i| {
-            implicit(i, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Classic)
+            implicit(
+                i,
+                cheb(SpectralRadius::Fixed(0.98), 2),
+                DiagonalHessian::Classic,
+            )
         }),
         ("implicit Chebyshev rho 0.995", |i| {
-            implicit(i, cheb(SpectralRadius::Fixed(0.995), 2), DiagonalHessian::Classic)
+            implicit(
+                i,
+                cheb(SpectralRadius::Fixed(0.995), 2),
+                DiagonalHessian::Classic,
+            )
         }),
         ("implicit Chebyshev rho 0.98, degree D", |i| {
-            implicit(i, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Degree)
+            implicit(
+                i,
+                cheb(SpectralRadius::Fixed(0.98), 2),
+                DiagonalHessian::Degree,
+            )
         }),
         ("PBD alpha 0.2 (error vs implicit ref.)", pbd),
     ];
@@ -273,24 +300,69 @@ fn main() {
 
     // 2. The Chebyshev iteration ratio to a relative residual of 1e-2.
     println!();
-    println!("iterations to a relative residual of 1e-2, over 8 states of the swing (frames 10..80):");
+    println!(
+        "iterations to a relative residual of 1e-2, over 8 states of the swing (frames 10..80):"
+    );
     let to_tol = |c: &Cloth| {
         let h = c.residual_history();
         h.iter().position(|&r| r <= 1e-2 * h[0])
     };
     let runs: [(&str, ClothSolver); 5] = [
-        ("plain, classic D", implicit(2000, None, DiagonalHessian::Classic)),
-        ("Chebyshev 0.98, delay 2 (default)", implicit(400, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Classic)),
-        ("Chebyshev 0.97, delay 2", implicit(400, cheb(SpectralRadius::Fixed(0.97), 2), DiagonalHessian::Classic)),
-        ("Chebyshev 0.995 (classic rho), delay 2", implicit(400, cheb(SpectralRadius::Fixed(0.995), 2), DiagonalHessian::Classic)),
-        ("Chebyshev estimated rho, delay 8", implicit(400, cheb(SpectralRadius::Estimated { initial: 0.98, max: 0.999 }, 8), DiagonalHessian::Classic)),
+        (
+            "plain, classic D",
+            implicit(2000, None, DiagonalHessian::Classic),
+        ),
+        (
+            "Chebyshev 0.98, delay 2 (default)",
+            implicit(
+                400,
+                cheb(SpectralRadius::Fixed(0.98), 2),
+                DiagonalHessian::Classic,
+            ),
+        ),
+        (
+            "Chebyshev 0.97, delay 2",
+            implicit(
+                400,
+                cheb(SpectralRadius::Fixed(0.97), 2),
+                DiagonalHessian::Classic,
+            ),
+        ),
+        (
+            "Chebyshev 0.995 (classic rho), delay 2",
+            implicit(
+                400,
+                cheb(SpectralRadius::Fixed(0.995), 2),
+                DiagonalHessian::Classic,
+            ),
+        ),
+        (
+            "Chebyshev estimated rho, delay 8",
+            implicit(
+                400,
+                cheb(
+                    SpectralRadius::Estimated {
+                        initial: 0.98,
+                        max: 0.999,
+                    },
+                    8,
+                ),
+                DiagonalHessian::Classic,
+            ),
+        ),
     ];
     let mut plain_counts: Vec<f64> = Vec::new();
     for (name, solver) in runs {
         // The estimated rho learns over steps: run the swing with it and read each state's step.
         let counts: Vec<Option<usize>> = if matches!(
             solver,
-            ClothSolver::Implicit { chebyshev: Some(Chebyshev { rho: SpectralRadius::Estimated { .. }, .. }), .. }
+            ClothSolver::Implicit {
+                chebyshev: Some(Chebyshev {
+                    rho: SpectralRadius::Estimated { .. },
+                    ..
+                }),
+                ..
+            }
         ) {
             let mut w = world();
             let mut c = ClothBuilder::classic(0.0).build().expect("classic");
@@ -306,7 +378,10 @@ fn main() {
             }
             out
         } else {
-            states.iter().map(|s| to_tol(&step(s, solver, true))).collect()
+            states
+                .iter()
+                .map(|s| to_tol(&step(s, solver, true)))
+                .collect()
         };
         let list: Vec<String> = counts
             .iter()
@@ -339,9 +414,26 @@ fn main() {
     println!("| variant | iterations | lowest rel. residual (reported) | same iterate, exact f64 residual | max error (m) |");
     println!("|---|---:|---:|---:|---:|");
     let long: [(&str, ClothSolver); 3] = [
-        ("implicit plain, classic D", implicit(20_000, None, DiagonalHessian::Classic)),
-        ("implicit Chebyshev 0.98", implicit(2_000, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Classic)),
-        ("implicit Chebyshev 0.98, degree D", implicit(2_000, cheb(SpectralRadius::Fixed(0.98), 2), DiagonalHessian::Degree)),
+        (
+            "implicit plain, classic D",
+            implicit(20_000, None, DiagonalHessian::Classic),
+        ),
+        (
+            "implicit Chebyshev 0.98",
+            implicit(
+                2_000,
+                cheb(SpectralRadius::Fixed(0.98), 2),
+                DiagonalHessian::Classic,
+            ),
+        ),
+        (
+            "implicit Chebyshev 0.98, degree D",
+            implicit(
+                2_000,
+                cheb(SpectralRadius::Fixed(0.98), 2),
+                DiagonalHessian::Degree,
+            ),
+        ),
     ];
     for (name, solver) in long {
         let after = step(state, solver, true);

@@ -137,7 +137,8 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     recorder.capture(&world.frame())?;
     let frames = (args.seconds / dt).round() as usize;
     let mut cloth_time = Duration::ZERO;
-    let (mut deepest, mut behind, mut max_strain, mut contacts) = (0.0 as Real, 0usize, 0.0, 0);
+    let (mut deepest, mut behind, mut max_strain, mut contacts): (Real, usize, Real, usize) =
+        (0.0, 0, 0.0, 0);
     let mut residual_sum = 0.0;
     for f in 0..frames {
         let t = (f + 1) as Real * dt;

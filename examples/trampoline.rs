@@ -150,7 +150,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     recorder.capture(&world.frame())?;
     let frames = (args.seconds / dt).round() as usize;
     let mut cloth_time = Duration::ZERO;
-    let (mut inside, mut lowest, mut max_strain) = (0usize, Real::MAX, 0.0 as Real);
+    let (mut inside, mut lowest, mut max_strain): (usize, Real, Real) = (0, Real::MAX, 0.0);
     // Speed from the box's displacement per frame: with the staggered coupling a body resting on
     // the cloth ends each frame with the upward velocity `g dt` that rapier's gravity takes back
     // in the next step, so its velocity right after the cloth's impulses is not zero at rest.

@@ -1,6 +1,7 @@
 //! Cloth scenes against physics: momentum across a collision, pins on rapier bodies, the hard
 //! cases (stiff springs at a large step, a heavy box on a light cloth, a fast ball, a long run),
 //! and determinism across thread counts.
+#![cfg(feature = "cloth")]
 
 use pliant::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver};
 use pliant::prelude::*;
@@ -315,6 +316,7 @@ fn long_run_of_the_hanging_cloth_keeps_its_energy_bounded() {
     assert!(c.kinetic_energy() < 1.0, "the cloth comes to rest");
 }
 
+#[cfg(feature = "parallel")]
 fn replay() -> Vec<Vector> {
     let mut w = world(1.0 / 60.0, G);
     w.physics.insert(
@@ -353,6 +355,7 @@ fn replay() -> Vec<Vector> {
     out
 }
 
+#[cfg(feature = "parallel")]
 #[test]
 fn one_and_two_threads_give_bitwise_identical_runs() {
     let run = |n: usize| {

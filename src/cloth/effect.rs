@@ -5,6 +5,7 @@ use std::time::{Duration, Instant};
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
 use super::kernels::{spring_energy, strain};
 use super::params::{ClothParameters, ClothSolver, DiagonalHessian};
@@ -508,7 +509,7 @@ impl Cloth {
 
     /// Max and mean `| |x_i - x_j| / L - 1 |` over the stretch springs.
     pub fn edge_strain(&self) -> (Real, Real) {
-        let (mut max, mut sum, mut n) = (0.0 as Real, 0.0f64, 0usize);
+        let (mut max, mut sum, mut n): (Real, f64, usize) = (0.0, 0.0, 0);
         for s in &self.rest.springs {
             if s.kind != SpringKind::Stretch {
                 continue;
@@ -773,6 +774,7 @@ impl Cloth {
         self.report = report;
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn implicit_substep(
         &mut self,
         h: Real,
@@ -995,8 +997,14 @@ impl Cloth {
         let reach = 2.0 * t + 1.0e-4;
         let (x, w, cands) = (&self.positions, &self.inv_mass, &self.candidates);
         let material = self.params.contact.material;
+        let mut bounds = Vec::new();
+        view.candidate_bounds(cands, lag, reach, &mut bounds);
         let find = |i: usize| -> Option<Clamp> {
             if w[i] <= 0.0 {
+                return None;
+            }
+            let p = Aabb::new(x[i], x[i]);
+            if !bounds.iter().any(|b| b.intersects(&p)) {
                 return None;
             }
             let c = view.deepest_contact_at(cands, x[i], reach, lag)?;

@@ -104,7 +104,7 @@ mod tests {
         for (xa, rest, k) in [
             (Vector::new(0.7, 0.1, 0.2), 0.5, 8000.0),
             (Vector::new(0.2, -0.1, 0.35), 0.5, 100.0),
-            (Vector::new(-1.0, 2.0, 0.5), 0.7071, 1.0e6),
+            (Vector::new(-1.0, 2.0, 0.5), 0.75, 1.0e6),
         ] {
             // Energy in f64 from f32 inputs, to keep the finite difference clean.
             let e = |x: Vector| {

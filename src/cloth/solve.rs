@@ -1,7 +1,7 @@
 //! The solver loops: implicit Jacobi-Newton with Chebyshev acceleration, and Jacobi PBD.
 //!
 //! Every loop is a *gather*: vertex `i` reads its own incidence slots (see
-//! [`ClothRest`](super::ClothRest)) and writes only its own output, so the vertices can be split
+//! [`ClothRest`]) and writes only its own output, so the vertices can be split
 //! among threads in any way and each result is the same bit for bit. Reductions (residual norms)
 //! are summed per fixed-size chunk of vertices, in `f64`, and the chunk sums are added in chunk
 //! order: the total does not depend on the thread count either.
@@ -411,8 +411,7 @@ pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: V
         let mut r2 = 0.0f64;
         for i in range {
             if inv_diag[i] > 0.0 {
-                let (g, _) =
-                    vertex_gradient(rest, slot, d_tilde, delta, damp, i, inv_h2, gravity);
+                let (g, _) = vertex_gradient(rest, slot, d_tilde, delta, damp, i, inv_h2, gravity);
                 let n = clamp_n[i];
                 let x = x_tilde[i] + delta[i];
                 let g = if n != Vector::ZERO && clamp_k[i] < Real::INFINITY {

@@ -267,7 +267,8 @@ impl<'a> ColliderView<'a> {
     /// The point's path is taken relative to the collider (from `p0` in the old pose's frame to
     /// `p1` in the new one) and ray-cast against the shape. A hit is reported only when the point
     /// started outside and entered through the surface (`normal . path < 0`), so a point already
-    /// inside, or leaving a one-sided mesh through its back, gives `None`; so does a relative
+    /// inside, or leaving a triangle mesh through the back of a triangle (winding decides),
+    /// gives `None`; so does a relative
     /// motion shorter than `min_motion` (m), which the discrete test of
     /// [`ColliderView::contact`] handles alone (pass the contact thickness: a point kept at least
     /// that far outside cannot cross the surface with a shorter move). Cost: one parry ray cast.
@@ -294,6 +295,17 @@ impl<'a> ColliderView<'a> {
             .cast_local_ray_and_get_normal(&Ray::new(l0, dir), 1.0, true)?;
         if hit.time_of_impact <= 0.0 || hit.normal.dot(dir) >= 0.0 {
             return None;
+        }
+        // parry turns a mesh triangle's normal toward the ray: use the triangle's own winding to
+        // tell entering (through the front) from leaving (through the back).
+        if let Some(tm) = co.shape().as_trimesh() {
+            let front = tm
+                .triangle(hit.subshape)
+                .normal()
+                .is_some_and(|n| n.dot(dir) < 0.0);
+            if !front {
+                return None;
+            }
         }
         let point = pose.transform_point(l0 + dir * hit.time_of_impact);
         let body = co.parent();
@@ -374,6 +386,34 @@ impl<'a> ColliderView<'a> {
         }
         out.sort_unstable_by_key(|h| h.into_raw_parts());
         out.dedup();
+    }
+
+    /// The bounds of each of `candidates` over the time from `back` seconds before its current
+    /// pose to now (the union of its bounds at [`ColliderView::previous_pose`]`(back)` and now),
+    /// grown by `margin` (m), in the order of `candidates`. A cheap pre-test for many point
+    /// queries: a point outside all of them is farther than `margin` from every candidate at
+    /// any time of that interval (for motions that stay within the two poses' bounds).
+    pub fn candidate_bounds(
+        &self,
+        candidates: &[ColliderHandle],
+        back: Real,
+        margin: Real,
+        out: &mut Vec<Aabb>,
+    ) {
+        out.clear();
+        for &h in candidates {
+            let Some(co) = self.colliders.get(h) else {
+                out.push(Aabb::new_invalid());
+                continue;
+            };
+            let mut b = co.compute_aabb();
+            if back > 0.0 {
+                if let Some(old) = self.previous_pose(h, back) {
+                    b.merge(&co.shape().compute_aabb(&old));
+                }
+            }
+            out.push(b.loosened(margin.max(0.0)));
+        }
     }
 
     /// The deepest contact of `p` among `candidates` (smallest signed distance), if any is within

@@ -13,6 +13,7 @@
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
 use super::response::{body_inverse_mass_matrix, respond, ContactMaterial};
 use super::ColliderView;
@@ -161,11 +162,25 @@ fn resolve(
     }
     let view = ctx.colliders;
     let thickness = params.thickness;
+    // Bounds of the candidates over the interval the queries look at, for a cheap pre-test.
+    let mut bounds = Vec::with_capacity(candidates.len());
+    let back = lag + sweep.map_or(0.0, |(_, dt)| dt);
+    view.candidate_bounds(candidates, back, thickness, &mut bounds);
     let find = |i: usize| -> Option<Hit> {
         if inv_mass[i] <= 0.0 {
             return None;
         }
         let p = positions[i];
+        let reach = match sweep {
+            Some((previous, _)) => {
+                let q = previous[i];
+                Aabb::new(p.min(q), p.max(q))
+            }
+            None => Aabb::new(p, p),
+        };
+        if !bounds.iter().any(|b| b.intersects(&reach)) {
+            return None;
+        }
         if let Some((previous, dt)) = sweep {
             if let Some(c) =
                 view.earliest_swept_contact(candidates, previous[i], p, dt, lag, thickness)
