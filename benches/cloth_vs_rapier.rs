@@ -4,9 +4,11 @@
 //! steps at 1/60 s. Steps of the three are interleaved, so changes in machine load hit all
 //! alike.
 //!
-//! Comparable material: rapier's edges are soft constraints of natural frequency 30 Hz and
-//! damping ratio 1 (its defaults), normalised by each edge's effective mass `m/2`; pliant's
-//! springs get the same frequency, `k = (m/2) (2 pi 30)^2`, same particle masses. Topology is
+//! Comparable material: one cloth, `K` = 200 N/m per edge (about 1 % strain under its own
+//! weight when draped) and 1 kg in total at every resolution. pliant's springs get `k = K`;
+//! rapier's edges are soft constraints given by a natural frequency, normalised by the edge's
+//! effective mass `m/2`, so they get `f = sqrt(2 K / m) / (2 pi)` (67, 203 and 406 Hz for the
+//! three grids) with its default damping ratio 1, same particle masses. Topology is
 //! each library's own: rapier's cloth has structural, both shear diagonals and bend edges
 //! (i, i + 2) at 10 Hz; pliant's has the mesh edges (structural and one diagonal, 3 per vertex,
 //! the classic method, no bending springs) and its default velocity damping (the implicit
@@ -34,7 +36,9 @@ const MASS: Real = 1.0;
 const HEIGHT: Real = 1.0;
 const RADIUS: Real = 0.5;
 const SKIN: Real = 0.01;
-const EDGE_HZ: Real = 30.0;
+/// Stiffness of every edge (N/m).
+const EDGE_K: Real = 200.0;
+/// rapier's bend edges keep its default frequency.
 const BEND_HZ: Real = 10.0;
 
 fn ball_world() -> PhysicsWorld {
@@ -46,19 +50,18 @@ fn ball_world() -> PhysicsWorld {
     w
 }
 
-fn stiffness(hz: Real, m: Real) -> Real {
-    let omega = 2.0 * std::f32::consts::PI * hz;
-    0.5 * m * omega * omega
+/// The natural frequency (Hz) of an edge of stiffness `k` between two particles of mass `m`.
+fn frequency(k: Real, m: Real) -> Real {
+    (2.0 * k / m).sqrt() / (2.0 * std::f32::consts::PI)
 }
 
 fn pliant_world(n: u32, solver: ClothSolver) -> (World, EffectHandle<pliant::cloth::Cloth>) {
     let mut world = World::from_physics(ball_world());
     let m = MASS / (n * n) as Real;
-    let k = stiffness(EDGE_HZ, m);
     let s = SIZE / (n - 1) as Real;
     let params = ClothParameters {
         solver,
-        stiffness: k,
+        stiffness: EDGE_K,
         contact: ParticleContactParameters {
             material: ContactMaterial::default(),
             thickness: SKIN,
@@ -86,7 +89,7 @@ fn rapier_world(n: u32) -> (PhysicsWorld, SoftBodyHandle) {
     let m = MASS / (n * n) as Real;
     let s = SIZE / (n - 1) as Real;
     let material = SoftBodyMaterial {
-        edge_softness: SpringCoefficients::new(EDGE_HZ, 1.0),
+        edge_softness: SpringCoefficients::new(frequency(EDGE_K, m), 1.0),
         bend_softness: SpringCoefficients::new(BEND_HZ, 1.0),
         ..Default::default()
     };
@@ -146,7 +149,7 @@ fn main() {
     let sizes: &[u32] = if quick { &[21, 64] } else { &[21, 64, 128] };
     let warm = STEPS / 10;
     println!(
-        "cloth over a fixed ball: {STEPS} steps at 1/60 s, 2 x 2 m, 1 kg, edges {EDGE_HZ} Hz (pliant k = (m/2)(2 pi f)^2), threads: {}",
+        "cloth over a fixed ball: {STEPS} steps at 1/60 s, 2 x 2 m, 1 kg, edges k = {EDGE_K} N/m (rapier: the same as a frequency), threads: {}",
         rayon::current_num_threads()
     );
     println!(

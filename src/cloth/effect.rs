@@ -810,7 +810,7 @@ impl Cloth {
         for pin in pinned.iter() {
             self.ws.x_tilde[pin.vertex] = pin.target;
         }
-        solve::prepare_tilde(&self.rest, &mut self.ws);
+        solve::prepare_tilde(&mut self.ws);
         solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
         let history = self.params.record_residuals.then_some(&mut self.history);
         let mut r = solve::solve_implicit(

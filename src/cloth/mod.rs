@@ -25,25 +25,45 @@
 //!      pinned end does not move).
 //! 3. `v = (x - x_start) / h`.
 //! 4. Pins on dynamic bodies push the impulse that held their vertex onto the body.
-//! 5. Contacts through [`resolve_particle_contacts_swept`](crate::collision::resolve_particle_contacts_swept):
-//!    vertices are kept `thickness` outside every collider, with restitution and friction
-//!    relative to the collider's velocity, and the reaction (mass-split when many vertices touch
-//!    one body) goes to dynamic bodies.
+//! 5. Contacts, in two parts, both through the collision layer:
+//!    - *inside the solve*: vertices that start the substep within twice the contact thickness
+//!      of a collider are held on its tangent plane at the thickness (a *clamp*). Against a
+//!      fixed or kinematic collider the clamp is hard (a projection each iteration); against a
+//!      dynamic rapier body it is soft: below the plane the vertex carries its share of the
+//!      body's effective mass (the body's mass split among the vertices touching it), so the
+//!      solve moves vertex and body share together, and the momentum the share received goes
+//!      to the body as an impulse. A heavy box on a light cloth is carried by the springs'
+//!      tension this way, and a light body is never kicked harder than its share allows,
+//!      which keeps the one-frame lag of the coupling stable. Coulomb friction bounded by the
+//!      clamp's impulse slows the sliding.
+//!    - *after the solve*: [`resolve_particle_contacts_swept`](crate::collision::resolve_particle_contacts_swept)
+//!      keeps every vertex `thickness` outside every collider (swept, see below), with
+//!      restitution and friction relative to the collider's velocity and mass-split reactions
+//!      on dynamic bodies: new contacts, fast ones, and whatever the solve left inside.
+//!
+//!    Colliders are met where they were at the end of each substep (rewound from rapier's
+//!    end-of-frame pose by their velocity). Momentum: without fixed pins, the impulses of the
+//!    clamps and body pins are made to add up exactly to the momentum the solve gave the cloth,
+//!    so cloth plus rapier bodies conserve linear momentum (tested to `1e-7`).
 //!
 //! # What pliant guarantees about passing through colliders
 //!
 //! Vertices, not triangles, collide. With [`ClothParameters::swept_contacts`] on (the
-//! default), the first substep sweeps each vertex's motion relative to each collider's motion
-//! over the whole frame (rapier keeps no previous pose; it is extrapolated back from the body's
+//! default), each substep sweeps each vertex's motion relative to each collider's motion over
+//! that substep (rapier keeps no previous pose; it is extrapolated back from the body's
 //! velocity): a vertex whose path entered a collider is put back at the entry point on the side
 //! it came from, however fast the collider or the vertex moved and however thin the collider
-//! is. Later substeps sweep the vertex's own motion against the (now fixed) colliders. So **no
-//! vertex passes through a collider**, as long as the collider started the frame within
-//! [`ClothParameters::sweep_reach`] of the cloth's bounds. What is not guaranteed: a collider's
-//! sharp edge or corner may poke through a triangle *between* vertices (make the mesh finer
-//! than the features that touch it), and a collider that the cloth is wrapped around tightly
-//! sees the cloth one frame late (rapier moves it first; see the coupling contract of
-//! [`World::step`](crate::World::step)).
+//! is. So **no vertex passes through a collider**, as long as the collider started the frame
+//! within [`ClothParameters::sweep_reach`] of the cloth's bounds (tested: a ball at 50 m/s,
+//! a 1 cm plate at 30 m/s, a 100 kg box on a cloth of 1 g vertices).
+//!
+//! What is not guaranteed: a collider can pass *between* vertices where the triangles are
+//! larger than it, which happens when a violent impact stretches the cloth by several times
+//! (a 50 m/s ball of radius 0.3 m into a 0.1 m grid at one substep: the contact ring stretches
+//! past the ball; at 8 substeps it holds); and a collider's sharp edge or corner may poke
+//! through a triangle between vertices (make the mesh finer than the features that touch it).
+//! Substeps are the remedy for both: each one re-solves the springs before the collider
+//! moves further.
 //!
 //! # Accuracy and cost
 //!

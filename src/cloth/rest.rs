@@ -51,7 +51,9 @@ pub struct ClothRest {
     pub(super) offsets: Vec<u32>,
     pub(super) inc_other: Vec<u32>,
     pub(super) inc_rest: Vec<Real>,
-    pub(super) inc_bend: Vec<bool>,
+    /// The spring of each slot, and whether the slot's vertex is the spring's `a` end.
+    pub(super) inc_spring: Vec<u32>,
+    pub(super) inc_is_a: Vec<bool>,
     /// Stretch springs per vertex.
     pub(super) stretch_degree: Vec<u32>,
     /// Bend springs per vertex.
@@ -148,16 +150,18 @@ impl ClothRest {
         let mut fill = offsets.clone();
         let mut inc_other = vec![0u32; slots];
         let mut inc_rest = vec![0.0; slots];
-        let mut inc_bend = vec![false; slots];
+        let mut inc_spring = vec![0u32; slots];
+        let mut inc_is_a = vec![false; slots];
         let mut stretch_degree = vec![0u32; n];
         let mut bend_degree = vec![0u32; n];
-        for s in &springs {
+        for (e, s) in springs.iter().enumerate() {
             for (v, o) in [(s.a, s.b), (s.b, s.a)] {
                 let slot = fill[v as usize] as usize;
                 fill[v as usize] += 1;
+                inc_spring[slot] = e as u32;
+                inc_is_a[slot] = v == s.a;
                 inc_other[slot] = o;
                 inc_rest[slot] = s.rest_length;
-                inc_bend[slot] = s.kind == SpringKind::Bend;
                 match s.kind {
                     SpringKind::Stretch => stretch_degree[v as usize] += 1,
                     SpringKind::Bend => bend_degree[v as usize] += 1,
@@ -172,7 +176,8 @@ impl ClothRest {
             offsets,
             inc_other,
             inc_rest,
-            inc_bend,
+            inc_spring,
+            inc_is_a,
             stretch_degree,
             bend_degree,
         })

@@ -1,10 +1,13 @@
 //! The solver loops: implicit Jacobi-Newton with Chebyshev acceleration, and Jacobi PBD.
 //!
-//! Every loop is a *gather*: vertex `i` reads its own incidence slots (see
-//! [`ClothRest`]) and writes only its own output, so the vertices can be split
-//! among threads in any way and each result is the same bit for bit. Reductions (residual norms)
-//! are summed per fixed-size chunk of vertices, in `f64`, and the chunk sums are added in chunk
-//! order: the total does not depend on the thread count either.
+//! Every loop writes only its own elements, so the work can be split among threads in any way
+//! and each result is the same bit for bit. An implicit iteration is two such passes: a *force
+//! pass* over the springs (each spring's gradient, one square root per spring, into its own
+//! slot) and a *gather pass* over the vertices (each vertex sums its springs' gradients
+//! through its incidence slots, see [`ClothRest`], in a fixed order, and takes its Newton
+//! step). PBD is one gather pass per iteration. Reductions (residual norms) are summed per
+//! fixed-size chunk, in `f64`, and the chunk sums are added in chunk order: the total does not
+//! depend on the thread count either. Below a few chunks the loops run on the calling thread.
 //!
 //! The implicit solver iterates on `delta = x - x~` (the displacement from the inertial
 //! prediction) rather than on `x`: in `f32` a position of 10 m carries a rounding of about
@@ -24,6 +27,10 @@ use rapier3d::glamx::DVec3;
 /// Vertices per parallel task and per partial sum. Fixed, so sums do not depend on threads.
 pub(super) const CHUNK: usize = 256;
 
+/// Below this many chunks a loop runs on the calling thread: waking rayon's workers costs more
+/// than the work. The chunks (and so every result) are the same either way.
+const PARALLEL_CHUNKS: usize = 4;
+
 /// Residual growth (ratio to the previous iteration's) above which Chebyshev restarts.
 pub(super) const RESTART_GROWTH: f64 = 1.0;
 
@@ -35,14 +42,14 @@ where
     F: Fn(usize, &mut [T]) -> f64 + Sync + Send,
 {
     #[cfg(feature = "parallel")]
-    {
+    if out.len() > PARALLEL_CHUNKS * CHUNK {
         use rayon::prelude::*;
         out.par_chunks_mut(CHUNK)
             .enumerate()
             .map(|(c, o)| f(c * CHUNK, o))
             .collect_into_vec(partials);
+        return partials.iter().sum();
     }
-    #[cfg(not(feature = "parallel"))]
     {
         partials.clear();
         partials.extend(
@@ -62,15 +69,15 @@ where
     F: Fn(usize, &mut [A], &mut [B]) -> f64 + Sync + Send,
 {
     #[cfg(feature = "parallel")]
-    {
+    if a.len() > PARALLEL_CHUNKS * CHUNK {
         use rayon::prelude::*;
         a.par_chunks_mut(CHUNK)
             .zip(b.par_chunks_mut(CHUNK))
             .enumerate()
             .map(|(c, (oa, ob))| f(c * CHUNK, oa, ob))
             .collect_into_vec(partials);
+        return partials.iter().sum();
     }
-    #[cfg(not(feature = "parallel"))]
     {
         partials.clear();
         partials.extend(
@@ -92,14 +99,14 @@ where
     let chunks = n.div_ceil(CHUNK);
     let range = |c: usize| c * CHUNK..((c + 1) * CHUNK).min(n);
     #[cfg(feature = "parallel")]
-    {
+    if chunks > PARALLEL_CHUNKS {
         use rayon::prelude::*;
         (0..chunks)
             .into_par_iter()
             .map(|c| f(range(c)))
             .collect_into_vec(partials);
+        return partials.iter().sum();
     }
-    #[cfg(not(feature = "parallel"))]
     {
         partials.clear();
         partials.extend((0..chunks).map(|c| f(range(c))));
@@ -107,10 +114,18 @@ where
     partials.iter().sum()
 }
 
-/// One incidence slot, packed: the gather reads these in order.
+/// One incidence slot, packed for the gather: the spring, and `+1` or `-1` for the end.
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct Slot {
-    pub other: u32,
+    pub spring: u32,
+    pub sign: Real,
+}
+
+/// One spring, packed for the force pass.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct SpringData {
+    pub a: u32,
+    pub b: u32,
     pub rest: Real,
     pub k: Real,
 }
@@ -123,10 +138,14 @@ pub(super) struct Workspace {
     pub delta_prev: Vec<Vector>,
     pub delta_next: Vec<Vector>,
     pub inv_diag: Vec<Real>,
-    /// Each incidence slot's other vertex, rest length and stiffness, packed for the gather.
+    /// Each incidence slot's spring and sign, packed for the gather.
     pub slot: Vec<Slot>,
-    /// Each slot's `x~_i - x~_j` for the substep (m).
-    pub d_tilde: Vec<Vector>,
+    /// Each spring's ends, rest length and stiffness.
+    pub spring: Vec<SpringData>,
+    /// Each spring's `x~_a - x~_b` for the substep (m).
+    pub spring_dt: Vec<Vector>,
+    /// Each spring's gradient with respect to its `a` end at the current `delta` (N).
+    pub spring_f: Vec<Vector>,
     pub partials: Vec<f64>,
     /// Contact planes of clamped vertices: outward normal (zero = not clamped) and offset `c`,
     /// the constraint being `n . x >= c`.
@@ -142,7 +161,7 @@ pub(super) struct Workspace {
     pub any_clamp: bool,
     /// PBD: normal push (m) the clamps gave each vertex, summed over the iterations.
     pub clamp_push: Vec<Real>,
-    /// Spring damping: `c / h` (N/m, 0 = off), per-vertex `x~ - x_start`, per-slot direction.
+    /// Spring damping: `c / h` (N/m, 0 = off), per-vertex `x~ - x_start`, per-spring direction.
     pub damping_c: Real,
     pub u: Vec<Vector>,
     pub d_hat: Vec<Vector>,
@@ -160,7 +179,6 @@ impl Workspace {
         }
         self.inv_diag.resize(n, 0.0);
         self.slot.resize(slots, Slot::default());
-        self.d_tilde.resize(slots, Vector::ZERO);
         self.clamp_n.resize(n, Vector::ZERO);
         self.clamp_c.resize(n, 0.0);
         self.clamp_k.resize(n, Real::INFINITY);
@@ -192,70 +210,64 @@ pub struct ImplicitReport {
     pub fallback: bool,
 }
 
-/// Spring damping in the implicit objective: `c/(2h) sum_e ((dx_i - dx_j) . d_e)^2` with
-/// `dx = x - x_start` and `d_e` the spring's direction at the start of the substep.
-#[derive(Clone, Copy)]
-struct Damp<'a> {
-    /// Per slot: unit direction from the other vertex to this one at the substep's start.
-    d_hat: &'a [Vector],
-    /// Per vertex: `x~ - x_start` (m).
-    u: &'a [Vector],
-    /// `c / h` (N/m).
-    c: Real,
-}
-
-/// The gradient of the implicit objective at vertex `i`, and its spring (and spring damping)
-/// part alone.
+/// The gradient of the implicit objective at vertex `i` from the spring gradients of the last
+/// [`spring_forces`] pass, and its spring (and spring damping) part alone.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn vertex_gradient(
     rest: &ClothRest,
     slot: &[Slot],
-    d_tilde: &[Vector],
+    spring_f: &[Vector],
     delta: &[Vector],
-    damp: Option<Damp<'_>>,
     i: usize,
     inv_h2: Real,
     gravity: Vector,
 ) -> (Vector, Vector) {
-    let di = delta[i];
-    let range = rest.slots(i);
-    let (slots, dts) = (&slot[range.clone()], &d_tilde[range.clone()]);
     let mut springs = Vector::ZERO;
-    match damp {
-        None => {
-            for (sl, dt) in slots.iter().zip(dts) {
-                let d = *dt + (di - delta[sl.other as usize]);
-                springs += spring_gradient(d, sl.rest, sl.k);
-            }
-        }
-        Some(dm) => {
-            let ui = dm.u[i] + di;
-            for ((sl, dt), n) in slots.iter().zip(dts).zip(&dm.d_hat[range]) {
-                let j = sl.other as usize;
-                let d = *dt + (di - delta[j]);
-                springs += spring_gradient(d, sl.rest, sl.k);
-                springs += *n * (dm.c * n.dot(ui - dm.u[j] - delta[j]));
-            }
-        }
+    for sl in &slot[rest.slots(i)] {
+        springs += spring_f[sl.spring as usize] * sl.sign;
     }
-    let g = inertial_gradient(di, rest.masses[i], inv_h2, gravity) + springs;
+    let g = inertial_gradient(delta[i], rest.masses[i], inv_h2, gravity) + springs;
     (g, springs)
 }
 
-/// Fills `ws.d_tilde` (each slot's `x~_i - x~_j`) once `ws.x_tilde` is set for the substep.
-pub(super) fn prepare_tilde(rest: &ClothRest, ws: &mut Workspace) {
-    let (x, slot, out) = (&ws.x_tilde, &ws.slot, &mut ws.d_tilde);
-    for i in 0..x.len() {
-        let xi = x[i];
-        for s in rest.slots(i) {
-            out[s] = xi - x[slot[s].other as usize];
+/// The force pass: each spring's gradient with respect to its `a` end at `ws.delta` (plus
+/// spring damping), one square root per spring, in parallel over fixed chunks of springs.
+pub(super) fn spring_forces(ws: &mut Workspace) {
+    let Workspace {
+        delta,
+        spring,
+        spring_dt,
+        spring_f,
+        partials,
+        damping_c,
+        u,
+        d_hat,
+        ..
+    } = ws;
+    let (delta, spring, spring_dt, u, d_hat, c) =
+        (&*delta, &*spring, &*spring_dt, &*u, &*d_hat, *damping_c);
+    map_chunks(spring_f, partials, |first, out| {
+        for (o, e) in out.iter_mut().zip(first..) {
+            let sp = spring[e];
+            let (a, b) = (sp.a as usize, sp.b as usize);
+            let dd = delta[a] - delta[b];
+            let mut f = spring_gradient(spring_dt[e] + dd, sp.rest, sp.k);
+            if c > 0.0 {
+                let n = d_hat[e];
+                f += n * (c * n.dot(u[a] - u[b] + dd));
+            }
+            *o = f;
         }
-    }
+        0.0
+    });
 }
 
-fn damp_of<'a>(c: Real, u: &'a [Vector], d_hat: &'a [Vector]) -> Option<Damp<'a>> {
-    (c > 0.0).then_some(Damp { d_hat, u, c })
+/// Fills `ws.spring_dt` (each spring's `x~_a - x~_b`) once `ws.x_tilde` is set for the
+/// substep.
+pub(super) fn prepare_tilde(ws: &mut Workspace) {
+    let (x, spring, out) = (&ws.x_tilde, &ws.spring, &mut ws.spring_dt);
+    out.clear();
+    out.extend(spring.iter().map(|sp| x[sp.a as usize] - x[sp.b as usize]));
 }
 
 /// Sets up spring damping `c` (N s/m) for a substep of `h` from `x_start` (call after
@@ -282,13 +294,12 @@ pub(super) fn prepare_damping(
             *d = 1.0 / (1.0 / *d + extra);
         }
     }
-    ws.d_hat.resize(rest.inc_other.len(), Vector::ZERO);
-    for i in 0..x_start.len() {
-        for s in rest.slots(i) {
-            let j = rest.inc_other[s] as usize;
-            ws.d_hat[s] = (x_start[i] - x_start[j]).normalize_or_zero();
-        }
-    }
+    ws.d_hat.clear();
+    ws.d_hat.extend(
+        ws.spring
+            .iter()
+            .map(|sp| (x_start[sp.a as usize] - x_start[sp.b as usize]).normalize_or_zero()),
+    );
 }
 
 /// Projects displacement `d` of vertex `i` (implicit form, `x = x~ + d`) onto its clamp plane.
@@ -363,11 +374,21 @@ pub(super) fn prepare_implicit(
 ) {
     for (s, sl) in ws.slot.iter_mut().enumerate() {
         *sl = Slot {
-            other: rest.inc_other[s],
-            rest: rest.inc_rest[s],
-            k: if rest.inc_bend[s] { k_bend } else { k },
+            spring: rest.inc_spring[s],
+            sign: if rest.inc_is_a[s] { 1.0 } else { -1.0 },
         };
     }
+    ws.spring.clear();
+    ws.spring.extend(rest.springs.iter().map(|sp| SpringData {
+        a: sp.a,
+        b: sp.b,
+        rest: sp.rest_length,
+        k: match sp.kind {
+            super::SpringKind::Stretch => k,
+            super::SpringKind::Bend => k_bend,
+        },
+    }));
+    ws.spring_f.resize(rest.springs.len(), Vector::ZERO);
     let inv_h2 = 1.0 / (h * h);
     for (i, d) in ws.inv_diag.iter_mut().enumerate() {
         if inv_mass[i] <= 0.0 {
@@ -386,32 +407,30 @@ pub(super) fn prepare_implicit(
 }
 
 /// The residual `|g|` (N) of the objective at `ws.delta`, over the free vertices.
+/// Runs the force pass first, so [`spring_gradient_at`] and [`gradient_at`] read this `delta`.
 pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: Vector) -> f64 {
     let inv_h2 = 1.0 / (h * h);
+    spring_forces(ws);
     let Workspace {
         x_tilde,
         delta,
         inv_diag,
         slot,
-        d_tilde,
+        spring_f,
         partials,
         clamp_n,
         clamp_c,
         clamp_k,
-        damping_c,
-        u,
-        d_hat,
         ..
     } = ws;
-    let damp = damp_of(*damping_c, u, d_hat);
-    let (x_tilde, delta, inv_diag, slot, d_tilde) =
-        (&*x_tilde, &*delta, &*inv_diag, &*slot, &*d_tilde);
+    let (x_tilde, delta, inv_diag, slot, spring_f) =
+        (&*x_tilde, &*delta, &*inv_diag, &*slot, &*spring_f);
     let (clamp_n, clamp_c, clamp_k) = (&*clamp_n, &*clamp_c, &*clamp_k);
     sum_chunks(delta.len(), partials, |range| {
         let mut r2 = 0.0f64;
         for i in range {
             if inv_diag[i] > 0.0 {
-                let (g, _) = vertex_gradient(rest, slot, d_tilde, delta, damp, i, inv_h2, gravity);
+                let (g, _) = vertex_gradient(rest, slot, spring_f, delta, i, inv_h2, gravity);
                 let n = clamp_n[i];
                 let x = x_tilde[i] + delta[i];
                 let g = if n != Vector::ZERO && clamp_k[i] < Real::INFINITY {
@@ -427,15 +446,15 @@ pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: V
     .sqrt()
 }
 
-/// The spring part of the gradient at vertex `i` for the current `ws.delta` (N): the negative
-/// of the force the springs exert on `i`. Used for pin reactions.
+/// The spring part of the gradient at vertex `i` (N), from the last force pass (after
+/// [`solve_implicit`] or [`residual`]): the negative of the force the springs exert on `i`.
+/// Used for pin reactions.
 pub(super) fn spring_gradient_at(rest: &ClothRest, ws: &Workspace, i: usize) -> Vector {
     vertex_gradient(
         rest,
         &ws.slot,
-        &ws.d_tilde,
+        &ws.spring_f,
         &ws.delta,
-        damp_of(ws.damping_c, &ws.u, &ws.d_hat),
         i,
         0.0,
         Vector::ZERO,
@@ -491,6 +510,7 @@ pub(super) fn solve_implicit(
             omega = 1.0;
         }
         let r = {
+            spring_forces(ws);
             let Workspace {
                 x_tilde,
                 delta,
@@ -498,25 +518,21 @@ pub(super) fn solve_implicit(
                 delta_next,
                 inv_diag,
                 slot,
-                d_tilde,
+                spring_f,
                 partials,
                 clamp_n,
                 clamp_c,
                 clamp_k,
                 any_clamp,
-                damping_c,
-                u,
-                d_hat,
                 ..
             } = &mut *ws;
-            let damp = damp_of(*damping_c, u, d_hat);
-            let (x_tilde, delta, delta_prev, inv_diag, slot, d_tilde) = (
+            let (x_tilde, delta, delta_prev, inv_diag, slot, spring_f) = (
                 &*x_tilde,
                 &*delta,
                 &*delta_prev,
                 &*inv_diag,
                 &*slot,
-                &*d_tilde,
+                &*spring_f,
             );
             let (clamp_n, clamp_c, clamp_k, any_clamp) =
                 (&*clamp_n, &*clamp_c, &*clamp_k, *any_clamp);
@@ -528,8 +544,7 @@ pub(super) fn solve_implicit(
                         *o = delta[i];
                         continue;
                     }
-                    let (g, _) =
-                        vertex_gradient(rest, slot, d_tilde, delta, damp, i, inv_h2, gravity);
+                    let (g, _) = vertex_gradient(rest, slot, spring_f, delta, i, inv_h2, gravity);
                     let n = if any_clamp { clamp_n[i] } else { Vector::ZERO };
                     let hard = n != Vector::ZERO && clamp_k[i] == Real::INFINITY;
                     let (gr, y) = if n == Vector::ZERO {
@@ -670,7 +685,8 @@ pub(super) fn pbd_iteration(
     .sqrt()
 }
 
-/// The full gradient of the objective at vertex `i` for the current `ws.delta` (N).
+/// The full gradient of the objective at vertex `i` (N), from the last force pass (after
+/// [`solve_implicit`] or [`residual`]).
 pub(super) fn gradient_at(
     rest: &ClothRest,
     ws: &Workspace,
@@ -679,18 +695,7 @@ pub(super) fn gradient_at(
     gravity: Vector,
 ) -> Vector {
     let inv_h2 = 1.0 / (h * h);
-    let damp = damp_of(ws.damping_c, &ws.u, &ws.d_hat);
-    vertex_gradient(
-        rest,
-        &ws.slot,
-        &ws.d_tilde,
-        &ws.delta,
-        damp,
-        i,
-        inv_h2,
-        gravity,
-    )
-    .0
+    vertex_gradient(rest, &ws.slot, &ws.spring_f, &ws.delta, i, inv_h2, gravity).0
 }
 
 /// The impulse-times-`h` (kg m) that the edges of pinned vertex `p` give its free neighbours in

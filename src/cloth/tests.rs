@@ -119,7 +119,7 @@ fn objective_gradient_matches_finite_differences() {
         ws.x_tilde[i] = x_tilde[i].as_vec3();
         ws.delta[i] = (x[i] - x_tilde[i]).as_vec3();
     }
-    solve::prepare_tilde(rest, &mut ws);
+    solve::prepare_tilde(&mut ws);
     let r32 = solve::residual(rest, &mut ws, h as Real, g.as_vec3());
     let r64 = grad.iter().map(|v| v.length_squared()).sum::<f64>().sqrt();
     assert!(
