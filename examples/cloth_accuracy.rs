@@ -307,7 +307,7 @@ fn main() {
         let h = c.residual_history();
         h.iter().position(|&r| r <= 1e-2 * h[0])
     };
-    let runs: [(&str, ClothSolver); 5] = [
+    let runs: [(&str, ClothSolver); 6] = [
         (
             "plain, classic D",
             implicit(2000, None, DiagonalHessian::Classic),
@@ -350,6 +350,20 @@ fn main() {
                 DiagonalHessian::Classic,
             ),
         ),
+        (
+            "Chebyshev adaptive rho, delay 2",
+            implicit(
+                400,
+                cheb(
+                    SpectralRadius::Adaptive {
+                        initial: 0.995,
+                        max: 0.999,
+                    },
+                    2,
+                ),
+                DiagonalHessian::Classic,
+            ),
+        ),
     ];
     let mut plain_counts: Vec<f64> = Vec::new();
     for (name, solver) in runs {
@@ -358,24 +372,33 @@ fn main() {
             solver,
             ClothSolver::Implicit {
                 chebyshev: Some(Chebyshev {
-                    rho: SpectralRadius::Estimated { .. },
+                    rho: SpectralRadius::Estimated { .. } | SpectralRadius::Adaptive { .. },
                     ..
                 }),
                 ..
             }
         ) {
             let mut w = world();
-            let mut c = ClothBuilder::classic(0.0).build().expect("classic");
-            c.params.solver = solver;
-            c.params.record_residuals = true;
+            let params = pliant::cloth::ClothParameters {
+                solver,
+                record_residuals: true,
+                ..Default::default()
+            };
+            let c = ClothBuilder::classic(0.0)
+                .parameters(params)
+                .build()
+                .expect("classic");
             let h = w.effects.insert(c);
             let mut out = Vec::new();
+            let mut rhos = Vec::new();
             for f in 1..=81 {
                 w.step();
                 if f % 10 == 1 && f > 1 {
                     out.push(to_tol(&w.effects[h]));
+                    rhos.push(format!("{:.3}", w.effects[h].rho_estimate()));
                 }
             }
+            println!("  ({name}: rho after frames 11..81: {})", rhos.join(" "));
             out
         } else {
             states

@@ -93,7 +93,7 @@ pub struct Cloth {
     health: Health,
     steps: u64,
     report: ClothReport,
-    rho_estimate: Real,
+    rho_state: solve::RhoState,
     history: Vec<f64>,
     last_finite: (Vec<Vector>, Vec<Vector>),
     ws: Workspace,
@@ -322,7 +322,8 @@ impl ClothBuilder {
             ClothSolver::Implicit {
                 chebyshev: Some(c), ..
             } => match c.rho {
-                super::SpectralRadius::Estimated { initial, .. } => initial,
+                super::SpectralRadius::Estimated { initial, .. }
+                | super::SpectralRadius::Adaptive { initial, .. } => initial,
                 super::SpectralRadius::Fixed(r) => r,
             },
             _ => 0.98,
@@ -343,7 +344,7 @@ impl ClothBuilder {
             health: Health::Active,
             steps: 0,
             report: ClothReport::default(),
-            rho_estimate,
+            rho_state: solve::RhoState::new(rho_estimate),
             history: Vec::new(),
             ws,
             candidates: Vec::new(),
@@ -452,9 +453,10 @@ impl Cloth {
         &self.history
     }
 
-    /// The current estimate of the Chebyshev `rho` (with [`super::SpectralRadius::Estimated`]).
+    /// The current Chebyshev `rho` of [`super::SpectralRadius::Estimated`] or
+    /// [`super::SpectralRadius::Adaptive`].
     pub fn rho_estimate(&self) -> Real {
-        self.rho_estimate
+        self.rho_state.rho
     }
 
     /// Steps taken.
@@ -820,7 +822,7 @@ impl Cloth {
             gravity,
             iterations,
             chebyshev,
-            &mut self.rho_estimate,
+            &mut self.rho_state,
             history,
         );
         // The classic diagonal under-estimates the Hessian of strongly stretched springs
@@ -847,7 +849,7 @@ impl Cloth {
                 gravity,
                 iterations,
                 chebyshev,
-                &mut self.rho_estimate,
+                &mut self.rho_state,
                 history,
             );
             r.restarts += restarts;

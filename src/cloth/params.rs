@@ -41,6 +41,19 @@ pub enum SpectralRadius {
         /// Upper clamp (`(0, 1)`). Default `0.995`.
         max: Real,
     },
+    /// Adapted across steps to the observed convergence: after each solve, the mean residual
+    /// reduction per iteration is compared with the previous solve's; `rho` keeps moving (in
+    /// steps of `1 - rho` on a log scale) while it improves and turns back, with half the step,
+    /// when it gets worse. It settles near the empirical optimum, which on the classic cloth
+    /// lies below the spectral radius (the convergence to `1e-2` is dominated by the first
+    /// tens of iterations, not the asymptotic rate). `initial` is the starting value; costs
+    /// nothing extra.
+    Adaptive {
+        /// Starting `rho` (`(0, 1)`). Default `0.98`.
+        initial: Real,
+        /// Upper clamp (`(0, 1)`). Default `0.999`.
+        max: Real,
+    },
 }
 
 /// Chebyshev semi-iterative acceleration of the implicit solver (Wang 2015).
@@ -230,6 +243,10 @@ impl ClothParameters {
                     let unit = |x: Real| x > 0.0 && x < 1.0;
                     match c.rho {
                         SpectralRadius::Fixed(r) => check_param("rho", r, "in (0, 1)", unit)?,
+                        SpectralRadius::Adaptive { initial, max } => {
+                            check_param("rho initial", initial, "in (0, 1)", unit)?;
+                            check_param("rho max", max, "in (0, 1)", unit)?;
+                        }
                         SpectralRadius::Estimated { initial, max } => {
                             check_param("rho initial", initial, "in (0, 1)", unit)?;
                             check_param("rho max", max, "in (0, 1)", unit)?;

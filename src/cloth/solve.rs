@@ -195,6 +195,42 @@ impl Workspace {
     }
 }
 
+/// The state of an estimated or adaptive Chebyshev `rho`, kept across steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct RhoState {
+    pub rho: Real,
+    /// Adaptive: step in `ln(1 - rho)`, its direction, and the last mean reduction factor.
+    pub step: Real,
+    pub dir: Real,
+    pub last_factor: Option<f64>,
+}
+
+impl RhoState {
+    pub fn new(rho: Real) -> Self {
+        Self {
+            rho,
+            step: 0.3,
+            dir: -1.0,
+            last_factor: None,
+        }
+    }
+
+    /// One adaptive update from a solve's mean reduction factor per iteration.
+    fn adapt(&mut self, factor: f64, max: Real) {
+        if let Some(last) = self.last_factor {
+            if factor > last {
+                self.dir = -self.dir;
+                self.step = (self.step * 0.5).max(0.05);
+            } else {
+                self.step = (self.step * 1.2).min(0.5);
+            }
+        }
+        self.last_factor = Some(factor);
+        let u = (1.0 - self.rho).ln() + self.dir * self.step;
+        self.rho = (1.0 - u.exp()).clamp(0.5, max);
+    }
+}
+
 /// What one implicit solve did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ImplicitReport {
@@ -473,7 +509,7 @@ pub(super) fn solve_implicit(
     gravity: Vector,
     iterations: u32,
     chebyshev: Option<Chebyshev>,
-    rho_estimate: &mut Real,
+    rho_state: &mut RhoState,
     mut history: Option<&mut Vec<f64>>,
 ) -> ImplicitReport {
     let inv_h2 = 1.0 / (h * h);
@@ -490,7 +526,7 @@ pub(super) fn solve_implicit(
     let mut report = ImplicitReport::default();
     let rho = match chebyshev.map(|c| c.rho) {
         Some(SpectralRadius::Fixed(r)) => r,
-        Some(SpectralRadius::Estimated { .. }) => *rho_estimate,
+        Some(SpectralRadius::Estimated { .. } | SpectralRadius::Adaptive { .. }) => rho_state.rho,
         None => 0.0,
     };
     report.rho = rho;
@@ -501,6 +537,7 @@ pub(super) fn solve_implicit(
     let mut cheb_k = 0u32;
     let mut last_r = f64::INFINITY;
     let mut delay_residuals: Vec<f64> = Vec::new();
+    let mut reached: Option<(f64, u32)> = None;
     for it in 0..iterations {
         let accelerate = chebyshev.is_some() && plain_run >= delay;
         if accelerate {
@@ -576,6 +613,9 @@ pub(super) fn solve_implicit(
         if it == 0 {
             report.initial_residual = r;
         }
+        if reached.is_none() && it > 0 && r <= 1e-3 * report.initial_residual {
+            reached = Some((r, it));
+        }
         if !accelerate && report.restarts == 0 {
             delay_residuals.push(r);
         }
@@ -608,9 +648,22 @@ pub(super) fn solve_implicit(
         if let [.., a, b] = delay_residuals[..] {
             if a > 0.0 && b > 0.0 {
                 let measured = (b / a) as Real;
-                let blended = 0.8 * *rho_estimate + 0.2 * measured;
-                *rho_estimate = blended.clamp(0.5, max);
+                let blended = 0.8 * rho_state.rho + 0.2 * measured;
+                rho_state.rho = blended.clamp(0.5, max);
             }
+        }
+    }
+    if let Some(Chebyshev {
+        rho: SpectralRadius::Adaptive { max, .. },
+        ..
+    }) = chebyshev
+    {
+        // The mean reduction per iteration until the residual first reached 1e-3 of its
+        // start (past that, f32 rounding rather than rho decides), or over the whole solve.
+        let (r, n) = reached.unwrap_or((report.residual, iterations));
+        if n > 0 && report.initial_residual > 0.0 && r > 0.0 {
+            let factor = (r / report.initial_residual).powf(1.0 / n as f64);
+            rho_state.adapt(factor, max);
         }
     }
     report

@@ -352,3 +352,17 @@ fn obj_mesh_builds_a_cloth() {
     assert_eq!(c.rest().springs().len(), 120);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn frame_meshes_draw_the_cloth_where_it_is() {
+    use crate::export::MeshKind;
+    use crate::world::Effect;
+    let mut c = classic();
+    c.positions_mut()[5].y = 1.5;
+    let mut out = Vec::new();
+    c.frame_meshes(&mut out);
+    assert_eq!(out.len(), 1);
+    assert_eq!(out[0].kind, MeshKind::Body);
+    assert_eq!(out[0].triangles.len(), 800);
+    assert_eq!(out[0].positions[5].y, 1.5);
+}
