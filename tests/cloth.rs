@@ -5,7 +5,6 @@
 
 use pliant::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver};
 use pliant::prelude::*;
-use rapier3d::prelude::RigidBodyType;
 
 fn world(dt: Real, gravity: Vector) -> World {
     let mut w = World::new();
@@ -320,7 +319,7 @@ fn long_run_of_the_hanging_cloth_keeps_its_energy_bounded() {
 fn replay() -> Vec<Vector> {
     let mut w = world(1.0 / 60.0, G);
     w.physics.insert(
-        RigidBodyBuilder::new(RigidBodyType::KinematicVelocityBased)
+        RigidBodyBuilder::new(rapier3d::prelude::RigidBodyType::KinematicVelocityBased)
             .translation(Vector::new(0.0, -1.0, 0.0))
             .linvel(Vector::new(0.0, 0.5, 0.2)),
         ColliderBuilder::ball(1.0),

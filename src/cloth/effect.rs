@@ -1119,7 +1119,11 @@ fn ctx_velocity_shift(ctx: &StepContext<'_>, c: &Clamp, lag: Real) -> Vector {
 #[cfg(feature = "parallel")]
 fn collect_clamps(n: usize, find: impl Fn(usize) -> Option<Clamp> + Sync + Send) -> Vec<Clamp> {
     use rayon::prelude::*;
-    (0..n).into_par_iter().filter_map(find).collect()
+    (0..n)
+        .into_par_iter()
+        .with_min_len(256)
+        .filter_map(find)
+        .collect()
 }
 
 #[cfg(not(feature = "parallel"))]

@@ -29,6 +29,7 @@ pub(super) const CHUNK: usize = 256;
 
 /// Below this many chunks a loop runs on the calling thread: waking rayon's workers costs more
 /// than the work. The chunks (and so every result) are the same either way.
+#[cfg(feature = "parallel")]
 const PARALLEL_CHUNKS: usize = 4;
 
 /// Residual growth (ratio to the previous iteration's) above which Chebyshev restarts.

@@ -265,7 +265,11 @@ fn resolve(
 #[cfg(feature = "parallel")]
 fn collect_hits(n: usize, find: impl Fn(usize) -> Option<Hit> + Sync + Send) -> Vec<Hit> {
     use rayon::prelude::*;
-    (0..n).into_par_iter().filter_map(find).collect()
+    (0..n)
+        .into_par_iter()
+        .with_min_len(256)
+        .filter_map(find)
+        .collect()
 }
 
 #[cfg(not(feature = "parallel"))]
