@@ -1208,6 +1208,12 @@ impl Effect for Cloth {
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        // Run the whole step on a rayon worker: the solver's many short parallel loops then
+        // fork from inside the pool instead of each handing its work over from this thread
+        // and blocking until it is done (which cost more than the loops on small cloths).
+        #[cfg(feature = "parallel")]
+        rayon::scope(|_| self.step(ctx));
+        #[cfg(not(feature = "parallel"))]
         self.step(ctx);
     }
 

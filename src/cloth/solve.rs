@@ -593,7 +593,7 @@ pub(super) fn solve_implicit(
                     } else {
                         soft_clamp_step(g, n, clamp_c[i], clamp_k[i], x_tilde[i], delta[i], w)
                     };
-                    r2 += gr.as_dvec3().length_squared();
+                    r2 += gr.length_squared() as f64;
                     let mut next = if omega == 1.0 {
                         y
                     } else {
