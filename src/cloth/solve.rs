@@ -22,7 +22,7 @@ use super::kernels::{
 use super::params::{Chebyshev, DiagonalHessian, SpectralRadius, StrainLimits};
 use super::rest::ClothRest;
 use crate::math::{Real, Vector};
-use rapier3d::glamx::DVec3;
+use rapier3d::glamx::{DVec3, Vec3A, Vec4};
 
 /// Vertices per parallel task and per partial sum. Fixed, so sums do not depend on threads.
 pub(super) const CHUNK: usize = 256;
@@ -145,8 +145,9 @@ pub(super) struct Workspace {
     pub spring: Vec<SpringData>,
     /// Each spring's `x~_a - x~_b` for the substep (m).
     pub spring_dt: Vec<Vector>,
-    /// Each spring's gradient with respect to its `a` end at the current `delta` (N).
-    pub spring_f: Vec<Vector>,
+    /// Each spring's gradient with respect to its `a` end at the current `delta` (N), in
+    /// 16-byte SIMD vectors for the gather.
+    pub spring_f: Vec<Vec3A>,
     pub partials: Vec<f64>,
     /// Contact planes of clamped vertices: outward normal (zero = not clamped) and offset `c`,
     /// the constraint being `n . x >= c`.
@@ -253,16 +254,17 @@ pub struct ImplicitReport {
 fn vertex_gradient(
     rest: &ClothRest,
     slot: &[Slot],
-    spring_f: &[Vector],
+    spring_f: &[Vec3A],
     delta: &[Vector],
     i: usize,
     inv_h2: Real,
     gravity: Vector,
 ) -> (Vector, Vector) {
-    let mut springs = Vector::ZERO;
+    let mut sum = Vec3A::ZERO;
     for sl in &slot[rest.slots(i)] {
-        springs += spring_f[sl.spring as usize] * sl.sign;
+        sum += spring_f[sl.spring as usize] * sl.sign;
     }
+    let springs = Vector::from(sum);
     let g = inertial_gradient(delta[i], rest.masses[i], inv_h2, gravity) + springs;
     (g, springs)
 }
@@ -284,16 +286,47 @@ pub(super) fn spring_forces(ws: &mut Workspace) {
     let (delta, spring, spring_dt, u, d_hat, c) =
         (&*delta, &*spring, &*spring_dt, &*u, &*d_hat, *damping_c);
     map_chunks(spring_f, partials, |first, out| {
-        for (o, e) in out.iter_mut().zip(first..) {
-            let sp = spring[e];
-            let (a, b) = (sp.a as usize, sp.b as usize);
-            let dd = delta[a] - delta[b];
-            let mut f = spring_gradient(spring_dt[e] + dd, sp.rest, sp.k);
-            if c > 0.0 {
+        if c > 0.0 {
+            for (o, e) in out.iter_mut().zip(first..) {
+                let sp = spring[e];
+                let (a, b) = (sp.a as usize, sp.b as usize);
+                let dd = delta[a] - delta[b];
+                let mut f = spring_gradient(spring_dt[e] + dd, sp.rest, sp.k);
                 let n = d_hat[e];
                 f += n * (c * n.dot(u[a] - u[b] + dd));
+                *o = Vec3A::from(f);
             }
-            *o = f;
+            return 0.0;
+        }
+        // Four springs at a time in SIMD lanes: the square roots and divisions dominate.
+        let mut quads = out.chunks_exact_mut(4);
+        let mut e0 = first;
+        for q in &mut quads {
+            let d = |k: usize| {
+                let sp = spring[e0 + k];
+                spring_dt[e0 + k] + (delta[sp.a as usize] - delta[sp.b as usize])
+            };
+            let (d0, d1, d2, d3) = (d(0), d(1), d(2), d(3));
+            let x = Vec4::new(d0.x, d1.x, d2.x, d3.x);
+            let y = Vec4::new(d0.y, d1.y, d2.y, d3.y);
+            let z = Vec4::new(d0.z, d1.z, d2.z, d3.z);
+            let sp = &spring[e0..e0 + 4];
+            let rest = Vec4::new(sp[0].rest, sp[1].rest, sp[2].rest, sp[3].rest);
+            let k = Vec4::new(sp[0].k, sp[1].k, sp[2].k, sp[3].k);
+            let len2 = x * x + y * y + z * z;
+            let s = k - k * rest / len2.sqrt();
+            let s = Vec4::select(len2.cmpgt(Vec4::ZERO), s, Vec4::ZERO);
+            let (fx, fy, fz) = (s * x, s * y, s * z);
+            q[0] = Vec3A::new(fx.x, fy.x, fz.x);
+            q[1] = Vec3A::new(fx.y, fy.y, fz.y);
+            q[2] = Vec3A::new(fx.z, fy.z, fz.z);
+            q[3] = Vec3A::new(fx.w, fy.w, fz.w);
+            e0 += 4;
+        }
+        for (o, e) in quads.into_remainder().iter_mut().zip(e0..) {
+            let sp = spring[e];
+            let dd = delta[sp.a as usize] - delta[sp.b as usize];
+            *o = Vec3A::from(spring_gradient(spring_dt[e] + dd, sp.rest, sp.k));
         }
         0.0
     });
@@ -425,7 +458,7 @@ pub(super) fn prepare_implicit(
             super::SpringKind::Bend => k_bend,
         },
     }));
-    ws.spring_f.resize(rest.springs.len(), Vector::ZERO);
+    ws.spring_f.resize(rest.springs.len(), Vec3A::ZERO);
     let inv_h2 = 1.0 / (h * h);
     for (i, d) in ws.inv_diag.iter_mut().enumerate() {
         if inv_mass[i] <= 0.0 {
