@@ -32,6 +32,10 @@ pub(super) const CHUNK: usize = 256;
 #[cfg(feature = "parallel")]
 const PARALLEL_CHUNKS: usize = 4;
 
+/// Chunks per rayon task at least (fewer, larger tasks split with less overhead).
+#[cfg(feature = "parallel")]
+const MIN_CHUNKS_PER_TASK: usize = 2;
+
 /// Residual growth (ratio to the previous iteration's) above which Chebyshev restarts.
 pub(super) const RESTART_GROWTH: f64 = 1.0;
 
@@ -47,6 +51,7 @@ where
         use rayon::prelude::*;
         out.par_chunks_mut(CHUNK)
             .enumerate()
+            .with_min_len(MIN_CHUNKS_PER_TASK)
             .map(|(c, o)| f(c * CHUNK, o))
             .collect_into_vec(partials);
         return partials.iter().sum();
@@ -75,6 +80,7 @@ where
         a.par_chunks_mut(CHUNK)
             .zip(b.par_chunks_mut(CHUNK))
             .enumerate()
+            .with_min_len(MIN_CHUNKS_PER_TASK)
             .map(|(c, (oa, ob))| f(c * CHUNK, oa, ob))
             .collect_into_vec(partials);
         return partials.iter().sum();
@@ -104,6 +110,7 @@ where
         use rayon::prelude::*;
         (0..chunks)
             .into_par_iter()
+            .with_min_len(MIN_CHUNKS_PER_TASK)
             .map(|c| f(range(c)))
             .collect_into_vec(partials);
         return partials.iter().sum();
