@@ -7,7 +7,7 @@
 //! behind the ball's front (must be none), the strain, the solver residual and the cost.
 //!
 //! ```text
-//! cargo run --release --example cloth_on_ball -- [--solver implicit|pbd] [--seconds 10]
+//! cargo run --release --example cloth_on_ball -- [--solver implicit|pbd] [--iterations 32] [--seconds 10]
 //!     [--out out/cloth_on_ball]
 //! ```
 
@@ -25,6 +25,7 @@ USAGE: cargo run --release --example cloth_on_ball -- [OPTIONS]
 
 OPTIONS:
   --solver implicit|pbd   cloth solver (default implicit: 32 Chebyshev iterations)
+  --iterations N          solver iterations per substep (default 32)
   --seconds S             simulated time (default 10)
   --out DIR               output folder (default out/cloth_on_ball)
   -h, --help              this text
@@ -51,6 +52,34 @@ fn parse_args() -> Result<Args, String> {
         None | Some("implicit") => (ClothSolver::implicit(), "implicit"),
         Some("pbd") => (ClothSolver::pbd(), "pbd"),
         Some(other) => return Err(format!("unknown --solver {other} (implicit|pbd)")),
+    };
+    let iterations: Option<u32> = a
+        .opt_value_from_str("--iterations")
+        .map_err(|e| e.to_string())?;
+    let solver = match (solver, iterations) {
+        (
+            ClothSolver::Implicit {
+                chebyshev, hessian, ..
+            },
+            Some(n),
+        ) => ClothSolver::Implicit {
+            iterations: n,
+            chebyshev,
+            hessian,
+        },
+        (
+            ClothSolver::Pbd {
+                alpha,
+                strain_limits,
+                ..
+            },
+            Some(n),
+        ) => ClothSolver::Pbd {
+            iterations: n,
+            alpha,
+            strain_limits,
+        },
+        (s, None) => s,
     };
     let args = Args {
         solver,

@@ -11,7 +11,7 @@
 //! cloth's velocity and spring damping, and its implicit integration, dissipate the bounce.
 //!
 //! ```text
-//! cargo run --release --example trampoline -- [--solver implicit|pbd] [--seconds 12]
+//! cargo run --release --example trampoline -- [--solver implicit|pbd] [--iterations 32] [--seconds 12]
 //!     [--out out/trampoline]
 //! ```
 
@@ -29,6 +29,7 @@ USAGE: cargo run --release --example trampoline -- [OPTIONS]
 
 OPTIONS:
   --solver implicit|pbd   cloth solver (default implicit: 32 Chebyshev iterations)
+  --iterations N          solver iterations per substep (default 32)
   --seconds S             simulated time (default 12)
   --out DIR               output folder (default out/trampoline)
   -h, --help              this text
@@ -55,6 +56,34 @@ fn parse_args() -> Result<Args, String> {
         None | Some("implicit") => (ClothSolver::implicit(), "implicit"),
         Some("pbd") => (ClothSolver::pbd(), "pbd"),
         Some(other) => return Err(format!("unknown --solver {other} (implicit|pbd)")),
+    };
+    let iterations: Option<u32> = a
+        .opt_value_from_str("--iterations")
+        .map_err(|e| e.to_string())?;
+    let solver = match (solver, iterations) {
+        (
+            ClothSolver::Implicit {
+                chebyshev, hessian, ..
+            },
+            Some(n),
+        ) => ClothSolver::Implicit {
+            iterations: n,
+            chebyshev,
+            hessian,
+        },
+        (
+            ClothSolver::Pbd {
+                alpha,
+                strain_limits,
+                ..
+            },
+            Some(n),
+        ) => ClothSolver::Pbd {
+            iterations: n,
+            alpha,
+            strain_limits,
+        },
+        (s, None) => s,
     };
     let args = Args {
         solver,
