@@ -220,7 +220,6 @@ fn main() {
     let states = states();
     let state = &states[1]; // 20 frames into the swing
     let reference = state.reference_positions(DT, G, 1e-12);
-    let pbd_reference = step(state, pbd(20_000), false);
     println!(
         "classic cloth, one step of 1/30 s from 20 frames into the swing; reference: f64 Newton-CG to a relative residual of 1e-12"
     );
@@ -280,23 +279,41 @@ fn main() {
         }
     }
     println!();
-    println!("PBD against its own converged result (20 000 iterations), and its stiffness:");
-    println!("| PBD iterations | max error vs PBD 20 000 (m) | max strain | mean strain |");
+    println!(
+        "PBD's stiffness depends on its iterations: the classic cloth swung with PBD alone for 2 s (60 frames), its strain then:"
+    );
+    println!("| PBD iterations | max strain after 2 s | mean strain | ms/step |");
     println!("|---:|---:|---:|---:|");
     for its in [4u32, 8, 16, 32, 64, 128, 1024] {
-        let after = step(state, pbd(its), false);
-        let (max, _) = error(after.positions(), pbd_reference.positions());
-        let (ms, mean) = after.edge_strain();
-        println!("| {its} | {max:.2e} | {ms:.4} | {mean:.5} |");
+        let mut w = world();
+        let params = pliant::cloth::ClothParameters {
+            solver: pbd(its),
+            ..Default::default()
+        };
+        let h = w.effects.insert(
+            ClothBuilder::classic(0.0)
+                .parameters(params)
+                .build()
+                .expect("classic"),
+        );
+        let mut t = Vec::new();
+        for _ in 0..60 {
+            w.step();
+            t.push(w.effects[h].report().time);
+        }
+        t.sort_unstable();
+        let (ms, mean) = w.effects[h].edge_strain();
+        println!(
+            "| {its} | {ms:.4} | {mean:.5} | {:.3} |",
+            t[t.len() / 2].as_secs_f64() * 1e3
+        );
     }
-    let (ms, mean) = pbd_reference.edge_strain();
-    println!("| 20000 | 0 | {ms:.4} | {mean:.5} |");
     let (ms, mean) = {
         let mut c = state.clone();
         c.positions_mut().copy_from_slice(&reference);
         c.edge_strain()
     };
-    println!("| (implicit reference) | - | {ms:.4} | {mean:.5} |");
+    println!("| (implicit, k = 8000, this step's reference) | {ms:.4} | {mean:.5} | - |");
 
     // 2. The Chebyshev iteration ratio to a relative residual of 1e-2.
     println!();
@@ -436,6 +453,7 @@ fn main() {
     println!("floors (lowest relative residual reached, and the error then), one step from the state above:");
     println!("| variant | iterations | lowest rel. residual (reported) | same iterate, exact f64 residual | max error (m) |");
     println!("|---|---:|---:|---:|---:|");
+    let mut start_residual = 0.0;
     let long: [(&str, ClothSolver); 3] = [
         (
             "implicit plain, classic D",
@@ -468,10 +486,26 @@ fn main() {
             "| {name} | {} | {lowest:.2e} | {exact:.2e} | {max:.2e} |",
             solver.iterations()
         );
+        start_residual = h[0];
     }
     println!(
         "| classic absolute-position form (f32 x), Chebyshev 0.98 | 2000 | {:.2e} | - | - |",
         absolute_form_floor(state, 2000)
+    );
+    // The rounding of positions of this size: one unit in the last place through the stiffness
+    // of the diagonal, over all free coordinates, against the starting residual.
+    let extent = state
+        .positions()
+        .iter()
+        .map(|p| p.abs().max_element())
+        .fold(0.0, Real::max);
+    let ulp = extent * Real::EPSILON;
+    let d = 1.0 / (DT * DT) + 4.0 * state.params.stiffness;
+    let free = state.inverse_masses().iter().filter(|w| **w > 0.0).count();
+    let noise = (d * ulp * 0.5) as f64 * ((3 * free) as f64).sqrt();
+    println!(
+        "starting residual |g(x~)| = {start_residual:.1} N; positions up to {extent:.1} m carry a rounding of {ulp:.1e} m, which through D = m/h^2 + 4k = {d:.0} N/m is a gradient noise of about {noise:.2} N over the {free} free vertices: {:.1e} of the start",
+        noise / start_residual
     );
     let pbd_long = step(state, pbd(20_000), false);
     let (max, _) = error(pbd_long.positions(), &reference);
