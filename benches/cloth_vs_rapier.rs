@@ -18,7 +18,8 @@
 //! horizontal and vertical neighbour edges, which both meshes have), lowest distance from the
 //! ball's centre, and pliant's implicit 1-to-2-thread speedup (separate interleaved runs).
 //!
-//! Run: `cargo bench --bench cloth_vs_rapier` (add `-- --quick` for the 21 and 64 grids only).
+//! Run: `cargo bench --bench cloth_vs_rapier` (add `-- --quick` for the 21 and 64 grids only,
+//! `-- --threads-only` for the thread scaling alone).
 
 use std::time::{Duration, Instant};
 
@@ -146,6 +147,7 @@ fn implicit() -> ClothSolver {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    let threads_only = std::env::args().any(|a| a == "--threads-only");
     let sizes: &[u32] = if quick { &[21, 64] } else { &[21, 64, 128] };
     let warm = STEPS / 10;
     println!(
@@ -157,7 +159,7 @@ fn main() {
     );
     println!("|---|---|---:|---:|---:|---:|");
     let mut per_size: Vec<(u32, f64, f64)> = Vec::new();
-    for &n in sizes {
+    for &n in sizes.iter().filter(|_| !threads_only) {
         let (mut wi, hi) = pliant_world(n, implicit());
         let (mut wp, hp) = pliant_world(n, ClothSolver::pbd());
         let (mut wr, hr) = rapier_world(n);

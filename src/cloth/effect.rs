@@ -1116,9 +1116,17 @@ fn ctx_velocity_shift(ctx: &StepContext<'_>, c: &Clamp, lag: Real) -> Vector {
     ctx.colliders.velocity_at(c.body, c.point) * lag
 }
 
+/// Cloths with at most this many vertices step on the calling thread: for them, handing work
+/// to other threads costs more than it saves (the results are the same either way).
+#[cfg(feature = "parallel")]
+const SERIAL_BELOW: usize = 1024;
+
 #[cfg(feature = "parallel")]
 fn collect_clamps(n: usize, find: impl Fn(usize) -> Option<Clamp> + Sync + Send) -> Vec<Clamp> {
     use rayon::prelude::*;
+    if n <= SERIAL_BELOW {
+        return (0..n).filter_map(find).collect();
+    }
     (0..n)
         .into_par_iter()
         .with_min_len(256)
@@ -1212,8 +1220,10 @@ impl Effect for Cloth {
         // fork from inside the pool instead of each handing its work over from this thread
         // and blocking until it is done (which cost more than the loops on small cloths).
         #[cfg(feature = "parallel")]
-        rayon::scope(|_| self.step(ctx));
-        #[cfg(not(feature = "parallel"))]
+        if self.positions.len() > SERIAL_BELOW {
+            rayon::scope(|_| self.step(ctx));
+            return;
+        }
         self.step(ctx);
     }
 

@@ -265,6 +265,10 @@ fn resolve(
 #[cfg(feature = "parallel")]
 fn collect_hits(n: usize, find: impl Fn(usize) -> Option<Hit> + Sync + Send) -> Vec<Hit> {
     use rayon::prelude::*;
+    // Small sets: waking other threads costs more than the queries.
+    if n <= 1024 {
+        return (0..n).filter_map(find).collect();
+    }
     (0..n)
         .into_par_iter()
         .with_min_len(256)
