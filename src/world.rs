@@ -21,7 +21,7 @@
 //! through a [`RapierView`].
 
 use std::any::Any;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::marker::PhantomData;
 use std::ops::{Index, IndexMut};
 use std::time::{Duration, Instant};
@@ -488,6 +488,33 @@ impl<'a> RapierView<'a> {
     }
 }
 
+/// Brings rapier's broad phase (and so every query of a [`ColliderView`]) up to date before
+/// the first `PhysicsPipeline::step`, without losing track of new bodies. [`World`] calls it
+/// itself; call it in a hand-written loop instead of `PhysicsWorld::detect_collisions`.
+///
+/// rapier's collision pipeline consumes the user-change flags of new and modified bodies but,
+/// having no island manager, does not put them into the active set: a dynamic body inserted
+/// before a bare `detect_collisions` is never simulated until something wakes it. Here those
+/// bodies are marked modified again, so the next `PhysicsPipeline::step` registers them.
+pub fn refresh_broad_phase(
+    physics: &mut PhysicsWorld,
+    hooks: &dyn PhysicsHooks,
+    events: &dyn EventHandler,
+) {
+    physics.detect_collisions(hooks, events);
+    let active: HashSet<RigidBodyHandle> = physics.islands.active_bodies().collect();
+    let lost: Vec<RigidBodyHandle> = physics
+        .bodies
+        .iter()
+        .filter(|(h, b)| !b.is_fixed() && !active.contains(h))
+        .map(|(h, _)| h)
+        .collect();
+    for h in lost {
+        // `get_mut` marks the body modified; nothing else changes.
+        let _ = physics.bodies.get_mut(h);
+    }
+}
+
 fn check_dt(dt: Real) -> Result<bool> {
     if !dt.is_finite() || dt < 0.0 {
         return Err(PliantError::BadParameter {
@@ -847,7 +874,7 @@ impl World {
         let mut refresh = Duration::ZERO;
         if !self.queries_fresh {
             let t0 = Instant::now();
-            self.physics.detect_collisions(hooks, events);
+            refresh_broad_phase(&mut self.physics, hooks, events);
             refresh = t0.elapsed();
             self.queries_fresh = true;
         }
@@ -875,7 +902,7 @@ impl World {
     /// Refreshes rapier's broad phase now, so effect queries see bodies you moved by hand
     /// (teleported) before the next step.
     pub fn refresh_queries(&mut self) {
-        self.physics.detect_collisions(&(), &());
+        refresh_broad_phase(&mut self.physics, &(), &());
         self.queries_fresh = true;
     }
 

@@ -256,7 +256,7 @@ fn own_loop_matches_world_step() {
     let bb = scene(&mut b);
     let mut effects = EffectSet::new();
     let hb = effects.insert(cube_body(Vector::new(0.3, 1.5, 0.0), Vector::ZERO));
-    b.detect_collisions(&(), &());
+    pliant::world::refresh_broad_phase(&mut b, &(), &());
     for _ in 0..120 {
         a.step();
         effects.before_rigid(RapierView::of(&mut b)).unwrap();
@@ -338,4 +338,50 @@ fn replays_bitwise_and_across_thread_counts() {
         assert_eq!(one, two, "1 and 2 threads differ");
         assert_eq!(one, a);
     }
+}
+
+/// Regression: `World`'s broad-phase refresh before the first step (which every scene with an
+/// effect runs) used to swallow rapier's "new body" flags, so dynamic rapier bodies inserted
+/// before the first step never fell. They must move exactly as in a world without effects,
+/// also after `refresh_queries`.
+#[test]
+fn bodies_inserted_before_the_first_step_are_simulated_with_effects() {
+    struct Nothing;
+    impl Effect for Nothing {}
+    let fall = |with_effect: bool, refresh: bool| {
+        let mut w = World::new();
+        if with_effect {
+            w.effects.insert(Nothing);
+        }
+        let (b, _) = w.physics.insert(
+            RigidBodyBuilder::dynamic().translation(Vector::new(0.0, 2.0, 0.0)),
+            ColliderBuilder::ball(0.2),
+        );
+        for s in 0..20 {
+            if refresh && s == 10 {
+                let (late, _) = w.physics.insert(
+                    RigidBodyBuilder::dynamic().translation(Vector::new(3.0, 2.0, 0.0)),
+                    ColliderBuilder::ball(0.2),
+                );
+                w.refresh_queries();
+                for _ in 0..10 {
+                    w.step();
+                }
+                return (
+                    w.physics.bodies[b].translation(),
+                    w.physics.bodies[late].translation(),
+                );
+            }
+            w.step();
+        }
+        (w.physics.bodies[b].translation(), Vector::ZERO)
+    };
+    let bare = fall(false, false);
+    assert!(bare.0.y < 1.8, "{:?}", bare.0);
+    assert_eq!(fall(true, false), bare);
+    let (a, late) = fall(true, true);
+    let (a0, late0) = fall(false, true);
+    assert_eq!(a, a0);
+    assert_eq!(late, late0);
+    assert!(late.y < 1.9, "{late:?}");
 }

@@ -15,8 +15,9 @@
 //!
 //! Queries see the collider poses of rapier's last broad-phase update: after
 //! `PhysicsPipeline::step` they are current. `World` refreshes the broad phase itself before its
-//! first step; users of their own rapier loop call `PhysicsWorld::detect_collisions` (or step
-//! once) before the first `EffectSet::before_rigid` if an effect queries in that stage.
+//! first step; users of their own rapier loop call
+//! [`refresh_broad_phase`](crate::world::refresh_broad_phase) (or step once) before the first
+//! `EffectSet::before_rigid` if an effect queries in that stage.
 
 pub mod particles;
 pub mod response;
