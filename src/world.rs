@@ -402,8 +402,9 @@ pub struct EffectSet {
     slots: Vec<Slot>,
     live: usize,
     ledger: Ledger,
-    /// Forces applied before the last rapier step, to take back out after it.
-    applied_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// The user's own force and torque on each body the ledger added forces to before the last
+    /// rapier step, restored exactly after it.
+    saved_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
     timings: StepTimings,
 }
 
@@ -637,7 +638,7 @@ impl EffectSet {
         }
         let start = Instant::now();
         self.run_stage(Stage::BeforeRigid, &view);
-        self.apply_ledger(view.bodies);
+        self.apply_ledger(view.bodies, Stage::BeforeRigid);
         self.timings.before_rigid = start.elapsed();
         Ok(())
     }
@@ -655,7 +656,7 @@ impl EffectSet {
         let start = Instant::now();
         self.remove_applied_forces(view.bodies);
         self.run_stage(Stage::AfterRigid, &view);
-        self.apply_ledger(view.bodies);
+        self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();
         Ok(())
     }
@@ -710,7 +711,10 @@ impl EffectSet {
         }
     }
 
-    fn apply_ledger(&mut self, bodies: &mut RigidBodySet) {
+    /// Applies the queued impulses now. Forces go to rapier only right before its step (stage
+    /// 1): forces queued in stage 3 wait in the ledger until then, so no user code runs between
+    /// adding them and taking them back out.
+    fn apply_ledger(&mut self, bodies: &mut RigidBodySet, stage: Stage) {
         let ledger = &mut self.ledger;
         for &(h, lin, ang) in &ledger.impulses {
             if let Some(b) = bodies.get_mut(h) {
@@ -722,24 +726,35 @@ impl EffectSet {
                 }
             }
         }
-        for &(h, f, t) in &ledger.forces {
-            if let Some(b) = bodies.get_mut(h) {
-                b.add_force(f, true);
-                b.add_torque(t, true);
-                self.applied_forces.push((h, f, t));
-            }
-        }
         ledger.impulses.clear();
-        ledger.forces.clear();
         ledger.pending.clear();
         ledger.rejected = 0;
+        if stage == Stage::AfterRigid {
+            return;
+        }
+        let mut saved: HashSet<RigidBodyHandle> = HashSet::new();
+        for &(h, f, t) in &ledger.forces {
+            if let Some(b) = bodies.get_mut(h) {
+                if saved.insert(h) {
+                    self.saved_forces.push((h, b.user_force(), b.user_torque()));
+                }
+                b.add_force(f, true);
+                b.add_torque(t, true);
+            }
+        }
+        ledger.forces.clear();
     }
 
+    /// Puts back the user's own forces exactly as they were before stage 1 (taking the
+    /// ledger's forces back out by subtraction would leave `f32` rounding behind, a force that
+    /// never goes away).
     fn remove_applied_forces(&mut self, bodies: &mut RigidBodySet) {
-        for (h, f, t) in self.applied_forces.drain(..) {
+        for (h, f, t) in self.saved_forces.drain(..) {
             if let Some(b) = bodies.get_mut(h) {
-                b.add_force(-f, false);
-                b.add_torque(-t, false);
+                b.reset_forces(false);
+                b.reset_torques(false);
+                b.add_force(f, false);
+                b.add_torque(t, false);
             }
         }
     }

@@ -385,3 +385,76 @@ fn bodies_inserted_before_the_first_step_are_simulated_with_effects() {
     assert_eq!(late, late0);
     assert!(late.y < 1.9, "{late:?}");
 }
+
+/// Regression: the ledger's one-step forces used to be taken back out by subtraction, which
+/// left `f32` rounding behind in the body's user force (a ghost force that never went away), and
+/// a force queued after rapier's step was added before the user's next `reset_forces`. The
+/// user's own force must come back bitwise, and a stage-3 force must act in exactly the next
+/// step whatever the user does between frames.
+#[test]
+fn ledger_forces_leave_the_user_force_bitwise_unchanged() {
+    struct Many {
+        body: RigidBodyHandle,
+    }
+    impl Effect for Many {
+        fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+            for k in 0..500 {
+                let a = k as Real * 0.37;
+                let f = Vector::new(
+                    a.sin() * 123.4,
+                    1000.0 + a.cos() * 77.7,
+                    a.tan().clamp(-9.0, 9.0),
+                );
+                ctx.add_force_at_point(self.body, f, Vector::new(a.cos(), 0.3, a.sin()));
+            }
+        }
+    }
+    let mut w = World::new();
+    w.physics.gravity = Vector::ZERO;
+    let (b, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic(),
+        ColliderBuilder::ball(0.5).mass(2.0),
+    );
+    let user = Vector::new(0.1, 0.2, 0.3);
+    w.physics.bodies[b].add_force(user, true);
+    w.effects.insert(Many { body: b });
+    for _ in 0..50 {
+        w.step();
+        assert_eq!(w.physics.bodies[b].user_force(), user);
+        assert_eq!(w.physics.bodies[b].user_torque(), Vector::ZERO);
+    }
+    // A force queued in stage 3 survives the user's reset between frames and acts once, in
+    // the next step.
+    let mut w2 = World::new();
+    w2.physics.gravity = Vector::ZERO;
+    let (b2, _) = w2.physics.insert(
+        RigidBodyBuilder::dynamic(),
+        ColliderBuilder::ball(0.5).mass(2.0),
+    );
+    struct Late {
+        body: RigidBodyHandle,
+        frames: u32,
+    }
+    impl Effect for Late {
+        fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+            if self.frames == 0 {
+                ctx.add_force(self.body, Vector::new(10.0, 0.0, 0.0));
+            }
+            self.frames += 1;
+        }
+    }
+    w2.effects.insert(Late {
+        body: b2,
+        frames: 0,
+    });
+    w2.step();
+    assert_eq!(w2.physics.bodies[b2].linvel(), Vector::ZERO);
+    w2.physics.bodies[b2].reset_forces(true);
+    w2.step();
+    let dt = w2.physics.integration_parameters.dt;
+    let v1 = w2.physics.bodies[b2].linvel();
+    assert!((v1.x - 10.0 / 2.0 * dt).abs() < 1e-5, "{v1:?}");
+    w2.step();
+    assert_eq!(w2.physics.bodies[b2].linvel(), v1);
+    assert_eq!(w2.physics.bodies[b2].user_force(), Vector::ZERO);
+}
