@@ -5,6 +5,8 @@ pub mod error;
 pub mod math;
 pub mod mesh;
 pub mod rigid;
+#[cfg(feature = "water")]
+pub mod water;
 pub mod world;
 
 pub use error::{PliantError, Result};
@@ -16,6 +18,8 @@ pub use world::{
 /// The names most scenes need: pliant's pipeline and rapier's builders and math.
 pub mod prelude {
     pub use crate::collision::{ColliderView, ContactMaterial, PointContact};
+    #[cfg(feature = "water")]
+    pub use crate::water::{ShallowWater, ShallowWaterParameters};
     pub use crate::world::{
         Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, StepContext, World,
     };

@@ -1,0 +1,1011 @@
+//! The stateful [`ShallowWater`] effect: state, builder, the per-frame coupling with rapier.
+
+use rapier3d::dynamics::RigidBodyHandle;
+use rapier3d::geometry::ColliderHandle;
+use rapier3d::parry::bounding_volume::Aabb;
+use rapier3d::parry::query::Ray;
+
+use super::grid::{HeightGrid, Rect};
+use super::kernels::{
+    add_laplacian, conjugate_gradient, wave_step, zero_volume_bump, CgReport, CgScratch,
+    MaskedLaplacian,
+};
+use super::params::ShallowWaterParameters;
+use crate::collision::ColliderView;
+use crate::error::{check_param, PliantError, Result};
+use crate::math::{Real, Vector};
+use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
+
+/// The time-varying part of a [`ShallowWater`]: the heights of this and the previous wave step.
+///
+/// Heights are metres of water above the pool floor, one per column in the grid's storage order
+/// ([`HeightGrid::index`]). They are `f64` although pliant is otherwise `f32`: with the classic
+/// damping 0.996, each rounding error of a wave step is carried on by the velocity term and
+/// amplified about `1 / (1 - damping) = 250` times, and an `f32` state loses `1e-3` of its
+/// volume over `10^4` wave steps (measured); in `f64` the loss is about `3e-14`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WaterState {
+    /// Heights after the last wave step (m above the floor).
+    pub heights: Vec<f64>,
+    /// Heights one wave step earlier (m); `heights - previous` is the surface's motion per wave
+    /// step.
+    pub previous: Vec<f64>,
+}
+
+/// One collider's shadow on the grid: the height of its bottom and top above each column of
+/// the rectangle under its bounding box.
+struct Footprint {
+    body: Option<RigidBodyHandle>,
+    reactive: bool,
+    rect: Rect,
+    /// Bottom of the collider above each column (m above the floor), `+inf` where the ray
+    /// missed.
+    low: Vec<f64>,
+    /// Top of the collider above each column (m above the floor), `-inf` where it missed.
+    top: Vec<f64>,
+    /// The buoyancy quadrature: per column, its samples are `samples[start[l]..start[l + 1]]`.
+    samples: Vec<Sample>,
+    start: Vec<u32>,
+    rays: usize,
+}
+
+/// One vertical line through a collider for the buoyancy quadrature: the centre of an inner
+/// column (weight 1), or one of the `s x s` sub-rays of a column at the collider's edge
+/// (weight `1 / s^2`).
+#[derive(Clone, Copy)]
+struct Sample {
+    x: Real,
+    z: Real,
+    low: f64,
+    top: f64,
+    weight: f64,
+}
+
+/// A block of columns under one or more colliders whose (grown) footprints touch, solved as one
+/// system.
+#[derive(Default)]
+struct Region {
+    /// The members' rectangles grown by one column: every masked column's neighbours are inside.
+    rect: Rect,
+    members: Vec<usize>,
+    reactive: bool,
+    /// Lowest bottom (clamped to the floor), highest top, and whether any member's ray hit,
+    /// per column of `rect`.
+    low: Vec<f64>,
+    top: Vec<f64>,
+    hit: Vec<bool>,
+    mask: MaskedLaplacian,
+    b: Vec<f64>,
+    x: Vec<f64>,
+    cg: CgScratch,
+    report: CgReport,
+    level: MaskedLaplacian,
+    level_report: CgReport,
+}
+
+/// A force on a body from one submerged column, before the drag's implicit factor.
+struct ColumnForce {
+    body: RigidBodyHandle,
+    point: Vector,
+    buoyancy: Vector,
+    drag: Vector,
+    volume: f64,
+}
+
+/// Reused buffers.
+#[derive(Default)]
+struct Scratch {
+    next: Vec<f64>,
+    candidates: Vec<ColliderHandle>,
+    footprints: Vec<Footprint>,
+    regions: Vec<Region>,
+    last_rects: Vec<Rect>,
+    /// Undiminished virtual heights of the last solve, per column: the warm start.
+    warm: Vec<f64>,
+    /// Surface level under bodies of the last frame, per column: the warm start of the level
+    /// solve and the level buoyancy uses.
+    level: Vec<f64>,
+    forces: Vec<ColumnForce>,
+    pushes: Vec<(Vec<(usize, f64)>, f64)>,
+}
+
+/// What the last frame did, for [`ShallowWater::diagnostics`].
+#[derive(Clone, Copy, Debug, Default)]
+struct Stats {
+    colliders: usize,
+    ray_casts: usize,
+    masked: usize,
+    solves: usize,
+    cg_iterations: u32,
+    cg_max_iterations: u32,
+    cg_residual: f64,
+    cg_capped: usize,
+    level_iterations: u32,
+    level_residual: f64,
+    submerged: usize,
+    buoyancy: f64,
+    sum: f64,
+    max_height: f64,
+    max_deviation: f64,
+}
+
+/// A shallow-water height field coupled two-way with rapier's rigid bodies (feature `water`;
+/// methods.md section 5; theory and units in the [module docs](super)).
+///
+/// Everything happens in [`Effect::before_rigid`], once per frame:
+///
+/// 1. the colliders whose bounds reach the water are found by rapier's broad phase, and for each
+///    the height of its bottom and top above every column under it by parry ray casts (vertical,
+///    from below and from above; a miss means the column does not touch it);
+/// 2. `wave_steps` times: a wave step, then the virtual heights under the bodies by conjugate
+///    gradient, diminished by `gamma`, and the volume-preserving update of the heights;
+/// 3. buoyancy and drag from each submerged column, pushed as forces at the column points for
+///    rapier's coming step.
+///
+/// A collider whose bounds do not reach the water costs one broad-phase miss and nothing else.
+pub struct ShallowWater {
+    grid: HeightGrid,
+    rest_depth: Real,
+    /// The knobs; may be changed between frames (validate with
+    /// [`ShallowWaterParameters::validate`]; invalid values stop the effect at the next step).
+    pub params: ShallowWaterParameters,
+    state: WaterState,
+    initial_sum: f64,
+    dirty: bool,
+    health: Health,
+    frames: u64,
+    stats: Stats,
+    scratch: Scratch,
+}
+
+/// Builds a [`ShallowWater`].
+#[derive(Clone, Debug)]
+pub struct ShallowWaterBuilder {
+    nx: usize,
+    nz: usize,
+    spacing: Real,
+    origin: Vector,
+    rest_depth: Real,
+    params: ShallowWaterParameters,
+}
+
+impl ShallowWaterBuilder {
+    /// World position of column `(0, 0)` on the pool floor. Default: the origin.
+    pub fn origin(mut self, origin: Vector) -> Self {
+        self.origin = origin;
+        self
+    }
+
+    /// Depth of the still water (m above the floor). Default `1.0`.
+    pub fn rest_depth(mut self, depth: Real) -> Self {
+        self.rest_depth = depth;
+        self
+    }
+
+    /// The knobs. Default [`ShallowWaterParameters::default`] (the classic exercise's).
+    pub fn parameters(mut self, params: ShallowWaterParameters) -> Self {
+        self.params = params;
+        self
+    }
+
+    /// Validates and builds still water at the rest depth.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] naming `nx`, `nz`, `spacing`, `rest_depth` or a parameter
+    /// out of range; [`PliantError::NonFinite`] for a non-finite `origin`.
+    pub fn build(self) -> Result<ShallowWater> {
+        let grid = HeightGrid::new(self.nx, self.nz, self.spacing, self.origin)?;
+        check_param("rest_depth", self.rest_depth, "finite and >= 0", |d| {
+            d >= 0.0
+        })?;
+        self.params.validate()?;
+        let n = grid.len();
+        let h0 = self.rest_depth as f64;
+        let state = WaterState {
+            heights: vec![h0; n],
+            previous: vec![h0; n],
+        };
+        let scratch = Scratch {
+            next: vec![h0; n],
+            warm: vec![0.0; n],
+            level: vec![h0; n],
+            ..Default::default()
+        };
+        let mut water = ShallowWater {
+            grid,
+            rest_depth: self.rest_depth,
+            params: self.params,
+            state,
+            initial_sum: h0 * n as f64,
+            dirty: false,
+            health: Health::Active,
+            frames: 0,
+            stats: Stats::default(),
+            scratch,
+        };
+        water.summarise();
+        Ok(water)
+    }
+}
+
+impl ShallowWater {
+    /// Starts building a pool of `nx` by `nz` columns `spacing` metres apart.
+    pub fn builder(nx: usize, nz: usize, spacing: Real) -> ShallowWaterBuilder {
+        ShallowWaterBuilder {
+            nx,
+            nz,
+            spacing,
+            origin: Vector::ZERO,
+            rest_depth: 1.0,
+            params: ShallowWaterParameters::default(),
+        }
+    }
+
+    /// The classic exercise's pool: 100 x 100 columns 0.1 m apart, x and z in `[-5, 4.9]`,
+    /// water 1 m deep with its still surface at `y = 0` (floor at `y = -1`), classic parameters.
+    pub fn classic_pool() -> ShallowWaterBuilder {
+        Self::builder(100, 100, 0.1).origin(Vector::new(-5.0, -1.0, -5.0))
+    }
+
+    /// Where the columns stand.
+    pub fn grid(&self) -> &HeightGrid {
+        &self.grid
+    }
+
+    /// Depth of the still water (m).
+    pub fn rest_depth(&self) -> Real {
+        self.rest_depth
+    }
+
+    /// Heights of the last wave step (m above the floor), in [`HeightGrid::index`] order.
+    pub fn heights(&self) -> &[f64] {
+        &self.state.heights
+    }
+
+    /// The state (heights of the last two wave steps).
+    pub fn state(&self) -> &WaterState {
+        &self.state
+    }
+
+    /// The state, mutably and unvalidated (scripted surfaces, fault injection). A non-finite
+    /// height stops the effect at the next step. Changing the volume here changes
+    /// [`ShallowWater::volume`]; the drift measure stays relative to the built volume.
+    pub fn state_mut(&mut self) -> &mut WaterState {
+        self.dirty = true;
+        &mut self.state
+    }
+
+    /// Height of column `(i, j)` above the floor (m).
+    pub fn height(&self, i: usize, j: usize) -> Real {
+        self.state.heights[self.grid.index(i, j)] as Real
+    }
+
+    /// Sum of all heights (m), in `f64`: what the wave step and the disturbances conserve.
+    pub fn height_sum(&self) -> f64 {
+        self.state.heights.iter().sum()
+    }
+
+    /// Water volume, `spacing^2 sum h` (m³).
+    pub fn volume(&self) -> f64 {
+        let dx = self.grid.spacing() as f64;
+        self.height_sum() * dx * dx
+    }
+
+    /// World y of the water surface at world `(x, z)`, bilinear between the four surrounding
+    /// columns; `None` outside the grid.
+    pub fn surface_at(&self, x: Real, z: Real) -> Option<Real> {
+        let g = &self.grid;
+        let fx = (x - g.origin().x) / g.spacing();
+        let fz = (z - g.origin().z) / g.spacing();
+        let (mx, mz) = ((g.nx() - 1) as Real, (g.nz() - 1) as Real);
+        if !(fx >= 0.0 && fz >= 0.0 && fx <= mx && fz <= mz) {
+            return None;
+        }
+        let (i, j) = (
+            (fx.floor() as usize).min(g.nx() - 2),
+            (fz.floor() as usize).min(g.nz() - 2),
+        );
+        let (u, v) = ((fx - i as Real) as f64, (fz - j as Real) as f64);
+        let h = |a, b| self.state.heights[g.index(a, b)];
+        let y = (1.0 - v) * ((1.0 - u) * h(i, j) + u * h(i + 1, j))
+            + v * ((1.0 - u) * h(i, j + 1) + u * h(i + 1, j + 1));
+        Some(g.floor() + y as Real)
+    }
+
+    /// Drops water on the surface at world `(x, z)`: the surface is raised by up to `height`
+    /// metres (a raised cosine within `radius`) and lowered by the same volume on the ring out to
+    /// `2 radius` (see [`zero_volume_bump`](super::kernels::zero_volume_bump)), at rest, so it
+    /// falls and sends out rings of waves. Negative `height` presses the surface down instead.
+    /// Volume-preserving: the sum of heights is unchanged up to `f64` rounding. Takes effect
+    /// now.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] naming `radius` (not positive, or no column within it, or it
+    /// covers the whole pool) or `height` (not finite); [`PliantError::NonFinite`] for the
+    /// centre.
+    pub fn drop_water(&mut self, x: Real, z: Real, radius: Real, height: Real) -> Result<()> {
+        let bump = self.bump(x, z, radius, height)?;
+        let h = height as f64;
+        for (k, v) in bump {
+            self.state.heights[k] += h * v;
+            self.state.previous[k] += h * v;
+        }
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// Pushes the surface at world `(x, z)`: it gets a vertical velocity of up to `speed` m/s
+    /// (positive up) within `radius`, and the opposite volume rate on the ring out to
+    /// `2 radius`. Volume-preserving. Applied at the start of the next step (it needs the wave
+    /// step's duration), or the first one that runs wave steps.
+    ///
+    /// # Errors
+    /// As [`ShallowWater::drop_water`], naming `speed` for a non-finite speed.
+    pub fn push_water(&mut self, x: Real, z: Real, radius: Real, speed: Real) -> Result<()> {
+        check_param("speed", speed, "finite", |_| true)?;
+        let bump = self.bump(x, z, radius, 1.0)?;
+        self.scratch.pushes.push((bump, speed as f64));
+        Ok(())
+    }
+
+    fn bump(&self, x: Real, z: Real, radius: Real, height: Real) -> Result<Vec<(usize, f64)>> {
+        if !(x.is_finite() && z.is_finite()) {
+            return Err(PliantError::NonFinite {
+                what: "disturbance centre",
+                index: 0,
+            });
+        }
+        check_param("height", height, "finite", |_| true)?;
+        check_param("radius", radius, "finite and > 0", |r| r > 0.0)?;
+        zero_volume_bump(&self.grid, x, z, radius).ok_or(PliantError::BadParameter {
+            name: "radius",
+            value: radius,
+            expected: "a disk that holds a column of the grid and leaves columns outside it",
+        })
+    }
+
+    /// Health: active, or stopped after a non-finite state.
+    pub fn health(&self) -> &Health {
+        &self.health
+    }
+
+    /// Frames stepped.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    fn stop(&mut self, reason: &str) {
+        self.health = Health::Stopped {
+            reason: reason.to_string(),
+            step: self.frames,
+        };
+    }
+
+    /// Sum, extremes and finiteness of the heights, in one pass. Returns `false` if a height is
+    /// not finite.
+    fn summarise(&mut self) -> bool {
+        let h0 = self.rest_depth as f64;
+        let (mut sum, mut max_h, mut max_dev) = (0.0f64, f64::MIN, 0.0f64);
+        let mut finite = true;
+        for (&h, &p) in self.state.heights.iter().zip(&self.state.previous) {
+            finite &= h.is_finite() && p.is_finite();
+            sum += h;
+            max_h = max_h.max(h);
+            max_dev = max_dev.max((h - h0).abs());
+        }
+        self.stats.sum = sum;
+        self.stats.max_height = max_h;
+        self.stats.max_deviation = max_dev;
+        self.dirty = false;
+        finite
+    }
+
+    /// Step 1: the colliders reaching the water and their footprints.
+    fn find_footprints(&mut self, view: &ColliderView<'_>) {
+        let g = self.grid;
+        let s = &mut self.scratch;
+        s.footprints.clear();
+        let top = self.stats.max_height;
+        let floor = g.floor();
+        let far = g.point(g.nx() - 1, g.nz() - 1, 0.0);
+        // Touching the floor from below is not touching the water.
+        let bottom = floor + 1.0e-3;
+        let surface = floor + top as Real;
+        if surface.partial_cmp(&bottom) != Some(std::cmp::Ordering::Greater) {
+            return;
+        }
+        let aabb = Aabb::new(
+            Vector::new(g.origin().x, bottom, g.origin().z),
+            Vector::new(far.x, surface, far.z),
+        );
+        view.candidates(&aabb, self.params.groups, &mut s.candidates);
+        let heights = &self.state.heights;
+        let samples = self.params.footprint_samples;
+        let cast = |&h: &ColliderHandle| footprint(view, &g, heights, h, samples);
+        #[cfg(feature = "parallel")]
+        let found: Vec<Option<Footprint>> = {
+            use rayon::prelude::*;
+            s.candidates.par_iter().map(cast).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let found: Vec<Option<Footprint>> = s.candidates.iter().map(cast).collect();
+        self.stats.ray_casts = 0;
+        for f in found.into_iter().flatten() {
+            self.stats.ray_casts += f.rays;
+            s.footprints.push(f);
+        }
+        self.stats.colliders = s.footprints.len();
+    }
+
+    /// Groups footprints whose rectangles (grown by one column) touch into regions.
+    fn build_regions(&mut self) {
+        let g = self.grid;
+        let s = &mut self.scratch;
+        let mut groups: Vec<(Rect, Vec<usize>)> = Vec::new();
+        for (f, fp) in s.footprints.iter().enumerate() {
+            let mut rect = fp.rect.grown(1, &g);
+            let mut members = vec![f];
+            while let Some(pos) = groups.iter().position(|(r, _)| r.overlaps(&rect)) {
+                let (r, m) = groups.remove(pos);
+                rect = rect.union(&r);
+                members.extend(m);
+            }
+            groups.push((rect, members));
+        }
+        s.regions.clear();
+        for (rect, mut members) in groups {
+            members.sort_unstable();
+            let n = rect.len();
+            let mut region = Region {
+                rect,
+                reactive: members.iter().any(|&m| s.footprints[m].reactive),
+                low: vec![f64::INFINITY; n],
+                top: vec![f64::NEG_INFINITY; n],
+                hit: vec![false; n],
+                ..Default::default()
+            };
+            for &m in &members {
+                let fp = &s.footprints[m];
+                for (l, (i, j)) in fp.rect.cells().enumerate() {
+                    if fp.low[l].is_finite() {
+                        let r = rect.local(i, j);
+                        region.low[r] = region.low[r].min(fp.low[l].max(0.0));
+                        region.top[r] = region.top[r].max(fp.top[l]);
+                        region.hit[r] = true;
+                    }
+                }
+            }
+            region.members = members;
+            s.regions.push(region);
+        }
+        // Warm starts of columns no region covers any more are stale: clear them.
+        for old in std::mem::take(&mut s.last_rects) {
+            for (i, j) in old.cells() {
+                if !s.regions.iter().any(|r| r.rect.contains(i, j)) {
+                    s.warm[g.index(i, j)] = 0.0;
+                }
+            }
+        }
+        s.last_rects = s.regions.iter().map(|r| r.rect).collect();
+    }
+
+    /// Step 2: the wave steps with the body-to-water coupling. Returns `false` if a solve
+    /// produced a non-finite value (which is then not applied).
+    fn wave_steps(&mut self) -> bool {
+        let g = self.grid;
+        let p = self.params;
+        let (rate, damping) = (p.rate as f64, p.damping as f64);
+        let scale = rate * p.gamma as f64;
+        let (tol, cap) = (p.cg.tolerance as f64, p.cg.max_iterations);
+        let couple = p.gamma > 0.0;
+        let st = &mut self.stats;
+        let s = &mut self.scratch;
+        let state = &mut self.state;
+        for _ in 0..p.wave_steps {
+            wave_step(
+                &g,
+                &state.heights,
+                &state.previous,
+                &mut s.next,
+                rate,
+                damping,
+            );
+            if couple && !s.regions.is_empty() {
+                let (next, level, warm) = (&s.next, &s.level, &s.warm);
+                let solve =
+                    |r: &mut Region| r.solve_virtual_heights(&g, next, level, warm, rate, tol, cap);
+                #[cfg(feature = "parallel")]
+                {
+                    use rayon::prelude::*;
+                    s.regions.par_iter_mut().for_each(solve);
+                }
+                #[cfg(not(feature = "parallel"))]
+                s.regions.iter_mut().for_each(solve);
+                st.masked = 0;
+                for r in &s.regions {
+                    if r.mask.is_empty() {
+                        continue;
+                    }
+                    if !r.x.iter().all(|v| v.is_finite()) {
+                        return false;
+                    }
+                    st.masked += r.mask.len();
+                    st.solves += 1;
+                    st.cg_iterations += r.report.iterations;
+                    st.cg_max_iterations = st.cg_max_iterations.max(r.report.iterations);
+                    st.cg_residual = st.cg_residual.max(r.report.residual);
+                    st.cg_capped += (!r.report.converged) as usize;
+                    for (k, &c) in r.mask.cells.iter().enumerate() {
+                        s.warm[c] = r.x[k];
+                    }
+                    add_laplacian(&g, &r.mask, &r.x, scale, &mut s.next);
+                }
+            }
+            // old <- h <- new.
+            std::mem::swap(&mut state.previous, &mut state.heights);
+            std::mem::swap(&mut state.heights, &mut s.next);
+        }
+        true
+    }
+
+    /// The surface level under the bodies of every region, from the heights at the start of
+    /// the frame: the mask and the buoyancy read it. Returns `false` if a solve produced a
+    /// non-finite value (which is then not kept).
+    fn solve_levels(&mut self) -> bool {
+        let g = self.grid;
+        let (tol, cap) = (
+            self.params.cg.tolerance as f64,
+            self.params.cg.max_iterations,
+        );
+        let s = &mut self.scratch;
+        let h = &self.state.heights;
+        let level = &s.level;
+        let solve = |r: &mut Region| r.solve_level(&g, h, level, tol, cap);
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            s.regions.par_iter_mut().for_each(solve);
+        }
+        #[cfg(not(feature = "parallel"))]
+        s.regions.iter_mut().for_each(solve);
+        for r in &s.regions {
+            if !r.x.iter().all(|v| v.is_finite()) {
+                return false;
+            }
+            for (k, &c) in r.level.cells.iter().enumerate() {
+                s.level[c] = r.x[k];
+            }
+            self.stats.level_iterations += r.level_report.iterations;
+            self.stats.level_residual = self.stats.level_residual.max(r.level_report.residual);
+        }
+        true
+    }
+
+    /// Step 3: buoyancy and drag on the dynamic bodies.
+    fn push_forces(&mut self, ctx: &mut StepContext<'_>) {
+        let g = self.grid;
+        let p = self.params;
+        let rho = p.density as f64;
+        let gy = (-ctx.gravity.y).max(0.0) as f64;
+        let dx = g.spacing() as f64;
+        let area = dx * dx;
+        let (kv, kh) = (p.drag.vertical as f64, p.drag.horizontal as f64);
+        let s = &mut self.scratch;
+        let h = &self.state.heights;
+        s.forces.clear();
+        let mut submerged = 0;
+        for region in s.regions.iter().filter(|r| r.reactive) {
+            let rect = region.rect;
+            // The surface: the solved level under bodies, the heights elsewhere.
+            let surface = |i: usize, j: usize| -> f64 {
+                let k = g.index(i, j);
+                if rect.contains(i, j) && region.hit[rect.local(i, j)] {
+                    s.level[k]
+                } else {
+                    h[k]
+                }
+            };
+            let slope = |i: usize, j: usize, along_x: bool| -> f64 {
+                let (n, c) = if along_x { (g.nx(), i) } else { (g.nz(), j) };
+                let at = |c2: usize| {
+                    if along_x {
+                        surface(c2, j)
+                    } else {
+                        surface(i, c2)
+                    }
+                };
+                let (a, b) = (c.saturating_sub(1), (c + 1).min(n - 1));
+                (at(b) - at(a)) / ((b - a) as f64 * dx)
+            };
+            for &m in &region.members {
+                let fp = &s.footprints[m];
+                let Some(body) = fp.body.filter(|_| fp.reactive) else {
+                    continue;
+                };
+                for (l, (i, j)) in fp.rect.cells().enumerate() {
+                    let column = &fp.samples[fp.start[l] as usize..fp.start[l + 1] as usize];
+                    if column.is_empty() {
+                        continue;
+                    }
+                    let level = surface(i, j);
+                    // The column's submerged volume and the centroid of its samples' wet parts.
+                    let (mut volume, mut centroid) = (0.0f64, [0.0f64; 3]);
+                    for q in column {
+                        let low = q.low.max(0.0);
+                        let depth = level.min(q.top) - low;
+                        if depth > 0.0 {
+                            let v = depth * q.weight * area;
+                            volume += v;
+                            centroid[0] += v * q.x as f64;
+                            centroid[1] += v * (low + 0.5 * depth);
+                            centroid[2] += v * q.z as f64;
+                        }
+                    }
+                    if volume <= 0.0 || volume.is_nan() {
+                        continue;
+                    }
+                    submerged += 1;
+                    let point = Vector::new(
+                        (centroid[0] / volume) as Real,
+                        g.floor() + (centroid[1] / volume) as Real,
+                        (centroid[2] / volume) as Real,
+                    );
+                    let (sx, sz) = (slope(i, j, true), slope(i, j, false));
+                    let lift = rho * gy * volume;
+                    // The samples' velocities are affine in their positions, so the drag of the
+                    // column is the drag at the centroid.
+                    let v = ctx.body_velocity_at(Some(body), point);
+                    let buoyancy =
+                        Vector::new((-lift * sx) as Real, lift as Real, (-lift * sz) as Real);
+                    let drag = Vector::new(
+                        (-rho * volume * kh * v.x as f64) as Real,
+                        (-rho * volume * kv * v.y as f64) as Real,
+                        (-rho * volume * kh * v.z as f64) as Real,
+                    );
+                    s.forces.push(ColumnForce {
+                        body,
+                        point,
+                        buoyancy,
+                        drag,
+                        volume,
+                    });
+                }
+            }
+        }
+        self.stats.submerged = submerged;
+        // The drag's implicit factor, per body: 1 / (1 + dt c), with c an upper bound of the
+        // rate at which the drag slows the body (linear and angular).
+        let k = rho * kv.max(kh);
+        let mut factors: Vec<(RigidBodyHandle, f64)> = Vec::new();
+        let bodies = ctx.colliders.bodies();
+        let mut start = 0;
+        while start < s.forces.len() {
+            let body = s.forces[start].body;
+            if factors.iter().all(|&(b, _)| b != body) {
+                let Some(rb) = bodies.get(body) else {
+                    start += 1;
+                    continue;
+                };
+                let mp = rb.mass_properties();
+                let com = mp.world_com;
+                let (mut lin, mut ang) = (0.0, 0.0);
+                for f in s.forces[start..].iter().filter(|f| f.body == body) {
+                    lin += k * f.volume;
+                    ang += k * f.volume * (f.point - com).length_squared() as f64;
+                }
+                let inv_m = mp.effective_inv_mass.max_element() as f64;
+                let i = &mp.effective_world_inv_inertia;
+                let inv_i = (i.m11.abs() + i.m12.abs() + i.m13.abs())
+                    .max(i.m12.abs() + i.m22.abs() + i.m23.abs())
+                    .max(i.m13.abs() + i.m23.abs() + i.m33.abs())
+                    as f64;
+                let rate = lin * inv_m + ang * inv_i;
+                factors.push((body, 1.0 / (1.0 + ctx.dt as f64 * rate)));
+            }
+            start += 1;
+        }
+        let mut lift = 0.0;
+        for f in &s.forces {
+            let factor = factors
+                .iter()
+                .find(|(b, _)| *b == f.body)
+                .map_or(1.0, |&(_, s)| s);
+            lift += f.buoyancy.y as f64;
+            ctx.add_force_at_point(f.body, f.buoyancy + f.drag * factor as Real, f.point);
+        }
+        self.stats.buoyancy = lift;
+    }
+}
+
+/// Casts the rays of one collider over the columns under its bounds: one per column for the
+/// mask, and `samples x samples` sub-rays for the columns at its edge (where the 3 x 3
+/// neighbourhood holds both hits and misses) for the buoyancy. `None` if it stands over no
+/// column, its bottom is above the water there, or no ray hits it.
+fn footprint(
+    view: &ColliderView<'_>,
+    g: &HeightGrid,
+    heights: &[f64],
+    handle: ColliderHandle,
+    samples: u32,
+) -> Option<Footprint> {
+    let co = view.colliders().get(handle)?;
+    let aabb = co.compute_aabb();
+    // Every column whose cell (half a spacing around it) overlaps the bounds: the edge
+    // columns' sub-rays reach into their cells.
+    let half = 0.5 * g.spacing() * 1.001;
+    let rect = g.columns_in(
+        aabb.mins.x - half,
+        aabb.maxs.x + half,
+        aabb.mins.z - half,
+        aabb.maxs.z + half,
+    )?;
+    let floor = g.floor();
+    // Nothing to do if the water under the bounds is below the collider's bottom.
+    let local_top = rect
+        .cells()
+        .map(|(i, j)| heights[g.index(i, j)])
+        .fold(f64::MIN, f64::max);
+    if aabb.mins.y as f64 >= floor as f64 + local_top {
+        return None;
+    }
+    let margin = 0.01 * (aabb.maxs.y - aabb.mins.y).max(0.1);
+    let below = aabb.mins.y - margin;
+    let above = aabb.maxs.y + margin;
+    let span = above - below;
+    let (shape, pose) = (co.shape(), co.position());
+    let mut rays = 0;
+    // Bottom and top above the floor of the vertical line at (x, z), if it hits.
+    let mut cast = |x: Real, z: Real| -> Option<(f64, f64)> {
+        rays += 1;
+        let up = Ray::new(Vector::new(x, below, z), Vector::Y);
+        let t_up = shape.cast_ray(pose, &up, span, true)?;
+        rays += 1;
+        let down = Ray::new(Vector::new(x, above, z), -Vector::Y);
+        let t_down = shape
+            .cast_ray(pose, &down, span, true)
+            .unwrap_or(span - t_up);
+        Some((
+            (below + t_up - floor) as f64,
+            (above - t_down - floor) as f64,
+        ))
+    };
+    let n = rect.len();
+    let mut low = vec![f64::INFINITY; n];
+    let mut top = vec![f64::NEG_INFINITY; n];
+    let mut hits = 0;
+    for (l, (i, j)) in rect.cells().enumerate() {
+        let (x, z) = g.column_xz(i, j);
+        if let Some((lo, hi)) = cast(x, z) {
+            low[l] = lo;
+            top[l] = hi;
+            hits += 1;
+        }
+    }
+    if hits == 0 {
+        return None;
+    }
+    let hit = |i: usize, j: usize| rect.contains(i, j) && low[rect.local(i, j)].is_finite();
+    let s = samples.max(1) as usize;
+    let dx = g.spacing();
+    let mut quad = Vec::with_capacity(hits);
+    let mut start = Vec::with_capacity(n + 1);
+    for (l, (i, j)) in rect.cells().enumerate() {
+        start.push(quad.len() as u32);
+        let centre = low[l].is_finite();
+        let mut edge = false;
+        if s > 1 {
+            'n: for dj in -1i64..=1 {
+                for di in -1i64..=1 {
+                    let (ni, nj) = (i as i64 + di, j as i64 + dj);
+                    let other = ni >= 0 && nj >= 0 && hit(ni as usize, nj as usize);
+                    if other != centre {
+                        edge = true;
+                        break 'n;
+                    }
+                }
+            }
+        }
+        let (x, z) = g.column_xz(i, j);
+        if edge {
+            let w = 1.0 / (s * s) as f64;
+            for b in 0..s {
+                for a in 0..s {
+                    let ox = ((a as Real + 0.5) / s as Real - 0.5) * dx;
+                    let oz = ((b as Real + 0.5) / s as Real - 0.5) * dx;
+                    if let Some((lo, hi)) = cast(x + ox, z + oz) {
+                        quad.push(Sample {
+                            x: x + ox,
+                            z: z + oz,
+                            low: lo,
+                            top: hi,
+                            weight: w,
+                        });
+                    }
+                }
+            }
+        } else if centre {
+            quad.push(Sample {
+                x,
+                z,
+                low: low[l],
+                top: top[l],
+                weight: 1.0,
+            });
+        }
+    }
+    start.push(quad.len() as u32);
+    let body = co.parent();
+    Some(Footprint {
+        body,
+        reactive: view.is_reactive(body),
+        rect,
+        low,
+        top,
+        samples: quad,
+        start,
+        rays,
+    })
+}
+
+impl Region {
+    /// Builds the mask (columns whose bottom is below the new surface and whose top is above
+    /// the surface level around the body: the body pierces the surface), the right-hand side
+    /// `(new_h - low) / rate`, and solves for the virtual heights, warm-started from the last
+    /// solution.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_virtual_heights(
+        &mut self,
+        g: &HeightGrid,
+        next: &[f64],
+        level: &[f64],
+        warm: &[f64],
+        rate: f64,
+        tol: f64,
+        cap: u32,
+    ) {
+        let rect = self.rect;
+        let (low, top, hit) = (&self.low, &self.top, &self.hit);
+        self.mask.rebuild(g, &rect, |l| {
+            let (i, j) = rect.cell(l);
+            let k = g.index(i, j);
+            hit[l] && low[l] < next[k] && top[l] > level[k]
+        });
+        let n = self.mask.len();
+        self.b.resize(n, 0.0);
+        self.x.resize(n, 0.0);
+        for (k, &c) in self.mask.cells.iter().enumerate() {
+            let (i, j) = self.mask.coords[k];
+            let l = rect.local(i as usize, j as usize);
+            self.b[k] = (next[c] - low[l]) / rate;
+            self.x[k] = warm[c];
+        }
+        self.report = if n == 0 {
+            CgReport::default()
+        } else {
+            conjugate_gradient(&self.mask, &self.b, &mut self.x, tol, cap, &mut self.cg)
+        };
+    }
+
+    /// The surface level over the columns any member stands over: the discrete harmonic
+    /// extension of the surrounding heights (`L level = 0` there, `level = h` on the columns
+    /// around), warm-started from the last frame's level. Leaves it in `self.x`.
+    fn solve_level(&mut self, g: &HeightGrid, h: &[f64], level: &[f64], tol: f64, cap: u32) {
+        let rect = self.rect;
+        let hit = &self.hit;
+        self.level.rebuild(g, &rect, |l| hit[l]);
+        let n = self.level.len();
+        self.b.resize(n, 0.0);
+        self.x.resize(n, 0.0);
+        let mut boundary = 0usize;
+        for k in 0..n {
+            let (i, j) = self.level.coords[k];
+            let mut b = 0.0;
+            for nb in g.neighbours(i as usize, j as usize).into_iter().flatten() {
+                let (ni, nj) = g.cell(nb);
+                if !(rect.contains(ni, nj) && hit[rect.local(ni, nj)]) {
+                    b += h[nb];
+                    boundary += 1;
+                }
+            }
+            self.b[k] = b;
+            self.x[k] = level[self.level.cells[k]];
+        }
+        if boundary == 0 {
+            // The bodies cover the whole pool: no water around them to take the level from.
+            let mean = self.level.cells.iter().map(|&c| h[c]).sum::<f64>() / n.max(1) as f64;
+            self.x.fill(mean);
+            self.level_report = CgReport::default();
+            return;
+        }
+        self.level_report =
+            conjugate_gradient(&self.level, &self.b, &mut self.x, tol, cap, &mut self.cg);
+    }
+}
+
+impl Effect for ShallowWater {
+    fn name(&self) -> &'static str {
+        "ShallowWater"
+    }
+
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if !self.health.is_active() {
+            return;
+        }
+        if self.params.validate().is_err() {
+            self.stop("a parameter was set out of range");
+            return;
+        }
+        if self.dirty && !self.summarise() {
+            self.stop("a height was set to a non-finite value");
+            return;
+        }
+        let st = &mut self.stats;
+        *st = Stats {
+            sum: st.sum,
+            max_height: st.max_height,
+            max_deviation: st.max_deviation,
+            ..Stats::default()
+        };
+        let steps = self.params.wave_steps;
+        if steps > 0 {
+            let dt_w = ctx.dt as f64 / steps as f64;
+            for (bump, speed) in self.scratch.pushes.drain(..) {
+                for (k, v) in bump {
+                    self.state.previous[k] -= v * speed * dt_w;
+                }
+            }
+        }
+        self.find_footprints(&ctx.colliders);
+        self.build_regions();
+        if !self.solve_levels() {
+            self.stop("a surface-level solve turned non-finite");
+            return;
+        }
+        if self.params.density > 0.0 {
+            self.push_forces(ctx);
+        }
+        if !self.wave_steps() {
+            self.stop("a virtual-height solve turned non-finite");
+            return;
+        }
+        if !self.summarise() {
+            self.stop("the heights turned non-finite");
+            return;
+        }
+        self.frames += 1;
+    }
+
+    fn diagnostics(&self) -> Diagnostics {
+        let st = &self.stats;
+        let m = |name, value: f64, unit| Measure { name, value, unit };
+        Diagnostics {
+            health: self.health.clone(),
+            contacts: st.submerged,
+            measures: vec![
+                m(
+                    "volume",
+                    st.sum * (self.grid.spacing() as f64).powi(2),
+                    "m^3",
+                ),
+                m(
+                    "relative_volume_change",
+                    (st.sum - self.initial_sum) / self.initial_sum.max(f64::MIN_POSITIVE),
+                    "",
+                ),
+                m("max_deviation", st.max_deviation, "m"),
+                m("colliders_touching", st.colliders as f64, ""),
+                m("ray_casts", st.ray_casts as f64, ""),
+                m("masked_columns", st.masked as f64, ""),
+                m("cg_solves", st.solves as f64, ""),
+                m("cg_iterations", st.cg_iterations as f64, ""),
+                m("cg_max_iterations", st.cg_max_iterations as f64, ""),
+                m("cg_residual", st.cg_residual, ""),
+                m("cg_capped", st.cg_capped as f64, ""),
+                m("level_iterations", st.level_iterations as f64, ""),
+                m("level_residual", st.level_residual, ""),
+                m("submerged_columns", st.submerged as f64, ""),
+                m("buoyancy", st.buoyancy, "N"),
+            ],
+        }
+    }
+}

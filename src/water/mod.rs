@@ -1,0 +1,124 @@
+//! Shallow water: a height field of water columns coupled two-way with rapier's rigid bodies
+//! (feature `water`; methods.md section 5, the classic "pool ripples" exercise).
+//!
+//! [`ShallowWater`] is the effect; [`HeightGrid`] says where its columns stand;
+//! [`ShallowWaterParameters`] holds its knobs; [`kernels`] are the pure numerical pieces (wave
+//! step, masked Laplacian, conjugate gradient), usable and tested on their own.
+//!
+//! ```
+//! use pliant::prelude::*;
+//! use pliant::water::ShallowWater;
+//!
+//! let mut world = World::new();
+//! // A 1 x 0.4 x 1 m box of density 500 (20 kg/m² of footprint), just above the still surface.
+//! let (body, _) = world.physics.insert(
+//!     RigidBodyBuilder::dynamic().translation(Vector::new(0.0, 0.3, 0.0)),
+//!     ColliderBuilder::cuboid(0.5, 0.2, 0.5).density(500.0),
+//! );
+//! let water = world.effects.insert(ShallowWater::classic_pool().build().unwrap());
+//! world.effects[water].drop_water(2.0, 2.0, 0.5, 0.1).unwrap();
+//! for _ in 0..300 {
+//!     world.step();
+//! }
+//! // Archimedes: it floats half submerged, its centre near the surface (y = 0).
+//! let y = world.physics.bodies[body].translation().y;
+//! assert!(y.abs() < 0.03, "{y}");
+//! ```
+//!
+//! # The height field
+//!
+//! Column `(i, j)` holds `h` metres of water above a flat floor. A wave step is the classic
+//! explicit scheme
+//!
+//! ```text
+//! new_h = h + (h - old_h) damping + rate sum_nb (h_nb - h)
+//! ```
+//!
+//! over the four neighbours inside the grid (a closed wall: the missing neighbours are left
+//! out, which makes the Laplacian term sum to zero, so `sum h` is conserved). Heights are `f64`
+//! (see [`WaterState`]).
+//!
+//! # Body to water: virtual heights
+//!
+//! Every rapier collider whose bounds reach the water (dynamic, kinematic or fixed) casts two
+//! vertical rays per column under it, from below and from above: `low`, the height of its bottom
+//! above the floor, and `top`, of its top (a miss: the column does not touch it). After each
+//! wave step the *mask* is the set of columns with `low < new_h < top`: the body pierces the
+//! surface there. On the mask, `A vh = (new_h - low) / rate` is solved by conjugate gradient,
+//! `A` the negative Laplacian restricted to the mask (zero outside it, closed at the grid edge),
+//! warm-started from the last solution, on the rectangle of columns under the body only
+//! (touching bodies share one system). Then `new_h += rate sum_nb (gamma vh_nb - gamma vh)`:
+//! with `gamma = 1` this would lower the masked columns to the body's bottom in one step, the
+//! water going to their neighbours; the classic `gamma = 0.004` does a small part of it each
+//! step, which keeps the waves gentle. The update conserves `sum h` exactly, for any `vh`. A
+//! body moving through the water pushes it aside and makes waves.
+//!
+//! Two departures from the classic exercise, both documented where they act: columns where the
+//! water is above the body's top are left out of the mask (the classic mask, `low < new_h`,
+//! would hold a hole in the surface over a sunken body), and a bottom below the floor counts
+//! as the floor.
+//!
+//! # Water to body
+//!
+//! Buoyancy is Archimedes' principle, in SI units with the water's density: each column under
+//! a dynamic body contributes the weight of the water its submerged part displaces,
+//! `rho_w g V`, `V = dx^2 (min(level, top) - low)`, applied at the centre of that submerged
+//! part, so rapier integrates it and the torque follows from the offsets. `level` is the
+//! surface the water has around the body, carried in under it: the discrete harmonic extension
+//! of the heights of the columns around the footprint (`L level = 0` under the body, `level =
+//! h` around it; a second conjugate-gradient solve on the same kind of operator, once per
+//! frame). The surface's slope adds the horizontal part of the hydrostatic force,
+//! `-rho_w g V grad(level)`: waves push bodies downhill.
+//!
+//! A linear drag, `-rho_w V (k_h v_x, k_v v_y, k_h v_z)` per column with `v` the body's velocity
+//! at the column point ([`WaterDrag`]), lets bodies settle. The forces are computed once per
+//! frame from the poses at its start and held through rapier's step (explicit coupling); the
+//! drag is scaled by `1 / (1 + dt c)`, `c` an upper bound of the rate at which it slows the
+//! body, which is implicit Euler for a body moving straight and keeps very light bodies from
+//! being thrown back.
+//!
+//! # Units
+//!
+//! The two halves speak different units, on purpose. The height field's update and the
+//! virtual-height feedback are the classic method's *per-step* quantities: `rate` lumps
+//! `c^2 dt_w^2 / dx^2` for the wave step `dt_w = dt / wave_steps`, so the waves travel at
+//! `c = sqrt(rate) dx / dt_w` ([`kernels::speed_of_rate`]): 3.39 m/s for the classic 0.005,
+//! 0.1 m, 8 wave steps at 60 Hz, which is the speed `sqrt(g d)` of shallow water `d = 1.17` m
+//! deep ([`kernels::shallow_water_speed`]); `damping` and `gamma` are per wave step too.
+//! Changing `wave_steps` or the frame rate therefore changes the waves unless they are rescaled
+//! ([`ShallowWaterParameters::with_wave_steps`], [`kernels::rate_for_speed`]). The virtual
+//! heights `vh` are in metres divided by `rate` and never leave the height field.
+//!
+//! The forces on bodies are physical and depend on neither `rate` nor `gamma`: they read only
+//! the surface *around* a body, not the heights under it (which the coupling holds somewhere
+//! between the surface and the body's bottom, by an amount that depends on `gamma`). The two
+//! halves meet in the steady state: the water pushed out from under a floating body raises the
+//! pool by the displaced volume over the pool's area, as real water would, and the body floats
+//! at the draft where the weight of that water equals its own.
+//!
+//! # Limitations
+//!
+//! - Linear waves on a flat floor; no horizontal currents, so bodies drift only by the surface
+//!   slope; the heights may go negative in extreme waves (no wet/dry handling).
+//! - Each column sees a collider as one interval, from the first hit from below to the first
+//!   from above: a cup is filled in. Overlapping colliders of one body count their overlap
+//!   twice, as rapier's mass properties do. A body narrower than the spacing can fall between
+//!   columns; outside the grid a body gets no buoyancy.
+//! - A fully submerged column does not displace the surface (a sunken body raises no water).
+//! - Colliders must not cover the whole pool above its floor (a ground slab belongs at or below
+//!   `floor`): the mask would then have no border and its system is singular. A collider whose
+//!   top is within 1 mm of the floor is not touching the water.
+//! - The buoyancy is explicit in the frame: a body whose heave frequency `sqrt(g rho_w /
+//!   (rho_b h))` exceeds about `2 / dt` would oscillate unstably (for a 1 m body at 60 Hz,
+//!   densities below about 1 kg/m³).
+
+mod effect;
+mod grid;
+pub mod kernels;
+mod params;
+#[cfg(test)]
+mod tests;
+
+pub use effect::{ShallowWater, ShallowWaterBuilder, WaterState};
+pub use grid::{HeightGrid, Rect};
+pub use params::{CgParameters, ShallowWaterParameters, WaterDrag};
