@@ -1,0 +1,59 @@
+//! One command writes pliant's accuracy-cost report: every solver's accuracy knobs swept, each
+//! setting's cost (ms) and error against a converged reference, as a Markdown report with a
+//! table per solver and log-log plots of error against time.
+//!
+//! ```text
+//! cargo run --release --example accuracy_report -- [--out out/report]
+//! ```
+
+mod impulse;
+mod report;
+
+use std::path::PathBuf;
+
+use report::{markdown, plot_sweep, Progress, Sweep};
+
+fn main() {
+    let mut args = pico_args::Arguments::from_env();
+    if args.contains(["-h", "--help"]) {
+        println!("accuracy_report [--out DIR]   (default out/report)");
+        return;
+    }
+    let out: PathBuf = args
+        .opt_value_from_str("--out")
+        .unwrap_or(None)
+        .unwrap_or_else(|| PathBuf::from("out/report"));
+    if let Err(e) = run(&out) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run(out: &std::path::Path) -> Result<(), String> {
+    report::register_font()?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let start = std::time::Instant::now();
+    let mut progress = Progress::new(8);
+    let sweeps: Vec<Sweep> = vec![impulse::sweep(&mut progress)];
+    let mut md = String::from(
+        "# pliant: what accuracy costs\n\nEach solver's accuracy knobs, swept on a fixed scene: \
+         the cost of a setting against its error, measured against a converged reference run \
+         of the same scene. Written by `cargo run --release --example accuracy_report`.\n\n",
+    );
+    for s in &sweeps {
+        let png = plot_sweep(out, s)?;
+        let name = png
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("plot.png");
+        md.push_str(&markdown(s, name));
+    }
+    md.push_str(&format!(
+        "\n_Generated in {:.1} s._\n",
+        start.elapsed().as_secs_f64()
+    ));
+    let path = out.join("report.md");
+    std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
+    println!("report written to {}", path.display());
+    Ok(())
+}

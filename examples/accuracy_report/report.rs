@@ -1,0 +1,249 @@
+//! The report's data model, Markdown writer and log-log plots.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use plotters::prelude::*;
+
+/// One measured setting of a solver: its cost and its error against the converged reference.
+#[derive(Clone, Debug)]
+pub struct Row {
+    /// The solver variant (one line per variant in the plot).
+    pub variant: String,
+    /// The knob's value, as shown in the table.
+    pub knob: String,
+    /// Milliseconds per step (or per frame, as the sweep says).
+    pub ms: f64,
+    /// Error against the reference (the sweep says what it measures).
+    pub error: f64,
+    /// Extra columns (name, value), e.g. the solver's own accuracy measure.
+    pub extra: Vec<(String, String)>,
+}
+
+/// A sweep of one solver's accuracy knobs.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    /// Short id, used for the plot file name.
+    pub id: &'static str,
+    /// Section title.
+    pub title: String,
+    /// What the scene is and what the reference is.
+    pub setup: String,
+    /// The knob's name (table header).
+    pub knob: String,
+    /// What "ms" is per (step or frame).
+    pub cost_unit: String,
+    /// What the error measures.
+    pub error_name: String,
+    /// The rows, in the order measured.
+    pub rows: Vec<Row>,
+    /// Observations written under the table.
+    pub notes: Vec<String>,
+}
+
+/// Progress lines on stderr with elapsed time.
+pub struct Progress {
+    start: Instant,
+    done: usize,
+    total: usize,
+}
+
+impl Progress {
+    pub fn new(total: usize) -> Self {
+        Self {
+            start: Instant::now(),
+            done: 0,
+            total,
+        }
+    }
+
+    /// Announces one unit of work.
+    pub fn step(&mut self, what: &str) {
+        self.done += 1;
+        eprintln!(
+            "[{:>3}/{}] {:>6.1} s  {what}",
+            self.done,
+            self.total,
+            self.start.elapsed().as_secs_f64()
+        );
+    }
+}
+
+/// Loads a TrueType font for the plots' text (plotters draws no text without one).
+pub fn register_font() -> Result<(), String> {
+    let candidates = [
+        std::env::var("PLIANT_FONT").ok(),
+        Some("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf".into()),
+        Some("/usr/share/fonts/TTF/DejaVuSans.ttf".into()),
+        Some("/usr/share/fonts/dejavu/DejaVuSans.ttf".into()),
+    ];
+    for path in candidates.into_iter().flatten() {
+        if let Ok(bytes) = std::fs::read(&path) {
+            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+            return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+                .map_err(|_| format!("{path} is not a usable TrueType font"));
+        }
+    }
+    Err(
+        "no TrueType font found: install fonts-dejavu-core or set PLIANT_FONT to a .ttf file"
+            .into(),
+    )
+}
+
+const COLORS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+];
+
+fn variants(rows: &[Row]) -> Vec<String> {
+    let mut v: Vec<String> = Vec::new();
+    for r in rows {
+        if !v.contains(&r.variant) {
+            v.push(r.variant.clone());
+        }
+    }
+    v
+}
+
+fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if lo > hi {
+        return (1e-3, 1.0);
+    }
+    let (lo, hi) = (lo.log10().floor(), hi.log10().ceil());
+    let hi = if hi <= lo { lo + 1.0 } else { hi };
+    (10f64.powf(lo), 10f64.powf(hi))
+}
+
+/// Error against time, log-log, one line per (label, rows) series.
+pub fn plot(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let xs = log_range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)));
+    let ys = log_range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(14)
+        .x_label_area_size(44)
+        .y_label_area_size(70)
+        .build_cartesian_2d((xs.0..xs.1).log_scale(), (ys.0..ys.1).log_scale())
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (i, (label, points)) in series.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let pts: Vec<(f64, f64)> = points
+            .iter()
+            .copied()
+            .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
+            });
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+            .map_err(|e| err(&e))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font(("sans-serif", 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// The plot of one sweep: a line per variant.
+pub fn plot_sweep(dir: &Path, s: &Sweep) -> Result<PathBuf, String> {
+    let path = dir.join(format!("{}.png", s.id));
+    let series: Vec<(String, Vec<(f64, f64)>)> = variants(&s.rows)
+        .into_iter()
+        .map(|v| {
+            let pts = s
+                .rows
+                .iter()
+                .filter(|r| r.variant == v)
+                .map(|r| (r.ms, r.error))
+                .collect();
+            (v, pts)
+        })
+        .collect();
+    plot(
+        &path,
+        &s.title,
+        &format!("ms per {}", s.cost_unit),
+        &s.error_name,
+        &series,
+    )?;
+    Ok(path)
+}
+
+/// The Markdown section of one sweep.
+pub fn markdown(s: &Sweep, plot_file: &str) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "## {}\n\n{}\n", s.title, s.setup);
+    let extra: Vec<String> = s
+        .rows
+        .first()
+        .map(|r| r.extra.iter().map(|(k, _)| k.clone()).collect())
+        .unwrap_or_default();
+    let _ = write!(
+        out,
+        "| variant | {} | ms per {} | {} |",
+        s.knob, s.cost_unit, s.error_name
+    );
+    for e in &extra {
+        let _ = write!(out, " {e} |");
+    }
+    let _ = writeln!(out);
+    let _ = write!(out, "|---|---:|---:|---:|");
+    for _ in &extra {
+        let _ = write!(out, "---:|");
+    }
+    let _ = writeln!(out);
+    for r in &s.rows {
+        let _ = write!(
+            out,
+            "| {} | {} | {:.3} | {:.3e} |",
+            r.variant, r.knob, r.ms, r.error
+        );
+        for (_, v) in &r.extra {
+            let _ = write!(out, " {v} |");
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(out, "\n![{}]({plot_file})\n", s.title);
+    for n in &s.notes {
+        let _ = writeln!(out, "- {n}");
+    }
+    let _ = writeln!(out);
+    out
+}
