@@ -256,10 +256,12 @@ fn own_loop_matches_world_step() {
     let bb = scene(&mut b);
     let mut effects = EffectSet::new();
     let hb = effects.insert(cube_body(Vector::new(0.3, 1.5, 0.0), Vector::ZERO));
-    pliant::world::refresh_broad_phase(&mut b, &(), &());
-    for _ in 0..120 {
+    for i in 0..120 {
         a.step();
-        effects.before_rigid(RapierView::of(&mut b)).unwrap();
+        let view = RapierView::of(&mut b);
+        // rapier's broad phase is empty before its first step.
+        let view = if i == 0 { view.scanning() } else { view };
+        effects.before_rigid(view).unwrap();
         b.step();
         effects.after_rigid(RapierView::of(&mut b)).unwrap();
     }
@@ -340,52 +342,6 @@ fn replays_bitwise_and_across_thread_counts() {
     }
 }
 
-/// Regression: `World`'s broad-phase refresh before the first step (which every scene with an
-/// effect runs) used to swallow rapier's "new body" flags, so dynamic rapier bodies inserted
-/// before the first step never fell. They must move exactly as in a world without effects,
-/// also after `refresh_queries`.
-#[test]
-fn bodies_inserted_before_the_first_step_are_simulated_with_effects() {
-    struct Nothing;
-    impl Effect for Nothing {}
-    let fall = |with_effect: bool, refresh: bool| {
-        let mut w = World::new();
-        if with_effect {
-            w.effects.insert(Nothing);
-        }
-        let (b, _) = w.physics.insert(
-            RigidBodyBuilder::dynamic().translation(Vector::new(0.0, 2.0, 0.0)),
-            ColliderBuilder::ball(0.2),
-        );
-        for s in 0..20 {
-            if refresh && s == 10 {
-                let (late, _) = w.physics.insert(
-                    RigidBodyBuilder::dynamic().translation(Vector::new(3.0, 2.0, 0.0)),
-                    ColliderBuilder::ball(0.2),
-                );
-                w.refresh_queries();
-                for _ in 0..10 {
-                    w.step();
-                }
-                return (
-                    w.physics.bodies[b].translation(),
-                    w.physics.bodies[late].translation(),
-                );
-            }
-            w.step();
-        }
-        (w.physics.bodies[b].translation(), Vector::ZERO)
-    };
-    let bare = fall(false, false);
-    assert!(bare.0.y < 1.8, "{:?}", bare.0);
-    assert_eq!(fall(true, false), bare);
-    let (a, late) = fall(true, true);
-    let (a0, late0) = fall(false, true);
-    assert_eq!(a, a0);
-    assert_eq!(late, late0);
-    assert!(late.y < 1.9, "{late:?}");
-}
-
 /// Regression: the ledger's one-step forces used to be taken back out by subtraction, which
 /// left `f32` rounding behind in the body's user force (a ghost force that never went away), and
 /// a force queued after rapier's step was added before the user's next `reset_forces`. The
@@ -457,4 +413,36 @@ fn ledger_forces_leave_the_user_force_bitwise_unchanged() {
     w2.step();
     assert_eq!(w2.physics.bodies[b2].linvel(), v1);
     assert_eq!(w2.physics.bodies[b2].user_force(), Vector::ZERO);
+}
+
+/// Regression: filling rapier's broad phase with `PhysicsWorld::detect_collisions` before the
+/// first step froze every dynamic body (rapier 0.36.1 consumes their change flags). `World`
+/// scans colliders in its first `before_rigid` instead; bodies must move from frame one, and an
+/// effect querying in that stage must already see the colliders.
+#[test]
+fn first_frame_queries_see_colliders_and_bodies_move() {
+    struct Probe {
+        seen: Vec<usize>,
+    }
+    impl Effect for Probe {
+        fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+            let mut out = Vec::new();
+            let aabb = pliant::collision::points_aabb(&[Vector::ZERO], 5.0).unwrap();
+            ctx.colliders
+                .candidates(&aabb, InteractionGroups::all(), &mut out);
+            self.seen.push(out.len());
+        }
+    }
+    let mut w = World::new();
+    let (b, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic().linvel(Vector::new(5.0, 2.0, 0.0)),
+        ColliderBuilder::ball(0.3),
+    );
+    let h = w.effects.insert(Probe { seen: Vec::new() });
+    for _ in 0..3 {
+        w.step();
+    }
+    assert_eq!(w.effects[h].seen, vec![1, 1, 1]);
+    let x = w.physics.bodies[b].translation();
+    assert!(x.x > 0.2, "the body did not move: {x:?}");
 }

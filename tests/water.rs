@@ -377,39 +377,63 @@ fn stable_across_a_sweep_of_gamma() {
 }
 
 /// A body lifted out of the water feels no force from it, and costs nothing: no ray cast,
-/// no solve.
+/// no solve. The floating box, gravity switched off, is sent up out of the water (and then a
+/// second one sideways out of the pool); once clear, its linear velocity stays bitwise
+/// constant.
 #[test]
 fn body_out_of_the_water_feels_no_force() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
-    let b = add_box(
-        &mut w,
-        FLAT,
-        500.0,
-        Vector::new(0.0, 0.0, 0.0),
-        Rotation::IDENTITY,
-    );
-    for _ in 0..120 {
-        w.step();
-    }
-    assert!(measure(&w, h, "buoyancy") > 0.0);
-    // Lift it clear of the water and let it hover (no gravity on it).
-    for (y, x) in [(3.0, 0.0), (0.5, 0.0), (0.0, 20.0)] {
+    for (v, clear_x) in [
+        (Vector::new(0.0, 1.5, 0.0), None),
+        (Vector::new(6.0, 0.6, 0.0), Some(5.6)),
+    ] {
+        let (mut w, h) = pool(ShallowWaterParameters::default());
+        let b = add_box(
+            &mut w,
+            FLAT,
+            500.0,
+            Vector::new(3.5, 0.0, 0.0),
+            Rotation::IDENTITY,
+        );
+        // No walls in the way of the sideways exit.
+        for (_, c) in w.physics.colliders.iter_mut() {
+            if c.shape()
+                .as_cuboid()
+                .is_some_and(|q| q.half_extents.y == 1.0)
+            {
+                c.set_enabled(false);
+            }
+        }
+        for _ in 0..120 {
+            w.step();
+        }
+        assert!(measure(&w, h, "buoyancy") > 0.0);
         let rb = &mut w.physics.bodies[b];
-        rb.set_translation(Vector::new(x, y, 0.0), true);
-        rb.set_rotation(Rotation::IDENTITY, true);
-        rb.set_linvel(Vector::ZERO, true);
-        rb.set_angvel(Vector::ZERO, true);
         rb.set_gravity_scale(0.0, true);
-        w.refresh_queries();
-        for _ in 0..30 {
+        rb.set_linvel(v, true);
+        let mut clear_since = None;
+        for f in 0..120 {
             w.step();
             let rb = &w.physics.bodies[b];
-            assert_eq!(rb.linvel(), Vector::ZERO, "at y {y}, x {x}");
-            assert_eq!(rb.angvel(), Vector::ZERO);
+            let p = rb.translation();
+            let top_of_water = w.effects[h].grid().floor() + measure(&w, h, "max_height") as Real;
+            let clear = match clear_x {
+                None => p.y - FLAT.y > top_of_water + 0.05,
+                Some(x) => p.x - FLAT.x > x,
+            };
+            if clear && clear_since.is_none() {
+                clear_since = Some((f, rb.linvel()));
+            }
+            // (The angular velocity of a spinning box changes by itself: rapier's torque-free
+            // rotation of a non-spherical body.)
+            if let Some((_, lin)) = clear_since {
+                assert_eq!(rb.linvel(), lin, "pushed after leaving the water");
+                assert_eq!(measure(&w, h, "buoyancy"), 0.0);
+                assert_eq!(measure(&w, h, "ray_casts"), 0.0);
+                assert_eq!(measure(&w, h, "colliders_touching"), 0.0);
+            }
         }
-        assert_eq!(measure(&w, h, "buoyancy"), 0.0);
-        assert_eq!(measure(&w, h, "ray_casts"), 0.0, "at y {y}, x {x}");
-        assert_eq!(measure(&w, h, "colliders_touching"), 0.0);
+        let (f, ..) = clear_since.expect("never left the water");
+        assert!(f < 90, "left the water only at frame {f}");
     }
 }
 

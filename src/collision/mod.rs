@@ -14,10 +14,14 @@
 //! response, and the effective mass of a rigid body for the reaction, are in [`response`].
 //!
 //! Queries see the collider poses of rapier's last broad-phase update: after
-//! `PhysicsPipeline::step` they are current. `World` refreshes the broad phase itself before its
-//! first step; users of their own rapier loop call
-//! [`refresh_broad_phase`](crate::world::refresh_broad_phase) (or step once) before the first
-//! `EffectSet::before_rigid` if an effect queries in that stage.
+//! `PhysicsPipeline::step` they are current. Before rapier's first step its broad phase is
+//! empty, so a view made then must [scan](ColliderView::scanning) every collider instead: `World`
+//! does that by itself in the `before_rigid` stage of its first frame, and
+//! [`RapierView::scanning`](crate::RapierView::scanning) does it for a hand-written loop.
+//!
+//! Do not call rapier's `PhysicsWorld::detect_collisions` (the collision pipeline) before the
+//! first `PhysicsPipeline::step` to fill the broad phase: in rapier 0.36.1 it consumes the
+//! bodies' change flags, and the physics pipeline then never activates them (they stay put).
 
 pub mod particles;
 pub mod response;
@@ -33,7 +37,8 @@ use rapier3d::pipeline::{QueryFilter, QueryPipeline};
 
 use crate::math::{Real, Vector};
 pub use particles::{
-    particle_candidates, resolve_particle_contacts, ParticleContactParameters, ParticleContactStats,
+    particle_candidates, resolve_particle_contacts, resolve_particle_contacts_at,
+    ParticleContactParameters, ParticleContactStats,
 };
 pub use response::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
 pub use sdf::{signed_distance, SurfacePoint};
@@ -65,6 +70,7 @@ pub struct ColliderView<'a> {
     colliders: &'a ColliderSet,
     broad_phase: &'a BroadPhaseBvh,
     narrow_phase: &'a NarrowPhase,
+    scan: bool,
 }
 
 impl<'a> ColliderView<'a> {
@@ -80,7 +86,22 @@ impl<'a> ColliderView<'a> {
             colliders,
             broad_phase,
             narrow_phase,
+            scan: false,
         }
+    }
+
+    /// This view, finding [candidates](ColliderView::candidates) by testing every collider's
+    /// bounds instead of rapier's broad phase (for use before rapier's first step, when the
+    /// broad phase is still empty, or after teleporting bodies). Cost: linear in the number of
+    /// colliders per call.
+    pub fn scanning(mut self) -> Self {
+        self.scan = true;
+        self
+    }
+
+    /// Whether candidates come from a scan of all colliders (see [`ColliderView::scanning`]).
+    pub fn is_scanning(&self) -> bool {
+        self.scan
     }
 
     /// rapier's rigid bodies (read-only).
@@ -118,8 +139,9 @@ impl<'a> ColliderView<'a> {
     /// Fills `out` with the colliders an effect with groups `groups` may touch inside `aabb`,
     /// sorted by handle (so every run visits them in the same order).
     ///
-    /// Cost: one BVH traversal of rapier's broad phase; a collider's exact bounds are checked
-    /// after its (enlarged) BVH bounds.
+    /// Cost: one BVH traversal of rapier's broad phase (or a scan of all colliders, see
+    /// [`ColliderView::scanning`]); a collider's exact bounds are checked after its (enlarged)
+    /// BVH bounds.
     pub fn candidates(
         &self,
         aabb: &Aabb,
@@ -127,11 +149,21 @@ impl<'a> ColliderView<'a> {
         out: &mut Vec<ColliderHandle>,
     ) {
         out.clear();
-        let qp = self.query_pipeline(QueryFilter::default());
-        for (h, co) in qp.intersect_aabb_conservative(*aabb) {
-            if self.accepts(co, groups) && co.compute_aabb().intersects(aabb) {
-                out.push(h);
-            }
+        let keep = |co: &Collider| self.accepts(co, groups) && co.compute_aabb().intersects(aabb);
+        if self.scan {
+            out.extend(
+                self.colliders
+                    .iter()
+                    .filter(|(_, co)| keep(co))
+                    .map(|(h, _)| h),
+            );
+        } else {
+            let qp = self.query_pipeline(QueryFilter::default());
+            out.extend(
+                qp.intersect_aabb_conservative(*aabb)
+                    .filter(|(_, co)| keep(co))
+                    .map(|(h, _)| h),
+            );
         }
         out.sort_unstable_by_key(|h| h.into_raw_parts());
         out.dedup();
@@ -147,15 +179,38 @@ impl<'a> ColliderView<'a> {
         p: Vector,
         max_dist: Real,
     ) -> Option<PointContact> {
+        self.contact_at(collider, p, max_dist, 0.0)
+    }
+
+    /// [`ColliderView::contact`] against the collider where it was `lag` seconds before its
+    /// current pose, rewound with its body's current velocity (to first order: the query point
+    /// is moved forward along the body's velocity field by `lag`, and the answer moved back).
+    ///
+    /// Effects that substep through a frame use it so that substep `k` of `n` meets a moving
+    /// collider where it was at that time (`lag = (n - 1 - k) dt_sub`) rather than where rapier
+    /// left it at the end of the frame; without it a body riding a moving platform leads it by
+    /// one frame's motion.
+    pub fn contact_at(
+        &self,
+        collider: ColliderHandle,
+        p: Vector,
+        max_dist: Real,
+        lag: Real,
+    ) -> Option<PointContact> {
         let co = self.colliders.get(collider)?;
-        let sp = signed_distance(co.shape(), co.position(), p, max_dist)?;
         let body = co.parent();
+        let shift = if lag > 0.0 {
+            self.velocity_at(body, p) * lag
+        } else {
+            Vector::ZERO
+        };
+        let sp = signed_distance(co.shape(), co.position(), p + shift, max_dist)?;
         Some(PointContact {
             collider,
             body,
             distance: sp.distance,
             normal: sp.normal,
-            point: sp.point,
+            point: sp.point - shift,
             velocity: self.velocity_at(body, sp.point),
         })
     }
@@ -168,9 +223,21 @@ impl<'a> ColliderView<'a> {
         p: Vector,
         max_dist: Real,
     ) -> Option<PointContact> {
+        self.deepest_contact_at(candidates, p, max_dist, 0.0)
+    }
+
+    /// [`ColliderView::deepest_contact`] against the colliders `lag` seconds before their current
+    /// poses (see [`ColliderView::contact_at`]).
+    pub fn deepest_contact_at(
+        &self,
+        candidates: &[ColliderHandle],
+        p: Vector,
+        max_dist: Real,
+        lag: Real,
+    ) -> Option<PointContact> {
         let mut best: Option<PointContact> = None;
         for &h in candidates {
-            if let Some(c) = self.contact(h, p, max_dist) {
+            if let Some(c) = self.contact_at(h, p, max_dist, lag) {
                 if best.is_none_or(|b| c.distance < b.distance) {
                     best = Some(c);
                 }

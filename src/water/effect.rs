@@ -993,6 +993,7 @@ impl Effect for ShallowWater {
                     "",
                 ),
                 m("max_deviation", st.max_deviation, "m"),
+                m("max_height", st.max_height, "m"),
                 m("colliders_touching", st.colliders as f64, ""),
                 m("ray_casts", st.ray_casts as f64, ""),
                 m("masked_columns", st.masked as f64, ""),
