@@ -428,7 +428,7 @@ fn body_out_of_the_water_feels_no_force() {
             if let Some((_, lin)) = clear_since {
                 assert_eq!(rb.linvel(), lin, "pushed after leaving the water");
                 assert_eq!(measure(&w, h, "buoyancy"), 0.0);
-                assert_eq!(measure(&w, h, "ray_casts"), 0.0);
+                assert_eq!(measure(&w, h, "lines_cast"), 0.0);
                 assert_eq!(measure(&w, h, "colliders_touching"), 0.0);
             }
         }
@@ -633,5 +633,55 @@ fn replays_bitwise_and_across_thread_counts() {
         let b = pool(2).install(|| ripples(frames));
         assert_eq!(a, b, "1 and 2 threads differ");
         assert_eq!(a, one);
+    }
+}
+
+#[test]
+fn explore_spikes() {
+    for n in [8u32, 32, 64] {
+        let p = ShallowWaterParameters::default().with_wave_steps(n);
+        let (mut w, h) = pool(p);
+        w.effects[h].drop_water(2.5, 2.0, 0.5, 0.3).unwrap();
+        let a = add_box(
+            &mut w,
+            FLAT,
+            500.0,
+            Vector::new(0.0, 0.25, 0.0),
+            Rotation::IDENTITY,
+        );
+        let _b = add_box(
+            &mut w,
+            FLAT,
+            500.0,
+            Vector::new(-2.12, 0.25, 0.0),
+            Rotation::IDENTITY,
+        );
+        let mut worst = (0.0f64, 0usize);
+        let mut worst_away = 0.0f64;
+        for f in 0..180 {
+            let rb = &mut w.physics.bodies[a];
+            rb.reset_forces(true);
+            if f > 30 {
+                rb.add_force(Vector::new(300.0, 0.0, 60.0), true);
+            }
+            w.step();
+            let d = measure(&w, h, "max_deviation");
+            if d > worst.0 {
+                worst = (d, f);
+            }
+            let p = w.physics.bodies[a].translation();
+            worst_away = worst_away.max(
+                waves_away_from(&w.effects[h], p.x, p.z, 1.2).min(waves_away_from(
+                    &w.effects[h],
+                    -2.12,
+                    0.0,
+                    1.2,
+                )),
+            );
+        }
+        eprintln!(
+            "n {n} worst dev {worst:?} away {worst_away:.3} gamma {} rate {}",
+            p.gamma, p.rate
+        );
     }
 }

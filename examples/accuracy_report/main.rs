@@ -8,6 +8,8 @@
 
 mod impulse;
 mod report;
+#[cfg(feature = "water")]
+mod water;
 
 use std::path::PathBuf;
 
@@ -33,8 +35,11 @@ fn run(out: &std::path::Path) -> Result<(), String> {
     report::register_font()?;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let start = std::time::Instant::now();
-    let mut progress = Progress::new(8);
-    let sweeps: Vec<Sweep> = vec![impulse::sweep(&mut progress)];
+    let mut progress = Progress::new(8 + 15);
+    #[allow(unused_mut)]
+    let mut sweeps: Vec<Sweep> = vec![impulse::sweep(&mut progress)];
+    #[cfg(feature = "water")]
+    sweeps.extend(water::sweeps(&mut progress));
     let mut md = String::from(
         "# pliant: what accuracy costs\n\nEach solver's accuracy knobs, swept on a fixed scene: \
          the cost of a setting against its error, measured against a converged reference run \

@@ -4,6 +4,7 @@ use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
 use rapier3d::parry::bounding_volume::Aabb;
 use rapier3d::parry::query::Ray;
+use rapier3d::parry::shape::Shape;
 
 use super::grid::{HeightGrid, Rect};
 use super::kernels::{
@@ -13,7 +14,8 @@ use super::kernels::{
 use super::params::ShallowWaterParameters;
 use crate::collision::ColliderView;
 use crate::error::{check_param, PliantError, Result};
-use crate::math::{Real, Vector};
+use crate::export::{FrameMesh, MeshKind};
+use crate::math::{Pose, Real, Vector};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
 /// The time-varying part of a [`ShallowWater`]: the heights of this and the previous wave step.
@@ -38,11 +40,14 @@ struct Footprint {
     body: Option<RigidBodyHandle>,
     reactive: bool,
     rect: Rect,
-    /// Bottom of the collider above each column (m above the floor), `+inf` where the ray
-    /// missed.
+    /// Bottom of the collider above each column (m above the floor; the mean over the samples
+    /// that hit it at an edge column), `+inf` where nothing hit.
     low: Vec<f64>,
-    /// Top of the collider above each column (m above the floor), `-inf` where it missed.
+    /// Top of the collider above each column (m above the floor), `-inf` where nothing hit.
     top: Vec<f64>,
+    /// Fraction of each column's cell under the collider (1 inside, the share of sub-rays that
+    /// hit at an edge column, 0 outside).
+    cover: Vec<f64>,
     /// The buoyancy quadrature: per column, its samples are `samples[start[l]..start[l + 1]]`.
     samples: Vec<Sample>,
     start: Vec<u32>,
@@ -69,10 +74,11 @@ struct Region {
     rect: Rect,
     members: Vec<usize>,
     reactive: bool,
-    /// Lowest bottom (clamped to the floor), highest top, and whether any member's ray hit,
-    /// per column of `rect`.
+    /// Lowest bottom (clamped to the floor), highest top, largest covered fraction, and
+    /// whether any member covers the column, per column of `rect`.
     low: Vec<f64>,
     top: Vec<f64>,
+    cover: Vec<f64>,
     hit: Vec<bool>,
     mask: MaskedLaplacian,
     b: Vec<f64>,
@@ -364,6 +370,27 @@ impl ShallowWater {
         })
     }
 
+    /// The water surface as a triangle mesh in world coordinates: one vertex per column at
+    /// its surface height, two triangles per grid cell, counter-clockwise seen from above.
+    pub fn surface_mesh(&self) -> FrameMesh {
+        let g = &self.grid;
+        let positions = (0..g.len())
+            .map(|k| {
+                let (i, j) = g.cell(k);
+                g.point(i, j, self.state.heights[k] as Real)
+            })
+            .collect();
+        let mut triangles = Vec::with_capacity(2 * (g.nx() - 1) * (g.nz() - 1));
+        for j in 0..g.nz() - 1 {
+            for i in 0..g.nx() - 1 {
+                let v = |a: usize, b: usize| g.index(a, b) as u32;
+                triangles.push([v(i, j), v(i, j + 1), v(i + 1, j)]);
+                triangles.push([v(i + 1, j), v(i, j + 1), v(i + 1, j + 1)]);
+            }
+        }
+        FrameMesh::new("water", positions, triangles, WATER_COLOR, MeshKind::Water)
+    }
+
     /// Health: active, or stopped after a non-finite state.
     pub fn health(&self) -> &Health {
         &self.health
@@ -461,16 +488,18 @@ impl ShallowWater {
                 reactive: members.iter().any(|&m| s.footprints[m].reactive),
                 low: vec![f64::INFINITY; n],
                 top: vec![f64::NEG_INFINITY; n],
+                cover: vec![0.0; n],
                 hit: vec![false; n],
                 ..Default::default()
             };
             for &m in &members {
                 let fp = &s.footprints[m];
                 for (l, (i, j)) in fp.rect.cells().enumerate() {
-                    if fp.low[l].is_finite() {
+                    if fp.cover[l] > 0.0 {
                         let r = rect.local(i, j);
                         region.low[r] = region.low[r].min(fp.low[l].max(0.0));
                         region.top[r] = region.top[r].max(fp.top[l]);
+                        region.cover[r] = region.cover[r].max(fp.cover[l]);
                         region.hit[r] = true;
                     }
                 }
@@ -497,9 +526,15 @@ impl ShallowWater {
         let (rate, damping) = (p.rate as f64, p.damping as f64);
         let scale = rate * p.gamma as f64;
         let (tol, cap) = (p.cg.tolerance as f64, p.cg.max_iterations);
-        let couple = p.gamma > 0.0;
-        let st = &mut self.stats;
         let s = &mut self.scratch;
+        let couple = p.gamma > 0.0 && p.wave_steps > 0 && !s.regions.is_empty();
+        if couple {
+            for r in &mut s.regions {
+                r.prepare_mask(&g, &s.level, &s.warm);
+            }
+        }
+        let st = &mut self.stats;
+        st.masked = s.regions.iter().map(|r| r.mask.len()).sum();
         let state = &mut self.state;
         for _ in 0..p.wave_steps {
             wave_step(
@@ -510,40 +545,32 @@ impl ShallowWater {
                 rate,
                 damping,
             );
-            if couple && !s.regions.is_empty() {
-                let (next, level, warm) = (&s.next, &s.level, &s.warm);
-                let solve =
-                    |r: &mut Region| r.solve_virtual_heights(&g, next, level, warm, rate, tol, cap);
-                #[cfg(feature = "parallel")]
-                {
-                    use rayon::prelude::*;
-                    s.regions.par_iter_mut().for_each(solve);
-                }
-                #[cfg(not(feature = "parallel"))]
-                s.regions.iter_mut().for_each(solve);
-                st.masked = 0;
-                for r in &s.regions {
-                    if r.mask.is_empty() {
-                        continue;
-                    }
+            if couple {
+                let next = &s.next;
+                let solve = |r: &mut Region| r.solve_virtual_heights(next, rate, tol, cap);
+                for_each_region(&mut s.regions, solve);
+                for r in s.regions.iter().filter(|r| !r.mask.is_empty()) {
                     if !r.x.iter().all(|v| v.is_finite()) {
                         return false;
                     }
-                    st.masked += r.mask.len();
                     st.solves += 1;
                     st.cg_iterations += r.report.iterations;
                     st.cg_max_iterations = st.cg_max_iterations.max(r.report.iterations);
                     st.cg_residual = st.cg_residual.max(r.report.residual);
                     st.cg_capped += (!r.report.converged) as usize;
-                    for (k, &c) in r.mask.cells.iter().enumerate() {
-                        s.warm[c] = r.x[k];
-                    }
                     add_laplacian(&g, &r.mask, &r.x, scale, &mut s.next);
                 }
             }
             // old <- h <- new.
             std::mem::swap(&mut state.previous, &mut state.heights);
             std::mem::swap(&mut state.heights, &mut s.next);
+        }
+        if couple {
+            for r in &s.regions {
+                for (k, &c) in r.mask.cells.iter().enumerate() {
+                    s.warm[c] = r.x[k];
+                }
+            }
         }
         true
     }
@@ -560,14 +587,9 @@ impl ShallowWater {
         let s = &mut self.scratch;
         let h = &self.state.heights;
         let level = &s.level;
-        let solve = |r: &mut Region| r.solve_level(&g, h, level, tol, cap);
-        #[cfg(feature = "parallel")]
-        {
-            use rayon::prelude::*;
-            s.regions.par_iter_mut().for_each(solve);
-        }
-        #[cfg(not(feature = "parallel"))]
-        s.regions.iter_mut().for_each(solve);
+        let h0 = self.rest_depth as f64;
+        let solve = |r: &mut Region| r.solve_level(&g, h, level, h0, tol, cap);
+        for_each_region(&mut s.regions, solve);
         for r in &s.regions {
             if !r.x.iter().all(|v| v.is_finite()) {
                 return false;
@@ -717,6 +739,96 @@ impl ShallowWater {
     }
 }
 
+/// Where a vertical line enters and leaves a collider: one clip in the shape's frame for
+/// cuboids and balls, two parry ray casts (from below and from above) for every other shape.
+enum VerticalLine<'a> {
+    Cuboid {
+        /// The line `(x, below, z) + t Y` is `pose^-1 (x, below, z) + t dir` in the cuboid's
+        /// frame. (It starts below the cuboid: parry's `Aabb::clip_line_parameters` drops
+        /// intersections at negative parameters.)
+        pose: &'a Pose,
+        dir: Vector,
+        bounds: Aabb,
+        below: Real,
+    },
+    Ball {
+        centre: Vector,
+        radius: Real,
+    },
+    Shape {
+        shape: &'a dyn Shape,
+        pose: &'a Pose,
+        below: Real,
+        above: Real,
+    },
+}
+
+impl<'a> VerticalLine<'a> {
+    /// For `shape` at `pose`, whose bounds lie between heights `below` and `above` (world y).
+    fn new(shape: &'a dyn Shape, pose: &'a Pose, below: Real, above: Real) -> Self {
+        if let Some(c) = shape.as_cuboid() {
+            return VerticalLine::Cuboid {
+                pose,
+                dir: pose.rotation.inverse() * Vector::Y,
+                bounds: Aabb::new(-c.half_extents, c.half_extents),
+                below,
+            };
+        }
+        if let Some(b) = shape.as_ball() {
+            return VerticalLine::Ball {
+                centre: pose.translation,
+                radius: b.radius,
+            };
+        }
+        VerticalLine::Shape {
+            shape,
+            pose,
+            below,
+            above,
+        }
+    }
+
+    /// World heights `(bottom, top)` of the line at `(x, z)` through the shape, or `None` if
+    /// it misses.
+    fn cut(&self, x: Real, z: Real) -> Option<(Real, Real)> {
+        match *self {
+            VerticalLine::Cuboid {
+                pose,
+                dir,
+                bounds,
+                below,
+            } => {
+                let o = pose.inverse_transform_point(Vector::new(x, below, z));
+                let (t0, t1) = bounds.clip_line_parameters(o, dir)?;
+                (t1 > t0).then_some((below + t0, below + t1))
+            }
+            VerticalLine::Ball { centre, radius } => {
+                let d2 = (x - centre.x).powi(2) + (z - centre.z).powi(2);
+                let r2 = radius * radius;
+                (d2 < r2).then(|| {
+                    let h = (r2 - d2).sqrt();
+                    (centre.y - h, centre.y + h)
+                })
+            }
+            VerticalLine::Shape {
+                shape,
+                pose,
+                below,
+                above,
+            } => {
+                let span = above - below;
+                let up = Ray::new(Vector::new(x, below, z), Vector::Y);
+                let t_up = shape.cast_ray(pose, &up, span, true)?;
+                let down = Ray::new(Vector::new(x, above, z), -Vector::Y);
+                let t_down = shape
+                    .cast_ray(pose, &down, span, true)
+                    .unwrap_or(span - t_up);
+                Some((below + t_up, above - t_down))
+            }
+        }
+    }
+}
+
 /// Casts the rays of one collider over the columns under its bounds: one per column for the
 /// mask, and `samples x samples` sub-rays for the columns at its edge (where the 3 x 3
 /// neighbourhood holds both hits and misses) for the buoyancy. `None` if it stands over no
@@ -751,23 +863,13 @@ fn footprint(
     let margin = 0.01 * (aabb.maxs.y - aabb.mins.y).max(0.1);
     let below = aabb.mins.y - margin;
     let above = aabb.maxs.y + margin;
-    let span = above - below;
-    let (shape, pose) = (co.shape(), co.position());
+    let line = VerticalLine::new(co.shape(), co.position(), below, above);
     let mut rays = 0;
     // Bottom and top above the floor of the vertical line at (x, z), if it hits.
     let mut cast = |x: Real, z: Real| -> Option<(f64, f64)> {
         rays += 1;
-        let up = Ray::new(Vector::new(x, below, z), Vector::Y);
-        let t_up = shape.cast_ray(pose, &up, span, true)?;
-        rays += 1;
-        let down = Ray::new(Vector::new(x, above, z), -Vector::Y);
-        let t_down = shape
-            .cast_ray(pose, &down, span, true)
-            .unwrap_or(span - t_up);
-        Some((
-            (below + t_up - floor) as f64,
-            (above - t_down - floor) as f64,
-        ))
+        let (lo, hi) = line.cut(x, z)?;
+        Some(((lo - floor) as f64, (hi - floor) as f64))
     };
     let n = rect.len();
     let mut low = vec![f64::INFINITY; n];
@@ -834,6 +936,24 @@ fn footprint(
         }
     }
     start.push(quad.len() as u32);
+    // Per column, for the mask: the covered fraction of its cell, the mean bottom and the
+    // highest top of the samples that hit (the centre ray alone inside the footprint).
+    let mut cover = vec![0.0; n];
+    for l in 0..n {
+        let column = &quad[start[l] as usize..start[l + 1] as usize];
+        if column.is_empty() {
+            low[l] = f64::INFINITY;
+            top[l] = f64::NEG_INFINITY;
+            continue;
+        }
+        let phi: f64 = column.iter().map(|q| q.weight).sum();
+        cover[l] = phi;
+        low[l] = column.iter().map(|q| q.weight * q.low).sum::<f64>() / phi;
+        top[l] = column
+            .iter()
+            .map(|q| q.top)
+            .fold(f64::NEG_INFINITY, f64::max);
+    }
     let body = co.parent();
     Some(Footprint {
         body,
@@ -841,6 +961,7 @@ fn footprint(
         rect,
         low,
         top,
+        cover,
         samples: quad,
         start,
         rays,
@@ -848,38 +969,40 @@ fn footprint(
 }
 
 impl Region {
-    /// Builds the mask (columns whose bottom is below the new surface and whose top is above
-    /// the surface level around the body: the body pierces the surface), the right-hand side
-    /// `(new_h - low) / rate`, and solves for the virtual heights, warm-started from the last
-    /// solution.
-    #[allow(clippy::too_many_arguments)]
-    fn solve_virtual_heights(
-        &mut self,
-        g: &HeightGrid,
-        next: &[f64],
-        level: &[f64],
-        warm: &[f64],
-        rate: f64,
-        tol: f64,
-        cap: u32,
-    ) {
+    /// Builds the mask for this frame: the columns under a member whose bottom is below, and
+    /// whose top above, the surface level around it (the body pierces the surface there).
+    /// Decided from the geometry and the level at the start of the frame, not from the moving
+    /// water, so a column does not flicker in and out of contact between wave steps. Starts
+    /// the solution from the last one (`warm`).
+    fn prepare_mask(&mut self, g: &HeightGrid, level: &[f64], warm: &[f64]) {
         let rect = self.rect;
         let (low, top, hit) = (&self.low, &self.top, &self.hit);
         self.mask.rebuild(g, &rect, |l| {
             let (i, j) = rect.cell(l);
             let k = g.index(i, j);
-            hit[l] && low[l] < next[k] && top[l] > level[k]
+            hit[l] && low[l] < level[k] && top[l] > level[k]
         });
         let n = self.mask.len();
         self.b.resize(n, 0.0);
         self.x.resize(n, 0.0);
         for (k, &c) in self.mask.cells.iter().enumerate() {
-            let (i, j) = self.mask.coords[k];
-            let l = rect.local(i as usize, j as usize);
-            self.b[k] = (next[c] - low[l]) / rate;
             self.x[k] = warm[c];
         }
-        self.report = if n == 0 {
+    }
+
+    /// Solves for the virtual heights after a wave step: the right-hand side is `cover (new_h
+    /// - low) / rate` (a column at the body's edge, partly covered, is pushed by its covered
+    /// fraction, so the coupling changes smoothly as an edge crosses columns; where the water
+    /// has fallen below the body's bottom it is negative and pulls the water back up to it),
+    /// warm-started from the last wave step's solution.
+    fn solve_virtual_heights(&mut self, next: &[f64], rate: f64, tol: f64, cap: u32) {
+        let rect = self.rect;
+        for (k, &c) in self.mask.cells.iter().enumerate() {
+            let (i, j) = self.mask.coords[k];
+            let l = rect.local(i as usize, j as usize);
+            self.b[k] = self.cover[l] * (next[c] - self.low[l]) / rate;
+        }
+        self.report = if self.mask.is_empty() {
             CgReport::default()
         } else {
             conjugate_gradient(&self.mask, &self.b, &mut self.x, tol, cap, &mut self.cg)
@@ -888,8 +1011,19 @@ impl Region {
 
     /// The surface level over the columns any member stands over: the discrete harmonic
     /// extension of the surrounding heights (`L level = 0` there, `level = h` on the columns
-    /// around), warm-started from the last frame's level. Leaves it in `self.x`.
-    fn solve_level(&mut self, g: &HeightGrid, h: &[f64], level: &[f64], tol: f64, cap: u32) {
+    /// around), warm-started from the last frame's level. Solved for the deviation from the
+    /// rest depth `h0`, `A (level - h0) = sum over the neighbours around (h - h0)`, so the
+    /// tolerance is relative to the waves, not to the depth. Leaves the level in `self.x`.
+    #[allow(clippy::too_many_arguments)]
+    fn solve_level(
+        &mut self,
+        g: &HeightGrid,
+        h: &[f64],
+        level: &[f64],
+        h0: f64,
+        tol: f64,
+        cap: u32,
+    ) {
         let rect = self.rect;
         let hit = &self.hit;
         self.level.rebuild(g, &rect, |l| hit[l]);
@@ -903,12 +1037,12 @@ impl Region {
             for nb in g.neighbours(i as usize, j as usize).into_iter().flatten() {
                 let (ni, nj) = g.cell(nb);
                 if !(rect.contains(ni, nj) && hit[rect.local(ni, nj)]) {
-                    b += h[nb];
+                    b += h[nb] - h0;
                     boundary += 1;
                 }
             }
             self.b[k] = b;
-            self.x[k] = level[self.level.cells[k]];
+            self.x[k] = level[self.level.cells[k]] - h0;
         }
         if boundary == 0 {
             // The bodies cover the whole pool: no water around them to take the level from.
@@ -919,12 +1053,43 @@ impl Region {
         }
         self.level_report =
             conjugate_gradient(&self.level, &self.b, &mut self.x, tol, cap, &mut self.cg);
+        for y in &mut self.x {
+            *y += h0;
+        }
     }
 }
+
+/// Runs `f` on every region: in parallel (feature `parallel`) when there are several and they
+/// hold enough work to be worth a thread, serially otherwise. Each region is independent, so
+/// the result is the same either way.
+fn for_each_region(regions: &mut [Region], f: impl Fn(&mut Region) + Sync + Send) {
+    #[cfg(feature = "parallel")]
+    {
+        let work: usize = regions.iter().map(|r| r.rect.len()).sum();
+        if regions.len() > 1 && work >= PARALLEL_REGION_WORK {
+            use rayon::prelude::*;
+            regions.par_iter_mut().for_each(f);
+            return;
+        }
+    }
+    regions.iter_mut().for_each(f);
+}
+
+/// Columns (over all regions) from which the per-region solves go to rayon.
+#[cfg(feature = "parallel")]
+const PARALLEL_REGION_WORK: usize = 600;
+
+/// Colour of the water surface in previews.
+const WATER_COLOR: [u8; 3] = [60, 130, 200];
 
 impl Effect for ShallowWater {
     fn name(&self) -> &'static str {
         "ShallowWater"
+    }
+
+    /// The water surface ([`ShallowWater::surface_mesh`]).
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        out.push(self.surface_mesh());
     }
 
     fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
@@ -995,7 +1160,7 @@ impl Effect for ShallowWater {
                 m("max_deviation", st.max_deviation, "m"),
                 m("max_height", st.max_height, "m"),
                 m("colliders_touching", st.colliders as f64, ""),
-                m("ray_casts", st.ray_casts as f64, ""),
+                m("lines_cast", st.ray_casts as f64, ""),
                 m("masked_columns", st.masked as f64, ""),
                 m("cg_solves", st.solves as f64, ""),
                 m("cg_iterations", st.cg_iterations as f64, ""),
@@ -1007,6 +1172,61 @@ impl Effect for ShallowWater {
                 m("submerged_columns", st.submerged as f64, ""),
                 m("buoyancy", st.buoyancy, "N"),
             ],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rapier3d::parry::shape::{Ball, Cuboid};
+
+    /// The one-clip fast paths for cuboids and balls agree with two parry ray casts.
+    #[test]
+    fn vertical_line_fast_paths_match_ray_casts() {
+        let pose = Pose::from_parts(
+            Vector::new(0.3, -0.2, 0.1),
+            crate::math::Rotation::from_axis_angle(Vector::new(1.0, 2.0, -0.5).normalize(), 0.7),
+        );
+        let cuboid = Cuboid::new(Vector::new(0.5, 0.3, 0.4));
+        let ball = Ball::new(0.45);
+        for shape in [&cuboid as &dyn Shape, &ball as &dyn Shape] {
+            let aabb = shape.compute_aabb(&pose);
+            let (below, above) = (aabb.mins.y - 0.1, aabb.maxs.y + 0.1);
+            let fast = VerticalLine::new(shape, &pose, below, above);
+            let slow = VerticalLine::Shape {
+                shape,
+                pose: &pose,
+                below,
+                above,
+            };
+            assert!(!matches!(fast, VerticalLine::Shape { .. }));
+            let (mut hits, mut n) = (0, 0);
+            for a in 0..40 {
+                for b in 0..40 {
+                    let x =
+                        aabb.mins.x - 0.05 + (aabb.maxs.x - aabb.mins.x + 0.1) * a as Real / 39.0;
+                    let z =
+                        aabb.mins.z - 0.05 + (aabb.maxs.z - aabb.mins.z + 0.1) * b as Real / 39.0;
+                    n += 1;
+                    match (fast.cut(x, z), slow.cut(x, z)) {
+                        (Some(f), Some(s)) => {
+                            hits += 1;
+                            assert!(
+                                (f.0 - s.0).abs() < 1e-4 && (f.1 - s.1).abs() < 1e-4,
+                                "{f:?} {s:?}"
+                            );
+                        }
+                        (None, None) => {}
+                        // Grazing lines may differ at the very edge.
+                        (f, s) => {
+                            let thin = f.or(s).map(|(lo, hi)| hi - lo).unwrap();
+                            assert!(thin < 0.02, "at ({x}, {z}): {f:?} vs {s:?}");
+                        }
+                    }
+                }
+            }
+            assert!(hits > n / 4 && hits < n, "{hits} of {n}");
         }
     }
 }

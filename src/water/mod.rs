@@ -40,35 +40,50 @@
 //!
 //! # Body to water: virtual heights
 //!
-//! Every rapier collider whose bounds reach the water (dynamic, kinematic or fixed) casts two
-//! vertical rays per column under it, from below and from above: `low`, the height of its bottom
-//! above the floor, and `top`, of its top (a miss: the column does not touch it). After each
-//! wave step the *mask* is the set of columns with `low < new_h < top`: the body pierces the
-//! surface there. On the mask, `A vh = (new_h - low) / rate` is solved by conjugate gradient,
-//! `A` the negative Laplacian restricted to the mask (zero outside it, closed at the grid edge),
-//! warm-started from the last solution, on the rectangle of columns under the body only
-//! (touching bodies share one system). Then `new_h += rate sum_nb (gamma vh_nb - gamma vh)`:
-//! with `gamma = 1` this would lower the masked columns to the body's bottom in one step, the
-//! water going to their neighbours; the classic `gamma = 0.004` does a small part of it each
-//! step, which keeps the waves gentle. The update conserves `sum h` exactly, for any `vh`. A
-//! body moving through the water pushes it aside and makes waves.
+//! Every rapier collider whose bounds reach the water (dynamic, kinematic or fixed) is cut by
+//! a vertical line through each column under it, by a parry ray cast from below and one from
+//! above (one exact clip for cuboids and balls): `low`, the height of its bottom above the
+//! floor, and `top`, of its top (a miss: the column does not touch it). The *mask* is the set of
+//! columns where the body pierces the surface, `low < level < top`, with `level` the surface
+//! around the body (below). After each wave step, `A vh = cover (new_h - low) / rate` is solved
+//! on the mask by conjugate gradient, `A` the negative Laplacian restricted to the mask (zero
+//! outside it, closed at the grid edge), warm-started from the last solution, on the rectangle
+//! of columns under the body only (bodies whose rectangles touch share one system). Then
+//! `new_h += rate sum_nb (gamma vh_nb - gamma vh)`: with `gamma = 1` this would bring the
+//! masked columns to the body's bottom in one step, the water going to their neighbours; the
+//! classic `gamma = 0.004` does a small part of it each step, which keeps the waves gentle. The
+//! update conserves `sum h` exactly, for any `vh`. A body moving through the water pushes it
+//! aside and makes waves.
 //!
-//! Two departures from the classic exercise, both documented where they act: columns where the
-//! water is above the body's top are left out of the mask (the classic mask, `low < new_h`,
-//! would hold a hole in the surface over a sunken body), and a bottom below the floor counts
-//! as the floor.
+//! Departures from the classic exercise, each documented where it acts:
+//!
+//! - The mask is decided once per frame from the geometry and the surrounding level
+//!   (`low < level < top`), not from the moving water (`low < new_h`): in the classic mask the
+//!   water under a floating body overshoots the body's bottom, leaves the mask, returns, and
+//!   those flickering columns send noise into the waves (with it, runs that differ by a CG
+//!   tolerance of `1e-6` differed by 1.4 cm in the visible surface after 3 s; now by
+//!   `1e-6` m). The water on the mask is held at the body's bottom from both sides (the right-
+//!   hand side is negative where it has fallen below). Columns where the surrounding water is
+//!   above the body's top are left out, so a sunken body holds no hole in the surface.
+//! - A column at a body's edge enters with its covered fraction `cover` (from the sub-rays of
+//!   [`ShallowWaterParameters::footprint_samples`]), so the coupling changes smoothly as an
+//!   edge sweeps over columns.
+//! - A bottom below the floor counts as the floor.
 //!
 //! # Water to body
 //!
 //! Buoyancy is Archimedes' principle, in SI units with the water's density: each column under
 //! a dynamic body contributes the weight of the water its submerged part displaces,
 //! `rho_w g V`, `V = dx^2 (min(level, top) - low)`, applied at the centre of that submerged
-//! part, so rapier integrates it and the torque follows from the offsets. `level` is the
-//! surface the water has around the body, carried in under it: the discrete harmonic extension
-//! of the heights of the columns around the footprint (`L level = 0` under the body, `level =
-//! h` around it; a second conjugate-gradient solve on the same kind of operator, once per
-//! frame). The surface's slope adds the horizontal part of the hydrostatic force,
-//! `-rho_w g V grad(level)`: waves push bodies downhill.
+//! part, so rapier integrates it and the torque follows from the offsets. At the body's edge a
+//! column's volume and centre come from `s x s` sub-rays (`footprint_samples`), so the buoyant
+//! area does not jump by a row of columns as the edge crosses them. `level` is the surface the
+//! water has around the body, carried in under it: the discrete harmonic extension of the
+//! heights of the columns around the footprint (`L level = 0` under the body, `level = h`
+//! around it; a second conjugate-gradient solve on the same kind of operator, once per frame,
+//! from the heights at the start of the frame, for the deviation from the rest depth so the
+//! tolerance is relative to the waves). The surface's slope adds the horizontal part of the
+//! hydrostatic force, `-rho_w g V grad(level)`: waves push bodies downhill.
 //!
 //! A linear drag, `-rho_w V (k_h v_x, k_v v_y, k_h v_z)` per column with `v` the body's velocity
 //! at the column point ([`WaterDrag`]), lets bodies settle. The forces are computed once per

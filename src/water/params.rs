@@ -123,8 +123,10 @@ impl Default for ShallowWaterParameters {
 impl ShallowWaterParameters {
     /// These parameters rescaled to `wave_steps` per frame so the waves stay physically the
     /// same: the wave speed (`rate` scales with `(old / new)^2`), the damping time (`damping`
-    /// to the power `old / new`) and the rate at which bodies push water out (`1 - gamma` to
-    /// the power `old / new`). `wave_steps = 0` is returned unchanged.
+    /// to the power `old / new`) and the push of bodies on the water (`gamma` scales with
+    /// `(old / new)^2` like `rate`: the virtual-height update is a term of the wave equation's
+    /// acceleration, `gamma / dt_w^2` in physical units). `wave_steps = 0` is returned
+    /// unchanged. `gamma` is capped at its bound 0.5 (from 8 wave steps, below 1 per frame).
     pub fn with_wave_steps(&self, wave_steps: u32) -> Self {
         if wave_steps == 0 || self.wave_steps == 0 {
             return Self {
@@ -136,7 +138,7 @@ impl ShallowWaterParameters {
         Self {
             rate: (self.rate as f64 * ratio * ratio) as Real,
             damping: (self.damping as f64).powf(ratio) as Real,
-            gamma: (1.0 - (1.0 - self.gamma as f64).powf(ratio)) as Real,
+            gamma: (self.gamma as f64 * ratio * ratio).min(0.5) as Real,
             wave_steps,
             ..*self
         }

@@ -322,10 +322,8 @@ fn rescaled_wave_steps_keep_the_physics() {
             time_of_damping(q.damping, dtn),
         );
         assert!((t8 - tn).abs() < 1e-3 * t8);
-        // Same fraction pushed out per frame.
-        let f8 = 1.0 - (1.0 - p.gamma as f64).powi(8);
-        let fnn = 1.0 - (1.0 - q.gamma as f64).powi(n as i32);
-        assert!((f8 - fnn).abs() < 1e-6);
+        // The same push of bodies on the water: gamma / dt_w^2, like the rate.
+        assert!((q.gamma / q.rate - p.gamma / p.rate).abs() < 1e-6);
         assert!(q.validate().is_ok(), "{n}: {q:?}");
     }
 }
