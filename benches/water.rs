@@ -12,13 +12,31 @@ mod scene;
 use std::time::Duration;
 
 use pliant::water::ShallowWaterParameters;
+use pliant::Effect;
 use scene::Pool;
+
+/// The water's stage measures, in its diagnostics.
+const STAGES: [&str; 6] = [
+    "ms_bodies",
+    "ms_levels",
+    "ms_forces",
+    "ms_wave_kernel",
+    "ms_coupling",
+    "ms_summary",
+];
 
 #[derive(Default)]
 struct Times {
     total: Vec<Duration>,
     water: Vec<Duration>,
     rigid: Vec<Duration>,
+    stages: [Vec<f64>; 6],
+}
+
+fn median_f(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 fn median(v: &[Duration]) -> f64 {
@@ -56,6 +74,10 @@ fn bench(name: &'static str, make: impl Fn() -> Pool, warmup: usize, frames: usi
                 times[k].total.push(t.total);
                 times[k].water.push(t.before_rigid);
                 times[k].rigid.push(t.rigid);
+                let d = scenes[k].world.effects[scenes[k].water].diagnostics();
+                for (s, name) in STAGES.iter().enumerate() {
+                    times[k].stages[s].push(d.measure(name).unwrap_or(0.0));
+                }
             }
         }
     }
@@ -126,6 +148,21 @@ fn main() {
                 water,
                 median(&t.rigid)
             );
+        }
+    }
+    println!();
+    println!("the water's stages, median ms per frame:");
+    println!(
+        "| scene | threads | rays + regions | levels | forces | wave kernel | coupling | summary |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    for r in &results {
+        for (k, t) in r.times.iter().enumerate() {
+            print!("| {} | {} |", r.name, r.threads[k]);
+            for s in &t.stages {
+                print!(" {:.3} |", median_f(s));
+            }
+            println!();
         }
     }
     let classic = median(&results[0].times[1].total);
