@@ -636,52 +636,44 @@ fn replays_bitwise_and_across_thread_counts() {
     }
 }
 
+/// The water surface goes into the frame (mesh sequences, previews) as one mesh of kind
+/// `Water`: a vertex per column at the surface, two triangles per cell facing up.
 #[test]
-fn explore_spikes() {
-    for n in [8u32, 32, 64] {
-        let p = ShallowWaterParameters::default().with_wave_steps(n);
-        let (mut w, h) = pool(p);
-        w.effects[h].drop_water(2.5, 2.0, 0.5, 0.3).unwrap();
-        let a = add_box(
-            &mut w,
-            FLAT,
-            500.0,
-            Vector::new(0.0, 0.25, 0.0),
-            Rotation::IDENTITY,
-        );
-        let _b = add_box(
-            &mut w,
-            FLAT,
-            500.0,
-            Vector::new(-2.12, 0.25, 0.0),
-            Rotation::IDENTITY,
-        );
-        let mut worst = (0.0f64, 0usize);
-        let mut worst_away = 0.0f64;
-        for f in 0..180 {
-            let rb = &mut w.physics.bodies[a];
-            rb.reset_forces(true);
-            if f > 30 {
-                rb.add_force(Vector::new(300.0, 0.0, 60.0), true);
-            }
-            w.step();
-            let d = measure(&w, h, "max_deviation");
-            if d > worst.0 {
-                worst = (d, f);
-            }
-            let p = w.physics.bodies[a].translation();
-            worst_away = worst_away.max(
-                waves_away_from(&w.effects[h], p.x, p.z, 1.2).min(waves_away_from(
-                    &w.effects[h],
-                    -2.12,
-                    0.0,
-                    1.2,
-                )),
-            );
-        }
-        eprintln!(
-            "n {n} worst dev {worst:?} away {worst_away:.3} gamma {} rate {}",
-            p.gamma, p.rate
-        );
+fn frame_has_the_water_surface() {
+    use pliant::export::MeshKind;
+    let (mut w, h) = pool(ShallowWaterParameters::default());
+    add_box(
+        &mut w,
+        FLAT,
+        500.0,
+        Vector::new(1.0, 0.2, 0.0),
+        Rotation::IDENTITY,
+    );
+    w.effects[h].drop_water(-1.0, 1.0, 0.5, 0.2).unwrap();
+    for _ in 0..10 {
+        w.step();
     }
+    let frame = w.frame();
+    let water: Vec<_> = frame
+        .meshes
+        .iter()
+        .filter(|m| m.kind == MeshKind::Water)
+        .collect();
+    assert_eq!(water.len(), 1);
+    let m = water[0];
+    m.validate().unwrap();
+    let g = *w.effects[h].grid();
+    assert_eq!(m.positions.len(), g.len());
+    assert_eq!(m.triangles.len(), 2 * (g.nx() - 1) * (g.nz() - 1));
+    for (k, p) in m.positions.iter().enumerate() {
+        let (i, j) = g.cell(k);
+        let y = g.floor() + w.effects[h].heights()[k] as Real;
+        assert_eq!(*p, Vector::new(g.column_xz(i, j).0, y, g.column_xz(i, j).1));
+    }
+    for t in &m.triangles {
+        let [a, b, c] = t.map(|v| m.positions[v as usize]);
+        assert!((b - a).cross(c - a).y > 0.0, "a triangle faces down");
+    }
+    // The box is in the frame too, as a collider.
+    assert!(frame.meshes.iter().any(|m| m.kind == MeshKind::Collider));
 }

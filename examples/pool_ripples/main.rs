@@ -7,7 +7,7 @@
 //!
 //! ```text
 //! cargo run --release --example pool_ripples -- [--seconds 8] [--format obj|ply|none]
-//!     [--mesh-stride 2] [--out out/pool_ripples]
+//!     [--mesh-stride 4] [--out out/pool_ripples]
 //! ```
 
 mod scene;
@@ -29,7 +29,7 @@ USAGE: cargo run --release --example pool_ripples -- [OPTIONS]
 OPTIONS:
   --seconds S          simulated time (default 8)
   --format F           mesh sequence format: obj, ply or none (default obj)
-  --mesh-stride N      write a mesh file every N frames (default 2)
+  --mesh-stride N      write a mesh file every N frames (default 4)
   --out DIR            output folder (default out/pool_ripples)
   -h, --help           this text
 ";
@@ -121,9 +121,9 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         mesh_stride: args.mesh_stride.max(1),
         preview: PreviewSettings {
             camera: Camera::fit_from(
-                Vector::new(-5.3, -1.0, -5.3),
-                Vector::new(5.2, 0.6, 5.2),
-                Vector::new(0.55, 0.8, 1.0),
+                Vector::new(-5.0, -0.4, -4.0),
+                Vector::new(4.9, 0.4, 4.9),
+                Vector::new(0.35, 0.75, 1.0),
                 40.0,
                 1.6,
             ),

@@ -40,9 +40,9 @@ impl Default for CgParameters {
 /// backwards by it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WaterDrag {
-    /// Drag rate on vertical motion (1/s). Default `3.0`: a floating box heaves about three
-    /// times before it is still (damping ratio about `rate / (2 omega)`, `omega` the heave
-    /// frequency `sqrt(g / draft)`). `0.0` switches it off.
+    /// Drag rate on vertical motion (1/s). Default `3.0`. A floating body's heave is then
+    /// damped with ratio `rate / (2 omega)`, `omega = sqrt(g / draft)` its heave frequency:
+    /// 0.24 for a draft of 0.25 m. `0.0` switches it off.
     pub vertical: Real,
     /// Drag rate on horizontal motion (1/s). Default `1.0`. `0.0` switches it off.
     pub horizontal: Real,
