@@ -62,7 +62,7 @@ fn parse_args() -> Result<Args, String> {
         seconds: a.opt_value_from_str("--seconds").map_err(e)?.unwrap_or(8.0),
         format,
         mesh_stride: a
-                        .opt_value_from_str("--mesh-stride")
+            .opt_value_from_str("--mesh-stride")
             .map_err(e)?
             .unwrap_or(4),
         out: a

@@ -112,8 +112,8 @@ struct Scratch {
     last_rects: Vec<Rect>,
     /// Undiminished virtual heights of the last solve, per column: the warm start.
     warm: Vec<f64>,
-    /// Surface level under bodies of the last frame, per column: the warm start of the level
-    /// solve and the level buoyancy uses.
+    /// Surface level under the bodies, per column, solved at the start of the frame: what the
+    /// mask and the buoyancy read, and the next frame's warm start.
     level: Vec<f64>,
     forces: Vec<ColumnForce>,
     pushes: Vec<(Vec<(usize, f64)>, f64)>,
@@ -145,17 +145,22 @@ struct Stats {
 /// A shallow-water height field coupled two-way with rapier's rigid bodies (feature `water`;
 /// methods.md section 5; theory and units in the [module docs](super)).
 ///
-/// Everything happens in [`Effect::before_rigid`], once per frame:
+/// Everything happens in [`Effect::before_rigid`], once per frame, against the poses rapier
+/// left at the end of the last frame:
 ///
-/// 1. the colliders whose bounds reach the water are found by rapier's broad phase, and for each
-///    the height of its bottom and top above every column under it by parry ray casts (vertical,
-///    from below and from above; a miss means the column does not touch it);
-/// 2. `wave_steps` times: a wave step, then the virtual heights under the bodies by conjugate
-///    gradient, diminished by `gamma`, and the volume-preserving update of the heights;
+/// 1. the colliders whose bounds reach the water are found by rapier's broad phase, and each is
+///    cut by a vertical line through every column under it (parry ray casts from below and from
+///    above, an exact clip for cuboids and balls; a miss means the column does not touch it),
+///    with sub-rays at its edges;
+/// 2. the surface level around and under them, by conjugate gradient, and the mask: the
+///    columns where a body pierces the surface;
 /// 3. buoyancy and drag from each submerged column, pushed as forces at the column points for
-///    rapier's coming step.
+///    rapier's coming step ([`StepContext::add_force_at_point`]);
+/// 4. `wave_steps` times: a wave step, then the virtual heights on the mask by conjugate
+///    gradient, diminished by `gamma`, and the volume-preserving update of the heights.
 ///
-/// A collider whose bounds do not reach the water costs one broad-phase miss and nothing else.
+/// A collider whose bounds do not reach the water costs one broad-phase miss and nothing else;
+/// a scene with no body in the water runs the wave steps alone.
 pub struct ShallowWater {
     grid: HeightGrid,
     rest_depth: Real,
@@ -543,7 +548,7 @@ impl ShallowWater {
         s.last_rects = s.regions.iter().map(|r| r.rect).collect();
     }
 
-    /// Step 2: the wave steps with the body-to-water coupling. Returns `false` if a solve
+    /// Step 4: the wave steps with the body-to-water coupling. Returns `false` if a solve
     /// produced a non-finite value (which is then not applied).
     fn wave_steps(&mut self) -> bool {
         let g = self.grid;
@@ -607,7 +612,7 @@ impl ShallowWater {
         true
     }
 
-    /// The surface level under the bodies of every region, from the heights at the start of
+    /// Step 2: the surface level under the bodies of every region, from the heights at the start of
     /// the frame: the mask and the buoyancy read it. Returns `false` if a solve produced a
     /// non-finite value (which is then not kept).
     fn solve_levels(&mut self) -> bool {
@@ -635,7 +640,8 @@ impl ShallowWater {
         true
     }
 
-    /// Step 3: buoyancy and drag on the dynamic bodies.
+    /// Step 3: buoyancy and drag on the dynamic bodies, from the surface at the start of the
+    /// frame.
     fn push_forces(&mut self, ctx: &mut StepContext<'_>) {
         let g = self.grid;
         let p = self.params;
