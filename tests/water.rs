@@ -683,11 +683,20 @@ fn frame_has_the_water_surface() {
 #[test]
 fn first_frame_sees_a_body_in_the_water() {
     let (mut w, h) = pool(ShallowWaterParameters::default());
-    let b = add_box(&mut w, FLAT, 500.0, Vector::new(0.0, 0.0, 0.0), Rotation::IDENTITY);
+    let b = add_box(
+        &mut w,
+        FLAT,
+        500.0,
+        Vector::new(0.0, 0.0, 0.0),
+        Rotation::IDENTITY,
+    );
     w.step();
     let weight = w.physics.bodies[b].mass() * 9.81;
     let lift = measure(&w, h, "buoyancy") as Real;
     // Floating at its Archimedes draft already: buoyancy equals weight.
-    assert!((lift - weight).abs() < 0.02 * weight, "{lift} N against {weight} N");
+    assert!(
+        (lift - weight).abs() < 0.02 * weight,
+        "{lift} N against {weight} N"
+    );
     assert!(w.physics.bodies[b].linvel().y.abs() < 0.01);
 }
