@@ -106,6 +106,7 @@ fn volume_is_conserved_over_ten_thousand_wave_steps() {
         w.step(); // 8 wave steps each
     }
     let rel = (w.effects[h].height_sum() - s0).abs() / s0;
+    println!("rough surface, no bodies, 1e4 wave steps: relative change of sum h {rel:.2e}");
     assert!(rel < 1e-6, "rough surface: relative change {rel:e}");
     let moved = start
         .iter()
@@ -145,6 +146,11 @@ fn volume_is_conserved_over_ten_thousand_wave_steps() {
             w.step();
         }
         let rel = (w.effects[h].height_sum() - before).abs() / before;
+        println!(
+            "drop (change by the drop itself {:.1e}), bodies {bodies}, 1e4 wave steps: relative \
+             change of sum h {rel:.2e}",
+            (after - before).abs() / before
+        );
         assert!(rel < 1e-6, "drop, bodies {bodies}: relative change {rel:e}");
         let d = measure(&w, h, "relative_volume_change");
         assert!(d.abs() < 1e-6, "{d}");
@@ -183,6 +189,10 @@ fn floating_box_draft_is_archimedes() {
         let draft = level - bottom;
         let expected = 2.0 * FLAT.y * density / 1000.0;
         let err = (draft - expected).abs() / expected;
+        println!(
+            "density {density}: draft {draft:.4} m, Archimedes {expected:.4} m, error {:.2} %",
+            100.0 * err
+        );
         assert!(
             err < 0.05,
             "density {density}: draft {draft:.4}, expected {expected:.4} ({:.1} %)",
@@ -214,8 +224,13 @@ fn tilted_floating_box_rights_itself() {
         }
     }
     let end = tilt(*w.physics.bodies[b].rotation()).to_degrees();
-    // The residual is the edge quantisation of the footprint (1.4 degrees at 4 sub-rays).
-    assert!(end < 2.0, "still tilted by {end:.2} degrees");
+    println!(
+        "tilted 25 deg: {end:.2} deg after 10 s, at most {:.2} deg after 4 s",
+        max_tilt.to_degrees()
+    );
+    // What remains is the edge quantisation of the footprint (up to about 0.7 degrees at 4
+    // sub-rays per axis, depending on where the box stands over the columns).
+    assert!(end < 1.0, "still tilted by {end:.2} degrees");
     assert!(
         max_tilt.to_degrees() < 5.0,
         "rocked up to {:.1} degrees after 4 s",
@@ -249,6 +264,12 @@ fn heavy_box_sinks_without_instability() {
         max_dev = max_dev.max(measure(&w, h, "max_deviation"));
     }
     let rb = &w.physics.bodies[b];
+    println!(
+        "density 2000: rests at y {:.4} (floor + half height -0.75), max speed {max_speed:.2} \
+         m/s, max deviation {max_dev:.3} m, buoyancy {:.1} N (rho g V = 1226.3 N)",
+        rb.translation().y,
+        measure(&w, h, "buoyancy")
+    );
     // Resting on the floor slab (top at y = -1).
     assert!(
         (rb.translation().y - (-1.0 + 0.25)).abs() < 0.02,
@@ -306,6 +327,11 @@ fn dropped_box_sends_waves_to_a_probe_near_the_wall() {
     // The box's bottom falls 0.75 m to the surface (0.39 s); the wave then runs 4.25 m.
     let expected: Real = (2.0 * 0.75 / 9.81f32).sqrt() + 4.25 / 3.394;
     let t = first.expect("no wave reached the probe");
+    println!(
+        "probe (4.5, 0): first wave at {t:.3} s (fall + 4.25 m at 3.39 m/s: {expected:.3} s), \
+         largest {:.1} mm",
+        max_dev * 1e3
+    );
     assert!(
         t > 0.85 * expected && t < 1.3 * expected,
         "the wave arrived at {t:.2} s, expected about {expected:.2} s"
@@ -329,12 +355,12 @@ fn waves_away_from(water: &ShallowWater, x: Real, z: Real, r: Real) -> f64 {
     m
 }
 
-/// Stable across the classic coupling's gamma, from none to the top of its valid range
-/// (125 times the classic 0.004): finite, bounded, decaying, the volume kept, and the box at its
-/// Archimedes draft whatever gamma (buoyancy reads the surface around it).
+/// Stable across the classic coupling's gamma, from none to all of the virtual heights at
+/// every wave step (250 times the classic 0.004): finite, bounded, decaying, the volume kept,
+/// and the box at its Archimedes draft whatever gamma (buoyancy reads the surface around it).
 #[test]
 fn stable_across_a_sweep_of_gamma() {
-    for gamma in [0.0, 1e-3, 4e-3, 0.02, 0.1, 0.3, 0.5] {
+    for gamma in [0.0, 1e-3, 4e-3, 0.02, 0.1, 0.3, 1.0] {
         let params = ShallowWaterParameters {
             gamma,
             ..Default::default()
@@ -357,10 +383,18 @@ fn stable_across_a_sweep_of_gamma() {
             max_away = max_away.max(waves_away_from(&w.effects[h], p.x, p.z, 1.2));
         }
         assert!(w.effects[h].health().is_active(), "gamma {gamma}");
-        // Bounded: the spikes of a large gamma stay below 2 m, the classic range below 0.25 m
-        // (the drop itself is 0.2 m).
-        let bound = if gamma <= 0.004 { 0.25 } else { 2.0 };
-        assert!(max_away < bound, "gamma {gamma}: waves up to {max_away} m");
+        {
+            let p = w.physics.bodies[b].translation();
+            let end = waves_away_from(&w.effects[h], p.x, p.z, 1.2);
+            let d = ring_level(&w.effects[h], p.x, p.z, 1.3, 2.2) - (p.y - FLAT.y);
+            println!(
+                "gamma {gamma}: largest wave {max_away:.3} m, after 12 s {end:.4} m, draft \
+                 {d:.4} m, volume {:.1e}",
+                (w.effects[h].height_sum() - s0).abs() / s0
+            );
+        }
+        // Bounded: no wave higher than the drop's (0.2 m) away from the box.
+        assert!(max_away < 0.25, "gamma {gamma}: waves up to {max_away} m");
         let p = w.physics.bodies[b].translation();
         let end = waves_away_from(&w.effects[h], p.x, p.z, 1.2);
         assert!(end < 0.02, "gamma {gamma}: still {end} m waves after 12 s");
@@ -464,6 +498,12 @@ fn body_thrown_in_at_20_m_per_s_stays_finite() {
     assert!(rel < 1e-6, "{rel:e}");
     let rb = &w.physics.bodies[b];
     let p = rb.translation();
+    println!(
+        "thrown at 20 m/s: waves up to {max_dev:.3} m, volume {:.1e}, after 8 s at {p:?}, \
+         speed {:.3} m/s",
+        (w.effects[h].height_sum() - s0).abs() / s0,
+        rb.linvel().length()
+    );
     assert!(p.x.abs() < 5.0 && p.z.abs() < 5.0, "left the pool: {p:?}");
     let level = w.effects[h]
         .surface_at(p.x.clamp(-4.8, 4.8), p.z.clamp(-4.8, 4.8))
@@ -499,6 +539,7 @@ fn moving_kinematic_body_makes_waves() {
         ahead = ahead.max(w.effects[h].surface_at(x + 0.4, 0.0).unwrap());
         assert_eq!(measure(&w, h, "colliders_touching"), 2.0);
     }
+    println!("kinematic paddle at 1.5 m/s: bow wave {ahead:.3} m");
     assert!(ahead > 0.01, "no bow wave: {ahead}");
     assert_eq!(
         measure(&w, h, "buoyancy"),

@@ -61,8 +61,9 @@
 //!   (`low < level < top`), not from the moving water (`low < new_h`): in the classic mask the
 //!   water under a floating body overshoots the body's bottom, leaves the mask, returns, and
 //!   those flickering columns send noise into the waves (with it, runs that differ by a CG
-//!   tolerance of `1e-6` differed by 1.4 cm in the visible surface after 3 s; now by
-//!   `1e-6` m). The water on the mask is held at the body's bottom from both sides (the right-
+//!   tolerance of `1e-6` differed by 1.4 cm in the visible surface after 3 s, now by
+//!   `1e-6` m; and a `gamma` above about 0.1 piled water up around bodies, above 0.7 it
+//!   diverged, where now the whole range `0..=1` is stable). The water on the mask is held at the body's bottom from both sides (the right-
 //!   hand side is negative where it has fallen below). Columns where the surrounding water is
 //!   above the body's top are left out, so a sunken body holds no hole in the surface.
 //! - A column at a body's edge enters with its covered fraction `cover` (from the sub-rays of

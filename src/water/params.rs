@@ -76,12 +76,12 @@ pub struct ShallowWaterParameters {
     /// waves, no body-to-water coupling; buoyancy still acts on the frozen surface).
     pub wave_steps: u32,
     /// Fraction of the virtual heights applied per wave step, the classic "gamma diminish"
-    /// (dimensionless, `0..=0.5`). Default `0.004`. Larger values push water out from under a
-    /// body faster (sharper waves from moving bodies); `0.0` switches the body-to-water coupling
-    /// off. Keep it near `rate` or below: waves carry water about `sqrt(rate)` columns per wave
-    /// step, so a larger gamma piles the water pushed out from under a body onto the ring of
-    /// columns around it (on the classic grid: transient spikes of metres at `0.2`-`0.5`, which
-    /// still decay; divergence from about `0.7`, hence the bound).
+    /// (dimensionless, `0..=1`). Default `0.004`. Larger values push water out from under a
+    /// body faster (sharper waves from moving bodies); `1.0` brings the masked columns to the
+    /// body's bottom in one wave step; `0.0` switches the body-to-water coupling off. Stable
+    /// over the whole range (the tests sweep it from 0 to 1) because the mask is fixed over a
+    /// frame; with the classic mask, decided after every wave step, water flickering in and out
+    /// of contact piled up around bodies from about `0.1` and diverged from about `0.7`.
     ///
     /// The forces on bodies do not depend on it (see the [module docs](super#units)).
     pub gamma: Real,
@@ -126,7 +126,7 @@ impl ShallowWaterParameters {
     /// to the power `old / new`) and the push of bodies on the water (`gamma` scales with
     /// `(old / new)^2` like `rate`: the virtual-height update is a term of the wave equation's
     /// acceleration, `gamma / dt_w^2` in physical units). `wave_steps = 0` is returned
-    /// unchanged. `gamma` is capped at its bound 0.5 (from 8 wave steps, below 1 per frame).
+    /// unchanged. `gamma` is capped at 1 (from 8 wave steps, at fewer than 1 per frame).
     pub fn with_wave_steps(&self, wave_steps: u32) -> Self {
         if wave_steps == 0 || self.wave_steps == 0 {
             return Self {
@@ -138,7 +138,7 @@ impl ShallowWaterParameters {
         Self {
             rate: (self.rate as f64 * ratio * ratio) as Real,
             damping: (self.damping as f64).powf(ratio) as Real,
-            gamma: (self.gamma as f64 * ratio * ratio).min(0.5) as Real,
+            gamma: (self.gamma as f64 * ratio * ratio).min(1.0) as Real,
             wave_steps,
             ..*self
         }
@@ -154,8 +154,8 @@ impl ShallowWaterParameters {
         check_param("damping", self.damping, "in [0, 1]", |d| {
             (0.0..=1.0).contains(&d)
         })?;
-        check_param("gamma", self.gamma, "in [0, 0.5]", |g| {
-            (0.0..=0.5).contains(&g)
+        check_param("gamma", self.gamma, "in [0, 1]", |g| {
+            (0.0..=1.0).contains(&g)
         })?;
         check_param("cg.tolerance", self.cg.tolerance, ">= 0", |t| t >= 0.0)?;
         check_param(

@@ -342,7 +342,7 @@ fn bad_parameters_are_named() {
     assert_eq!(bad(|p| p.rate = Real::NAN), "rate");
     assert_eq!(bad(|p| p.damping = 1.1), "damping");
     assert_eq!(bad(|p| p.gamma = -0.1), "gamma");
-    assert_eq!(bad(|p| p.gamma = 0.7), "gamma");
+    assert_eq!(bad(|p| p.gamma = 1.1), "gamma");
     assert_eq!(bad(|p| p.footprint_samples = 0), "footprint_samples");
     assert_eq!(bad(|p| p.cg.max_iterations = 0), "cg.max_iterations");
     assert_eq!(bad(|p| p.density = -1.0), "density");
