@@ -205,7 +205,9 @@ fn floating_box_draft_is_archimedes() {
         );
         // The CG solves converged on every wave step of the last frame.
         assert_eq!(measure(&w, h, "cg_capped"), 0.0);
-        assert!(measure(&w, h, "cg_residual") <= 1e-4);
+        // The CG residual reached the tolerance on the mask (recurrence residual, relative).
+        let tol = ShallowWaterParameters::default().cg.tolerance as f64;
+        assert!(measure(&w, h, "cg_residual") <= tol * 1.0001);
         assert!(measure(&w, h, "cg_solves") == 8.0);
     }
 }

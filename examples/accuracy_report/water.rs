@@ -183,8 +183,8 @@ pub fn sweeps(progress: &mut Progress) -> Vec<Sweep> {
             id: "water_cg",
             title: "Shallow water: CG tolerance of the virtual heights".into(),
             setup: setup(
-                "8 wave steps per frame; the tolerance is |r| <= tol |b| per solve; reference: \
-                 1e-12.",
+                "8 wave steps per frame; the tolerance is |r| <= tol |b| per solve (both the \
+                 virtual heights and the surface level); reference: 1e-12.",
             ),
             knob: "tolerance".into(),
             cost_unit: "frame".into(),
@@ -201,7 +201,7 @@ pub fn sweeps(progress: &mut Progress) -> Vec<Sweep> {
             title: "Shallow water: wave steps per frame".into(),
             setup: setup(
                 "rate, damping and gamma rescaled with the number of wave steps so the waves \
-                 are physically the same (3.39 m/s, 0.52 s decay); CG tolerance 1e-4; \
+                 are physically the same (3.39 m/s, 0.52 s decay); CG tolerance 1e-6; \
                  reference: 64 wave steps, tolerance 1e-12.",
             ),
             knob: "wave steps".into(),

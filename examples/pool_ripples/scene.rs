@@ -88,8 +88,8 @@ impl Pool {
     }
 
     /// The classic pool with two flat 1.2 x 0.5 x 1.2 m boxes of density 500 instead of the
-    /// cubes, resting on the still surface at the start (bottoms at y = 0), the same push and
-    /// drop: a well-posed variant for convergence studies. (The classic cubes start half
+    /// cubes, let go 2 cm above the still surface, the same push and drop: a well-posed variant
+    /// for convergence studies. (The classic cubes start half
     /// submerged in water that has not been pushed aside yet, and face-up on water of twice their
     /// density, an unstable balance: both amplify any difference between two runs.)
     pub fn calm(params: ShallowWaterParameters) -> Pool {
@@ -109,8 +109,8 @@ impl Pool {
                 )
                 .0
         };
-        let a = flat(&mut world, Vector::new(0.0, 0.25, 0.0));
-        let b = flat(&mut world, Vector::new(-2.12, 0.25, 0.0));
+        let a = flat(&mut world, Vector::new(0.0, 0.27, 0.0));
+        let b = flat(&mut world, Vector::new(-2.12, 0.27, 0.0));
         let water = world.effects.insert(water);
         Pool {
             world,

@@ -9,11 +9,13 @@ use crate::math::Real;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CgParameters {
     /// Stop when the residual is below this fraction of the right-hand side, `|b - A x| <=
-    /// tolerance |b|` (dimensionless). Default `1e-4`. Cost: iterations grow like
-    /// `log(1 / tolerance)`; the accuracy-cost table (`examples/water_accuracy.rs`) shows the
-    /// heights change by less than `1e-6` m between `1e-4` and `1e-10`. `0.0` iterates to the
-    /// cap. (The classic exercise stops at an absolute `r.r < 1e-10`, about `1e-8` relative for
-    /// a 1 m cube.)
+    /// tolerance |b|` (dimensionless; for the surface level, `b` holds the surface's deviation
+    /// from rest, so it is relative to the waves). Default `1e-6`. Cost: iterations grow like
+    /// `log(1 / tolerance)`, about 24 per solve at `1e-6` and 13 at `1e-4` on the classic
+    /// pool. The accuracy-cost sweep (`cargo run --release --example accuracy_report`) measured
+    /// the visible surface within `1e-6` m of a `1e-12` reference at `1e-6`, 2 mm off at
+    /// `1e-4` and 1 to 7 cm off from `1e-3` up. `0.0` iterates to the cap. (The classic exercise
+    /// stops at an absolute `r.r < 1e-10`, about `1e-8` relative for a 1 m cube.)
     pub tolerance: Real,
     /// Iteration cap per solve. Default `128` (the classic exercise). Cost: at most this many
     /// applications of the masked Laplacian per solve.
@@ -23,7 +25,7 @@ pub struct CgParameters {
 impl Default for CgParameters {
     fn default() -> Self {
         Self {
-            tolerance: 1.0e-4,
+            tolerance: 1.0e-6,
             max_iterations: 128,
         }
     }
