@@ -9,6 +9,7 @@
 //! |---|---|---|---|
 //! | impulse-method rigid body | [`rigid::ImpulseBody`] | always on | one averaged contact impulse per collider, Coulomb on impulses |
 //! | shape-matching body | [`rigid::ShapeMatchBody`] | `shape-matching` | Müller et al. 2005, rigid or volume-preserving deformable |
+//! | shallow water | [`water::ShallowWater`] | `water` | height field, virtual heights by CG, Archimedes buoyancy on rapier bodies |
 //! | your own effect | [`Effect`] | always on | implement the trait |
 //!
 //! Feature `parallel` (default) runs effect loops on rayon and turns on `rapier3d/parallel`.
@@ -56,6 +57,7 @@
 //!   response kernel; the shared particle-contact routine.
 //! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties.
 //! - [`rigid`]: the impulse-method and shape-matching bodies.
+//! - [`water`]: the shallow-water height field and its two-way coupling with rapier's bodies.
 //! - [`export`]: mesh sequences (OBJ/PLY per frame), a headless software preview, PNG and GIF.
 //! - [`math`]: glam/nalgebra glue, SVD with rotation factors, proper polar decomposition.
 //!
