@@ -81,9 +81,10 @@ pub struct ShallowWaterParameters {
     /// (dimensionless, `0..=1`). Default `0.004`. Larger values push water out from under a
     /// body faster (sharper waves from moving bodies); `1.0` brings the masked columns to the
     /// body's bottom in one wave step; `0.0` switches the body-to-water coupling off. Stable
-    /// over the whole range (the tests sweep it from 0 to 1) because the mask is fixed over a
-    /// frame; with the classic mask, decided after every wave step, water flickering in and out
-    /// of contact piled up around bodies from about `0.1` and diverged from about `0.7`.
+    /// over the whole range: the tests sweep it from 0 to 1 (a floating box and a drop: no wave
+    /// higher than the drop's, all decayed after 12 s). An early version without the covered
+    /// fractions, with the level solved for the whole depth and the classic mask, piled water up
+    /// around bodies from about `0.1` and diverged from about `0.7`.
     ///
     /// The forces on bodies do not depend on it (see the [module docs](super#units)).
     pub gamma: Real,
