@@ -58,14 +58,16 @@
 //! Departures from the classic exercise, each documented where it acts:
 //!
 //! - The mask is decided once per frame from the geometry and the surrounding level
-//!   (`low < level < top`), not from the moving water (`low < new_h`): in the classic mask the
-//!   water under a floating body overshoots the body's bottom, leaves the mask, returns, and
-//!   those flickering columns send noise into the waves (with it, runs that differ by a CG
-//!   tolerance of `1e-6` differed by 1.4 cm in the visible surface after 3 s, now by
-//!   `1e-6` m; and a `gamma` above about 0.1 piled water up around bodies, above 0.7 it
-//!   diverged, where now the whole range `0..=1` is stable). The water on the mask is held at the body's bottom from both sides (the right-
-//!   hand side is negative where it has fallen below). Columns where the surrounding water is
-//!   above the body's top are left out, so a sunken body holds no hole in the surface.
+//!   (`low < level < top`), not from the moving water (`low < new_h`), so the masked
+//!   Laplacian is built once per frame. In the classic mask the water under a floating body
+//!   overshoots the body's bottom, leaves the mask and returns, and those flickering columns
+//!   send noise into the waves: measured on the calm `pool_ripples` scene after 3 s, the
+//!   visible surface of a run with a CG tolerance of `1e-4` is 1.8 cm off the `1e-12`
+//!   reference with the classic mask, 1.8 mm with this one (both reach `1e-6` m at a tolerance
+//!   of `1e-6`). The water on the mask is held at the body's bottom from both sides (the
+//!   right-hand side is negative where it has fallen below). Columns where the surrounding
+//!   water is above the body's top are left out, so a sunken body holds no hole in the
+//!   surface.
 //! - A column at a body's edge enters with its covered fraction `cover` (from the sub-rays of
 //!   [`ShallowWaterParameters::footprint_samples`]), so the coupling changes smoothly as an
 //!   edge sweeps over columns.
