@@ -101,6 +101,30 @@ fn bench(name: &'static str, make: impl Fn() -> Pool, warmup: usize, frames: usi
     }
 }
 
+/// How much two threads gain on this machine right now: the same independent arithmetic on a
+/// 1-thread and a 2-thread rayon pool (1.0: only one core is free, 2.0: two are).
+fn machine_parallelism() -> f64 {
+    fn spin(n: u64) -> u64 {
+        let mut s = 1u64;
+        for i in 0..n {
+            s = std::hint::black_box(s.wrapping_mul(6364136223846793005).wrapping_add(i));
+        }
+        s
+    }
+    let [one, two] = pools();
+    let n = 40_000_000;
+    let mut best = [f64::MAX; 2];
+    for _ in 0..3 {
+        for (k, pool) in [&one, &two].into_iter().enumerate() {
+            let t = std::time::Instant::now();
+            let (a, b) = pool.install(|| rayon::join(|| spin(n), || spin(n)));
+            std::hint::black_box(a ^ b);
+            best[k] = best[k].min(t.elapsed().as_secs_f64());
+        }
+    }
+    best[0] / best[1]
+}
+
 fn main() {
     let mut args = pico_args::Arguments::from_env();
     // Accept and ignore cargo-bench's own arguments (e.g. `--bench`).
@@ -111,6 +135,7 @@ fn main() {
         .flatten()
         .unwrap_or(600);
     let params = ShallowWaterParameters::default();
+    let before = machine_parallelism();
     let results = [
         bench(
             "100 x 100, 2 cubes (pool_ripples)",
@@ -165,6 +190,11 @@ fn main() {
             println!();
         }
     }
+    let after = machine_parallelism();
+    println!(
+        "machine check: two independent compute threads ran {before:.2}x (before) and \
+         {after:.2}x (after) as fast as one; the speedups above cannot exceed that"
+    );
     let classic = median(&results[0].times[1].total);
     println!(
         "classic scene on 2 threads: {classic:.3} ms per frame (target <= 1 ms: {})",
