@@ -743,3 +743,30 @@ fn first_frame_sees_a_body_in_the_water() {
     );
     assert!(w.physics.bodies[b].linvel().y.abs() < 0.01);
 }
+
+/// `wave_steps = 0` freezes the water: the heights do not change, and bodies still float on
+/// the frozen surface.
+#[test]
+fn zero_wave_steps_freeze_the_water() {
+    let params = ShallowWaterParameters {
+        wave_steps: 0,
+        ..Default::default()
+    };
+    let (mut w, h) = pool(params);
+    w.effects[h].drop_water(2.0, 2.0, 0.5, 0.2).unwrap();
+    let b = add_box(
+        &mut w,
+        FLAT,
+        500.0,
+        Vector::new(-1.0, 0.1, -1.0),
+        Rotation::IDENTITY,
+    );
+    let frozen = w.effects[h].heights().to_vec();
+    for _ in 0..300 {
+        w.step();
+    }
+    assert_eq!(w.effects[h].heights(), &frozen[..]);
+    let y = w.physics.bodies[b].translation().y;
+    assert!(y.abs() < 0.01, "not floating at its draft: centre at {y}");
+    assert_eq!(measure(&w, h, "cg_solves"), 0.0);
+}
