@@ -171,11 +171,12 @@ pub fn sweeps(progress: &mut Progress) -> Vec<Sweep> {
 
     let setup = |what: &str| {
         format!(
-                        "The calm `pool_ripples` scene (100 x 100 columns, two flat 1.2 x 0.5 x 1.2 m boxes \
-             of density 500 set on the surface, one pushed, a drop), {FRAMES} frames of 1/60 s. {what} Error: the largest difference \
-             of any column's height from the reference over the {FRAMES} frames (m); the \
-             cubes' largest position difference is beside it. Cost: the water's stage per \
-             frame (best of 3 runs)."
+            "The calm `pool_ripples` scene (100 x 100 columns, two flat 1.2 x 0.5 x 1.2 m boxes \
+             of density 500 let go 2 cm above the surface, one pushed, a drop), {FRAMES} frames \
+             of 1/60 s. {what} Error: the largest difference of the visible surface (the columns \
+             more than 1 m from every box) from the reference over the {FRAMES} frames (m); the \
+             boxes' largest position difference is beside it. Cost: the water's stage per frame \
+             (best of 3 runs)."
         )
     };
     vec![
@@ -188,7 +189,7 @@ pub fn sweeps(progress: &mut Progress) -> Vec<Sweep> {
             ),
             knob: "tolerance".into(),
             cost_unit: "frame".into(),
-            error_name: "max height error (m)".into(),
+            error_name: "max surface error (m)".into(),
             rows: cg_rows,
             notes: vec![
                 "gamma (0.004) applies a small part of the virtual heights per wave step, so \
@@ -206,7 +207,7 @@ pub fn sweeps(progress: &mut Progress) -> Vec<Sweep> {
             ),
             knob: "wave steps".into(),
             cost_unit: "frame".into(),
-            error_name: "max height error (m)".into(),
+            error_name: "max surface error (m)".into(),
             rows: step_rows,
             notes: vec![
                 "One wave step per frame (rate 0.32) is still stable (the bound is 0.5) but \
