@@ -124,6 +124,20 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (10f64.powf(lo), 10f64.powf(hi))
 }
 
+/// A log-axis tick label: `0.01`, `1`, `100` or `1e-5`.
+fn tick(v: f64) -> String {
+    if v <= 0.0 || !v.is_finite() {
+        return String::new();
+    }
+    let e = v.log10().round() as i32;
+    if (-2..=3).contains(&e) {
+        let decimals = (-e).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("1e{e}")
+    }
+}
+
 /// Error against time, log-log, one line per (label, rows) series.
 pub fn plot(
     path: &Path,
@@ -148,6 +162,8 @@ pub fn plot(
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(y_label)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| err(&e))?;
