@@ -9,6 +9,7 @@
 //! |---|---|---|---|
 //! | impulse-method rigid body | [`rigid::ImpulseBody`] | always on | one averaged contact impulse per collider, Coulomb on impulses |
 //! | shape-matching body | [`rigid::ShapeMatchBody`] | `shape-matching` | Müller et al. 2005, rigid or volume-preserving deformable |
+//! | shallow water | [`water::ShallowWater`] | `water` | height field, virtual heights by CG, Archimedes buoyancy on rapier bodies |
 //! | your own effect | [`Effect`] | always on | implement the trait |
 //!
 //! Feature `parallel` (default) runs effect loops on rayon and turns on `rapier3d/parallel`.
@@ -56,6 +57,7 @@
 //!   response kernel; the shared particle-contact routine.
 //! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties.
 //! - [`rigid`]: the impulse-method and shape-matching bodies.
+//! - [`water`]: the shallow-water height field and its two-way coupling with rapier's bodies.
 //! - [`export`]: mesh sequences (OBJ/PLY per frame), a headless software preview, PNG and GIF.
 //! - [`math`]: glam/nalgebra glue, SVD with rotation factors, proper polar decomposition.
 //!
@@ -76,6 +78,8 @@ pub mod export;
 pub mod math;
 pub mod mesh;
 pub mod rigid;
+#[cfg(feature = "water")]
+pub mod water;
 pub mod world;
 
 pub use error::{PliantError, Result};
@@ -89,6 +93,8 @@ pub mod prelude {
     #[cfg(feature = "cloth")]
     pub use crate::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver};
     pub use crate::collision::{ColliderView, ContactMaterial, PointContact};
+    #[cfg(feature = "water")]
+    pub use crate::water::{ShallowWater, ShallowWaterParameters};
     pub use crate::world::{
         Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, StepContext, World,
     };
