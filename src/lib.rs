@@ -9,6 +9,7 @@
 //! |---|---|---|---|
 //! | impulse-method rigid body | [`rigid::ImpulseBody`] | always on | one averaged contact impulse per collider, Coulomb on impulses |
 //! | shape-matching body | [`rigid::ShapeMatchBody`] | `shape-matching` | Müller et al. 2005, rigid or volume-preserving deformable |
+//! | cloth | [`cloth::Cloth`] | `cloth` | implicit mass-spring (Jacobi-Newton, Chebyshev acceleration) or PBD with strain limiting; swept vertex contacts, pins on rapier bodies |
 //! | shallow water | [`water::ShallowWater`] | `water` | height field, virtual heights by CG, Archimedes buoyancy on rapier bodies |
 //! | your own effect | [`Effect`] | always on | implement the trait |
 //!
@@ -57,6 +58,7 @@
 //!   response kernel; the shared particle-contact routine.
 //! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties.
 //! - [`rigid`]: the impulse-method and shape-matching bodies.
+//! - [`cloth`]: the cloth effect, its solvers, kernels and the f64 reference solve.
 //! - [`water`]: the shallow-water height field and its two-way coupling with rapier's bodies.
 //! - [`export`]: mesh sequences (OBJ/PLY per frame), a headless software preview, PNG and GIF.
 //! - [`math`]: glam/nalgebra glue, SVD with rotation factors, proper polar decomposition.
