@@ -150,6 +150,8 @@ pub(super) struct Workspace {
     pub slot: Vec<Slot>,
     /// Each spring's ends, rest length and stiffness.
     pub spring: Vec<SpringData>,
+    /// The `(k, k_bend)` that `slot` and `spring` were packed for.
+    pub packed_for: Option<(Real, Real)>,
     /// Each spring's `x~_a - x~_b` for the substep (m).
     pub spring_dt: Vec<Vector>,
     /// Each spring's gradient with respect to its `a` end at the current `delta` (N), in
@@ -449,23 +451,28 @@ pub(super) fn prepare_implicit(
     h: Real,
     hessian: DiagonalHessian,
 ) {
-    for (s, sl) in ws.slot.iter_mut().enumerate() {
-        *sl = Slot {
-            spring: rest.inc_spring[s],
-            sign: if rest.inc_is_a[s] { 1.0 } else { -1.0 },
-        };
+    // The packed slots and springs depend on the stiffnesses only: rebuild them when those
+    // change (the first substep, or the user changed them).
+    if ws.packed_for != Some((k, k_bend)) || ws.spring.len() != rest.springs.len() {
+        for (s, sl) in ws.slot.iter_mut().enumerate() {
+            *sl = Slot {
+                spring: rest.inc_spring[s],
+                sign: if rest.inc_is_a[s] { 1.0 } else { -1.0 },
+            };
+        }
+        ws.spring.clear();
+        ws.spring.extend(rest.springs.iter().map(|sp| SpringData {
+            a: sp.a,
+            b: sp.b,
+            rest: sp.rest_length,
+            k: match sp.kind {
+                super::SpringKind::Stretch => k,
+                super::SpringKind::Bend => k_bend,
+            },
+        }));
+        ws.spring_f.resize(rest.springs.len(), Vec3A::ZERO);
+        ws.packed_for = Some((k, k_bend));
     }
-    ws.spring.clear();
-    ws.spring.extend(rest.springs.iter().map(|sp| SpringData {
-        a: sp.a,
-        b: sp.b,
-        rest: sp.rest_length,
-        k: match sp.kind {
-            super::SpringKind::Stretch => k,
-            super::SpringKind::Bend => k_bend,
-        },
-    }));
-    ws.spring_f.resize(rest.springs.len(), Vec3A::ZERO);
     let inv_h2 = 1.0 / (h * h);
     for (i, d) in ws.inv_diag.iter_mut().enumerate() {
         if inv_mass[i] <= 0.0 {
