@@ -375,3 +375,57 @@ fn one_and_two_threads_give_bitwise_identical_runs() {
         );
     }
 }
+
+/// The target: with the classic parameters, Chebyshev (the default rho 0.98) reaches a
+/// relative residual of 1e-2 in at least 5x fewer iterations than the plain iteration, averaged
+/// over states of the classic swing (`cloth_accuracy` prints the whole table).
+#[test]
+fn chebyshev_needs_five_times_fewer_iterations_than_plain() {
+    use pliant::cloth::{Chebyshev, DiagonalHessian, SpectralRadius};
+    let dt = 1.0 / 30.0;
+    let mut w = world(dt, G);
+    let h = w
+        .effects
+        .insert(ClothBuilder::classic(0.0).build().unwrap());
+    let mut states = Vec::new();
+    for f in 1..=80 {
+        w.step();
+        if f % 10 == 0 {
+            states.push(w.effects[h].clone());
+        }
+    }
+    let iterations_to_1e2 = |state: &Cloth, chebyshev: Option<Chebyshev>, cap: u32| -> usize {
+        let mut c = state.clone();
+        c.params.solver = ClothSolver::Implicit {
+            iterations: cap,
+            chebyshev,
+            hessian: DiagonalHessian::Classic,
+        };
+        c.params.record_residuals = true;
+        let mut w = world(dt, G);
+        let h = w.effects.insert(c);
+        w.step();
+        let r = w.effects[h].residual_history();
+        r.iter()
+            .position(|&x| x <= 1e-2 * r[0])
+            .unwrap_or_else(|| panic!("1e-2 not reached in {cap} iterations"))
+    };
+    let (mut plain, mut cheb) = (0usize, 0usize);
+    for s in &states {
+        plain += iterations_to_1e2(s, None, 2000);
+        cheb += iterations_to_1e2(
+            s,
+            Some(Chebyshev {
+                rho: SpectralRadius::Fixed(0.98),
+                delay: 2,
+            }),
+            400,
+        );
+    }
+    let ratio = plain as f64 / cheb as f64;
+    println!(
+        "iterations to 1e-2 over {} states: plain {plain}, Chebyshev {cheb}, ratio {ratio:.2}",
+        states.len()
+    );
+    assert!(ratio >= 5.0, "ratio {ratio}");
+}
