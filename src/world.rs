@@ -617,6 +617,35 @@ impl EffectSet {
         &self.timings
     }
 
+    /// A snapshot of the scene at `time` (s) for mesh sequences and previews: every effect's
+    /// surfaces ([`Effect::frame_meshes`]) and every rapier collider except sensors,
+    /// triangulated. Colliders of fixed bodies are grey, kinematic ones blue-grey, dynamic ones
+    /// get a colour from their handle; the surfaces of rapier's own soft bodies count as bodies.
+    pub fn frame(&self, bodies: &RigidBodySet, colliders: &ColliderSet, time: Real) -> Frame {
+        let mut frame = Frame::new(time);
+        for (_, effect) in self.iter() {
+            effect.frame_meshes(&mut frame.meshes);
+        }
+        for (h, co) in colliders.iter() {
+            if co.is_sensor() || !co.is_enabled() {
+                continue;
+            }
+            let parent = co.parent().and_then(|b| bodies.get(b));
+            let (color, kind) = match parent {
+                Some(b) if b.is_soft_frame() => ([205, 150, 80], MeshKind::Body),
+                Some(b) if b.is_dynamic() => (palette(h.into_raw_parts().0), MeshKind::Collider),
+                Some(b) if b.is_kinematic() => ([125, 140, 170], MeshKind::Collider),
+                _ => ([165, 165, 165], MeshKind::Collider),
+            };
+            let name = format!("collider_{}", h.into_raw_parts().0);
+            if let Some(mut m) = collider_mesh(co.shape(), co.position(), name, color) {
+                m.kind = kind;
+                frame.meshes.push(m);
+            }
+        }
+        frame
+    }
+
     /// Stage 1 for a hand-written rapier loop: every effect's `before_rigid`, then their forces
     /// are added to rapier's bodies (for the coming step only). A zero `dt` is a no-op.
     ///
@@ -917,34 +946,13 @@ impl World {
     }
 
     /// A snapshot of the scene for mesh sequences and previews: every effect's surfaces
-    /// ([`Effect::frame_meshes`]) and every rapier collider except sensors, triangulated.
-    ///
-    /// Colliders of fixed bodies are grey, kinematic ones blue-grey, dynamic ones get a colour
-    /// from their handle; the surfaces of rapier's own soft bodies count as bodies.
+    /// and every rapier collider except sensors (see [`EffectSet::frame`]).
     pub fn frame(&self) -> Frame {
-        let mut frame = Frame::new(self.time as Real);
-        for (_, effect) in self.effects.iter() {
-            effect.frame_meshes(&mut frame.meshes);
-        }
-        let bodies = &self.physics.bodies;
-        for (h, co) in self.physics.colliders.iter() {
-            if co.is_sensor() || !co.is_enabled() {
-                continue;
-            }
-            let parent = co.parent().and_then(|b| bodies.get(b));
-            let (color, kind) = match parent {
-                Some(b) if b.is_soft_frame() => ([205, 150, 80], MeshKind::Body),
-                Some(b) if b.is_dynamic() => (palette(h.into_raw_parts().0), MeshKind::Collider),
-                Some(b) if b.is_kinematic() => ([125, 140, 170], MeshKind::Collider),
-                _ => ([165, 165, 165], MeshKind::Collider),
-            };
-            let name = format!("collider_{}", h.into_raw_parts().0);
-            if let Some(mut m) = collider_mesh(co.shape(), co.position(), name, color) {
-                m.kind = kind;
-                frame.meshes.push(m);
-            }
-        }
-        frame
+        self.effects.frame(
+            &self.physics.bodies,
+            &self.physics.colliders,
+            self.time as Real,
+        )
     }
 
     /// Makes the next `before_rigid` stage scan every collider instead of trusting rapier's
