@@ -2,6 +2,8 @@
 
 pub mod collision;
 pub mod error;
+#[cfg(feature = "fem")]
+pub mod fem;
 pub mod math;
 pub mod mesh;
 pub mod rigid;
@@ -16,6 +18,8 @@ pub use world::{
 /// The names most scenes need: pliant's pipeline and rapier's builders and math.
 pub mod prelude {
     pub use crate::collision::{ColliderView, ContactMaterial, PointContact};
+    #[cfg(feature = "fem")]
+    pub use crate::fem::{FemBody, FemParameters, Material, Model, TetMesh};
     pub use crate::world::{
         Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, StepContext, World,
     };

@@ -1,0 +1,274 @@
+//! Isotropic hyperelastic materials: Lamé parameters, the constitutive models and their pure
+//! per-deformation kernels (energy density and first Piola–Kirchhoff stress).
+//!
+//! Every model is a strain-energy density `psi(F)` (J/m³) of the deformation gradient `F`, and
+//! its stress is `P = d psi / d F` (Pa). Two forms are implemented:
+//!
+//! - **Green-strain StVK** ([`Model::StVkGreen`]): `G = (FᵀF - I)/2`, `S = 2 mu G + lambda tr(G) I`,
+//!   `P = F S`, `psi = mu G:G + lambda/2 tr(G)²`. No decomposition, the cheapest; it has StVK's
+//!   known failure: under strong compression it softens, and an inverted element is pushed
+//!   towards the mirrored rest shape instead of back.
+//! - **Principal stretches** (SVD form, the other models): `F = U diag(s) Vᵀ` with `U`, `V`
+//!   proper rotations and the sign of `det F` carried by the smallest singular value
+//!   ([`crate::math::rotation_svd`]); `psi = psi(s)`, `P = U diag(dpsi/ds) Vᵀ`.
+//!
+//! | model | `psi(s)` | `dpsi/ds_k` |
+//! |---|---|---|
+//! | StVK | `mu/4 sum (s²-1)² + lambda/8 (sum s² - 3)²` | `s_k (mu (s_k²-1) + lambda/2 (sum s² - 3))` |
+//! | Neo-Hookean | `mu/2 (sum s² - 3) - mu ln J + lambda/2 (ln J)²` | `mu (s_k - 1/s_k) + lambda ln J / s_k` |
+//! | corotated (fixed, Stomakhin 2012) | `mu sum (s-1)² + lambda/2 (J-1)²` | `2 mu (s_k-1) + lambda (J-1) prod_{j!=k} s_j` |
+//!
+//! with `J = s_1 s_2 s_3`. At `F = I` every `psi` and every `P` is zero.
+//!
+//! **Inversion handling** (Irving, Teran and Fedkiw 2004, "Invertible finite elements"): for the
+//! StVK and Neo-Hookean principal-stretch models, singular values below
+//! [`Material::inversion_threshold`] `c` are clamped to `c` before the stress is evaluated. The
+//! stress of a flattened or inverted element is then that of an element compressed to `c` along
+//! the same axis, with `U`, `V` proper rotations so it points back towards positive volume. Below
+//! `c` the force is no longer the gradient of an energy (the reported energy is evaluated at the
+//! clamped stretches too). The corotated model is defined and restoring for any sign of `J` and
+//! needs no clamp.
+
+use crate::error::{check_param, Result};
+use crate::math::{rotation_svd, Matrix, Real, Vector};
+
+/// A constitutive model (see the [module docs](self) for the formulas).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Model {
+    /// Saint Venant–Kirchhoff in the Green-strain form, `P = F (2 mu G + lambda tr(G) I)`: the
+    /// classic exercise. No SVD, no inversion handling.
+    StVkGreen,
+    /// Saint Venant–Kirchhoff in principal stretches, with the inversion clamp. Equal to
+    /// [`Model::StVkGreen`] wherever every singular value is above the clamp.
+    StVk,
+    /// Compressible Neo-Hookean in principal stretches, with the inversion clamp.
+    NeoHookean,
+    /// Fixed corotated elasticity in principal stretches; restoring when inverted.
+    Corotated,
+}
+
+impl Model {
+    /// Every model, in documentation order.
+    pub const ALL: [Model; 4] = [
+        Model::StVkGreen,
+        Model::StVk,
+        Model::NeoHookean,
+        Model::Corotated,
+    ];
+
+    /// A short lowercase name (`"stvk-green"`, `"stvk"`, `"neo-hookean"`, `"corotated"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::StVkGreen => "stvk-green",
+            Model::StVk => "stvk",
+            Model::NeoHookean => "neo-hookean",
+            Model::Corotated => "corotated",
+        }
+    }
+
+    /// Parses [`Model::name`].
+    pub fn from_name(name: &str) -> Option<Model> {
+        Model::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Whether this model works on principal stretches (needs an SVD per element).
+    pub fn uses_svd(self) -> bool {
+        !matches!(self, Model::StVkGreen)
+    }
+}
+
+/// Default [`Material::inversion_threshold`].
+pub const DEFAULT_INVERSION_THRESHOLD: Real = 0.3;
+
+/// An isotropic elastic material: Lamé parameters, a model and the inversion clamp.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// First Lamé parameter `lambda` (Pa). Classic house: `20000`.
+    pub lambda: Real,
+    /// Shear modulus, the second Lamé parameter `mu` (Pa). Classic house: `5000`.
+    pub mu: Real,
+    /// The constitutive model. Default [`Model::StVkGreen`].
+    pub model: Model,
+    /// Irving clamp `c` (dimensionless): singular values below it are evaluated at `c` by
+    /// [`Model::StVk`] and [`Model::NeoHookean`] (ignored by the others). Default `0.3`. Larger
+    /// values recover flattened elements more gently (the largest stiffness, reached at `c`,
+    /// scales like `1/c²` for Neo-Hookean, which bounds the stable explicit step); `0.0` switches
+    /// the clamp off (Neo-Hookean then fails on a flat element: `ln 0`).
+    pub inversion_threshold: Real,
+}
+
+impl Material {
+    /// A material from the Lamé parameters `lambda` and `mu` (Pa), with [`Model::StVkGreen`].
+    ///
+    /// # Errors
+    /// [`crate::PliantError::BadParameter`] when `mu <= 0`, `lambda < 0` or either is not finite.
+    pub fn from_lame(lambda: Real, mu: Real) -> Result<Material> {
+        let m = Material {
+            lambda,
+            mu,
+            model: Model::StVkGreen,
+            inversion_threshold: DEFAULT_INVERSION_THRESHOLD,
+        };
+        m.validate()?;
+        Ok(m)
+    }
+
+    /// A material from Young's modulus `e` (Pa) and Poisson's ratio `nu`:
+    /// `lambda = E nu / ((1 + nu)(1 - 2 nu))`, `mu = E / (2 (1 + nu))`.
+    ///
+    /// # Errors
+    /// [`crate::PliantError::BadParameter`] when `e <= 0` or `nu` is outside `[0, 0.5)`.
+    pub fn from_young_poisson(e: Real, nu: Real) -> Result<Material> {
+        check_param("young_modulus", e, "> 0 (Pa)", |e| e > 0.0)?;
+        check_param("poisson_ratio", nu, "in [0, 0.5)", |nu| {
+            (0.0..0.5).contains(&nu)
+        })?;
+        let lambda = e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
+        let mu = e / (2.0 * (1.0 + nu));
+        Material::from_lame(lambda, mu)
+    }
+
+    /// The same material with another model.
+    pub fn with_model(mut self, model: Model) -> Material {
+        self.model = model;
+        self
+    }
+
+    /// Young's modulus (Pa).
+    pub fn young_modulus(&self) -> Real {
+        self.mu * (3.0 * self.lambda + 2.0 * self.mu) / (self.lambda + self.mu)
+    }
+
+    /// Poisson's ratio.
+    pub fn poisson_ratio(&self) -> Real {
+        self.lambda / (2.0 * (self.lambda + self.mu))
+    }
+
+    /// P-wave modulus `lambda + 2 mu` (Pa): the stiffness that sets the explicit stability limit.
+    pub fn p_wave_modulus(&self) -> Real {
+        self.lambda + 2.0 * self.mu
+    }
+
+    /// Checks the ranges documented on the fields.
+    ///
+    /// # Errors
+    /// [`crate::PliantError::BadParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        check_param("lambda", self.lambda, ">= 0 (Pa)", |x| x >= 0.0)?;
+        check_param("mu", self.mu, "> 0 (Pa)", |x| x > 0.0)?;
+        check_param(
+            "inversion_threshold",
+            self.inversion_threshold,
+            "in [0, 1)",
+            |x| (0.0..1.0).contains(&x),
+        )
+    }
+
+    /// Energy density `psi(F)` (J/m³). See the [module docs](self).
+    pub fn energy_density(&self, f: Matrix) -> Real {
+        match self.model {
+            Model::StVkGreen => {
+                let g = green_strain(f);
+                let tr = g.x_axis.x + g.y_axis.y + g.z_axis.z;
+                self.mu * frobenius2(g) + 0.5 * self.lambda * tr * tr
+            }
+            _ => {
+                let s = self.clamped(rotation_svd(f).sigma);
+                self.energy_principal(s)
+            }
+        }
+    }
+
+    /// First Piola–Kirchhoff stress `P(F)` (Pa). See the [module docs](self).
+    pub fn stress(&self, f: Matrix) -> Matrix {
+        self.stress_and_energy(f).0
+    }
+
+    /// `(P(F), psi(F))` in one evaluation (one SVD for the principal-stretch models).
+    pub fn stress_and_energy(&self, f: Matrix) -> (Matrix, Real) {
+        match self.model {
+            Model::StVkGreen => {
+                let g = green_strain(f);
+                let tr = g.x_axis.x + g.y_axis.y + g.z_axis.z;
+                let s = g * (2.0 * self.mu) + Matrix::from_diagonal(Vector::splat(self.lambda * tr));
+                (
+                    f * s,
+                    self.mu * frobenius2(g) + 0.5 * self.lambda * tr * tr,
+                )
+            }
+            _ => {
+                let svd = rotation_svd(f);
+                let s = self.clamped(svd.sigma);
+                let p_hat = self.stress_principal(s);
+                (
+                    svd.u * Matrix::from_diagonal(p_hat) * svd.v.transpose(),
+                    self.energy_principal(s),
+                )
+            }
+        }
+    }
+
+    /// The singular values the principal-stretch stress is evaluated at (the Irving clamp).
+    #[inline]
+    pub fn clamped(&self, s: Vector) -> Vector {
+        match self.model {
+            Model::StVk | Model::NeoHookean => s.max(Vector::splat(self.inversion_threshold)),
+            _ => s,
+        }
+    }
+
+    /// `psi(s)` of a principal-stretch model (J/m³), at stretches `s` as given (no clamp).
+    /// For [`Model::StVkGreen`] it is the StVK formula, which it equals for `det F > 0`.
+    pub fn energy_principal(&self, s: Vector) -> Real {
+        let (mu, lambda) = (self.mu, self.lambda);
+        match self.model {
+            Model::StVkGreen | Model::StVk => {
+                let e = s * s - Vector::ONE;
+                let sum = e.x + e.y + e.z;
+                0.25 * mu * e.length_squared() + 0.125 * lambda * sum * sum
+            }
+            Model::NeoHookean => {
+                let j = s.x * s.y * s.z;
+                let lnj = j.ln();
+                0.5 * mu * (s.length_squared() - 3.0) - mu * lnj + 0.5 * lambda * lnj * lnj
+            }
+            Model::Corotated => {
+                let j = s.x * s.y * s.z;
+                mu * (s - Vector::ONE).length_squared() + 0.5 * lambda * (j - 1.0) * (j - 1.0)
+            }
+        }
+    }
+
+    /// `dpsi/ds` of a principal-stretch model (Pa), at stretches `s` as given (no clamp).
+    pub fn stress_principal(&self, s: Vector) -> Vector {
+        let (mu, lambda) = (self.mu, self.lambda);
+        match self.model {
+            Model::StVkGreen | Model::StVk => {
+                let sum = s.length_squared() - 3.0;
+                s * (mu * (s * s - Vector::ONE) + Vector::splat(0.5 * lambda * sum))
+            }
+            Model::NeoHookean => {
+                let j = s.x * s.y * s.z;
+                let lnj = j.ln();
+                let inv = Vector::ONE / s;
+                mu * (s - inv) + lambda * lnj * inv
+            }
+            Model::Corotated => {
+                let j = s.x * s.y * s.z;
+                let others = Vector::new(s.y * s.z, s.x * s.z, s.x * s.y);
+                2.0 * mu * (s - Vector::ONE) + lambda * (j - 1.0) * others
+            }
+        }
+    }
+}
+
+/// Green–Lagrange strain `(FᵀF - I) / 2`.
+#[inline]
+pub fn green_strain(f: Matrix) -> Matrix {
+    (f.transpose() * f - Matrix::IDENTITY) * 0.5
+}
+
+#[inline]
+fn frobenius2(m: Matrix) -> Real {
+    m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()
+}

@@ -1,0 +1,62 @@
+//! Tetrahedral finite-element soft bodies (feature `fem`): [`FemBody`].
+//!
+//! # The method (methods.md section 4)
+//!
+//! A body is a [`TetMesh`] with lumped vertex masses. Per substep of `dt = frame_dt / substeps`:
+//!
+//! 1. elastic forces: per tet `F = D_s D_m⁻¹`, the material's first Piola stress `P(F)`,
+//!    `[f1 f2 f3] = -V P D_m⁻ᵀ`, `f0 = -(f1 + f2 + f3)` ([`kernel`]); each vertex then sums over
+//!    its incident tets (a gather through precomputed incidence lists, so the result is the same
+//!    for any thread count);
+//! 2. Laplacian velocity smoothing with blend `beta` ([`Smoothing`]);
+//! 3. symplectic Euler: `v = (v + dt (f / m + g)) / (1 + dt c)`, `x += dt v`;
+//! 4. contacts of the vertices with every rapier collider through the shared
+//!    [`crate::collision::resolve_particle_contacts`] (projection to a thickness, restitution,
+//!    Coulomb friction, reactions on dynamic bodies with mass splitting);
+//! 5. contacts of the boundary triangles with dynamic rapier bodies ([`surface`]): rigid bodies
+//!    rest on the soft surface, whatever the element size.
+//!
+//! # Materials ([`material`])
+//!
+//! StVK in the Green-strain form (the classic, no decomposition) and, in principal stretches
+//! (`F = U diag(s) Vᵀ` with proper rotations, [`crate::math::rotation_svd`]), StVK,
+//! Neo-Hookean and fixed corotated, with Irving et al.'s clamp for inverted elements. Given as
+//! `(E, nu)` ([`Material::from_young_poisson`]) or `(lambda, mu)` ([`Material::from_lame`]).
+//!
+//! # Stability
+//!
+//! Explicit integration is stable only below a substep of roughly the smallest tet height over
+//! the P-wave speed ([`FemBody::stable_dt_estimate`]). Above it the energy grows exponentially:
+//! the body detects this ([`FemParameters::instability_ratio`]), restores its last finite state
+//! and stops ([`crate::Health::Stopped`] with the measured numbers); nothing non-finite reaches
+//! rapier.
+//!
+//! # Rigid bodies on a soft body
+//!
+//! A rapier body is pushed by two mechanisms: soft vertices inside it (the shared particle
+//! routine), and the soft boundary triangles it touches ([`surface`], which explains why this
+//! rather than exposing the surface to rapier as a collider). Both push equal and opposite
+//! impulses, so momentum balances. Limitation: the coupling is staggered (rapier moves the body,
+//! then pliant pushes it), so a body resting on the surface sinks into it by about
+//! `|g| dt_frame² / push_out` before it is held (2 cm at 60 Hz with the defaults) plus the
+//! contact thickness.
+
+pub mod kernel;
+pub mod material;
+pub mod surface;
+
+mod body;
+mod io;
+mod par;
+mod tet_mesh;
+mod tetrahedralize;
+
+pub use body::{FemBody, FemBuilder, FemParameters, Smoothing};
+pub use kernel::TetRest;
+pub use material::{Material, Model, DEFAULT_INVERSION_THRESHOLD};
+pub use surface::SurfaceCoupling;
+pub use tet_mesh::{TetMesh, DEGENERATE_VOLUME_RATIO, TET_FACES};
+pub use tetrahedralize::MAX_TETRAHEDRALIZE_CELLS;
+
+#[cfg(test)]
+mod tests;

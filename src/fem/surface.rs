@@ -1,0 +1,297 @@
+//! Rigid bodies on the soft surface: contacts between the boundary triangles of a
+//! [`super::FemBody`] and dynamic rapier colliders, solved on velocities with the reaction
+//! shared between the rigid body and the triangle's three vertices.
+//!
+//! Why this and not vertex tests alone: a vertex-in-collider test only sees a rapier body where
+//! a soft vertex is inside it. A box corner or a ball smaller than an element can sit between
+//! the vertices and sink through the faces without ever containing one. Here each boundary
+//! triangle is a parry [`Triangle`] and `parry::query::contact` finds its deepest contact with
+//! the collider's own shape, anywhere on the face, so the surface is closed to rapier bodies at
+//! any element size.
+//!
+//! Why not hand the surface to rapier as a collider: rapier would then solve the contact with a
+//! triangle mesh of infinite mass (a fixed or kinematic collider does not move when pushed), and
+//! reading its contact impulses back would give the soft vertices the reaction one frame late.
+//! Solving the contact here, every substep, with the triangle's true inverse mass
+//! `sum_i b_i² / m_i` (barycentric weights `b_i`) and the body's `K = M⁻¹ - [r]x I⁻¹ [r]x`,
+//! gives both sides their share at once: what the body gains, the vertices lose.
+//!
+//! Per substep, for every dynamic collider among the body's candidates and every boundary
+//! triangle whose box reaches it:
+//! 1. contact (parry) within the contact thickness: normal `n` from the triangle to the body
+//!    (one-sided: if it points into the soft body, the triangle's outward normal is used), depth
+//!    `d = thickness - distance`, points on both sides;
+//! 2. target normal velocity of the body relative to the surface point:
+//!    `max(push_out d / dt_frame (capped at max_push_speed), restitution x approach speed)`
+//!    (restitution only above the resting speed). The body's position only changes in rapier's
+//!    next step, hence the frame time step;
+//! 3. projected Gauss–Seidel over all contacts, `iterations` passes: accumulated normal impulse
+//!    `>= 0`, Coulomb friction on the accumulated tangential impulse (`|j_t| <= mu j_n`);
+//! 4. the vertex velocities change at once, the body's impulses go to the ledger at the end of
+//!    the substep (so the next substep sees the body's new velocity).
+
+use rapier3d::dynamics::RigidBodyHandle;
+use rapier3d::geometry::ColliderHandle;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
+use rapier3d::parry::query;
+use rapier3d::parry::shape::Triangle;
+
+use super::par;
+use crate::collision::{body_inverse_mass_matrix, ParticleContactParameters};
+use crate::error::{check_param, Result};
+use crate::math::{Matrix, Pose, Real, Vector};
+use crate::world::StepContext;
+
+/// How the soft surface pushes on dynamic rapier bodies (see the [module docs](self)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceCoupling {
+    /// Whether triangle contacts with dynamic bodies are solved. Default `true`. Off, rapier
+    /// bodies only feel the soft vertices inside them (through the shared particle routine).
+    pub enabled: bool,
+    /// Gauss–Seidel passes over the surface contacts per substep. Default `8`. Cost: linear in
+    /// contacts; fewer passes under-resolve a body resting on many triangles.
+    pub iterations: u32,
+    /// Fraction of the penetration depth turned into separating velocity per frame
+    /// (dimensionless, `[0, 1]`). Default `0.3`. `0` leaves penetration uncorrected.
+    pub push_out: Real,
+    /// Cap on that separating velocity (m/s). Default `1.0`.
+    pub max_push_speed: Real,
+}
+
+impl Default for SurfaceCoupling {
+    fn default() -> Self {
+        SurfaceCoupling {
+            enabled: true,
+            iterations: 8,
+            push_out: 0.3,
+            max_push_speed: 1.0,
+        }
+    }
+}
+
+impl SurfaceCoupling {
+    pub(crate) fn validate(&self) -> Result<()> {
+        check_param("surface.push_out", self.push_out, "in [0, 1]", |x| {
+            (0.0..=1.0).contains(&x)
+        })?;
+        check_param(
+            "surface.max_push_speed",
+            self.max_push_speed,
+            ">= 0 (m/s)",
+            |x| x >= 0.0,
+        )
+    }
+}
+
+struct Contact {
+    tri: [u32; 3],
+    bary: [Real; 3],
+    body: usize,
+    normal: Vector,
+    point: Vector,
+    k: Matrix,
+    w_tri: Real,
+    target: Real,
+    friction: Real,
+    jn: Real,
+    jt: Vector,
+}
+
+struct Body {
+    handle: RigidBodyHandle,
+    com: Vector,
+    inv_mass: Vector,
+    inv_inertia: Matrix,
+    dv: Vector,
+    dw: Vector,
+}
+
+/// Scratch of the surface contact solve.
+#[derive(Default)]
+pub(crate) struct SurfaceContacts {
+    contacts: Vec<Contact>,
+    bodies: Vec<Body>,
+    colliders: Vec<(ColliderHandle, usize, Aabb)>,
+}
+
+fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
+    let (v0, v1, v2) = (b - a, c - a, p - a);
+    let (d00, d01, d11) = (v0.dot(v0), v0.dot(v1), v1.dot(v1));
+    let (d20, d21) = (v2.dot(v0), v2.dot(v1));
+    let den = d00 * d11 - d01 * d01;
+    if den.abs() <= Real::EPSILON * d00 * d11 {
+        return [1.0 / 3.0; 3];
+    }
+    let v = ((d11 * d20 - d01 * d21) / den).clamp(0.0, 1.0);
+    let w = ((d00 * d21 - d01 * d20) / den).clamp(0.0, 1.0 - v);
+    [1.0 - v - w, v, w]
+}
+
+impl SurfaceContacts {
+    /// Finds and solves this substep's surface contacts; returns how many there were.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn solve(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        candidates: &[ColliderHandle],
+        boundary: &[[u32; 3]],
+        x: &[Vector],
+        v: &mut [Vector],
+        inv_mass: &[Real],
+        contact: &ParticleContactParameters,
+        params: &SurfaceCoupling,
+        frame_dt: Real,
+    ) -> usize {
+        let view = ctx.colliders;
+        self.contacts.clear();
+        self.bodies.clear();
+        self.colliders.clear();
+        let thickness = contact.thickness;
+        for &h in candidates {
+            let co = &view.colliders()[h];
+            if !view.is_reactive(co.parent()) {
+                continue;
+            }
+            let handle = co.parent().expect("reactive implies a body");
+            let body = match self.bodies.iter().position(|b| b.handle == handle) {
+                Some(k) => k,
+                None => {
+                    let rb = &view.bodies()[handle];
+                    let mp = rb.mass_properties();
+                    self.bodies.push(Body {
+                        handle,
+                        com: mp.world_com,
+                        inv_mass: mp.effective_inv_mass,
+                        inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
+                        dv: Vector::ZERO,
+                        dw: Vector::ZERO,
+                    });
+                    self.bodies.len() - 1
+                }
+            };
+            self.colliders
+                .push((h, body, co.compute_aabb().loosened(thickness)));
+        }
+        if self.colliders.is_empty() {
+            return 0;
+        }
+        // Detection, in parallel over (collider, triangle) pairs.
+        let nt = boundary.len();
+        let pairs = self.colliders.len() * nt;
+        let colliders = &self.colliders;
+        let found: Vec<(usize, usize, query::Contact)> = par::filter_map(pairs, |k| {
+            let (c, t) = (k / nt, k % nt);
+            let (h, _, aabb) = &colliders[c];
+            let [a, b, cc] = boundary[t].map(|i| x[i as usize]);
+            let tri_box = Aabb::new(a.min(b).min(cc), a.max(b).max(cc));
+            if !tri_box.intersects(aabb) {
+                return None;
+            }
+            let co = &view.colliders()[*h];
+            let tri = Triangle::new(a, b, cc);
+            let hit = query::contact(&Pose::IDENTITY, &tri, co.position(), co.shape(), thickness)
+                .ok()
+                .flatten()?;
+            (hit.dist < thickness).then_some((c, t, hit))
+        });
+        for (c, t, hit) in found {
+            let (h, body, _) = self.colliders[c];
+            let tri = boundary[t];
+            let [a, b, cc] = tri.map(|i| x[i as usize]);
+            let face = (b - a).cross(cc - a).normalize_or_zero();
+            let mut n = hit.normal1;
+            if n.dot(face) < 0.0 {
+                n = face;
+            }
+            if n == Vector::ZERO {
+                continue;
+            }
+            let bary = barycentric(hit.point1, a, b, cc);
+            let w_tri: Real = (0..3).map(|i| bary[i] * bary[i] * inv_mass[tri[i] as usize]).sum();
+            let bd = &self.bodies[body];
+            let k = body_inverse_mass_matrix(&view.bodies()[bd.handle], hit.point2);
+            let v_tri: Vector = (0..3).map(|i| v[tri[i] as usize] * bary[i]).sum();
+            let v_body = ctx.body_velocity_at(Some(bd.handle), hit.point2);
+            let un = (v_body - v_tri).dot(n);
+            let co = &view.colliders()[h];
+            let (e, mu) = contact.material.combined_with(co);
+            let depth = thickness - hit.dist;
+            let push = (params.push_out * depth / frame_dt).min(params.max_push_speed);
+            let bounce = if -un > contact.resting_speed { -e * un } else { 0.0 };
+            self.contacts.push(Contact {
+                tri,
+                bary,
+                body,
+                normal: n,
+                point: hit.point2,
+                k,
+                w_tri,
+                target: push.max(bounce),
+                friction: mu,
+                jn: 0.0,
+                jt: Vector::ZERO,
+            });
+        }
+        if self.contacts.is_empty() {
+            return 0;
+        }
+        // Base body velocities at the contact points (with what is already in the ledger).
+        let base: Vec<Vector> = self
+            .contacts
+            .iter()
+            .map(|c| ctx.body_velocity_at(Some(self.bodies[c.body].handle), c.point))
+            .collect();
+        for _ in 0..params.iterations.max(1) {
+            for (c, vb0) in self.contacts.iter_mut().zip(&base) {
+                let bd = &mut self.bodies[c.body];
+                let rel = |bd: &Body, v: &[Vector]| -> Vector {
+                    let vb = *vb0 + bd.dv + bd.dw.cross(c.point - bd.com);
+                    let vt: Vector = (0..3).map(|i| v[c.tri[i] as usize] * c.bary[i]).sum();
+                    vb - vt
+                };
+                let apply = |j: Vector, bd: &mut Body, v: &mut [Vector]| {
+                    bd.dv += bd.inv_mass * j;
+                    bd.dw += bd.inv_inertia * (c.point - bd.com).cross(j);
+                    for i in 0..3 {
+                        let vi = c.tri[i] as usize;
+                        v[vi] -= j * (c.bary[i] * inv_mass[vi]);
+                    }
+                };
+                let n = c.normal;
+                // Normal.
+                let u = rel(bd, v);
+                let kn = n.dot(c.k * n) + c.w_tri;
+                if kn <= 0.0 {
+                    continue;
+                }
+                let jn = (c.jn + (c.target - u.dot(n)) / kn).max(0.0);
+                let dj = jn - c.jn;
+                c.jn = jn;
+                apply(n * dj, bd, v);
+                // Friction on the accumulated tangential impulse.
+                let u = rel(bd, v);
+                let ut = u - n * u.dot(n);
+                let len = ut.length();
+                if len > 1.0e-9 {
+                    let t = ut / len;
+                    let kt = t.dot(c.k * t) + c.w_tri;
+                    let mut jt = c.jt - t * (len / kt);
+                    let max = c.friction * c.jn;
+                    if jt.length() > max {
+                        jt = jt.normalize_or_zero() * max;
+                    }
+                    let dj = jt - c.jt;
+                    c.jt = jt;
+                    apply(dj, bd, v);
+                }
+            }
+        }
+        for c in &self.contacts {
+            let j = c.normal * c.jn + c.jt;
+            if j != Vector::ZERO {
+                ctx.apply_impulse_at_point(self.bodies[c.body].handle, j, c.point);
+            }
+        }
+        self.contacts.len()
+    }
+}
