@@ -8,7 +8,10 @@ use super::damping_factor;
 use super::impulse::checked_inverse_inertia;
 use crate::collision::{points_aabb, ContactMaterial};
 use crate::error::{check_param, PliantError, Result};
-use crate::math::{cross_matrix, is_finite, outer, polar_rotation, Matrix, Pose, Real, Vector};
+use crate::export::{FrameMesh, MeshKind};
+use crate::math::{
+    cross_matrix, is_finite, outer, polar_rotation, Matrix, Pose, Real, Rotation, Vector,
+};
 use crate::mesh::TriMesh;
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
@@ -372,6 +375,18 @@ impl ShapeMatchBody {
         centroid(&self.velocities, &self.masses, self.total_mass)
     }
 
+    /// Rotation of the matched motion since the start: the proper rotation of
+    /// `A_pq = sum m (x - c) r^T` (for a rigid body, its orientation relative to the initial
+    /// one).
+    pub fn rotation(&self) -> Rotation {
+        let c = self.center_of_mass();
+        let mut apq = Matrix::ZERO;
+        for ((&x, &r), &m) in self.positions.iter().zip(&self.rest).zip(&self.masses) {
+            apq += outer(x - c, r) * m;
+        }
+        Rotation::from_mat3(&polar_rotation(apq))
+    }
+
     /// Health: active, or stopped after a non-finite state.
     pub fn health(&self) -> &Health {
         &self.health
@@ -391,20 +406,27 @@ impl ShapeMatchBody {
             && self.velocities.iter().all(|&v| is_finite(v))
     }
 
-    fn substep(&mut self, ctx: &mut StepContext<'_>, dt: Real, gravity: Vector, resting: Real) {
+    fn substep(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        dt: Real,
+        gravity: Vector,
+        resting: Real,
+        lag: Real,
+    ) {
         let p = self.params;
         let damp = damping_factor(p.linear_damping, dt);
         for v in &mut self.velocities {
             *v = (*v + gravity * dt) * damp;
         }
-        self.solve_contacts(ctx, resting);
+        self.solve_contacts(ctx, resting, lag);
         for (x, v) in self.positions.iter_mut().zip(&self.velocities) {
             *x += *v * dt;
         }
         self.match_shape(dt);
     }
 
-    fn solve_contacts(&mut self, ctx: &mut StepContext<'_>, resting: Real) {
+    fn solve_contacts(&mut self, ctx: &mut StepContext<'_>, resting: Real, lag: Real) {
         let view = ctx.colliders;
         let sc = &mut self.scratch;
         sc.contacts.clear();
@@ -413,7 +435,7 @@ impl ShapeMatchBody {
             return;
         }
         for (i, &x) in self.positions.iter().enumerate() {
-            let Some(c) = view.deepest_contact(&self.candidates, x, 0.0) else {
+            let Some(c) = view.deepest_contact_at(&self.candidates, x, 0.0, lag) else {
                 continue;
             };
             if c.distance >= 0.0 {
@@ -685,14 +707,28 @@ impl Effect for ShapeMatchBody {
             ctx.colliders
                 .candidates(&aabb, self.params.groups, &mut self.candidates);
         }
-        for _ in 0..substeps {
-            self.substep(ctx, dt, gravity, resting);
+        for k in 0..substeps {
+            // Substep k meets moving colliders where they were at its time.
+            let lag = (substeps - 1 - k) as Real * dt;
+            self.substep(ctx, dt, gravity, resting, lag);
             if !self.is_finite() {
                 self.stop("state turned non-finite during a step");
                 return;
             }
         }
         self.steps += 1;
+    }
+
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        if !self.triangles.is_empty() {
+            out.push(FrameMesh::new(
+                "shape_match_body",
+                self.positions.clone(),
+                self.triangles.clone(),
+                [96, 160, 214],
+                MeshKind::Body,
+            ));
+        }
     }
 
     fn diagnostics(&self) -> Diagnostics {
