@@ -8,8 +8,9 @@ use super::par;
 use super::surface::{SurfaceContacts, SurfaceCoupling};
 use super::tet_mesh::{boundary_of, TetMesh};
 use crate::collision::{
-    particle_candidates, resolve_particle_contacts, ContactMaterial, ParticleContactParameters,
+    particle_candidates, resolve_particle_contacts_at, ContactMaterial, ParticleContactParameters,
 };
+use crate::export::{FrameMesh, MeshKind};
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{is_finite, Pose, Real, Vector};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
@@ -74,7 +75,8 @@ pub struct FemParameters {
     /// switches it off.
     pub smoothing: Smoothing,
     /// How vertices touch rapier's colliders (restitution, friction, thickness), through the
-    /// shared [`resolve_particle_contacts`]. Default: restitution `0.5`, friction `0.5`,
+    /// shared [`crate::collision::resolve_particle_contacts`] (each substep against the
+    /// colliders rewound to that substep's time, [`resolve_particle_contacts_at`]). Default: restitution `0.5`, friction `0.5`,
     /// thickness `0.01` m, resting speed `0.05` m/s.
     pub contact: ParticleContactParameters,
     /// How the soft surface pushes on dynamic rapier bodies lying on it (see
@@ -191,6 +193,9 @@ pub(crate) struct FemRest {
     pub total_mass: Real,
     pub rest_volume: Real,
     pub boundary: Vec<[u32; 3]>,
+    /// The boundary's vertices in increasing order, and its triangles renumbered into them.
+    pub surface_vertices: Vec<u32>,
+    pub surface_triangles: Vec<[u32; 3]>,
     /// Rest bounding-box diagonal (m).
     pub size: Real,
     pub stable_dt: Real,
@@ -380,9 +385,20 @@ impl FemBuilder {
         let positions = mesh.positions().to_vec();
         let velocities = vec![self.linvel; n];
         let nt = tets.len();
+        let boundary = boundary_of(&tets);
+        let mut surface_vertices: Vec<u32> = boundary.iter().flatten().copied().collect();
+        surface_vertices.sort_unstable();
+        surface_vertices.dedup();
+        let mut map = vec![0u32; n];
+        for (k, &v) in surface_vertices.iter().enumerate() {
+            map[v as usize] = k as u32;
+        }
+        let surface_triangles = boundary.iter().map(|t| t.map(|v| map[v as usize])).collect();
         Ok(FemBody {
             rest: FemRest {
-                boundary: boundary_of(&tets),
+                boundary,
+                surface_vertices,
+                surface_triangles,
                 tets,
                 rest,
                 start,
@@ -624,6 +640,7 @@ impl FemBody {
         ctx: &mut StepContext<'_>,
         dt: Real,
         frame_dt: Real,
+        lag: Real,
         gravity: Vector,
         limit: f64,
     ) -> std::result::Result<f64, String> {
@@ -690,13 +707,14 @@ impl FemBody {
 
         // Contacts: vertices against every collider, then the surface against dynamic bodies.
         if !sc.candidates.is_empty() {
-            let stats = resolve_particle_contacts(
+            let stats = resolve_particle_contacts_at(
                 ctx,
                 &sc.candidates,
                 &mut self.positions,
                 &mut self.velocities,
                 inv_mass,
                 &p.contact,
+                lag,
             );
             self.report.contacts = self.report.contacts.max(stats.contacts);
             self.report.max_penetration = self.report.max_penetration.max(stats.max_depth);
@@ -711,6 +729,7 @@ impl FemBody {
                     &p.contact,
                     &p.surface,
                     frame_dt,
+                    lag,
                 );
                 self.report.surface_contacts = self.report.surface_contacts.max(n);
             }
@@ -821,8 +840,10 @@ impl Effect for FemBody {
         }
         let limit = self.params.instability_ratio as f64 * (e0 + allowance);
 
-        for _ in 0..substeps {
-            if let Err(reason) = self.substep(ctx, dt, ctx.dt, gravity, limit) {
+        for k in 0..substeps {
+            // Substep k meets the colliders where they were at its time in the frame.
+            let lag = (substeps - 1 - k) as Real * dt;
+            if let Err(reason) = self.substep(ctx, dt, ctx.dt, lag, gravity, limit) {
                 self.stop(reason);
                 self.steps += 1;
                 return;
@@ -833,6 +854,21 @@ impl Effect for FemBody {
         }
         self.update_measures();
         self.steps += 1;
+    }
+
+    /// The boundary surface, in world coordinates (only the boundary vertices).
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        out.push(FrameMesh::new(
+            "fem_body",
+            self.rest
+                .surface_vertices
+                .iter()
+                .map(|&v| self.positions[v as usize])
+                .collect(),
+            self.rest.surface_triangles.clone(),
+            [222, 120, 84],
+            MeshKind::Body,
+        ));
     }
 
     fn diagnostics(&self) -> Diagnostics {

@@ -39,7 +39,7 @@ use rapier3d::parry::shape::Triangle;
 use super::par;
 use crate::collision::{body_inverse_mass_matrix, ParticleContactParameters};
 use crate::error::{check_param, Result};
-use crate::math::{Matrix, Pose, Real, Vector};
+use crate::math::{Matrix, Pose, Real, Rotation, Vector};
 use crate::world::StepContext;
 
 /// How the soft surface pushes on dynamic rapier bodies (see the [module docs](self)).
@@ -99,6 +99,8 @@ struct Contact {
 
 struct Body {
     handle: RigidBodyHandle,
+    linvel: Vector,
+    angvel: Vector,
     com: Vector,
     inv_mass: Vector,
     inv_inertia: Matrix,
@@ -111,7 +113,7 @@ struct Body {
 pub(crate) struct SurfaceContacts {
     contacts: Vec<Contact>,
     bodies: Vec<Body>,
-    colliders: Vec<(ColliderHandle, usize, Aabb)>,
+    colliders: Vec<(ColliderHandle, usize, Aabb, Pose)>,
 }
 
 fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
@@ -141,6 +143,7 @@ impl SurfaceContacts {
         contact: &ParticleContactParameters,
         params: &SurfaceCoupling,
         frame_dt: Real,
+        lag: Real,
     ) -> usize {
         let view = ctx.colliders;
         self.contacts.clear();
@@ -160,6 +163,8 @@ impl SurfaceContacts {
                     let mp = rb.mass_properties();
                     self.bodies.push(Body {
                         handle,
+                        linvel: rb.linvel(),
+                        angvel: rb.angvel(),
                         com: mp.world_com,
                         inv_mass: mp.effective_inv_mass,
                         inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
@@ -169,8 +174,21 @@ impl SurfaceContacts {
                     self.bodies.len() - 1
                 }
             };
-            self.colliders
-                .push((h, body, co.compute_aabb().loosened(thickness)));
+            // The collider where it was at this substep's time (`lag` before its current pose),
+            // rewound with its body's velocity about the centre of mass.
+            let b = &self.bodies[body];
+            let pose = if lag > 0.0 {
+                let back = Rotation::from_scaled_axis(-b.angvel * lag);
+                let t = co.position().translation;
+                Pose::from_parts(
+                    b.com - b.linvel * lag + back * (t - b.com),
+                    back * co.position().rotation,
+                )
+            } else {
+                *co.position()
+            };
+            let aabb = co.shape().compute_aabb(&pose).loosened(thickness);
+            self.colliders.push((h, body, aabb, pose));
         }
         if self.colliders.is_empty() {
             return 0;
@@ -181,7 +199,7 @@ impl SurfaceContacts {
         let colliders = &self.colliders;
         let found: Vec<(usize, usize, query::Contact)> = par::filter_map(pairs, |k| {
             let (c, t) = (k / nt, k % nt);
-            let (h, _, aabb) = &colliders[c];
+            let (h, _, aabb, pose) = &colliders[c];
             let [a, b, cc] = boundary[t].map(|i| x[i as usize]);
             let tri_box = Aabb::new(a.min(b).min(cc), a.max(b).max(cc));
             if !tri_box.intersects(aabb) {
@@ -189,13 +207,13 @@ impl SurfaceContacts {
             }
             let co = &view.colliders()[*h];
             let tri = Triangle::new(a, b, cc);
-            let hit = query::contact(&Pose::IDENTITY, &tri, co.position(), co.shape(), thickness)
+            let hit = query::contact(&Pose::IDENTITY, &tri, pose, co.shape(), thickness)
                 .ok()
                 .flatten()?;
             (hit.dist < thickness).then_some((c, t, hit))
         });
         for (c, t, hit) in found {
-            let (h, body, _) = self.colliders[c];
+            let (h, body, _, _) = self.colliders[c];
             let tri = boundary[t];
             let [a, b, cc] = tri.map(|i| x[i as usize]);
             let face = (b - a).cross(cc - a).normalize_or_zero();
@@ -207,11 +225,18 @@ impl SurfaceContacts {
                 continue;
             }
             let bary = barycentric(hit.point1, a, b, cc);
+            // The body's contact point, carried forward to the body's current pose (where the
+            // impulse is applied).
+            let point = {
+                let bd = &self.bodies[body];
+                let r = hit.point2 - (bd.com - bd.linvel * lag);
+                bd.com + Rotation::from_scaled_axis(bd.angvel * lag) * r
+            };
             let w_tri: Real = (0..3).map(|i| bary[i] * bary[i] * inv_mass[tri[i] as usize]).sum();
             let bd = &self.bodies[body];
-            let k = body_inverse_mass_matrix(&view.bodies()[bd.handle], hit.point2);
+            let k = body_inverse_mass_matrix(&view.bodies()[bd.handle], point);
             let v_tri: Vector = (0..3).map(|i| v[tri[i] as usize] * bary[i]).sum();
-            let v_body = ctx.body_velocity_at(Some(bd.handle), hit.point2);
+            let v_body = ctx.body_velocity_at(Some(bd.handle), point);
             let un = (v_body - v_tri).dot(n);
             let co = &view.colliders()[h];
             let (e, mu) = contact.material.combined_with(co);
@@ -223,7 +248,7 @@ impl SurfaceContacts {
                 bary,
                 body,
                 normal: n,
-                point: hit.point2,
+                point,
                 k,
                 w_tri,
                 target: push.max(bounce),

@@ -1,0 +1,201 @@
+//! The classic "bouncy house": an elastic house of tets (357 vertices, 1404 tets, 1 kg per
+//! vertex) dropped on a floor at y = -3 from 0.92 m above it; Lamé lambda = 20000, mu = 5000
+//! (E = 14000 Pa, nu = 0.4), frames of 0.03 s with 10 substeps (dt = 0.003 s), velocity damping
+//! 0.999 per substep, Laplacian smoothing beta = 0.9, floor restitution 0.5 and friction 0.5,
+//! gravity 9.8 m/s². The house falls, bounces and stays upright.
+//!
+//! ```text
+//! cargo run --release --example bouncy_house -- [--material stvk|stvk-svd|neo-hookean|corotated]
+//!     [--seconds 6] [--out out/bouncy_house]
+//! ```
+//!
+//! `stvk` is the classic Green-strain StVK; `stvk-svd` the same energy in principal stretches
+//! with inversion handling. Writes the surface mesh sequence (OBJ per frame), PNG previews and a
+//! GIF, and prints the drop, the bounce, the volume and whether the house stayed upright.
+
+use std::path::PathBuf;
+
+use pliant::export::{SceneRecorder, SceneRecorderOptions};
+use pliant::fem::{FemBody, FemParameters, Model, TetMesh};
+use pliant::prelude::*;
+
+const HELP: &str = "\
+bouncy_house: the classic elastic house dropped on a floor
+
+USAGE: cargo run --release --example bouncy_house -- [OPTIONS]
+
+OPTIONS:
+  --material stvk|stvk-svd|neo-hookean|corotated   constitutive model (default stvk)
+  --seconds S                                       simulated time (default 6)
+  --out DIR                                         output folder (default out/bouncy_house)
+  -h, --help                                        this text
+";
+
+struct Args {
+    model: Model,
+    seconds: Real,
+    out: PathBuf,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut a = pico_args::Arguments::from_env();
+    if a.contains(["-h", "--help"]) {
+        print!("{HELP}");
+        std::process::exit(0);
+    }
+    let model = match a
+        .opt_value_from_str::<_, String>("--material")
+        .map_err(|e| e.to_string())?
+        .as_deref()
+    {
+        None | Some("stvk") => Model::StVkGreen,
+        Some("stvk-svd") => Model::StVk,
+        Some("neo-hookean") => Model::NeoHookean,
+        Some("corotated") => Model::Corotated,
+        Some(other) => return Err(format!("unknown --material {other}\n\n{HELP}")),
+    };
+    let args = Args {
+        model,
+        seconds: a
+            .opt_value_from_str("--seconds")
+            .map_err(|e| e.to_string())?
+            .unwrap_or(6.0),
+        out: a
+            .opt_value_from_str("--out")
+            .map_err(|e| e.to_string())?
+            .unwrap_or_else(|| PathBuf::from("out/bouncy_house")),
+    };
+    let rest = a.finish();
+    if !rest.is_empty() {
+        return Err(format!("unexpected arguments {rest:?}\n\n{HELP}"));
+    }
+    Ok(args)
+}
+
+/// Floor height and drop height of the classic scene (m).
+const FLOOR: Real = -3.0;
+const DROP: Real = 0.92;
+
+fn main() {
+    let args = parse_args().unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(2)
+    });
+    if let Err(e) = run(&args) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run(args: &Args) -> Result<(), pliant::PliantError> {
+    let mut world = World::new();
+    world.physics.gravity = Vector::new(0.0, -9.8, 0.0);
+    world.physics.integration_parameters.dt = 0.03;
+    world.physics.insert(
+        RigidBodyBuilder::fixed().translation(Vector::new(0.0, FLOOR - 0.5, 0.0)),
+        ColliderBuilder::cuboid(8.0, 0.5, 8.0)
+            .restitution(0.5)
+            .friction(0.5),
+    );
+    let house = TetMesh::house().translated(Vector::new(0.0, FLOOR + DROP, 0.0));
+    let (lo0, hi0) = house.aabb();
+    let mut params = FemParameters::default();
+    params.material.model = args.model;
+    let handle = world
+        .effects
+        .insert(FemBody::builder(house).vertex_mass(1.0).parameters(params).build()?);
+
+    let mut recorder = SceneRecorder::new(&args.out, SceneRecorderOptions::default())?;
+    recorder.capture(&world.frame())?;
+    let frames = (args.seconds / 0.03).round() as usize;
+    let body = &world.effects[handle];
+    let height0 = hi0.y - lo0.y;
+    let up = |b: &FemBody| {
+        // The ridge (top vertices) over the floor plate (bottom vertices).
+        let (lo, hi) = (
+            b.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min),
+            b.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max),
+        );
+        let mean = |pick: &dyn Fn(Real) -> bool| {
+            let pts: Vec<Vector> = b.positions().iter().copied().filter(|p| pick(p.y)).collect();
+            pts.iter().copied().sum::<Vector>() / pts.len().max(1) as Real
+        };
+        let top = mean(&|y| y > hi - 0.3);
+        let bottom = mean(&|y| y < lo + 0.3);
+        (top - bottom).normalize_or_zero()
+    };
+    println!(
+        "bouncy_house: {} vertices, {} tets, mass {:.0} kg, model {}, estimated stable substep {:.4} s (used 0.003 s)",
+        body.positions().len(),
+        body.tets().len(),
+        body.mass(),
+        args.model.name(),
+        body.stable_dt_estimate()
+    );
+    println!("{:>6} {:>9} {:>9} {:>9} {:>8} {:>8}", "t (s)", "com y", "lowest y", "height", "volume", "tilt");
+    let mut first_contact = None;
+    let mut apex_after = Real::MIN;
+    let mut lowest_com = Real::MAX;
+    let mut ms = Vec::with_capacity(frames);
+    for f in 0..frames {
+        world.step();
+        ms.push(world.timings().after_rigid.as_secs_f64() * 1e3);
+        recorder.capture(&world.frame())?;
+        let b = &world.effects[handle];
+        let lowest = b.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
+        let com = b.center_of_mass();
+        if first_contact.is_none() && lowest < FLOOR + 0.02 {
+            first_contact = Some(f);
+        }
+        if let Some(fc) = first_contact {
+            lowest_com = lowest_com.min(com.y);
+            if f > fc + 5 {
+                apex_after = apex_after.max(com.y);
+            }
+        }
+        if f % 20 == 19 || f + 1 == frames {
+            let top = b.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max);
+            println!(
+                "{:>6.2} {:>9.3} {:>9.3} {:>9.3} {:>8.4} {:>7.1}°",
+                (f + 1) as Real * 0.03,
+                com.y,
+                lowest,
+                top - lowest,
+                b.volume() / b.rest_volume(),
+                up(b).angle_between(Vector::Y).to_degrees()
+            );
+        }
+    }
+    let outputs = recorder.finish("bouncy_house")?;
+    let b = &world.effects[handle];
+    ms.sort_by(|a, b| a.total_cmp(b));
+    let tilt = up(b).angle_between(Vector::Y).to_degrees();
+    let lowest = b.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
+    println!(
+        "start com y {:.3}; lowest com after impact {:.3}; rebound apex {:.3} (com y); final height {:.3} of {:.3} m",
+        (lo0.y + hi0.y) * 0.5,
+        lowest_com,
+        apex_after,
+        b.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max) - lowest,
+        height0
+    );
+    println!(
+        "health {:?}; tilt {:.1}° ({}); median {:.2} ms per frame (10 substeps)",
+        b.health(),
+        tilt,
+        if tilt < 10.0 { "upright" } else { "NOT upright" },
+        ms[ms.len() / 2]
+    );
+    println!(
+        "wrote {} mesh frames ({}), {} preview frames, {}",
+        outputs.mesh_frames,
+        outputs
+            .meshes
+            .as_ref()
+            .map_or("-".into(), |p| p.display().to_string()),
+        outputs.preview_frames,
+        outputs.gif.display()
+    );
+    println!("outputs in {}", outputs.dir.display());
+    Ok(())
+}
