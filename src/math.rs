@@ -99,6 +99,143 @@ pub fn rotation_svd64(f: &na::Matrix3<f64>) -> (na::Matrix3<f64>, [f64; 3], na::
     (u, s, v)
 }
 
+/// [`rotation_svd`] by cyclic Jacobi on `FᵀF` (in `f64`), about five times faster than the
+/// general nalgebra SVD and with the same contract: `U`, `V` proper rotations, singular values
+/// in decreasing order, the last one carrying the sign of `det F`.
+///
+/// `V` diagonalises `FᵀF` (exact Jacobi rotations until the off-diagonal is below `1e-10` of
+/// the trace, at most 8 sweeps), `B = F V`, then `u1 = b1 / |b1|`, `u2` the unit part of `b2`
+/// orthogonal to `u1`, `u3 = u1 x u2` and `sigma = (|b1|, u2 . b2, u3 . b3)`. Building `u3` as a
+/// cross product keeps `U` a rotation even when `b3` is tiny or zero (a flat element), which is
+/// where the sign of the last singular value is decided. Precision: the singular values squared
+/// come from `FᵀF`, so a singular value below about `1e-8` of the largest is resolved only to
+/// that absolute size (irrelevant for elasticity, where such elements are clamped).
+pub fn rotation_svd_jacobi(f: Matrix) -> RotationSvd {
+    rotation_svd_jacobi_from(f, Matrix::IDENTITY)
+}
+
+/// [`rotation_svd_jacobi`] warm-started from a rotation `guess` close to the expected `V` (for
+/// example the `V` of the same element one time step earlier): the Jacobi sweeps then start
+/// from the nearly diagonal `(F G)ᵀ(F G)` and usually end after one or two sweeps instead of
+/// three or four. The result does not depend on the guess beyond round-off (and the choice of
+/// `U`, `V` within repeated singular values). `guess` must be a rotation.
+pub fn rotation_svd_jacobi_from(f: Matrix, guess: Matrix) -> RotationSvd {
+    let fa = f.to_cols_array().map(|x| x as f64);
+    let ga = guess.to_cols_array().map(|x| x as f64);
+    // Column-major: element (r, c) is fa[3 c + r].
+    let fe = |r: usize, c: usize| fa[3 * c + r];
+    let ge = |r: usize, c: usize| ga[3 * c + r];
+    // M = F G, A = Mᵀ M.
+    let mut m = [[0.0f64; 3]; 3];
+    for (r, row) in m.iter_mut().enumerate() {
+        for (c, x) in row.iter_mut().enumerate() {
+            *x = (0..3).map(|k| fe(r, k) * ge(k, c)).sum();
+        }
+    }
+    let mut a = [[0.0f64; 3]; 3];
+    for (i, row) in a.iter_mut().enumerate() {
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = (0..3).map(|k| m[k][i] * m[k][j]).sum();
+        }
+    }
+    let mut v = [
+        [ge(0, 0), ge(0, 1), ge(0, 2)],
+        [ge(1, 0), ge(1, 1), ge(1, 2)],
+        [ge(2, 0), ge(2, 1), ge(2, 2)],
+    ];
+    let trace = a[0][0] + a[1][1] + a[2][2];
+    for _ in 0..8 {
+        let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+        if off <= (1.0e-10 * trace) * (1.0e-10 * trace) {
+            break;
+        }
+        for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {
+            let apq = a[p][q];
+            if apq == 0.0 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let t = if theta == 0.0 { 1.0 } else { t };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            // A <- Jᵀ A J with J the rotation in the (p, q) plane.
+            for k in 0..3 {
+                let (akp, akq) = (a[k][p], a[k][q]);
+                a[k][p] = c * akp - s * akq;
+                a[k][q] = s * akp + c * akq;
+            }
+            for k in 0..3 {
+                let (apk, aqk) = (a[p][k], a[q][k]);
+                a[p][k] = c * apk - s * aqk;
+                a[q][k] = s * apk + c * aqk;
+            }
+            for row in v.iter_mut() {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = c * vp - s * vq;
+                row[q] = s * vp + c * vq;
+            }
+        }
+    }
+    // Sort the eigenvalues in decreasing order, permuting V's columns.
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
+    let col = |k: usize| [v[0][order[k]], v[1][order[k]], v[2][order[k]]];
+    let (v1, v2, mut v3) = (col(0), col(1), col(2));
+    let cross = |x: [f64; 3], y: [f64; 3]| {
+        [
+            x[1] * y[2] - x[2] * y[1],
+            x[2] * y[0] - x[0] * y[2],
+            x[0] * y[1] - x[1] * y[0],
+        ]
+    };
+    let dot = |x: [f64; 3], y: [f64; 3]| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+    // V proper: v3 = v1 x v2 (equal to ±v3).
+    if dot(cross(v1, v2), v3) < 0.0 {
+        v3 = [-v3[0], -v3[1], -v3[2]];
+    }
+    let fv = |x: [f64; 3]| {
+        [
+            fe(0, 0) * x[0] + fe(0, 1) * x[1] + fe(0, 2) * x[2],
+            fe(1, 0) * x[0] + fe(1, 1) * x[1] + fe(1, 2) * x[2],
+            fe(2, 0) * x[0] + fe(2, 1) * x[1] + fe(2, 2) * x[2],
+        ]
+    };
+    let (b1, b2, b3) = (fv(v1), fv(v2), fv(v3));
+    let n1 = dot(b1, b1).sqrt();
+    // A zero matrix or a rank-0 column: any rotation will do.
+    let u1 = if n1 > 1.0e-300 {
+        [b1[0] / n1, b1[1] / n1, b1[2] / n1]
+    } else {
+        v1
+    };
+    let proj = dot(u1, b2);
+    let mut w = [b2[0] - proj * u1[0], b2[1] - proj * u1[1], b2[2] - proj * u1[2]];
+    let mut nw = dot(w, w).sqrt();
+    if nw <= 1.0e-12 * n1.max(1.0e-300) {
+        // b2 is (numerically) parallel to u1 or zero: any unit vector orthogonal to u1.
+        let axis = if u1[0].abs() < 0.6 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        let c = cross(u1, axis);
+        w = c;
+        nw = dot(c, c).sqrt();
+    }
+    let u2 = [w[0] / nw, w[1] / nw, w[2] / nw];
+    let u3 = cross(u1, u2);
+    let sigma = [n1, dot(u2, b2), dot(u3, b3)];
+    let to_mat = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
+        Matrix::from_cols(
+            Vector::new(a[0] as Real, a[1] as Real, a[2] as Real),
+            Vector::new(b[0] as Real, b[1] as Real, b[2] as Real),
+            Vector::new(c[0] as Real, c[1] as Real, c[2] as Real),
+        )
+    };
+    RotationSvd {
+        u: to_mat(u1, u2, u3),
+        sigma: Vector::new(sigma[0] as Real, sigma[1] as Real, sigma[2] as Real),
+        v: to_mat(v1, v2, v3),
+    }
+}
+
 /// The rotation `R` of the polar decomposition `A = R S` with `R` a proper rotation
 /// (`det R = +1`) even when `det A <= 0`, and `S` symmetric.
 ///
@@ -169,6 +306,53 @@ mod tests {
             let back = svd.u * Matrix::from_diagonal(svd.sigma) * svd.v.transpose();
             assert!(mat_close(back, f, 1e-5));
             assert_eq!(svd.sigma.z < 0.0, f.determinant() < 0.0);
+        }
+    }
+
+    #[test]
+    fn jacobi_svd_agrees_with_the_general_svd() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut cases: Vec<Matrix> = (0..2000)
+            .map(|_| {
+                Matrix::from_cols_array(&std::array::from_fn(|_| next() as Real))
+                    + Matrix::IDENTITY * 0.5
+            })
+            .collect();
+        let rot = Matrix::from_quat(Rotation::from_axis_angle(Vector::new(0.3, 1.0, -0.2).normalize(), 0.8));
+        // Flat, inverted, repeated and zero singular values.
+        for d in [
+            Vector::new(1.2, 0.7, 0.0),
+            Vector::new(1.0, 1.0, -0.3),
+            Vector::new(1.0, 1.0, 1.0),
+            Vector::new(2.0, 0.0, 0.0),
+            Vector::ZERO,
+        ] {
+            cases.push(rot * Matrix::from_diagonal(d) * rot.transpose());
+        }
+        for f in cases {
+            let a = rotation_svd(f);
+            let b = rotation_svd_jacobi(f);
+
+            let scale = a.sigma.abs().max_element().max(1e-6);
+            assert!((a.sigma - b.sigma).abs().max_element() <= 2e-5 * scale, "{f:?}: {:?} vs {:?}", a.sigma, b.sigma);
+// Warm-started from a nearby rotation: the same answer.
+            let warm = rotation_svd_jacobi_from(f, b.v * Matrix::from_quat(Rotation::from_rotation_x(0.05)));
+            assert!((warm.sigma - b.sigma).abs().max_element() <= 2e-5 * scale, "warm {f:?}");
+            let back = warm.u * Matrix::from_diagonal(warm.sigma) * warm.v.transpose();
+            assert!(mat_close(back, f, 2e-5 * scale.max(1.0)), "warm {f:?} vs {back:?}");
+            assert_relative_eq!(b.u.determinant(), 1.0, epsilon = 1e-5);
+            assert_relative_eq!(b.v.determinant(), 1.0, epsilon = 1e-5);
+            let back = b.u * Matrix::from_diagonal(b.sigma) * b.v.transpose();
+            assert!(mat_close(back, f, 2e-5 * scale.max(1.0)), "{f:?} vs {back:?}");
+            if f.determinant().abs() > 1e-4 * scale.powi(3) {
+                assert_eq!(b.sigma.z < 0.0, f.determinant() < 0.0, "{f:?}");
+            }
         }
     }
 }

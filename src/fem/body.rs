@@ -12,7 +12,7 @@ use crate::collision::{
 };
 use crate::export::{FrameMesh, MeshKind};
 use crate::error::{check_param, PliantError, Result};
-use crate::math::{is_finite, Pose, Real, Vector};
+use crate::math::{is_finite, Matrix, Pose, Real, Vector};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
 /// Laplacian velocity smoothing: each substep every vertex's velocity is blended with the mean
@@ -206,6 +206,8 @@ pub(crate) struct FemRest {
 struct Scratch {
     tet_forces: Vec<[Vector; 4]>,
     tet_energy: Vec<Real>,
+    /// Each tet's last SVD factor `V`, to warm-start the next.
+    tet_v: Vec<Matrix>,
     tet_vsum: Vec<Vector>,
     forces: Vec<Vector>,
     smoothed: Vec<Vector>,
@@ -420,6 +422,7 @@ impl FemBuilder {
             scratch: Scratch {
                 tet_forces: vec![[Vector::ZERO; 4]; nt],
                 tet_energy: vec![0.0; nt],
+                tet_v: vec![Matrix::IDENTITY; nt],
                 tet_vsum: vec![Vector::ZERO; nt],
                 forces: vec![Vector::ZERO; n],
                 smoothed: vec![Vector::ZERO; n],
@@ -591,6 +594,7 @@ impl FemBody {
         let nt = self.rest.tets.len();
         let mut tf = vec![[Vector::ZERO; 4]; nt];
         let mut te = vec![0.0; nt];
+        let mut tv = vec![Matrix::IDENTITY; nt];
         let mut f = vec![Vector::ZERO; self.positions.len()];
         compute_forces(
             &self.rest,
@@ -598,6 +602,7 @@ impl FemBody {
             &self.positions,
             &mut tf,
             &mut te,
+            &mut tv,
             &mut f,
         );
         (f, te.iter().map(|&e| e as f64).sum::<f64>() as Real)
@@ -653,6 +658,7 @@ impl FemBody {
             &self.positions,
             &mut sc.tet_forces,
             &mut sc.tet_energy,
+            &mut sc.tet_v,
             &mut sc.forces,
         );
         let elastic: f64 = sc.tet_energy.iter().map(|&e| e as f64).sum();
@@ -762,12 +768,13 @@ fn compute_forces(
     x: &[Vector],
     tet_forces: &mut [[Vector; 4]],
     tet_energy: &mut [Real],
+    tet_v: &mut [Matrix],
     forces: &mut [Vector],
 ) {
-    par::for_each2(tet_forces, tet_energy, |t, f, e| {
+    par::for_each3(tet_forces, tet_energy, tet_v, |t, f, e, v| {
         let tet = rest.tets[t];
-        let corners = tet.map(|v| x[v as usize]);
-        let (ft, et) = kernel::tet_forces(material, corners, &rest.rest[t]);
+        let corners = tet.map(|i| x[i as usize]);
+        let (ft, et) = kernel::tet_forces_warm(material, corners, &rest.rest[t], v);
         *f = ft;
         *e = et;
     });

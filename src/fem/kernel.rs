@@ -64,6 +64,22 @@ pub fn tet_forces(material: &Material, x: [Vector; 4], rest: &TetRest) -> ([Vect
     ([-(f1 + f2 + f3), f1, f2, f3], rest.volume * psi)
 }
 
+/// [`tet_forces`] with the SVD warm-started from the element's previous `V`, updated in place
+/// (see [`Material::stress_and_energy_warm`]).
+#[inline]
+pub fn tet_forces_warm(
+    material: &Material,
+    x: [Vector; 4],
+    rest: &TetRest,
+    v: &mut Matrix,
+) -> ([Vector; 4], Real) {
+    let f = deformation_gradient(x, rest);
+    let (p, psi) = material.stress_and_energy_warm(f, v);
+    let h = p * rest.dm_inv.transpose() * (-rest.volume);
+    let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
+    ([-(f1 + f2 + f3), f1, f2, f3], rest.volume * psi)
+}
+
 /// Element energy `V psi(F)` (J) alone.
 #[inline]
 pub fn tet_energy(material: &Material, x: [Vector; 4], rest: &TetRest) -> Real {

@@ -9,8 +9,9 @@
 //!   known failure: under strong compression it softens, and an inverted element is pushed
 //!   towards the mirrored rest shape instead of back.
 //! - **Principal stretches** (SVD form, the other models): `F = U diag(s) Vᵀ` with `U`, `V`
-//!   proper rotations and the sign of `det F` carried by the smallest singular value
-//!   ([`crate::math::rotation_svd`]); `psi = psi(s)`, `P = U diag(dpsi/ds) Vᵀ`.
+//!   proper rotations and the sign of `det F` carried by the smallest singular value (the
+//!   contract of [`crate::math::rotation_svd`]; computed by its faster Jacobi twin
+//!   [`crate::math::rotation_svd_jacobi`], tested against it); `psi = psi(s)`, `P = U diag(dpsi/ds) Vᵀ`.
 //!
 //! | model | `psi(s)` | `dpsi/ds_k` |
 //! |---|---|---|
@@ -30,7 +31,7 @@
 //! needs no clamp.
 
 use crate::error::{check_param, Result};
-use crate::math::{rotation_svd, Matrix, Real, Vector};
+use crate::math::{rotation_svd_jacobi, rotation_svd_jacobi_from, Matrix, Real, RotationSvd, Vector};
 
 /// A constitutive model (see the [module docs](self) for the formulas).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -173,7 +174,7 @@ impl Material {
                 self.mu * frobenius2(g) + 0.5 * self.lambda * tr * tr
             }
             _ => {
-                let s = self.clamped(rotation_svd(f).sigma);
+                let s = self.clamped(rotation_svd_jacobi(f).sigma);
                 self.energy_principal(s)
             }
         }
@@ -186,6 +187,14 @@ impl Material {
 
     /// `(P(F), psi(F))` in one evaluation (one SVD for the principal-stretch models).
     pub fn stress_and_energy(&self, f: Matrix) -> (Matrix, Real) {
+        let mut v = Matrix::IDENTITY;
+        self.stress_and_energy_warm(f, &mut v)
+    }
+
+    /// [`Material::stress_and_energy`] with the SVD warm-started from `v` (a rotation: the `V`
+    /// of the same element at the previous evaluation), which is updated to this evaluation's
+    /// `V`. Same result up to round-off; about a third cheaper on slowly changing elements.
+    pub fn stress_and_energy_warm(&self, f: Matrix, v: &mut Matrix) -> (Matrix, Real) {
         match self.model {
             Model::StVkGreen => {
                 let g = green_strain(f);
@@ -197,15 +206,22 @@ impl Material {
                 )
             }
             _ => {
-                let svd = rotation_svd(f);
-                let s = self.clamped(svd.sigma);
-                let p_hat = self.stress_principal(s);
-                (
-                    svd.u * Matrix::from_diagonal(p_hat) * svd.v.transpose(),
-                    self.energy_principal(s),
-                )
+                let svd = rotation_svd_jacobi_from(f, *v);
+                *v = svd.v;
+                self.stress_and_energy_of_svd(&svd)
             }
         }
+    }
+
+    /// `(P, psi)` of a principal-stretch model from a decomposition of `F` with the contract of
+    /// [`crate::math::rotation_svd`] (the clamp is applied here).
+    pub fn stress_and_energy_of_svd(&self, svd: &RotationSvd) -> (Matrix, Real) {
+        let s = self.clamped(svd.sigma);
+        let p_hat = self.stress_principal(s);
+        (
+            svd.u * Matrix::from_diagonal(p_hat) * svd.v.transpose(),
+            self.energy_principal(s),
+        )
     }
 
     /// The singular values the principal-stretch stress is evaluated at (the Irving clamp).

@@ -62,3 +62,33 @@ pub(crate) fn filter_map<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Syn
 pub(crate) fn filter_map<T: Send>(n: usize, f: impl Fn(usize) -> Option<T>) -> Vec<T> {
     (0..n).filter_map(f).collect()
 }
+
+/// `f(i, &mut a[i], &mut b[i], &mut c[i])` for every `i`.
+#[cfg(feature = "parallel")]
+pub(crate) fn for_each3<A: Send, B: Send, C: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &mut [C],
+    f: impl Fn(usize, &mut A, &mut B, &mut C) + Sync + Send,
+) {
+    use rayon::prelude::*;
+    a.par_iter_mut()
+        .zip(b.par_iter_mut())
+        .zip(c.par_iter_mut())
+        .with_min_len(MIN_LEN)
+        .enumerate()
+        .for_each(|(i, ((x, y), z))| f(i, x, y, z));
+}
+
+/// `f(i, &mut a[i], &mut b[i], &mut c[i])` for every `i`.
+#[cfg(not(feature = "parallel"))]
+pub(crate) fn for_each3<A: Send, B: Send, C: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &mut [C],
+    f: impl Fn(usize, &mut A, &mut B, &mut C),
+) {
+    for (i, ((x, y), z)) in a.iter_mut().zip(b.iter_mut()).zip(c.iter_mut()).enumerate() {
+        f(i, x, y, z);
+    }
+}
