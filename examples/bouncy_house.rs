@@ -101,9 +101,12 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     let (lo0, hi0) = house.aabb();
     let mut params = FemParameters::default();
     params.material.model = args.model;
-    let handle = world
-        .effects
-        .insert(FemBody::builder(house).vertex_mass(1.0).parameters(params).build()?);
+    let handle = world.effects.insert(
+        FemBody::builder(house)
+            .vertex_mass(1.0)
+            .parameters(params)
+            .build()?,
+    );
 
     let mut recorder = SceneRecorder::new(&args.out, SceneRecorderOptions::default())?;
     recorder.capture(&world.frame())?;
@@ -117,7 +120,12 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
             b.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max),
         );
         let mean = |pick: &dyn Fn(Real) -> bool| {
-            let pts: Vec<Vector> = b.positions().iter().copied().filter(|p| pick(p.y)).collect();
+            let pts: Vec<Vector> = b
+                .positions()
+                .iter()
+                .copied()
+                .filter(|p| pick(p.y))
+                .collect();
             pts.iter().copied().sum::<Vector>() / pts.len().max(1) as Real
         };
         let top = mean(&|y| y > hi - 0.3);
@@ -132,7 +140,10 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         args.model.name(),
         body.stable_dt_estimate()
     );
-    println!("{:>6} {:>9} {:>9} {:>9} {:>8} {:>8}", "t (s)", "com y", "lowest y", "height", "volume", "tilt");
+    println!(
+        "{:>6} {:>9} {:>9} {:>9} {:>8} {:>8}",
+        "t (s)", "com y", "lowest y", "height", "volume", "tilt"
+    );
     let mut first_contact = None;
     let mut apex_after = Real::MIN;
     let mut lowest_com = Real::MAX;
@@ -183,7 +194,11 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         "health {:?}; tilt {:.1}° ({}); median {:.2} ms per frame (10 substeps)",
         b.health(),
         tilt,
-        if tilt < 10.0 { "upright" } else { "NOT upright" },
+        if tilt < 10.0 {
+            "upright"
+        } else {
+            "NOT upright"
+        },
         ms[ms.len() / 2]
     );
     println!(

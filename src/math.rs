@@ -160,15 +160,15 @@ pub fn rotation_svd_jacobi_from(f: Matrix, guess: Matrix) -> RotationSvd {
             let c = 1.0 / (t * t + 1.0).sqrt();
             let s = t * c;
             // A <- Jᵀ A J with J the rotation in the (p, q) plane.
-            for k in 0..3 {
-                let (akp, akq) = (a[k][p], a[k][q]);
-                a[k][p] = c * akp - s * akq;
-                a[k][q] = s * akp + c * akq;
+            for row in a.iter_mut() {
+                let (akp, akq) = (row[p], row[q]);
+                row[p] = c * akp - s * akq;
+                row[q] = s * akp + c * akq;
             }
+            let (rp, rq) = (a[p], a[q]);
             for k in 0..3 {
-                let (apk, aqk) = (a[p][k], a[q][k]);
-                a[p][k] = c * apk - s * aqk;
-                a[q][k] = s * apk + c * aqk;
+                a[p][k] = c * rp[k] - s * rq[k];
+                a[q][k] = s * rp[k] + c * rq[k];
             }
             for row in v.iter_mut() {
                 let (vp, vq) = (row[p], row[q]);
@@ -210,11 +210,19 @@ pub fn rotation_svd_jacobi_from(f: Matrix, guess: Matrix) -> RotationSvd {
         v1
     };
     let proj = dot(u1, b2);
-    let mut w = [b2[0] - proj * u1[0], b2[1] - proj * u1[1], b2[2] - proj * u1[2]];
+    let mut w = [
+        b2[0] - proj * u1[0],
+        b2[1] - proj * u1[1],
+        b2[2] - proj * u1[2],
+    ];
     let mut nw = dot(w, w).sqrt();
     if nw <= 1.0e-12 * n1.max(1.0e-300) {
         // b2 is (numerically) parallel to u1 or zero: any unit vector orthogonal to u1.
-        let axis = if u1[0].abs() < 0.6 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        let axis = if u1[0].abs() < 0.6 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
         let c = cross(u1, axis);
         w = c;
         nw = dot(c, c).sqrt();
@@ -324,7 +332,10 @@ mod tests {
                     + Matrix::IDENTITY * 0.5
             })
             .collect();
-        let rot = Matrix::from_quat(Rotation::from_axis_angle(Vector::new(0.3, 1.0, -0.2).normalize(), 0.8));
+        let rot = Matrix::from_quat(Rotation::from_axis_angle(
+            Vector::new(0.3, 1.0, -0.2).normalize(),
+            0.8,
+        ));
         // Flat, inverted, repeated and zero singular values.
         for d in [
             Vector::new(1.2, 0.7, 0.0),
@@ -340,16 +351,33 @@ mod tests {
             let b = rotation_svd_jacobi(f);
 
             let scale = a.sigma.abs().max_element().max(1e-6);
-            assert!((a.sigma - b.sigma).abs().max_element() <= 2e-5 * scale, "{f:?}: {:?} vs {:?}", a.sigma, b.sigma);
-// Warm-started from a nearby rotation: the same answer.
-            let warm = rotation_svd_jacobi_from(f, b.v * Matrix::from_quat(Rotation::from_rotation_x(0.05)));
-            assert!((warm.sigma - b.sigma).abs().max_element() <= 2e-5 * scale, "warm {f:?}");
+            assert!(
+                (a.sigma - b.sigma).abs().max_element() <= 2e-5 * scale,
+                "{f:?}: {:?} vs {:?}",
+                a.sigma,
+                b.sigma
+            );
+            // Warm-started from a nearby rotation: the same answer.
+            let warm = rotation_svd_jacobi_from(
+                f,
+                b.v * Matrix::from_quat(Rotation::from_rotation_x(0.05)),
+            );
+            assert!(
+                (warm.sigma - b.sigma).abs().max_element() <= 2e-5 * scale,
+                "warm {f:?}"
+            );
             let back = warm.u * Matrix::from_diagonal(warm.sigma) * warm.v.transpose();
-            assert!(mat_close(back, f, 2e-5 * scale.max(1.0)), "warm {f:?} vs {back:?}");
+            assert!(
+                mat_close(back, f, 2e-5 * scale.max(1.0)),
+                "warm {f:?} vs {back:?}"
+            );
             assert_relative_eq!(b.u.determinant(), 1.0, epsilon = 1e-5);
             assert_relative_eq!(b.v.determinant(), 1.0, epsilon = 1e-5);
             let back = b.u * Matrix::from_diagonal(b.sigma) * b.v.transpose();
-            assert!(mat_close(back, f, 2e-5 * scale.max(1.0)), "{f:?} vs {back:?}");
+            assert!(
+                mat_close(back, f, 2e-5 * scale.max(1.0)),
+                "{f:?} vs {back:?}"
+            );
             if f.determinant().abs() > 1e-4 * scale.powi(3) {
                 assert_eq!(b.sigma.z < 0.0, f.determinant() < 0.0, "{f:?}");
             }

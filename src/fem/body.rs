@@ -10,8 +10,8 @@ use super::tet_mesh::{boundary_of, TetMesh};
 use crate::collision::{
     particle_candidates, resolve_particle_contacts_at, ContactMaterial, ParticleContactParameters,
 };
-use crate::export::{FrameMesh, MeshKind};
 use crate::error::{check_param, PliantError, Result};
+use crate::export::{FrameMesh, MeshKind};
 use crate::math::{is_finite, Matrix, Pose, Real, Vector};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
@@ -133,21 +133,30 @@ impl FemParameters {
         check_param("smoothing.beta", self.smoothing.beta, "in [0, 1]", |x| {
             (0.0..=1.0).contains(&x)
         })?;
-        check_param("smoothing.interval", self.smoothing.interval, "> 0 (s)", |x| {
-            x > 0.0
-        })?;
+        check_param(
+            "smoothing.interval",
+            self.smoothing.interval,
+            "> 0 (s)",
+            |x| x > 0.0,
+        )?;
         check_param(
             "contact.restitution",
             self.contact.material.restitution,
             ">= 0",
             |x| x >= 0.0,
         )?;
-        check_param("contact.friction", self.contact.material.friction, ">= 0", |x| {
-            x >= 0.0
-        })?;
-        check_param("contact.thickness", self.contact.thickness, ">= 0 (m)", |x| {
-            x >= 0.0
-        })?;
+        check_param(
+            "contact.friction",
+            self.contact.material.friction,
+            ">= 0",
+            |x| x >= 0.0,
+        )?;
+        check_param(
+            "contact.thickness",
+            self.contact.thickness,
+            ">= 0 (m)",
+            |x| x >= 0.0,
+        )?;
         check_param(
             "contact.resting_speed",
             self.contact.resting_speed,
@@ -156,7 +165,7 @@ impl FemParameters {
         )?;
         self.surface.validate()?;
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)?;
-        if !(self.instability_ratio > 1.0) {
+        if self.instability_ratio.is_nan() || self.instability_ratio <= 1.0 {
             return Err(PliantError::BadParameter {
                 name: "instability_ratio",
                 value: self.instability_ratio,
@@ -312,7 +321,7 @@ impl FemBuilder {
         let rest = mesh.rest_data()?;
         let tets = mesh.tets().to_vec();
         // Lumped volume per vertex.
-        let mut lumped = vec![0.0 as Real; n];
+        let mut lumped: Vec<Real> = vec![0.0; n];
         for (t, r) in tets.iter().zip(&rest) {
             for &v in t {
                 lumped[v as usize] += r.volume / 4.0;
@@ -395,7 +404,10 @@ impl FemBuilder {
         for (k, &v) in surface_vertices.iter().enumerate() {
             map[v as usize] = k as u32;
         }
-        let surface_triangles = boundary.iter().map(|t| t.map(|v| map[v as usize])).collect();
+        let surface_triangles = boundary
+            .iter()
+            .map(|t| t.map(|v| map[v as usize]))
+            .collect();
         Ok(FemBody {
             rest: FemRest {
                 boundary,
@@ -684,7 +696,10 @@ impl FemBody {
             let vel = &self.velocities;
             par::fill(&mut sc.tet_vsum, |t| {
                 let tet = rest.tets[t];
-                vel[tet[0] as usize] + vel[tet[1] as usize] + vel[tet[2] as usize] + vel[tet[3] as usize]
+                vel[tet[0] as usize]
+                    + vel[tet[1] as usize]
+                    + vel[tet[2] as usize]
+                    + vel[tet[3] as usize]
             });
             let vsum = &sc.tet_vsum;
             par::fill(&mut sc.smoothed, |i| {
@@ -707,7 +722,9 @@ impl FemBody {
             *v = (*v + (forces[i] * inv_mass[i] + gravity) * dt) * damp;
             *x += *v * dt;
         });
-        if !self.positions.iter().all(|&x| is_finite(x)) || !self.velocities.iter().all(|&v| is_finite(v)) {
+        if !self.positions.iter().all(|&x| is_finite(x))
+            || !self.velocities.iter().all(|&v| is_finite(v))
+        {
             return Err("state turned non-finite during a step".into());
         }
 
@@ -837,7 +854,8 @@ impl Effect for FemBody {
 
         // Energy limit for the instability check.
         let e0 = self.elastic_energy() as f64 + kinetic(&self.velocities, &self.rest.masses);
-        let mut allowance = self.rest.total_mass as f64 * gravity.length() as f64 * self.rest.size as f64;
+        let mut allowance =
+            self.rest.total_mass as f64 * gravity.length() as f64 * self.rest.size as f64;
         for &h in &self.scratch.candidates {
             let parent = view.colliders()[h].parent();
             if let (true, Some(b)) = (view.is_reactive(parent), parent) {
@@ -887,7 +905,11 @@ impl Effect for FemBody {
             measures: vec![
                 m("kinetic_energy", r.kinetic, "J"),
                 m("elastic_energy", r.elastic, "J"),
-                m("volume_ratio", (r.volume / self.rest.rest_volume) as f64, ""),
+                m(
+                    "volume_ratio",
+                    (r.volume / self.rest.rest_volume) as f64,
+                    "",
+                ),
                 m("min_volume_ratio", r.min_j as f64, ""),
                 m("inverted_tets", r.inverted as f64, ""),
                 m("max_penetration", r.max_penetration as f64, "m"),

@@ -30,8 +30,12 @@ fn tetgen_lines(text: &str) -> impl Iterator<Item = (usize, Vec<&str>)> {
 }
 
 fn parse_num<T: std::str::FromStr>(path: &Path, line: usize, word: &str, what: &str) -> Result<T> {
-    word.parse()
-        .map_err(|_| load_err(path, format!("line {line}: cannot read {what} from `{word}`")))
+    word.parse().map_err(|_| {
+        load_err(
+            path,
+            format!("line {line}: cannot read {what} from `{word}`"),
+        )
+    })
 }
 
 impl TetMesh {
@@ -70,7 +74,12 @@ impl TetMesh {
         Self::parse_tetgen_at(node, ele, Path::new("<node>"), Path::new("<ele>"))
     }
 
-    fn parse_tetgen_at(node: &str, ele: &str, node_path: &Path, ele_path: &Path) -> Result<TetMesh> {
+    fn parse_tetgen_at(
+        node: &str,
+        ele: &str,
+        node_path: &Path,
+        ele_path: &Path,
+    ) -> Result<TetMesh> {
         let mut lines = tetgen_lines(node);
         let (hl, header) = lines
             .next()
@@ -86,7 +95,10 @@ impl TetMesh {
         let mut base: i64 = 0;
         for (k, (line, words)) in lines.by_ref().take(count).enumerate() {
             if words.len() < 4 {
-                return Err(load_err(node_path, format!("line {line}: expected `id x y z`")));
+                return Err(load_err(
+                    node_path,
+                    format!("line {line}: expected `id x y z`"),
+                ));
             }
             let id: i64 = parse_num(node_path, line, words[0], "a point id")?;
             if k == 0 {
@@ -103,7 +115,7 @@ impl TetMesh {
                     format!("line {line}: point id {id}, expected {}", base + k as i64),
                 ));
             }
-            let mut c = [0.0 as Real; 3];
+            let mut c: [Real; 3] = [0.0; 3];
             for (a, w) in c.iter_mut().zip(&words[1..4]) {
                 *a = parse_num(node_path, line, w, "a coordinate")?;
             }
@@ -126,7 +138,10 @@ impl TetMesh {
             None => 4,
         };
         if per != 4 && per != 10 {
-            return Err(load_err(ele_path, format!("{per} nodes per tet, expected 4 or 10")));
+            return Err(load_err(
+                ele_path,
+                format!("{per} nodes per tet, expected 4 or 10"),
+            ));
         }
         let mut tets = Vec::with_capacity(tet_count);
         for (index, (line, words)) in lines.take(tet_count).enumerate() {
@@ -174,7 +189,15 @@ impl TetMesh {
         }
         let mut ele = format!("{} 4 0\n", self.num_tets());
         for (i, t) in self.tets().iter().enumerate() {
-            let _ = writeln!(ele, "{} {} {} {} {}", i + 1, t[0] + 1, t[1] + 1, t[2] + 1, t[3] + 1);
+            let _ = writeln!(
+                ele,
+                "{} {} {} {} {}",
+                i + 1,
+                t[0] + 1,
+                t[1] + 1,
+                t[2] + 1,
+                t[3] + 1
+            );
         }
         for (ext, text) in [("node", node), ("ele", ele)] {
             let p = stem.with_extension(ext);
@@ -247,7 +270,10 @@ impl TetMesh {
             for e in &block.elements {
                 let index = tets.len();
                 if e.nodes.len() < 4 {
-                    return Err(load_err(path, format!("tet {} has fewer than 4 nodes", e.element_tag)));
+                    return Err(load_err(
+                        path,
+                        format!("tet {} has fewer than 4 nodes", e.element_tag),
+                    ));
                 }
                 let mut t = [0u32; 4];
                 for (a, tag) in t.iter_mut().zip(&e.nodes[..4]) {

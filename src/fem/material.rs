@@ -31,7 +31,9 @@
 //! needs no clamp.
 
 use crate::error::{check_param, Result};
-use crate::math::{rotation_svd_jacobi, rotation_svd_jacobi_from, Matrix, Real, RotationSvd, Vector};
+use crate::math::{
+    rotation_svd_jacobi, rotation_svd_jacobi_from, Matrix, Real, RotationSvd, Vector,
+};
 
 /// A constitutive model (see the [module docs](self) for the formulas).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -199,11 +201,9 @@ impl Material {
             Model::StVkGreen => {
                 let g = green_strain(f);
                 let tr = g.x_axis.x + g.y_axis.y + g.z_axis.z;
-                let s = g * (2.0 * self.mu) + Matrix::from_diagonal(Vector::splat(self.lambda * tr));
-                (
-                    f * s,
-                    self.mu * frobenius2(g) + 0.5 * self.lambda * tr * tr,
-                )
+                let s =
+                    g * (2.0 * self.mu) + Matrix::from_diagonal(Vector::splat(self.lambda * tr));
+                (f * s, self.mu * frobenius2(g) + 0.5 * self.lambda * tr * tr)
             }
             _ => {
                 let svd = rotation_svd_jacobi_from(f, *v);

@@ -52,9 +52,16 @@ pub(crate) fn for_each2<A: Send, B: Send>(
 
 /// The `Some` results of `f(i)` for `i` in `0..n`, in index order.
 #[cfg(feature = "parallel")]
-pub(crate) fn filter_map<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Vec<T> {
+pub(crate) fn filter_map<T: Send>(
+    n: usize,
+    f: impl Fn(usize) -> Option<T> + Sync + Send,
+) -> Vec<T> {
     use rayon::prelude::*;
-    (0..n).into_par_iter().with_min_len(MIN_LEN).filter_map(f).collect()
+    (0..n)
+        .into_par_iter()
+        .with_min_len(MIN_LEN)
+        .filter_map(f)
+        .collect()
 }
 
 /// The `Some` results of `f(i)` for `i` in `0..n`, in index order.

@@ -52,7 +52,8 @@ pub struct SurfaceCoupling {
     /// contacts; fewer passes under-resolve a body resting on many triangles.
     pub iterations: u32,
     /// Fraction of the penetration depth turned into separating velocity per frame
-    /// (dimensionless, `[0, 1]`). Default `0.3`. `0` leaves penetration uncorrected.
+    /// (dimensionless, `[0, 1]`). Default `0.05`. `0` leaves penetration uncorrected; above
+    /// about `0.2` the bias feeds a bouncing of bodies resting on soft surfaces.
     pub push_out: Real,
     /// Cap on that separating velocity (m/s). Default `1.0`.
     pub max_push_speed: Real,
@@ -63,7 +64,7 @@ impl Default for SurfaceCoupling {
         SurfaceCoupling {
             enabled: true,
             iterations: 8,
-            push_out: 0.3,
+            push_out: 0.05,
             max_push_speed: 1.0,
         }
     }
@@ -232,7 +233,9 @@ impl SurfaceContacts {
                 let r = hit.point2 - (bd.com - bd.linvel * lag);
                 bd.com + Rotation::from_scaled_axis(bd.angvel * lag) * r
             };
-            let w_tri: Real = (0..3).map(|i| bary[i] * bary[i] * inv_mass[tri[i] as usize]).sum();
+            let w_tri: Real = (0..3)
+                .map(|i| bary[i] * bary[i] * inv_mass[tri[i] as usize])
+                .sum();
             let bd = &self.bodies[body];
             let k = body_inverse_mass_matrix(&view.bodies()[bd.handle], point);
             let v_tri: Vector = (0..3).map(|i| v[tri[i] as usize] * bary[i]).sum();
@@ -242,7 +245,11 @@ impl SurfaceContacts {
             let (e, mu) = contact.material.combined_with(co);
             let depth = thickness - hit.dist;
             let push = (params.push_out * depth / frame_dt).min(params.max_push_speed);
-            let bounce = if -un > contact.resting_speed { -e * un } else { 0.0 };
+            let bounce = if -un > contact.resting_speed {
+                -e * un
+            } else {
+                0.0
+            };
             self.contacts.push(Contact {
                 tri,
                 bary,

@@ -23,7 +23,9 @@ impl Rng {
 }
 
 fn classic(model: Model) -> Material {
-    Material::from_lame(20000.0, 5000.0).unwrap().with_model(model)
+    Material::from_lame(20000.0, 5000.0)
+        .unwrap()
+        .with_model(model)
 }
 
 fn mat_norm(m: Matrix) -> Real {
@@ -44,7 +46,10 @@ fn lame_from_young_poisson_matches_the_classic_house() {
     assert!((back.poisson_ratio() - 0.4).abs() < 1e-6);
     assert!(matches!(
         Material::from_young_poisson(1.0, 0.5),
-        Err(PliantError::BadParameter { name: "poisson_ratio", .. })
+        Err(PliantError::BadParameter {
+            name: "poisson_ratio",
+            ..
+        })
     ));
     assert!(matches!(
         Material::from_lame(1.0, 0.0),
@@ -72,7 +77,10 @@ fn zero_force_and_energy_at_rest_and_under_rotation_for_every_material() {
         let moved = rest_x.map(|p| rot * p + Vector::new(3.0, -1.0, 2.0));
         let (f, e) = tet_forces(&m, moved, &rest);
         assert!(e.abs() < 1e-2, "{model:?}: rotated energy {e}");
-        assert!(f.iter().all(|f| f.length() < 0.5), "{model:?}: rotated {f:?}");
+        assert!(
+            f.iter().all(|f| f.length() < 0.5),
+            "{model:?}: rotated {f:?}"
+        );
     }
 }
 
@@ -135,10 +143,16 @@ fn internal_forces_sum_to_zero() {
             let (f, _) = tet_forces(&m, x, &rest);
             let sum = f[0] + f[1] + f[2] + f[3];
             let scale = f.iter().map(|f| f.length()).fold(0.0, Real::max);
-            assert!(sum.length() <= 1e-5 * scale, "{model:?}: {sum:?} of {scale}");
+            assert!(
+                sum.length() <= 1e-5 * scale,
+                "{model:?}: {sum:?} of {scale}"
+            );
             // Nor a net torque about the origin (the stress is rotation invariant).
             let torque: Vector = (0..4).map(|i| x[i].cross(f[i])).sum();
-            assert!(torque.length() <= 1e-4 * scale, "{model:?}: torque {torque:?}");
+            assert!(
+                torque.length() <= 1e-4 * scale,
+                "{model:?}: torque {torque:?}"
+            );
         }
     }
 }
@@ -164,10 +178,18 @@ fn single_tet_golden_case() {
             Vector::new(0.0, -733.333, 0.0),
             Vector::new(0.0, 0.0, -733.333),
         ];
-        let tol = if model == Model::StVkGreen || model == Model::StVk { 0.01 } else { Real::INFINITY };
+        let tol = if model == Model::StVkGreen || model == Model::StVk {
+            0.01
+        } else {
+            Real::INFINITY
+        };
         if tol.is_finite() {
             for i in 0..4 {
-                assert!((f[i] - expect[i]).length() < tol, "{model:?} f{i} = {:?}", f[i]);
+                assert!(
+                    (f[i] - expect[i]).length() < tol,
+                    "{model:?} f{i} = {:?}",
+                    f[i]
+                );
             }
             // psi = mu G:G + lambda/2 tr(G)^2 = 5000 * 0.0484 + 10000 * 0.0484 = 726; E = V psi.
             assert!((e - 121.0).abs() < 1e-3, "{model:?} energy {e}");
@@ -176,7 +198,7 @@ fn single_tet_golden_case() {
     // Neo-Hookean, by hand: J = 1.2, P11 = mu (1.2 - 1/1.2) + lambda ln(1.2) / 1.2,
     // P22 = P33 = lambda ln 1.2 (mu (1 - 1) = 0).
     let (f, _) = tet_forces(&classic(Model::NeoHookean), x, &rest);
-    let l = (1.2 as Real).ln();
+    let l: Real = 1.2f32.ln();
     let p11 = 5000.0 * (1.2 - 1.0 / 1.2) + 20000.0 * l / 1.2;
     let p22 = 20000.0 * l;
     assert!((f[1].x + p11 / 6.0).abs() < 0.05, "{:?}", f[1]);
@@ -197,8 +219,7 @@ fn svd_stvk_equals_green_stvk_on_random_f_with_positive_determinant() {
     let clamped = classic(Model::StVk);
     let (mut n, mut n_clamped) = (0, 0);
     while n < 500 {
-        let f = Matrix::IDENTITY
-            + Matrix::from_cols(rng.vec(), rng.vec(), rng.vec()) * 0.6;
+        let f = Matrix::IDENTITY + Matrix::from_cols(rng.vec(), rng.vec(), rng.vec()) * 0.6;
         if f.determinant() <= 0.0 {
             continue;
         }
@@ -207,7 +228,10 @@ fn svd_stvk_equals_green_stvk_on_random_f_with_positive_determinant() {
         let (ps, es) = svd.stress_and_energy(f);
         let rel = mat_norm(ps - pg) / mat_norm(pg);
         assert!(rel < 1e-5, "P differs by {rel} at {f:?}");
-        assert!((es - eg).abs() <= 1e-5 * eg.abs().max(1e-3), "psi {es} vs {eg}");
+        assert!(
+            (es - eg).abs() <= 1e-5 * eg.abs().max(1e-3),
+            "psi {es} vs {eg}"
+        );
         // With the default clamp they agree wherever every stretch is above it.
         if rotation_svd(f).sigma.min_element() > clamped.inversion_threshold {
             n_clamped += 1;
@@ -222,20 +246,41 @@ fn svd_stvk_equals_green_stvk_on_random_f_with_positive_determinant() {
 fn inverted_element_is_pushed_back_by_the_svd_models_but_not_by_green_stvk() {
     // The unit tet with its apex pushed through the base: x3 = (0, 0, -0.5).
     let rest = TetRest::new(unit_tet()).unwrap();
-    let x = [Vector::ZERO, Vector::X, Vector::Y, Vector::new(0.0, 0.0, -0.5)];
+    let x = [
+        Vector::ZERO,
+        Vector::X,
+        Vector::Y,
+        Vector::new(0.0, 0.0, -0.5),
+    ];
     for model in [Model::StVk, Model::NeoHookean, Model::Corotated] {
         let (f, _) = tet_forces(&classic(model), x, &rest);
-        assert!(f[3].z > 0.0, "{model:?} pushes the apex back up: {:?}", f[3]);
+        assert!(
+            f[3].z > 0.0,
+            "{model:?} pushes the apex back up: {:?}",
+            f[3]
+        );
         assert!(f[3].is_finite());
     }
     // Green StVK's energy is even in the apex height: it pushes towards the mirrored rest state.
     let (f, _) = tet_forces(&classic(Model::StVkGreen), x, &rest);
-    assert!(f[3].z < 0.0, "Green StVK pushes the apex further down: {:?}", f[3]);
+    assert!(
+        f[3].z < 0.0,
+        "Green StVK pushes the apex further down: {:?}",
+        f[3]
+    );
     // Flat: all SVD models still give a finite, restoring force.
-    let flat = [Vector::ZERO, Vector::X, Vector::Y, Vector::new(0.2, 0.2, 0.0)];
+    let flat = [
+        Vector::ZERO,
+        Vector::X,
+        Vector::Y,
+        Vector::new(0.2, 0.2, 0.0),
+    ];
     for model in [Model::StVk, Model::NeoHookean, Model::Corotated] {
         let (f, e) = tet_forces(&classic(model), flat, &rest);
-        assert!(f.iter().all(|f| f.is_finite()) && e.is_finite(), "{model:?}");
+        assert!(
+            f.iter().all(|f| f.is_finite()) && e.is_finite(),
+            "{model:?}"
+        );
         assert!(f[3].z > 0.0, "{model:?}: {:?}", f[3]);
     }
 }
@@ -257,20 +302,31 @@ fn body_gather_matches_finite_differences_of_the_total_energy() {
         let h = 1.0e-3;
         let mut err2 = 0.0;
         for i in [0usize, 5, 13, 26] {
-            for axis in 0..3 {
+            for (axis, &fa) in f[i].to_array().iter().enumerate() {
                 body.positions_mut()[i][axis] += h;
                 let ep = body.elastic_energy();
                 body.positions_mut()[i][axis] -= 2.0 * h;
                 let em = body.elastic_energy();
                 body.positions_mut()[i][axis] += h;
-                err2 += (-(ep - em) / (2.0 * h) - f[i][axis]).powi(2);
+                err2 += (-(ep - em) / (2.0 * h) - fa).powi(2);
             }
         }
         // Only 12 of the 81 components are checked: compare to their share of the norm.
-        let checked: Real = [0usize, 5, 13, 26].iter().map(|&i| f[i].length_squared()).sum::<Real>().sqrt();
-        assert!(err2.sqrt() < 2e-3 * checked.max(1e-3 * scale), "{model:?}: {} vs {checked}", err2.sqrt());
+        let checked: Real = [0usize, 5, 13, 26]
+            .iter()
+            .map(|&i| f[i].length_squared())
+            .sum::<Real>()
+            .sqrt();
+        assert!(
+            err2.sqrt() < 2e-3 * checked.max(1e-3 * scale),
+            "{model:?}: {} vs {checked}",
+            err2.sqrt()
+        );
         let total: Vector = f.iter().copied().sum();
-        assert!(total.length() < 1e-4 * scale, "{model:?}: net force {total:?}");
+        assert!(
+            total.length() < 1e-4 * scale,
+            "{model:?}: net force {total:?}"
+        );
     }
 }
 
@@ -287,27 +343,56 @@ fn inverted_tets_are_reoriented_and_bad_tets_rejected() {
     }
     assert_eq!(
         TetMesh::new(x.clone(), vec![[0, 1, 2, 3], [0, 1, 2, 7]]),
-        Err(PliantError::BadIndex { element: "tetrahedron", index: 1, vertex: 7, count: 5 })
+        Err(PliantError::BadIndex {
+            element: "tetrahedron",
+            index: 1,
+            vertex: 7,
+            count: 5
+        })
     );
     assert_eq!(
         TetMesh::new(x.clone(), vec![[0, 1, 1, 3]]),
-        Err(PliantError::Degenerate { element: "tetrahedron", index: 0, reason: "repeated vertex" })
+        Err(PliantError::Degenerate {
+            element: "tetrahedron",
+            index: 0,
+            reason: "repeated vertex"
+        })
     );
     // Four coplanar points.
-    let flat = vec![Vector::ZERO, Vector::X, Vector::Y, Vector::new(1.0, 1.0, 0.0)];
+    let flat = vec![
+        Vector::ZERO,
+        Vector::X,
+        Vector::Y,
+        Vector::new(1.0, 1.0, 0.0),
+    ];
     assert_eq!(
         TetMesh::new(flat, vec![[0, 1, 2, 3]]),
-        Err(PliantError::Degenerate { element: "tetrahedron", index: 0, reason: "zero volume" })
+        Err(PliantError::Degenerate {
+            element: "tetrahedron",
+            index: 0,
+            reason: "zero volume"
+        })
     );
     let mut nan = x.clone();
     nan[2].y = Real::NAN;
     assert_eq!(
         TetMesh::new(nan, vec![[0, 1, 2, 3]]),
-        Err(PliantError::NonFinite { what: "vertex", index: 2 })
+        Err(PliantError::NonFinite {
+            what: "vertex",
+            index: 2
+        })
     );
-    assert!(matches!(TetMesh::new(x, vec![]), Err(PliantError::Empty { .. })));
+    assert!(matches!(
+        TetMesh::new(x, vec![]),
+        Err(PliantError::Empty { .. })
+    ));
     // A sliver (thickness 1e-4 of its size) is accepted.
-    let sliver = vec![Vector::ZERO, Vector::X, Vector::Y, Vector::new(0.3, 0.3, 1e-4)];
+    let sliver = vec![
+        Vector::ZERO,
+        Vector::X,
+        Vector::Y,
+        Vector::new(0.3, 0.3, 1e-4),
+    ];
     assert!(TetMesh::new(sliver, vec![[0, 1, 2, 3]]).is_ok());
 }
 
@@ -315,7 +400,11 @@ fn assert_closed_surface(mesh: &TetMesh) {
     let (surface, _) = mesh.surface().unwrap();
     surface.is_closed().unwrap();
     let v = surface.mass_properties(1.0).unwrap().volume;
-    assert!((v - mesh.volume()).abs() < 1e-3 * mesh.volume(), "{v} vs {}", mesh.volume());
+    assert!(
+        (v - mesh.volume()).abs() < 1e-3 * mesh.volume(),
+        "{v} vs {}",
+        mesh.volume()
+    );
 }
 
 #[test]
@@ -323,10 +412,16 @@ fn cuboid_generator_counts_volume_and_closed_boundary() {
     let mesh = TetMesh::cuboid(Vector::new(0.5, 0.4, 0.5), [10, 8, 10]).unwrap();
     assert_eq!(mesh.num_vertices(), 11 * 9 * 11);
     assert_eq!(mesh.num_tets(), 6 * 800);
-    assert!(mesh.rest_data().is_ok(), "every tet positive after orientation");
+    assert!(
+        mesh.rest_data().is_ok(),
+        "every tet positive after orientation"
+    );
     assert!((mesh.volume() - 0.8).abs() < 1e-5, "{}", mesh.volume());
     // Boundary: 2 triangles per boundary quad.
-    assert_eq!(mesh.boundary_triangles().len(), 2 * 2 * (10 * 8 + 10 * 10 + 8 * 10));
+    assert_eq!(
+        mesh.boundary_triangles().len(),
+        2 * 2 * (10 * 8 + 10 * 10 + 8 * 10)
+    );
     assert_closed_surface(&mesh);
 }
 
@@ -358,7 +453,12 @@ fn tetgen_loader_reads_one_and_zero_based_ids_and_reports_bad_ones() {
     // A tet naming point 6 of 5 (1-based).
     assert_eq!(
         TetMesh::parse_tetgen(node1, "1 4 0\n1 1 2 3 6\n"),
-        Err(PliantError::BadIndex { element: "tetrahedron", index: 0, vertex: 5, count: 5 })
+        Err(PliantError::BadIndex {
+            element: "tetrahedron",
+            index: 0,
+            vertex: 5,
+            count: 5
+        })
     );
     assert!(matches!(
         TetMesh::parse_tetgen("2 3 0 0\n1 0 0 0\n3 1 0 0\n", ele1),
@@ -371,7 +471,11 @@ fn tetgen_loader_reads_one_and_zero_based_ids_and_reports_bad_ones() {
     house.write_tetgen(dir.join("house")).unwrap();
     let back = TetMesh::load_tetgen(dir.join("house.ele")).unwrap();
     assert_eq!(back.tets(), house.tets());
-    assert!(back.positions().iter().zip(house.positions()).all(|(a, b)| (*a - *b).length() < 1e-5));
+    assert!(back
+        .positions()
+        .iter()
+        .zip(house.positions())
+        .all(|(a, b)| (*a - *b).length() < 1e-5));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -396,8 +500,14 @@ $Elements\n2 6 1 6\n2 1 2 1\n6 1 2 3\n3 1 4 5\n1 1 4 6 7\n2 2 1 4 6\n3 3 1 4 7\n
     assert_eq!(mesh.num_tets(), 5);
     assert!((mesh.volume() - 1.0).abs() < 1e-5, "{}", mesh.volume());
     let bad = msh.replace("5 15 4 6 7", "5 16 4 6 7");
-    assert!(matches!(TetMesh::parse_gmsh(bad.as_bytes()), Err(PliantError::BadIndex { vertex: 16, .. })));
-    assert!(matches!(TetMesh::parse_gmsh(b"garbage"), Err(PliantError::Load { .. })));
+    assert!(matches!(
+        TetMesh::parse_gmsh(bad.as_bytes()),
+        Err(PliantError::BadIndex { vertex: 16, .. })
+    ));
+    assert!(matches!(
+        TetMesh::parse_gmsh(b"garbage"),
+        Err(PliantError::Load { .. })
+    ));
 }
 
 #[test]
@@ -405,20 +515,26 @@ fn tetrahedralised_sphere_fills_the_surface() {
     let sphere = TriMesh::icosphere(1.0, 3).unwrap();
     let exact = sphere.mass_properties(1.0).unwrap().volume;
     let mesh = TetMesh::from_closed_surface(&sphere, 0.2).unwrap();
-    assert!((mesh.volume() - exact).abs() < 0.06 * exact, "{} vs {exact}", mesh.volume());
+    assert!(
+        (mesh.volume() - exact).abs() < 0.06 * exact,
+        "{} vs {exact}",
+        mesh.volume()
+    );
     assert_closed_surface(&mesh);
     let (lo, hi) = mesh.aabb();
     assert!(lo.min_element() > -1.05 && hi.max_element() < 1.05);
     // Every tet is sound enough to simulate.
     assert!(mesh.rest_data().is_ok());
-    let open = TriMesh::new(
-        vec![Vector::ZERO, Vector::X, Vector::Y],
-        vec![[0, 1, 2]],
-    )
-    .unwrap();
-    assert!(matches!(TetMesh::from_closed_surface(&open, 0.1), Err(PliantError::NotClosed(..))));
+    let open = TriMesh::new(vec![Vector::ZERO, Vector::X, Vector::Y], vec![[0, 1, 2]]).unwrap();
+    assert!(matches!(
+        TetMesh::from_closed_surface(&open, 0.1),
+        Err(PliantError::NotClosed(..))
+    ));
     assert!(matches!(
         TetMesh::from_closed_surface(&sphere, 0.0),
-        Err(PliantError::BadParameter { name: "cell_size", .. })
+        Err(PliantError::BadParameter {
+            name: "cell_size",
+            ..
+        })
     ));
 }

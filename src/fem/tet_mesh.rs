@@ -1,7 +1,6 @@
 //! Tetrahedral meshes: validation (reorientation of inverted tets, typed errors for bad ones),
 //! the boundary surface, and generators for a box and a house.
 
-
 use super::kernel::TetRest;
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{is_finite, Pose, Real, Vector};
@@ -192,7 +191,11 @@ impl TetMesh {
         }
         TetMesh {
             positions,
-            tets: self.tets.iter().map(|t| t.map(|v| map[v as usize])).collect(),
+            tets: self
+                .tets
+                .iter()
+                .map(|t| t.map(|v| map[v as usize]))
+                .collect(),
             reoriented: self.reoriented,
         }
     }
@@ -363,7 +366,7 @@ impl TetMesh {
         }
         check_param("roof", roof, "finite and > 0 (m)", |r| r > 0.0)?;
         check_param("cells[0]", cells[0] as Real, "even, 2..=256", |n| {
-            n >= 2.0 && n <= 256.0 && n as u32 % 2 == 0
+            (2.0..=256.0).contains(&n) && n as u32 % 2 == 0
         })?;
         for n in &cells[1..] {
             check_param("cells", *n as Real, "1..=256 per axis", |n| {

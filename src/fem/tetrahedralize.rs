@@ -53,7 +53,8 @@ impl TetMesh {
             });
         }
         // Centre the grid on the box.
-        let origin = (lo + hi) * 0.5 - Vector::new(n[0] as Real, n[1] as Real, n[2] as Real) * (0.5 * cell_size);
+        let origin = (lo + hi) * 0.5
+            - Vector::new(n[0] as Real, n[1] as Real, n[2] as Real) * (0.5 * cell_size);
         let shape = ParryTriMesh::with_flags(
             surface.positions().to_vec(),
             surface.triangles().to_vec(),
