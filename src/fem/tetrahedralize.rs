@@ -30,9 +30,21 @@ use crate::mesh::TriMesh;
 pub const MAX_TETRAHEDRALIZE_CELLS: usize = 4_000_000;
 
 impl TetMesh {
-    /// Tets filling the closed surface `surface`, on a grid of cubes of side `cell_size` (m);
-    /// see the [module docs](self). Any closed OBJ ([`TriMesh::load_obj`]) becomes a soft body
-    /// this way.
+    /// Tets filling the closed surface `surface`, on a grid of cubes of side `cell_size` (m).
+    /// Any closed OBJ ([`TriMesh::load_obj`]) becomes a soft body this way.
+    ///
+    /// 1. The surface's bounding box is covered by cubic cells of side `cell_size`.
+    /// 2. A cell is kept when its centre is inside the surface (parry's inside test on a
+    ///    triangle mesh with `TriMeshFlags::ORIENTED`: angle-weighted pseudo-normals, exact for a
+    ///    closed, outward mesh).
+    /// 3. Each kept cell becomes six tets, split like [`TetMesh::cuboid`]'s, so neighbours share
+    ///    faces exactly.
+    /// 4. The boundary vertices are snapped towards the closest surface point (at most half a
+    ///    cell away), each move halved up to three times while it would shrink one of the
+    ///    vertex's tets below a fifth of its volume, and skipped if it still does.
+    ///
+    /// The result follows the surface to about half a cell; features thinner than a cell are
+    /// lost. Cost: one inside test per cell, one projection per boundary vertex.
     ///
     /// # Errors
     /// - [`PliantError::BadParameter`] (`"cell_size"`) for a non-positive size or one giving
