@@ -103,7 +103,7 @@ pub fn rotation_svd64(f: &na::Matrix3<f64>) -> (na::Matrix3<f64>, [f64; 3], na::
 /// general nalgebra SVD and with the same contract: `U`, `V` proper rotations, singular values
 /// in decreasing order, the last one carrying the sign of `det F`.
 ///
-/// `V` diagonalises `FᵀF` (exact Jacobi rotations until the off-diagonal is below `1e-10` of
+/// `V` diagonalises `FᵀF` (exact Jacobi rotations until the off-diagonal is below `1e-8` of
 /// the trace, at most 8 sweeps), `B = F V`, then `u1 = b1 / |b1|`, `u2` the unit part of `b2`
 /// orthogonal to `u1`, `u3 = u1 x u2` and `sigma = (|b1|, u2 . b2, u3 . b3)`. Building `u3` as a
 /// cross product keeps `U` a rotation even when `b3` is tiny or zero (a flat element), which is
@@ -146,7 +146,7 @@ pub fn rotation_svd_jacobi_from(f: Matrix, guess: Matrix) -> RotationSvd {
     let trace = a[0][0] + a[1][1] + a[2][2];
     for _ in 0..8 {
         let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
-        if off <= (1.0e-10 * trace) * (1.0e-10 * trace) {
+        if off <= (1.0e-8 * trace) * (1.0e-8 * trace) {
             break;
         }
         for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {

@@ -852,8 +852,8 @@ impl Effect for FemBody {
             &mut self.scratch.candidates,
         );
 
-        // Energy limit for the instability check.
-        let e0 = self.elastic_energy() as f64 + kinetic(&self.velocities, &self.rest.masses);
+        // Energy allowance of the instability check; the reference energy is the first
+        // substep's (the frame's start), computed there with the forces.
         let mut allowance =
             self.rest.total_mass as f64 * gravity.length() as f64 * self.rest.size as f64;
         for &h in &self.scratch.candidates {
@@ -863,15 +863,20 @@ impl Effect for FemBody {
                 allowance += 0.5 * body.mass() as f64 * body.linvel().length_squared() as f64;
             }
         }
-        let limit = self.params.instability_ratio as f64 * (e0 + allowance);
-
+        let mut limit = f64::INFINITY;
         for k in 0..substeps {
             // Substep k meets the colliders where they were at its time in the frame.
             let lag = (substeps - 1 - k) as Real * dt;
-            if let Err(reason) = self.substep(ctx, dt, ctx.dt, lag, gravity, limit) {
-                self.stop(reason);
-                self.steps += 1;
-                return;
+            match self.substep(ctx, dt, ctx.dt, lag, gravity, limit) {
+                Ok(energy) if k == 0 => {
+                    limit = self.params.instability_ratio as f64 * (energy + allowance);
+                }
+                Ok(_) => {}
+                Err(reason) => {
+                    self.stop(reason);
+                    self.steps += 1;
+                    return;
+                }
             }
         }
         if !self.state_is_finite() {
