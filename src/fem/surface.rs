@@ -238,18 +238,10 @@ impl SurfaceContacts {
                 .sum();
             let bd = &self.bodies[body];
             let k = body_inverse_mass_matrix(&view.bodies()[bd.handle], point);
-            let v_tri: Vector = (0..3).map(|i| v[tri[i] as usize] * bary[i]).sum();
-            let v_body = ctx.body_velocity_at(Some(bd.handle), point);
-            let un = (v_body - v_tri).dot(n);
             let co = &view.colliders()[h];
-            let (e, mu) = contact.material.combined_with(co);
+            let (_, mu) = contact.material.combined_with(co);
             let depth = thickness - hit.dist;
             let push = (params.push_out * depth / frame_dt).min(params.max_push_speed);
-            let bounce = if -un > contact.resting_speed {
-                -e * un
-            } else {
-                0.0
-            };
             self.contacts.push(Contact {
                 tri,
                 bary,
@@ -258,7 +250,7 @@ impl SurfaceContacts {
                 point,
                 k,
                 w_tri,
-                target: push.max(bounce),
+                target: push,
                 friction: mu,
                 jn: 0.0,
                 jt: Vector::ZERO,
