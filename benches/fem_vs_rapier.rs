@@ -65,7 +65,9 @@ impl Sim {
         ground(&mut physics);
         let mut world = World::from_physics(physics);
         let mut params = FemParameters {
-            material: Material::from_young_poisson(E, NU).unwrap().with_model(model),
+            material: Material::from_young_poisson(E, NU)
+                .unwrap()
+                .with_model(model),
             substeps,
             ..FemParameters::default()
         };
@@ -144,7 +146,11 @@ struct Row {
 
 fn stable_substeps(mesh: &TetMesh, model: Model, frames: usize) -> u32 {
     let probe = FemBody::builder(placed(mesh))
-        .material(Material::from_young_poisson(E, NU).unwrap().with_model(model))
+        .material(
+            Material::from_young_poisson(E, NU)
+                .unwrap()
+                .with_model(model),
+        )
         .build()
         .unwrap();
     let mut n = (DT / probe.stable_dt_estimate()).ceil().max(1.0) as u32;

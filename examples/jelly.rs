@@ -90,8 +90,11 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         ColliderBuilder::cuboid(6.0, 0.5, 6.0).friction(0.6),
     );
     let top = 0.6;
-    let block = TetMesh::cuboid(Vector::new(0.8, 0.3, 0.8), [8, 3, 8])?
-        .translated(Vector::new(0.0, 0.3 + 0.01, 0.0));
+    let block = TetMesh::cuboid(Vector::new(0.8, 0.3, 0.8), [8, 3, 8])?.translated(Vector::new(
+        0.0,
+        0.3 + 0.01,
+        0.0,
+    ));
     let mut params = FemParameters {
         material: Material::from_young_poisson(5.0e4, 0.3)?.with_model(args.model),
         substeps: 10,

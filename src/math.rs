@@ -99,17 +99,19 @@ pub fn rotation_svd64(f: &na::Matrix3<f64>) -> (na::Matrix3<f64>, [f64; 3], na::
     (u, s, v)
 }
 
-/// [`rotation_svd`] by cyclic Jacobi on `FᵀF` (in `f64`), about five times faster than the
-/// general nalgebra SVD and with the same contract: `U`, `V` proper rotations, singular values
-/// in decreasing order, the last one carrying the sign of `det F`.
+/// [`rotation_svd`] by cyclic Jacobi on `FᵀF` in `f32`, several times faster than the general
+/// nalgebra SVD and with the same contract: `U`, `V` proper rotations, singular values in
+/// decreasing order, the last one carrying the sign of `det F`.
 ///
-/// `V` diagonalises `FᵀF` (exact Jacobi rotations until the off-diagonal is below `1e-8` of
-/// the trace, at most 8 sweeps), `B = F V`, then `u1 = b1 / |b1|`, `u2` the unit part of `b2`
+/// `V` diagonalises `FᵀF` (exact Jacobi rotations until the off-diagonal is below `1e-6` of
+/// the trace, at most 6 sweeps), `B = F V`, then `u1 = b1 / |b1|`, `u2` the unit part of `b2`
 /// orthogonal to `u1`, `u3 = u1 x u2` and `sigma = (|b1|, u2 . b2, u3 . b3)`. Building `u3` as a
 /// cross product keeps `U` a rotation even when `b3` is tiny or zero (a flat element), which is
-/// where the sign of the last singular value is decided. Precision: the singular values squared
-/// come from `FᵀF`, so a singular value below about `1e-8` of the largest is resolved only to
-/// that absolute size (irrelevant for elasticity, where such elements are clamped).
+/// where the sign of the last singular value is decided. The singular values are the lengths
+/// of `F v_i`, which are first-order insensitive to errors in `V`. Precision (tested against
+/// [`rotation_svd`]): singular values to about `2e-5` of the largest; a singular value below
+/// about `1e-3` of the largest is resolved only to that absolute size (irrelevant for
+/// elasticity, where such elements are clamped).
 pub fn rotation_svd_jacobi(f: Matrix) -> RotationSvd {
     rotation_svd_jacobi_from(f, Matrix::IDENTITY)
 }
@@ -120,129 +122,115 @@ pub fn rotation_svd_jacobi(f: Matrix) -> RotationSvd {
 /// three or four. The result does not depend on the guess beyond round-off (and the choice of
 /// `U`, `V` within repeated singular values). `guess` must be a rotation.
 pub fn rotation_svd_jacobi_from(f: Matrix, guess: Matrix) -> RotationSvd {
-    let fa = f.to_cols_array().map(|x| x as f64);
-    let ga = guess.to_cols_array().map(|x| x as f64);
-    // Column-major: element (r, c) is fa[3 c + r].
-    let fe = |r: usize, c: usize| fa[3 * c + r];
-    let ge = |r: usize, c: usize| ga[3 * c + r];
-    // M = F G, A = Mᵀ M.
-    let mut m = [[0.0f64; 3]; 3];
-    for (r, row) in m.iter_mut().enumerate() {
-        for (c, x) in row.iter_mut().enumerate() {
-            *x = (0..3).map(|k| fe(r, k) * ge(k, c)).sum();
+    // A = (F G)ᵀ (F G), symmetric; a[i][j] with i, j the columns of F G.
+    let m = f * guess;
+    let c = [m.x_axis, m.y_axis, m.z_axis];
+    let mut a: [[Real; 3]; 3] = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            a[i][j] = c[i].dot(c[j]);
         }
     }
-    let mut a = [[0.0f64; 3]; 3];
-    for (i, row) in a.iter_mut().enumerate() {
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = (0..3).map(|k| m[k][i] * m[k][j]).sum();
-        }
-    }
+    // V as rows: v[r][k] is row r of column k.
+    let g = [guess.x_axis, guess.y_axis, guess.z_axis];
     let mut v = [
-        [ge(0, 0), ge(0, 1), ge(0, 2)],
-        [ge(1, 0), ge(1, 1), ge(1, 2)],
-        [ge(2, 0), ge(2, 1), ge(2, 2)],
+        [g[0].x, g[1].x, g[2].x],
+        [g[0].y, g[1].y, g[2].y],
+        [g[0].z, g[1].z, g[2].z],
     ];
     let trace = a[0][0] + a[1][1] + a[2][2];
-    for _ in 0..8 {
+    let tol = (JACOBI_TOLERANCE * trace) * (JACOBI_TOLERANCE * trace);
+    for _ in 0..JACOBI_MAX_SWEEPS {
         let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
-        if off <= (1.0e-8 * trace) * (1.0e-8 * trace) {
+        if off <= tol {
             break;
         }
-        for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {
-            let apq = a[p][q];
-            if apq == 0.0 {
-                continue;
-            }
-            let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
-            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-            let t = if theta == 0.0 { 1.0 } else { t };
-            let c = 1.0 / (t * t + 1.0).sqrt();
-            let s = t * c;
-            // A <- Jᵀ A J with J the rotation in the (p, q) plane.
-            for row in a.iter_mut() {
-                let (akp, akq) = (row[p], row[q]);
-                row[p] = c * akp - s * akq;
-                row[q] = s * akp + c * akq;
-            }
-            let (rp, rq) = (a[p], a[q]);
-            for k in 0..3 {
-                a[p][k] = c * rp[k] - s * rq[k];
-                a[q][k] = s * rp[k] + c * rq[k];
-            }
-            for row in v.iter_mut() {
-                let (vp, vq) = (row[p], row[q]);
-                row[p] = c * vp - s * vq;
-                row[q] = s * vp + c * vq;
-            }
-        }
+        jacobi_rotation::<0, 1>(&mut a, &mut v);
+        jacobi_rotation::<0, 2>(&mut a, &mut v);
+        jacobi_rotation::<1, 2>(&mut a, &mut v);
     }
     // Sort the eigenvalues in decreasing order, permuting V's columns.
+    let d = [a[0][0], a[1][1], a[2][2]];
     let mut order = [0usize, 1, 2];
-    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
-    let col = |k: usize| [v[0][order[k]], v[1][order[k]], v[2][order[k]]];
-    let (v1, v2, mut v3) = (col(0), col(1), col(2));
-    let cross = |x: [f64; 3], y: [f64; 3]| {
-        [
-            x[1] * y[2] - x[2] * y[1],
-            x[2] * y[0] - x[0] * y[2],
-            x[0] * y[1] - x[1] * y[0],
-        ]
-    };
-    let dot = |x: [f64; 3], y: [f64; 3]| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
-    // V proper: v3 = v1 x v2 (equal to ±v3).
-    if dot(cross(v1, v2), v3) < 0.0 {
-        v3 = [-v3[0], -v3[1], -v3[2]];
+    if d[order[0]] < d[order[1]] {
+        order.swap(0, 1);
     }
-    let fv = |x: [f64; 3]| {
-        [
-            fe(0, 0) * x[0] + fe(0, 1) * x[1] + fe(0, 2) * x[2],
-            fe(1, 0) * x[0] + fe(1, 1) * x[1] + fe(1, 2) * x[2],
-            fe(2, 0) * x[0] + fe(2, 1) * x[1] + fe(2, 2) * x[2],
-        ]
-    };
-    let (b1, b2, b3) = (fv(v1), fv(v2), fv(v3));
-    let n1 = dot(b1, b1).sqrt();
-    // A zero matrix or a rank-0 column: any rotation will do.
-    let u1 = if n1 > 1.0e-300 {
-        [b1[0] / n1, b1[1] / n1, b1[2] / n1]
-    } else {
-        v1
-    };
-    let proj = dot(u1, b2);
-    let mut w = [
-        b2[0] - proj * u1[0],
-        b2[1] - proj * u1[1],
-        b2[2] - proj * u1[2],
-    ];
-    let mut nw = dot(w, w).sqrt();
-    if nw <= 1.0e-12 * n1.max(1.0e-300) {
+    if d[order[1]] < d[order[2]] {
+        order.swap(1, 2);
+    }
+    if d[order[0]] < d[order[1]] {
+        order.swap(0, 1);
+    }
+    let col = |k: usize| Vector::new(v[0][order[k]], v[1][order[k]], v[2][order[k]]);
+    // Re-orthonormalised (a chain of warm starts would otherwise drift), proper: v3 = v1 x v2.
+    let v1 = col(0).normalize();
+    let v2 = (col(1) - v1 * v1.dot(col(1))).normalize();
+    let v3 = v1.cross(v2);
+    let (b1, b2, b3) = (f * v1, f * v2, f * v3);
+    let n1 = b1.length();
+    // A zero matrix: any rotation will do.
+    let u1 = if n1 > Real::MIN_POSITIVE { b1 / n1 } else { v1 };
+    let mut w = b2 - u1 * u1.dot(b2);
+    let mut nw = w.length();
+    if nw <= 1.0e-6 * n1.max(Real::MIN_POSITIVE) {
         // b2 is (numerically) parallel to u1 or zero: any unit vector orthogonal to u1.
-        let axis = if u1[0].abs() < 0.6 {
-            [1.0, 0.0, 0.0]
+        let axis = if u1.x.abs() < 0.6 {
+            Vector::X
         } else {
-            [0.0, 1.0, 0.0]
+            Vector::Y
         };
-        let c = cross(u1, axis);
-        w = c;
-        nw = dot(c, c).sqrt();
+        w = u1.cross(axis);
+        nw = w.length();
     }
-    let u2 = [w[0] / nw, w[1] / nw, w[2] / nw];
-    let u3 = cross(u1, u2);
-    let sigma = [n1, dot(u2, b2), dot(u3, b3)];
-    let to_mat = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
-        Matrix::from_cols(
-            Vector::new(a[0] as Real, a[1] as Real, a[2] as Real),
-            Vector::new(b[0] as Real, b[1] as Real, b[2] as Real),
-            Vector::new(c[0] as Real, c[1] as Real, c[2] as Real),
-        )
-    };
+    let u2 = w / nw;
+    let u3 = u1.cross(u2);
     RotationSvd {
-        u: to_mat(u1, u2, u3),
-        sigma: Vector::new(sigma[0] as Real, sigma[1] as Real, sigma[2] as Real),
-        v: to_mat(v1, v2, v3),
+        u: Matrix::from_cols(u1, u2, u3),
+        sigma: Vector::new(n1, u2.dot(b2), u3.dot(b3)),
+        v: Matrix::from_cols(v1, v2, v3),
     }
 }
+
+/// One Jacobi rotation in the `(P, Q)` plane: `A <- Jᵀ A J` zeroing `A[P][Q]`, `V <- V J`.
+/// Constant indices keep the 3x3 arrays in registers.
+#[inline(always)]
+fn jacobi_rotation<const P: usize, const Q: usize>(a: &mut [[Real; 3]; 3], v: &mut [[Real; 3]; 3]) {
+    let apq = a[P][Q];
+    if apq == 0.0 {
+        return;
+    }
+    // t = tan(angle), |angle| <= pi/4.
+    let tau = 0.5 * (a[Q][Q] - a[P][P]);
+    let r = (tau * tau + apq * apq).sqrt();
+    let t = if tau >= 0.0 {
+        apq / (tau + r)
+    } else {
+        -apq / (r - tau)
+    };
+    let cs = 1.0 / (1.0 + t * t).sqrt();
+    let sn = t * cs;
+    for row in a.iter_mut() {
+        let (akp, akq) = (row[P], row[Q]);
+        row[P] = cs * akp - sn * akq;
+        row[Q] = sn * akp + cs * akq;
+    }
+    let (rp, rq) = (a[P], a[Q]);
+    for k in 0..3 {
+        a[P][k] = cs * rp[k] - sn * rq[k];
+        a[Q][k] = sn * rp[k] + cs * rq[k];
+    }
+    for row in v.iter_mut() {
+        let (vp, vq) = (row[P], row[Q]);
+        row[P] = cs * vp - sn * vq;
+        row[Q] = sn * vp + cs * vq;
+    }
+}
+
+/// Stop criterion of [`rotation_svd_jacobi_from`]: off-diagonal norm of `FᵀF` below this times
+/// its trace.
+const JACOBI_TOLERANCE: Real = 1.0e-6;
+/// Sweep cap of [`rotation_svd_jacobi_from`].
+const JACOBI_MAX_SWEEPS: usize = 6;
 
 /// The rotation `R` of the polar decomposition `A = R S` with `R` a proper rotation
 /// (`det R = +1`) even when `det A <= 0`, and `S` symmetric.
