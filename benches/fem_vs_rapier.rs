@@ -49,11 +49,11 @@ fn placed(mesh: &TetMesh) -> TetMesh {
 
 enum Sim {
     Pliant {
-        world: World,
+        world: Box<World>,
         body: EffectHandle<FemBody>,
     },
     Rapier {
-        world: PhysicsWorld,
+        world: Box<PhysicsWorld>,
         body: SoftBodyHandle,
     },
 }
@@ -80,7 +80,10 @@ impl Sim {
                 .build()
                 .unwrap(),
         );
-        Sim::Pliant { world, body }
+        Sim::Pliant {
+            world: Box::new(world),
+            body,
+        }
     }
 
     fn rapier(mesh: &TetMesh, cells: SoftBodyCellModel, solver: SoftBodySolver) -> Sim {
@@ -102,7 +105,10 @@ impl Sim {
             .particle_radius(0.01)
             .can_sleep(false);
         let body = world.insert_soft_body(builder);
-        Sim::Rapier { world, body }
+        Sim::Rapier {
+            world: Box::new(world),
+            body,
+        }
     }
 
     fn step(&mut self) {
