@@ -7,7 +7,13 @@
 //! ```text
 //! cargo run --release --example bouncy_house -- [--material stvk|stvk-svd|neo-hookean|corotated]
 //!     [--seconds 6] [--out out/bouncy_house]
+//!     [--mesh FILE.obj|FILE.ele|FILE.msh [--cell 0.25] [--scale 0.4] [--swap-yz]]
 //! ```
+//!
+//! `--mesh` drops another body instead of the generated house: a closed OBJ surface
+//! (tetrahedralised on a grid of `--cell` metres), a TetGen pair (`FILE.node` + `FILE.ele`,
+//! 0- or 1-based) or a Gmsh 4.1 file; `--scale` and `--swap-yz` map a z-up file such as the
+//! classic `house2.ele` (scale 0.4, y and z swapped; its tets are reoriented).
 //!
 //! `stvk` is the classic Green-strain StVK; `stvk-svd` the same energy in principal stretches
 //! with inversion handling. Writes the surface mesh sequence (OBJ per frame), PNG previews and a
@@ -17,6 +23,7 @@ use std::path::PathBuf;
 
 use pliant::export::{SceneRecorder, SceneRecorderOptions};
 use pliant::fem::{FemBody, FemParameters, Model, TetMesh};
+use pliant::mesh::TriMesh;
 use pliant::prelude::*;
 
 const HELP: &str = "\
@@ -28,6 +35,10 @@ OPTIONS:
   --material stvk|stvk-svd|neo-hookean|corotated   constitutive model (default stvk)
   --seconds S                                       simulated time (default 6)
   --out DIR                                         output folder (default out/bouncy_house)
+  --mesh FILE                                       .obj (closed), .ele/.node (TetGen) or .msh (Gmsh 4.1)
+  --cell SIZE                                       grid cell for an .obj (m, default 0.25)
+  --scale S                                         scale the loaded mesh (default 1)
+  --swap-yz                                         swap y and z of the loaded mesh (z-up files)
   -h, --help                                        this text
 ";
 
@@ -35,6 +46,10 @@ struct Args {
     model: Model,
     seconds: Real,
     out: PathBuf,
+    mesh: Option<PathBuf>,
+    cell: Real,
+    scale: Real,
+    swap_yz: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -54,8 +69,19 @@ fn parse_args() -> Result<Args, String> {
         Some("corotated") => Model::Corotated,
         Some(other) => return Err(format!("unknown --material {other}\n\n{HELP}")),
     };
+    let swap_yz = a.contains("--swap-yz");
     let args = Args {
         model,
+        swap_yz,
+        mesh: a.opt_value_from_str("--mesh").map_err(|e| e.to_string())?,
+        cell: a
+            .opt_value_from_str("--cell")
+            .map_err(|e| e.to_string())?
+            .unwrap_or(0.25),
+        scale: a
+            .opt_value_from_str("--scale")
+            .map_err(|e| e.to_string())?
+            .unwrap_or(1.0),
         seconds: a
             .opt_value_from_str("--seconds")
             .map_err(|e| e.to_string())?
@@ -97,7 +123,36 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
             .restitution(0.5)
             .friction(0.5),
     );
-    let house = TetMesh::house().translated(Vector::new(0.0, FLOOR + DROP, 0.0));
+    let mesh = match &args.mesh {
+        None => TetMesh::house(),
+        Some(path) => {
+            let loaded = match path.extension().and_then(|e| e.to_str()) {
+                Some("obj") => TetMesh::from_closed_surface(&TriMesh::load_obj(path)?, args.cell)?,
+                Some("msh") => TetMesh::load_gmsh(path)?,
+                _ => TetMesh::load_tetgen(path)?,
+            };
+            let (scale, swap) = (args.scale, args.swap_yz);
+            let m = loaded.map_positions(|p| {
+                let p = if swap { Vector::new(p.x, p.z, p.y) } else { p };
+                p * scale
+            })?;
+            println!(
+                "loaded {}: {} vertices, {} tets, {} reoriented",
+                path.display(),
+                m.num_vertices(),
+                m.num_tets(),
+                m.reoriented()
+            );
+            // Centred in x and z, bottom on y = 0.
+            let (lo, hi) = m.aabb();
+            m.translated(Vector::new(
+                -(lo.x + hi.x) * 0.5,
+                -lo.y,
+                -(lo.z + hi.z) * 0.5,
+            ))
+        }
+    };
+    let house = mesh.translated(Vector::new(0.0, FLOOR + DROP, 0.0));
     let (lo0, hi0) = house.aabb();
     let mut params = FemParameters::default();
     params.material.model = args.model;
@@ -113,6 +168,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     let frames = (args.seconds / 0.03).round() as usize;
     let body = &world.effects[handle];
     let height0 = hi0.y - lo0.y;
+    let com0 = body.center_of_mass().y;
     let up = |b: &FemBody| {
         // The ridge (top vertices) over the floor plate (bottom vertices).
         let (lo, hi) = (
@@ -184,7 +240,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     let lowest = b.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
     println!(
         "start com y {:.3}; lowest com after impact {:.3}; rebound apex {:.3} (com y); final height {:.3} of {:.3} m",
-        (lo0.y + hi0.y) * 0.5,
+        com0,
         lowest_com,
         apex_after,
         b.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max) - lowest,

@@ -9,6 +9,7 @@
 //! |---|---|---|---|
 //! | impulse-method rigid body | [`rigid::ImpulseBody`] | always on | one averaged contact impulse per collider, Coulomb on impulses |
 //! | shape-matching body | [`rigid::ShapeMatchBody`] | `shape-matching` | Müller et al. 2005, rigid or volume-preserving deformable |
+//! | FEM soft body | `fem::FemBody` | `fem` | explicit tet FEM: Green StVK, SVD StVK / Neo-Hookean / corotated with inversion handling; TetGen and Gmsh loaders, tetrahedralisation |
 //! | your own effect | [`Effect`] | always on | implement the trait |
 //!
 //! Feature `parallel` (default) runs effect loops on rayon and turns on `rapier3d/parallel`.
@@ -56,6 +57,7 @@
 //!   response kernel; the shared particle-contact routine.
 //! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties.
 //! - [`rigid`]: the impulse-method and shape-matching bodies.
+//! - `fem` (feature `fem`): tetrahedral FEM soft bodies and tet meshes.
 //! - [`export`]: mesh sequences (OBJ/PLY per frame), a headless software preview, PNG and GIF.
 //! - [`math`]: glam/nalgebra glue, SVD with rotation factors, proper polar decomposition.
 //!

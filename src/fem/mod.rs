@@ -36,10 +36,23 @@
 //! A rapier body is pushed by two mechanisms: soft vertices inside it (the shared particle
 //! routine), and the soft boundary triangles it touches ([`surface`], which explains why this
 //! rather than exposing the surface to rapier as a collider). Both push equal and opposite
-//! impulses, so momentum balances. Limitation: the coupling is staggered (rapier moves the body,
-//! then pliant pushes it), so a body resting on the surface sinks into it by about
-//! `|g| dt_frame² / push_out` before it is held (2 cm at 60 Hz with the defaults) plus the
-//! contact thickness.
+//! impulses, so momentum balances (tested to 1 % with damping off). Limitations: the coupling
+//! is staggered (rapier moves the body, then pliant pushes it), and the penetration is removed
+//! by a gentle velocity bias ([`SurfaceCoupling::push_out`]): a resting body is held at about
+//! the contact thickness above the soft surface (a 100 kg box on the tested block: 6 mm above
+//! the vertices under it) but takes a second or two to settle, and a strong bias makes resting
+//! bodies bounce by themselves. The soft body's damping decides how lively it is: an undamped
+//! block is a trampoline.
+//!
+//! # Limitations
+//!
+//! - Explicit integration: the substep must stay below the stability limit, which shrinks with
+//!   the element size and grows with the stiffness (see *Stability*).
+//! - Laplacian smoothing and velocity damping are drag: they do not conserve momentum, and the
+//!   smoothing damps rotation as well as deformation.
+//! - No self-collision; no collision between two soft bodies.
+//! - Mesh files are read as tets only (TetGen `.node`/`.ele`, Gmsh 4.1 `.msh`); Gmsh node tags
+//!   that are not sparse are taken in file order (what `mshio` gives).
 
 pub mod kernel;
 pub mod material;
