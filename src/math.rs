@@ -145,9 +145,11 @@ pub fn rotation_svd_jacobi_from(f: Matrix, guess: Matrix) -> RotationSvd {
         if off <= tol {
             break;
         }
-        jacobi_rotation::<0, 1>(&mut a, &mut v);
-        jacobi_rotation::<0, 2>(&mut a, &mut v);
-        jacobi_rotation::<1, 2>(&mut a, &mut v);
+        // Pairs already below a third of the tolerance are skipped.
+        let skip = tol / 3.0;
+        jacobi_rotation::<0, 1>(&mut a, &mut v, skip);
+        jacobi_rotation::<0, 2>(&mut a, &mut v, skip);
+        jacobi_rotation::<1, 2>(&mut a, &mut v, skip);
     }
     // Sort the eigenvalues in decreasing order, permuting V's columns.
     let d = [a[0][0], a[1][1], a[2][2]];
@@ -194,9 +196,13 @@ pub fn rotation_svd_jacobi_from(f: Matrix, guess: Matrix) -> RotationSvd {
 /// One Jacobi rotation in the `(P, Q)` plane: `A <- Jᵀ A J` zeroing `A[P][Q]`, `V <- V J`.
 /// Constant indices keep the 3x3 arrays in registers.
 #[inline(always)]
-fn jacobi_rotation<const P: usize, const Q: usize>(a: &mut [[Real; 3]; 3], v: &mut [[Real; 3]; 3]) {
+fn jacobi_rotation<const P: usize, const Q: usize>(
+    a: &mut [[Real; 3]; 3],
+    v: &mut [[Real; 3]; 3],
+    skip: Real,
+) {
     let apq = a[P][Q];
-    if apq == 0.0 {
+    if apq * apq <= skip {
         return;
     }
     // t = tan(angle), |angle| <= pi/4.
