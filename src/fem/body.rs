@@ -213,13 +213,10 @@ pub(crate) struct FemRest {
 /// Scratch buffers reused across substeps.
 #[derive(Default)]
 struct Scratch {
-    tet_forces: Vec<[Vector; 4]>,
-    tet_energy: Vec<Real>,
+    /// Per tet: corner forces, energy and the sum of its corner velocities.
+    tets: Vec<TetOut>,
     /// Each tet's last SVD factor `V`, to warm-start the next.
     tet_v: Vec<Matrix>,
-    tet_vsum: Vec<Vector>,
-    forces: Vec<Vector>,
-    smoothed: Vec<Vector>,
     candidates: Vec<ColliderHandle>,
     surface: SurfaceContacts,
 }
@@ -432,12 +429,8 @@ impl FemBuilder {
             steps: 0,
             report: Report::default(),
             scratch: Scratch {
-                tet_forces: vec![[Vector::ZERO; 4]; nt],
-                tet_energy: vec![0.0; nt],
+                tets: vec![TetOut::default(); nt],
                 tet_v: vec![Matrix::IDENTITY; nt],
-                tet_vsum: vec![Vector::ZERO; nt],
-                forces: vec![Vector::ZERO; n],
-                smoothed: vec![Vector::ZERO; n],
                 ..Scratch::default()
             },
         })
@@ -604,20 +597,21 @@ impl FemBody {
     /// computed by the same gather loop as the step. Allocates; for tests and tools.
     pub fn elastic_forces(&self) -> (Vec<Vector>, Real) {
         let nt = self.rest.tets.len();
-        let mut tf = vec![[Vector::ZERO; 4]; nt];
-        let mut te = vec![0.0; nt];
+        let mut out = vec![TetOut::default(); nt];
         let mut tv = vec![Matrix::IDENTITY; nt];
-        let mut f = vec![Vector::ZERO; self.positions.len()];
-        compute_forces(
+        tet_pass(
             &self.rest,
             &self.params.material,
             &self.positions,
-            &mut tf,
-            &mut te,
+            None,
+            &mut out,
             &mut tv,
-            &mut f,
         );
-        (f, te.iter().map(|&e| e as f64).sum::<f64>() as Real)
+        let mut f = vec![Vector::ZERO; self.positions.len()];
+        par::fill(&mut f, |i| {
+            gather(&self.rest, i, |k| out[k / 4].forces[k % 4])
+        });
+        (f, out.iter().map(|o| o.energy as f64).sum::<f64>() as Real)
     }
 
     /// The estimated largest stable substep (s) for the material given at build time (see
@@ -664,16 +658,18 @@ impl FemBody {
         let p = self.params;
         let rest = &self.rest;
         let sc = &mut self.scratch;
-        compute_forces(
+        // Pass over the tets: forces, energies and (for the smoothing) velocity sums.
+        let b = p.smoothing.blend(dt);
+        let smooth = (b < 1.0).then_some(&self.velocities[..]);
+        tet_pass(
             rest,
             &p.material,
             &self.positions,
-            &mut sc.tet_forces,
-            &mut sc.tet_energy,
+            smooth,
+            &mut sc.tets,
             &mut sc.tet_v,
-            &mut sc.forces,
         );
-        let elastic: f64 = sc.tet_energy.iter().map(|&e| e as f64).sum();
+        let elastic: f64 = sc.tets.iter().map(|o| o.energy as f64).sum();
         let kinetic = kinetic(&self.velocities, &rest.masses);
         let energy = elastic + kinetic;
         if !energy.is_finite() {
@@ -690,36 +686,19 @@ impl FemBody {
         self.report.kinetic = kinetic;
         self.report.elastic = elastic;
 
-        // Laplacian smoothing of velocities (gather form).
-        let b = p.smoothing.blend(dt);
-        if b < 1.0 {
-            let vel = &self.velocities;
-            par::fill(&mut sc.tet_vsum, |t| {
-                let tet = rest.tets[t];
-                vel[tet[0] as usize]
-                    + vel[tet[1] as usize]
-                    + vel[tet[2] as usize]
-                    + vel[tet[3] as usize]
-            });
-            let vsum = &sc.tet_vsum;
-            par::fill(&mut sc.smoothed, |i| {
-                let inc = &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize];
-                let mut s = Vector::ZERO;
-                for &k in inc {
-                    s += vsum[(k / 4) as usize];
-                }
-                let avg = s / (4 * inc.len()) as Real;
-                vel[i] * b + avg * (1.0 - b)
-            });
-            std::mem::swap(&mut self.velocities, &mut sc.smoothed);
-        }
-
-        // Symplectic Euler.
+        // Pass over the vertices (gather): Laplacian smoothing of the velocity with the mean
+        // corner velocity of the incident tets, then symplectic Euler.
         let damp = 1.0 / (1.0 + dt * p.linear_damping);
-        let forces = &sc.forces;
         let inv_mass = &rest.inv_mass;
+        let out = &sc.tets;
         par::for_each2(&mut self.velocities, &mut self.positions, |i, v, x| {
-            *v = (*v + (forces[i] * inv_mass[i] + gravity) * dt) * damp;
+            if b < 1.0 {
+                let count = (rest.start[i + 1] - rest.start[i]) as Real;
+                let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
+                *v = *v * b + avg * (1.0 - b);
+            }
+            let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
+            *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
             *x += *v * dt;
         });
         if !self.positions.iter().all(|&x| is_finite(x))
@@ -777,32 +756,50 @@ impl FemBody {
     }
 }
 
-/// Per-tet forces and energies (parallel over tets), then the per-vertex sums (parallel over
-/// vertices, each summing its incident tets in a fixed order).
-fn compute_forces(
+/// What the pass over the tets leaves for the vertex pass.
+#[derive(Clone, Copy, Debug, Default)]
+struct TetOut {
+    forces: [Vector; 4],
+    energy: Real,
+    vsum: Vector,
+}
+
+/// Per-tet forces, energies and, when `velocities` is given, the sum of the four corner
+/// velocities (parallel over tets; each writes only its own entry).
+fn tet_pass(
     rest: &FemRest,
     material: &Material,
     x: &[Vector],
-    tet_forces: &mut [[Vector; 4]],
-    tet_energy: &mut [Real],
+    velocities: Option<&[Vector]>,
+    out: &mut [TetOut],
     tet_v: &mut [Matrix],
-    forces: &mut [Vector],
 ) {
-    par::for_each3(tet_forces, tet_energy, tet_v, |t, f, e, v| {
+    par::for_each2(out, tet_v, |t, o, v| {
         let tet = rest.tets[t];
         let corners = tet.map(|i| x[i as usize]);
-        let (ft, et) = kernel::tet_forces_warm(material, corners, &rest.rest[t], v);
-        *f = ft;
-        *e = et;
+        let (forces, energy) = kernel::tet_forces_warm(material, corners, &rest.rest[t], v);
+        let vsum = velocities.map_or(Vector::ZERO, |vel| {
+            vel[tet[0] as usize]
+                + vel[tet[1] as usize]
+                + vel[tet[2] as usize]
+                + vel[tet[3] as usize]
+        });
+        *o = TetOut {
+            forces,
+            energy,
+            vsum,
+        };
     });
-    let tf: &[[Vector; 4]] = tet_forces;
-    par::fill(forces, |i| {
-        let mut s = Vector::ZERO;
-        for &k in &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize] {
-            s += tf[(k / 4) as usize][(k % 4) as usize];
-        }
-        s
-    });
+}
+
+/// Sum of `value(4 tet + corner)` over the incident corners of vertex `i`, in incidence order.
+#[inline]
+fn gather(rest: &FemRest, i: usize, value: impl Fn(usize) -> Vector) -> Vector {
+    let mut s = Vector::ZERO;
+    for &k in &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize] {
+        s += value(k as usize);
+    }
+    s
 }
 
 fn kinetic(v: &[Vector], m: &[Real]) -> f64 {

@@ -6,8 +6,10 @@
 //!
 //! - **Green-strain StVK** ([`Model::StVkGreen`]): `G = (FᵀF - I)/2`, `S = 2 mu G + lambda tr(G) I`,
 //!   `P = F S`, `psi = mu G:G + lambda/2 tr(G)²`. No decomposition, the cheapest; it has StVK's
-//!   known failure: under strong compression it softens, and an inverted element is pushed
-//!   towards the mirrored rest shape instead of back.
+//!   known failure: under strong compression it softens, an inverted element is pushed towards
+//!   the mirrored rest shape instead of back, and a flattened element feels no stress normal to
+//!   its plane (`F` maps that direction to zero, so `P = F S` has no component along it): a body
+//!   crushed flat stays flat (tested in `tests/fem.rs`, `crush_to_flat_and_release`).
 //! - **Principal stretches** (SVD form, the other models): `F = U diag(s) Vᵀ` with `U`, `V`
 //!   proper rotations and the sign of `det F` carried by the smallest singular value (the
 //!   contract of [`crate::math::rotation_svd`]; computed by its faster Jacobi twin

@@ -5,10 +5,20 @@
 #[cfg(feature = "parallel")]
 const MIN_LEN: usize = 128;
 
+/// Loops over fewer elements than this run on the calling thread (waking the pool costs more).
+#[cfg(feature = "parallel")]
+const SERIAL_BELOW: usize = 512;
+
 /// `out[i] = f(i)` for every `i`.
 #[cfg(feature = "parallel")]
 pub(crate) fn fill<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync + Send) {
     use rayon::prelude::*;
+    if out.len() < SERIAL_BELOW {
+        for (i, x) in out.iter_mut().enumerate() {
+            *x = f(i);
+        }
+        return;
+    }
     out.par_iter_mut()
         .with_min_len(MIN_LEN)
         .enumerate()
@@ -31,6 +41,12 @@ pub(crate) fn for_each2<A: Send, B: Send>(
     f: impl Fn(usize, &mut A, &mut B) + Sync + Send,
 ) {
     use rayon::prelude::*;
+    if a.len() < SERIAL_BELOW {
+        for (i, (x, y)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
+            f(i, x, y);
+        }
+        return;
+    }
     a.par_iter_mut()
         .zip(b.par_iter_mut())
         .with_min_len(MIN_LEN)
@@ -68,34 +84,4 @@ pub(crate) fn filter_map<T: Send>(
 #[cfg(not(feature = "parallel"))]
 pub(crate) fn filter_map<T: Send>(n: usize, f: impl Fn(usize) -> Option<T>) -> Vec<T> {
     (0..n).filter_map(f).collect()
-}
-
-/// `f(i, &mut a[i], &mut b[i], &mut c[i])` for every `i`.
-#[cfg(feature = "parallel")]
-pub(crate) fn for_each3<A: Send, B: Send, C: Send>(
-    a: &mut [A],
-    b: &mut [B],
-    c: &mut [C],
-    f: impl Fn(usize, &mut A, &mut B, &mut C) + Sync + Send,
-) {
-    use rayon::prelude::*;
-    a.par_iter_mut()
-        .zip(b.par_iter_mut())
-        .zip(c.par_iter_mut())
-        .with_min_len(MIN_LEN)
-        .enumerate()
-        .for_each(|(i, ((x, y), z))| f(i, x, y, z));
-}
-
-/// `f(i, &mut a[i], &mut b[i], &mut c[i])` for every `i`.
-#[cfg(not(feature = "parallel"))]
-pub(crate) fn for_each3<A: Send, B: Send, C: Send>(
-    a: &mut [A],
-    b: &mut [B],
-    c: &mut [C],
-    f: impl Fn(usize, &mut A, &mut B, &mut C),
-) {
-    for (i, ((x, y), z)) in a.iter_mut().zip(b.iter_mut()).zip(c.iter_mut()).enumerate() {
-        f(i, x, y, z);
-    }
 }
