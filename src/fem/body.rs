@@ -88,8 +88,9 @@ pub struct FemParameters {
     pub groups: InteractionGroups,
     /// Instability detection: the body stops ([`Health::Stopped`]) when its kinetic plus elastic
     /// energy exceeds this many times its value at the start of the frame plus an allowance
-    /// (the work gravity can do over the body's size, `M |g| L`, and the kinetic energy of the
-    /// dynamic bodies near it). Default `10`. `Real::INFINITY` switches it off (non-finite states
+    /// (the work gravity can do over the body's size, `M |g| L`, the elastic energy of a uniform
+    /// 1 % strain, `(lambda + 2 mu) V 1e-4 / 2`, and the kinetic energy of the dynamic bodies
+    /// near it). Default `10`. `Real::INFINITY` switches it off (non-finite states
     /// still stop the body). Cost: one sum over tets and vertices per substep. Slow growth, under
     /// this factor per frame, is not caught by this check.
     pub instability_ratio: Real,
@@ -851,8 +852,11 @@ impl Effect for FemBody {
 
         // Energy allowance of the instability check; the reference energy is the first
         // substep's (the frame's start), computed there with the forces.
+        // The work gravity can do over the body's size, plus the elastic energy of a uniform 1 %
+        // strain (a floor, so noise in a body at rest is not taken for growth).
         let mut allowance =
-            self.rest.total_mass as f64 * gravity.length() as f64 * self.rest.size as f64;
+            self.rest.total_mass as f64 * gravity.length() as f64 * self.rest.size as f64
+                + 0.5e-4 * (self.params.material.p_wave_modulus() * self.rest.rest_volume) as f64;
         for &h in &self.scratch.candidates {
             let parent = view.colliders()[h].parent();
             if let (true, Some(b)) = (view.is_reactive(parent), parent) {

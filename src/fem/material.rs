@@ -23,6 +23,10 @@
 //!
 //! with `J = s_1 s_2 s_3`. At `F = I` every `psi` and every `P` is zero.
 //!
+//! Where the clamp cannot apply, StVK and Neo-Hookean are evaluated in closed form (the Green
+//! form; `mu (F - F⁻ᵀ) + lambda ln J F⁻ᵀ`), which equals the principal-stretch form (tested to
+//! `1e-5`) and needs no SVD; see [`Material::closed_form`].
+//!
 //! **Inversion handling** (Irving, Teran and Fedkiw 2004, "Invertible finite elements"): for the
 //! StVK and Neo-Hookean principal-stretch models, singular values below
 //! [`Material::inversion_threshold`] `c` are clamped to `c` before the stress is evaluated. The
@@ -171,12 +175,11 @@ impl Material {
 
     /// Energy density `psi(F)` (J/m³). See the [module docs](self).
     pub fn energy_density(&self, f: Matrix) -> Real {
+        if let Some((_, psi)) = self.closed_form(f) {
+            return psi;
+        }
         match self.model {
-            Model::StVkGreen => {
-                let g = green_strain(f);
-                let tr = g.x_axis.x + g.y_axis.y + g.z_axis.z;
-                self.mu * frobenius2(g) + 0.5 * self.lambda * tr * tr
-            }
+            Model::StVkGreen => unreachable!("Green StVK always has a closed form"),
             _ => {
                 let s = self.clamped(rotation_svd_jacobi(f).sigma);
                 self.energy_principal(s)
@@ -199,19 +202,51 @@ impl Material {
     /// of the same element at the previous evaluation), which is updated to this evaluation's
     /// `V`. Same result up to round-off; about a third cheaper on slowly changing elements.
     pub fn stress_and_energy_warm(&self, f: Matrix, v: &mut Matrix) -> (Matrix, Real) {
+        if let Some(pe) = self.closed_form(f) {
+            return pe;
+        }
+        let svd = rotation_svd_jacobi_from(f, *v);
+        *v = svd.v;
+        self.stress_and_energy_of_svd(&svd)
+    }
+
+    /// `(P, psi)` without a decomposition where that gives the same value as the
+    /// principal-stretch form: always for Green StVK; for StVK and Neo-Hookean when every
+    /// singular value is certainly above the clamp. `None` otherwise (and for corotated, whose
+    /// stress needs the rotation `U Vᵀ`).
+    ///
+    /// The test is `2 J / |F|² > c` (with `J = det F`, `c` the clamp): since
+    /// `s_1 s_2 <= (s_1² + s_2²) / 2 <= |F|² / 2`, the smallest singular value `J / (s_1 s_2)`
+    /// then exceeds `c`. The closed forms are StVK's Green-strain form, and Neo-Hookean's
+    /// `P = mu (F - F⁻ᵀ) + lambda ln J F⁻ᵀ`, `psi = mu/2 (|F|² - 3) - mu ln J + lambda/2 (ln J)²`,
+    /// with `F⁻ᵀ = cof(F) / J`.
+    #[inline]
+    pub fn closed_form(&self, f: Matrix) -> Option<(Matrix, Real)> {
+        let green = |f: Matrix| {
+            let g = green_strain(f);
+            let tr = g.x_axis.x + g.y_axis.y + g.z_axis.z;
+            let s = g * (2.0 * self.mu) + Matrix::from_diagonal(Vector::splat(self.lambda * tr));
+            (f * s, self.mu * frobenius2(g) + 0.5 * self.lambda * tr * tr)
+        };
+        let unclamped = |f: Matrix| {
+            let j = f.determinant();
+            j > 0.0 && 2.0 * j > self.inversion_threshold * frobenius2(f)
+        };
         match self.model {
-            Model::StVkGreen => {
-                let g = green_strain(f);
-                let tr = g.x_axis.x + g.y_axis.y + g.z_axis.z;
-                let s =
-                    g * (2.0 * self.mu) + Matrix::from_diagonal(Vector::splat(self.lambda * tr));
-                (f * s, self.mu * frobenius2(g) + 0.5 * self.lambda * tr * tr)
+            Model::StVkGreen => Some(green(f)),
+            Model::StVk if unclamped(f) => Some(green(f)),
+            Model::NeoHookean if unclamped(f) => {
+                let (a, b, c) = (f.x_axis, f.y_axis, f.z_axis);
+                let cof = Matrix::from_cols(b.cross(c), c.cross(a), a.cross(b));
+                let j = a.dot(b.cross(c));
+                let lnj = j.ln();
+                let f_inv_t = cof * (1.0 / j);
+                let p = (f - f_inv_t) * self.mu + f_inv_t * (self.lambda * lnj);
+                let psi = 0.5 * self.mu * (frobenius2(f) - 3.0) - self.mu * lnj
+                    + 0.5 * self.lambda * lnj * lnj;
+                Some((p, psi))
             }
-            _ => {
-                let svd = rotation_svd_jacobi_from(f, *v);
-                *v = svd.v;
-                self.stress_and_energy_of_svd(&svd)
-            }
+            _ => None,
         }
     }
 

@@ -73,6 +73,9 @@ pub(crate) fn filter_map<T: Send>(
     f: impl Fn(usize) -> Option<T> + Sync + Send,
 ) -> Vec<T> {
     use rayon::prelude::*;
+    if n < SERIAL_BELOW {
+        return (0..n).filter_map(f).collect();
+    }
     (0..n)
         .into_par_iter()
         .with_min_len(MIN_LEN)

@@ -243,6 +243,35 @@ fn svd_stvk_equals_green_stvk_on_random_f_with_positive_determinant() {
 }
 
 #[test]
+fn closed_forms_equal_the_principal_stretch_forms() {
+    let mut rng = Rng(11);
+    let mut checked = [0usize; 2];
+    for _ in 0..2000 {
+        let f = Matrix::IDENTITY + Matrix::from_cols(rng.vec(), rng.vec(), rng.vec()) * 0.6;
+        for (k, model) in [Model::StVk, Model::NeoHookean].into_iter().enumerate() {
+            let m = classic(model);
+            let Some((p, psi)) = m.closed_form(f) else {
+                continue;
+            };
+            checked[k] += 1;
+            // The closed form is only used where the clamp does not act.
+            assert!(rotation_svd(f).sigma.min_element() > m.inversion_threshold);
+            let (ps, psis) = m.stress_and_energy_of_svd(&rotation_svd(f));
+            let rel = mat_norm(p - ps) / mat_norm(ps).max(1.0);
+            assert!(rel < 1e-5, "{model:?}: P differs by {rel}");
+            assert!(
+                (psi - psis).abs() <= 1e-5 * psis.abs().max(1.0),
+                "{model:?}: {psi} vs {psis}"
+            );
+        }
+    }
+    assert!(checked.iter().all(|&n| n > 500), "{checked:?}");
+    assert!(classic(Model::Corotated)
+        .closed_form(Matrix::IDENTITY)
+        .is_none());
+}
+
+#[test]
 fn inverted_element_is_pushed_back_by_the_svd_models_but_not_by_green_stvk() {
     // The unit tet with its apex pushed through the base: x3 = (0, 0, -0.5).
     let rest = TetRest::new(unit_tet()).unwrap();
