@@ -86,13 +86,18 @@ pub struct FemParameters {
     pub gravity_scale: Real,
     /// Which colliders the body touches, as rapier's collision groups. Default: all.
     pub groups: InteractionGroups,
-    /// Instability detection: the body stops ([`Health::Stopped`]) when its kinetic plus elastic
-    /// energy exceeds this many times its value at the start of the frame plus an allowance
-    /// (the work gravity can do over the body's size, `M |g| L`, the elastic energy of a uniform
-    /// 1 % strain, `(lambda + 2 mu) V 1e-4 / 2`, and the kinetic energy of the dynamic bodies
-    /// near it). Default `10`. `Real::INFINITY` switches it off (non-finite states
-    /// still stop the body). Cost: one sum over tets and vertices per substep. Slow growth, under
-    /// this factor per frame, is not caught by this check.
+    /// Instability detection. The body stops ([`Health::Stopped`]) when, within a frame, its
+    /// kinetic plus elastic energy exceeds this many times its value at the start of the frame
+    /// plus an allowance `A` (the work gravity can do over the body's size, `M |g| L`, the
+    /// elastic energy of a uniform 1 % strain, `(lambda + 2 mu) V 1e-4 / 2`, and the kinetic
+    /// energy of the dynamic bodies near it); or when its total energy (with gravity's
+    /// potential) rises above its value at the first step (or the last
+    /// [`FemBody::reset_energy_budget`]) by more than `A` plus, summed over the frames, what the
+    /// moving colliders near it could give (`M v²/2` for each, plus a dynamic body's own kinetic
+    /// energy) and a quarter of its kinetic plus elastic energy at the reference (the
+    /// integrator's energy oscillation). The first catches fast blow-ups, the second slow growth. Default `10`.
+    /// `Real::INFINITY` switches both off (non-finite states still stop the body). Cost: sums
+    /// over tets and vertices per substep.
     pub instability_ratio: Real,
 }
 
@@ -429,6 +434,7 @@ impl FemBuilder {
             health: Health::Active,
             steps: 0,
             report: Report::default(),
+            budget: None,
             scratch: Scratch {
                 tets: vec![TetOut::default(); nt],
                 tet_v: vec![Matrix::IDENTITY; nt],
@@ -495,6 +501,9 @@ pub struct FemBody {
     steps: u64,
     report: Report,
     scratch: Scratch,
+    /// `(H_0, allowance)` of the energy-budget check: total energy at the reference time and
+    /// what the body may have gained since (J). `None` until the next step sets it.
+    budget: Option<(f64, f64)>,
 }
 
 impl FemBody {
@@ -517,6 +526,7 @@ impl FemBody {
     /// Vertex positions, mutably and unvalidated (scripted deformation, crushing tests). A
     /// non-finite value stops the body at the next step.
     pub fn positions_mut(&mut self) -> &mut [Vector] {
+        self.budget = None;
         &mut self.positions
     }
 
@@ -528,7 +538,16 @@ impl FemBody {
     /// Vertex velocities, mutably and unvalidated. A non-finite value stops the body at the
     /// next step.
     pub fn velocities_mut(&mut self) -> &mut [Vector] {
+        self.budget = None;
         &mut self.velocities
+    }
+
+    /// Restarts the energy budget of the instability check from the current state at the next
+    /// step (see [`FemParameters::instability_ratio`]). [`FemBody::positions_mut`] and
+    /// [`FemBody::velocities_mut`] do it themselves; call it after changing gravity, the
+    /// material or the parameters in a way that changes the body's energy.
+    pub fn reset_energy_budget(&mut self) {
+        self.budget = None;
     }
 
     /// The tets (positively oriented at rest).
@@ -655,7 +674,8 @@ impl FemBody {
         lag: Real,
         gravity: Vector,
         limit: f64,
-    ) -> std::result::Result<f64, String> {
+        budget: Option<(f64, f64)>,
+    ) -> std::result::Result<(f64, f64), String> {
         let p = self.params;
         let rest = &self.rest;
         let sc = &mut self.scratch;
@@ -683,6 +703,25 @@ impl FemBody {
                  substep {:.3e} s)",
                 rest.stable_dt
             ));
+        }
+        // Total energy, with gravity's potential -sum m g . x.
+        let potential: f64 = -self
+            .positions
+            .iter()
+            .zip(&rest.masses)
+            .map(|(x, &m)| m as f64 * gravity.dot(*x) as f64)
+            .sum::<f64>();
+        let total = energy + potential;
+        if let Some((h0, allowance)) = budget {
+            if total > h0 + allowance {
+                return Err(format!(
+                    "explicit integration unstable: the total energy rose by {:.4e} J, more than \
+                     the {allowance:.4e} J the body can have gained (substep {dt:.3e} s, \
+                     estimated stable substep {:.3e} s)",
+                    total - h0,
+                    rest.stable_dt
+                ));
+            }
         }
         self.report.kinetic = kinetic;
         self.report.elastic = elastic;
@@ -737,7 +776,7 @@ impl FemBody {
                 self.report.surface_contacts = self.report.surface_contacts.max(n);
             }
         }
-        Ok(energy)
+        Ok((energy, total))
     }
 
     fn update_measures(&mut self) {
@@ -850,27 +889,42 @@ impl Effect for FemBody {
             &mut self.scratch.candidates,
         );
 
-        // Energy allowance of the instability check; the reference energy is the first
-        // substep's (the frame's start), computed there with the forces.
-        // The work gravity can do over the body's size, plus the elastic energy of a uniform 1 %
-        // strain (a floor, so noise in a body at rest is not taken for growth).
-        let mut allowance =
-            self.rest.total_mass as f64 * gravity.length() as f64 * self.rest.size as f64
-                + 0.5e-4 * (self.params.material.p_wave_modulus() * self.rest.rest_volume) as f64;
+        // Instability checks. (1) Within a frame: kinetic + elastic energy must stay below
+        // `ratio` times its frame-start value plus an allowance: the work gravity can do over
+        // the body's size, the elastic energy of a uniform 1 % strain (a floor, so noise in a
+        // body at rest is not taken for growth) and the kinetic energy of nearby dynamic bodies.
+        // (2) Over the whole run: the total energy (with gravity's potential) may exceed its
+        // reference value only by what the body can have gained: the same base allowance, plus,
+        // every frame, what the moving colliders near it could give.
+        let base = self.rest.total_mass as f64 * gravity.length() as f64 * self.rest.size as f64
+            + 0.5e-4 * (self.params.material.p_wave_modulus() * self.rest.rest_volume) as f64;
+        let mut gain = 0.0f64;
         for &h in &self.scratch.candidates {
-            let parent = view.colliders()[h].parent();
+            let co = &view.colliders()[h];
+            let parent = co.parent();
+            let v = view.velocity_at(parent, co.position().translation);
+            let mut e = 0.5 * self.rest.total_mass as f64 * v.length_squared() as f64;
             if let (true, Some(b)) = (view.is_reactive(parent), parent) {
                 let body = &view.bodies()[b];
-                allowance += 0.5 * body.mass() as f64 * body.linvel().length_squared() as f64;
+                e += 0.5 * body.mass() as f64 * body.linvel().length_squared() as f64;
             }
+            gain += e;
+        }
+        if let Some((_, allowance)) = &mut self.budget {
+            *allowance += gain;
         }
         let mut limit = f64::INFINITY;
         for k in 0..substeps {
             // Substep k meets the colliders where they were at its time in the frame.
             let lag = (substeps - 1 - k) as Real * dt;
-            match self.substep(ctx, dt, ctx.dt, lag, gravity, limit) {
-                Ok(energy) if k == 0 => {
-                    limit = self.params.instability_ratio as f64 * (energy + allowance);
+            match self.substep(ctx, dt, ctx.dt, lag, gravity, limit, self.budget) {
+                Ok((energy, total)) if k == 0 => {
+                    limit = self.params.instability_ratio as f64 * (energy + base + gain);
+                    if self.budget.is_none() && self.params.instability_ratio.is_finite() {
+                        // A quarter of the body's own energy as margin for the integrator's
+                        // energy oscillation.
+                        self.budget = Some((total, base + gain + 0.25 * energy));
+                    }
                 }
                 Ok(_) => {}
                 Err(reason) => {

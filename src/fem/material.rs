@@ -181,8 +181,9 @@ impl Material {
         match self.model {
             Model::StVkGreen => unreachable!("Green StVK always has a closed form"),
             _ => {
-                let s = self.clamped(rotation_svd_jacobi(f).sigma);
-                self.energy_principal(s)
+                let sigma = rotation_svd_jacobi(f).sigma;
+                let s = self.clamped(sigma);
+                self.energy_principal(s) + self.stress_principal(s).dot(sigma - s)
             }
         }
     }
@@ -255,9 +256,11 @@ impl Material {
     pub fn stress_and_energy_of_svd(&self, svd: &RotationSvd) -> (Matrix, Real) {
         let s = self.clamped(svd.sigma);
         let p_hat = self.stress_principal(s);
+        // Below the clamp, the energy's first-order extension along the clamped stretches.
+        let psi = self.energy_principal(s) + p_hat.dot(svd.sigma - s);
         (
             svd.u * Matrix::from_diagonal(p_hat) * svd.v.transpose(),
-            self.energy_principal(s),
+            psi,
         )
     }
 
