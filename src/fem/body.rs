@@ -669,13 +669,16 @@ impl FemBody {
     fn substep(
         &mut self,
         ctx: &mut StepContext<'_>,
-        dt: Real,
-        frame_dt: Real,
-        lag: Real,
-        gravity: Vector,
-        limit: f64,
-        budget: Option<(f64, f64)>,
+        input: Substep,
     ) -> std::result::Result<(f64, f64), String> {
+        let Substep {
+            dt,
+            frame_dt,
+            lag,
+            gravity,
+            limit,
+            budget,
+        } = input;
         let p = self.params;
         let rest = &self.rest;
         let sc = &mut self.scratch;
@@ -794,6 +797,23 @@ impl FemBody {
         self.report.inverted = inverted;
         self.report.volume = self.volume();
     }
+}
+
+/// The inputs of one substep.
+#[derive(Clone, Copy)]
+struct Substep {
+    /// Substep (s).
+    dt: Real,
+    /// Frame time step (s).
+    frame_dt: Real,
+    /// How long before the colliders' current poses this substep's time is (s).
+    lag: Real,
+    /// Gravity on the body (m/s²).
+    gravity: Vector,
+    /// Kinetic + elastic energy limit within the frame (J).
+    limit: f64,
+    /// `(H_0, allowance)` of the energy budget (J).
+    budget: Option<(f64, f64)>,
 }
 
 /// What the pass over the tets leaves for the vertex pass.
@@ -917,7 +937,15 @@ impl Effect for FemBody {
         for k in 0..substeps {
             // Substep k meets the colliders where they were at its time in the frame.
             let lag = (substeps - 1 - k) as Real * dt;
-            match self.substep(ctx, dt, ctx.dt, lag, gravity, limit, self.budget) {
+            let input = Substep {
+                dt,
+                frame_dt: ctx.dt,
+                lag,
+                gravity,
+                limit,
+                budget: self.budget,
+            };
+            match self.substep(ctx, input) {
                 Ok((energy, total)) if k == 0 => {
                     limit = self.params.instability_ratio as f64 * (energy + base + gain);
                     if self.budget.is_none() && self.params.instability_ratio.is_finite() {
