@@ -6,6 +6,8 @@
 //! cargo run --release --example accuracy_report -- [--out out/report]
 //! ```
 
+#[cfg(feature = "fem")]
+mod fem;
 mod impulse;
 mod report;
 
@@ -33,8 +35,15 @@ fn run(out: &std::path::Path) -> Result<(), String> {
     report::register_font()?;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let start = std::time::Instant::now();
-    let mut progress = Progress::new(8);
-    let sweeps: Vec<Sweep> = vec![impulse::sweep(&mut progress)];
+    #[cfg(feature = "fem")]
+    let fem_steps = fem::STEPS;
+    #[cfg(not(feature = "fem"))]
+    let fem_steps = 0;
+    let mut progress = Progress::new(8 + fem_steps);
+    #[allow(unused_mut)]
+    let mut sweeps: Vec<Sweep> = vec![impulse::sweep(&mut progress)];
+    #[cfg(feature = "fem")]
+    sweeps.push(fem::sweep(&mut progress));
     let mut md = String::from(
         "# pliant: what accuracy costs\n\nEach solver's accuracy knobs, swept on a fixed scene: \
          the cost of a setting against its error, measured against a converged reference run \
