@@ -93,8 +93,8 @@ pub fn sweep(progress: &mut Progress) -> Sweep {
     let mut notes = vec![
         "Green StVK (`stvk-green`) and principal-stretch StVK (`stvk`) are the same energy: \
          their errors agree to the last digit; StVK and Neo-Hookean run in closed form wherever \
-         the inversion clamp cannot act, so they cost about what Green StVK costs; corotated \
-         needs a polar rotation per tet (a warm-started iteration)."
+         the inversion clamp cannot act, so they cost about what Green StVK costs, while \
+         corotated needs an SVD per tet."
             .into(),
         "Convergence is first order at best and slower at coarse substeps: the floor contact \
          (projection, restitution 0.5 above a resting speed) is resolved once per substep."

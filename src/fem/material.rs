@@ -25,9 +25,7 @@
 //!
 //! Where the clamp cannot apply, StVK and Neo-Hookean are evaluated in closed form (the Green
 //! form; `mu (F - F⁻ᵀ) + lambda ln J F⁻ᵀ`), which equals the principal-stretch form (tested to
-//! `1e-5`) and needs no SVD; see [`Material::closed_form`]. Corotated elements with `det F > 0`
-//! use the polar rotation `U Vᵀ` from a warm-started iteration instead of the full SVD (equal,
-//! tested to `2e-5`). Inverted and clamped elements always take the SVD.
+//! `1e-5`) and needs no SVD; see [`Material::closed_form`].
 //!
 //! **Inversion handling** (Irving, Teran and Fedkiw 2004, "Invertible finite elements"): for the
 //! StVK and Neo-Hookean principal-stretch models, singular values below
@@ -208,53 +206,9 @@ impl Material {
         if let Some(pe) = self.closed_form(f) {
             return pe;
         }
-        if self.model == Model::Corotated {
-            if let Some(pe) = self.corotated_polar(f, v) {
-                return pe;
-            }
-        }
         let svd = rotation_svd_jacobi_from(f, *v);
         *v = svd.v;
         self.stress_and_energy_of_svd(&svd)
-    }
-
-    /// Fixed corotated through the polar rotation `R = U Vᵀ` instead of the SVD:
-    /// `P = 2 mu (F - R) + lambda (J - 1) cof(F)`, `psi = mu |F - R|² + lambda/2 (J - 1)²`, equal
-    /// to the principal-stretch form (`cof(F) = U diag(s2 s3, s1 s3, s1 s2) Vᵀ`). `R` maximises
-    /// `tr(Rᵀ F)` and is found by the quaternion iteration of Müller et al. 2016 ("A robust
-    /// method to extract the rotational part of deformations") warm-started from `r` (updated).
-    /// `None` for `det F <= 0` (saddle points of the iteration) or when 12 iterations do not
-    /// converge; the caller then uses the SVD.
-    fn corotated_polar(&self, f: Matrix, r: &mut Matrix) -> Option<(Matrix, Real)> {
-        let (a, b, c) = (f.x_axis, f.y_axis, f.z_axis);
-        let cof = Matrix::from_cols(b.cross(c), c.cross(a), a.cross(b));
-        let j = a.dot(cof.x_axis);
-        if j <= 0.0 {
-            return None;
-        }
-        let mut q = crate::math::Rotation::from_mat3(r).normalize();
-        let mut converged = false;
-        for _ in 0..12 {
-            let rm = Matrix::from_quat(q);
-            let num = rm.x_axis.cross(a) + rm.y_axis.cross(b) + rm.z_axis.cross(c);
-            let den = (rm.x_axis.dot(a) + rm.y_axis.dot(b) + rm.z_axis.dot(c)).abs() + 1.0e-9;
-            let w = num / den;
-            let angle = w.length();
-            if angle < 1.0e-6 {
-                converged = true;
-                break;
-            }
-            q = (crate::math::Rotation::from_scaled_axis(w) * q).normalize();
-        }
-        if !converged {
-            return None;
-        }
-        let rm = Matrix::from_quat(q);
-        *r = rm;
-        let d = f - rm;
-        let p = d * (2.0 * self.mu) + cof * (self.lambda * (j - 1.0));
-        let psi = self.mu * frobenius2(d) + 0.5 * self.lambda * (j - 1.0) * (j - 1.0);
-        Some((p, psi))
     }
 
     /// `(P, psi)` without a decomposition where that gives the same value as the

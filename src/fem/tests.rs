@@ -272,36 +272,6 @@ fn closed_forms_equal_the_principal_stretch_forms() {
 }
 
 #[test]
-fn corotated_through_the_polar_rotation_equals_the_svd_form() {
-    let mut rng = Rng(5);
-    let m = classic(Model::Corotated);
-    let mut n = 0;
-    let mut warm = Matrix::IDENTITY;
-    for _ in 0..1000 {
-        let f = Matrix::IDENTITY + Matrix::from_cols(rng.vec(), rng.vec(), rng.vec()) * 0.7;
-        // Cold and warm-started (from the previous sample's rotation) alike.
-        for guess in [Matrix::IDENTITY, warm] {
-            let mut v = guess;
-            let (p, psi) = m.stress_and_energy_warm(f, &mut v);
-            let (ps, psis) = m.stress_and_energy_of_svd(&rotation_svd(f));
-            let rel = mat_norm(p - ps) / mat_norm(ps).max(1.0);
-            assert!(
-                rel < 2e-5,
-                "P differs by {rel} at {f:?} (det {})",
-                f.determinant()
-            );
-            assert!(
-                (psi - psis).abs() <= 2e-5 * psis.abs().max(1.0),
-                "{psi} vs {psis}"
-            );
-            warm = v;
-        }
-        n += 1;
-    }
-    assert_eq!(n, 1000);
-}
-
-#[test]
 fn inverted_element_is_pushed_back_by_the_svd_models_but_not_by_green_stvk() {
     // The unit tet with its apex pushed through the base: x3 = (0, 0, -0.5).
     let rest = TetRest::new(unit_tet()).unwrap();
