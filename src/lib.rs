@@ -9,7 +9,9 @@
 //! |---|---|---|---|
 //! | impulse-method rigid body | [`rigid::ImpulseBody`] | always on | one averaged contact impulse per collider, Coulomb on impulses |
 //! | shape-matching body | [`rigid::ShapeMatchBody`] | `shape-matching` | Müller et al. 2005, rigid or volume-preserving deformable |
-//! | FEM soft body | `fem::FemBody` | `fem` | explicit tet FEM: Green StVK, SVD StVK / Neo-Hookean / corotated with inversion handling; TetGen and Gmsh loaders, tetrahedralisation |
+//! | cloth | [`cloth::Cloth`] | `cloth` | implicit mass-spring (Jacobi-Newton, Chebyshev acceleration) or PBD with strain limiting; swept vertex contacts, pins on rapier bodies |
+//! | FEM soft body | [`fem::FemBody`] | `fem` | explicit tet FEM: Green StVK, SVD StVK / Neo-Hookean / corotated with inversion handling; surface contacts hold rapier bodies; TetGen and Gmsh loaders, tetrahedralisation |
+//! | shallow water | [`water::ShallowWater`] | `water` | height field, virtual heights by CG, Archimedes buoyancy on rapier bodies |
 //! | your own effect | [`Effect`] | always on | implement the trait |
 //!
 //! Feature `parallel` (default) runs effect loops on rayon and turns on `rapier3d/parallel`.
@@ -57,7 +59,9 @@
 //!   response kernel; the shared particle-contact routine.
 //! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties.
 //! - [`rigid`]: the impulse-method and shape-matching bodies.
-//! - `fem` (feature `fem`): tetrahedral FEM soft bodies and tet meshes.
+//! - [`cloth`]: the cloth effect, its solvers, kernels and the f64 reference solve.
+//! - [`fem`]: tetrahedral FEM soft bodies, their materials and tet meshes.
+//! - [`water`]: the shallow-water height field and its two-way coupling with rapier's bodies.
 //! - [`export`]: mesh sequences (OBJ/PLY per frame), a headless software preview, PNG and GIF.
 //! - [`math`]: glam/nalgebra glue, SVD with rotation factors, proper polar decomposition.
 //!
@@ -70,6 +74,8 @@
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "cloth")]
+pub mod cloth;
 pub mod collision;
 pub mod error;
 pub mod export;
@@ -78,6 +84,8 @@ pub mod fem;
 pub mod math;
 pub mod mesh;
 pub mod rigid;
+#[cfg(feature = "water")]
+pub mod water;
 pub mod world;
 
 pub use error::{PliantError, Result};
@@ -88,9 +96,13 @@ pub use world::{
 
 /// The names most scenes need: pliant's pipeline and rapier's builders and math.
 pub mod prelude {
+    #[cfg(feature = "cloth")]
+    pub use crate::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver};
     pub use crate::collision::{ColliderView, ContactMaterial, PointContact};
     #[cfg(feature = "fem")]
     pub use crate::fem::{FemBody, FemParameters, Material, Model, TetMesh};
+    #[cfg(feature = "water")]
+    pub use crate::water::{ShallowWater, ShallowWaterParameters};
     pub use crate::world::{
         Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, StepContext, World,
     };

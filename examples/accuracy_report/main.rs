@@ -10,6 +10,8 @@
 mod fem;
 mod impulse;
 mod report;
+#[cfg(feature = "water")]
+mod water;
 
 use std::path::PathBuf;
 
@@ -39,9 +41,11 @@ fn run(out: &std::path::Path) -> Result<(), String> {
     let fem_steps = fem::STEPS;
     #[cfg(not(feature = "fem"))]
     let fem_steps = 0;
-    let mut progress = Progress::new(8 + fem_steps);
+    let mut progress = Progress::new(8 + 15 + fem_steps);
     #[allow(unused_mut)]
     let mut sweeps: Vec<Sweep> = vec![impulse::sweep(&mut progress)];
+    #[cfg(feature = "water")]
+    sweeps.extend(water::sweeps(&mut progress));
     #[cfg(feature = "fem")]
     sweeps.push(fem::sweep(&mut progress));
     let mut md = String::from(

@@ -13,6 +13,7 @@
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
 use super::response::{body_inverse_mass_matrix, respond, ContactMaterial};
 use super::ColliderView;
@@ -57,6 +58,8 @@ struct Hit {
     body: Option<RigidBodyHandle>,
     normal: Vector,
     point: Vector,
+    /// Where the particle goes: `thickness` outside the surface.
+    target: Vector,
     depth: Real,
     reactive: bool,
 }
@@ -92,23 +95,118 @@ pub fn resolve_particle_contacts_at(
     params: &ParticleContactParameters,
     lag: Real,
 ) -> ParticleContactStats {
+    resolve(
+        ctx, candidates, None, positions, velocities, inv_mass, params, lag,
+    )
+}
+
+/// [`resolve_particle_contacts_at`] with a continuous (swept) test first: particle `i` moved
+/// from `previous[i]` to `positions[i]` during the last `dt` seconds, while every collider moved
+/// from where it was `lag + dt` seconds before its current pose to where it was `lag` before it
+/// ([`ColliderView::previous_pose`], extrapolated back from the body's velocity). When that
+/// relative path enters a collider ([`ColliderView::earliest_swept_contact`]), the particle is
+/// put back at the entry point, `thickness` outside the surface, on the side it came from, and
+/// responds there; the other particles get the discrete test.
+///
+/// This is what keeps a fast collider (a ball at 50 m/s) or a thin one from passing through a
+/// cloth between two steps, and keeps a point that ended up deep inside from being pushed out of
+/// the far side. Extra cost: one ray cast per particle and candidate, only for particles whose
+/// motion relative to the collider exceeds `thickness` (shorter moves cannot cross a surface
+/// from outside the thickness layer).
+///
+/// # Panics
+/// If `previous` and `positions` differ in length.
+#[allow(clippy::too_many_arguments)]
+pub fn resolve_particle_contacts_swept(
+    ctx: &mut StepContext<'_>,
+    candidates: &[ColliderHandle],
+    previous: &[Vector],
+    positions: &mut [Vector],
+    velocities: &mut [Vector],
+    inv_mass: &[Real],
+    params: &ParticleContactParameters,
+    dt: Real,
+    lag: Real,
+) -> ParticleContactStats {
+    assert_eq!(
+        previous.len(),
+        positions.len(),
+        "one previous position per particle"
+    );
+    resolve(
+        ctx,
+        candidates,
+        Some((previous, dt)),
+        positions,
+        velocities,
+        inv_mass,
+        params,
+        lag,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn resolve(
+    ctx: &mut StepContext<'_>,
+    candidates: &[ColliderHandle],
+    sweep: Option<(&[Vector], Real)>,
+    positions: &mut [Vector],
+    velocities: &mut [Vector],
+    inv_mass: &[Real],
+    params: &ParticleContactParameters,
+    lag: Real,
+) -> ParticleContactStats {
     let mut stats = ParticleContactStats::default();
     if candidates.is_empty() {
         return stats;
     }
     let view = ctx.colliders;
+    let thickness = params.thickness;
+    // Bounds of the candidates over the interval the queries look at, for a cheap pre-test.
+    let mut bounds = Vec::with_capacity(candidates.len());
+    let back = lag + sweep.map_or(0.0, |(_, dt)| dt);
+    view.candidate_bounds(candidates, back, thickness, &mut bounds);
     let find = |i: usize| -> Option<Hit> {
         if inv_mass[i] <= 0.0 {
             return None;
         }
-        let c = view.deepest_contact_at(candidates, positions[i], params.thickness, lag)?;
-        (c.distance < params.thickness).then(|| Hit {
+        let p = positions[i];
+        let reach = match sweep {
+            Some((previous, _)) => {
+                let q = previous[i];
+                Aabb::new(p.min(q), p.max(q))
+            }
+            None => Aabb::new(p, p),
+        };
+        if !bounds.iter().any(|b| b.intersects(&reach)) {
+            return None;
+        }
+        if let Some((previous, dt)) = sweep {
+            if let Some(c) =
+                view.earliest_swept_contact(candidates, previous[i], p, dt, lag, thickness)
+            {
+                let target = c.point + c.normal * thickness;
+                return Some(Hit {
+                    particle: i,
+                    collider: c.collider,
+                    body: c.body,
+                    normal: c.normal,
+                    point: c.point,
+                    target,
+                    depth: (target - p).dot(c.normal).max(0.0),
+                    reactive: view.is_reactive(c.body),
+                });
+            }
+        }
+        let c = view.deepest_contact_at(candidates, p, thickness, lag)?;
+        (c.distance < thickness).then(|| Hit {
             particle: i,
             collider: c.collider,
             body: c.body,
             normal: c.normal,
             point: c.point,
-            depth: params.thickness - c.distance,
+            target: p + c.normal * (thickness - c.distance),
+            depth: thickness - c.distance,
             reactive: view.is_reactive(c.body),
         })
     };
@@ -131,7 +229,7 @@ pub fn resolve_particle_contacts_at(
     for h in &hits {
         let i = h.particle;
         stats.max_depth = stats.max_depth.max(h.depth);
-        positions[i] += h.normal * h.depth;
+        positions[i] = h.target;
         let collider = &view.colliders()[h.collider];
         let (e, mu) = params.material.combined_with(collider);
         let v_col = ctx.body_velocity_at(h.body, h.point);
@@ -167,7 +265,15 @@ pub fn resolve_particle_contacts_at(
 #[cfg(feature = "parallel")]
 fn collect_hits(n: usize, find: impl Fn(usize) -> Option<Hit> + Sync + Send) -> Vec<Hit> {
     use rayon::prelude::*;
-    (0..n).into_par_iter().filter_map(find).collect()
+    // Small sets: waking other threads costs more than the queries.
+    if n <= 1024 {
+        return (0..n).filter_map(find).collect();
+    }
+    (0..n)
+        .into_par_iter()
+        .with_min_len(256)
+        .filter_map(find)
+        .collect()
 }
 
 #[cfg(not(feature = "parallel"))]
