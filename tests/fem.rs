@@ -2,6 +2,8 @@
 //! instability detection, energy with damping off, determinism across thread counts, rigid
 //! bodies resting on a soft block, momentum balance of the surface coupling, bad input.
 
+#![cfg(feature = "fem")]
+
 use pliant::fem::{FemBody, FemParameters, Material, Model, Smoothing, SurfaceCoupling, TetMesh};
 use pliant::prelude::*;
 use pliant::PliantError;
