@@ -10,6 +10,7 @@
 //! | impulse-method rigid body | [`rigid::ImpulseBody`] | always on | one averaged contact impulse per collider, Coulomb on impulses |
 //! | shape-matching body | [`rigid::ShapeMatchBody`] | `shape-matching` | Müller et al. 2005, rigid or volume-preserving deformable |
 //! | cloth | [`cloth::Cloth`] | `cloth` | implicit mass-spring (Jacobi-Newton, Chebyshev acceleration) or PBD with strain limiting; swept vertex contacts, pins on rapier bodies |
+//! | FEM soft body | [`fem::FemBody`] | `fem` | explicit tet FEM: Green StVK, SVD StVK / Neo-Hookean / corotated with inversion handling; surface contacts hold rapier bodies; TetGen and Gmsh loaders, tetrahedralisation |
 //! | shallow water | [`water::ShallowWater`] | `water` | height field, virtual heights by CG, Archimedes buoyancy on rapier bodies |
 //! | your own effect | [`Effect`] | always on | implement the trait |
 //!
@@ -59,6 +60,7 @@
 //! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties.
 //! - [`rigid`]: the impulse-method and shape-matching bodies.
 //! - [`cloth`]: the cloth effect, its solvers, kernels and the f64 reference solve.
+//! - [`fem`]: tetrahedral FEM soft bodies, their materials and tet meshes.
 //! - [`water`]: the shallow-water height field and its two-way coupling with rapier's bodies.
 //! - [`export`]: mesh sequences (OBJ/PLY per frame), a headless software preview, PNG and GIF.
 //! - [`math`]: glam/nalgebra glue, SVD with rotation factors, proper polar decomposition.
@@ -77,6 +79,8 @@ pub mod cloth;
 pub mod collision;
 pub mod error;
 pub mod export;
+#[cfg(feature = "fem")]
+pub mod fem;
 pub mod math;
 pub mod mesh;
 pub mod rigid;
@@ -95,6 +99,8 @@ pub mod prelude {
     #[cfg(feature = "cloth")]
     pub use crate::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver};
     pub use crate::collision::{ColliderView, ContactMaterial, PointContact};
+    #[cfg(feature = "fem")]
+    pub use crate::fem::{FemBody, FemParameters, Material, Model, TetMesh};
     #[cfg(feature = "water")]
     pub use crate::water::{ShallowWater, ShallowWaterParameters};
     pub use crate::world::{
