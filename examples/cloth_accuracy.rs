@@ -17,94 +17,17 @@
 //! cargo run --release --example cloth_accuracy
 //! ```
 
-use std::time::Duration;
+// The sweeps and helpers are the accuracy report's (`accuracy_report/cloth.rs`).
+#[path = "accuracy_report/cloth.rs"]
+#[allow(dead_code)]
+mod cloth;
+#[path = "accuracy_report/report.rs"]
+#[allow(dead_code)]
+mod report;
 
-use pliant::cloth::{
-    Chebyshev, Cloth, ClothBuilder, ClothSolver, DiagonalHessian, SpectralRadius, StrainLimits,
-};
+use cloth::{cheb, error, implicit, pbd, states, step, world, DT, G};
+use pliant::cloth::{Chebyshev, Cloth, ClothBuilder, ClothSolver, DiagonalHessian, SpectralRadius};
 use pliant::prelude::*;
-
-const DT: Real = 1.0 / 30.0;
-const G: Vector = Vector::new(0.0, -9.8, 0.0);
-
-fn world() -> World {
-    let mut w = World::new();
-    w.physics.gravity = G;
-    w.physics.integration_parameters.dt = DT;
-    w
-}
-
-/// States of the classic swing after 10, 20, ..., 80 frames (default solver).
-fn states() -> Vec<Cloth> {
-    let mut w = world();
-    let h = w
-        .effects
-        .insert(ClothBuilder::classic(0.0).build().expect("classic"));
-    let mut out = Vec::new();
-    for f in 1..=80 {
-        w.step();
-        if f % 10 == 0 {
-            out.push(w.effects[h].clone());
-        }
-    }
-    out
-}
-
-/// One step of `state` with `solver`; returns the cloth after it.
-fn step(state: &Cloth, solver: ClothSolver, record: bool) -> Cloth {
-    let mut c = state.clone();
-    c.params.solver = solver;
-    c.params.record_residuals = record;
-    let mut w = world();
-    let h = w.effects.insert(c);
-    w.step();
-    w.effects.remove(h).expect("cloth")
-}
-
-fn implicit(
-    iterations: u32,
-    chebyshev: Option<Chebyshev>,
-    hessian: DiagonalHessian,
-) -> ClothSolver {
-    ClothSolver::Implicit {
-        iterations,
-        chebyshev,
-        hessian,
-    }
-}
-
-fn cheb(rho: SpectralRadius, delay: u32) -> Option<Chebyshev> {
-    Some(Chebyshev { rho, delay })
-}
-
-fn pbd(iterations: u32) -> ClothSolver {
-    ClothSolver::Pbd {
-        iterations,
-        alpha: 0.2,
-        strain_limits: StrainLimits::default(),
-    }
-}
-
-/// Max and RMS distance (m) between two position lists.
-fn error(a: &[Vector], b: &[Vector]) -> (f64, f64) {
-    let mut max = 0.0f64;
-    let mut sum = 0.0f64;
-    for (a, b) in a.iter().zip(b) {
-        let d = (a.as_dvec3() - b.as_dvec3()).length();
-        max = max.max(d);
-        sum += d * d;
-    }
-    (max, (sum / a.len() as f64).sqrt())
-}
-
-/// Median wall time of `repeats` solves of one step.
-fn time(state: &Cloth, solver: ClothSolver, repeats: usize) -> Duration {
-    let mut t: Vec<Duration> = (0..repeats)
-        .map(|_| step(state, solver, false).report().time)
-        .collect();
-    t.sort_unstable();
-    t[t.len() / 2]
-}
 
 /// The relative residual of `c`'s positions as the exact (f64) gradient of the step's objective.
 fn exact_relative_residual(state: &Cloth, after: &Cloth) -> f64 {
@@ -217,103 +140,14 @@ fn absolute_form_floor(state: &Cloth, iterations: usize) -> f64 {
 }
 
 fn main() {
+    // 1. The report's two cloth tables: solvers over iterations, PBD's stiffness.
+    let mut progress = report::Progress::new(cloth::STEPS);
+    for sweep in cloth::sweeps(&mut progress) {
+        print!("{}", report::markdown(&sweep, &format!("{}.png", sweep.id)));
+    }
     let states = states();
     let state = &states[1]; // 20 frames into the swing
     let reference = state.reference_positions(DT, G, 1e-12);
-    println!(
-        "classic cloth, one step of 1/30 s from 20 frames into the swing; reference: f64 Newton-CG to a relative residual of 1e-12"
-    );
-    println!(
-        "error = max (RMS) vertex distance to the reference; rel. res. = |g| / |g(x~)| of the step's objective; strain = max edge strain after the step"
-    );
-    println!();
-    println!(
-        "| solver | iterations | max error (m) | RMS error (m) | rel. residual | max strain | ms/step |"
-    );
-    println!("|---|---:|---:|---:|---:|---:|---:|");
-    type Variant = (&'static str, fn(u32) -> ClothSolver);
-    let variants: [Variant; 6] = [
-        ("implicit plain, classic D", |i| {
-            implicit(i, None, DiagonalHessian::Classic)
-        }),
-        ("implicit plain, degree D", |i| {
-            implicit(i, None, DiagonalHessian::Degree)
-        }),
-        ("implicit Chebyshev rho 0.98 (default)", |i| {
-            implicit(
-                i,
-                cheb(SpectralRadius::Fixed(0.98), 2),
-                DiagonalHessian::Classic,
-            )
-        }),
-        ("implicit Chebyshev rho 0.995", |i| {
-            implicit(
-                i,
-                cheb(SpectralRadius::Fixed(0.995), 2),
-                DiagonalHessian::Classic,
-            )
-        }),
-        ("implicit Chebyshev rho 0.98, degree D", |i| {
-            implicit(
-                i,
-                cheb(SpectralRadius::Fixed(0.98), 2),
-                DiagonalHessian::Degree,
-            )
-        }),
-        ("PBD alpha 0.2 (error vs implicit ref.)", pbd),
-    ];
-    for (name, make) in variants {
-        for its in [4u32, 8, 16, 32, 64, 128] {
-            let solver = make(its);
-            let after = step(state, solver, false);
-            let (max, rms) = error(after.positions(), &reference);
-            let rel = match solver {
-                ClothSolver::Implicit { .. } => format!("{:.2e}", after.report().relative_residual),
-                ClothSolver::Pbd { .. } => "-".to_string(),
-            };
-            let ms = time(state, solver, 15).as_secs_f64() * 1e3;
-            println!(
-                "| {name} | {its} | {max:.2e} | {rms:.2e} | {rel} | {:.4} | {ms:.3} |",
-                after.report().max_strain
-            );
-        }
-    }
-    println!();
-    println!(
-        "PBD's stiffness depends on its iterations: the classic cloth swung with PBD alone for 2 s (60 frames), its strain then:"
-    );
-    println!("| PBD iterations | max strain after 2 s | mean strain | ms/step |");
-    println!("|---:|---:|---:|---:|");
-    for its in [4u32, 8, 16, 32, 64, 128, 1024] {
-        let mut w = world();
-        let params = pliant::cloth::ClothParameters {
-            solver: pbd(its),
-            ..Default::default()
-        };
-        let h = w.effects.insert(
-            ClothBuilder::classic(0.0)
-                .parameters(params)
-                .build()
-                .expect("classic"),
-        );
-        let mut t = Vec::new();
-        for _ in 0..60 {
-            w.step();
-            t.push(w.effects[h].report().time);
-        }
-        t.sort_unstable();
-        let (ms, mean) = w.effects[h].edge_strain();
-        println!(
-            "| {its} | {ms:.4} | {mean:.5} | {:.3} |",
-            t[t.len() / 2].as_secs_f64() * 1e3
-        );
-    }
-    let (ms, mean) = {
-        let mut c = state.clone();
-        c.positions_mut().copy_from_slice(&reference);
-        c.edge_strain()
-    };
-    println!("| (implicit, k = 8000, this step's reference) | {ms:.4} | {mean:.5} | - |");
 
     // 2. The Chebyshev iteration ratio to a relative residual of 1e-2.
     println!();

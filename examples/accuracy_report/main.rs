@@ -6,6 +6,8 @@
 //! cargo run --release --example accuracy_report -- [--out out/report]
 //! ```
 
+#[cfg(feature = "cloth")]
+mod cloth;
 #[cfg(feature = "fem")]
 mod fem;
 mod impulse;
@@ -41,9 +43,15 @@ fn run(out: &std::path::Path) -> Result<(), String> {
     let fem_steps = fem::STEPS;
     #[cfg(not(feature = "fem"))]
     let fem_steps = 0;
-    let mut progress = Progress::new(8 + 15 + fem_steps);
+    #[cfg(feature = "cloth")]
+    let cloth_steps = cloth::STEPS;
+    #[cfg(not(feature = "cloth"))]
+    let cloth_steps = 0;
+    let mut progress = Progress::new(8 + cloth_steps + 15 + fem_steps);
     #[allow(unused_mut)]
     let mut sweeps: Vec<Sweep> = vec![impulse::sweep(&mut progress)];
+    #[cfg(feature = "cloth")]
+    sweeps.extend(cloth::sweeps(&mut progress));
     #[cfg(feature = "water")]
     sweeps.extend(water::sweeps(&mut progress));
     #[cfg(feature = "fem")]
@@ -51,8 +59,15 @@ fn run(out: &std::path::Path) -> Result<(), String> {
     let mut md = String::from(
         "# pliant: what accuracy costs\n\nEach solver's accuracy knobs, swept on a fixed scene: \
          the cost of a setting against its error, measured against a converged reference run \
-         of the same scene. Written by `cargo run --release --example accuracy_report`.\n\n",
+         of the same scene. Written by `cargo run --release --example accuracy_report`.\n\n\
+         ![every solver: error against time](headline.png)\n\n",
     );
+    // The headline: the main sweep of each solver.
+    let headline: Vec<&Sweep> = ["impulse", "cloth", "fem", "water_cg"]
+        .iter()
+        .filter_map(|id| sweeps.iter().find(|s| s.id == *id))
+        .collect();
+    report::plot_grid(&out.join("headline.png"), &headline)?;
     for s in &sweeps {
         let png = plot_sweep(out, s)?;
         let name = png

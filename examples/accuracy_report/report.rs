@@ -149,10 +149,26 @@ pub fn plot(
     let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
     let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
+    draw_panel(&root, title, x_label, y_label, series, 22).map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+fn draw_panel(
+    area: &Area<'_>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    title_size: u32,
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| e.to_string();
     let xs = log_range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)));
     let ys = log_range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", title_size))
         .margin(14)
         .x_label_area_size(44)
         .y_label_area_size(70)
@@ -188,19 +204,16 @@ pub fn plot(
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
-        .label_font(("sans-serif", 14))
+        .label_font(("sans-serif", 13))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()
         .map_err(|e| err(&e))?;
-    root.present().map_err(|e| err(&e))?;
     Ok(())
 }
 
-/// The plot of one sweep: a line per variant.
-pub fn plot_sweep(dir: &Path, s: &Sweep) -> Result<PathBuf, String> {
-    let path = dir.join(format!("{}.png", s.id));
-    let series: Vec<(String, Vec<(f64, f64)>)> = variants(&s.rows)
+fn series_of(s: &Sweep) -> Vec<(String, Vec<(f64, f64)>)> {
+    variants(&s.rows)
         .into_iter()
         .map(|v| {
             let pts = s
@@ -211,13 +224,40 @@ pub fn plot_sweep(dir: &Path, s: &Sweep) -> Result<PathBuf, String> {
                 .collect();
             (v, pts)
         })
-        .collect();
+        .collect()
+}
+
+/// The headline figure: one panel per sweep in a grid of two columns.
+pub fn plot_grid(path: &Path, sweeps: &[&Sweep]) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
+    let rows = sweeps.len().div_ceil(2).max(1);
+    let root = BitMapBackend::new(path, (1400, 440 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let panels = root.split_evenly((rows, 2));
+    for (area, s) in panels.iter().zip(sweeps) {
+        draw_panel(
+            area,
+            &s.title,
+            &format!("ms per {}", s.cost_unit),
+            &s.error_name,
+            &series_of(s),
+            18,
+        )
+        .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// The plot of one sweep: a line per variant.
+pub fn plot_sweep(dir: &Path, s: &Sweep) -> Result<PathBuf, String> {
+    let path = dir.join(format!("{}.png", s.id));
     plot(
         &path,
         &s.title,
         &format!("ms per {}", s.cost_unit),
         &s.error_name,
-        &series,
+        &series_of(s),
     )?;
     Ok(path)
 }
