@@ -1,5 +1,6 @@
 //! pliant's cloth against rapier 0.36's own (`SoftBodyBuilder::cloth`, default Constraints
-//! solver), side by side in one process: square grids of 21 x 21, 64 x 64 and 128 x 128
+//! solver) and against `rapier-cloth-core` 0.3 (an engine-independent XPBD cloth), side by side
+//! in one process: square grids of 21 x 21, 64 x 64 and 128 x 128
 //! vertices over 2 x 2 m (1 kg in total) fall from 1 m onto a fixed ball of radius 0.5 m, 300
 //! steps at 1/60 s. Steps of the three are interleaved, so changes in machine load hit all
 //! alike.
@@ -12,7 +13,10 @@
 //! each library's own: rapier's cloth has structural, both shear diagonals and bend edges
 //! (i, i + 2) at 10 Hz; pliant's has the mesh edges (structural and one diagonal, 3 per vertex,
 //! the classic method, no bending springs) and its default velocity damping (the implicit
-//! integration dissipates too). Contact skin 0.01 m for both.
+//! integration dissipates too). rapier-cloth-core: the same grid and triangles, its area-based
+//! masses at 0.25 kg/m² (1 kg), XPBD edge compliance `1 / K`, its default dihedral bending and
+//! damping, 32 iterations per 1/60 s step (its default is 8) and the fixed ball as a contact
+//! source (a unilateral plane per particle near the sphere). Contact skin 0.01 m for all.
 //!
 //! Reported: median ms per step (after a 10 % warm-up), max edge strain at rest (over the grid's
 //! horizontal and vertical neighbour edges, which both meshes have), lowest distance from the
@@ -30,6 +34,10 @@ use pliant::EffectHandle;
 use rapier3d::dynamics::SpringCoefficients;
 use rapier3d::pipeline::PhysicsWorld;
 use rapier3d::prelude::{SoftBodyBuilder, SoftBodyHandle, SoftBodyMaterial};
+use rapier_cloth_core::{
+    Cloth as XCloth, ClothError, ClothMaterial, Contact as XContact, ContactKey, ContactSource,
+    ContactStage, GridBuilder, Solver as XSolver, SolverSettings, Vec3 as XVec3,
+};
 
 const STEPS: usize = 300;
 const SIZE: Real = 2.0;
@@ -128,6 +136,55 @@ fn grid_strain(x: &[Vector], n: usize) -> Real {
     max
 }
 
+/// The fixed ball as rapier-cloth-core's contact source.
+struct BallSource;
+
+impl ContactSource for BallSource {
+    fn contacts(
+        &mut self,
+        _previous: &[XVec3],
+        positions: &[XVec3],
+        radius: Real,
+        _stage: ContactStage,
+        out: &mut Vec<XContact>,
+    ) -> Result<(), ClothError> {
+        for (i, p) in positions.iter().enumerate() {
+            let d = p.length();
+            if d < RADIUS + radius + 0.05 && d > 1e-6 {
+                let normal = *p / d;
+                out.push(XContact {
+                    key: ContactKey {
+                        particle: i as u32,
+                        external: 0,
+                        feature: 0,
+                    },
+                    normal,
+                    point: normal * RADIUS,
+                    surface_velocity: XVec3::ZERO,
+                    friction: 0.5,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// rapier-cloth-core's cloth on the same grid.
+fn xpbd_cloth(n: u32) -> XCloth {
+    let mesh = GridBuilder::new(n as usize, n as usize)
+        .size(SIZE, SIZE)
+        .origin(XVec3::new(-SIZE / 2.0, HEIGHT, -SIZE / 2.0))
+        .build()
+        .expect("grid");
+    let material = ClothMaterial {
+        surface_density: MASS / (SIZE * SIZE),
+        stretch_compliance: 1.0 / EDGE_K,
+        contact_radius: SKIN,
+        ..ClothMaterial::default()
+    };
+    XCloth::new(mesh, material).expect("cloth")
+}
+
 fn closest(x: &[Vector]) -> Real {
     x.iter().map(|p| p.length()).fold(Real::MAX, Real::min)
 }
@@ -163,37 +220,59 @@ fn main() {
         let (mut wi, hi) = pliant_world(n, implicit());
         let (mut wp, hp) = pliant_world(n, ClothSolver::pbd());
         let (mut wr, hr) = rapier_world(n);
-        let (mut ti, mut tp, mut tr) = (Vec::new(), Vec::new(), Vec::new());
+        let mut xc = xpbd_cloth(n);
+        let mut xs = XSolver::new();
+        let settings = SolverSettings {
+            iterations: 32,
+            ..SolverSettings::default()
+        };
+        let gravity = ball_world().gravity;
+        let (mut ti, mut tp, mut tr, mut tx) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for s in 0..STEPS {
             let mut run = |k: usize| {
                 let t0 = Instant::now();
                 match k {
                     0 => wi.step(),
                     1 => wp.step(),
-                    _ => wr.step(),
+                    2 => wr.step(),
+                    _ => {
+                        xs.step_with_contacts(
+                            &mut xc,
+                            1.0 / 60.0,
+                            gravity,
+                            &settings,
+                            &[],
+                            &mut BallSource,
+                        )
+                        .expect("rapier-cloth-core step");
+                    }
                 }
                 t0.elapsed()
             };
-            let order = [s % 3, (s + 1) % 3, (s + 2) % 3];
-            let mut t = [Duration::ZERO; 3];
-            for k in order {
+            let mut t = [Duration::ZERO; 4];
+            for j in 0..4 {
+                let k = (s + j) % 4;
                 t[k] = run(k);
             }
             if s >= warm {
                 ti.push(t[0]);
                 tp.push(t[1]);
                 tr.push(t[2]);
+                tx.push(t[3]);
             }
         }
         let (mi, mp, mr) = (median(&mut ti), median(&mut tp), median(&mut tr));
+        let mx = median(&mut tx);
         let xi = wi.effects[hi].positions().to_vec();
         let xp = wp.effects[hp].positions().to_vec();
         let xr: Vec<Vector> = wr.soft_bodies[hr].particle_positions().collect();
+        let xx: Vec<Vector> = xc.positions().to_vec();
         let nn = n as usize;
         for (name, ms, x) in [
             ("pliant implicit (32 it, Chebyshev)", mi, &xi),
             ("pliant PBD (32 it)", mp, &xp),
             ("rapier SoftBodyBuilder::cloth", mr, &xr),
+            ("rapier-cloth-core XPBD (32 it)", mx, &xx),
         ] {
             println!(
                 "| {n} x {n} | {name} | {ms:.3} | {:.4} | {:.3} | {:.1} |",

@@ -21,7 +21,7 @@
 
 use std::path::PathBuf;
 
-use pliant::export::{SceneRecorder, SceneRecorderOptions};
+use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::fem::{FemBody, FemParameters, Model, TetMesh};
 use pliant::mesh::TriMesh;
 use pliant::prelude::*;
@@ -163,7 +163,23 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
             .build()?,
     );
 
-    let mut recorder = SceneRecorder::new(&args.out, SceneRecorderOptions::default())?;
+    // A fixed view of the drop, with the grid on the floor.
+    let options = SceneRecorderOptions {
+        preview: PreviewSettings {
+            camera: Camera::fit_from(
+                Vector::new(lo0.x - 1.5, FLOOR, lo0.z - 1.5),
+                Vector::new(hi0.x + 1.5, hi0.y + 0.3, hi0.z + 1.5),
+                Camera::default_view_direction(),
+                40.0,
+                1.6,
+            ),
+            grid_y: FLOOR + 0.002,
+            ..Default::default()
+        },
+        fit_camera: false,
+        ..Default::default()
+    };
+    let mut recorder = SceneRecorder::new(&args.out, options)?;
     recorder.capture(&world.frame())?;
     let frames = (args.seconds / 0.03).round() as usize;
     let body = &world.effects[handle];

@@ -506,6 +506,24 @@ impl<'a> RapierView<'a> {
     }
 }
 
+/// Runs `f` on a worker of rayon's current pool (feature `parallel`), or here.
+///
+/// Effects run many short parallel loops. Started from a thread outside the pool, each one hands
+/// its work to the pool and blocks until it is done, and the pool's threads spin between loops
+/// beside the caller; on a 2-core machine that made a 441-vertex cloth 2 to 4 times slower than
+/// the same work run on a worker (measured 1.29 and 2.50 ms against 0.50 and 0.43 ms with 2 and
+/// 1 threads). One hand-over per stage (tens of microseconds) replaces all of them.
+fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    #[cfg(feature = "parallel")]
+    {
+        rayon::scope(|_| f())
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        f()
+    }
+}
+
 fn check_dt(dt: Real) -> Result<bool> {
     if !dt.is_finite() || dt < 0.0 {
         return Err(PliantError::BadParameter {
@@ -652,6 +670,10 @@ impl EffectSet {
     /// # Errors
     /// [`PliantError::BadParameter`] if `dt` is negative or not finite.
     pub fn before_rigid(&mut self, view: RapierView<'_>) -> Result<()> {
+        on_pool(|| self.before_rigid_here(view))
+    }
+
+    fn before_rigid_here(&mut self, view: RapierView<'_>) -> Result<()> {
         if !check_dt(view.dt)? {
             return Ok(());
         }
@@ -669,6 +691,10 @@ impl EffectSet {
     /// # Errors
     /// [`PliantError::BadParameter`] if `dt` is negative or not finite.
     pub fn after_rigid(&mut self, view: RapierView<'_>) -> Result<()> {
+        on_pool(|| self.after_rigid_here(view))
+    }
+
+    fn after_rigid_here(&mut self, view: RapierView<'_>) -> Result<()> {
         if !check_dt(view.dt)? {
             return Ok(());
         }
@@ -927,6 +953,9 @@ impl World {
             view = view.scanning();
         }
         self.effects.before_rigid(view)?;
+        // rapier's step stays on this thread: with `parallel` it spawns a BVH task and blocks on
+        // a channel until it is done, which can deadlock when several steps run on the pool's
+        // workers at once (seen with two worlds stepped from two threads).
         let t0 = Instant::now();
         self.physics.step_with_events(hooks, events);
         let rigid = t0.elapsed();

@@ -446,3 +446,44 @@ fn first_frame_queries_see_colliders_and_bodies_move() {
     let x = w.physics.bodies[b].translation();
     assert!(x.x > 0.2, "the body did not move: {x:?}");
 }
+
+/// Regression: running rapier's step on rayon's workers (to save the effects' hand-overs)
+/// deadlocked when two worlds stepped at once from two threads: rapier 0.36 spawns a BVH task
+/// and blocks on a channel for it, and both workers were blocked. rapier's step now stays on
+/// the caller's thread; two worlds with effects step concurrently to the end.
+#[test]
+fn two_worlds_step_concurrently_without_deadlock() {
+    use std::sync::mpsc;
+    use std::time::Duration;
+    let (tx, rx) = mpsc::channel();
+    for t in 0..2 {
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            let mut w = World::new();
+            w.physics.insert(
+                RigidBodyBuilder::fixed(),
+                ColliderBuilder::cuboid(10.0, 0.5, 10.0).translation(Vector::new(0.0, -0.5, 0.0)),
+            );
+            for i in 0..30 {
+                w.physics.insert(
+                    RigidBodyBuilder::dynamic().translation(Vector::new(
+                        (i % 6) as Real,
+                        1.0 + (i / 6) as Real,
+                        0.0,
+                    )),
+                    ColliderBuilder::ball(0.3),
+                );
+            }
+            w.effects
+                .insert(cube_body(Vector::new(t as Real, 4.0, 2.0), Vector::ZERO));
+            for _ in 0..300 {
+                w.step();
+            }
+            tx.send(t).unwrap();
+        });
+    }
+    for _ in 0..2 {
+        rx.recv_timeout(Duration::from_secs(120))
+            .expect("a world did not finish: deadlock");
+    }
+}
