@@ -2,8 +2,8 @@
 //! solver) and against `rapier-cloth-core` 0.3 (an engine-independent XPBD cloth), side by side
 //! in one process: square grids of 21 x 21, 64 x 64 and 128 x 128
 //! vertices over 2 x 2 m (1 kg in total) fall from 1 m onto a fixed ball of radius 0.5 m, 300
-//! steps at 1/60 s. Steps of the three are interleaved, so changes in machine load hit all
-//! alike.
+//! steps at 1/60 s. The simulators run in blocks of 30 steps in rotating order, so changes in
+//! machine load hit all alike.
 //!
 //! Comparable material: one cloth, `K` = 200 N/m per edge (about 1 % strain under its own
 //! weight when draped) and 1 kg in total at every resolution. pliant's springs get `k = K`;
@@ -227,40 +227,39 @@ fn main() {
             ..SolverSettings::default()
         };
         let gravity = ball_world().gravity;
-        let (mut ti, mut tp, mut tr, mut tx) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for s in 0..STEPS {
-            let mut run = |k: usize| {
-                let t0 = Instant::now();
-                match k {
-                    0 => wi.step(),
-                    1 => wp.step(),
-                    2 => wr.step(),
-                    _ => {
-                        xs.step_with_contacts(
-                            &mut xc,
-                            1.0 / 60.0,
-                            gravity,
-                            &settings,
-                            &[],
-                            &mut BallSource,
-                        )
-                        .expect("rapier-cloth-core step");
+        // Blocks of steps in rotating order: close enough in time that load drifts hit all
+        // four alike, long enough that one simulator's threads and caches do not disturb the
+        // next one's every step.
+        const BLOCK: usize = 30;
+        let mut times: [Vec<Duration>; 4] = Default::default();
+        for b in 0..STEPS / BLOCK {
+            for j in 0..4 {
+                let k = (b + j) % 4;
+                for i in 0..BLOCK {
+                    let t0 = Instant::now();
+                    match k {
+                        0 => wi.step(),
+                        1 => wp.step(),
+                        2 => wr.step(),
+                        _ => {
+                            xs.step_with_contacts(
+                                &mut xc,
+                                1.0 / 60.0,
+                                gravity,
+                                &settings,
+                                &[],
+                                &mut BallSource,
+                            )
+                            .expect("rapier-cloth-core step");
+                        }
+                    }
+                    if b * BLOCK + i >= warm {
+                        times[k].push(t0.elapsed());
                     }
                 }
-                t0.elapsed()
-            };
-            let mut t = [Duration::ZERO; 4];
-            for j in 0..4 {
-                let k = (s + j) % 4;
-                t[k] = run(k);
-            }
-            if s >= warm {
-                ti.push(t[0]);
-                tp.push(t[1]);
-                tr.push(t[2]);
-                tx.push(t[3]);
             }
         }
+        let [mut ti, mut tp, mut tr, mut tx] = times;
         let (mi, mp, mr) = (median(&mut ti), median(&mut tp), median(&mut tr));
         let mx = median(&mut tx);
         let xi = wi.effects[hi].positions().to_vec();
