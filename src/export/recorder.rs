@@ -106,7 +106,7 @@ impl PreviewRecorder {
     /// Offers a frame: renders and keeps it if it falls on the stride and there is room.
     /// Returns whether it was kept.
     pub fn record(&mut self, frame: &Frame) -> bool {
-        let due = self.offered % self.stride == 0;
+        let due = self.offered.is_multiple_of(self.stride);
         self.offered += 1;
         if !due || self.frames.len() >= self.max_frames {
             return false;

@@ -120,7 +120,7 @@ impl SceneRecorder {
         let i = self.frames;
         self.frames += 1;
         if let Some(w) = &mut self.meshes {
-            if i % self.options.mesh_stride.max(1) == 0 {
+            if i.is_multiple_of(self.options.mesh_stride.max(1)) {
                 w.write(frame)?;
             }
         }

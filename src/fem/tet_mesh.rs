@@ -366,7 +366,7 @@ impl TetMesh {
         }
         check_param("roof", roof, "finite and > 0 (m)", |r| r > 0.0)?;
         check_param("cells[0]", cells[0] as Real, "even, 2..=256", |n| {
-            (2.0..=256.0).contains(&n) && n as u32 % 2 == 0
+            (2.0..=256.0).contains(&n) && (n as u32).is_multiple_of(2)
         })?;
         for n in &cells[1..] {
             check_param("cells", *n as Real, "1..=256 per axis", |n| {
