@@ -19,6 +19,9 @@ use pliant::collision::ContactMaterial;
 use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::mesh::TriMesh;
 use pliant::prelude::*;
+
+#[path = "common/mod.rs"]
+mod common;
 use pliant::rigid::{ImpulseBody, ImpulseParameters, ShapeMatchBody, ShapeMatchParameters};
 use rapier3d::prelude::{Group, InteractionTestMode, SharedShape};
 
@@ -48,38 +51,23 @@ struct Args {
     out: PathBuf,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut a = pico_args::Arguments::from_env();
-    if a.contains(["-h", "--help"]) {
-        print!("{HELP}");
-        std::process::exit(0);
-    }
-    let method = match a
-        .opt_value_from_str::<_, String>("--method")
-        .map_err(|e| e.to_string())?
+fn parse_args() -> Args {
+    let mut cli = common::Cli::new(HELP);
+    let method = match cli
+        .choice("--method", &["impulse", "shape-matching"])
         .as_deref()
     {
-        None | Some("impulse") => Method::Impulse,
         Some("shape-matching") => Method::ShapeMatching,
-        Some(other) => return Err(format!("unknown --method {other} (impulse|shape-matching)")),
+        _ => Method::Impulse,
     };
     let args = Args {
         method,
-        mesh: a.opt_value_from_str("--mesh").map_err(|e| e.to_string())?,
-        seconds: a
-            .opt_value_from_str("--seconds")
-            .map_err(|e| e.to_string())?
-            .unwrap_or(5.0),
-        out: a
-            .opt_value_from_str("--out")
-            .map_err(|e| e.to_string())?
-            .unwrap_or_else(|| PathBuf::from("out/angry_bunny")),
+        mesh: cli.opt("--mesh"),
+        seconds: cli.seconds(5.0),
+        out: cli.out("angry_bunny"),
     };
-    let rest = a.finish();
-    if !rest.is_empty() {
-        return Err(format!("unexpected arguments {rest:?}\n\n{HELP}"));
-    }
-    Ok(args)
+    cli.finish();
+    args
 }
 
 const RESTITUTION: Real = 0.5;
@@ -90,14 +78,8 @@ const ANGULAR_DAMPING: Real = 1.36;
 const TWIN_OFFSET: Vector = Vector::new(0.0, 0.0, 1.2);
 
 fn main() {
-    let args = parse_args().unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        std::process::exit(2)
-    });
-    if let Err(e) = run(&args) {
-        eprintln!("error: {e}");
-        std::process::exit(1);
-    }
+    let args = parse_args();
+    common::run(|| run(&args));
 }
 
 fn run(args: &Args) -> Result<(), pliant::PliantError> {

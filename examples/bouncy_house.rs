@@ -26,6 +26,9 @@ use pliant::fem::{FemBody, FemParameters, Model, TetMesh};
 use pliant::mesh::TriMesh;
 use pliant::prelude::*;
 
+#[path = "common/mod.rs"]
+mod common;
+
 const HELP: &str = "\
 bouncy_house: the classic elastic house dropped on a floor
 
@@ -52,50 +55,32 @@ struct Args {
     swap_yz: bool,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut a = pico_args::Arguments::from_env();
-    if a.contains(["-h", "--help"]) {
-        print!("{HELP}");
-        std::process::exit(0);
-    }
-    let model = match a
-        .opt_value_from_str::<_, String>("--material")
-        .map_err(|e| e.to_string())?
+fn parse_args() -> Args {
+    let mut cli = common::Cli::new(HELP);
+    let model = match cli
+        .choice(
+            "--material",
+            &["stvk", "stvk-svd", "neo-hookean", "corotated"],
+        )
         .as_deref()
     {
-        None | Some("stvk") => Model::StVkGreen,
+        Some("stvk") => Model::StVkGreen,
         Some("stvk-svd") => Model::StVk,
         Some("neo-hookean") => Model::NeoHookean,
         Some("corotated") => Model::Corotated,
-        Some(other) => return Err(format!("unknown --material {other}\n\n{HELP}")),
+        _ => Model::StVkGreen,
     };
-    let swap_yz = a.contains("--swap-yz");
     let args = Args {
         model,
-        swap_yz,
-        mesh: a.opt_value_from_str("--mesh").map_err(|e| e.to_string())?,
-        cell: a
-            .opt_value_from_str("--cell")
-            .map_err(|e| e.to_string())?
-            .unwrap_or(0.25),
-        scale: a
-            .opt_value_from_str("--scale")
-            .map_err(|e| e.to_string())?
-            .unwrap_or(1.0),
-        seconds: a
-            .opt_value_from_str("--seconds")
-            .map_err(|e| e.to_string())?
-            .unwrap_or(6.0),
-        out: a
-            .opt_value_from_str("--out")
-            .map_err(|e| e.to_string())?
-            .unwrap_or_else(|| PathBuf::from("out/bouncy_house")),
+        swap_yz: cli.flag("--swap-yz"),
+        mesh: cli.opt("--mesh"),
+        cell: cli.opt("--cell").unwrap_or(0.25),
+        scale: cli.opt("--scale").unwrap_or(1.0),
+        seconds: cli.seconds(6.0),
+        out: cli.out("bouncy_house"),
     };
-    let rest = a.finish();
-    if !rest.is_empty() {
-        return Err(format!("unexpected arguments {rest:?}\n\n{HELP}"));
-    }
-    Ok(args)
+    cli.finish();
+    args
 }
 
 /// Floor height and drop height of the classic scene (m).
@@ -103,14 +88,8 @@ const FLOOR: Real = -3.0;
 const DROP: Real = 0.92;
 
 fn main() {
-    let args = parse_args().unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        std::process::exit(2)
-    });
-    if let Err(e) = run(&args) {
-        eprintln!("error: {e}");
-        std::process::exit(1);
-    }
+    let args = parse_args();
+    common::run(|| run(&args));
 }
 
 fn run(args: &Args) -> Result<(), pliant::PliantError> {

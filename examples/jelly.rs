@@ -19,6 +19,9 @@ use pliant::export::{SceneRecorder, SceneRecorderOptions};
 use pliant::fem::{FemBody, FemParameters, Material, Model, TetMesh};
 use pliant::prelude::*;
 
+#[path = "common/mod.rs"]
+mod common;
+
 const HELP: &str = "\
 jelly: a soft FEM block under rapier boxes
 
@@ -37,50 +40,33 @@ struct Args {
     out: PathBuf,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut a = pico_args::Arguments::from_env();
-    if a.contains(["-h", "--help"]) {
-        print!("{HELP}");
-        std::process::exit(0);
-    }
-    let model = match a
-        .opt_value_from_str::<_, String>("--material")
-        .map_err(|e| e.to_string())?
+fn parse_args() -> Args {
+    let mut cli = common::Cli::new(HELP);
+    let model = match cli
+        .choice(
+            "--material",
+            &["stvk", "stvk-svd", "neo-hookean", "corotated"],
+        )
         .as_deref()
     {
         Some("stvk") => Model::StVkGreen,
         Some("stvk-svd") => Model::StVk,
         Some("neo-hookean") => Model::NeoHookean,
-        None | Some("corotated") => Model::Corotated,
-        Some(other) => return Err(format!("unknown --material {other}\n\n{HELP}")),
+        Some("corotated") => Model::Corotated,
+        _ => Model::Corotated,
     };
     let args = Args {
         model,
-        seconds: a
-            .opt_value_from_str("--seconds")
-            .map_err(|e| e.to_string())?
-            .unwrap_or(5.0),
-        out: a
-            .opt_value_from_str("--out")
-            .map_err(|e| e.to_string())?
-            .unwrap_or_else(|| PathBuf::from("out/jelly")),
+        seconds: cli.seconds(5.0),
+        out: cli.out("jelly"),
     };
-    let rest = a.finish();
-    if !rest.is_empty() {
-        return Err(format!("unexpected arguments {rest:?}\n\n{HELP}"));
-    }
-    Ok(args)
+    cli.finish();
+    args
 }
 
 fn main() {
-    let args = parse_args().unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        std::process::exit(2)
-    });
-    if let Err(e) = run(&args) {
-        eprintln!("error: {e}");
-        std::process::exit(1);
-    }
+    let args = parse_args();
+    common::run(|| run(&args));
 }
 
 fn run(args: &Args) -> Result<(), pliant::PliantError> {

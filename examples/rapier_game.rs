@@ -14,6 +14,9 @@ use std::path::PathBuf;
 
 use rapier3d::prelude::*;
 
+#[path = "common/mod.rs"]
+mod common;
+
 // ---- pliant (1/4): the crate ---------------------------------------------------------------
 use pliant::cloth::{ClothBuilder, ClothParameters};
 use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
@@ -101,26 +104,23 @@ const BALL_RADIUS: Real = 0.3;
 /// The ground ends here; beyond it is the pit with the pool.
 const PIT_X: Real = -1.0;
 
+const HELP: &str = "\
+rapier_game: a plain rapier loop with a pliant banner, jelly and pool
+
+USAGE: cargo run --release --example rapier_game -- [OPTIONS]
+
+OPTIONS:
+  --seconds S   simulated time (default 7)
+  --out DIR     output folder (default out/rapier_game)
+  -h, --help    this text
+";
+
 fn main() {
-    let mut a = pico_args::Arguments::from_env();
-    if a.contains(["-h", "--help"]) {
-        println!("rapier_game [--seconds 7] [--out out/rapier_game]");
-        return;
-    }
-    let seconds: Real = a
-        .opt_value_from_str("--seconds")
-        .ok()
-        .flatten()
-        .unwrap_or(7.0);
-    let out: PathBuf = a
-        .opt_value_from_str("--out")
-        .ok()
-        .flatten()
-        .unwrap_or_else(|| PathBuf::from("out/rapier_game"));
-    if let Err(e) = run(seconds, out) {
-        eprintln!("error: {e}");
-        std::process::exit(1);
-    }
+    let mut cli = common::Cli::new(HELP);
+    let seconds = cli.seconds(7.0);
+    let out = cli.out("rapier_game");
+    cli.finish();
+    common::run(|| run(seconds, out));
 }
 
 fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {

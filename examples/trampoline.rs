@@ -22,6 +22,9 @@ use pliant::cloth::{ClothBuilder, ClothParameters, ClothSolver};
 use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::prelude::*;
 
+#[path = "common/mod.rs"]
+mod common;
+
 const HELP: &str = "\
 trampoline: a cloth pinned at four corners catches a dynamic rapier box
 
@@ -42,66 +45,24 @@ struct Args {
     out: PathBuf,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut a = pico_args::Arguments::from_env();
-    if a.contains(["-h", "--help"]) {
-        print!("{HELP}");
-        std::process::exit(0);
-    }
-    let (solver, name) = match a
-        .opt_value_from_str::<_, String>("--solver")
-        .map_err(|e| e.to_string())?
-        .as_deref()
-    {
-        None | Some("implicit") => (ClothSolver::implicit(), "implicit"),
+fn parse_args() -> Args {
+    let mut cli = common::Cli::new(HELP);
+    let (solver, name) = match cli.choice("--solver", &["implicit", "pbd"]).as_deref() {
         Some("pbd") => (ClothSolver::pbd(), "pbd"),
-        Some(other) => return Err(format!("unknown --solver {other} (implicit|pbd)")),
+        _ => (ClothSolver::implicit(), "implicit"),
     };
-    let iterations: Option<u32> = a
-        .opt_value_from_str("--iterations")
-        .map_err(|e| e.to_string())?;
-    let solver = match (solver, iterations) {
-        (
-            ClothSolver::Implicit {
-                chebyshev, hessian, ..
-            },
-            Some(n),
-        ) => ClothSolver::Implicit {
-            iterations: n,
-            chebyshev,
-            hessian,
-        },
-        (
-            ClothSolver::Pbd {
-                alpha,
-                strain_limits,
-                ..
-            },
-            Some(n),
-        ) => ClothSolver::Pbd {
-            iterations: n,
-            alpha,
-            strain_limits,
-        },
-        (s, None) => s,
+    let solver = match cli.opt::<u32>("--iterations") {
+        Some(n) => solver.with_iterations(n),
+        None => solver,
     };
     let args = Args {
         solver,
         name,
-        seconds: a
-            .opt_value_from_str("--seconds")
-            .map_err(|e| e.to_string())?
-            .unwrap_or(12.0),
-        out: a
-            .opt_value_from_str("--out")
-            .map_err(|e| e.to_string())?
-            .unwrap_or_else(|| PathBuf::from("out/trampoline")),
+        seconds: cli.seconds(12.0),
+        out: cli.out("trampoline"),
     };
-    let rest = a.finish();
-    if !rest.is_empty() {
-        return Err(format!("unexpected arguments {rest:?}\n\n{HELP}"));
-    }
-    Ok(args)
+    cli.finish();
+    args
 }
 
 const N: u32 = 21;
@@ -110,14 +71,8 @@ const HEIGHT: Real = 1.5;
 const HALF: Real = 0.25;
 
 fn main() {
-    let args = parse_args().unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        std::process::exit(2)
-    });
-    if let Err(e) = run(&args) {
-        eprintln!("error: {e}");
-        std::process::exit(1);
-    }
+    let args = parse_args();
+    common::run(|| run(&args));
 }
 
 fn run(args: &Args) -> Result<(), pliant::PliantError> {

@@ -17,6 +17,9 @@ use std::time::Duration;
 
 use pliant::export::{Camera, MeshFormat, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::prelude::*;
+
+#[path = "../common/mod.rs"]
+mod common;
 use pliant::water::ShallowWaterParameters;
 
 use scene::{Pool, PUSH, PUSH_END, PUSH_START};
@@ -41,51 +44,26 @@ struct Args {
     out: PathBuf,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut a = pico_args::Arguments::from_env();
-    if a.contains(["-h", "--help"]) {
-        print!("{HELP}");
-        std::process::exit(0);
-    }
-    let e = |e: pico_args::Error| e.to_string();
-    let format = match a
-        .opt_value_from_str::<_, String>("--format")
-        .map_err(e)?
-        .as_deref()
-    {
-        None | Some("obj") => Some(MeshFormat::Obj),
+fn parse_args() -> Args {
+    let mut cli = common::Cli::new(HELP);
+    let format = match cli.choice("--format", &["obj", "ply", "none"]).as_deref() {
         Some("ply") => Some(MeshFormat::Ply),
         Some("none") => None,
-        Some(other) => return Err(format!("unknown --format {other} (obj|ply|none)")),
+        _ => Some(MeshFormat::Obj),
     };
     let args = Args {
-        seconds: a.opt_value_from_str("--seconds").map_err(e)?.unwrap_or(8.0),
+        seconds: cli.seconds(8.0),
         format,
-        mesh_stride: a
-            .opt_value_from_str("--mesh-stride")
-            .map_err(e)?
-            .unwrap_or(4),
-        out: a
-            .opt_value_from_str("--out")
-            .map_err(e)?
-            .unwrap_or_else(|| PathBuf::from("out/pool_ripples")),
+        mesh_stride: cli.opt("--mesh-stride").unwrap_or(4),
+        out: cli.out("pool_ripples"),
     };
-    let rest = a.finish();
-    if !rest.is_empty() {
-        return Err(format!("unexpected arguments {rest:?}\n\n{HELP}"));
-    }
-    Ok(args)
+    cli.finish();
+    args
 }
 
 fn main() {
-    let args = parse_args().unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        std::process::exit(2)
-    });
-    if let Err(e) = run(&args) {
-        eprintln!("error: {e}");
-        std::process::exit(1);
-    }
+    let args = parse_args();
+    common::run(|| run(&args));
 }
 
 /// Mean surface (world y) on the ring of columns 0.9 to 1.5 m from `(x, z)`.

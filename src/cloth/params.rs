@@ -137,6 +137,16 @@ impl ClothSolver {
         }
     }
 
+    /// The same solver with `iterations` iterations per substep.
+    pub fn with_iterations(mut self, n: u32) -> Self {
+        match &mut self {
+            ClothSolver::Implicit { iterations, .. } | ClothSolver::Pbd { iterations, .. } => {
+                *iterations = n
+            }
+        }
+        self
+    }
+
     /// The iteration count of either solver.
     pub fn iterations(&self) -> u32 {
         match *self {
