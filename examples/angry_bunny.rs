@@ -280,17 +280,6 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
             println!("warning: {} stopped: {:?}", d.1, d.2.health);
         }
     }
-    println!(
-        "wrote {} mesh frames to {}, {} preview frames, {} and {}",
-        outputs.mesh_frames,
-        outputs
-            .meshes
-            .as_ref()
-            .map_or("-".into(), |p| p.display().to_string()),
-        outputs.preview_frames,
-        outputs.gif.display(),
-        outputs.last_png.display()
-    );
-    println!("outputs in {}", outputs.dir.display());
+    println!("{outputs}");
     Ok(())
 }

@@ -57,19 +57,7 @@ struct Args {
 
 fn parse_args() -> Args {
     let mut cli = common::Cli::new(HELP);
-    let model = match cli
-        .choice(
-            "--material",
-            &["stvk", "stvk-svd", "neo-hookean", "corotated"],
-        )
-        .as_deref()
-    {
-        Some("stvk") => Model::StVkGreen,
-        Some("stvk-svd") => Model::StVk,
-        Some("neo-hookean") => Model::NeoHookean,
-        Some("corotated") => Model::Corotated,
-        _ => Model::StVkGreen,
-    };
+    let model = cli.fem_model(Model::StVkGreen);
     let args = Args {
         model,
         swap_yz: cli.flag("--swap-yz"),
@@ -252,16 +240,6 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         },
         ms[ms.len() / 2]
     );
-    println!(
-        "wrote {} mesh frames ({}), {} preview frames, {}",
-        outputs.mesh_frames,
-        outputs
-            .meshes
-            .as_ref()
-            .map_or("-".into(), |p| p.display().to_string()),
-        outputs.preview_frames,
-        outputs.gif.display()
-    );
-    println!("outputs in {}", outputs.dir.display());
+    println!("{outputs}");
     Ok(())
 }

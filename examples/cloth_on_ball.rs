@@ -43,14 +43,7 @@ struct Args {
 
 fn parse_args() -> Args {
     let mut cli = common::Cli::new(HELP);
-    let (solver, name) = match cli.choice("--solver", &["implicit", "pbd"]).as_deref() {
-        Some("pbd") => (ClothSolver::pbd(), "pbd"),
-        _ => (ClothSolver::implicit(), "implicit"),
-    };
-    let solver = match cli.opt::<u32>("--iterations") {
-        Some(n) => solver.with_iterations(n),
-        None => solver,
-    };
+    let (solver, name) = cli.cloth_solver();
     let args = Args {
         solver,
         name,
@@ -179,14 +172,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         cloth_time.as_secs_f64() * 1e3 / frames as f64,
         c.health()
     );
-    println!(
-        "wrote {} mesh frames, {} preview frames, {} and {}",
-        outputs.mesh_frames,
-        outputs.preview_frames,
-        outputs.gif.display(),
-        outputs.last_png.display()
-    );
-    println!("outputs in {}", outputs.dir.display());
+    println!("{outputs}");
     if deepest > 0.0 || behind > 0 || !c.health().is_active() {
         eprintln!("FAILED: the cloth passed into or through the ball");
         std::process::exit(1);

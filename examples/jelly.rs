@@ -42,19 +42,7 @@ struct Args {
 
 fn parse_args() -> Args {
     let mut cli = common::Cli::new(HELP);
-    let model = match cli
-        .choice(
-            "--material",
-            &["stvk", "stvk-svd", "neo-hookean", "corotated"],
-        )
-        .as_deref()
-    {
-        Some("stvk") => Model::StVkGreen,
-        Some("stvk-svd") => Model::StVk,
-        Some("neo-hookean") => Model::NeoHookean,
-        Some("corotated") => Model::Corotated,
-        _ => Model::Corotated,
-    };
+    let model = cli.fem_model(Model::Corotated);
     let args = Args {
         model,
         seconds: cli.seconds(5.0),
@@ -189,16 +177,6 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         "median {:.2} ms per frame in pliant (rapier's own step not included)",
         ms[ms.len() / 2]
     );
-    println!(
-        "wrote {} mesh frames ({}), {} preview frames, {}",
-        outputs.mesh_frames,
-        outputs
-            .meshes
-            .as_ref()
-            .map_or("-".into(), |p| p.display().to_string()),
-        outputs.preview_frames,
-        outputs.gif.display()
-    );
-    println!("outputs in {}", outputs.dir.display());
+    println!("{outputs}");
     Ok(())
 }

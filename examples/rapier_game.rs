@@ -311,13 +311,6 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
     for (_, name, d) in effects.diagnostics() {
         println!("  {name}: {:?}, {} contacts", d.health, d.contacts);
     }
-    println!(
-        "wrote {} mesh frames, {} preview frames, {} and {}",
-        outputs.mesh_frames,
-        outputs.preview_frames,
-        outputs.gif.display(),
-        outputs.last_png.display()
-    );
-    println!("outputs in {}", outputs.dir.display());
+    println!("{outputs}");
     Ok(())
 }

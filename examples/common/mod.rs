@@ -78,6 +78,39 @@ impl Cli {
     }
 }
 
+#[cfg(feature = "cloth")]
+impl Cli {
+    /// `--solver implicit|pbd` (default implicit) and `--iterations N` (default the solver's
+    /// own): the cloth solver and its name.
+    pub fn cloth_solver(&mut self) -> (pliant::cloth::ClothSolver, &'static str) {
+        use pliant::cloth::ClothSolver;
+        let (solver, name) = match self.choice("--solver", &["implicit", "pbd"]).as_deref() {
+            Some("pbd") => (ClothSolver::pbd(), "pbd"),
+            _ => (ClothSolver::implicit(), "implicit"),
+        };
+        match self.opt::<u32>("--iterations") {
+            Some(n) => (solver.with_iterations(n), name),
+            None => (solver, name),
+        }
+    }
+}
+
+#[cfg(feature = "fem")]
+impl Cli {
+    /// `--material stvk|stvk-svd|neo-hookean|corotated`, `default` when not given.
+    pub fn fem_model(&mut self, default: pliant::fem::Model) -> pliant::fem::Model {
+        use pliant::fem::Model;
+        let names = ["stvk", "stvk-svd", "neo-hookean", "corotated"];
+        match self.choice("--material", &names).as_deref() {
+            Some("stvk") => Model::StVkGreen,
+            Some("stvk-svd") => Model::StVk,
+            Some("neo-hookean") => Model::NeoHookean,
+            Some("corotated") => Model::Corotated,
+            _ => default,
+        }
+    }
+}
+
 /// Runs a scene, printing its error and exiting with status 1 on failure.
 pub fn run(scene: impl FnOnce() -> Result<(), pliant::PliantError>) {
     if let Err(e) = scene() {

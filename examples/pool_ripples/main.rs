@@ -211,17 +211,6 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     if !water_fx.health().is_active() {
         println!("warning: the water stopped: {:?}", water_fx.health());
     }
-    println!(
-        "wrote {} mesh frames to {}, {} preview frames, {} and {}",
-        outputs.mesh_frames,
-        outputs
-            .meshes
-            .as_ref()
-            .map_or("-".into(), |p| p.display().to_string()),
-        outputs.preview_frames,
-        outputs.gif.display(),
-        outputs.last_png.display()
-    );
-    println!("outputs in {}", outputs.dir.display());
+    println!("{outputs}");
     Ok(())
 }

@@ -66,6 +66,24 @@ pub struct SceneOutputs {
     pub preview_frames: usize,
 }
 
+impl std::fmt::Display for SceneOutputs {
+    /// Two lines for a person: what was written, and where.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "wrote {} mesh frames", self.mesh_frames)?;
+        if let Some(meshes) = &self.meshes {
+            write!(f, " to {}", meshes.display())?;
+        }
+        writeln!(
+            f,
+            ", {} preview frames, {} and {}",
+            self.preview_frames,
+            self.gif.display(),
+            self.last_png.display()
+        )?;
+        write!(f, "outputs in {}", self.dir.display())
+    }
+}
+
 /// Writes a scene's outputs under one folder: `meshes/frame_00000.obj...` (one file per frame,
 /// loadable in Blender as a mesh sequence), `preview/frame_00000.png...`, `<name>.gif` and
 /// `<name>.png` (the last frame).
