@@ -218,7 +218,8 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
         ..ClothParameters::default()
     })
     .build()?;
-    effects.insert(banner);
+    let banner = effects.insert(banner);
+    let banner_rest_x: Vec<Real> = effects[banner].positions().iter().map(|p| p.x).collect();
     // A jelly block where the ball lands, 1.4 x 0.6 x 1.2 m.
     let jelly = TetMesh::cuboid(Vector::new(0.7, 0.3, 0.6), [7, 3, 6])?
         .translated(Vector::new(-4.1, 0.31, 0.0));
@@ -265,6 +266,10 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
     let frames = (seconds / game.params.dt).round() as usize;
     let mut events = Vec::new();
     let mut stage = 0;
+    // How hard the ball hits the banner: the most cloth contacts in a frame, the farthest any
+    // banner vertex is pushed along the ball's flight (+x) and the ball's forward speed before and after.
+    let (mut banner_contacts, mut banner_push) = (0usize, 0.0 as Real);
+    let mut speed_at_banner = (0.0 as Real, 0.0 as Real);
     for f in 0..frames {
         // ---- pliant (4/4): the two calls around rapier's own step --------------------------
         let view = game.view();
@@ -278,6 +283,18 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
         recorder.capture(&effects.frame(&game.bodies, &game.colliders, t))?;
         let p = game.bodies[ball].translation();
         let v = game.bodies[ball].linvel();
+        if stage <= 1 {
+            let cloth = &effects[banner];
+            banner_contacts = banner_contacts.max(cloth.report().contacts);
+            for (q, x0) in cloth.positions().iter().zip(&banner_rest_x) {
+                banner_push = banner_push.max(q.x - x0);
+            }
+        }
+        if stage == 0 {
+            speed_at_banner.0 = v.x;
+        } else if stage == 1 && p.x < banner_x + 0.5 {
+            speed_at_banner.1 = v.x;
+        }
         let milestone = match stage {
             0 if p.x > banner_x - BALL_RADIUS => Some("passes the banner"),
             1 if p.x > -4.8 && p.y < 0.6 + BALL_RADIUS + 0.1 && v.y <= 0.0 => {
@@ -302,6 +319,11 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
     for e in &events {
         println!("  {e}");
     }
+    println!(
+        "  the banner: up to {banner_contacts} vertices in contact (ball and posts), pushed up to {:.2} m; \
+         ball forward speed {:.2} m/s before it, {:.2} m/s 0.5 m past it",
+        banner_push, speed_at_banner.0, speed_at_banner.1
+    );
     let p = game.bodies[ball].translation();
     let v = game.bodies[ball].linvel();
     println!(
