@@ -124,17 +124,23 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (10f64.powf(lo), 10f64.powf(hi))
 }
 
-/// A log-axis tick label: `0.01`, `1`, `100` or `1e-5`.
+/// A log-axis tick label to one significant digit: `0.01`, `0.3`, `100` or `2e-5`.
 fn tick(v: f64) -> String {
     if v <= 0.0 || !v.is_finite() {
         return String::new();
     }
-    let e = v.log10().round() as i32;
+    // One significant digit: `m * 10^e` with `m` in 1..=9.
+    let mut e = v.log10().floor() as i32;
+    let mut m = (v / 10f64.powi(e)).round() as i32;
+    if m >= 10 {
+        m = 1;
+        e += 1;
+    }
     if (-2..=3).contains(&e) {
         let decimals = (-e).max(0) as usize;
-        format!("{v:.decimals$}")
+        format!("{:.decimals$}", m as f64 * 10f64.powi(e))
     } else {
-        format!("1e{e}")
+        format!("{m}e{e}")
     }
 }
 
@@ -183,6 +189,40 @@ fn draw_panel(
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| err(&e))?;
+    // plotters labels a log axis at its inner powers of ten only: the axes' starts go
+    // unlabelled, and an x axis spanning one decade would show a single number. Label the
+    // starts, and 2, 3 and 5 times the start of a one-decade x axis.
+    {
+        use plotters::style::text_anchor::{HPos, Pos, VPos};
+        let font = ("sans-serif", 14).into_font();
+        let below = TextStyle::from(font.clone()).pos(Pos::new(HPos::Center, VPos::Top));
+        let left = TextStyle::from(font).pos(Pos::new(HPos::Right, VPos::Center));
+        let base = area.get_base_pixel();
+        let at = |x: f64, y: f64| {
+            let (px, py) = chart.backend_coord(&(x, y));
+            (px - base.0, py - base.1)
+        };
+        // Whether plotters labels an axis starting at `v` there itself (its first key point is
+        // `10^ceil(log10 v)`, which rounding puts at `v` or a decade above).
+        let labelled = |v: f64| 10f64.powf((v.ln() / 10f64.ln()).ceil()) <= v * (1.0 + 1e-9);
+        let one_decade = xs.1 <= xs.0 * 10.0 * (1.0 + 1e-9);
+        let multiples: &[f64] = match (one_decade, labelled(xs.0)) {
+            (true, true) => &[2.0, 3.0, 5.0],
+            (true, false) => &[1.0, 2.0, 3.0, 5.0],
+            (false, true) => &[],
+            (false, false) => &[1.0],
+        };
+        for m in multiples {
+            let (px, py) = at(xs.0 * m, ys.0);
+            area.draw(&Text::new(tick(xs.0 * m), (px, py + 6), below.clone()))
+                .map_err(|e| err(&e))?;
+        }
+        if !labelled(ys.0) {
+            let (px, py) = at(xs.0, ys.0);
+            area.draw(&Text::new(tick(ys.0), (px - 6, py), left))
+                .map_err(|e| err(&e))?;
+        }
+    }
     for (i, (label, points)) in series.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         let pts: Vec<(f64, f64)> = points
