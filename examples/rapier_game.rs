@@ -268,8 +268,9 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
     let mut stage = 0;
     // How hard the ball hits the banner: the most cloth contacts in a frame, the farthest any
     // banner vertex is pushed along the ball's flight (+x) and the ball's forward speed before and after.
-    let (mut banner_contacts, mut banner_push) = (0usize, 0.0 as Real);
-    let mut speed_at_banner = (0.0 as Real, 0.0 as Real);
+    let mut banner_contacts = 0usize;
+    let mut banner_push: Real = 0.0;
+    let mut speed_at_banner: (Real, Real) = (0.0, 0.0);
     for f in 0..frames {
         // ---- pliant (4/4): the two calls around rapier's own step --------------------------
         let view = game.view();
