@@ -10,9 +10,14 @@
 //!   cells; rapier's defaults otherwise (4 solver substeps, elastic damping ratio 1, the
 //!   structural edges rapier adds along the cell edges, particle radius 0.01 m).
 //!
+//! - pliant Neo-Hookean once more with velocity damping 2 /s instead of its default 0.33 /s, so
+//!   that it has settled in the measured frames as rapier's critically damped cells have.
+//!
 //! Reported per body and simulator: median ms per frame (the whole `step`), the largest volume
-//! error `|V / V0 - 1|` over the last 100 frames, and the rest height of the centre of mass
-//! (mean over the last 30 frames; for reference, the undeformed body's is given).
+//! error `|V / V0 - 1|` over the last 100 frames (a body still ringing pays its amplitude here),
+//! the mean of `V / V0 - 1` over those frames (the compression at rest), and the rest height of
+//! the centre of mass (mean over the last 30 frames; for reference, the undeformed body's is
+//! given).
 //! Target (issue 4): pliant at least 4x faster per frame than rapier's constraint Neo-Hookean at
 //! equal or better volume error.
 //!
@@ -31,6 +36,9 @@ const E: Real = 14000.0;
 const NU: Real = 0.4;
 const DROP: Real = 0.92;
 const DT: Real = 1.0 / 60.0;
+/// pliant's velocity damping (1/s) in the "settled" variant: its default (0.33 /s, the classic
+/// scene's) leaves the house ringing at a few hundredths of a percent of volume after 5 s.
+const SETTLED_DAMPING: Real = 2.0;
 
 fn ground(w: &mut PhysicsWorld) {
     w.insert(
@@ -59,7 +67,8 @@ enum Sim {
 }
 
 impl Sim {
-    fn pliant(mesh: &TetMesh, model: Model, substeps: u32) -> Sim {
+    /// `damping`: pliant's velocity damping (1/s), `None` for its default.
+    fn pliant(mesh: &TetMesh, model: Model, substeps: u32, damping: Option<Real>) -> Sim {
         let mut physics = PhysicsWorld::new();
         physics.integration_parameters.dt = DT;
         ground(&mut physics);
@@ -73,6 +82,9 @@ impl Sim {
         };
         params.contact.material.restitution = 0.0;
         params.contact.material.friction = 0.5;
+        if let Some(c) = damping {
+            params.linear_damping = c;
+        }
         let body = world.effects.insert(
             FemBody::builder(placed(mesh))
                 .vertex_mass(1.0)
@@ -146,8 +158,25 @@ struct Row {
     sim: Sim,
     ms: Vec<f64>,
     vol_err: Real,
+    vol_sum: Real,
     heights: Vec<Real>,
     ok: bool,
+}
+
+impl Row {
+    fn new(body: &'static str, name: String, substeps: String, sim: Sim) -> Row {
+        Row {
+            body,
+            name,
+            substeps,
+            sim,
+            ms: Vec::new(),
+            vol_err: 0.0,
+            vol_sum: 0.0,
+            heights: Vec::new(),
+            ok: true,
+        }
+    }
 }
 
 fn stable_substeps(mesh: &TetMesh, model: Model, frames: usize) -> u32 {
@@ -161,7 +190,7 @@ fn stable_substeps(mesh: &TetMesh, model: Model, frames: usize) -> u32 {
         .unwrap();
     let mut n = (DT / probe.stable_dt_estimate()).ceil().max(1.0) as u32;
     loop {
-        let mut sim = Sim::pliant(mesh, model, n);
+        let mut sim = Sim::pliant(mesh, model, n, None);
         let mut ok = true;
         for _ in 0..frames {
             sim.step();
@@ -204,16 +233,22 @@ fn main() {
     for (body, mesh) in bodies {
         for model in Model::ALL {
             let n = stable_substeps(mesh, model, frames);
-            rows.push(Row {
+            rows.push(Row::new(
                 body,
-                name: format!("pliant {}", model.name()),
-                substeps: n.to_string(),
-                sim: Sim::pliant(mesh, model, n),
-                ms: Vec::new(),
-                vol_err: 0.0,
-                heights: Vec::new(),
-                ok: true,
-            });
+                format!("pliant {}", model.name()),
+                n.to_string(),
+                Sim::pliant(mesh, model, n, None),
+            ));
+            if model == Model::NeoHookean {
+                // The same body damped enough to have settled by the measured frames, as
+                // rapier's critically damped cells have (damping costs nothing).
+                rows.push(Row::new(
+                    body,
+                    format!("pliant {}, damping {SETTLED_DAMPING} /s", model.name()),
+                    n.to_string(),
+                    Sim::pliant(mesh, model, n, Some(SETTLED_DAMPING)),
+                ));
+            }
         }
         for (name, cells, solver) in [
             (
@@ -237,16 +272,12 @@ fn main() {
                 SoftBodySolver::Fem,
             ),
         ] {
-            rows.push(Row {
+            rows.push(Row::new(
                 body,
-                name: name.to_string(),
-                substeps: "4 (rapier)".to_string(),
-                sim: Sim::rapier(mesh, cells, solver),
-                ms: Vec::new(),
-                vol_err: 0.0,
-                heights: Vec::new(),
-                ok: true,
-            });
+                name.to_string(),
+                "4 (rapier)".to_string(),
+                Sim::rapier(mesh, cells, solver),
+            ));
         }
     }
     // Interleaved: every simulator advances one frame before any advances the next; the order
@@ -262,6 +293,7 @@ fn main() {
             r.ok &= ok && v.is_finite() && y.is_finite();
             if f + 100 >= frames {
                 r.vol_err = r.vol_err.max((v - 1.0).abs());
+                r.vol_sum += v - 1.0;
             }
             if f + 30 >= frames {
                 r.heights.push(y);
@@ -270,20 +302,21 @@ fn main() {
     }
     println!();
     println!(
-        "| body | simulator | substeps/frame | median ms/frame | max volume error, last 100 frames | rest COM height (m) |"
+        "| body | simulator | substeps/frame | median ms/frame | max volume error, last 100 frames | mean volume change, last 100 frames | rest COM height (m) |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     for r in &mut rows {
         r.ms.sort_by(|a, b| a.total_cmp(b));
         let med = r.ms[r.ms.len() / 2];
         let h = r.heights.iter().sum::<Real>() / r.heights.len() as Real;
         println!(
-            "| {} | {} | {} | {:.2} | {:.2} % | {:.3}{} |",
+            "| {} | {} | {} | {:.2} | {:.2} % | {:+.3} % | {:.3}{} |",
             r.body,
             r.name,
             r.substeps,
             med,
             100.0 * r.vol_err,
+            100.0 * r.vol_sum / frames.min(100) as Real,
             h,
             if r.ok { "" } else { " (failed)" }
         );
@@ -298,11 +331,14 @@ fn main() {
         let Some((rn_ms, rn_err)) = of("rapier constraints neo-hookean") else {
             continue;
         };
-        for model in Model::ALL {
-            if let Some((ms, err)) = of(&format!("pliant {}", model.name())) {
+        let names = Model::ALL
+            .iter()
+            .map(|m| format!("pliant {}", m.name()))
+            .chain([format!("pliant neo-hookean, damping {SETTLED_DAMPING} /s")]);
+        for name in names {
+            if let Some((ms, err)) = of(&name) {
                 println!(
-                    "{body}: pliant {} is {:.1}x faster than rapier constraints neo-hookean (volume error {:.2} % vs {:.2} %){}",
-                    model.name(),
+                    "{body}: {name} is {:.1}x faster than rapier constraints neo-hookean (volume error {:.2} % vs {:.2} %){}",
                     rn_ms / ms,
                     100.0 * err,
                     100.0 * rn_err,
