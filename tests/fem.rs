@@ -316,6 +316,7 @@ fn energy_is_bounded_with_damping_off() {
     }
 }
 
+#[cfg(feature = "parallel")]
 fn house_scene_positions(threads: usize) -> Vec<Vector> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -336,6 +337,7 @@ fn house_scene_positions(threads: usize) -> Vec<Vector> {
     })
 }
 
+#[cfg(feature = "parallel")]
 #[test]
 fn determinism_one_vs_two_threads() {
     let a = house_scene_positions(1);
