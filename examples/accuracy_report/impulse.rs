@@ -1,5 +1,6 @@
-//! The impulse-method body over its substep (its time step): a box dropped from 2 m bouncing on
-//! a floor, against a reference with 512 substeps per frame.
+//! The impulse-method body over its substep (its time step): a box thrown onto a floor, against
+//! a reference with 512 substeps per frame; the error over the whole run, and over the first
+//! impact and the flight after it alone.
 
 use pliant::collision::ContactMaterial;
 use pliant::mesh::TriMesh;
@@ -9,6 +10,8 @@ use pliant::rigid::{ImpulseBody, ImpulseParameters};
 use crate::report::{Progress, Row, Sweep};
 
 const FRAMES: usize = 90;
+/// Frames up to just before the second impact (0.85 s): the first impact and the flight after.
+const FIRST_BOUNCE_FRAMES: usize = 51;
 
 /// Runs the drop with `substeps` per 1/60 s frame; returns the centre of mass per frame and the
 /// mean milliseconds per frame spent in the body.
@@ -68,32 +71,58 @@ pub fn sweep(progress: &mut Progress) -> Sweep {
             best = best.min(ms);
             path = p;
         }
-        let error = path
-            .iter()
-            .zip(&reference)
-            .map(|(a, b)| (*a - *b).length() as f64)
-            .fold(0.0, f64::max);
+        let error = |frames: usize| {
+            path.iter()
+                .zip(&reference)
+                .take(frames)
+                .map(|(a, b)| (*a - *b).length() as f64)
+                .fold(0.0, f64::max)
+        };
+        let knob = format!("{substeps} (dt {:.2} ms)", 1000.0 / 60.0 / substeps as f64);
         rows.push(Row {
-            variant: "impulse method".into(),
-            knob: format!("{substeps} (dt {:.2} ms)", 1000.0 / 60.0 / substeps as f64),
+            variant: "whole run (1.5 s)".into(),
+            knob: knob.clone(),
             ms: best,
-            error,
+            error: error(FRAMES),
+            extra: vec![],
+        });
+        rows.push(Row {
+            variant: "first impact and flight (0.85 s)".into(),
+            knob,
+            ms: best,
+            error: error(FIRST_BOUNCE_FRAMES),
             extra: vec![],
         });
     }
+    let first = |substeps: u32| {
+        rows.iter()
+            .find(|r| r.variant.starts_with("first") && r.knob.starts_with(&format!("{substeps} ")))
+            .map_or("-".to_string(), |r| format!("{:.1e}", r.error))
+    };
+    let first_note = format!(
+        "Over the first impact and flight the error falls steadily with the substep \
+         ({} m at 1, {} m at 8, {} m at 64); over the whole run it does not until 16 \
+         substeps: from the second impact on, a tumbling box's contacts amplify small \
+         differences and the paths part.",
+        first(1),
+        first(8),
+        first(64)
+    );
     Sweep {
         id: "impulse",
         title: "Impulse-method rigid body: substeps per frame".into(),
         setup: "A 0.6 x 0.3 x 0.4 m box thrown at 1 m/s from 1.2 m onto a floor \
                 (e = 0.5, mu = 0.3), 90 frames of 1/60 s. Error: the largest distance between \
                 its centre of mass and that of a reference run with 512 substeps per frame, \
-                over the 1.5 s. Cost: time in the body's stage per frame (best of 5 runs)."
+                over the whole 1.5 s and over the first 0.85 s (the first impact and the flight \
+                after it, before the second). Cost: time in the body's stage per frame (best of 5 runs)."
             .into(),
         knob: "substeps".into(),
         cost_unit: "frame".into(),
         error_name: "max com error (m)".into(),
         rows,
         notes: vec![
+            first_note,
             "The resting-contact threshold is fixed at 0.1 m/s here. With the default \
              (3 |g| dt_sub, which shrinks with the substep) the model itself changes with the \
              knob, and the box's late rocking phase ends in a different place at every setting."
