@@ -23,9 +23,10 @@
 //!
 //! with `J = s_1 s_2 s_3`. At `F = I` every `psi` and every `P` is zero.
 //!
-//! Where the clamp cannot apply, StVK and Neo-Hookean are evaluated in closed form (the Green
-//! form; `mu (F - F⁻ᵀ) + lambda ln J F⁻ᵀ`), which equals the principal-stretch form (tested to
-//! `1e-5`) and needs no SVD; see [`Material::closed_form`].
+//! Where the clamp cannot apply, StVK, Neo-Hookean and corotated are evaluated in closed form
+//! (the Green form; `mu (F - F⁻ᵀ) + lambda ln J F⁻ᵀ`; `2 mu (F - R) + lambda (J - 1) cof F` with
+//! `R` the polar rotation by Newton's iteration), which equals the principal-stretch form
+//! (tested to `1e-5`) and needs no SVD; see [`Material::closed_form`].
 //!
 //! **Inversion handling** (Irving, Teran and Fedkiw 2004, "Invertible finite elements"): for the
 //! StVK and Neo-Hookean principal-stretch models, singular values below
@@ -212,9 +213,10 @@ impl Material {
     }
 
     /// `(P, psi)` without a decomposition where that gives the same value as the
-    /// principal-stretch form: always for Green StVK; for StVK and Neo-Hookean when every
-    /// singular value is certainly above the clamp. `None` otherwise (and for corotated, whose
-    /// stress needs the rotation `U Vᵀ`).
+    /// principal-stretch form: always for Green StVK; for StVK, Neo-Hookean and corotated when
+    /// every singular value is certainly above the clamp (corotated: above the clamp threshold,
+    /// though it is not clamped, so that the polar rotation's Newton iteration converges in a
+    /// few steps; it also returns `None` if that iteration does not converge). `None` otherwise.
     ///
     /// The test is `2 J / |F|² > c` (with `J = det F`, `c` the clamp): since
     /// `s_1 s_2 <= (s_1² + s_2²) / 2 <= |F|² / 2`, the smallest singular value `J / (s_1 s_2)`
@@ -236,6 +238,17 @@ impl Material {
         match self.model {
             Model::StVkGreen => Some(green(f)),
             Model::StVk if unclamped(f) => Some(green(f)),
+            Model::Corotated if unclamped(f) => {
+                // psi = mu |F - R|² + lambda/2 (J - 1)², P = 2 mu (F - R) + lambda (J - 1) cof F,
+                // with R the rotation of F's polar decomposition (= U Vᵀ, as det F > 0).
+                let r = polar_rotation(f)?;
+                let (a, b, c) = (f.x_axis, f.y_axis, f.z_axis);
+                let cof = Matrix::from_cols(b.cross(c), c.cross(a), a.cross(b));
+                let j = a.dot(b.cross(c));
+                let p = (f - r) * (2.0 * self.mu) + cof * (self.lambda * (j - 1.0));
+                let psi = self.mu * frobenius2(f - r) + 0.5 * self.lambda * (j - 1.0) * (j - 1.0);
+                Some((p, psi))
+            }
             Model::NeoHookean if unclamped(f) => {
                 let (a, b, c) = (f.x_axis, f.y_axis, f.z_axis);
                 let cof = Matrix::from_cols(b.cross(c), c.cross(a), a.cross(b));
@@ -316,6 +329,30 @@ impl Material {
             }
         }
     }
+}
+
+/// The rotation `R` of the polar decomposition `F = R S` of a matrix with `det F > 0`, by
+/// Newton's iteration `X <- (X + X⁻ᵀ) / 2` from `X = F` (quadratic once near `R`: two or three
+/// iterations for strains of a few percent). `None` if it has not converged to about `1e-6`
+/// per entry within 12 iterations (a badly conditioned `F`: the caller then decomposes).
+fn polar_rotation(f: Matrix) -> Option<Matrix> {
+    let mut x = f;
+    for _ in 0..12 {
+        let (a, b, c) = (x.x_axis, x.y_axis, x.z_axis);
+        let cof = Matrix::from_cols(b.cross(c), c.cross(a), a.cross(b));
+        let det = a.dot(cof.x_axis);
+        if det <= 0.0 || !det.is_finite() {
+            return None;
+        }
+        let next = (x + cof * (1.0 / det)) * 0.5;
+        let step = frobenius2(next - x);
+        x = next;
+        // Quadratic convergence: the error left is about the square of this step.
+        if step < 1.0e-10 {
+            return Some(x);
+        }
+    }
+    None
 }
 
 /// Green–Lagrange strain `(FᵀF - I) / 2`.

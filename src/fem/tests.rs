@@ -245,10 +245,11 @@ fn svd_stvk_equals_green_stvk_on_random_f_with_positive_determinant() {
 #[test]
 fn closed_forms_equal_the_principal_stretch_forms() {
     let mut rng = Rng(11);
-    let mut checked = [0usize; 2];
+    let mut checked = [0usize; 3];
     for _ in 0..2000 {
         let f = Matrix::IDENTITY + Matrix::from_cols(rng.vec(), rng.vec(), rng.vec()) * 0.6;
-        for (k, model) in [Model::StVk, Model::NeoHookean].into_iter().enumerate() {
+        let models = [Model::StVk, Model::NeoHookean, Model::Corotated];
+        for (k, model) in models.into_iter().enumerate() {
             let m = classic(model);
             let Some((p, psi)) = m.closed_form(f) else {
                 continue;
@@ -266,9 +267,20 @@ fn closed_forms_equal_the_principal_stretch_forms() {
         }
     }
     assert!(checked.iter().all(|&n| n > 500), "{checked:?}");
-    assert!(classic(Model::Corotated)
-        .closed_form(Matrix::IDENTITY)
-        .is_none());
+    // Corotated at rest and rotated: no stress, no energy (the polar rotation is exact there).
+    let m = classic(Model::Corotated);
+    assert_eq!(m.closed_form(Matrix::IDENTITY), Some((Matrix::ZERO, 0.0)));
+    for _ in 0..100 {
+        let axis = rng.vec().normalize_or(Vector::X);
+        let r = Matrix::from_axis_angle(axis, 3.0 * rng.vec().x);
+        let (p, psi) = m.closed_form(r).expect("a rotation is well conditioned");
+        // f32: R's entries round at ~6e-8, so P at ~1e-6 of lambda + 2 mu.
+        let scale = m.lambda + 2.0 * m.mu;
+        assert!(
+            mat_norm(p) < 1e-5 * scale && psi.abs() < 1e-6,
+            "{p:?} {psi}"
+        );
+    }
 }
 
 #[test]
