@@ -81,7 +81,8 @@ impl Model {
         Model::ALL.into_iter().find(|m| m.name() == name)
     }
 
-    /// Whether this model works on principal stretches (needs an SVD per element).
+    /// Whether this model works on principal stretches (an SVD per element where its closed
+    /// form, [`Material::closed_form`], does not apply).
     pub fn uses_svd(self) -> bool {
         !matches!(self, Model::StVkGreen)
     }
