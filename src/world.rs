@@ -140,6 +140,13 @@ pub struct Measure {
     pub unit: &'static str,
 }
 
+impl Measure {
+    /// A measure called `name` with `value` in `unit` (`""` for dimensionless).
+    pub fn new(name: &'static str, value: f64, unit: &'static str) -> Self {
+        Measure { name, value, unit }
+    }
+}
+
 /// What an effect reports after each step (see [`Effect::diagnostics`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Diagnostics {

@@ -1245,51 +1245,15 @@ impl Effect for Cloth {
             health: self.health.clone(),
             contacts: r.contacts,
             measures: vec![
-                Measure {
-                    name: "residual",
-                    value: r.residual,
-                    unit: "N",
-                },
-                Measure {
-                    name: "relative_residual",
-                    value: r.relative_residual,
-                    unit: "",
-                },
-                Measure {
-                    name: "pbd_correction",
-                    value: r.pbd_correction,
-                    unit: "m",
-                },
-                Measure {
-                    name: "max_strain",
-                    value: r.max_strain as f64,
-                    unit: "",
-                },
-                Measure {
-                    name: "mean_strain",
-                    value: r.mean_strain as f64,
-                    unit: "",
-                },
-                Measure {
-                    name: "max_depth",
-                    value: r.max_depth as f64,
-                    unit: "m",
-                },
-                Measure {
-                    name: "restarts",
-                    value: r.restarts as f64,
-                    unit: "",
-                },
-                Measure {
-                    name: "fallbacks",
-                    value: r.fallbacks as f64,
-                    unit: "",
-                },
-                Measure {
-                    name: "time",
-                    value: r.time.as_secs_f64(),
-                    unit: "s",
-                },
+                Measure::new("residual", r.residual, "N"),
+                Measure::new("relative_residual", r.relative_residual, ""),
+                Measure::new("pbd_correction", r.pbd_correction, "m"),
+                Measure::new("max_strain", r.max_strain as f64, ""),
+                Measure::new("mean_strain", r.mean_strain as f64, ""),
+                Measure::new("max_depth", r.max_depth as f64, "m"),
+                Measure::new("restarts", r.restarts as f64, ""),
+                Measure::new("fallbacks", r.fallbacks as f64, ""),
+                Measure::new("time", r.time.as_secs_f64(), "s"),
             ],
         }
     }

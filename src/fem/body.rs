@@ -986,24 +986,23 @@ impl Effect for FemBody {
 
     fn diagnostics(&self) -> Diagnostics {
         let r = &self.report;
-        let m = |name, value: f64, unit| Measure { name, value, unit };
         Diagnostics {
             health: self.health.clone(),
             contacts: r.contacts + r.surface_contacts,
             measures: vec![
-                m("kinetic_energy", r.kinetic, "J"),
-                m("elastic_energy", r.elastic, "J"),
-                m(
+                Measure::new("kinetic_energy", r.kinetic, "J"),
+                Measure::new("elastic_energy", r.elastic, "J"),
+                Measure::new(
                     "volume_ratio",
                     (r.volume / self.rest.rest_volume) as f64,
                     "",
                 ),
-                m("min_volume_ratio", r.min_j as f64, ""),
-                m("inverted_tets", r.inverted as f64, ""),
-                m("max_penetration", r.max_penetration as f64, "m"),
-                m("surface_contacts", r.surface_contacts as f64, ""),
-                m("substep_dt", r.substep_dt as f64, "s"),
-                m("stable_dt_estimate", self.rest.stable_dt as f64, "s"),
+                Measure::new("min_volume_ratio", r.min_j as f64, ""),
+                Measure::new("inverted_tets", r.inverted as f64, ""),
+                Measure::new("max_penetration", r.max_penetration as f64, "m"),
+                Measure::new("surface_contacts", r.surface_contacts as f64, ""),
+                Measure::new("substep_dt", r.substep_dt as f64, "s"),
+                Measure::new("stable_dt_estimate", self.rest.stable_dt as f64, "s"),
             ],
         }
     }

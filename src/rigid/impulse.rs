@@ -548,16 +548,8 @@ impl Effect for ImpulseBody {
             health: self.health.clone(),
             contacts: self.contacts,
             measures: vec![
-                Measure {
-                    name: "max_penetration",
-                    value: self.max_penetration as f64,
-                    unit: "m",
-                },
-                Measure {
-                    name: "speed",
-                    value: self.state.linvel.length() as f64,
-                    unit: "m/s",
-                },
+                Measure::new("max_penetration", self.max_penetration as f64, "m"),
+                Measure::new("speed", self.state.linvel.length() as f64, "m/s"),
             ],
         }
     }

@@ -735,11 +735,11 @@ impl Effect for ShapeMatchBody {
         Diagnostics {
             health: self.health.clone(),
             contacts: self.contacts,
-            measures: vec![Measure {
-                name: "max_penetration",
-                value: self.max_penetration as f64,
-                unit: "m",
-            }],
+            measures: vec![Measure::new(
+                "max_penetration",
+                self.max_penetration as f64,
+                "m",
+            )],
         }
     }
 }

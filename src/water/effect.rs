@@ -1203,41 +1203,40 @@ impl Effect for ShallowWater {
 
     fn diagnostics(&self) -> Diagnostics {
         let st = &self.stats;
-        let m = |name, value: f64, unit| Measure { name, value, unit };
         Diagnostics {
             health: self.health.clone(),
             contacts: st.submerged,
             measures: vec![
-                m(
+                Measure::new(
                     "volume",
                     st.sum * (self.grid.spacing() as f64).powi(2),
                     "m^3",
                 ),
-                m(
+                Measure::new(
                     "relative_volume_change",
                     (st.sum - self.initial_sum) / self.initial_sum.max(f64::MIN_POSITIVE),
                     "",
                 ),
-                m("max_deviation", st.max_deviation, "m"),
-                m("max_height", st.max_height, "m"),
-                m("colliders_touching", st.colliders as f64, ""),
-                m("lines_cast", st.ray_casts as f64, ""),
-                m("masked_columns", st.masked as f64, ""),
-                m("cg_solves", st.solves as f64, ""),
-                m("cg_iterations", st.cg_iterations as f64, ""),
-                m("cg_max_iterations", st.cg_max_iterations as f64, ""),
-                m("cg_residual", st.cg_residual, ""),
-                m("cg_capped", st.cg_capped as f64, ""),
-                m("level_iterations", st.level_iterations as f64, ""),
-                m("level_residual", st.level_residual, ""),
-                m("submerged_columns", st.submerged as f64, ""),
-                m("buoyancy", st.buoyancy, "N"),
-                m("ms_bodies", 1e3 * st.times[0], "ms"),
-                m("ms_levels", 1e3 * st.times[1], "ms"),
-                m("ms_forces", 1e3 * st.times[2], "ms"),
-                m("ms_wave_kernel", 1e3 * st.times[3], "ms"),
-                m("ms_coupling", 1e3 * st.times[4], "ms"),
-                m("ms_summary", 1e3 * st.times[5], "ms"),
+                Measure::new("max_deviation", st.max_deviation, "m"),
+                Measure::new("max_height", st.max_height, "m"),
+                Measure::new("colliders_touching", st.colliders as f64, ""),
+                Measure::new("lines_cast", st.ray_casts as f64, ""),
+                Measure::new("masked_columns", st.masked as f64, ""),
+                Measure::new("cg_solves", st.solves as f64, ""),
+                Measure::new("cg_iterations", st.cg_iterations as f64, ""),
+                Measure::new("cg_max_iterations", st.cg_max_iterations as f64, ""),
+                Measure::new("cg_residual", st.cg_residual, ""),
+                Measure::new("cg_capped", st.cg_capped as f64, ""),
+                Measure::new("level_iterations", st.level_iterations as f64, ""),
+                Measure::new("level_residual", st.level_residual, ""),
+                Measure::new("submerged_columns", st.submerged as f64, ""),
+                Measure::new("buoyancy", st.buoyancy, "N"),
+                Measure::new("ms_bodies", 1e3 * st.times[0], "ms"),
+                Measure::new("ms_levels", 1e3 * st.times[1], "ms"),
+                Measure::new("ms_forces", 1e3 * st.times[2], "ms"),
+                Measure::new("ms_wave_kernel", 1e3 * st.times[3], "ms"),
+                Measure::new("ms_coupling", 1e3 * st.times[4], "ms"),
+                Measure::new("ms_summary", 1e3 * st.times[5], "ms"),
             ],
         }
     }
