@@ -169,6 +169,21 @@ fn stopping_distance(kind: Kind) -> Real {
     x.x - start.x
 }
 
+/// Prints each simulator's result against the ideal and against rapier.
+fn print_against(ideal: Real, rapier: Real, impulse: Real, shape: Real) {
+    println!(
+        "  rapier        {rapier:.4} m  ({:+.2} % of ideal)",
+        pct(rapier, ideal)
+    );
+    for (name, x) in [("ImpulseBody", impulse), ("ShapeMatch", shape)] {
+        println!(
+            "  {name:<13} {x:.4} m  ({:+.2} % of ideal, {:+.2} % of rapier)",
+            pct(x, ideal),
+            pct(x, rapier)
+        );
+    }
+}
+
 #[test]
 fn drop_bounce_apex() {
     let ideal = 0.25 * 2.0;
@@ -176,20 +191,7 @@ fn drop_bounce_apex() {
     let impulse = bounce_apex(Kind::Impulse);
     let shape = bounce_apex(Kind::ShapeMatch);
     println!("drop 2 m, e = 0.5, dt = 1/480: ideal apex {ideal:.4} m");
-    println!(
-        "  rapier        {rapier:.4} m  ({:+.2} % of ideal)",
-        pct(rapier, ideal)
-    );
-    println!(
-        "  ImpulseBody   {impulse:.4} m  ({:+.2} % of ideal, {:+.2} % of rapier)",
-        pct(impulse, ideal),
-        pct(impulse, rapier)
-    );
-    println!(
-        "  ShapeMatch    {shape:.4} m  ({:+.2} % of ideal, {:+.2} % of rapier)",
-        pct(shape, ideal),
-        pct(shape, rapier)
-    );
+    print_against(ideal, rapier, impulse, shape);
     assert!(pct(rapier, ideal).abs() < 5.0);
     assert!(pct(impulse, ideal).abs() < 5.0);
     assert!(pct(impulse, rapier).abs() < 3.0);
@@ -204,20 +206,7 @@ fn sliding_distance_is_coulomb() {
     let impulse = stopping_distance(Kind::Impulse);
     let shape = stopping_distance(Kind::ShapeMatch);
     println!("slide 3 m/s, mu = 0.3: ideal v^2/(2 mu g) = {ideal:.4} m");
-    println!(
-        "  rapier        {rapier:.4} m  ({:+.2} % of ideal)",
-        pct(rapier, ideal)
-    );
-    println!(
-        "  ImpulseBody   {impulse:.4} m  ({:+.2} % of ideal, {:+.2} % of rapier)",
-        pct(impulse, ideal),
-        pct(impulse, rapier)
-    );
-    println!(
-        "  ShapeMatch    {shape:.4} m  ({:+.2} % of ideal, {:+.2} % of rapier)",
-        pct(shape, ideal),
-        pct(shape, rapier)
-    );
+    print_against(ideal, rapier, impulse, shape);
     assert!(pct(impulse, ideal).abs() < 5.0);
     assert!(pct(impulse, rapier).abs() < 5.0);
     assert!(pct(shape, ideal).abs() < 10.0);
