@@ -28,7 +28,8 @@
 use std::time::{Duration, Instant};
 
 use pliant::cloth::{Chebyshev, ClothBuilder, ClothParameters, ClothSolver, DiagonalHessian};
-use pliant::collision::{ContactMaterial, ParticleContactParameters};
+use pliant::collision::ContactMaterial;
+use pliant::coupling::ContactParameters;
 use pliant::prelude::*;
 use pliant::EffectHandle;
 use rapier3d::dynamics::SpringCoefficients;
@@ -71,7 +72,7 @@ fn pliant_world(n: u32, solver: ClothSolver) -> (World, EffectHandle<pliant::clo
     let params = ClothParameters {
         solver,
         stiffness: EDGE_K,
-        contact: ParticleContactParameters {
+        contact: ContactParameters {
             material: ContactMaterial::default(),
             thickness: SKIN,
             resting_speed: 0.05,

@@ -16,7 +16,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use pliant::collision::ContactMaterial;
-use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
+use pliant::export::{Camera, Frame, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::mesh::TriMesh;
 use pliant::prelude::*;
 
@@ -213,13 +213,13 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     let mut rapier_time = Duration::ZERO;
     let settle = frames.saturating_sub((1.0 / dt) as usize);
     let (mut lo_p, mut hi_p, mut lo_r, mut hi_r) = (Real::MAX, Real::MIN, Real::MAX, Real::MIN);
-    recorder.capture(&world.frame())?;
+    recorder.capture(&Frame::of(&world))?;
     for f in 0..frames {
         world.step();
         let t = world.timings();
         effect_time += t.after_rigid;
         rapier_time += t.rigid;
-        recorder.capture(&world.frame())?;
+        recorder.capture(&Frame::of(&world))?;
         let (yp, yr) = (com(&world).y, world.physics.bodies[twin].center_of_mass().y);
         if f >= settle {
             (lo_p, hi_p) = (lo_p.min(yp), hi_p.max(yp));

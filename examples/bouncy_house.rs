@@ -21,7 +21,7 @@
 
 use std::path::PathBuf;
 
-use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
+use pliant::export::{Camera, Frame, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::fem::{FemBody, FemParameters, Model, TetMesh};
 use pliant::mesh::TriMesh;
 use pliant::prelude::*;
@@ -147,7 +147,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         ..Default::default()
     };
     let mut recorder = SceneRecorder::new(&args.out, options)?;
-    recorder.capture(&world.frame())?;
+    recorder.capture(&Frame::of(&world))?;
     let frames = (args.seconds / 0.03).round() as usize;
     let body = &world.effects[handle];
     let height0 = hi0.y - lo0.y;
@@ -190,7 +190,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     for f in 0..frames {
         world.step();
         ms.push(world.timings().after_rigid.as_secs_f64() * 1e3);
-        recorder.capture(&world.frame())?;
+        recorder.capture(&Frame::of(&world))?;
         let b = &world.effects[handle];
         let lowest = b.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
         let com = b.center_of_mass();

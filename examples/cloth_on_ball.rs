@@ -15,7 +15,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use pliant::cloth::{ClothBuilder, ClothParameters, ClothSolver};
-use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
+use pliant::export::{Camera, Frame, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::prelude::*;
 
 #[path = "common/mod.rs"]
@@ -111,7 +111,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         ..Default::default()
     };
     let mut recorder = SceneRecorder::new(&args.out, options)?;
-    recorder.capture(&world.frame())?;
+    recorder.capture(&Frame::of(&world))?;
     let frames = (args.seconds / dt).round() as usize;
     let mut cloth_time = Duration::ZERO;
     let (mut deepest, mut behind, mut max_strain, mut contacts): (Real, usize, Real, usize) =
@@ -139,7 +139,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         max_strain = r.max_strain.max(max_strain);
         contacts = contacts.max(r.contacts);
         residual_sum += r.relative_residual;
-        recorder.capture(&world.frame())?;
+        recorder.capture(&Frame::of(&world))?;
     }
     let outputs = recorder.finish("cloth_on_ball")?;
     let c = &world.effects[cloth];

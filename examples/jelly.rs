@@ -15,7 +15,7 @@
 
 use std::path::PathBuf;
 
-use pliant::export::{SceneRecorder, SceneRecorderOptions};
+use pliant::export::{Frame, SceneRecorder, SceneRecorderOptions};
 use pliant::fem::{FemBody, FemParameters, Material, Model, TetMesh};
 use pliant::prelude::*;
 
@@ -110,7 +110,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     bodies.push(("ball (r 6 cm)".to_string(), ball, 0.06));
 
     let mut recorder = SceneRecorder::new(&args.out, SceneRecorderOptions::default())?;
-    recorder.capture(&world.frame())?;
+    recorder.capture(&Frame::of(&world))?;
     let frames = (args.seconds * 60.0).round() as usize;
     let mut ms = Vec::with_capacity(frames);
     let mut history: Vec<Vec<Vector>> = Vec::with_capacity(frames);
@@ -118,7 +118,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         world.step();
 
         ms.push(world.timings().after_rigid.as_secs_f64() * 1e3);
-        recorder.capture(&world.frame())?;
+        recorder.capture(&Frame::of(&world))?;
         history.push(
             bodies
                 .iter()

@@ -19,7 +19,7 @@ mod common;
 
 // ---- pliant (1/4): the crate ---------------------------------------------------------------
 use pliant::cloth::{ClothBuilder, ClothParameters};
-use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
+use pliant::export::{Camera, Frame, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::fem::{FemBody, FemParameters, Material, TetMesh};
 use pliant::water::ShallowWater;
 use pliant::{EffectSet, RapierView};
@@ -281,7 +281,7 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
         effects.after_rigid(game.view())?;
         // -------------------------------------------------------------------------------------
         let t = (f + 1) as Real * game.params.dt;
-        recorder.capture(&effects.frame(&game.bodies, &game.colliders, t))?;
+        recorder.capture(&Frame::of_sets(&effects, &game.bodies, &game.colliders, t))?;
         let p = game.bodies[ball].translation();
         let v = game.bodies[ball].linvel();
         if stage <= 1 {

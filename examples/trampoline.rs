@@ -19,7 +19,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use pliant::cloth::{ClothBuilder, ClothParameters, ClothSolver};
-use pliant::export::{Camera, PreviewSettings, SceneRecorder, SceneRecorderOptions};
+use pliant::export::{Camera, Frame, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::prelude::*;
 
 #[path = "common/mod.rs"]
@@ -124,7 +124,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         ..Default::default()
     };
     let mut recorder = SceneRecorder::new(&args.out, options)?;
-    recorder.capture(&world.frame())?;
+    recorder.capture(&Frame::of(&world))?;
     let frames = (args.seconds / dt).round() as usize;
     let mut cloth_time = Duration::ZERO;
     let (mut inside, mut lowest, mut max_strain): (usize, Real, Real) = (0, Real::MAX, 0.0);
@@ -151,7 +151,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
             last_second_speed = last_second_speed.max((now - last).length() / dt);
         }
         last = now;
-        recorder.capture(&world.frame())?;
+        recorder.capture(&Frame::of(&world))?;
     }
     let outputs = recorder.finish("trampoline")?;
     let c = &world.effects[cloth];

@@ -54,10 +54,15 @@
 //!
 //! ## Modules
 //!
-//! - [`world`]: the pipeline ([`World`], [`EffectSet`], [`Effect`], [`StepContext`]).
-//! - [`collision`]: signed distance, normals and velocities on rapier's colliders; the contact
-//!   response kernel; the shared particle-contact routine.
-//! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties.
+//! - [`world`]: the pipeline ([`World`], [`EffectSet`], [`Effect`], [`StepContext`]), the
+//!   lifecycle every effect shares ([`world::Lifecycle`]).
+//! - [`collision`]: the geometry layer: signed distance, normals and velocities on rapier's
+//!   colliders, and the contact response kernel. It answers questions and pushes nothing.
+//! - [`coupling`]: contacts between pliant's bodies and rapier's colliders, resolved with equal
+//!   and opposite impulses in the ledger (the shared particle-contact routine).
+//! - [`mesh`]: triangle meshes, generators, OBJ, exact mass properties, the vertex-mass
+//!   specification [`mesh::Mass`] and [`mesh::FrameMesh`], the form effects hand out their
+//!   surfaces in.
 //! - [`rigid`]: the impulse-method and shape-matching bodies.
 //! - [`cloth`]: the cloth effect, its solvers, kernels and the f64 reference solve.
 //! - [`fem`]: tetrahedral FEM soft bodies, their materials and tet meshes.
@@ -77,12 +82,14 @@
 #[cfg(feature = "cloth")]
 pub mod cloth;
 pub mod collision;
+pub mod coupling;
 pub mod error;
 pub mod export;
 #[cfg(feature = "fem")]
 pub mod fem;
 pub mod math;
 pub mod mesh;
+mod par;
 pub mod rigid;
 #[cfg(feature = "water")]
 pub mod water;

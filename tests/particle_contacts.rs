@@ -1,9 +1,8 @@
 //! The shared particle-contact routine: rest at the thickness, momentum balance with a dynamic
 //! body, bounded reaction on a light body touched by many particles.
 
-use pliant::collision::{
-    particle_candidates, resolve_particle_contacts, ContactMaterial, ParticleContactParameters,
-};
+use pliant::collision::ContactMaterial;
+use pliant::coupling::{particle_candidates, resolve_particle_contacts, ContactParameters};
 use pliant::prelude::*;
 
 /// Free particles under gravity, colliding through the shared routine.
@@ -11,7 +10,7 @@ struct Dust {
     x: Vec<Vector>,
     v: Vec<Vector>,
     inv_mass: Vec<Real>,
-    params: ParticleContactParameters,
+    params: ContactParameters,
     candidates: Vec<ColliderHandle>,
 }
 
@@ -35,7 +34,7 @@ impl Dust {
             x,
             v: vec![v; count],
             inv_mass: vec![1.0 / mass; count],
-            params: ParticleContactParameters {
+            params: ContactParameters {
                 material: ContactMaterial {
                     restitution: 0.0,
                     friction: 0.5,

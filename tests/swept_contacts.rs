@@ -2,9 +2,10 @@
 //! velocities, swept contacts against fast and thin colliders, swept candidates, and the swept
 //! particle routine against a plate faster than the particles' thickness per step.
 
-use pliant::collision::{
+use pliant::collision::ContactMaterial;
+use pliant::coupling::{
     particle_candidates, resolve_particle_contacts, resolve_particle_contacts_swept,
-    ContactMaterial, ParticleContactParameters,
+    ContactParameters,
 };
 use pliant::prelude::*;
 use rapier3d::parry::bounding_volume::Aabb;
@@ -115,7 +116,7 @@ fn swept_particles_stay_in_front_of_a_fast_thin_plate() {
             .collect();
         let state = std::sync::Arc::new(std::sync::Mutex::new((x0.clone(), vec![Vector::ZERO; n])));
         let s = state.clone();
-        let params = ParticleContactParameters {
+        let params = ContactParameters {
             material: ContactMaterial {
                 restitution: 0.0,
                 friction: 0.0,

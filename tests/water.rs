@@ -696,7 +696,7 @@ fn frame_has_the_water_surface() {
     for _ in 0..10 {
         w.step();
     }
-    let frame = w.frame();
+    let frame = pliant::export::Frame::of(&w);
     let water: Vec<_> = frame
         .meshes
         .iter()

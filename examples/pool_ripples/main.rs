@@ -15,7 +15,9 @@ mod scene;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use pliant::export::{Camera, MeshFormat, PreviewSettings, SceneRecorder, SceneRecorderOptions};
+use pliant::export::{
+    Camera, Frame, MeshFormat, PreviewSettings, SceneRecorder, SceneRecorderOptions,
+};
 use pliant::prelude::*;
 
 #[path = "../common/mod.rs"]
@@ -112,7 +114,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         ..Default::default()
     };
     let mut recorder = SceneRecorder::new(&args.out, options)?;
-    recorder.capture(&pool.world.frame())?;
+    recorder.capture(&Frame::of(&pool.world))?;
 
     let water = pool.water;
     let [a, b] = [pool.bodies[0], pool.bodies[1]];
@@ -147,7 +149,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         cg_res = cg_res.max(m("cg_residual"));
         let y = w.effects[water].surface_at(probe.0, probe.1).unwrap_or(0.0);
         probe_max = probe_max.max(y.abs());
-        recorder.capture(&w.frame())?;
+        recorder.capture(&Frame::of(w))?;
         if (f + 1) % 60 == 0 {
             println!(
                 "{:>6.1} {:>24} {:>24} {:>10.1} {:>8.1}",

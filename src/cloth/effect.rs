@@ -11,14 +11,13 @@ use super::kernels::{spring_energy, strain};
 use super::params::{ClothParameters, ClothSolver, DiagonalHessian};
 use super::rest::{ClothRest, SpringKind};
 use super::solve::{self, ImplicitReport, Workspace};
-use crate::collision::{
-    body_inverse_mass_matrix, points_aabb, resolve_particle_contacts_at,
-    resolve_particle_contacts_swept,
-};
+use crate::collision::{body_inverse_mass_matrix, points_aabb};
+use crate::coupling::{resolve_particle_contacts_at, resolve_particle_contacts_swept};
 use crate::error::{PliantError, Result};
-use crate::export::{FrameMesh, MeshKind};
 use crate::math::{is_finite, Pose, Real, Vector};
 use crate::mesh::TriMesh;
+use crate::mesh::{FrameMesh, MeshKind};
+use crate::par::{self, Grain};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
 /// A solve whose residual ends this many times above its start has diverged.
@@ -1020,7 +1019,7 @@ impl Cloth {
                 impulse: Vector::ZERO,
             })
         };
-        self.clamps = collect_clamps(x.len(), find);
+        self.clamps = par::filter_map(Grain::QUERY, x.len(), find);
         // Mass splitting: a dynamic body touched by `n` clamps lends each the share `1/n` of
         // its effective mass along the normal at that point.
         let mut per_body: Vec<(RigidBodyHandle, usize)> = Vec::new();
@@ -1116,29 +1115,6 @@ fn ctx_velocity_shift(ctx: &StepContext<'_>, c: &Clamp, lag: Real) -> Vector {
     ctx.colliders.velocity_at(c.body, c.point) * lag
 }
 
-/// Cloths with at most this many vertices step on the calling thread: for them, handing work
-/// to other threads costs more than it saves (the results are the same either way).
-#[cfg(feature = "parallel")]
-const SERIAL_BELOW: usize = 1024;
-
-#[cfg(feature = "parallel")]
-fn collect_clamps(n: usize, find: impl Fn(usize) -> Option<Clamp> + Sync + Send) -> Vec<Clamp> {
-    use rayon::prelude::*;
-    if n <= SERIAL_BELOW {
-        return (0..n).filter_map(find).collect();
-    }
-    (0..n)
-        .into_par_iter()
-        .with_min_len(256)
-        .filter_map(find)
-        .collect()
-}
-
-#[cfg(not(feature = "parallel"))]
-fn collect_clamps(n: usize, find: impl Fn(usize) -> Option<Clamp>) -> Vec<Clamp> {
-    (0..n).filter_map(find).collect()
-}
-
 /// Makes the impulses of the pins and clamps add up to `injected` (N s), the momentum the solve
 /// actually gave the free vertices beyond gravity. Each constraint's own estimate (a pin's
 /// spring pull, a clamp's contact multiplier) is kept, and the difference (the unconverged part
@@ -1219,12 +1195,11 @@ impl Effect for Cloth {
         // Run the whole step on a rayon worker: the solver's many short parallel loops then
         // fork from inside the pool instead of each handing its work over from this thread
         // and blocking until it is done (which cost more than the loops on small cloths).
-        #[cfg(feature = "parallel")]
-        if self.positions.len() > SERIAL_BELOW {
-            rayon::scope(|_| self.step(ctx));
-            return;
+        if Grain::QUERY.splits(self.positions.len()) {
+            par::on_pool(|| self.step(ctx));
+        } else {
+            self.step(ctx);
         }
-        self.step(ctx);
     }
 
     /// The cloth's triangles at the current vertex positions, as one [`MeshKind::Body`] mesh

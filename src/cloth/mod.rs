@@ -36,7 +36,7 @@
 //!      tension this way, and a light body is never kicked harder than its share allows,
 //!      which keeps the one-frame lag of the coupling stable. Coulomb friction bounded by the
 //!      clamp's impulse slows the sliding.
-//!    - *after the solve*: [`resolve_particle_contacts_swept`](crate::collision::resolve_particle_contacts_swept)
+//!    - *after the solve*: [`resolve_particle_contacts_swept`](crate::coupling::resolve_particle_contacts_swept)
 //!      keeps every vertex `thickness` outside every collider (swept, see below), with
 //!      restitution and friction relative to the collider's velocity and mass-split reactions
 //!      on dynamic bodies: new contacts, fast ones, and whatever the solve left inside.

@@ -2,7 +2,8 @@
 
 use rapier3d::geometry::InteractionGroups;
 
-use crate::collision::{ContactMaterial, ParticleContactParameters};
+use crate::collision::ContactMaterial;
+use crate::coupling::ContactParameters;
 use crate::error::{check_param, Result};
 use crate::math::Real;
 
@@ -190,7 +191,7 @@ pub struct ClothParameters {
     pub substeps: u32,
     /// Contact thickness, restitution, friction and resting threshold. Default: thickness
     /// `0.02` m, restitution `0`, friction `0.5`, resting speed `0.05` m/s.
-    pub contact: ParticleContactParameters,
+    pub contact: ContactParameters,
     /// Continuous (swept) contacts in the first substep of each frame, against each collider's
     /// motion over the frame. Default `true`. Cost: one ray cast per vertex and nearby collider
     /// for vertices moving relative to it by more than the thickness. `false` switches it off
@@ -218,7 +219,7 @@ impl Default for ClothParameters {
             spring_damping: 0.0,
             linear_damping: 0.303,
             substeps: 1,
-            contact: ParticleContactParameters {
+            contact: ContactParameters {
                 material: ContactMaterial {
                     restitution: 0.0,
                     friction: 0.5,

@@ -22,105 +22,14 @@ use super::kernels::{
 use super::params::{Chebyshev, DiagonalHessian, SpectralRadius, StrainLimits};
 use super::rest::ClothRest;
 use crate::math::{Real, Vector};
+use crate::par::{self, Grain};
 use rapier3d::glamx::{DVec3, Vec3A, Vec4};
 
 /// Vertices per parallel task and per partial sum. Fixed, so sums do not depend on threads.
 pub(super) const CHUNK: usize = 256;
 
-/// Below this many chunks a loop runs on the calling thread: waking rayon's workers costs more
-/// than the work. The chunks (and so every result) are the same either way.
-#[cfg(feature = "parallel")]
-const PARALLEL_CHUNKS: usize = 4;
-
-/// Chunks per rayon task at least (fewer, larger tasks split with less overhead).
-#[cfg(feature = "parallel")]
-const MIN_CHUNKS_PER_TASK: usize = 2;
-
 /// Residual growth (ratio to the previous iteration's) above which Chebyshev restarts.
 pub(super) const RESTART_GROWTH: f64 = 1.0;
-
-/// Runs `f(first_vertex, chunk)` over fixed-size chunks of `out`, in parallel with the
-/// `parallel` feature, and returns the sum of the returned partials in chunk order.
-fn map_chunks<T, F>(out: &mut [T], partials: &mut Vec<f64>, f: F) -> f64
-where
-    T: Send,
-    F: Fn(usize, &mut [T]) -> f64 + Sync + Send,
-{
-    #[cfg(feature = "parallel")]
-    if out.len() > PARALLEL_CHUNKS * CHUNK {
-        use rayon::prelude::*;
-        out.par_chunks_mut(CHUNK)
-            .enumerate()
-            .with_min_len(MIN_CHUNKS_PER_TASK)
-            .map(|(c, o)| f(c * CHUNK, o))
-            .collect_into_vec(partials);
-        return partials.iter().sum();
-    }
-    {
-        partials.clear();
-        partials.extend(
-            out.chunks_mut(CHUNK)
-                .enumerate()
-                .map(|(c, o)| f(c * CHUNK, o)),
-        );
-    }
-    partials.iter().sum()
-}
-
-/// [`map_chunks`] over two outputs split in lockstep.
-fn map_chunks2<A, B, F>(a: &mut [A], b: &mut [B], partials: &mut Vec<f64>, f: F) -> f64
-where
-    A: Send,
-    B: Send,
-    F: Fn(usize, &mut [A], &mut [B]) -> f64 + Sync + Send,
-{
-    #[cfg(feature = "parallel")]
-    if a.len() > PARALLEL_CHUNKS * CHUNK {
-        use rayon::prelude::*;
-        a.par_chunks_mut(CHUNK)
-            .zip(b.par_chunks_mut(CHUNK))
-            .enumerate()
-            .with_min_len(MIN_CHUNKS_PER_TASK)
-            .map(|(c, (oa, ob))| f(c * CHUNK, oa, ob))
-            .collect_into_vec(partials);
-        return partials.iter().sum();
-    }
-    {
-        partials.clear();
-        partials.extend(
-            a.chunks_mut(CHUNK)
-                .zip(b.chunks_mut(CHUNK))
-                .enumerate()
-                .map(|(c, (oa, ob))| f(c * CHUNK, oa, ob)),
-        );
-    }
-    partials.iter().sum()
-}
-
-/// Sums `f(range)` over fixed-size chunks of `0..n` (in parallel with the `parallel` feature),
-/// adding the chunk sums in chunk order.
-fn sum_chunks<F>(n: usize, partials: &mut Vec<f64>, f: F) -> f64
-where
-    F: Fn(std::ops::Range<usize>) -> f64 + Sync + Send,
-{
-    let chunks = n.div_ceil(CHUNK);
-    let range = |c: usize| c * CHUNK..((c + 1) * CHUNK).min(n);
-    #[cfg(feature = "parallel")]
-    if chunks > PARALLEL_CHUNKS {
-        use rayon::prelude::*;
-        (0..chunks)
-            .into_par_iter()
-            .with_min_len(MIN_CHUNKS_PER_TASK)
-            .map(|c| f(range(c)))
-            .collect_into_vec(partials);
-        return partials.iter().sum();
-    }
-    {
-        partials.clear();
-        partials.extend((0..chunks).map(|c| f(range(c))));
-    }
-    partials.iter().sum()
-}
 
 /// One incidence slot, packed for the gather: the spring, and `+1` or `-1` for the end.
 #[derive(Clone, Copy, Debug, Default)]
@@ -294,7 +203,7 @@ pub(super) fn spring_forces(ws: &mut Workspace) {
     } = ws;
     let (delta, spring, spring_dt, u, d_hat, c) =
         (&*delta, &*spring, &*spring_dt, &*u, &*d_hat, *damping_c);
-    map_chunks(spring_f, partials, |first, out| {
+    par::map_chunks(Grain::CHUNK, spring_f, CHUNK, partials, |first, out| {
         if c > 0.0 {
             for (o, e) in out.iter_mut().zip(first..) {
                 let sp = spring[e];
@@ -510,7 +419,7 @@ pub(super) fn residual(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: V
     let (x_tilde, delta, inv_diag, slot, spring_f) =
         (&*x_tilde, &*delta, &*inv_diag, &*slot, &*spring_f);
     let (clamp_n, clamp_c, clamp_k) = (&*clamp_n, &*clamp_c, &*clamp_k);
-    sum_chunks(delta.len(), partials, |range| {
+    par::sum_chunks(Grain::CHUNK, delta.len(), CHUNK, partials, |range| {
         let mut r2 = 0.0f64;
         for i in range {
             if inv_diag[i] > 0.0 {
@@ -621,7 +530,7 @@ pub(super) fn solve_implicit(
             );
             let (clamp_n, clamp_c, clamp_k, any_clamp) =
                 (&*clamp_n, &*clamp_c, &*clamp_k, *any_clamp);
-            map_chunks(delta_next, partials, |first, out| {
+            par::map_chunks(Grain::CHUNK, delta_next, CHUNK, partials, |first, out| {
                 let mut r2 = 0.0f64;
                 for (o, i) in out.iter_mut().zip(first..) {
                     let w = inv_diag[i];
@@ -741,48 +650,55 @@ pub(super) fn pbd_iteration(
     } = ws;
     let (clamp_n, clamp_c, clamp_share, any_clamp) =
         (&*clamp_n, &*clamp_c, &*clamp_share, *any_clamp);
-    map_chunks2(next, clamp_push, partials, |first, out, push| {
-        let mut c2 = 0.0f64;
-        for ((o, p), i) in out.iter_mut().zip(push.iter_mut()).zip(first..) {
-            let wi = inv_mass[i];
-            let xi = x[i];
-            if wi <= 0.0 {
-                *o = xi;
-                continue;
-            }
-            let mut sum = xi * alpha;
-            let mut count = alpha;
-            for s in rest.slots(i) {
-                let j = rest.inc_other[s] as usize;
-                let xj = x[j];
-                let len = (xi - xj).length();
-                let Some(target) =
-                    strain_limit_target(len, rest.inc_rest[s], limits.compress, limits.stretch)
-                else {
+    par::map_chunks2(
+        Grain::CHUNK,
+        next,
+        clamp_push,
+        CHUNK,
+        partials,
+        |first, out, push| {
+            let mut c2 = 0.0f64;
+            for ((o, p), i) in out.iter_mut().zip(push.iter_mut()).zip(first..) {
+                let wi = inv_mass[i];
+                let xi = x[i];
+                if wi <= 0.0 {
+                    *o = xi;
                     continue;
-                };
-                sum += pbd_edge_target(xi, xj, wi, inv_mass[j], target);
-                count += 1.0;
-            }
-            let mut new = sum / count;
-            if any_clamp {
-                let n = clamp_n[i];
-                if n != Vector::ZERO {
-                    let s = n.dot(new);
-                    if s < clamp_c[i] {
-                        // The vertex takes its mass-weighted share of the correction; the rest
-                        // is the body's, which rapier moves in the next frame.
-                        let push = (clamp_c[i] - s) * clamp_share[i];
-                        new += n * push;
-                        *p += push;
+                }
+                let mut sum = xi * alpha;
+                let mut count = alpha;
+                for s in rest.slots(i) {
+                    let j = rest.inc_other[s] as usize;
+                    let xj = x[j];
+                    let len = (xi - xj).length();
+                    let Some(target) =
+                        strain_limit_target(len, rest.inc_rest[s], limits.compress, limits.stretch)
+                    else {
+                        continue;
+                    };
+                    sum += pbd_edge_target(xi, xj, wi, inv_mass[j], target);
+                    count += 1.0;
+                }
+                let mut new = sum / count;
+                if any_clamp {
+                    let n = clamp_n[i];
+                    if n != Vector::ZERO {
+                        let s = n.dot(new);
+                        if s < clamp_c[i] {
+                            // The vertex takes its mass-weighted share of the correction; the rest
+                            // is the body's, which rapier moves in the next frame.
+                            let push = (clamp_c[i] - s) * clamp_share[i];
+                            new += n * push;
+                            *p += push;
+                        }
                     }
                 }
+                c2 += (new - xi).as_dvec3().length_squared();
+                *o = new;
             }
-            c2 += (new - xi).as_dvec3().length_squared();
-            *o = new;
-        }
-        c2
-    })
+            c2
+        },
+    )
     .sqrt()
 }
 

@@ -23,7 +23,6 @@
 //! first `PhysicsPipeline::step` to fill the broad phase: in rapier 0.36.1 it consumes the
 //! bodies' change flags, and the physics pipeline then never activates them (they stay put).
 
-pub mod particles;
 pub mod response;
 pub mod sdf;
 
@@ -36,10 +35,6 @@ use rapier3d::parry::query::Ray;
 use rapier3d::pipeline::{QueryFilter, QueryPipeline};
 
 use crate::math::{Pose, Real, Rotation, Vector};
-pub use particles::{
-    particle_candidates, resolve_particle_contacts, resolve_particle_contacts_at,
-    resolve_particle_contacts_swept, ParticleContactParameters, ParticleContactStats,
-};
 pub use response::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
 pub use sdf::{signed_distance, SurfacePoint};
 

@@ -39,6 +39,19 @@ impl Default for ContactMaterial {
 }
 
 impl ContactMaterial {
+    /// Checks the coefficients: restitution in `[0, 1]` (above 1 a contact would add energy),
+    /// friction `>= 0`, both finite.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming `restitution` or
+    /// `friction`.
+    pub fn validate(&self) -> crate::Result<()> {
+        crate::error::check_param("restitution", self.restitution, "in [0, 1]", |x| {
+            (0.0..=1.0).contains(&x)
+        })?;
+        crate::error::check_param("friction", self.friction, ">= 0", |x| x >= 0.0)
+    }
+
     /// The effective `(restitution, friction)` against `collider`.
     pub fn combined_with(&self, collider: &Collider) -> (Real, Real) {
         let e = CoefficientCombineRule::combine(

@@ -1,5 +1,7 @@
 use super::*;
+use crate::error::PliantError;
 use crate::math::{Pose, Rotation};
+use crate::mesh::TriMesh;
 use image::{AnimationDecoder, Rgb, RgbImage};
 use rapier3d::parry::shape::{Ball, Cuboid, Segment, SharedShape};
 use rapier3d::parry::utils::Array2;

@@ -4,15 +4,15 @@ use rapier3d::geometry::{ColliderHandle, InteractionGroups};
 
 use super::kernel::{self, signed_volume, TetRest};
 use super::material::Material;
-use super::par;
 use super::surface::{SurfaceContacts, SurfaceCoupling};
 use super::tet_mesh::{boundary_of, TetMesh};
-use crate::collision::{
-    particle_candidates, resolve_particle_contacts_at, ContactMaterial, ParticleContactParameters,
-};
+use crate::collision::ContactMaterial;
+use crate::coupling::{particle_candidates, resolve_particle_contacts_at, ContactParameters};
 use crate::error::{check_param, PliantError, Result};
-use crate::export::{FrameMesh, MeshKind};
 use crate::math::{is_finite, Matrix, Pose, Real, Vector};
+use crate::mesh::Mass;
+use crate::mesh::{FrameMesh, MeshKind};
+use crate::par::{self, Grain};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
 /// Laplacian velocity smoothing: each substep every vertex's velocity is blended with the mean
@@ -75,10 +75,10 @@ pub struct FemParameters {
     /// switches it off.
     pub smoothing: Smoothing,
     /// How vertices touch rapier's colliders (restitution, friction, thickness), through the
-    /// shared [`crate::collision::resolve_particle_contacts`] (each substep against the
+    /// shared [`crate::coupling::resolve_particle_contacts`] (each substep against the
     /// colliders rewound to that substep's time, [`resolve_particle_contacts_at`]). Default: restitution `0.5`, friction `0.5`,
     /// thickness `0.01` m, resting speed `0.05` m/s.
-    pub contact: ParticleContactParameters,
+    pub contact: ContactParameters,
     /// How the soft surface pushes on dynamic rapier bodies lying on it (see
     /// [`SurfaceCoupling`]). Default on.
     pub surface: SurfaceCoupling,
@@ -108,7 +108,7 @@ impl Default for FemParameters {
             substeps: 10,
             linear_damping: 0.3337,
             smoothing: Smoothing::default(),
-            contact: ParticleContactParameters {
+            contact: ContactParameters {
                 material: ContactMaterial {
                     restitution: 0.5,
                     friction: 0.5,
@@ -182,19 +182,6 @@ impl FemParameters {
     }
 }
 
-/// How the vertex masses are given.
-#[derive(Clone, Debug, PartialEq)]
-enum MassSpec {
-    /// Each tet gives `rho V / 4` to each corner.
-    Density(Real),
-    /// The same mass for every vertex.
-    PerVertex(Real),
-    /// One mass per vertex.
-    List(Vec<Real>),
-    /// A total spread like the density.
-    Total(Real),
-}
-
 /// Rest data: topology, `D_m⁻¹`, volumes, masses and the incidence lists of the gather loops.
 #[derive(Clone, Debug)]
 pub(crate) struct FemRest {
@@ -230,34 +217,41 @@ struct Scratch {
 /// Builds a [`FemBody`].
 pub struct FemBuilder {
     mesh: TetMesh,
-    mass: MassSpec,
+    mass: Mass,
     pose: Pose,
     linvel: Vector,
     params: FemParameters,
 }
 
 impl FemBuilder {
+    /// How the vertex masses are given (see [`Mass`]); the shorthands below set it too.
+    /// Default `Mass::PerVertex(1.0)` (the classic scene).
+    pub fn mass(mut self, mass: Mass) -> Self {
+        self.mass = mass;
+        self
+    }
+
     /// Masses from a density (kg/m³): each tet gives `rho V / 4` to each corner (lumped mass).
     pub fn density(mut self, rho: Real) -> Self {
-        self.mass = MassSpec::Density(rho);
+        self.mass = Mass::Density(rho);
         self
     }
 
     /// The same mass (kg) for every vertex. The default, with 1 kg (the classic scene).
     pub fn vertex_mass(mut self, m: Real) -> Self {
-        self.mass = MassSpec::PerVertex(m);
+        self.mass = Mass::PerVertex(m);
         self
     }
 
     /// One mass (kg) per vertex.
     pub fn masses(mut self, masses: Vec<Real>) -> Self {
-        self.mass = MassSpec::List(masses);
+        self.mass = Mass::List(masses);
         self
     }
 
     /// A total mass (kg), spread over the vertices like a uniform density.
     pub fn total_mass(mut self, m: Real) -> Self {
-        self.mass = MassSpec::Total(m);
+        self.mass = Mass::Total(m);
         self
     }
 
@@ -331,47 +325,7 @@ impl FemBuilder {
             }
         }
         let rest_volume = mesh.volume();
-        let masses = match self.mass {
-            MassSpec::Density(rho) => {
-                if !(rho.is_finite() && rho > 0.0) {
-                    return Err(PliantError::NonPositiveMass {
-                        what: "density".into(),
-                        value: rho,
-                    });
-                }
-                lumped.iter().map(|&v| rho * v).collect()
-            }
-            MassSpec::Total(m) => {
-                if !(m.is_finite() && m > 0.0) {
-                    return Err(PliantError::NonPositiveMass {
-                        what: "body".into(),
-                        value: m,
-                    });
-                }
-                lumped.iter().map(|&v| m * v / rest_volume).collect()
-            }
-            MassSpec::PerVertex(m) => vec![m; n],
-            MassSpec::List(list) => {
-                if list.len() != n {
-                    return Err(PliantError::BadParameter {
-                        name: "masses.len()",
-                        value: list.len() as Real,
-                        expected: "one mass per vertex",
-                    });
-                }
-                list
-            }
-        };
-        if let Some((i, &m)) = masses
-            .iter()
-            .enumerate()
-            .find(|(_, m)| !(m.is_finite() && **m > 0.0))
-        {
-            return Err(PliantError::NonPositiveMass {
-                what: format!("vertex {i}"),
-                value: m,
-            });
-        }
+        let masses = self.mass.vertex_masses(&lumped, rest_volume)?;
         let inv_mass = masses.iter().map(|m| 1.0 / m).collect();
         let total_mass = masses.iter().sum();
         // Incidence lists (CSR), in tet order per vertex.
@@ -511,7 +465,7 @@ impl FemBody {
     pub fn builder(mesh: TetMesh) -> FemBuilder {
         FemBuilder {
             mesh,
-            mass: MassSpec::PerVertex(1.0),
+            mass: Mass::PerVertex(1.0),
             pose: Pose::IDENTITY,
             linvel: Vector::ZERO,
             params: FemParameters::default(),
@@ -628,7 +582,7 @@ impl FemBody {
             &mut tv,
         );
         let mut f = vec![Vector::ZERO; self.positions.len()];
-        par::fill(&mut f, |i| {
+        par::fill(Grain::ELEMENT, &mut f, |i| {
             gather(&self.rest, i, |k| out[k / 4].forces[k % 4])
         });
         (f, out.iter().map(|o| o.energy as f64).sum::<f64>() as Real)
@@ -734,16 +688,21 @@ impl FemBody {
         let damp = 1.0 / (1.0 + dt * p.linear_damping);
         let inv_mass = &rest.inv_mass;
         let out = &sc.tets;
-        par::for_each2(&mut self.velocities, &mut self.positions, |i, v, x| {
-            if b < 1.0 {
-                let count = (rest.start[i + 1] - rest.start[i]) as Real;
-                let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
-                *v = *v * b + avg * (1.0 - b);
-            }
-            let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
-            *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
-            *x += *v * dt;
-        });
+        par::for_each2(
+            Grain::ELEMENT,
+            &mut self.velocities,
+            &mut self.positions,
+            |i, v, x| {
+                if b < 1.0 {
+                    let count = (rest.start[i + 1] - rest.start[i]) as Real;
+                    let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
+                    *v = *v * b + avg * (1.0 - b);
+                }
+                let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
+                *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
+                *x += *v * dt;
+            },
+        );
         if !self.positions.iter().all(|&x| is_finite(x))
             || !self.velocities.iter().all(|&v| is_finite(v))
         {
@@ -834,7 +793,7 @@ fn tet_pass(
     out: &mut [TetOut],
     tet_v: &mut [Matrix],
 ) {
-    par::for_each2(out, tet_v, |t, o, v| {
+    par::for_each2(Grain::ELEMENT, out, tet_v, |t, o, v| {
         let tet = rest.tets[t];
         let corners = tet.map(|i| x[i as usize]);
         let (forces, energy) = kernel::tet_forces_warm(material, corners, &rest.rest[t], v);

@@ -11,7 +11,7 @@
 //! 2. Laplacian velocity smoothing with blend `beta` ([`Smoothing`]);
 //! 3. symplectic Euler: `v = (v + dt (f / m + g)) / (1 + dt c)`, `x += dt v`;
 //! 4. contacts of the vertices with every rapier collider through the shared
-//!    [`crate::collision::resolve_particle_contacts`] (projection to a thickness, restitution,
+//!    [`crate::coupling::resolve_particle_contacts`] (projection to a thickness, restitution,
 //!    Coulomb friction, reactions on dynamic bodies with mass splitting);
 //! 5. contacts of the boundary triangles with dynamic rapier bodies ([`surface`]): rigid bodies
 //!    rest on the soft surface, whatever the element size.
@@ -60,7 +60,7 @@ pub mod surface;
 
 mod body;
 mod io;
-mod par;
+
 mod tet_mesh;
 mod tetrahedralize;
 

@@ -36,10 +36,11 @@ use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 use rapier3d::parry::query;
 use rapier3d::parry::shape::Triangle;
 
-use super::par;
-use crate::collision::{body_inverse_mass_matrix, ParticleContactParameters};
+use crate::collision::body_inverse_mass_matrix;
+use crate::coupling::ContactParameters;
 use crate::error::{check_param, Result};
 use crate::math::{Matrix, Pose, Real, Rotation, Vector};
+use crate::par::{self, Grain};
 use crate::world::StepContext;
 
 /// How the soft surface pushes on dynamic rapier bodies (see the [module docs](self)).
@@ -141,7 +142,7 @@ impl SurfaceContacts {
         x: &[Vector],
         v: &mut [Vector],
         inv_mass: &[Real],
-        contact: &ParticleContactParameters,
+        contact: &ContactParameters,
         params: &SurfaceCoupling,
         frame_dt: Real,
         lag: Real,
@@ -198,21 +199,22 @@ impl SurfaceContacts {
         let nt = boundary.len();
         let pairs = self.colliders.len() * nt;
         let colliders = &self.colliders;
-        let found: Vec<(usize, usize, query::Contact)> = par::filter_map(pairs, |k| {
-            let (c, t) = (k / nt, k % nt);
-            let (h, _, aabb, pose) = &colliders[c];
-            let [a, b, cc] = boundary[t].map(|i| x[i as usize]);
-            let tri_box = Aabb::new(a.min(b).min(cc), a.max(b).max(cc));
-            if !tri_box.intersects(aabb) {
-                return None;
-            }
-            let co = &view.colliders()[*h];
-            let tri = Triangle::new(a, b, cc);
-            let hit = query::contact(&Pose::IDENTITY, &tri, pose, co.shape(), thickness)
-                .ok()
-                .flatten()?;
-            (hit.dist < thickness).then_some((c, t, hit))
-        });
+        let found: Vec<(usize, usize, query::Contact)> =
+            par::filter_map(Grain::ELEMENT, pairs, |k| {
+                let (c, t) = (k / nt, k % nt);
+                let (h, _, aabb, pose) = &colliders[c];
+                let [a, b, cc] = boundary[t].map(|i| x[i as usize]);
+                let tri_box = Aabb::new(a.min(b).min(cc), a.max(b).max(cc));
+                if !tri_box.intersects(aabb) {
+                    return None;
+                }
+                let co = &view.colliders()[*h];
+                let tri = Triangle::new(a, b, cc);
+                let hit = query::contact(&Pose::IDENTITY, &tri, pose, co.shape(), thickness)
+                    .ok()
+                    .flatten()?;
+                (hit.dist < thickness).then_some((c, t, hit))
+            });
         for (c, t, hit) in found {
             let (h, body, _, _) = self.colliders[c];
             let tri = boundary[t];

@@ -12,12 +12,16 @@
 //! polyhedron: they are sums over signed tetrahedra, one per triangle, spanned with a reference
 //! point (divergence theorem), accumulated in `f64`.
 
+mod frame_mesh;
 mod generators;
 mod mass;
 mod obj;
+mod vertex_mass;
 
+pub use frame_mesh::{FrameMesh, MeshKind};
 pub use generators::{MAX_CUBOID_SUBDIVISIONS, MAX_ICOSPHERE_SUBDIVISIONS};
 pub use mass::MeshMassProperties;
+pub use vertex_mass::Mass;
 
 use rapier3d::geometry::{ColliderBuilder, TriMeshBuilderError, TriMeshFlags};
 use rapier3d::parry::shape::TopologyError;

@@ -7,9 +7,9 @@ use crate::collision::{
     body_inverse_mass_matrix, coulomb_impulse, points_aabb, respond, ContactMaterial,
 };
 use crate::error::{check_param, PliantError, Result};
-use crate::export::{FrameMesh, MeshKind};
 use crate::math::{cross_matrix, is_finite, to_na64, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::TriMesh;
+use crate::mesh::{FrameMesh, MeshKind};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
 /// Where an [`ImpulseBody`]'s mass and inertia come from.

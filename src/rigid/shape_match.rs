@@ -8,11 +8,11 @@ use super::damping_factor;
 use super::impulse::checked_inverse_inertia;
 use crate::collision::{points_aabb, ContactMaterial};
 use crate::error::{check_param, PliantError, Result};
-use crate::export::{FrameMesh, MeshKind};
 use crate::math::{
     cross_matrix, is_finite, outer, polar_rotation, Matrix, Pose, Real, Rotation, Vector,
 };
 use crate::mesh::TriMesh;
+use crate::mesh::{FrameMesh, MeshKind};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
 /// The knobs of a [`ShapeMatchBody`].

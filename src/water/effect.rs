@@ -16,8 +16,8 @@ use super::kernels::{
 use super::params::ShallowWaterParameters;
 use crate::collision::ColliderView;
 use crate::error::{check_param, PliantError, Result};
-use crate::export::{FrameMesh, MeshKind};
 use crate::math::{Pose, Real, Vector};
+use crate::mesh::{FrameMesh, MeshKind};
 use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
 
 /// The time-varying part of a [`ShallowWater`]: the heights of this and the previous wave step.

@@ -9,6 +9,7 @@
 
 use super::grid::{HeightGrid, Rect};
 use crate::math::Real;
+use crate::par::{self, Grain};
 
 /// Marks a missing neighbour in [`MaskedLaplacian`].
 pub const NONE: u32 = u32::MAX;
@@ -44,21 +45,7 @@ pub fn wave_step(
     assert!(h.len() == n && old_h.len() == n && new_h.len() == n);
     let nz = grid.nz();
     let row = |j: usize, out: &mut [f64]| wave_row(nx, nz, j, h, old_h, out, rate, damping);
-    #[cfg(feature = "parallel")]
-    {
-        use rayon::prelude::*;
-        // Tasks of at least ~4096 columns: below that, rayon's overhead outweighs the work.
-        let min_rows = 4096usize.div_ceil(nx).max(1);
-        new_h
-            .par_chunks_mut(nx)
-            .with_min_len(min_rows)
-            .enumerate()
-            .for_each(|(j, out)| row(j, out));
-    }
-    #[cfg(not(feature = "parallel"))]
-    for (j, out) in new_h.chunks_mut(nx).enumerate() {
-        row(j, out);
-    }
+    par::for_each_chunk(Grain::rows(nx), new_h, nx, |j, out| row(j, out));
 }
 
 /// One row `j` of [`wave_step`]. The four differences are always added in the order

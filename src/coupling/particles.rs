@@ -15,14 +15,17 @@ use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
 use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
-use super::response::{body_inverse_mass_matrix, respond, ContactMaterial};
-use super::ColliderView;
+use crate::collision::{
+    body_inverse_mass_matrix, points_aabb, respond, ColliderView, ContactMaterial,
+};
+use crate::error::check_param;
 use crate::math::{Real, Vector};
+use crate::par::{self, Grain};
 use crate::world::StepContext;
 
 /// How particles touch colliders.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ParticleContactParameters {
+pub struct ContactParameters {
     /// Restitution and friction, combined with each collider's by rapier's rules.
     pub material: ContactMaterial,
     /// Contact thickness (m): particles are kept at least this far outside every collider
@@ -33,7 +36,22 @@ pub struct ParticleContactParameters {
     pub resting_speed: Real,
 }
 
-impl Default for ParticleContactParameters {
+impl ContactParameters {
+    /// Checks every field: restitution in `[0, 1]`, friction `>= 0`, thickness `>= 0` (m),
+    /// resting speed `>= 0` (m/s), all finite.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the field.
+    pub fn validate(&self) -> crate::Result<()> {
+        self.material.validate()?;
+        check_param("thickness", self.thickness, ">= 0 (m)", |x| x >= 0.0)?;
+        check_param("resting_speed", self.resting_speed, ">= 0 (m/s)", |x| {
+            x >= 0.0
+        })
+    }
+}
+
+impl Default for ContactParameters {
     fn default() -> Self {
         Self {
             material: ContactMaterial::default(),
@@ -45,7 +63,7 @@ impl Default for ParticleContactParameters {
 
 /// What a call to [`resolve_particle_contacts`] did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ParticleContactStats {
+pub struct ContactStats {
     /// Particles that were inside the contact thickness of a collider.
     pub contacts: usize,
     /// Deepest penetration below the thickness layer before projection (m).
@@ -76,8 +94,8 @@ pub fn resolve_particle_contacts(
     positions: &mut [Vector],
     velocities: &mut [Vector],
     inv_mass: &[Real],
-    params: &ParticleContactParameters,
-) -> ParticleContactStats {
+    params: &ContactParameters,
+) -> ContactStats {
     resolve_particle_contacts_at(
         ctx, candidates, positions, velocities, inv_mass, params, 0.0,
     )
@@ -92,9 +110,9 @@ pub fn resolve_particle_contacts_at(
     positions: &mut [Vector],
     velocities: &mut [Vector],
     inv_mass: &[Real],
-    params: &ParticleContactParameters,
+    params: &ContactParameters,
     lag: Real,
-) -> ParticleContactStats {
+) -> ContactStats {
     resolve(
         ctx, candidates, None, positions, velocities, inv_mass, params, lag,
     )
@@ -124,10 +142,10 @@ pub fn resolve_particle_contacts_swept(
     positions: &mut [Vector],
     velocities: &mut [Vector],
     inv_mass: &[Real],
-    params: &ParticleContactParameters,
+    params: &ContactParameters,
     dt: Real,
     lag: Real,
-) -> ParticleContactStats {
+) -> ContactStats {
     assert_eq!(
         previous.len(),
         positions.len(),
@@ -153,10 +171,10 @@ fn resolve(
     positions: &mut [Vector],
     velocities: &mut [Vector],
     inv_mass: &[Real],
-    params: &ParticleContactParameters,
+    params: &ContactParameters,
     lag: Real,
-) -> ParticleContactStats {
-    let mut stats = ParticleContactStats::default();
+) -> ContactStats {
+    let mut stats = ContactStats::default();
     if candidates.is_empty() {
         return stats;
     }
@@ -210,7 +228,7 @@ fn resolve(
             reactive: view.is_reactive(c.body),
         })
     };
-    let hits: Vec<Hit> = collect_hits(positions.len(), find);
+    let hits: Vec<Hit> = par::filter_map(Grain::QUERY, positions.len(), find);
     if hits.is_empty() {
         return stats;
     }
@@ -262,25 +280,6 @@ fn resolve(
     stats
 }
 
-#[cfg(feature = "parallel")]
-fn collect_hits(n: usize, find: impl Fn(usize) -> Option<Hit> + Sync + Send) -> Vec<Hit> {
-    use rayon::prelude::*;
-    // Small sets: waking other threads costs more than the queries.
-    if n <= 1024 {
-        return (0..n).filter_map(find).collect();
-    }
-    (0..n)
-        .into_par_iter()
-        .with_min_len(256)
-        .filter_map(find)
-        .collect()
-}
-
-#[cfg(not(feature = "parallel"))]
-fn collect_hits(n: usize, find: impl Fn(usize) -> Option<Hit>) -> Vec<Hit> {
-    (0..n).filter_map(find).collect()
-}
-
 /// The candidate colliders of a particle set: those whose bounds reach the particles' bounding
 /// box grown by `margin` (m). Fills `out`; see [`ColliderView::candidates`].
 pub fn particle_candidates(
@@ -291,7 +290,7 @@ pub fn particle_candidates(
     out: &mut Vec<ColliderHandle>,
 ) {
     out.clear();
-    if let Some(aabb) = super::points_aabb(positions, margin) {
+    if let Some(aabb) = points_aabb(positions, margin) {
         view.candidates(&aabb, groups, out);
     }
 }

@@ -1,0 +1,282 @@
+//! Index-parallel loops with a serial fallback (feature `parallel`), shared by every effect.
+//!
+//! Every loop writes only its own element (or chunk), and sums are added in chunk order, so
+//! results are bitwise the same for any thread count, and with or without `parallel`. Whether a
+//! loop is split at all is decided by its [`Grain`]: waking rayon's workers costs tens of
+//! microseconds, more than a short loop of cheap elements takes. The grains are the only
+//! thresholds, and they live here, each with the loop it was measured on.
+
+// Which helpers a build uses depends on the solver features it compiles.
+#![cfg_attr(
+    not(all(feature = "cloth", feature = "fem", feature = "water")),
+    allow(dead_code)
+)]
+
+/// When a loop is worth splitting: below `serial_below` elements it runs on the calling thread,
+/// and each rayon task gets at least `min_len` elements.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Grain {
+    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
+    serial_below: usize,
+    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
+    min_len: usize,
+}
+
+impl Grain {
+    /// Whether a loop over `n` elements is split (always `false` without `parallel`).
+    pub(crate) fn splits(self, n: usize) -> bool {
+        cfg!(feature = "parallel") && n >= self.serial_below
+    }
+
+    /// Per-vertex and per-tet work of a few hundred flops (FEM forces and updates, surface
+    /// contact pairs).
+    pub(crate) const ELEMENT: Grain = Grain {
+        serial_below: 512,
+        min_len: 128,
+    };
+    /// One signed-distance query per element (particle contacts, cloth clamps): small sets are
+    /// queried serially.
+    pub(crate) const QUERY: Grain = Grain {
+        serial_below: 1025,
+        min_len: 256,
+    };
+    /// Fixed-size chunks of cloth vertices (256 each): split from five chunks on, two chunks
+    /// per task at least.
+    pub(crate) const CHUNK: Grain = Grain {
+        serial_below: 5,
+        min_len: 2,
+    };
+    /// Rows of a height field, about `4096 / nx` rows per task (a water column is a handful of
+    /// flops).
+    pub(crate) const fn rows(nx: usize) -> Grain {
+        let min_len = if nx == 0 { 1 } else { 4096usize.div_ceil(nx) };
+        Grain {
+            serial_below: 0,
+            min_len: if min_len == 0 { 1 } else { min_len },
+        }
+    }
+}
+
+/// Runs `f` on a worker of rayon's current pool (feature `parallel`), or here.
+///
+/// Effects run many short parallel loops. Started from a thread outside the pool, each one hands
+/// its work to the pool and blocks until it is done, and the pool's threads spin between loops
+/// beside the caller; on a 2-core machine that made a 441-vertex cloth 2 to 4 times slower than
+/// the same work run on a worker (measured 1.29 and 2.50 ms against 0.50 and 0.43 ms with 2 and
+/// 1 threads). One hand-over per stage (tens of microseconds) replaces all of them.
+pub(crate) fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    #[cfg(feature = "parallel")]
+    {
+        rayon::scope(|_| f())
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        f()
+    }
+}
+
+/// `out[i] = f(i)` for every `i`.
+pub(crate) fn fill<T: Send>(grain: Grain, out: &mut [T], f: impl Fn(usize) -> T + Sync + Send) {
+    #[cfg(feature = "parallel")]
+    if out.len() >= grain.serial_below {
+        use rayon::prelude::*;
+        out.par_iter_mut()
+            .with_min_len(grain.min_len)
+            .enumerate()
+            .for_each(|(i, x)| *x = f(i));
+        return;
+    }
+    let _ = grain;
+    for (i, x) in out.iter_mut().enumerate() {
+        *x = f(i);
+    }
+}
+
+/// `f(i, &mut a[i], &mut b[i])` for every `i`.
+pub(crate) fn for_each2<A: Send, B: Send>(
+    grain: Grain,
+    a: &mut [A],
+    b: &mut [B],
+    f: impl Fn(usize, &mut A, &mut B) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    if a.len() >= grain.serial_below {
+        use rayon::prelude::*;
+        a.par_iter_mut()
+            .zip(b.par_iter_mut())
+            .with_min_len(grain.min_len)
+            .enumerate()
+            .for_each(|(i, (x, y))| f(i, x, y));
+        return;
+    }
+    let _ = grain;
+    for (i, (x, y)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
+        f(i, x, y);
+    }
+}
+
+/// The `Some` results of `f(i)` for `i` in `0..n`, in index order.
+pub(crate) fn filter_map<T: Send>(
+    grain: Grain,
+    n: usize,
+    f: impl Fn(usize) -> Option<T> + Sync + Send,
+) -> Vec<T> {
+    #[cfg(feature = "parallel")]
+    if n >= grain.serial_below {
+        use rayon::prelude::*;
+        return (0..n)
+            .into_par_iter()
+            .with_min_len(grain.min_len)
+            .filter_map(f)
+            .collect();
+    }
+    let _ = grain;
+    (0..n).filter_map(f).collect()
+}
+
+/// `f(c, chunk)` for every chunk `c` of `chunk` elements of `out` (the last may be shorter).
+pub(crate) fn for_each_chunk<T: Send>(
+    grain: Grain,
+    out: &mut [T],
+    chunk: usize,
+    f: impl Fn(usize, &mut [T]) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    if out.len().div_ceil(chunk) >= grain.serial_below {
+        use rayon::prelude::*;
+        out.par_chunks_mut(chunk)
+            .with_min_len(grain.min_len)
+            .enumerate()
+            .for_each(|(c, o)| f(c, o));
+        return;
+    }
+    let _ = grain;
+    for (c, o) in out.chunks_mut(chunk).enumerate() {
+        f(c, o);
+    }
+}
+
+/// Runs `f(first_index, chunk)` over chunks of `chunk` elements of `out` and returns the sum of
+/// the returned partials, added in chunk order (`partials` is scratch).
+pub(crate) fn map_chunks<T: Send>(
+    grain: Grain,
+    out: &mut [T],
+    chunk: usize,
+    partials: &mut Vec<f64>,
+    f: impl Fn(usize, &mut [T]) -> f64 + Sync + Send,
+) -> f64 {
+    #[cfg(feature = "parallel")]
+    if out.len().div_ceil(chunk) >= grain.serial_below {
+        use rayon::prelude::*;
+        out.par_chunks_mut(chunk)
+            .enumerate()
+            .with_min_len(grain.min_len)
+            .map(|(c, o)| f(c * chunk, o))
+            .collect_into_vec(partials);
+        return partials.iter().sum();
+    }
+    let _ = grain;
+    partials.clear();
+    partials.extend(
+        out.chunks_mut(chunk)
+            .enumerate()
+            .map(|(c, o)| f(c * chunk, o)),
+    );
+    partials.iter().sum()
+}
+
+/// [`map_chunks`] over two outputs split in lockstep.
+pub(crate) fn map_chunks2<A: Send, B: Send>(
+    grain: Grain,
+    a: &mut [A],
+    b: &mut [B],
+    chunk: usize,
+    partials: &mut Vec<f64>,
+    f: impl Fn(usize, &mut [A], &mut [B]) -> f64 + Sync + Send,
+) -> f64 {
+    #[cfg(feature = "parallel")]
+    if a.len().div_ceil(chunk) >= grain.serial_below {
+        use rayon::prelude::*;
+        a.par_chunks_mut(chunk)
+            .zip(b.par_chunks_mut(chunk))
+            .enumerate()
+            .with_min_len(grain.min_len)
+            .map(|(c, (oa, ob))| f(c * chunk, oa, ob))
+            .collect_into_vec(partials);
+        return partials.iter().sum();
+    }
+    let _ = grain;
+    partials.clear();
+    partials.extend(
+        a.chunks_mut(chunk)
+            .zip(b.chunks_mut(chunk))
+            .enumerate()
+            .map(|(c, (oa, ob))| f(c * chunk, oa, ob)),
+    );
+    partials.iter().sum()
+}
+
+/// Sums `f(range)` over chunks of `chunk` indices of `0..n`, adding the chunk sums in chunk
+/// order (`partials` is scratch).
+pub(crate) fn sum_chunks(
+    grain: Grain,
+    n: usize,
+    chunk: usize,
+    partials: &mut Vec<f64>,
+    f: impl Fn(std::ops::Range<usize>) -> f64 + Sync + Send,
+) -> f64 {
+    let chunks = n.div_ceil(chunk);
+    let range = |c: usize| c * chunk..((c + 1) * chunk).min(n);
+    #[cfg(feature = "parallel")]
+    if chunks >= grain.serial_below {
+        use rayon::prelude::*;
+        (0..chunks)
+            .into_par_iter()
+            .with_min_len(grain.min_len)
+            .map(|c| f(range(c)))
+            .collect_into_vec(partials);
+        return partials.iter().sum();
+    }
+    let _ = grain;
+    partials.clear();
+    partials.extend((0..chunks).map(|c| f(range(c))));
+    partials.iter().sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Chunked sums are added in chunk order, serial or split.
+    #[test]
+    fn chunked_sums_do_not_depend_on_the_split() {
+        let mut out = vec![0.0f64; 5000];
+        let mut partials = Vec::new();
+        let f = |first: usize, o: &mut [f64]| {
+            let mut s = 0.0;
+            for (k, x) in o.iter_mut().enumerate() {
+                *x = ((first + k) as f64).sqrt();
+                s += *x;
+            }
+            s
+        };
+        let split = map_chunks(Grain::CHUNK, &mut out, 64, &mut partials, f);
+        let serial = map_chunks(
+            Grain {
+                serial_below: usize::MAX,
+                min_len: 1,
+            },
+            &mut out,
+            64,
+            &mut partials,
+            f,
+        );
+        assert_eq!(split.to_bits(), serial.to_bits());
+        let s = sum_chunks(Grain::CHUNK, 5000, 64, &mut partials, |r| {
+            r.map(|i| i as f64).sum()
+        });
+        assert_eq!(s, 4999.0 * 5000.0 / 2.0);
+        let v = filter_map(Grain::QUERY, 3000, |i| (i % 7 == 0).then_some(i));
+        assert!(v.windows(2).all(|w| w[0] < w[1]) && v.len() == 429);
+    }
+}

@@ -1,0 +1,162 @@
+//! The [`StepContext`] an effect sees during a stage, and the ledger of impulses and forces
+//! it writes for rapier's bodies.
+
+use std::collections::HashMap;
+
+use rapier3d::dynamics::{RigidBodyHandle, RigidBodySet};
+
+use crate::collision::ColliderView;
+use crate::math::{is_finite, Real, Vector};
+
+/// Which stage of the pipeline is running.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Before rapier's step.
+    BeforeRigid,
+    /// After rapier's step.
+    AfterRigid,
+}
+
+/// What an effect sees during a stage: the time step, gravity, a read-only view of rapier's
+/// colliders and bodies, and a write-only ledger of impulses and forces for rigid bodies.
+///
+/// Ledger entries on bodies that are not dynamic (fixed, kinematic, rapier soft-body frames) are
+/// ignored. Non-finite entries are refused and counted (see [`EffectTiming::rejected`](super::EffectTiming::rejected)): nothing
+/// non-finite reaches rapier.
+pub struct StepContext<'a> {
+    /// Time step of this frame (s).
+    pub dt: Real,
+    /// Gravity (m/s²), rapier's.
+    pub gravity: Vector,
+    /// Read-only view of rapier's colliders and bodies.
+    pub colliders: ColliderView<'a>,
+    pub(super) ledger: &'a mut Ledger,
+    pub(super) stage: Stage,
+}
+
+impl StepContext<'_> {
+    /// The stage that is running.
+    pub fn stage(&self) -> Stage {
+        self.stage
+    }
+
+    /// Queue an impulse `impulse` (N s) at world point `point` on `body`. Applied after this
+    /// stage; [`StepContext::body_velocity_at`] already includes it.
+    pub fn apply_impulse_at_point(
+        &mut self,
+        body: RigidBodyHandle,
+        impulse: Vector,
+        point: Vector,
+    ) {
+        let Some(b) = self.reactive(body) else { return };
+        let ang = (point - b.mass_properties().world_com).cross(impulse);
+        self.ledger
+            .push_impulse(self.colliders.bodies(), body, impulse, ang);
+    }
+
+    /// Queue an impulse (N s) through `body`'s centre of mass.
+    pub fn apply_impulse(&mut self, body: RigidBodyHandle, impulse: Vector) {
+        if self.reactive(body).is_some() {
+            self.ledger
+                .push_impulse(self.colliders.bodies(), body, impulse, Vector::ZERO);
+        }
+    }
+
+    /// Queue an angular impulse (N m s) on `body`.
+    pub fn apply_torque_impulse(&mut self, body: RigidBodyHandle, impulse: Vector) {
+        if self.reactive(body).is_some() {
+            self.ledger
+                .push_impulse(self.colliders.bodies(), body, Vector::ZERO, impulse);
+        }
+    }
+
+    /// Queue a force (N) at world point `point` on `body` for the next rapier step (this frame's
+    /// when called in [`Stage::BeforeRigid`], the next frame's otherwise). The force lasts for
+    /// exactly that one step; forces the user set on the body are kept.
+    pub fn add_force_at_point(&mut self, body: RigidBodyHandle, force: Vector, point: Vector) {
+        let Some(b) = self.reactive(body) else { return };
+        let torque = (point - b.mass_properties().world_com).cross(force);
+        self.ledger.push_force(body, force, torque);
+    }
+
+    /// Queue a force (N) through `body`'s centre of mass for the next rapier step.
+    pub fn add_force(&mut self, body: RigidBodyHandle, force: Vector) {
+        if self.reactive(body).is_some() {
+            self.ledger.push_force(body, force, Vector::ZERO);
+        }
+    }
+
+    /// Queue a torque (N m) on `body` for the next rapier step.
+    pub fn add_torque(&mut self, body: RigidBodyHandle, torque: Vector) {
+        if self.reactive(body).is_some() {
+            self.ledger.push_force(body, Vector::ZERO, torque);
+        }
+    }
+
+    /// Velocity of `body`'s material at world point `p`, including the impulses queued so far in
+    /// this stage (so several contacts on one body in one stage see each other's effect).
+    pub fn body_velocity_at(&self, body: Option<RigidBodyHandle>, p: Vector) -> Vector {
+        let Some(h) = body else { return Vector::ZERO };
+        let Some(b) = self.colliders.bodies().get(h) else {
+            return Vector::ZERO;
+        };
+        let mut v = b.velocity_at_point(p);
+        if let Some(&(dv, dw)) = self.ledger.pending.get(&h) {
+            v += dv + dw.cross(p - b.mass_properties().world_com);
+        }
+        v
+    }
+
+    fn reactive(&self, body: RigidBodyHandle) -> Option<&rapier3d::dynamics::RigidBody> {
+        self.colliders
+            .bodies()
+            .get(body)
+            .filter(|b| b.is_dynamic() && !b.is_soft_frame())
+    }
+}
+
+/// The write-only record of what effects do to rapier's bodies during one stage.
+#[derive(Default)]
+pub(super) struct Ledger {
+    /// `(body, linear impulse, angular impulse about the centre of mass)`, in push order.
+    pub(super) impulses: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// `(body, force, torque about the centre of mass)`, in push order.
+    pub(super) forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// Velocity change `(dv, dw)` the queued impulses will cause, per body.
+    pub(super) pending: HashMap<RigidBodyHandle, (Vector, Vector)>,
+    /// Entries refused because they were not finite.
+    pub(super) rejected: usize,
+}
+
+impl Ledger {
+    fn push_impulse(
+        &mut self,
+        bodies: &RigidBodySet,
+        body: RigidBodyHandle,
+        lin: Vector,
+        ang: Vector,
+    ) {
+        if !(is_finite(lin) && is_finite(ang)) {
+            self.rejected += 1;
+            return;
+        }
+        self.impulses.push((body, lin, ang));
+        let mp = bodies[body].mass_properties();
+        let dv = mp.effective_inv_mass * lin;
+        let dw = mp.effective_world_inv_inertia * ang;
+        let e = self
+            .pending
+            .entry(body)
+            .or_insert((Vector::ZERO, Vector::ZERO));
+        e.0 += dv;
+        e.1 += dw;
+    }
+
+    fn push_force(&mut self, body: RigidBodyHandle, force: Vector, torque: Vector) {
+        if !(is_finite(force) && is_finite(torque)) {
+            self.rejected += 1;
+            return;
+        }
+        self.forces.push((body, force, torque));
+    }
+}

@@ -1,0 +1,75 @@
+//! The [`Effect`] trait: a solver stepped beside rapier, with defaulted stage methods.
+
+use std::any::Any;
+
+use super::{Diagnostics, StepContext};
+use crate::mesh::FrameMesh;
+
+/// A solver stepped beside rapier: cloth, a soft body, water, a force field of your own.
+///
+/// Every method has a default that does nothing, so an effect implements only the stages it
+/// needs. Effects hold no rapier borrows between steps; during a stage they get a
+/// [`StepContext`] with a read-only [`ColliderView`](crate::collision::ColliderView) and a write-only ledger for rigid bodies.
+///
+/// ```
+/// use pliant::prelude::*;
+///
+/// /// A constant wind that pushes every dynamic body with a force proportional to its mass.
+/// struct Wind { accel: Vector }
+///
+/// impl Effect for Wind {
+///     fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+///         let bodies = ctx.colliders.bodies();
+///         let pushes: Vec<_> = bodies
+///             .iter()
+///             .filter(|(_, b)| b.is_dynamic())
+///             .map(|(h, b)| (h, self.accel * b.mass()))
+///             .collect();
+///         for (h, f) in pushes {
+///             ctx.add_force(h, f);
+///         }
+///     }
+/// }
+///
+/// let mut world = World::new();
+/// world.physics.gravity = Vector::ZERO;
+/// let (body, _) = world.physics.insert(
+///     RigidBodyBuilder::dynamic(),
+///     ColliderBuilder::ball(0.5).density(1.0),
+/// );
+/// world.effects.insert(Wind { accel: Vector::new(1.0, 0.0, 0.0) });
+/// for _ in 0..60 {
+///     world.step();
+/// }
+/// // One second of 1 m/s^2.
+/// let v = world.physics.bodies[body].linvel();
+/// assert!((v.x - 1.0).abs() < 1e-3);
+/// ```
+pub trait Effect: Any + Send {
+    /// A short name for timings and diagnostics. Default: the type's name.
+    fn name(&self) -> &'static str {
+        std::any::type_name::<Self>()
+    }
+
+    /// Stage 1, before rapier's step: push forces rapier should integrate this frame.
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        let _ = ctx;
+    }
+
+    /// Stage 3, after rapier's step: advance this effect against the new collider poses and
+    /// push contact reactions as impulses.
+    fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        let _ = ctx;
+    }
+
+    /// What the last step measured: health, contact count, the solver's accuracy measures.
+    fn diagnostics(&self) -> Diagnostics {
+        Diagnostics::default()
+    }
+
+    /// Appends this effect's surfaces, in world coordinates, for mesh sequences and previews
+    /// ([`Frame::of`](crate::export::Frame::of)). Default: nothing to draw.
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        let _ = out;
+    }
+}

@@ -1,0 +1,192 @@
+//! The pipeline: [`World`], [`EffectSet`], the [`Effect`] trait, the [`StepContext`] and its
+//! impulse/force ledger.
+//!
+//! One frame, top to bottom:
+//!
+//! ```text
+//! World::step()
+//!   1. before_rigid every effect, in insertion order: forces rapier should integrate this
+//!                   frame (buoyancy, force fields) go into the ledger
+//!      apply        ledger -> rapier: add_force / add_torque on dynamic bodies
+//!   2. rigid        rapier's PhysicsPipeline::step
+//!                   the forces of stage 1 are taken back out (they last exactly one step)
+//!   3. after_rigid  every effect advances (its own substeps) against the new collider poses;
+//!                   contact reactions go into the ledger as impulses
+//!      apply        ledger -> rapier: impulses on dynamic bodies, in the order they were pushed
+//! ```
+//!
+//! Users with their own rapier loop call [`EffectSet::before_rigid`] and
+//! [`EffectSet::after_rigid`] around their own `PhysicsPipeline::step`, lending their sets
+//! through a [`RapierView`].
+
+mod context;
+mod diagnostics;
+mod effect;
+mod lifecycle;
+mod set;
+mod view;
+
+pub use context::{Stage, StepContext};
+pub use diagnostics::{Diagnostics, EffectTiming, Health, Measure, StepTimings};
+pub use effect::Effect;
+pub use lifecycle::{Lifecycle, Rollback};
+pub use set::{EffectHandle, EffectId, EffectSet};
+pub use view::RapierView;
+
+use std::time::Instant;
+
+use rapier3d::pipeline::{EventHandler, PhysicsHooks, PhysicsWorld};
+
+use crate::error::Result;
+use crate::math::Real;
+use set::check_dt;
+
+/// API. `effects` holds the cloth, soft bodies, water and user effects.
+pub struct World {
+    /// rapier's world: bodies, colliders, joints, integration parameters, gravity.
+    pub physics: PhysicsWorld,
+    /// pliant's effects, stepped in insertion order.
+    pub effects: EffectSet,
+    queries_fresh: bool,
+    steps: u64,
+    time: f64,
+}
+
+impl Default for World {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl World {
+    /// An empty world with rapier's defaults (gravity `(0, -9.81, 0)`, `dt = 1/60`).
+    pub fn new() -> Self {
+        Self::from_physics(PhysicsWorld::new())
+    }
+
+    /// Wraps an existing rapier world.
+    pub fn from_physics(physics: PhysicsWorld) -> Self {
+        Self {
+            physics,
+            effects: EffectSet::new(),
+            queries_fresh: false,
+            steps: 0,
+            time: 0.0,
+        }
+    }
+
+    /// Advances one frame of `physics.integration_parameters.dt` seconds.
+    ///
+    /// # The coupling contract
+    ///
+    /// - **Stage 1, before rapier's step.** Effects read the bodies and collider poses as rapier
+    ///   left them at the end of the previous frame, and *write forces* (buoyancy, force fields).
+    ///   The forces are added to the dynamic bodies' user forces for this one step and taken back
+    ///   out right after it, so forces you set on a body yourself are kept.
+    /// - **Stage 2, rapier's step.** rapier integrates its bodies, with those forces, and solves
+    ///   its own contacts and joints. pliant's deformables are not rapier colliders: rapier's
+    ///   bodies feel them only through the forces and impulses of stages 1 and 3.
+    /// - **Stage 3, after rapier's step.** Effects read the *new* collider poses and body
+    ///   velocities and advance their own state (with their own substeps) against them. Contacts
+    ///   with dynamic bodies push *impulses*, equal and opposite to what the effect's vertices
+    ///   received, at the contact points; they are applied to the bodies' velocities at the end
+    ///   of the stage. Momentum exchanged in a contact balances.
+    /// - **The one-frame lag.** A rigid body's reaction to a stage-3 contact changes its velocity
+    ///   now but its position only in the next rapier step; and a deformable sees a body's motion
+    ///   of frame *n* only in stage 3 of frame *n*. Contacts are therefore resolved against
+    ///   poses that are at most one frame old. Fast relative motion (more than about the
+    ///   effect's contact margin per frame) should be handled with the effect's substeps.
+    /// - Effects step in insertion order, and ledger entries are applied in the order they were
+    ///   pushed, so a scene replays bitwise identically.
+    /// - Nothing non-finite reaches rapier: an effect whose state turns non-finite stops
+    ///   ([`Health::Stopped`]) and the ledger refuses non-finite entries.
+    /// - A zero `dt` is a no-op (nothing moves, rapier is not stepped).
+    /// - With no effects, this is rapier's `PhysicsWorld::step` and nothing else.
+    ///
+    /// # Panics
+    /// If `dt` is negative or not finite; [`World::try_step`] returns the error instead.
+    pub fn step(&mut self) {
+        if let Err(e) = self.try_step() {
+            panic!("World::step: {e}");
+        }
+    }
+
+    /// [`World::step`], returning an error for a negative or non-finite `dt`.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming `dt`.
+    pub fn try_step(&mut self) -> Result<()> {
+        self.step_with_events(&(), &())
+    }
+
+    /// [`World::try_step`] with rapier physics hooks and an event handler.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming `dt`.
+    pub fn step_with_events(
+        &mut self,
+        hooks: &dyn PhysicsHooks,
+        events: &dyn EventHandler,
+    ) -> Result<()> {
+        let dt = self.physics.integration_parameters.dt;
+        if !check_dt(dt)? {
+            return Ok(());
+        }
+        let start = Instant::now();
+        if self.effects.is_empty() {
+            self.physics.step_with_events(hooks, events);
+            let t = &mut self.effects.timings;
+            t.rigid = start.elapsed();
+            t.total = t.rigid;
+            self.finish_step(dt);
+            return Ok(());
+        }
+        let mut view = RapierView::of(&mut self.physics);
+        if !self.queries_fresh {
+            // rapier's broad phase is filled by its first step: scan until then.
+            view = view.scanning();
+        }
+        self.effects.before_rigid(view)?;
+        // rapier's step stays on this thread: with `parallel` it spawns a BVH task and blocks on
+        // a channel until it is done, which can deadlock when several steps run on the pool's
+        // workers at once (seen with two worlds stepped from two threads).
+        let t0 = Instant::now();
+        self.physics.step_with_events(hooks, events);
+        let rigid = t0.elapsed();
+        self.effects
+            .after_rigid(RapierView::of(&mut self.physics))?;
+        let t = &mut self.effects.timings;
+        t.rigid = rigid;
+        t.total = start.elapsed();
+        self.finish_step(dt);
+        Ok(())
+    }
+
+    fn finish_step(&mut self, dt: Real) {
+        self.queries_fresh = true;
+        self.steps += 1;
+        self.time += dt as f64;
+    }
+
+    /// Makes the next `before_rigid` stage scan every collider instead of trusting rapier's
+    /// broad phase, so effect queries see bodies you moved by hand (teleported) since the last
+    /// step. (The `after_rigid` stage always follows rapier's step, which refreshes it.)
+    pub fn refresh_queries(&mut self) {
+        self.queries_fresh = false;
+    }
+
+    /// Timings of the last step.
+    pub fn timings(&self) -> &StepTimings {
+        self.effects.timings()
+    }
+
+    /// Number of steps taken (zero-`dt` steps are not counted).
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+}

@@ -1,0 +1,351 @@
+//! [`EffectSet`]: the effects of a scene with their typed handles, and the two stage calls
+//! that run them around rapier's step.
+
+use std::any::Any;
+use std::collections::HashSet;
+use std::marker::PhantomData;
+use std::ops::{Index, IndexMut};
+use std::time::Instant;
+
+use rapier3d::dynamics::{RigidBodyHandle, RigidBodySet};
+
+use super::context::Ledger;
+use super::{Diagnostics, Effect, EffectTiming, RapierView, Stage, StepContext, StepTimings};
+use crate::collision::ColliderView;
+use crate::error::{PliantError, Result};
+use crate::math::{Real, Vector};
+
+/// A typed handle to an effect in an [`EffectSet`]: `set[handle]` is a `T`.
+pub struct EffectHandle<T> {
+    index: u32,
+    generation: u32,
+    _marker: PhantomData<fn() -> T>,
+}
+
+impl<T> EffectHandle<T> {
+    /// The untyped id of this effect.
+    pub fn id(&self) -> EffectId {
+        EffectId {
+            index: self.index,
+            generation: self.generation,
+        }
+    }
+}
+
+impl<T> Clone for EffectHandle<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for EffectHandle<T> {}
+impl<T> PartialEq for EffectHandle<T> {
+    fn eq(&self, other: &Self) -> bool {
+        self.index == other.index && self.generation == other.generation
+    }
+}
+impl<T> Eq for EffectHandle<T> {}
+impl<T> std::fmt::Debug for EffectHandle<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "EffectHandle({}, {})", self.index, self.generation)
+    }
+}
+
+/// The untyped identity of an effect in an [`EffectSet`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct EffectId {
+    index: u32,
+    generation: u32,
+}
+
+struct Slot {
+    generation: u32,
+    effect: Option<Box<dyn Effect>>,
+}
+/// The effects of a scene, stepped in insertion order.
+///
+/// An empty set costs nothing per step: [`World::step`](super::World::step) then runs rapier alone.
+#[derive(Default)]
+pub struct EffectSet {
+    slots: Vec<Slot>,
+    live: usize,
+    ledger: Ledger,
+    /// The user's own force and torque on each body the ledger added forces to before the last
+    /// rapier step, restored exactly after it.
+    saved_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    pub(super) timings: StepTimings,
+}
+
+pub(super) fn check_dt(dt: Real) -> Result<bool> {
+    if !dt.is_finite() || dt < 0.0 {
+        return Err(PliantError::BadParameter {
+            name: "dt",
+            value: dt,
+            expected: "finite and >= 0",
+        });
+    }
+    Ok(dt > 0.0)
+}
+
+impl EffectSet {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds an effect; it is stepped after the effects inserted before it.
+    pub fn insert<T: Effect>(&mut self, effect: T) -> EffectHandle<T> {
+        let boxed: Box<dyn Effect> = Box::new(effect);
+        self.live += 1;
+        if let Some(index) = self.slots.iter().position(|s| s.effect.is_none()) {
+            let slot = &mut self.slots[index];
+            slot.generation += 1;
+            slot.effect = Some(boxed);
+            return EffectHandle {
+                index: index as u32,
+                generation: slot.generation,
+                _marker: PhantomData,
+            };
+        }
+        self.slots.push(Slot {
+            generation: 0,
+            effect: Some(boxed),
+        });
+        EffectHandle {
+            index: self.slots.len() as u32 - 1,
+            generation: 0,
+            _marker: PhantomData,
+        }
+    }
+
+    /// Removes an effect and gives it back; `None` if the handle is stale.
+    pub fn remove<T: Effect>(&mut self, handle: EffectHandle<T>) -> Option<T> {
+        let slot = self.slots.get_mut(handle.index as usize)?;
+        if slot.generation != handle.generation {
+            return None;
+        }
+        let boxed = slot.effect.take()?;
+        self.live -= 1;
+        let any: Box<dyn Any> = boxed;
+        any.downcast::<T>().ok().map(|b| *b)
+    }
+
+    /// The effect behind `handle`, or `None` if it was removed.
+    pub fn get<T: Effect>(&self, handle: EffectHandle<T>) -> Option<&T> {
+        let slot = self.slots.get(handle.index as usize)?;
+        if slot.generation != handle.generation {
+            return None;
+        }
+        let e: &dyn Any = slot.effect.as_deref()?;
+        e.downcast_ref::<T>()
+    }
+
+    /// The effect behind `handle`, mutably, or `None` if it was removed.
+    pub fn get_mut<T: Effect>(&mut self, handle: EffectHandle<T>) -> Option<&mut T> {
+        let slot = self.slots.get_mut(handle.index as usize)?;
+        if slot.generation != handle.generation {
+            return None;
+        }
+        let e: &mut dyn Any = slot.effect.as_deref_mut()?;
+        e.downcast_mut::<T>()
+    }
+
+    /// Number of effects.
+    pub fn len(&self) -> usize {
+        self.live
+    }
+
+    /// `true` when there are no effects.
+    pub fn is_empty(&self) -> bool {
+        self.live == 0
+    }
+
+    /// The effects in stepping order.
+    pub fn iter(&self) -> impl Iterator<Item = (EffectId, &dyn Effect)> {
+        self.slots.iter().enumerate().filter_map(|(i, s)| {
+            s.effect.as_deref().map(|e| {
+                (
+                    EffectId {
+                        index: i as u32,
+                        generation: s.generation,
+                    },
+                    e,
+                )
+            })
+        })
+    }
+
+    /// Every effect's diagnostics, in stepping order.
+    pub fn diagnostics(&self) -> Vec<(EffectId, &'static str, Diagnostics)> {
+        self.iter()
+            .map(|(id, e)| (id, e.name(), e.diagnostics()))
+            .collect()
+    }
+
+    /// Timings of the last step.
+    pub fn timings(&self) -> &StepTimings {
+        &self.timings
+    }
+
+    /// Stage 1 for a hand-written rapier loop: every effect's `before_rigid`, then their forces
+    /// are added to rapier's bodies (for the coming step only). A zero `dt` is a no-op.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] if `dt` is negative or not finite.
+    pub fn before_rigid(&mut self, view: RapierView<'_>) -> Result<()> {
+        crate::par::on_pool(|| self.before_rigid_here(view))
+    }
+
+    fn before_rigid_here(&mut self, view: RapierView<'_>) -> Result<()> {
+        if !check_dt(view.dt)? {
+            return Ok(());
+        }
+        let start = Instant::now();
+        self.run_stage(Stage::BeforeRigid, &view);
+        self.apply_ledger(view.bodies, Stage::BeforeRigid);
+        self.timings.before_rigid = start.elapsed();
+        Ok(())
+    }
+
+    /// Stage 3 for a hand-written rapier loop, right after `PhysicsPipeline::step`: the forces of
+    /// stage 1 are taken back out, every effect's `after_rigid` runs, then their impulses are
+    /// applied to rapier's bodies. A zero `dt` is a no-op.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] if `dt` is negative or not finite.
+    pub fn after_rigid(&mut self, view: RapierView<'_>) -> Result<()> {
+        crate::par::on_pool(|| self.after_rigid_here(view))
+    }
+
+    fn after_rigid_here(&mut self, view: RapierView<'_>) -> Result<()> {
+        if !check_dt(view.dt)? {
+            return Ok(());
+        }
+        let start = Instant::now();
+        self.remove_applied_forces(view.bodies);
+        self.run_stage(Stage::AfterRigid, &view);
+        self.apply_ledger(view.bodies, Stage::AfterRigid);
+        self.timings.after_rigid = start.elapsed();
+        Ok(())
+    }
+
+    fn run_stage(&mut self, stage: Stage, view: &RapierView<'_>) {
+        let mut colliders = ColliderView::new(
+            view.bodies,
+            view.colliders,
+            view.broad_phase,
+            view.narrow_phase,
+        );
+        if view.scan {
+            colliders = colliders.scanning();
+        }
+        let timings = &mut self.timings.effects;
+        timings.resize_with(self.slots.len(), EffectTiming::default);
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            let t = &mut timings[i];
+            let Some(effect) = slot.effect.as_deref_mut() else {
+                *t = EffectTiming::default();
+                continue;
+            };
+            let id = EffectId {
+                index: i as u32,
+                generation: slot.generation,
+            };
+            if t.id != Some(id) {
+                *t = EffectTiming {
+                    id: Some(id),
+                    name: effect.name(),
+                    ..Default::default()
+                };
+            }
+            let rejected_before = self.ledger.rejected;
+            let mut ctx = StepContext {
+                dt: view.dt,
+                gravity: view.gravity,
+                colliders,
+                ledger: &mut self.ledger,
+                stage,
+            };
+            let start = Instant::now();
+            match stage {
+                Stage::BeforeRigid => {
+                    effect.before_rigid(&mut ctx);
+                    t.before_rigid = start.elapsed();
+                    t.rejected = 0;
+                }
+                Stage::AfterRigid => {
+                    effect.after_rigid(&mut ctx);
+                    t.after_rigid = start.elapsed();
+                }
+            }
+            t.rejected += self.ledger.rejected - rejected_before;
+        }
+    }
+
+    /// Applies the queued impulses now. Forces go to rapier only right before its step (stage
+    /// 1): forces queued in stage 3 wait in the ledger until then, so no user code runs between
+    /// adding them and taking them back out.
+    fn apply_ledger(&mut self, bodies: &mut RigidBodySet, stage: Stage) {
+        let ledger = &mut self.ledger;
+        for &(h, lin, ang) in &ledger.impulses {
+            if let Some(b) = bodies.get_mut(h) {
+                if lin != Vector::ZERO {
+                    b.apply_impulse(lin, true);
+                }
+                if ang != Vector::ZERO {
+                    b.apply_torque_impulse(ang, true);
+                }
+            }
+        }
+        ledger.impulses.clear();
+        ledger.pending.clear();
+        ledger.rejected = 0;
+        if stage == Stage::AfterRigid {
+            return;
+        }
+        let mut saved: HashSet<RigidBodyHandle> = HashSet::new();
+        for &(h, f, t) in &ledger.forces {
+            if let Some(b) = bodies.get_mut(h) {
+                if saved.insert(h) {
+                    self.saved_forces.push((h, b.user_force(), b.user_torque()));
+                }
+                b.add_force(f, true);
+                b.add_torque(t, true);
+            }
+        }
+        ledger.forces.clear();
+    }
+
+    /// Puts back the user's own forces exactly as they were before stage 1 (taking the
+    /// ledger's forces back out by subtraction would leave `f32` rounding behind, a force that
+    /// never goes away).
+    fn remove_applied_forces(&mut self, bodies: &mut RigidBodySet) {
+        for (h, f, t) in self.saved_forces.drain(..) {
+            if let Some(b) = bodies.get_mut(h) {
+                b.reset_forces(false);
+                b.reset_torques(false);
+                b.add_force(f, false);
+                b.add_torque(t, false);
+            }
+        }
+    }
+}
+
+impl<T: Effect> Index<EffectHandle<T>> for EffectSet {
+    type Output = T;
+
+    /// # Panics
+    /// If the effect was removed.
+    fn index(&self, handle: EffectHandle<T>) -> &T {
+        self.get(handle)
+            .expect("stale EffectHandle: the effect was removed")
+    }
+}
+
+impl<T: Effect> IndexMut<EffectHandle<T>> for EffectSet {
+    /// # Panics
+    /// If the effect was removed.
+    fn index_mut(&mut self, handle: EffectHandle<T>) -> &mut T {
+        self.get_mut(handle)
+            .expect("stale EffectHandle: the effect was removed")
+    }
+}
