@@ -164,8 +164,8 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         ),
         Method::ShapeMatching => Handle::Shape(
             world.effects.insert(
-                ShapeMatchBody::builder_from_mesh(mesh.clone())
-                    .mass(mp.mass)
+                ShapeMatchBody::builder(mesh.clone())
+                    .total_mass(mp.mass)
                     .pose(start)
                     .linvel(v0)
                     .parameters(ShapeMatchParameters {

@@ -1,5 +1,5 @@
-//! Accuracy against cost of the cloth solvers on the classic scene (methods.md section 3:
-//! 21 x 21 cloth over 10 x 10 m, 1 kg per vertex, k = 8000 N/m, dt = 1/30 s, pinned at two
+//! Accuracy against cost of the cloth solvers on the classic scene
+//! (21 x 21 cloth over 10 x 10 m, 1 kg per vertex, k = 8000 N/m, dt = 1/30 s, pinned at two
 //! corners, swinging).
 //!
 //! 1. The table: one step from a swinging state, solved by the implicit solver (plain, classic

@@ -1,4 +1,4 @@
-//! The classic cloth scene (methods.md section 3): a 21 x 21 cloth over 10 x 10 m, pinned at two
+//! The classic cloth scene: a 21 x 21 cloth over 10 x 10 m, pinned at two
 //! corners, swings down from the horizontal; then a ball (collider radius 2.7 m) on a scripted
 //! kinematic path moves into it, and the cloth wraps around the ball without passing through.
 //!

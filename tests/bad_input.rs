@@ -142,18 +142,18 @@ fn shape_match_errors() {
         Vector::new(0.0, 0.0, 1.0),
     ];
     assert!(matches!(
-        ShapeMatchBody::builder(vec![]).build(),
+        ShapeMatchBody::builder_from_points(vec![]).build(),
         Err(PliantError::Empty { .. })
     ));
     assert!(matches!(
-        ShapeMatchBody::builder(vec![Vector::ZERO, Vector::splat(Real::NAN)]).build(),
+        ShapeMatchBody::builder_from_points(vec![Vector::ZERO, Vector::splat(Real::NAN)]).build(),
         Err(PliantError::NonFinite {
             what: "particle",
             index: 1
         })
     ));
     assert!(matches!(
-        ShapeMatchBody::builder(square.clone())
+        ShapeMatchBody::builder_from_points(square.clone())
             .masses(vec![1.0, 1.0])
             .build(),
         Err(PliantError::BadParameter {
@@ -162,20 +162,22 @@ fn shape_match_errors() {
         })
     ));
     assert!(matches!(
-        ShapeMatchBody::builder(square.clone())
+        ShapeMatchBody::builder_from_points(square.clone())
             .masses(vec![1.0, 1.0, 0.0, 1.0])
             .build(),
         Err(PliantError::NonPositiveMass { .. })
     ));
     // Collinear particles have no rotational inertia about their line.
     assert!(matches!(
-        ShapeMatchBody::builder(vec![Vector::ZERO, Vector::X, Vector::X * 2.0]).build(),
+        ShapeMatchBody::builder_from_points(vec![Vector::ZERO, Vector::X, Vector::X * 2.0]).build(),
         Err(PliantError::DegenerateInertia { .. })
     ));
     // A flat set is fine as a rigid body, but deformable matching needs a volume.
-    assert!(ShapeMatchBody::builder(square.clone()).build().is_ok());
+    assert!(ShapeMatchBody::builder_from_points(square.clone())
+        .build()
+        .is_ok());
     assert!(matches!(
-        ShapeMatchBody::builder(square)
+        ShapeMatchBody::builder_from_points(square)
             .parameters(ShapeMatchParameters {
                 beta: 0.5,
                 ..Default::default()

@@ -54,8 +54,8 @@ fn contact_momentum_balances_with_a_dynamic_body() {
                 },
                 ..Default::default()
             };
-            let b = ShapeMatchBody::builder_from_mesh(mesh)
-                .mass(125.0)
+            let b = ShapeMatchBody::builder(mesh)
+                .total_mass(125.0)
                 .parameters(params)
                 .pose(Pose::from_translation(start))
                 .linvel(v0)
@@ -298,7 +298,7 @@ fn replay() -> Vec<Vector> {
             Vector::new(1.0, 0.0, -0.5),
         )));
     }
-    let m = ShapeMatchBody::builder_from_mesh(TriMesh::icosphere(0.3, 1).unwrap())
+    let m = ShapeMatchBody::builder(TriMesh::icosphere(0.3, 1).unwrap())
         .pose(Pose::from_translation(Vector::new(0.5, 3.0, 0.0)))
         .build()
         .unwrap();

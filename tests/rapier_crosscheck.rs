@@ -113,8 +113,8 @@ fn add_cube(w: &mut World, kind: Kind, com: Vector, v: Vector, e: Real, mu: Real
         ),
         Kind::ShapeMatch => Body::ShapeMatch(
             w.effects.insert(
-                ShapeMatchBody::builder_from_mesh(cube())
-                    .mass(1000.0 * (2.0 * HALF).powi(3))
+                ShapeMatchBody::builder(cube())
+                    .total_mass(1000.0 * (2.0 * HALF).powi(3))
                     .pose(Pose::from_translation(com))
                     .linvel(v)
                     .parameters(shape_match_params(e, mu))

@@ -30,7 +30,7 @@ fn inverted_configuration_recovers_a_proper_rotation() {
         ..Default::default()
     };
     let h = w.effects.insert(
-        ShapeMatchBody::builder_from_mesh(mesh)
+        ShapeMatchBody::builder(mesh)
             .parameters(params)
             .build()
             .unwrap(),
@@ -79,9 +79,9 @@ fn deformable_mode_lands_and_settles() {
         ..Default::default()
     };
     let h = w.effects.insert(
-        ShapeMatchBody::builder_from_mesh(mesh)
+        ShapeMatchBody::builder(mesh)
             .pose(Pose::from_translation(Vector::new(0.0, 1.5, 0.0)))
-            .mass(20.0)
+            .total_mass(20.0)
             .parameters(params)
             .build()
             .unwrap(),

@@ -1,4 +1,4 @@
-//! The cloth solvers on the classic scene (methods.md section 3: 21 x 21 cloth over 10 x 10 m,
+//! The cloth solvers on the classic scene (21 x 21 cloth over 10 x 10 m,
 //! 1 kg per vertex, k = 8000 N/m, dt = 1/30 s, pinned at two corners, swinging): the implicit
 //! solver (plain and Chebyshev) and PBD over their iterations, against the step solved by
 //! Newton's method in f64 to a relative residual of 1e-12; and PBD's stiffness over its

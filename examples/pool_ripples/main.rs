@@ -1,4 +1,4 @@
-//! The classic "pool ripples" scene (methods.md section 5): a 100 x 100 shallow-water pool with
+//! The classic "pool ripples" scene: a 100 x 100 shallow-water pool with
 //! two 1 x 1 x 1 m rapier cubes of density 500 floating and bobbing, the first pushed across the
 //! pool by a scripted force, and a drop of water at the start. The example writes the water
 //! surface and the cubes as a mesh sequence, PNG frames and a GIF, and checks itself: the

@@ -70,7 +70,9 @@ impl ContactMaterial {
     }
 }
 
-/// New relative velocity after an impulsive contact (methods.md section 1, step 3).
+/// New relative velocity after an impulsive contact: with `v_N = (v.N) N` and `v_T = v - v_N`,
+/// `v_new = -mu_N v_N + a v_T`, `a = max(1 - mu_T (1 + mu_N) |v_N| / |v_T|, 0)` (Coulomb's
+/// cone on the velocity change; Bridson, Fedkiw and Anderson 2002, section 7.2).
 ///
 /// `v_rel` is the velocity of the contact point relative to the collider's surface, `n` the
 /// collider's unit outward normal. When the point separates (`v_rel . n >= 0`) the velocity is

@@ -1,16 +1,16 @@
-//! The impulse-method rigid body (methods.md section 1).
+//! The impulse-method rigid body: one averaged contact impulse per collider and substep
+//! (Mirtich and Canny 1995, "Impulse-based simulation of rigid bodies").
 
 use rapier3d::geometry::{ColliderHandle, InteractionGroups};
 
 use super::{damping_factor, integrate_rotation};
-use crate::collision::{
-    body_inverse_mass_matrix, coulomb_impulse, points_aabb, respond, ContactMaterial,
-};
+use crate::collision::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
+use crate::coupling::particle_candidates;
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{cross_matrix, is_finite, to_na64, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::TriMesh;
 use crate::mesh::{FrameMesh, MeshKind};
-use crate::world::{Diagnostics, Effect, Health, Measure, StepContext};
+use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, StepContext};
 
 /// Where an [`ImpulseBody`]'s mass and inertia come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,11 +99,13 @@ impl Default for ImpulseParameters {
 }
 
 impl ImpulseParameters {
-    fn validate(&self) -> Result<()> {
-        check_param("restitution", self.material.restitution, ">= 0", |x| {
-            x >= 0.0
-        })?;
-        check_param("friction", self.material.friction, ">= 0", |x| x >= 0.0)?;
+    /// Checks every knob (also done before every step: a bad value set between steps stops
+    /// the body with the reason).
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] naming the knob.
+    pub fn validate(&self) -> Result<()> {
+        self.material.validate()?;
         check_param("linear_damping", self.linear_damping, ">= 0", |x| x >= 0.0)?;
         check_param("angular_damping", self.angular_damping, ">= 0", |x| {
             x >= 0.0
@@ -138,17 +140,26 @@ pub struct RigidState {
     pub angvel: Vector,
 }
 
-impl RigidState {
+impl Rollback for RigidState {
     fn is_finite(&self) -> bool {
         is_finite(self.center_of_mass)
             && is_finite(self.linvel)
             && is_finite(self.angvel)
             && self.rotation.is_finite()
     }
+
+    fn copy_into(&self, out: &mut Self) {
+        *out = *self;
+    }
+
+    fn come_to_rest(&mut self) {
+        self.linvel = Vector::ZERO;
+        self.angvel = Vector::ZERO;
+    }
 }
 
 /// A rigid body made of mesh vertices, integrated by pliant with the impulse method
-/// (methods.md section 1) and colliding vertex by vertex with every rapier collider.
+/// (Mirtich and Canny 1995) and colliding vertex by vertex with every rapier collider.
 ///
 /// Per substep: gravity and damping; for each collider the body touches, the vertices inside it
 /// (`phi < 0`) and approaching (`v_i . N < 0`) are averaged into one contact point `r` with the
@@ -170,9 +181,7 @@ pub struct ImpulseBody {
     /// The knobs; may be changed between steps.
     pub params: ImpulseParameters,
     state: RigidState,
-    last_finite: RigidState,
-    health: Health,
-    steps: u64,
+    life: Lifecycle<RigidState>,
     contacts: usize,
     max_penetration: Real,
     // scratch
@@ -292,9 +301,7 @@ impl ImpulseBodyBuilder {
             com_local,
             params: self.params,
             state,
-            last_finite: state,
-            health: Health::Active,
-            steps: 0,
+            life: Lifecycle::new(&state),
             contacts: 0,
             max_penetration: 0.0,
             candidates: Vec::new(),
@@ -348,6 +355,26 @@ impl ImpulseBody {
         Pose::from_parts(self.state.center_of_mass - r * self.com_local, r)
     }
 
+    /// World position of the centre of mass (m).
+    pub fn center_of_mass(&self) -> Vector {
+        self.state.center_of_mass
+    }
+
+    /// Orientation (mesh axes to world).
+    pub fn rotation(&self) -> Rotation {
+        self.state.rotation
+    }
+
+    /// Linear velocity of the centre of mass (m/s).
+    pub fn linvel(&self) -> Vector {
+        self.state.linvel
+    }
+
+    /// Angular velocity, world frame (rad/s).
+    pub fn angvel(&self) -> Vector {
+        self.state.angvel
+    }
+
     /// Mass (kg).
     pub fn mass(&self) -> Real {
         self.mass
@@ -389,17 +416,12 @@ impl ImpulseBody {
 
     /// Health: active, or stopped after a non-finite state.
     pub fn health(&self) -> &Health {
-        &self.health
+        self.life.health()
     }
 
-    fn stop(&mut self, reason: &str) {
-        self.state = self.last_finite;
-        self.state.linvel = Vector::ZERO;
-        self.state.angvel = Vector::ZERO;
-        self.health = Health::Stopped {
-            reason: reason.to_string(),
-            step: self.steps,
-        };
+    /// Frames stepped.
+    pub fn steps(&self) -> u64 {
+        self.life.steps()
     }
 
     fn substep(
@@ -491,14 +513,14 @@ impl Effect for ImpulseBody {
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
-        if !self.health.is_active() {
+        if !self.life.begin(&mut self.state) {
             return;
         }
-        if !self.state.is_finite() {
-            self.stop("state was set to a non-finite value");
+        if let Err(e) = self.params.validate() {
+            self.life
+                .stop(&mut self.state, format!("bad parameters: {e}"));
             return;
         }
-        self.last_finite = self.state;
         self.contacts = 0;
         self.max_penetration = 0.0;
         let substeps = self.params.substeps.max(1);
@@ -516,21 +538,25 @@ impl Effect for ImpulseBody {
             + self.state.angvel.length() * radius
             + gravity.length() * ctx.dt)
             * ctx.dt;
-        if let Some(aabb) = points_aabb(&world, sweep + 1.0e-3) {
-            ctx.colliders
-                .candidates(&aabb, self.params.groups, &mut self.candidates);
-        }
+        particle_candidates(
+            &ctx.colliders,
+            &world,
+            sweep + 1.0e-3,
+            self.params.groups,
+            &mut self.candidates,
+        );
 
         for k in 0..substeps {
             // Substep k meets moving colliders where they were at its time.
             let lag = (substeps - 1 - k) as Real * dt;
             self.substep(ctx, dt, gravity, resting, lag);
             if !self.state.is_finite() {
-                self.stop("state turned non-finite during a step");
+                self.life
+                    .stop(&mut self.state, "state turned non-finite during a step");
                 return;
             }
         }
-        self.steps += 1;
+        self.life.end();
     }
 
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
@@ -545,7 +571,7 @@ impl Effect for ImpulseBody {
 
     fn diagnostics(&self) -> Diagnostics {
         Diagnostics {
-            health: self.health.clone(),
+            health: self.life.health().clone(),
             contacts: self.contacts,
             measures: vec![
                 Measure::new("max_penetration", self.max_penetration as f64, "m"),

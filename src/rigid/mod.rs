@@ -20,7 +20,7 @@ pub use shape_match::{ShapeMatchBody, ShapeMatchBuilder, ShapeMatchParameters};
 use crate::math::{Real, Rotation, Vector};
 
 /// Integrates an orientation by angular velocity `w` over `dt`: `q += dt/2 [0, w] q`,
-/// normalised (methods.md section 1, step 4).
+/// normalised.
 #[inline]
 pub(crate) fn integrate_rotation(q: Rotation, w: Vector, dt: Real) -> Rotation {
     let dq = Rotation::from_xyzw(w.x, w.y, w.z, 0.0) * q;

@@ -37,6 +37,7 @@
 //! ```
 
 use super::Health;
+use crate::math::{is_finite, Vector};
 
 /// The part of an effect's state that a [`Lifecycle`] saves each frame and restores on a stop.
 pub trait Rollback {
@@ -119,5 +120,41 @@ impl<S: Rollback> Lifecycle<S> {
     /// The end of a frame that began: counts it.
     pub fn end(&mut self) {
         self.steps += 1;
+    }
+}
+
+/// Positions (m) and velocities (m/s) of a set of particles: the rollback state of the effects
+/// made of vertices (cloth, FEM bodies, shape-matching bodies).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ParticleState {
+    /// Positions, world frame (m).
+    pub positions: Vec<Vector>,
+    /// Velocities, world frame (m/s).
+    pub velocities: Vec<Vector>,
+}
+
+impl ParticleState {
+    /// A state from its parts (one velocity per position).
+    pub fn new(positions: Vec<Vector>, velocities: Vec<Vector>) -> Self {
+        Self {
+            positions,
+            velocities,
+        }
+    }
+}
+
+impl Rollback for ParticleState {
+    fn is_finite(&self) -> bool {
+        self.positions.iter().all(|&p| is_finite(p))
+            && self.velocities.iter().all(|&v| is_finite(v))
+    }
+
+    fn copy_into(&self, out: &mut Self) {
+        out.positions.clone_from(&self.positions);
+        out.velocities.clone_from(&self.velocities);
+    }
+
+    fn come_to_rest(&mut self) {
+        self.velocities.iter_mut().for_each(|v| *v = Vector::ZERO);
     }
 }

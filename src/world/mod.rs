@@ -29,7 +29,7 @@ mod view;
 pub use context::{Stage, StepContext};
 pub use diagnostics::{Diagnostics, EffectTiming, Health, Measure, StepTimings};
 pub use effect::Effect;
-pub use lifecycle::{Lifecycle, Rollback};
+pub use lifecycle::{Lifecycle, ParticleState, Rollback};
 pub use set::{EffectHandle, EffectId, EffectSet};
 pub use view::RapierView;
 

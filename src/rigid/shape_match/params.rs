@@ -1,0 +1,80 @@
+//! The knobs of a [`ShapeMatchBody`](super::ShapeMatchBody).
+
+use rapier3d::geometry::InteractionGroups;
+
+use crate::collision::ContactMaterial;
+use crate::error::{check_param, Result};
+use crate::math::Real;
+
+/// The knobs of a [`ShapeMatchBody`](super::ShapeMatchBody).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShapeMatchParameters {
+    /// Deformation blend `beta` in `[0, 1]`: the goal shape is `beta A + (1 - beta) R`, with `A`
+    /// the best linear fit scaled to unit determinant (volume preserving) and `R` its rotation.
+    /// Default `0.0`: rigid.
+    pub beta: Real,
+    /// Stiffness `alpha` in `(0, 1]`: the fraction of the way to the goal each substep. Also the
+    /// share of a contact impulse that acts through the matched (rigid) motion rather than on the
+    /// particle alone. Default `1.0`.
+    pub stiffness: Real,
+    /// Restitution and friction, combined with each collider's by rapier's rules.
+    /// Default: restitution `0.5`, friction `0.2`, both `Average`.
+    pub material: ContactMaterial,
+    /// Linear damping of particle velocities (1/s), `v *= 1 / (1 + dt c)` per substep.
+    /// Default `0.0667` (the classic decay 0.999 per 0.015 s step). `0.0` switches it off.
+    pub linear_damping: Real,
+    /// Resting-contact threshold (m/s), as [`ImpulseParameters::resting_speed`](crate::rigid::ImpulseParameters::resting_speed).
+    /// `None` (default): `3 |g| dt_sub`.
+    pub resting_speed: Option<Real>,
+    /// Substeps per frame. Default `4`. Cost: linear.
+    pub substeps: u32,
+    /// Gauss-Seidel passes over the contacts per substep, for velocities and for positions.
+    /// Default `10`. Cost: linear in contacts; accuracy: with several contacts (a face landing
+    /// flat) fewer passes under-resolve the bounce.
+    pub contact_iterations: u32,
+    /// Multiplier on rapier's gravity. Default `1.0`.
+    pub gravity_scale: Real,
+    /// Which colliders this body collides with, as rapier's collision groups. Default: all.
+    pub groups: InteractionGroups,
+}
+
+impl Default for ShapeMatchParameters {
+    fn default() -> Self {
+        Self {
+            beta: 0.0,
+            stiffness: 1.0,
+            material: ContactMaterial {
+                restitution: 0.5,
+                friction: 0.2,
+                ..ContactMaterial::default()
+            },
+            linear_damping: 0.0667,
+            resting_speed: None,
+            substeps: 4,
+            contact_iterations: 10,
+            gravity_scale: 1.0,
+            groups: InteractionGroups::all(),
+        }
+    }
+}
+
+impl ShapeMatchParameters {
+    /// Checks every knob (also done before every step: a bad value set between steps stops
+    /// the body with the reason).
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the knob.
+    pub fn validate(&self) -> Result<()> {
+        check_param("beta", self.beta, "in [0, 1]", |x| (0.0..=1.0).contains(&x))?;
+        check_param("stiffness", self.stiffness, "in (0, 1]", |x| {
+            x > 0.0 && x <= 1.0
+        })?;
+        self.material.validate()?;
+        check_param("linear_damping", self.linear_damping, ">= 0", |x| x >= 0.0)?;
+        if let Some(r) = self.resting_speed {
+            check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
+        }
+        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
+    }
+}
