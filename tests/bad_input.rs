@@ -186,3 +186,54 @@ fn shape_match_errors() {
         Err(PliantError::BadParameter { name: "beta", .. })
     ));
 }
+
+/// A bad parameter set between steps (the fields are public) stops the body at its next step
+/// with the reason, where it stands, instead of being used.
+#[test]
+fn parameters_set_between_steps_are_validated() {
+    let mut w = World::new();
+    w.physics.insert(
+        RigidBodyBuilder::fixed(),
+        ColliderBuilder::cuboid(5.0, 0.5, 5.0).translation(Vector::new(0.0, -0.5, 0.0)),
+    );
+    let pose = Pose::from_translation(Vector::new(0.0, 1.0, 0.0));
+    let imp = w
+        .effects
+        .insert(ImpulseBody::builder(cube()).pose(pose).build().unwrap());
+    let sm = w.effects.insert(
+        ShapeMatchBody::builder(cube())
+            .pose(Pose::from_translation(Vector::new(2.0, 1.0, 0.0)))
+            .build()
+            .unwrap(),
+    );
+    for _ in 0..10 {
+        w.step();
+    }
+    let (y_imp, y_sm) = (
+        w.effects[imp].center_of_mass().y,
+        w.effects[sm].center_of_mass().y,
+    );
+    w.effects[imp].params.material.friction = Real::NAN;
+    w.effects[sm].params.material.restitution = 1.5;
+    w.step();
+    for (name, health) in [
+        ("ImpulseBody", w.effects[imp].health().clone()),
+        ("ShapeMatchBody", w.effects[sm].health().clone()),
+    ] {
+        match health {
+            Health::Stopped { reason, step } => {
+                println!("{name}: stopped at step {step}: {reason}");
+                assert!(reason.starts_with("bad parameters:"), "{reason}");
+                assert_eq!(step, 10);
+            }
+            Health::Active => panic!("{name}: a bad parameter went unnoticed"),
+        }
+    }
+    // Stopped where they stood, at rest, and no longer moving.
+    assert_eq!(w.effects[imp].center_of_mass().y, y_imp);
+    assert_eq!(w.effects[imp].linvel(), Vector::ZERO);
+    assert_eq!(w.effects[sm].center_of_mass().y, y_sm);
+    w.step();
+    assert_eq!(w.effects[imp].center_of_mass().y, y_imp);
+    assert_eq!(w.effects[sm].center_of_mass().y, y_sm);
+}

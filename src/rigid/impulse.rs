@@ -3,7 +3,7 @@
 
 use rapier3d::geometry::{ColliderHandle, InteractionGroups};
 
-use super::{damping_factor, integrate_rotation};
+use super::{damping_factor, integrate_rotation, RigidReport};
 use crate::collision::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
 use crate::coupling::particle_candidates;
 use crate::error::{check_param, PliantError, Result};
@@ -182,8 +182,7 @@ pub struct ImpulseBody {
     pub params: ImpulseParameters,
     state: RigidState,
     life: Lifecycle<RigidState>,
-    contacts: usize,
-    max_penetration: Real,
+    report: RigidReport,
     // scratch
     candidates: Vec<ColliderHandle>,
     rotated: Vec<Vector>,
@@ -302,8 +301,7 @@ impl ImpulseBodyBuilder {
             params: self.params,
             state,
             life: Lifecycle::new(&state),
-            contacts: 0,
-            max_penetration: 0.0,
+            report: RigidReport::default(),
             candidates: Vec::new(),
             rotated: Vec::with_capacity(n),
         })
@@ -414,6 +412,11 @@ impl ImpulseBody {
             - self.mass * g.dot(s.center_of_mass)
     }
 
+    /// What the last step measured.
+    pub fn report(&self) -> &RigidReport {
+        &self.report
+    }
+
     /// Health: active, or stopped after a non-finite state.
     pub fn health(&self) -> &Health {
         self.life.health()
@@ -491,12 +494,12 @@ impl ImpulseBody {
                         if let (true, Some(b)) = (reactive, body) {
                             ctx.apply_impulse_at_point(b, -j, point);
                         }
-                        self.contacts += 1;
+                        self.report.contacts += 1;
                     }
                 }
             }
             if let Some((depth, n)) = deepest {
-                self.max_penetration = self.max_penetration.max(depth);
+                self.report.max_penetration = self.report.max_penetration.max(depth);
                 let excess = (depth - p.penetration_slop).max(0.0);
                 s.center_of_mass += n * (excess * p.position_correction);
             }
@@ -521,8 +524,7 @@ impl Effect for ImpulseBody {
                 .stop(&mut self.state, format!("bad parameters: {e}"));
             return;
         }
-        self.contacts = 0;
-        self.max_penetration = 0.0;
+        self.report = RigidReport::default();
         let substeps = self.params.substeps.max(1);
         let dt = ctx.dt / substeps as Real;
         let gravity = ctx.gravity * self.params.gravity_scale;
@@ -570,13 +572,7 @@ impl Effect for ImpulseBody {
     }
 
     fn diagnostics(&self) -> Diagnostics {
-        Diagnostics {
-            health: self.life.health().clone(),
-            contacts: self.contacts,
-            measures: vec![
-                Measure::new("max_penetration", self.max_penetration as f64, "m"),
-                Measure::new("speed", self.state.linvel.length() as f64, "m/s"),
-            ],
-        }
+        let speed = Measure::new("speed", self.state.linvel.length() as f64, "m/s");
+        self.report.diagnostics(self.life.health(), vec![speed])
     }
 }

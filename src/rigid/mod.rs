@@ -18,6 +18,35 @@ pub use impulse::{ImpulseBody, ImpulseBodyBuilder, ImpulseParameters, MassModel,
 pub use shape_match::{ShapeMatchBody, ShapeMatchBuilder, ShapeMatchParameters};
 
 use crate::math::{Real, Rotation, Vector};
+use crate::world::{Diagnostics, Health, Measure};
+
+/// What a rigid body's last step measured ([`ImpulseBody::report`],
+/// `ShapeMatchBody::report`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RigidReport {
+    /// Contacts handled in the last frame, summed over its substeps (an impulse body counts one
+    /// per collider and substep, a shape-matching body one per particle and substep).
+    pub contacts: usize,
+    /// Deepest penetration into a collider met in the last frame (m), before the push-out.
+    pub max_penetration: Real,
+}
+
+impl RigidReport {
+    /// The [`Diagnostics`] of a body with this report, plus `extra` measures.
+    pub(crate) fn diagnostics(&self, health: &Health, extra: Vec<Measure>) -> Diagnostics {
+        let mut measures = vec![Measure::new(
+            "max_penetration",
+            self.max_penetration as f64,
+            "m",
+        )];
+        measures.extend(extra);
+        Diagnostics {
+            health: health.clone(),
+            contacts: self.contacts,
+            measures,
+        }
+    }
+}
 
 /// Integrates an orientation by angular velocity `w` over `dt`: `q += dt/2 [0, w] q`,
 /// normalised.

@@ -6,6 +6,7 @@ use crate::error::{PliantError, Result};
 use crate::math::{is_finite, outer, Matrix, Pose, Real, Vector};
 use crate::mesh::{Mass, TriMesh};
 use crate::rigid::impulse::checked_inverse_inertia;
+use crate::rigid::RigidReport;
 use crate::world::{Lifecycle, ParticleState};
 
 /// Builds a [`ShapeMatchBody`].
@@ -150,8 +151,7 @@ impl ShapeMatchBuilder {
             params: self.params,
             life: Lifecycle::new(&state),
             state,
-            contacts: 0,
-            max_penetration: 0.0,
+            report: RigidReport::default(),
             candidates: Vec::new(),
             scratch: Scratch::default(),
         })

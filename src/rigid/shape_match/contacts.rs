@@ -97,7 +97,7 @@ impl ShapeMatchBody {
         if sc.contacts.is_empty() {
             return;
         }
-        self.contacts += sc.contacts.len();
+        self.report.contacts += sc.contacts.len();
 
         let alpha = self.params.stiffness;
         let c = centroid(&self.state.positions, &self.masses, self.total_mass);
@@ -226,7 +226,7 @@ impl ShapeMatchBody {
             *x += (dx_c + dth.cross(r)) * alpha + sc.dx_local[i] * (1.0 - alpha);
         }
         for k in &sc.contacts {
-            self.max_penetration = self.max_penetration.max(k.depth);
+            self.report.max_penetration = self.report.max_penetration.max(k.depth);
             if let Some(b) = k.body {
                 let j = k.normal * k.lambda_n + k.lambda_t;
                 ctx.apply_impulse_at_point(sc.bodies[b].handle, -j, k.point);

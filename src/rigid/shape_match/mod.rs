@@ -3,13 +3,11 @@
 
 use rapier3d::geometry::ColliderHandle;
 
-use super::damping_factor;
+use super::{damping_factor, RigidReport};
 use crate::coupling::particle_candidates;
 use crate::math::{outer, polar_rotation, Matrix, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
-use crate::world::{
-    Diagnostics, Effect, Health, Lifecycle, Measure, ParticleState, Rollback, StepContext,
-};
+use crate::world::{Diagnostics, Effect, Health, Lifecycle, ParticleState, Rollback, StepContext};
 
 mod builder;
 mod contacts;
@@ -47,8 +45,7 @@ pub struct ShapeMatchBody {
     pub params: ShapeMatchParameters,
     state: ParticleState,
     life: Lifecycle<ParticleState>,
-    contacts: usize,
-    max_penetration: Real,
+    report: RigidReport,
     candidates: Vec<ColliderHandle>,
     scratch: Scratch,
 }
@@ -119,6 +116,11 @@ impl ShapeMatchBody {
             apq += outer(x - c, r) * m;
         }
         Rotation::from_mat3(&polar_rotation(apq))
+    }
+
+    /// What the last step measured.
+    pub fn report(&self) -> &RigidReport {
+        &self.report
     }
 
     /// Health: active, or stopped after a non-finite state.
@@ -230,8 +232,7 @@ impl Effect for ShapeMatchBody {
                 .stop(&mut self.state, format!("bad parameters: {e}"));
             return;
         }
-        self.contacts = 0;
-        self.max_penetration = 0.0;
+        self.report = RigidReport::default();
         let substeps = self.params.substeps.max(1);
         let dt = ctx.dt / substeps as Real;
         let gravity = ctx.gravity * self.params.gravity_scale;
@@ -279,14 +280,6 @@ impl Effect for ShapeMatchBody {
     }
 
     fn diagnostics(&self) -> Diagnostics {
-        Diagnostics {
-            health: self.life.health().clone(),
-            contacts: self.contacts,
-            measures: vec![Measure::new(
-                "max_penetration",
-                self.max_penetration as f64,
-                "m",
-            )],
-        }
+        self.report.diagnostics(self.life.health(), Vec::new())
     }
 }
