@@ -45,7 +45,7 @@ use crate::mesh::FrameMesh;
 /// let v = world.physics.bodies[body].linvel();
 /// assert!((v.x - 1.0).abs() < 1e-3);
 /// ```
-pub trait Effect: Any + Send {
+pub trait Effect: Any + Send + Sync {
     /// A short name for timings and diagnostics. Default: the type's name.
     fn name(&self) -> &'static str {
         std::any::type_name::<Self>()

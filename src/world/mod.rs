@@ -22,6 +22,7 @@
 mod context;
 mod diagnostics;
 mod effect;
+mod host;
 mod lifecycle;
 mod set;
 mod view;
@@ -101,6 +102,14 @@ impl World {
     /// - Nothing non-finite reaches rapier: an effect whose state turns non-finite stops
     ///   ([`Health::Stopped`]) and the ledger refuses non-finite entries.
     /// - A zero `dt` is a no-op (nothing moves, rapier is not stepped).
+    /// - **Hosts with their own loop** ([`EffectSet::step`], or [`EffectSet::before_rigid`] and
+    ///   [`EffectSet::after_rigid`] around their own `PhysicsPipeline::step`): the forces of
+    ///   stage 1 stay on the bodies until the next stage 3, whatever `dt` that call gets, so they
+    ///   act on every rapier step the host runs in between: none if it ran none (stage 3 with
+    ///   `dt = 0` takes them off and advances nothing), several if it ran several (the effects
+    ///   still advance by one frame's `dt`). A second stage 1 with no stage 3 between takes the
+    ///   first one's forces off before adding its own. Run exactly one rapier step between the
+    ///   two stages for the contract above.
     /// - With no effects, this is rapier's `PhysicsWorld::step` and nothing else.
     ///
     /// # Panics

@@ -72,6 +72,9 @@ pub struct EffectSet {
     /// The user's own force and torque on each body the ledger added forces to before the last
     /// rapier step, restored exactly after it.
     saved_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// Whether a stage 3 has followed a rapier step: until then rapier's broad phase is empty
+    /// and stage 1 scans every collider.
+    pub(super) rapier_stepped: bool,
     pub(super) timings: StepTimings,
 }
 
@@ -189,17 +192,28 @@ impl EffectSet {
     /// Stage 1 for a hand-written rapier loop: every effect's `before_rigid`, then their forces
     /// are added to rapier's bodies (for the coming step only). A zero `dt` is a no-op.
     ///
+    /// Until the first [`EffectSet::after_rigid`] with a positive `dt` (that is, before rapier's
+    /// first step, whose broad phase is empty until then) its queries scan every collider, as
+    /// [`RapierView::scanning`] asks for.
+    ///
     /// # Errors
     /// [`PliantError::BadParameter`] if `dt` is negative or not finite.
     pub fn before_rigid(&mut self, view: RapierView<'_>) -> Result<()> {
         crate::par::on_pool(|| self.before_rigid_here(view))
     }
 
-    fn before_rigid_here(&mut self, view: RapierView<'_>) -> Result<()> {
+    fn before_rigid_here(&mut self, mut view: RapierView<'_>) -> Result<()> {
         if !check_dt(view.dt)? {
             return Ok(());
         }
         let start = Instant::now();
+        // A stage 1 that no stage 3 followed leaves its forces on the bodies: take them off
+        // before adding this frame's, so they never pile up.
+        self.remove_applied_forces(view.bodies);
+        if !self.rapier_stepped {
+            // rapier's broad phase is filled by its first step.
+            view.scan = true;
+        }
         self.run_stage(Stage::BeforeRigid, &view);
         self.apply_ledger(view.bodies, Stage::BeforeRigid);
         self.timings.before_rigid = start.elapsed();
@@ -208,7 +222,10 @@ impl EffectSet {
 
     /// Stage 3 for a hand-written rapier loop, right after `PhysicsPipeline::step`: the forces of
     /// stage 1 are taken back out, every effect's `after_rigid` runs, then their impulses are
-    /// applied to rapier's bodies. A zero `dt` is a no-op.
+    /// applied to rapier's bodies.
+    ///
+    /// The forces of stage 1 come off whatever `dt` this call gets: a host tick in which no
+    /// rapier step ran calls it with `dt = 0`, which takes them off and advances nothing.
     ///
     /// # Errors
     /// [`PliantError::BadParameter`] if `dt` is negative or not finite.
@@ -217,11 +234,12 @@ impl EffectSet {
     }
 
     fn after_rigid_here(&mut self, view: RapierView<'_>) -> Result<()> {
+        self.remove_applied_forces(view.bodies);
         if !check_dt(view.dt)? {
             return Ok(());
         }
+        self.rapier_stepped = true;
         let start = Instant::now();
-        self.remove_applied_forces(view.bodies);
         self.run_stage(Stage::AfterRigid, &view);
         self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();
