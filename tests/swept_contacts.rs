@@ -19,7 +19,7 @@ fn world(gravity: Vector) -> World {
 /// Runs `f` inside the after-rigid stage of one world step.
 struct Probe<F: FnMut(&mut StepContext<'_>) + Send + 'static>(F);
 
-impl<F: FnMut(&mut StepContext<'_>) + Send + 'static> Effect for Probe<F> {
+impl<F: FnMut(&mut StepContext<'_>) + Send + Sync + 'static> Effect for Probe<F> {
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         (self.0)(ctx);
     }
