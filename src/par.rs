@@ -46,6 +46,20 @@ impl Grain {
         serial_below: 5,
         min_len: 2,
     };
+    /// One collider's footprint on a height field per element (a vertical line, a clip or two
+    /// ray casts, through each of tens to thousands of columns): split from two colliders on,
+    /// one per task (water has split these since it was written; not measured separately).
+    pub(crate) const COLLIDER: Grain = Grain {
+        serial_below: 2,
+        min_len: 1,
+    };
+    /// Water regions (one conjugate-gradient solve each), counted in columns over all regions
+    /// with [`for_each_weighted`]: split from 600 columns on, one region per task (water's
+    /// threshold since it was written; not measured separately).
+    pub(crate) const REGIONS: Grain = Grain {
+        serial_below: 600,
+        min_len: 1,
+    };
     /// Rows of a height field, about `4096 / nx` rows per task (a water column is a handful of
     /// flops).
     pub(crate) const fn rows(nx: usize) -> Grain {
@@ -113,6 +127,24 @@ pub(crate) fn for_each2<A: Send, B: Send>(
     for (i, (x, y)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
         f(i, x, y);
     }
+}
+
+/// `f(&mut x)` for every element of `out`, for elements of uneven work: split when there are
+/// several and `work`, their total in the grain's unit, reaches the grain.
+pub(crate) fn for_each_weighted<T: Send>(
+    grain: Grain,
+    out: &mut [T],
+    work: usize,
+    f: impl Fn(&mut T) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    if out.len() > 1 && work >= grain.serial_below {
+        use rayon::prelude::*;
+        out.par_iter_mut().with_min_len(grain.min_len).for_each(f);
+        return;
+    }
+    let _ = (grain, work);
+    out.iter_mut().for_each(f);
 }
 
 /// The `Some` results of `f(i)` for `i` in `0..n`, in index order.

@@ -596,7 +596,8 @@ fn bad_input_is_named() {
     ));
 }
 
-/// A non-finite height stops the water; it then pushes nothing, and the world keeps stepping.
+/// A non-finite height stops the water; its heights go back to the last finite ones, at rest;
+/// it then pushes nothing, and the world keeps stepping.
 #[test]
 fn non_finite_height_stops_the_water() {
     let (mut w, h) = pool(ShallowWaterParameters::default());
@@ -607,13 +608,26 @@ fn non_finite_height_stops_the_water() {
         Vector::new(0.0, 0.0, 0.0),
         Rotation::IDENTITY,
     );
-    for _ in 0..60 {
+    for _ in 0..59 {
         w.step();
     }
+    // The state the last stepped frame begins from: what the stop rolls back to.
+    let begun = w.effects[h].heights().to_vec();
+    w.step();
     w.effects[h].state_mut().heights[5050] = f64::NAN;
     let v0 = w.physics.bodies[b].linvel().y;
     w.step();
-    assert!(matches!(w.effects[h].health(), Health::Stopped { .. }));
+    assert!(
+        matches!(w.effects[h].health(), Health::Stopped { step: 60, .. }),
+        "{:?}",
+        w.effects[h].health()
+    );
+    assert_eq!(w.effects[h].steps(), 60);
+    let state = w.effects[h].state();
+    assert!(state.heights.iter().all(|v| v.is_finite()));
+    assert_eq!(state.heights, begun);
+    assert_eq!(state.previous, state.heights, "at rest");
+    assert!(measure(&w, h, "volume").is_finite());
     // In free fall now: gravity alone.
     let v1 = w.physics.bodies[b].linvel().y;
     let dt = w.physics.integration_parameters.dt;
@@ -622,6 +636,59 @@ fn non_finite_height_stops_the_water() {
         w.step();
     }
     assert!(all_finite(&w));
+}
+
+/// A frame whose heights turn non-finite (an edit near `f64::MAX` that overflows in the wave
+/// step) stops the water with its heights back where the frame began, finite and at rest.
+#[test]
+fn heights_are_finite_after_a_stop() {
+    let (mut w, h) = pool(ShallowWaterParameters::default());
+    w.effects[h].drop_water(0.0, 0.0, 0.5, 0.1).unwrap();
+    for _ in 0..10 {
+        w.step();
+    }
+    let s = w.effects[h].state_mut();
+    s.heights[5050] = 1.7e308;
+    s.previous[5050] = -1.7e308;
+    let begun = s.heights.clone();
+    w.step();
+    match w.effects[h].health() {
+        Health::Stopped { reason, .. } => assert_eq!(reason, "the heights turned non-finite"),
+        other => panic!("{other:?}"),
+    }
+    let state = w.effects[h].state();
+    assert!(state.heights.iter().all(|v| v.is_finite()));
+    assert_eq!(state.heights, begun);
+    assert_eq!(state.previous, state.heights, "at rest");
+    // Stopped for good: further steps change nothing.
+    w.step();
+    assert_eq!(w.effects[h].heights(), &begun[..]);
+}
+
+/// A parameter set out of range between steps stops the water at the next step, with the
+/// reason naming it; the heights stay finite, at rest.
+#[test]
+fn bad_parameters_between_steps_stop_the_water() {
+    let (mut w, h) = pool(ShallowWaterParameters::default());
+    w.effects[h].drop_water(0.0, 0.0, 0.5, 0.1).unwrap();
+    for _ in 0..10 {
+        w.step();
+    }
+    let before = w.effects[h].heights().to_vec();
+    w.effects[h].params.rate = 0.7;
+    w.step();
+    match w.effects[h].health() {
+        Health::Stopped { reason, step } => {
+            assert!(reason.starts_with("bad parameters: "), "{reason}");
+            assert!(reason.contains("rate"), "{reason}");
+            assert_eq!(*step, 10);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(w.effects[h].diagnostics().health == *w.effects[h].health());
+    let state = w.effects[h].state();
+    assert_eq!(state.heights, before);
+    assert_eq!(state.previous, state.heights, "at rest");
 }
 
 /// The pool_ripples scene for `frames` frames: heights and body poses.

@@ -130,13 +130,21 @@
 //!   (rho_b h))` exceeds about `2 / dt` would oscillate unstably (for a 1 m body at 60 Hz,
 //!   densities below about 1 kg/m³).
 
-mod effect;
+mod builder;
+mod footprint;
+mod forces;
 mod grid;
 pub mod kernels;
 mod params;
+mod region;
+mod report;
+mod state;
+mod step;
 #[cfg(test)]
 mod tests;
 
-pub use effect::{ShallowWater, ShallowWaterBuilder, WaterState};
+pub use builder::ShallowWaterBuilder;
 pub use grid::{HeightGrid, Rect};
 pub use params::{CgParameters, ShallowWaterParameters, WaterDrag};
+pub use report::{StageTimes, WaterReport};
+pub use state::{ShallowWater, WaterState};

@@ -1,0 +1,172 @@
+//! Water to body: buoyancy and drag from each submerged column, pushed as forces for rapier's
+//! coming step.
+
+use rapier3d::dynamics::RigidBodyHandle;
+
+use super::ShallowWater;
+use crate::math::{Real, Vector};
+use crate::world::StepContext;
+
+/// A force on a body from one submerged column, before the drag's implicit factor.
+pub(super) struct ColumnForce {
+    body: RigidBodyHandle,
+    point: Vector,
+    buoyancy: Vector,
+    drag: Vector,
+    volume: f64,
+}
+
+impl ShallowWater {
+    /// Step 3: buoyancy and drag on the dynamic bodies, from the surface at the start of the
+    /// frame.
+    pub(super) fn push_forces(&mut self, ctx: &mut StepContext<'_>) {
+        self.column_forces(ctx);
+        let p = self.params;
+        let k = p.density as f64 * (p.drag.vertical as f64).max(p.drag.horizontal as f64);
+        let forces = &self.scratch.forces;
+        let factors = drag_factors(forces, ctx, k);
+        let mut lift = 0.0;
+        for f in forces {
+            let factor = factors
+                .iter()
+                .find(|(b, _)| *b == f.body)
+                .map_or(1.0, |&(_, s)| s);
+            lift += f.buoyancy.y as f64;
+            ctx.add_force_at_point(f.body, f.buoyancy + f.drag * factor as Real, f.point);
+        }
+        self.report.buoyancy = lift;
+    }
+
+    /// The buoyancy and drag of every submerged column of a dynamic body, into
+    /// `scratch.forces`, and their count into the report.
+    fn column_forces(&mut self, ctx: &StepContext<'_>) {
+        let g = self.grid;
+        let p = self.params;
+        let rho = p.density as f64;
+        let gy = (-ctx.gravity.y).max(0.0) as f64;
+        let dx = g.spacing() as f64;
+        let area = dx * dx;
+        let (kv, kh) = (p.drag.vertical as f64, p.drag.horizontal as f64);
+        let s = &mut self.scratch;
+        let h = &self.state.heights;
+        s.forces.clear();
+        let mut submerged = 0;
+        for region in s.regions.iter().filter(|r| r.reactive) {
+            let rect = region.rect;
+            // The surface: the solved level under bodies, the heights elsewhere.
+            let surface = |i: usize, j: usize| -> f64 {
+                let k = g.index(i, j);
+                if rect.contains(i, j) && region.hit[rect.local(i, j)] {
+                    s.level[k]
+                } else {
+                    h[k]
+                }
+            };
+            let slope = |i: usize, j: usize, along_x: bool| -> f64 {
+                let (n, c) = if along_x { (g.nx(), i) } else { (g.nz(), j) };
+                let at = |c2: usize| {
+                    if along_x {
+                        surface(c2, j)
+                    } else {
+                        surface(i, c2)
+                    }
+                };
+                let (a, b) = (c.saturating_sub(1), (c + 1).min(n - 1));
+                (at(b) - at(a)) / ((b - a) as f64 * dx)
+            };
+            for &m in &region.members {
+                let fp = &s.footprints[m];
+                let Some(body) = fp.body.filter(|_| fp.reactive) else {
+                    continue;
+                };
+                for (l, (i, j)) in fp.rect.cells().enumerate() {
+                    let column = &fp.samples[fp.start[l] as usize..fp.start[l + 1] as usize];
+                    if column.is_empty() {
+                        continue;
+                    }
+                    let level = surface(i, j);
+                    // The column's submerged volume and the centroid of its samples' wet parts.
+                    let (mut volume, mut centroid) = (0.0f64, [0.0f64; 3]);
+                    for q in column {
+                        let low = q.low.max(0.0);
+                        let depth = level.min(q.top) - low;
+                        if depth > 0.0 {
+                            let v = depth * q.weight * area;
+                            volume += v;
+                            centroid[0] += v * q.x as f64;
+                            centroid[1] += v * (low + 0.5 * depth);
+                            centroid[2] += v * q.z as f64;
+                        }
+                    }
+                    if volume <= 0.0 || volume.is_nan() {
+                        continue;
+                    }
+                    submerged += 1;
+                    let point = Vector::new(
+                        (centroid[0] / volume) as Real,
+                        g.floor() + (centroid[1] / volume) as Real,
+                        (centroid[2] / volume) as Real,
+                    );
+                    let (sx, sz) = (slope(i, j, true), slope(i, j, false));
+                    let lift = rho * gy * volume;
+                    // The samples' velocities are affine in their positions, so the drag of the
+                    // column is the drag at the centroid.
+                    let v = ctx.body_velocity_at(Some(body), point);
+                    let buoyancy =
+                        Vector::new((-lift * sx) as Real, lift as Real, (-lift * sz) as Real);
+                    let drag = Vector::new(
+                        (-rho * volume * kh * v.x as f64) as Real,
+                        (-rho * volume * kv * v.y as f64) as Real,
+                        (-rho * volume * kh * v.z as f64) as Real,
+                    );
+                    s.forces.push(ColumnForce {
+                        body,
+                        point,
+                        buoyancy,
+                        drag,
+                        volume,
+                    });
+                }
+            }
+        }
+        self.report.submerged_columns = submerged;
+    }
+}
+
+/// The drag's implicit factor, per body: `1 / (1 + dt c)`, with `c` an upper bound of the rate
+/// at which the drag slows the body (linear and angular); `k` is `rho_w` times the larger drag
+/// rate.
+fn drag_factors(
+    forces: &[ColumnForce],
+    ctx: &StepContext<'_>,
+    k: f64,
+) -> Vec<(RigidBodyHandle, f64)> {
+    let mut factors: Vec<(RigidBodyHandle, f64)> = Vec::new();
+    let bodies = ctx.colliders.bodies();
+    let mut start = 0;
+    while start < forces.len() {
+        let body = forces[start].body;
+        if factors.iter().all(|&(b, _)| b != body) {
+            let Some(rb) = bodies.get(body) else {
+                start += 1;
+                continue;
+            };
+            let mp = rb.mass_properties();
+            let com = mp.world_com;
+            let (mut lin, mut ang) = (0.0, 0.0);
+            for f in forces[start..].iter().filter(|f| f.body == body) {
+                lin += k * f.volume;
+                ang += k * f.volume * (f.point - com).length_squared() as f64;
+            }
+            let inv_m = mp.effective_inv_mass.max_element() as f64;
+            let i = &mp.effective_world_inv_inertia;
+            let inv_i = (i.m11.abs() + i.m12.abs() + i.m13.abs())
+                .max(i.m12.abs() + i.m22.abs() + i.m23.abs())
+                .max(i.m13.abs() + i.m23.abs() + i.m33.abs()) as f64;
+            let rate = lin * inv_m + ang * inv_i;
+            factors.push((body, 1.0 / (1.0 + ctx.dt as f64 * rate)));
+        }
+        start += 1;
+    }
+    factors
+}

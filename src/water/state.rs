@@ -1,0 +1,299 @@
+//! The [`ShallowWater`] effect's state: the heights ([`WaterState`], what a stop rolls back),
+//! the accessors and disturbances, and the [`Effect`] impl.
+
+use rapier3d::geometry::ColliderHandle;
+
+use super::footprint::Footprint;
+use super::forces::ColumnForce;
+use super::grid::{HeightGrid, Rect};
+use super::kernels::zero_volume_bump;
+use super::params::ShallowWaterParameters;
+use super::region::Region;
+use super::report::WaterReport;
+use crate::error::{check_param, PliantError, Result};
+use crate::math::Real;
+use crate::mesh::{FrameMesh, MeshKind};
+use crate::world::{Diagnostics, Effect, Health, Lifecycle, Rollback, StepContext};
+
+/// The time-varying part of a [`ShallowWater`]: the heights of this and the previous wave step.
+///
+/// Heights are metres of water above the pool floor, one per column in the grid's storage order
+/// ([`HeightGrid::index`]). They are `f64` although pliant is otherwise `f32`: with the classic
+/// damping 0.996, each rounding error of a wave step is carried on by the velocity term and
+/// amplified about `1 / (1 - damping) = 250` times, and an `f32` state loses `1e-3` of its
+/// volume over `10^4` wave steps (measured); in `f64` the loss is about `3e-14`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WaterState {
+    /// Heights after the last wave step (m above the floor).
+    pub heights: Vec<f64>,
+    /// Heights one wave step earlier (m); `heights - previous` is the surface's motion per wave
+    /// step.
+    pub previous: Vec<f64>,
+}
+
+impl Rollback for WaterState {
+    fn is_finite(&self) -> bool {
+        all_finite(&self.heights) && all_finite(&self.previous)
+    }
+
+    fn copy_into(&self, out: &mut Self) {
+        out.heights.clone_from(&self.heights);
+        out.previous.clone_from(&self.previous);
+    }
+
+    /// The surface at rest where it stands: the previous heights equal to the current ones.
+    fn come_to_rest(&mut self) {
+        self.previous.copy_from_slice(&self.heights);
+    }
+}
+
+/// Whether every value is finite, in one pass without an early exit (`x - x` is `0` for a
+/// finite `x` and NaN otherwise; four lanes so it vectorises).
+fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for l in 0..4 {
+            acc[l] += c[l] - c[l];
+        }
+    }
+    rest.iter().all(|x| x.is_finite()) && acc.iter().all(|&a| a == 0.0)
+}
+
+/// Reused buffers.
+#[derive(Default)]
+pub(super) struct Scratch {
+    pub(super) next: Vec<f64>,
+    pub(super) candidates: Vec<ColliderHandle>,
+    pub(super) footprints: Vec<Footprint>,
+    pub(super) regions: Vec<Region>,
+    pub(super) last_rects: Vec<Rect>,
+    /// Undiminished virtual heights of the last solve, per column: the warm start.
+    pub(super) warm: Vec<f64>,
+    /// Surface level under the bodies, per column, solved at the start of the frame: what the
+    /// mask and the buoyancy read, and the next frame's warm start.
+    pub(super) level: Vec<f64>,
+    pub(super) forces: Vec<ColumnForce>,
+    pub(super) pushes: Vec<(Vec<(usize, f64)>, f64)>,
+}
+
+/// A shallow-water height field coupled two-way with rapier's rigid bodies (feature `water`;
+/// the classic "pool ripples" exercise; theory and units in the [module docs](super)).
+///
+/// Everything happens in [`Effect::before_rigid`], once per frame, against the poses rapier
+/// left at the end of the last frame:
+///
+/// 1. the colliders whose bounds reach the water are found by rapier's broad phase, and each is
+///    cut by a vertical line through every column under it (parry ray casts from below and from
+///    above, an exact clip for cuboids and balls; a miss means the column does not touch it),
+///    with sub-rays at its edges;
+/// 2. the surface level around and under them, by conjugate gradient, and the mask: the
+///    columns where a body pierces the surface;
+/// 3. buoyancy and drag from each submerged column, pushed as forces at the column points for
+///    rapier's coming step ([`StepContext::add_force_at_point`]);
+/// 4. `wave_steps` times: a wave step, then the virtual heights on the mask by conjugate
+///    gradient, diminished by `gamma`, and the volume-preserving update of the heights.
+///
+/// A collider whose bounds do not reach the water costs one broad-phase miss and nothing else;
+/// a scene with no body in the water runs the wave steps alone.
+///
+/// The effect stops (through its [`Lifecycle`]) when a height is set to a non-finite value, a
+/// parameter is set out of range between frames, or a solve turns non-finite; the heights then
+/// go back to where the frame began (the last finite ones), at rest, and stay there.
+pub struct ShallowWater {
+    pub(super) grid: HeightGrid,
+    pub(super) rest_depth: Real,
+    /// The knobs; may be changed between frames (validate with
+    /// [`ShallowWaterParameters::validate`]; invalid values stop the effect at the next step
+    /// with the reason "bad parameters: {error}").
+    pub params: ShallowWaterParameters,
+    pub(super) state: WaterState,
+    pub(super) life: Lifecycle<WaterState>,
+    pub(super) initial_sum: f64,
+    pub(super) dirty: bool,
+    pub(super) report: WaterReport,
+    pub(super) scratch: Scratch,
+}
+
+impl ShallowWater {
+    /// Where the columns stand.
+    pub fn grid(&self) -> &HeightGrid {
+        &self.grid
+    }
+
+    /// Depth of the still water (m).
+    pub fn rest_depth(&self) -> Real {
+        self.rest_depth
+    }
+
+    /// Heights of the last wave step (m above the floor), in [`HeightGrid::index`] order.
+    pub fn heights(&self) -> &[f64] {
+        &self.state.heights
+    }
+
+    /// The state (heights of the last two wave steps).
+    pub fn state(&self) -> &WaterState {
+        &self.state
+    }
+
+    /// The state, mutably and unvalidated (scripted surfaces, fault injection). A non-finite
+    /// height stops the effect at the next step. Changing the volume here changes
+    /// [`ShallowWater::volume`]; the drift measure stays relative to the built volume.
+    pub fn state_mut(&mut self) -> &mut WaterState {
+        self.dirty = true;
+        &mut self.state
+    }
+
+    /// Height of column `(i, j)` above the floor (m).
+    pub fn height(&self, i: usize, j: usize) -> Real {
+        self.state.heights[self.grid.index(i, j)] as Real
+    }
+
+    /// Sum of all heights (m), in `f64`: what the wave step and the disturbances conserve.
+    pub fn height_sum(&self) -> f64 {
+        self.state.heights.iter().sum()
+    }
+
+    /// Water volume, `spacing^2 sum h` (m³).
+    pub fn volume(&self) -> f64 {
+        let dx = self.grid.spacing() as f64;
+        self.height_sum() * dx * dx
+    }
+
+    /// World y of the water surface at world `(x, z)`, bilinear between the four surrounding
+    /// columns; `None` outside the grid.
+    pub fn surface_at(&self, x: Real, z: Real) -> Option<Real> {
+        let g = &self.grid;
+        let fx = (x - g.origin().x) / g.spacing();
+        let fz = (z - g.origin().z) / g.spacing();
+        let (mx, mz) = ((g.nx() - 1) as Real, (g.nz() - 1) as Real);
+        if !(fx >= 0.0 && fz >= 0.0 && fx <= mx && fz <= mz) {
+            return None;
+        }
+        let (i, j) = (
+            (fx.floor() as usize).min(g.nx() - 2),
+            (fz.floor() as usize).min(g.nz() - 2),
+        );
+        let (u, v) = ((fx - i as Real) as f64, (fz - j as Real) as f64);
+        let h = |a, b| self.state.heights[g.index(a, b)];
+        let y = (1.0 - v) * ((1.0 - u) * h(i, j) + u * h(i + 1, j))
+            + v * ((1.0 - u) * h(i, j + 1) + u * h(i + 1, j + 1));
+        Some(g.floor() + y as Real)
+    }
+
+    /// Drops water on the surface at world `(x, z)`: the surface is raised by up to `height`
+    /// metres (a raised cosine within `radius`) and lowered by the same volume on the ring out to
+    /// `2 radius` (see [`zero_volume_bump`](super::kernels::zero_volume_bump)), at rest, so it
+    /// falls and sends out rings of waves. Negative `height` presses the surface down instead.
+    /// Volume-preserving: the sum of heights is unchanged up to `f64` rounding. Takes effect
+    /// now.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] naming `radius` (not positive, or no column within it, or it
+    /// covers the whole pool) or `height` (not finite); [`PliantError::NonFinite`] for the
+    /// centre.
+    pub fn drop_water(&mut self, x: Real, z: Real, radius: Real, height: Real) -> Result<()> {
+        let bump = self.bump(x, z, radius, height)?;
+        let h = height as f64;
+        for (k, v) in bump {
+            self.state.heights[k] += h * v;
+            self.state.previous[k] += h * v;
+        }
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// Pushes the surface at world `(x, z)`: it gets a vertical velocity of up to `speed` m/s
+    /// (positive up) within `radius`, and the opposite volume rate on the ring out to
+    /// `2 radius`. Volume-preserving. Applied at the start of the next step (it needs the wave
+    /// step's duration), or the first one that runs wave steps.
+    ///
+    /// # Errors
+    /// As [`ShallowWater::drop_water`], naming `speed` for a non-finite speed.
+    pub fn push_water(&mut self, x: Real, z: Real, radius: Real, speed: Real) -> Result<()> {
+        check_param("speed", speed, "finite", |_| true)?;
+        let bump = self.bump(x, z, radius, 1.0)?;
+        self.scratch.pushes.push((bump, speed as f64));
+        Ok(())
+    }
+
+    fn bump(&self, x: Real, z: Real, radius: Real, height: Real) -> Result<Vec<(usize, f64)>> {
+        if !(x.is_finite() && z.is_finite()) {
+            return Err(PliantError::NonFinite {
+                what: "disturbance centre",
+                index: 0,
+            });
+        }
+        check_param("height", height, "finite", |_| true)?;
+        check_param("radius", radius, "finite and > 0", |r| r > 0.0)?;
+        zero_volume_bump(&self.grid, x, z, radius).ok_or(PliantError::BadParameter {
+            name: "radius",
+            value: radius,
+            expected: "a disk that holds a column of the grid and leaves columns outside it",
+        })
+    }
+
+    /// The water surface as a triangle mesh in world coordinates: one vertex per column at
+    /// its surface height, two triangles per grid cell, counter-clockwise seen from above.
+    pub fn surface_mesh(&self) -> FrameMesh {
+        let g = &self.grid;
+        let positions = (0..g.len())
+            .map(|k| {
+                let (i, j) = g.cell(k);
+                g.point(i, j, self.state.heights[k] as Real)
+            })
+            .collect();
+        let mut triangles = Vec::with_capacity(2 * (g.nx() - 1) * (g.nz() - 1));
+        for j in 0..g.nz() - 1 {
+            for i in 0..g.nx() - 1 {
+                let v = |a: usize, b: usize| g.index(a, b) as u32;
+                triangles.push([v(i, j), v(i, j + 1), v(i + 1, j)]);
+                triangles.push([v(i + 1, j), v(i, j + 1), v(i + 1, j + 1)]);
+            }
+        }
+        FrameMesh::new("water", positions, triangles, WATER_COLOR, MeshKind::Water)
+    }
+
+    /// Health: active, or stopped (after a non-finite state or a bad parameter), with the
+    /// reason.
+    pub fn health(&self) -> &Health {
+        self.life.health()
+    }
+
+    /// Frames stepped.
+    pub fn steps(&self) -> u64 {
+        self.life.steps()
+    }
+
+    /// What the last frame did.
+    pub fn report(&self) -> &WaterReport {
+        &self.report
+    }
+}
+
+/// Colour of the water surface in previews.
+const WATER_COLOR: [u8; 3] = [60, 130, 200];
+
+impl Effect for ShallowWater {
+    fn name(&self) -> &'static str {
+        "ShallowWater"
+    }
+
+    /// The water surface ([`ShallowWater::surface_mesh`]).
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        out.push(self.surface_mesh());
+    }
+
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        self.step(ctx);
+    }
+
+    fn diagnostics(&self) -> Diagnostics {
+        Diagnostics {
+            health: self.life.health().clone(),
+            contacts: self.report.submerged_columns,
+            measures: self.report.measures(),
+        }
+    }
+}

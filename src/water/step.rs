@@ -1,0 +1,177 @@
+//! One frame of a [`ShallowWater`]: the step script, the wave steps with the body-to-water
+//! coupling, and the summary of the heights.
+
+use std::time::{Duration, Instant};
+
+use super::kernels::{add_laplacian, wave_step};
+use super::region::{for_each_region, Region};
+use super::ShallowWater;
+use crate::world::StepContext;
+
+impl ShallowWater {
+    /// The frame (see [`ShallowWater`] for the stages), run from
+    /// [`Effect::before_rigid`](crate::world::Effect::before_rigid).
+    pub(super) fn step(&mut self, ctx: &mut StepContext<'_>) {
+        if !self.life.begin(&mut self.state) {
+            if self.dirty {
+                // Stopped by a non-finite edit and rolled back: the summary follows.
+                self.summarise();
+            }
+            return;
+        }
+        if let Err(e) = self.params.validate() {
+            self.stop(format!("bad parameters: {e}"));
+            return;
+        }
+        if self.dirty {
+            // Edited by hand (finite: `begin` checked): the summary is stale.
+            self.summarise();
+        }
+        self.report = self.report.next_frame();
+        let steps = self.params.wave_steps;
+        if steps > 0 {
+            let dt_w = ctx.dt as f64 / steps as f64;
+            for (bump, speed) in self.scratch.pushes.drain(..) {
+                for (k, v) in bump {
+                    self.state.previous[k] -= v * speed * dt_w;
+                }
+            }
+        }
+        let t0 = Instant::now();
+        self.find_footprints(&ctx.colliders);
+        self.build_regions();
+        let t1 = Instant::now();
+        if !self.solve_levels() {
+            self.stop("a surface-level solve turned non-finite");
+            return;
+        }
+        let t2 = Instant::now();
+        if self.params.density > 0.0 {
+            self.push_forces(ctx);
+        }
+        let t3 = Instant::now();
+        if !self.wave_steps() {
+            self.stop("a virtual-height solve turned non-finite");
+            return;
+        }
+        let t4 = Instant::now();
+        if !self.summarise() {
+            self.stop("the heights turned non-finite");
+            return;
+        }
+        let times = &mut self.report.times;
+        times.bodies = (t1 - t0).as_secs_f64();
+        times.levels = (t2 - t1).as_secs_f64();
+        times.forces = (t3 - t2).as_secs_f64();
+        // The wave kernel's and the coupling's times are split inside `wave_steps`.
+        times.summary = t4.elapsed().as_secs_f64();
+        self.life.end();
+    }
+
+    /// Stops the water: the heights go back to the last finite ones, at rest, and the summary
+    /// follows them.
+    fn stop(&mut self, reason: impl Into<String>) {
+        self.life.stop(&mut self.state, reason);
+        self.summarise();
+    }
+
+    /// Sum, extremes and finiteness of the heights, in one pass. Returns `false` if a height is
+    /// not finite.
+    pub(super) fn summarise(&mut self) -> bool {
+        let h0 = self.rest_depth as f64;
+        let h = &self.state.heights;
+        // Four lanes in a fixed order (so it vectorises and stays reproducible). A NaN or an
+        // infinity anywhere makes the sum non-finite.
+        let (mut sum, mut lo, mut hi) = ([0.0f64; 4], [f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
+        let chunks = h.chunks_exact(4);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for l in 0..4 {
+                sum[l] += c[l];
+                lo[l] = lo[l].min(c[l]);
+                hi[l] = hi[l].max(c[l]);
+            }
+        }
+        for (l, &v) in rest.iter().enumerate() {
+            sum[l] += v;
+            lo[l] = lo[l].min(v);
+            hi[l] = hi[l].max(v);
+        }
+        let total = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+        let min_h = lo.iter().copied().fold(f64::INFINITY, f64::min);
+        let max_h = hi.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let r = &mut self.report;
+        r.height_sum = total;
+        r.volume = total * (self.grid.spacing() as f64).powi(2);
+        r.relative_volume_change =
+            (total - self.initial_sum) / self.initial_sum.max(f64::MIN_POSITIVE);
+        r.max_height = max_h;
+        r.max_deviation = (max_h - h0).max(h0 - min_h);
+        self.dirty = false;
+        total.is_finite()
+    }
+
+    /// Step 4: the wave steps with the body-to-water coupling. Returns `false` if a solve
+    /// produced a non-finite value (which is then not applied).
+    fn wave_steps(&mut self) -> bool {
+        let g = self.grid;
+        let p = self.params;
+        let (rate, damping) = (p.rate as f64, p.damping as f64);
+        let scale = rate * p.gamma as f64;
+        let (tol, cap) = (p.cg.tolerance as f64, p.cg.max_iterations);
+        let s = &mut self.scratch;
+        let couple = p.gamma > 0.0 && p.wave_steps > 0 && !s.regions.is_empty();
+        if couple {
+            for r in &mut s.regions {
+                r.prepare_mask(&g, &s.level, &s.warm);
+            }
+        }
+        let st = &mut self.report;
+        st.masked_columns = s.regions.iter().map(|r| r.mask.len()).sum();
+        let state = &mut self.state;
+        let (mut kernel, mut coupling) = (Duration::ZERO, Duration::ZERO);
+        for _ in 0..p.wave_steps {
+            let t0 = Instant::now();
+            wave_step(
+                &g,
+                &state.heights,
+                &state.previous,
+                &mut s.next,
+                rate,
+                damping,
+            );
+            let t1 = Instant::now();
+            kernel += t1 - t0;
+            if couple {
+                let next = &s.next;
+                let solve = |r: &mut Region| r.solve_virtual_heights(next, rate, tol, cap);
+                for_each_region(&mut s.regions, solve);
+                for r in s.regions.iter().filter(|r| !r.mask.is_empty()) {
+                    if !r.x.iter().all(|v| v.is_finite()) {
+                        return false;
+                    }
+                    st.cg_solves += 1;
+                    st.cg_iterations += r.report.iterations;
+                    st.cg_max_iterations = st.cg_max_iterations.max(r.report.iterations);
+                    st.cg_residual = st.cg_residual.max(r.report.residual);
+                    st.cg_capped += (!r.report.converged) as usize;
+                    add_laplacian(&g, &r.mask, &r.x, scale, &mut s.next);
+                }
+            }
+            coupling += t1.elapsed();
+            // old <- h <- new.
+            std::mem::swap(&mut state.previous, &mut state.heights);
+            std::mem::swap(&mut state.heights, &mut s.next);
+        }
+        if couple {
+            for r in &s.regions {
+                for (k, &c) in r.mask.cells.iter().enumerate() {
+                    s.warm[c] = r.x[k];
+                }
+            }
+        }
+        st.times.wave_kernel = kernel.as_secs_f64();
+        st.times.coupling = coupling.as_secs_f64();
+        true
+    }
+}
