@@ -23,6 +23,14 @@ pub(crate) struct Grain {
 }
 
 impl Grain {
+    /// Split from `serial_below` elements on, at least `min_len` per task.
+    const fn new(serial_below: usize, min_len: usize) -> Grain {
+        Grain {
+            serial_below,
+            min_len,
+        }
+    }
+
     /// Whether a loop over `n` elements is split (always `false` without `parallel`).
     pub(crate) fn splits(self, n: usize) -> bool {
         cfg!(feature = "parallel") && n >= self.serial_below
@@ -49,17 +57,11 @@ impl Grain {
     /// One collider's footprint on a height field per element (a vertical line, a clip or two
     /// ray casts, through each of tens to thousands of columns): split from two colliders on,
     /// one per task (water has split these since it was written; not measured separately).
-    pub(crate) const COLLIDER: Grain = Grain {
-        serial_below: 2,
-        min_len: 1,
-    };
+    pub(crate) const COLLIDER: Grain = Grain::new(2, 1);
     /// Water regions (one conjugate-gradient solve each), counted in columns over all regions
     /// with [`for_each_weighted`]: split from 600 columns on, one region per task (water's
     /// threshold since it was written; not measured separately).
-    pub(crate) const REGIONS: Grain = Grain {
-        serial_below: 600,
-        min_len: 1,
-    };
+    pub(crate) const REGIONS: Grain = Grain::new(600, 1);
     /// Rows of a height field, about `4096 / nx` rows per task (a water column is a handful of
     /// flops).
     pub(crate) const fn rows(nx: usize) -> Grain {

@@ -17,7 +17,7 @@ pub const NONE: u32 = u32::MAX;
 // ---------------------------------------------------------------------------------------------
 // Wave step
 
-/// One wave step of the whole grid (methods.md section 5, step 1):
+/// One wave step of the whole grid (the scheme of the [module docs](super#the-height-field)):
 ///
 /// `new_h = h + (h - old_h) damping + rate sum_nb (h_nb - h)`,
 ///
@@ -281,8 +281,10 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// `h += scale L y` where `y` is zero off the mask of `a` and `y_k = x_k` on it, and `L` is the
 /// grid Laplacian with a closed edge: each masked column loses `scale n_k x_k` and each of its
-/// in-grid neighbours gains `scale x_k` (methods.md section 5, step 2, last update). Exactly
-/// volume-preserving in exact arithmetic, whatever `x`.
+/// in-grid neighbours gains `scale x_k` (the coupling's update
+/// `new_h += rate sum_nb (gamma vh_nb - gamma vh)`, see the
+/// [module docs](super#body-to-water-virtual-heights)). Exactly volume-preserving in exact
+/// arithmetic, whatever `x`.
 pub fn add_laplacian(grid: &HeightGrid, a: &MaskedLaplacian, x: &[f64], scale: f64, h: &mut [f64]) {
     for k in 0..a.len() {
         let y = scale * x[k];

@@ -1,9 +1,13 @@
 //! Shallow water: a height field of water columns coupled two-way with rapier's rigid bodies
-//! (feature `water`; methods.md section 5, the classic "pool ripples" exercise).
+//! (feature `water`; the classic "pool ripples" height-field exercise, its scheme written out
+//! below).
 //!
 //! [`ShallowWater`] is the effect; [`HeightGrid`] says where its columns stand;
-//! [`ShallowWaterParameters`] holds its knobs; [`kernels`] are the pure numerical pieces (wave
-//! step, masked Laplacian, conjugate gradient), usable and tested on their own.
+//! [`ShallowWaterParameters`] holds its knobs; [`WaterReport`] says what its last frame did
+//! ([`ShallowWater::report`]); [`kernels`] are the pure numerical pieces (wave step, masked
+//! Laplacian, conjugate gradient), usable and tested on their own. A stop (a non-finite height,
+//! a parameter set out of range, a solve gone non-finite) rolls the heights back to the last
+//! finite ones, at rest ([`Lifecycle`](crate::world::Lifecycle)).
 //!
 //! ```
 //! use pliant::prelude::*;

@@ -60,9 +60,10 @@ impl Default for WaterDrag {
 }
 
 /// The knobs of a [`ShallowWater`](super::ShallowWater). Defaults are the classic exercise's
-/// (methods.md section 5). The first four are *per wave step* (the classic method's units, see
-/// the [module docs](super#units)); [`ShallowWaterParameters::with_wave_steps`] rescales them
-/// to keep the same physical waves at another number of wave steps per frame.
+/// (its scheme is in the [module docs](super#the-height-field)). The first four are *per wave
+/// step* (the classic method's units, see the [module docs](super#units));
+/// [`ShallowWaterParameters::with_wave_steps`] rescales them to keep the same physical waves at
+/// another number of wave steps per frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShallowWaterParameters {
     /// The lumped wave rate `c^2 dt_w^2 / dx^2` (dimensionless), `dt_w` the wave step. Default

@@ -21,6 +21,11 @@ fn noise(n: usize, seed: u64) -> Vec<f64> {
         .collect()
 }
 
+/// The columns `i0..=i1` by `j0..=j1`.
+fn rect(i0: usize, i1: usize, j0: usize, j1: usize) -> Rect {
+    Rect { i0, i1, j0, j1 }
+}
+
 fn grid(nx: usize, nz: usize) -> HeightGrid {
     HeightGrid::new(nx, nz, 0.1, Vector::new(-1.0, -1.0, -2.0)).unwrap()
 }
@@ -115,12 +120,7 @@ fn wave_crest_travels_at_the_speed_of_the_rate() {
 #[test]
 fn masked_laplacian_is_symmetric_positive_definite() {
     let g = grid(12, 9);
-    let rect = Rect {
-        i0: 0,
-        i1: 7,
-        j0: 2,
-        j1: 8,
-    };
+    let rect = rect(0, 7, 2, 8);
     let pick = noise(rect.len(), 7);
     let mut a = MaskedLaplacian::default();
     a.rebuild(&g, &rect, |l| pick[l] < 0.7);
@@ -145,12 +145,7 @@ fn masked_laplacian_is_symmetric_positive_definite() {
 #[test]
 fn cg_residual_reaches_the_tolerance_on_the_mask() {
     let g = grid(20, 16);
-    let rect = Rect {
-        i0: 0,
-        i1: 14,
-        j0: 3,
-        j1: 15,
-    };
+    let rect = rect(0, 14, 3, 15);
     let pick = noise(rect.len(), 10);
     let mut a = MaskedLaplacian::default();
     // An L-shaped block plus scattered columns.
@@ -195,12 +190,7 @@ fn cg_residual_reaches_the_tolerance_on_the_mask() {
 #[test]
 fn laplacian_update_conserves_volume_and_is_the_laplacian() {
     let g = grid(10, 10);
-    let rect = Rect {
-        i0: 0,
-        i1: 5,
-        j0: 4,
-        j1: 9,
-    };
+    let rect = rect(0, 5, 4, 9);
     let mut a = MaskedLaplacian::default();
     a.rebuild(&g, &rect, |l| l % 3 != 0);
     let x = noise(a.len(), 12);
@@ -237,12 +227,7 @@ fn harmonic_extension_of_a_plane_is_the_plane() {
             plane(i, j)
         })
         .collect();
-    let rect = Rect {
-        i0: 4,
-        i1: 11,
-        j0: 5,
-        j1: 12,
-    };
+    let rect = rect(4, 11, 5, 12);
     let inner = |i: usize, j: usize| (5..=10).contains(&i) && (6..=11).contains(&j);
     let mut a = MaskedLaplacian::default();
     a.rebuild(&g, &rect, |l| {
