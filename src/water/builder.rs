@@ -43,8 +43,9 @@ impl ShallowWaterBuilder {
     /// Validates and builds still water at the rest depth.
     ///
     /// # Errors
-    /// [`PliantError::BadParameter`] naming `nx`, `nz`, `spacing`, `rest_depth` or a parameter
-    /// out of range; [`PliantError::NonFinite`] for a non-finite `origin`.
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming `nx`, `nz`,
+    /// `spacing`, `rest_depth` or a parameter out of range;
+    /// [`PliantError::NonFinite`](crate::PliantError::NonFinite) for a non-finite `origin`.
     pub fn build(self) -> Result<ShallowWater> {
         let grid = HeightGrid::new(self.nx, self.nz, self.spacing, self.origin)?;
         check_param("rest_depth", self.rest_depth, "finite and >= 0", |d| {

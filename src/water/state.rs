@@ -47,7 +47,7 @@ impl Rollback for WaterState {
     }
 }
 
-/// Whether every value is finite, in one pass without an early exit (`x - x` is `0` for a
+/// Whether every value is finite, in one pass without an early exit (`0 x` is `0` for a
 /// finite `x` and NaN otherwise; four lanes so it vectorises).
 fn all_finite(v: &[f64]) -> bool {
     let mut acc = [0.0f64; 4];
@@ -55,7 +55,7 @@ fn all_finite(v: &[f64]) -> bool {
     let rest = chunks.remainder();
     for c in chunks {
         for l in 0..4 {
-            acc[l] += c[l] - c[l];
+            acc[l] += c[l] * 0.0;
         }
     }
     rest.iter().all(|x| x.is_finite()) && acc.iter().all(|&a| a == 0.0)
