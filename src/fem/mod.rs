@@ -59,14 +59,22 @@ pub mod material;
 pub mod surface;
 
 mod body;
+mod builder;
+mod contacts;
 mod io;
+mod params;
+mod rest;
+mod stability;
+mod step;
 
 mod tet_mesh;
 mod tetrahedralize;
 
-pub use body::{FemBody, FemBuilder, FemParameters, Smoothing};
+pub use body::{FemBody, FemReport};
+pub use builder::FemBuilder;
 pub use kernel::TetRest;
 pub use material::{Material, Model, DEFAULT_INVERSION_THRESHOLD};
+pub use params::{FemParameters, Smoothing};
 pub use surface::SurfaceCoupling;
 pub use tet_mesh::{TetMesh, DEGENERATE_VOLUME_RATIO, TET_FACES};
 pub use tetrahedralize::MAX_TETRAHEDRALIZE_CELLS;

@@ -219,21 +219,8 @@ impl TetMesh {
     /// # Errors
     /// [`TriMesh::new`]'s errors (a degenerate boundary triangle).
     pub fn surface(&self) -> Result<(TriMesh, Vec<u32>)> {
-        let tris = self.boundary_triangles();
-        let mut map = vec![u32::MAX; self.positions.len()];
-        let mut back = Vec::new();
-        for t in &tris {
-            for &v in t {
-                back.push(v);
-            }
-        }
-        back.sort_unstable();
-        back.dedup();
-        for (new, &old) in back.iter().enumerate() {
-            map[old as usize] = new as u32;
-        }
+        let (back, triangles) = compact_surface(&self.boundary_triangles(), self.positions.len());
         let positions = back.iter().map(|&v| self.positions[v as usize]).collect();
-        let triangles = tris.iter().map(|t| t.map(|v| map[v as usize])).collect();
         Ok((TriMesh::new(positions, triangles)?, back))
     }
 
@@ -489,6 +476,23 @@ pub(crate) fn boundary_of(tets: &[[u32; 4]]) -> Vec<[u32; 3]> {
         i = j;
     }
     out
+}
+
+/// The vertices of `triangles` (indices below `n`) in increasing order, and the triangles
+/// renumbered into that list.
+pub(crate) fn compact_surface(triangles: &[[u32; 3]], n: usize) -> (Vec<u32>, Vec<[u32; 3]>) {
+    let mut vertices: Vec<u32> = triangles.iter().flatten().copied().collect();
+    vertices.sort_unstable();
+    vertices.dedup();
+    let mut map = vec![u32::MAX; n];
+    for (k, &v) in vertices.iter().enumerate() {
+        map[v as usize] = k as u32;
+    }
+    let renumbered = triangles
+        .iter()
+        .map(|t| t.map(|v| map[v as usize]))
+        .collect();
+    (vertices, renumbered)
 }
 
 /// Splits triangular prisms `[a, b, c, a', b', c']` (bottom triangle, then the top corners in

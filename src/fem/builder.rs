@@ -1,0 +1,133 @@
+//! [`FemBuilder`]: the input checks and the construction of a [`FemBody`].
+
+use super::body::{FemBody, FemState};
+use super::material::Material;
+use super::params::FemParameters;
+use super::rest::FemRest;
+use super::tet_mesh::TetMesh;
+use crate::error::{PliantError, Result};
+use crate::math::{is_finite, Pose, Real, Vector};
+use crate::mesh::Mass;
+
+/// Builds a [`FemBody`].
+pub struct FemBuilder {
+    mesh: TetMesh,
+    mass: Mass,
+    pose: Pose,
+    linvel: Vector,
+    params: FemParameters,
+}
+
+impl FemBuilder {
+    /// How the vertex masses are given (see [`Mass`]); the shorthands below set it too.
+    /// Default `Mass::PerVertex(1.0)` (the classic scene).
+    pub fn mass(mut self, mass: Mass) -> Self {
+        self.mass = mass;
+        self
+    }
+
+    /// Masses from a density (kg/m³): each tet gives `rho V / 4` to each corner (lumped mass).
+    pub fn density(mut self, rho: Real) -> Self {
+        self.mass = Mass::Density(rho);
+        self
+    }
+
+    /// The same mass (kg) for every vertex. The default, with 1 kg (the classic scene).
+    pub fn vertex_mass(mut self, m: Real) -> Self {
+        self.mass = Mass::PerVertex(m);
+        self
+    }
+
+    /// One mass (kg) per vertex.
+    pub fn masses(mut self, masses: Vec<Real>) -> Self {
+        self.mass = Mass::List(masses);
+        self
+    }
+
+    /// A total mass (kg), spread over the vertices like a uniform density.
+    pub fn total_mass(mut self, m: Real) -> Self {
+        self.mass = Mass::Total(m);
+        self
+    }
+
+    /// The material (shortcut for `parameters.material`).
+    pub fn material(mut self, material: Material) -> Self {
+        self.params.material = material;
+        self
+    }
+
+    /// All the knobs. Default [`FemParameters::default`].
+    pub fn parameters(mut self, params: FemParameters) -> Self {
+        self.params = params;
+        self
+    }
+
+    /// Placement of the mesh in the world (the rest shape is the mesh as given, so the pose
+    /// moves the body without deforming it). Default identity.
+    pub fn pose(mut self, pose: Pose) -> Self {
+        self.pose = pose;
+        self
+    }
+
+    /// Initial velocity of every vertex (m/s). Default zero.
+    pub fn linvel(mut self, v: Vector) -> Self {
+        self.linvel = v;
+        self
+    }
+
+    /// Validates and builds.
+    ///
+    /// # Errors
+    /// - a parameter out of range ([`FemParameters::validate`]);
+    /// - [`PliantError::NonFinite`] for a non-finite pose or velocity;
+    /// - [`PliantError::Degenerate`] (`element: "vertex"`) for a vertex no tet uses
+    ///   (see [`TetMesh::compacted`]), or a tet whose volume rounds to zero in `f32`;
+    /// - [`PliantError::NonPositiveMass`] for a zero, negative or non-finite mass or density;
+    /// - [`PliantError::BadParameter`] (`"masses.len()"`) for a mass list of the wrong length.
+    pub fn build(self) -> Result<FemBody> {
+        self.params.validate()?;
+        if !is_finite(self.linvel) {
+            return Err(PliantError::NonFinite {
+                what: "velocity",
+                index: 0,
+            });
+        }
+        let pose_ok = is_finite(self.pose.translation)
+            && self.pose.rotation.is_finite()
+            && self.pose.rotation.is_normalized();
+        if !pose_ok {
+            return Err(PliantError::NonFinite {
+                what: "pose",
+                index: 0,
+            });
+        }
+        let mesh = self.mesh.transformed(&self.pose);
+        let n = mesh.num_vertices();
+        if let Some(i) = mesh.used_vertices().iter().position(|u| !u) {
+            return Err(PliantError::Degenerate {
+                element: "vertex",
+                index: i,
+                reason: "used by no tetrahedron (see TetMesh::compacted)",
+            });
+        }
+        let rest = FemRest::new(&mesh, self.mass, &self.params.material)?;
+        let state = FemState {
+            positions: mesh.positions().to_vec(),
+            velocities: vec![self.linvel; n],
+        };
+        Ok(FemBody::new(rest, self.params, state))
+    }
+}
+
+impl FemBody {
+    /// Starts building a body on `mesh` (its positions are the rest shape).
+    pub fn builder(mesh: TetMesh) -> FemBuilder {
+        FemBuilder {
+            mesh,
+            mass: Mass::PerVertex(1.0),
+            pose: Pose::IDENTITY,
+            linvel: Vector::ZERO,
+            params: FemParameters::default(),
+        }
+    }
+}

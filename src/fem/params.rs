@@ -1,0 +1,160 @@
+//! The knobs of a [`FemBody`]: [`FemParameters`] and its [`Smoothing`].
+
+use rapier3d::geometry::InteractionGroups;
+
+use super::material::Material;
+use super::surface::SurfaceCoupling;
+#[cfg(doc)]
+use super::FemBody;
+use crate::collision::ContactMaterial;
+use crate::coupling::ContactParameters;
+use crate::error::{check_param, PliantError, Result};
+use crate::math::Real;
+
+/// Laplacian velocity smoothing: each substep every vertex's velocity is blended with the mean
+/// velocity of its tets' corners, `v_i <- b v_i + (1 - b) (sum over incident tets of the sum of
+/// their 4 corner velocities) / (4 x number of incident tets)`.
+///
+/// It removes the high-frequency oscillation explicit integration cannot damp (the classic scene
+/// explodes without it). The blend per substep is `b = beta^(dt_sub / interval)`, so the amount
+/// of smoothing per second does not depend on the number of substeps and results converge as
+/// the substep shrinks. It keeps uniform translation exactly; it damps rotation and deformation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Smoothing {
+    /// Fraction of its own velocity a vertex keeps per `interval` (dimensionless, `[0, 1]`).
+    /// Default `0.9` (the classic scene). `1.0` switches smoothing off.
+    pub beta: Real,
+    /// The time over which `beta` applies (s). Default `0.003` (the classic substep).
+    pub interval: Real,
+}
+
+impl Smoothing {
+    /// No smoothing.
+    pub const OFF: Smoothing = Smoothing {
+        beta: 1.0,
+        interval: 0.003,
+    };
+
+    /// The blend `b` for a substep of `dt` seconds.
+    pub fn blend(&self, dt: Real) -> Real {
+        if self.beta >= 1.0 {
+            1.0
+        } else {
+            self.beta.powf(dt / self.interval)
+        }
+    }
+}
+
+impl Default for Smoothing {
+    fn default() -> Self {
+        Smoothing {
+            beta: 0.9,
+            interval: 0.003,
+        }
+    }
+}
+
+/// The knobs of a [`FemBody`]. The defaults are the classic "bouncy house" scene's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FemParameters {
+    /// The elastic material. Default: `lambda = 20000`, `mu = 5000` Pa (E = 14000 Pa,
+    /// nu = 0.4), [`super::Model::StVkGreen`].
+    pub material: Material,
+    /// Explicit substeps per frame: the substep is `dt / substeps`. Default `10` (0.003 s at a
+    /// 0.03 s frame). Cost: linear. Accuracy: first order in the substep; stability: the
+    /// substep must stay below about [`FemBody::stable_dt_estimate`].
+    pub substeps: u32,
+    /// Velocity damping (1/s): `v *= 1 / (1 + dt_sub c)` every substep. Default `0.3337`
+    /// (the classic factor 0.999 per 0.003 s substep). `0.0` switches it off.
+    pub linear_damping: Real,
+    /// Laplacian velocity smoothing. Default: beta `0.9` per `0.003` s. [`Smoothing::OFF`]
+    /// switches it off.
+    pub smoothing: Smoothing,
+    /// How vertices touch rapier's colliders (restitution, friction, thickness), through the
+    /// shared [`crate::coupling::resolve_particle_contacts`] (each substep against the
+    /// colliders rewound to that substep's time, [`crate::coupling::resolve_particle_contacts_at`]). Default: restitution `0.5`, friction `0.5`,
+    /// thickness `0.01` m, resting speed `0.05` m/s.
+    pub contact: ContactParameters,
+    /// How the soft surface pushes on dynamic rapier bodies lying on it (see
+    /// [`SurfaceCoupling`]). Default on.
+    pub surface: SurfaceCoupling,
+    /// Multiplier on rapier's gravity. Default `1.0`.
+    pub gravity_scale: Real,
+    /// Which colliders the body touches, as rapier's collision groups. Default: all.
+    pub groups: InteractionGroups,
+    /// Instability detection. The body stops ([`crate::Health::Stopped`]) when, within a frame, its
+    /// kinetic plus elastic energy exceeds this many times its value at the start of the frame
+    /// plus an allowance `A` (the work gravity can do over the body's size, `M |g| L`, the
+    /// elastic energy of a uniform 1 % strain, `(lambda + 2 mu) V 1e-4 / 2`, and the kinetic
+    /// energy of the dynamic bodies near it); or when its total energy (with gravity's
+    /// potential) rises above its value at the first step (or the last
+    /// [`FemBody::reset_energy_budget`]) by more than `A` plus, summed over the frames, what the
+    /// moving colliders near it could give (`M v²/2` for each, plus a dynamic body's own kinetic
+    /// energy) and a quarter of its kinetic plus elastic energy at the reference (the
+    /// integrator's energy oscillation). The first catches fast blow-ups, the second slow growth. Default `10`.
+    /// `Real::INFINITY` switches both off (non-finite states still stop the body). Cost: sums
+    /// over tets and vertices per substep.
+    pub instability_ratio: Real,
+}
+
+impl Default for FemParameters {
+    fn default() -> Self {
+        FemParameters {
+            material: Material::from_lame(20000.0, 5000.0).expect("valid"),
+            substeps: 10,
+            linear_damping: 0.3337,
+            smoothing: Smoothing::default(),
+            contact: ContactParameters {
+                material: ContactMaterial {
+                    restitution: 0.5,
+                    friction: 0.5,
+                    ..ContactMaterial::default()
+                },
+                thickness: 0.01,
+                resting_speed: 0.05,
+            },
+            surface: SurfaceCoupling::default(),
+            gravity_scale: 1.0,
+            groups: InteractionGroups::all(),
+            instability_ratio: 10.0,
+        }
+    }
+}
+
+impl FemParameters {
+    /// Checks every range documented on the fields. Called by [`super::FemBuilder::build`] and
+    /// at the start of every step (a bad value set between steps stops the body with the reason
+    /// "bad parameters: ...").
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] naming the field (the contact fields through
+    /// [`ContactParameters::validate`], which names them without the `contact.` prefix, e.g.
+    /// `"thickness"`).
+    pub fn validate(&self) -> Result<()> {
+        self.material.validate()?;
+        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param("linear_damping", self.linear_damping, ">= 0 (1/s)", |x| {
+            x >= 0.0
+        })?;
+        check_param("smoothing.beta", self.smoothing.beta, "in [0, 1]", |x| {
+            (0.0..=1.0).contains(&x)
+        })?;
+        check_param(
+            "smoothing.interval",
+            self.smoothing.interval,
+            "> 0 (s)",
+            |x| x > 0.0,
+        )?;
+        self.contact.validate()?;
+        self.surface.validate()?;
+        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)?;
+        if self.instability_ratio.is_nan() || self.instability_ratio <= 1.0 {
+            return Err(PliantError::BadParameter {
+                name: "instability_ratio",
+                value: self.instability_ratio,
+                expected: "> 1 (or infinity to switch off)",
+            });
+        }
+        Ok(())
+    }
+}
