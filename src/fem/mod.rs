@@ -61,6 +61,7 @@ pub mod surface;
 mod body;
 mod builder;
 mod contacts;
+mod generators;
 mod io;
 mod params;
 mod rest;

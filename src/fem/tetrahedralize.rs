@@ -20,8 +20,9 @@ use rapier3d::geometry::TriMeshFlags;
 use rapier3d::parry::query::PointQuery;
 use rapier3d::parry::shape::TriMesh as ParryTriMesh;
 
+use super::generators::prisms_to_tets;
 use super::kernel::signed_volume;
-use super::tet_mesh::{prisms_to_tets, TetMesh};
+use super::tet_mesh::TetMesh;
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{Real, Vector};
 use crate::mesh::TriMesh;
