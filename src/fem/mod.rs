@@ -1,6 +1,6 @@
 //! Tetrahedral finite-element soft bodies (feature `fem`): [`FemBody`].
 //!
-//! # The method (methods.md section 4)
+//! # The method
 //!
 //! A body is a [`TetMesh`] with lumped vertex masses. Per substep of `dt = frame_dt / substeps`:
 //!

@@ -3,8 +3,8 @@
 
 use super::kernel::TetRest;
 use crate::error::{PliantError, Result};
-use crate::math::{is_finite, Pose, Real, Vector};
-use crate::mesh::TriMesh;
+use crate::math::{Pose, Real, Vector};
+use crate::mesh::{check_indexed, TriMesh};
 
 /// A tet is rejected as having zero volume when `|det(D_m)|` is at most this times the cube of
 /// its longest edge (computed in `f64`). A regular tet has `det / L³ = 0.118`; a sliver of
@@ -43,33 +43,12 @@ impl TetMesh {
     ///
     /// The lowest offending index is reported.
     pub fn new(positions: Vec<Vector>, mut tets: Vec<[u32; 4]>) -> Result<TetMesh> {
-        if positions.is_empty() {
-            return Err(PliantError::Empty {
-                what: "tet mesh vertex list",
-            });
-        }
-        if tets.is_empty() {
-            return Err(PliantError::Empty {
-                what: "tet mesh tet list",
-            });
-        }
-        if let Some(index) = positions.iter().position(|&p| !is_finite(p)) {
-            return Err(PliantError::NonFinite {
-                what: "vertex",
-                index,
-            });
-        }
-        let count = positions.len();
-        for (index, t) in tets.iter().enumerate() {
-            if let Some(&v) = t.iter().find(|&&v| v as usize >= count) {
-                return Err(PliantError::BadIndex {
-                    element: "tetrahedron",
-                    index,
-                    vertex: v as usize,
-                    count,
-                });
-            }
-        }
+        check_indexed(
+            &positions,
+            &tets,
+            ["tet mesh vertex list", "tet mesh tet list"],
+            "tetrahedron",
+        )?;
         let mut reoriented = 0;
         for (index, t) in tets.iter_mut().enumerate() {
             for a in 0..4 {

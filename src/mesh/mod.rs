@@ -322,16 +322,21 @@ fn triangle_area64(a: Vector, b: Vector, c: Vector) -> f64 {
     0.5 * (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
 }
 
-fn validate(positions: &[Vector], triangles: &[[u32; 3]]) -> Result<()> {
+/// The checks every indexed mesh starts with: a non-empty vertex list and element list (named
+/// `lists` in the [`PliantError::Empty`] errors), finite vertices, and element indices in range
+/// (`element` names the element in [`PliantError::BadIndex`]). The lowest offending index is
+/// reported.
+pub(crate) fn check_indexed<const N: usize>(
+    positions: &[Vector],
+    elements: &[[u32; N]],
+    lists: [&'static str; 2],
+    element: &'static str,
+) -> Result<()> {
     if positions.is_empty() {
-        return Err(PliantError::Empty {
-            what: "triangle mesh vertex list",
-        });
+        return Err(PliantError::Empty { what: lists[0] });
     }
-    if triangles.is_empty() {
-        return Err(PliantError::Empty {
-            what: "triangle mesh triangle list",
-        });
+    if elements.is_empty() {
+        return Err(PliantError::Empty { what: lists[1] });
     }
     if let Some(index) = positions.iter().position(|&p| !is_finite(p)) {
         return Err(PliantError::NonFinite {
@@ -340,16 +345,26 @@ fn validate(positions: &[Vector], triangles: &[[u32; 3]]) -> Result<()> {
         });
     }
     let count = positions.len();
-    for (index, t) in triangles.iter().enumerate() {
+    for (index, t) in elements.iter().enumerate() {
         if let Some(&v) = t.iter().find(|&&v| v as usize >= count) {
             return Err(PliantError::BadIndex {
-                element: "triangle",
+                element,
                 index,
                 vertex: v as usize,
                 count,
             });
         }
     }
+    Ok(())
+}
+
+fn validate(positions: &[Vector], triangles: &[[u32; 3]]) -> Result<()> {
+    check_indexed(
+        positions,
+        triangles,
+        ["triangle mesh vertex list", "triangle mesh triangle list"],
+        "triangle",
+    )?;
     let (lo, hi) = aabb_of(positions);
     let diag = (hi - lo).as_dvec3().length();
     let min_area = DEGENERATE_AREA_RATIO * diag * diag;
