@@ -29,7 +29,9 @@
 //! the P-wave speed ([`FemBody::stable_dt_estimate`]). Above it the energy grows exponentially:
 //! the body detects this ([`FemParameters::instability_ratio`]), restores its last finite state
 //! and stops ([`crate::Health::Stopped`] with the measured numbers); nothing non-finite reaches
-//! rapier.
+//! rapier. The parameters are validated at every step as at build time: a value set out of range
+//! between steps stops the body the same way, with the reason `bad parameters: ...`. Each step
+//! leaves a [`FemReport`] ([`FemBody::report`]: energies, volume, inverted tets, contacts).
 //!
 //! # Rigid bodies on a soft body
 //!

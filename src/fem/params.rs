@@ -72,8 +72,10 @@ pub struct FemParameters {
     pub smoothing: Smoothing,
     /// How vertices touch rapier's colliders (restitution, friction, thickness), through the
     /// shared [`crate::coupling::resolve_particle_contacts`] (each substep against the
-    /// colliders rewound to that substep's time, [`crate::coupling::resolve_particle_contacts_at`]). Default: restitution `0.5`, friction `0.5`,
-    /// thickness `0.01` m, resting speed `0.05` m/s.
+    /// colliders rewound to that substep's time,
+    /// [`crate::coupling::resolve_particle_contacts_at`]). Default: restitution `0.5`, friction
+    /// `0.5`, thickness `0.01` m, resting speed `0.05` m/s. Validated by
+    /// [`ContactParameters::validate`].
     pub contact: ContactParameters,
     /// How the soft surface pushes on dynamic rapier bodies lying on it (see
     /// [`SurfaceCoupling`]). Default on.
@@ -82,8 +84,8 @@ pub struct FemParameters {
     pub gravity_scale: Real,
     /// Which colliders the body touches, as rapier's collision groups. Default: all.
     pub groups: InteractionGroups,
-    /// Instability detection. The body stops ([`crate::Health::Stopped`]) when, within a frame, its
-    /// kinetic plus elastic energy exceeds this many times its value at the start of the frame
+    /// Instability detection. The body stops ([`crate::Health::Stopped`]) when, within a frame,
+    /// its kinetic plus elastic energy exceeds this many times its value at the start of the frame
     /// plus an allowance `A` (the work gravity can do over the body's size, `M |g| L`, the
     /// elastic energy of a uniform 1 % strain, `(lambda + 2 mu) V 1e-4 / 2`, and the kinetic
     /// energy of the dynamic bodies near it); or when its total energy (with gravity's
@@ -91,9 +93,9 @@ pub struct FemParameters {
     /// [`FemBody::reset_energy_budget`]) by more than `A` plus, summed over the frames, what the
     /// moving colliders near it could give (`M v²/2` for each, plus a dynamic body's own kinetic
     /// energy) and a quarter of its kinetic plus elastic energy at the reference (the
-    /// integrator's energy oscillation). The first catches fast blow-ups, the second slow growth. Default `10`.
-    /// `Real::INFINITY` switches both off (non-finite states still stop the body). Cost: sums
-    /// over tets and vertices per substep.
+    /// integrator's energy oscillation). The first catches fast blow-ups, the second slow
+    /// growth. Default `10`. `Real::INFINITY` switches both off (non-finite states still stop
+    /// the body). Cost: sums over tets and vertices per substep.
     pub instability_ratio: Real,
 }
 
