@@ -1,6 +1,6 @@
 //! Tetrahedral finite-element soft bodies (feature `fem`): [`FemBody`].
 //!
-//! # The method (methods.md section 4)
+//! # The method
 //!
 //! A body is a [`TetMesh`] with lumped vertex masses. Per substep of `dt = frame_dt / substeps`:
 //!
@@ -29,7 +29,9 @@
 //! the P-wave speed ([`FemBody::stable_dt_estimate`]). Above it the energy grows exponentially:
 //! the body detects this ([`FemParameters::instability_ratio`]), restores its last finite state
 //! and stops ([`crate::Health::Stopped`] with the measured numbers); nothing non-finite reaches
-//! rapier.
+//! rapier. The parameters are validated at every step as at build time: a value set out of range
+//! between steps stops the body the same way, with the reason `bad parameters: ...`. Each step
+//! leaves a [`FemReport`] ([`FemBody::report`]: energies, volume, inverted tets, contacts).
 //!
 //! # Rigid bodies on a soft body
 //!
@@ -59,14 +61,23 @@ pub mod material;
 pub mod surface;
 
 mod body;
+mod builder;
+mod contacts;
+mod generators;
 mod io;
+mod params;
+mod rest;
+mod stability;
+mod step;
 
 mod tet_mesh;
 mod tetrahedralize;
 
-pub use body::{FemBody, FemBuilder, FemParameters, Smoothing};
+pub use body::{FemBody, FemReport};
+pub use builder::FemBuilder;
 pub use kernel::TetRest;
 pub use material::{Material, Model, DEFAULT_INVERSION_THRESHOLD};
+pub use params::{FemParameters, Smoothing};
 pub use surface::SurfaceCoupling;
 pub use tet_mesh::{TetMesh, DEGENERATE_VOLUME_RATIO, TET_FACES};
 pub use tetrahedralize::MAX_TETRAHEDRALIZE_CELLS;
