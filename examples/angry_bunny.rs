@@ -7,6 +7,11 @@
 //! along z, as a cross-check. The example writes a mesh sequence, PNG frames and a GIF, and
 //! prints where the two bodies came to rest.
 //!
+//! The body is the Stanford bunny (`assets/bunny.obj`, 1839 vertices, 3674 triangles, closed,
+//! scaled to 0.39 m tall), from the Stanford 3D Scanning Repository
+//! (<http://graphics.stanford.edu/data/3Dscanrep/>), by way of the npm package `bunny`;
+//! `assets/bunny_to_obj.js` made the OBJ.
+//!
 //! ```text
 //! cargo run --release --example angry_bunny -- [--method impulse|shape-matching]
 //!     [--mesh FILE.obj] [--seconds 5] [--out out/angry_bunny]
@@ -32,7 +37,7 @@ USAGE: cargo run --release --example angry_bunny -- [OPTIONS]
 
 OPTIONS:
   --method impulse|shape-matching   pliant's method (default impulse)
-  --mesh FILE.obj                   closed mesh to throw (default: pliant's asymmetric body)
+  --mesh FILE.obj                   closed mesh to throw (default: assets/bunny.obj)
   --seconds S                       simulated time (default 5)
   --out DIR                         output folder (default out/angry_bunny)
   -h, --help                        this text
@@ -44,9 +49,12 @@ enum Method {
     ShapeMatching,
 }
 
+/// The Stanford bunny shipped with the crate.
+const BUNNY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/bunny.obj");
+
 struct Args {
     method: Method,
-    mesh: Option<PathBuf>,
+    mesh: PathBuf,
     seconds: Real,
     out: PathBuf,
 }
@@ -62,7 +70,7 @@ fn parse_args() -> Args {
     };
     let args = Args {
         method,
-        mesh: cli.opt("--mesh"),
+        mesh: cli.opt("--mesh").unwrap_or_else(|| PathBuf::from(BUNNY)),
         seconds: cli.seconds(5.0),
         out: cli.out("angry_bunny"),
     };
@@ -83,10 +91,7 @@ fn main() {
 }
 
 fn run(args: &Args) -> Result<(), pliant::PliantError> {
-    let mesh = match &args.mesh {
-        Some(path) => TriMesh::load_obj(path)?,
-        None => TriMesh::asymmetric_body(),
-    };
+    let mesh = TriMesh::load_obj(&args.mesh)?;
     // Centre the mesh on its centre of mass so the classic start pose places the body.
     let mp = mesh.mass_properties(1000.0)?;
     let mesh = mesh.translated(-mp.center_of_mass);
@@ -236,9 +241,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     let rc = world.physics.bodies[twin].center_of_mass() - TWIN_OFFSET;
     println!(
         "angry_bunny: {} ({} vertices, mass {:.2} kg), {frames} frames of {:.4} s",
-        args.mesh
-            .as_ref()
-            .map_or("asymmetric body".to_string(), |p| p.display().to_string()),
+        args.mesh.display(),
         mesh.num_vertices(),
         mp.mass,
         dt

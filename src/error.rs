@@ -89,6 +89,45 @@ pub enum PliantError {
         /// The loader's message.
         reason: String,
     },
+    /// A mesh file's header announces a number of records (points, tetrahedra, nodes,
+    /// elements) that the file does not hold: records are missing, or there are more than
+    /// announced. Loaders read counts as claims and check them against what follows.
+    #[error("cannot load {path}: {}", count_mismatch_message(.what, *.announced, *.found, *.header_line, *.line))]
+    CountMismatch {
+        /// The file.
+        path: PathBuf,
+        /// What is counted, plural ("points", "tetrahedra", "nodes in the $Nodes section").
+        what: &'static str,
+        /// The count the header announces.
+        announced: u64,
+        /// The count found: fewer than `announced` when records are missing; `announced + 1`
+        /// when the file goes on (the loader stops at the first extra record).
+        found: u64,
+        /// 1-based line of the header that announces the count, 0 when unknown (binary files).
+        header_line: usize,
+        /// 1-based line of the first extra record, or of the file's last line when records are
+        /// missing; 0 when unknown (binary files).
+        line: usize,
+    },
+    /// An element of a mesh file names a point id (TetGen) or node tag (Gmsh) that the file
+    /// does not define. Ids are given as the file wrote them.
+    #[error("cannot load {path}{}: {element} {element_id} refers to {target} {id}, but {valid}", line_suffix(*.line))]
+    UnknownId {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the element, 0 when unknown (binary files).
+        line: usize,
+        /// The kind of element ("tetrahedron").
+        element: &'static str,
+        /// The element's id or tag as written in the file.
+        element_id: String,
+        /// What the element refers to ("point", "node").
+        target: &'static str,
+        /// The referenced id or tag as written in the file.
+        id: String,
+        /// The ids the file does define, in words ("the points are numbered 1..=5").
+        valid: String,
+    },
     /// A file could not be written.
     #[error("cannot write {path}: {reason}")]
     Write {
@@ -101,6 +140,38 @@ pub enum PliantError {
 
 /// `Result` with [`PliantError`].
 pub type Result<T, E = PliantError> = std::result::Result<T, E>;
+
+fn line_suffix(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(", line {line}")
+    }
+}
+
+fn count_mismatch_message(
+    what: &str,
+    announced: u64,
+    found: u64,
+    header_line: usize,
+    line: usize,
+) -> String {
+    let header = if header_line == 0 {
+        "the header".to_string()
+    } else {
+        format!("the header on line {header_line}")
+    };
+    match (found > announced, line) {
+        (true, 0) => format!("{header} announces {announced} {what}, but there are more"),
+        (true, _) => {
+            format!("line {line}: one more than the {announced} {what} that {header} announces")
+        }
+        (false, 0) => format!("{header} announces {announced} {what}, but there are {found}"),
+        (false, _) => format!(
+            "{header} announces {announced} {what}, but the file ends on line {line} after {found}"
+        ),
+    }
+}
 
 /// Checks that a scalar parameter is finite and satisfies `ok`.
 pub(crate) fn check_param(
