@@ -119,8 +119,8 @@ pub enum PliantError {
         line: usize,
         /// The kind of element ("tetrahedron").
         element: &'static str,
-        /// The element's id or tag as written in the file.
-        element_id: String,
+        /// The element's id (TetGen, checked to be in sequence) or tag (Gmsh).
+        element_id: u64,
         /// What the element refers to ("point", "node").
         target: &'static str,
         /// The referenced id or tag as written in the file.

@@ -221,8 +221,10 @@ fn fuzz(
                 Ok(Ok(())) => tally.ok += 1,
                 Ok(Err(e)) => {
                     let message = e.to_string();
+                    let contained = matches!(&e, PliantError::Load { reason, .. }
+                        if reason.starts_with("malformed file: the"));
                     assert!(
-                        !message.contains("panicked"),
+                        !contained,
                         "{name}: seed {s} case {case}: a panic was contained, not prevented: \
                          {message} on {shown:?}"
                     );
@@ -414,7 +416,7 @@ fn tetgen_unknown_point_ids_are_reported_as_written() {
                 path: "<ele>".into(),
                 line,
                 element: "tetrahedron",
-                element_id: "2".into(),
+                element_id: 2,
                 target: "point",
                 id: id.into(),
                 valid: "the points of <node> are numbered 1..=4".into(),

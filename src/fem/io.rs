@@ -283,7 +283,7 @@ impl TetMesh {
                         path: ele_path.to_path_buf(),
                         line,
                         element: "tetrahedron",
-                        element_id: words[0].to_string(),
+                        element_id: (tet_base + tets.len() as i64) as u64,
                         target: "point",
                         id: w.to_string(),
                         valid: valid(),
@@ -521,7 +521,7 @@ impl TetMesh {
                             path: path.to_path_buf(),
                             line: 0,
                             element: "tetrahedron",
-                            element_id: e.element_tag.to_string(),
+                            element_id: e.element_tag,
                             target: "node",
                             id: tag.to_string(),
                             valid: format!(
