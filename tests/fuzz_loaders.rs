@@ -596,7 +596,6 @@ fn obj_errors_name_the_line_and_index() {
 /// diagonal is computed in f32 and overflows. The fix belongs in `validate` in
 /// `src/mesh/mod.rs` (outside this change): compute `hi - lo` in f64.
 #[test]
-#[ignore = "needs the f64 bounding-box diagonal in src/mesh/mod.rs"]
 fn obj_triangle_near_f32_max_is_not_zero_area() {
     let text = "v -3e38 0 0\nv 3e38 0 0\nv 0 3e38 0\nf 1 2 3\n";
     let mesh = TriMesh::parse_obj(text).unwrap();

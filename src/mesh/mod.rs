@@ -366,7 +366,8 @@ fn validate(positions: &[Vector], triangles: &[[u32; 3]]) -> Result<()> {
         "triangle",
     )?;
     let (lo, hi) = aabb_of(positions);
-    let diag = (hi - lo).as_dvec3().length();
+    // In f64: the extent of coordinates near f32::MAX overflows in f32.
+    let diag = (hi.as_dvec3() - lo.as_dvec3()).length();
     let min_area = DEGENERATE_AREA_RATIO * diag * diag;
     for (index, t) in triangles.iter().enumerate() {
         if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {

@@ -126,11 +126,14 @@ fn tetgen_loader_reads_one_and_zero_based_ids_and_reports_bad_ones() {
     // A tet naming point 6 of 5 (1-based).
     assert_eq!(
         TetMesh::parse_tetgen(node1, "1 4 0\n1 1 2 3 6\n"),
-        Err(PliantError::BadIndex {
+        Err(PliantError::UnknownId {
+            path: "<ele>".into(),
+            line: 2,
             element: "tetrahedron",
-            index: 0,
-            vertex: 5,
-            count: 5
+            element_id: 1,
+            target: "point",
+            id: "6".into(),
+            valid: "the points of <node> are numbered 1..=5".into(),
         })
     );
     assert!(matches!(
@@ -175,7 +178,7 @@ $Elements\n2 6 1 6\n2 1 2 1\n6 1 2 3\n3 1 4 5\n1 1 4 6 7\n2 2 1 4 6\n3 3 1 4 7\n
     let bad = msh.replace("5 15 4 6 7", "5 16 4 6 7");
     assert!(matches!(
         TetMesh::parse_gmsh(bad.as_bytes()),
-        Err(PliantError::BadIndex { vertex: 16, .. })
+        Err(PliantError::UnknownId { ref id, .. }) if id == "16"
     ));
     assert!(matches!(
         TetMesh::parse_gmsh(b"garbage"),
