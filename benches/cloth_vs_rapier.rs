@@ -86,7 +86,7 @@ fn pliant_world(n: u32, solver: ClothSolver) -> (World, EffectHandle<pliant::clo
         n,
         n,
     )
-    .mass_per_vertex(m)
+    .vertex_mass(m)
     .parameters(params)
     .build()
     .expect("grid cloth");

@@ -31,7 +31,7 @@ use pliant::prelude::*;
 
 /// The relative residual of `c`'s positions as the exact (f64) gradient of the step's objective.
 fn exact_relative_residual(state: &Cloth, after: &Cloth) -> f64 {
-    use pliant::cloth::solve::gradient64;
+    use pliant::cloth::reference::gradient64;
     use rapier3d::glamx::DVec3;
     let damp = 1.0 / (1.0 + DT * state.params.linear_damping);
     let w = state.inverse_masses();

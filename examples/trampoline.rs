@@ -93,7 +93,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         N,
         N,
     )
-    .mass_per_vertex(0.05);
+    .vertex_mass(0.05);
     for c in [0, N - 1, N * (N - 1), N * N - 1] {
         builder = builder.pin(c);
     }

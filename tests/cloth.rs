@@ -190,7 +190,7 @@ fn heavy_box_on_a_light_cloth_does_not_tunnel() {
         RigidBodyBuilder::dynamic().translation(Vector::new(0.0, 1.6, 0.0)),
         ColliderBuilder::cuboid(half.x, half.y, half.z).mass(100.0),
     );
-    let mut b = sheet(n, 3.0, 1.0).mass_per_vertex(0.001);
+    let mut b = sheet(n, 3.0, 1.0).vertex_mass(0.001);
     for c in corners(n) {
         b = b.pin(c);
     }

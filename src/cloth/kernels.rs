@@ -1,5 +1,6 @@
 //! Pure per-element kernels of the cloth solvers: spring energy and gradient, the implicit-Euler
-//! objective, the Chebyshev weights, the PBD edge projection and edge strain.
+//! objective, the Chebyshev weights, the PBD edge projection and edge strain, and the contact
+//! clamp's projection and soft Jacobi step.
 //!
 //! No state, no loops over the mesh: the solvers in [`super::solve`] call these per spring or per
 //! vertex. Each is unit-tested against finite differences or an analytic value.
@@ -83,6 +84,60 @@ pub fn strain_limit_target(len: Real, rest: Real, compress: Real, stretch: Real)
         None
     }
 }
+
+/// Projects displacement `d` of vertex `i` (implicit form, `x = x~ + d`) onto its clamp plane.
+#[inline]
+pub(super) fn clamp_delta(n: Vector, c: Real, x_tilde: Vector, d: Vector) -> Vector {
+    let b = c - n.dot(x_tilde);
+    let s = n.dot(d);
+    if s < b {
+        d + n * (b - s)
+    } else {
+        d
+    }
+}
+
+/// The gradient with its normal part removed where a clamp holds the vertex against it (the
+/// part the contact balances).
+#[inline]
+pub(super) fn projected(g: Vector, n: Vector, c: Real, x: Vector) -> Vector {
+    if n != Vector::ZERO && n.dot(x) - c <= CLAMP_ACTIVE {
+        let gn = g.dot(n);
+        if gn > 0.0 {
+            return g - n * gn;
+        }
+    }
+    g
+}
+
+/// One Jacobi step of a vertex softly clamped against a dynamic body: below its plane
+/// (`s = n . x - c < 0`) the vertex carries the body's share of mass `k h^2` along `n`, an
+/// inertial term `k s` in the gradient and `k` in the diagonal. Returns the gradient (for the
+/// residual) and the new displacement.
+#[inline]
+pub(super) fn soft_clamp_step(
+    g: Vector,
+    n: Vector,
+    c: Real,
+    k: Real,
+    x_tilde: Vector,
+    d: Vector,
+    w: Real,
+) -> (Vector, Vector) {
+    let s = n.dot(x_tilde + d) - c;
+    let g = g + n * (k * s.min(0.0));
+    let gn = g.dot(n);
+    let gt = g - n * gn;
+    let wn = if s < 0.0 || s - gn * w < 0.0 {
+        1.0 / (1.0 / w + k)
+    } else {
+        w
+    };
+    (g, d - gt * w - n * (gn * wn))
+}
+
+/// A clamped vertex this close (m) to its plane counts as touching it.
+pub(super) const CLAMP_ACTIVE: Real = 1.0e-5;
 
 #[cfg(test)]
 mod tests {
@@ -178,5 +233,27 @@ mod tests {
         assert_eq!(strain_limit_target(0.8, 1.0, 0.1, 0.1), Some(0.9));
         assert_eq!(strain_limit_target(1.0, 1.0, 0.0, 0.0), None);
         assert!((strain(Vector::new(0.6, 0.0, 0.0), 0.5) - 0.2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn clamp_kernels() {
+        let n = Vector::Y;
+        // Below the plane y >= 1 the projection lifts the displacement onto it.
+        let d = clamp_delta(n, 1.0, Vector::ZERO, Vector::new(0.3, 0.5, 0.0));
+        assert_eq!(d, Vector::new(0.3, 1.0, 0.0));
+        assert_eq!(
+            clamp_delta(n, 1.0, Vector::ZERO, Vector::Y * 2.0),
+            Vector::Y * 2.0
+        );
+        // Touching the plane, a gradient pushing into it loses its normal part.
+        let g = Vector::new(1.0, 2.0, 0.0);
+        assert_eq!(projected(g, n, 1.0, Vector::Y), Vector::X);
+        assert_eq!(projected(-g, n, 1.0, Vector::Y), -g);
+        assert_eq!(projected(g, n, 1.0, Vector::Y * 2.0), g);
+        // Soft: below the plane the normal step is weighted by the body's share `k`.
+        let (gs, next) =
+            soft_clamp_step(Vector::ZERO, n, 1.0, 3.0, Vector::ZERO, Vector::ZERO, 1.0);
+        assert_eq!(gs, Vector::Y * -3.0);
+        assert!((next - Vector::Y * (3.0 / 4.0)).length() < 1e-6);
     }
 }

@@ -1,5 +1,5 @@
 //! Cloth: an implicit mass-spring solver with Chebyshev acceleration and a position-based solver
-//! with strain limiting, coupled two-way with rapier (methods.md section 3).
+//! with strain limiting, coupled two-way with rapier.
 //!
 //! A [`Cloth`] is a triangle mesh whose unique edges are springs (optionally plus bending
 //! springs across shared edges). It is an [`Effect`](crate::Effect): it advances in
@@ -97,18 +97,25 @@
 //! assert!(c.report().max_strain < 0.5);
 //! ```
 
-mod effect;
+mod builder;
+mod contacts;
 pub mod kernels;
 mod params;
+mod pbd;
+pub mod reference;
 mod rest;
 pub mod solve;
+mod state;
+mod step;
+mod workspace;
 
 #[cfg(test)]
 mod tests;
 
-pub use effect::{Cloth, ClothBuilder, ClothReport, Pin, PinTarget};
+pub use builder::{ClothBuilder, Pin, PinTarget};
 pub use params::{
     Chebyshev, ClothParameters, ClothSolver, DiagonalHessian, SpectralRadius, StrainLimits,
 };
 pub use rest::{ClothRest, Spring, SpringKind, DEGENERATE_SPRING_RATIO};
 pub use solve::ImplicitReport;
+pub use state::{Cloth, ClothReport};

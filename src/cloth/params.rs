@@ -238,7 +238,8 @@ impl Default for ClothParameters {
 }
 
 impl ClothParameters {
-    /// Checks every value's range.
+    /// Checks every value's range (the contact's through [`ContactParameters::validate`]).
+    /// Called when building and at the start of every step.
     ///
     /// # Errors
     /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the first bad one.
@@ -298,21 +299,7 @@ impl ClothParameters {
             x >= 0.0
         })?;
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
-        check_param("thickness", self.contact.thickness, ">= 0 (m)", |x| {
-            x >= 0.0
-        })?;
-        check_param(
-            "restitution",
-            self.contact.material.restitution,
-            ">= 0",
-            |x| x >= 0.0,
-        )?;
-        check_param("friction", self.contact.material.friction, ">= 0", |x| {
-            x >= 0.0
-        })?;
-        check_param("resting_speed", self.contact.resting_speed, ">= 0", |x| {
-            x >= 0.0
-        })?;
+        self.contact.validate()?;
         check_param("sweep_reach", self.sweep_reach, ">= 0 (m)", |x| x >= 0.0)?;
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
     }

@@ -67,28 +67,11 @@ impl ClothRest {
     ///
     /// # Errors
     /// [`PliantError::Degenerate`] (`element: "spring"`) for a spring whose rest length is at
-    /// most [`DEGENERATE_SPRING_RATIO`] times the mesh's bounding-box diagonal;
-    /// [`PliantError::NonPositiveMass`] for a bad mass; [`PliantError::BadParameter`] for a mass
-    /// list of the wrong length.
+    /// most [`DEGENERATE_SPRING_RATIO`] times the mesh's bounding-box diagonal. The masses
+    /// (one per vertex, positive) come checked from [`Mass`](crate::mesh::Mass).
     pub(super) fn new(mesh: &TriMesh, bending: bool, masses: Vec<Real>) -> Result<Self> {
         let n = mesh.num_vertices();
-        if masses.len() != n {
-            return Err(PliantError::BadParameter {
-                name: "masses.len()",
-                value: masses.len() as Real,
-                expected: "one mass per vertex",
-            });
-        }
-        if let Some((i, &m)) = masses
-            .iter()
-            .enumerate()
-            .find(|(_, m)| !(m.is_finite() && **m > 0.0))
-        {
-            return Err(PliantError::NonPositiveMass {
-                what: format!("vertex {i}"),
-                value: m,
-            });
-        }
+        debug_assert_eq!(masses.len(), n, "checked by Mass::vertex_masses");
         let x = mesh.positions();
         let (lo, hi) = mesh.aabb();
         let min_len = DEGENERATE_SPRING_RATIO * (hi - lo).length();

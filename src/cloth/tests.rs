@@ -2,7 +2,9 @@
 
 use rapier3d::glamx::DVec3;
 
-use super::solve::{self, Workspace};
+use super::reference;
+use super::solve;
+use super::workspace::Workspace;
 use super::*;
 use crate::error::PliantError;
 use crate::math::{Real, Vector};
@@ -84,7 +86,7 @@ fn objective_gradient_matches_finite_differences() {
     let (k, h, g) = (8000.0, 1.0 / 30.0, DVec3::new(0.0, -9.8, 0.0));
     let rest = c.rest();
     let w = c.inverse_masses();
-    let grad = solve::gradient64(rest, k, 0.0, &x, &x_tilde, w, h, g);
+    let grad = reference::gradient64(rest, k, 0.0, &x, &x_tilde, w, h, g);
     let eps = 1e-6;
     for &i in &[1usize, 21, 220, 440] {
         for axis in 0..3 {
@@ -92,8 +94,8 @@ fn objective_gradient_matches_finite_differences() {
             let mut xm = x.clone();
             xp[i][axis] += eps;
             xm[i][axis] -= eps;
-            let fd = (solve::objective64(rest, k, 0.0, &xp, &x_tilde, w, h, g)
-                - solve::objective64(rest, k, 0.0, &xm, &x_tilde, w, h, g))
+            let fd = (reference::objective64(rest, k, 0.0, &xp, &x_tilde, w, h, g)
+                - reference::objective64(rest, k, 0.0, &xm, &x_tilde, w, h, g))
                 / (2.0 * eps);
             let scale = grad[i].length().max(1.0);
             assert!(
@@ -316,7 +318,7 @@ fn degenerate_triangle_and_bad_pins_are_typed_errors() {
         .err();
     assert!(matches!(err, Some(PliantError::NonFinite { .. })));
     let err = ClothBuilder::from_parts(p.clone(), vec![[0, 3, 1]])
-        .mass_per_vertex(-1.0)
+        .vertex_mass(-1.0)
         .build()
         .err();
     assert!(matches!(err, Some(PliantError::NonPositiveMass { .. })));
@@ -355,7 +357,7 @@ fn obj_mesh_builds_a_cloth() {
 
 #[test]
 fn frame_meshes_draw_the_cloth_where_it_is() {
-    use crate::export::MeshKind;
+    use crate::mesh::MeshKind;
     use crate::world::Effect;
     let mut c = classic();
     c.positions_mut()[5].y = 1.5;
@@ -365,4 +367,115 @@ fn frame_meshes_draw_the_cloth_where_it_is() {
     assert_eq!(out[0].kind, MeshKind::Body);
     assert_eq!(out[0].triangles.len(), 800);
     assert_eq!(out[0].positions[5].y, 1.5);
+}
+
+#[test]
+fn bad_parameters_between_steps_stop_the_cloth_with_the_reason() {
+    let mut w = World::new();
+    w.physics.integration_parameters.dt = 1.0 / 30.0;
+    let h = w.effects.insert(classic());
+    w.step();
+    let before: Vec<Vector> = w.effects[h].positions().to_vec();
+    w.effects.get_mut(h).unwrap().params.stiffness = -1.0;
+    w.step();
+    let c = &w.effects[h];
+    match c.health() {
+        crate::world::Health::Stopped { reason, step } => {
+            assert!(reason.starts_with("bad parameters: "), "{reason}");
+            assert!(reason.contains("stiffness"), "{reason}");
+            assert_eq!(*step, 1);
+        }
+        other => panic!("expected a stop, got {other:?}"),
+    }
+    // Where the frame began, at rest; the stopped frame is not counted.
+    assert_eq!(c.positions(), &before[..]);
+    assert!(c.velocities().iter().all(|v| *v == Vector::ZERO));
+    assert_eq!(c.steps(), 1);
+    // A contact parameter is checked in the same place (the shared validation names it).
+    let mut c = classic();
+    c.params.contact.thickness = -0.1;
+    let e = c.params.validate().unwrap_err();
+    assert!(matches!(
+        e,
+        PliantError::BadParameter {
+            name: "thickness",
+            ..
+        }
+    ));
+}
+
+#[test]
+fn mass_specifications() {
+    // A total mass is shared equally, bit for bit `m / n`.
+    let c = ClothBuilder::classic(0.0).total_mass(7.0).build().unwrap();
+    assert!(c.masses().iter().all(|&m| m == 7.0 / 441.0));
+    // An areal density: a third of each triangle's area per corner. The classic square is
+    // 10 x 10 m, so 2 kg/m^2 is 200 kg; a corner with two triangles gets 2 * (0.125 / 3) * 2.
+    let c = ClothBuilder::classic(0.0).density(2.0).build().unwrap();
+    assert!((c.mass() - 200.0).abs() < 1e-3, "{}", c.mass());
+    let corner = 2.0 * (0.5 * 0.5 / 2.0) / 3.0 * 2.0;
+    assert!((c.masses()[0] - corner).abs() < 1e-6, "{}", c.masses()[0]);
+    assert!((c.masses()[22] - 6.0 * 0.125 / 3.0 * 2.0).abs() < 1e-6);
+    let c = ClothBuilder::classic(0.0)
+        .mass(crate::mesh::Mass::PerVertex(0.5))
+        .build()
+        .unwrap();
+    assert_eq!(c.mass(), 220.5);
+    assert_eq!(c.inverse_masses()[1], 2.0);
+    assert!(matches!(
+        ClothBuilder::classic(0.0).density(-1.0).build().err(),
+        Some(PliantError::NonPositiveMass { .. })
+    ));
+    assert!(matches!(
+        ClothBuilder::classic(0.0)
+            .masses(vec![1.0; 3])
+            .build()
+            .err(),
+        Some(PliantError::BadParameter {
+            name: "masses.len()",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn pose_moves_the_mesh_and_its_pins() {
+    use crate::math::{Pose, Rotation};
+    let pose = Pose::from_parts(
+        Vector::new(1.0, 2.0, 3.0),
+        Rotation::from_rotation_y(std::f32::consts::FRAC_PI_2),
+    );
+    let plain = classic();
+    let posed = ClothBuilder::classic(0.0).pose(pose).build().unwrap();
+    for (a, b) in plain.positions().iter().zip(posed.positions()) {
+        assert!((pose.transform_point(*a) - *b).length() < 1e-5);
+    }
+    assert_eq!(
+        posed.pins()[0].target,
+        PinTarget::Fixed(posed.positions()[0])
+    );
+    // Same rest lengths: the pose moves without deforming.
+    for (a, b) in plain.rest().springs().iter().zip(posed.rest().springs()) {
+        assert!((a.rest_length - b.rest_length).abs() < 1e-5);
+    }
+    let bad = Pose::from_parts(Vector::NAN, Rotation::IDENTITY);
+    assert!(matches!(
+        ClothBuilder::classic(0.0).pose(bad).build().err(),
+        Some(PliantError::NonFinite { what: "pose", .. })
+    ));
+}
+
+#[test]
+fn grid_needs_two_by_two_vertices() {
+    assert!(matches!(
+        ClothBuilder::grid(Vector::ZERO, Vector::X, Vector::Z, 1, 5)
+            .build()
+            .err(),
+        Some(PliantError::BadParameter {
+            name: "grid size",
+            ..
+        })
+    ));
+    let m = TriMesh::grid(Vector::ZERO, Vector::X, Vector::Z, 3, 2).unwrap();
+    assert_eq!((m.num_vertices(), m.triangles().len()), (6, 4));
 }

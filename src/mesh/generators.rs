@@ -1,4 +1,5 @@
 //! Procedural closed meshes: boxes, subdivided boxes, icospheres and an asymmetric test body.
+//! And one open mesh: the rectangular grid of a cloth ([`TriMesh::grid`]).
 
 use std::collections::HashMap;
 
@@ -333,4 +334,40 @@ impl TriMesh {
 fn normalize64(p: [f64; 3]) -> [f64; 3] {
     let l = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
     [p[0] / l, p[1] / l, p[2] / l]
+}
+
+impl TriMesh {
+    /// An open rectangular grid of `nu x nv` vertices: vertex `r * nu + c` at
+    /// `origin + c * du + r * dv` (m), two triangles per quad (diagonal from `(c, r)` to
+    /// `(c + 1, r + 1)`), facing `dv x du`; `(nu - 1)(nv - 1) * 2` triangles.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] (`name: "grid size"`) for fewer than 2 vertices along
+    /// either side; [`TriMesh::new`]'s errors (a non-finite or degenerate layout).
+    pub fn grid(origin: Vector, du: Vector, dv: Vector, nu: u32, nv: u32) -> Result<TriMesh> {
+        if nu < 2 || nv < 2 {
+            return Err(PliantError::BadParameter {
+                name: "grid size",
+                value: nu.min(nv) as Real,
+                expected: "at least 2 x 2 vertices",
+            });
+        }
+        let mut positions = Vec::with_capacity((nu * nv) as usize);
+        for r in 0..nv {
+            for c in 0..nu {
+                positions.push(origin + du * c as Real + dv * r as Real);
+            }
+        }
+        let mut triangles = Vec::with_capacity(2 * ((nu - 1) * (nv - 1)) as usize);
+        let id = |c: u32, r: u32| r * nu + c;
+        for r in 0..nv - 1 {
+            for c in 0..nu - 1 {
+                let (p00, p10, p01, p11) = (id(c, r), id(c + 1, r), id(c, r + 1), id(c + 1, r + 1));
+                // Normal (p01 - p00) x (p10 - p00) = dv x du.
+                triangles.push([p00, p01, p11]);
+                triangles.push([p00, p11, p10]);
+            }
+        }
+        TriMesh::new(positions, triangles)
+    }
 }

@@ -1,0 +1,314 @@
+//! The cloth's state and its [`Effect`] impl: the [`Cloth`] type, its accessors and energies,
+//! the [`ClothReport`] of the last step, and the part of the state the lifecycle rolls back.
+
+use std::time::Duration;
+
+use rapier3d::geometry::ColliderHandle;
+
+use super::builder::{ClothBuilder, Pin};
+use super::contacts::Clamp;
+use super::kernels::{spring_energy, strain};
+use super::params::ClothParameters;
+use super::rest::{ClothRest, SpringKind};
+use super::workspace::{RhoState, Workspace};
+use crate::math::{is_finite, Real, Vector};
+use crate::mesh::TriMesh;
+use crate::mesh::{FrameMesh, MeshKind};
+use crate::par::{self, Grain};
+use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, StepContext};
+
+/// What the last step of a [`Cloth`] measured (also in [`Effect::diagnostics`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ClothReport {
+    /// Implicit solver: residual `|g|` (N) of the objective's gradient after the last substep's
+    /// iterations, over the free vertices; `0` for PBD.
+    pub residual: f64,
+    /// That residual divided by the residual at the start of the same solve (`x = x~`).
+    pub relative_residual: f64,
+    /// PBD: norm of the last iteration's correction (m); `0` for the implicit solver.
+    pub pbd_correction: f64,
+    /// Chebyshev restarts in the last frame (all substeps).
+    pub restarts: u32,
+    /// Substeps of the last frame whose [`DiagonalHessian::Classic`](super::DiagonalHessian::Classic) solve diverged and were
+    /// solved again with [`DiagonalHessian::Degree`](super::DiagonalHessian::Degree).
+    pub fallbacks: u32,
+    /// The Chebyshev `rho` of the last substep (`0` without acceleration).
+    pub rho: Real,
+    /// Largest `| |x_i - x_j| / L - 1 |` over the stretch springs after the step.
+    pub max_strain: Real,
+    /// Mean of the same.
+    pub mean_strain: Real,
+    /// Vertices in contact, summed over the substeps.
+    pub contacts: usize,
+    /// Deepest penetration corrected (m).
+    pub max_depth: Real,
+    /// Wall time of the frame in [`Effect::after_rigid`].
+    pub time: Duration,
+}
+
+/// A mass-spring cloth coupled two-way with rapier (see the [module docs](super)).
+#[derive(Clone)]
+pub struct Cloth {
+    pub(super) rest: ClothRest,
+    /// The knobs; may be changed between steps (checked at the start of each step: a bad value
+    /// stops the cloth with the reason "bad parameters: ...").
+    pub params: ClothParameters,
+    pub(super) state: ClothState,
+    /// Health, step count and the last finite [`ClothState`].
+    pub(super) life: Lifecycle<ClothState>,
+    pub(super) inv_mass: Vec<Real>,
+    pub(super) pins: Vec<Pin>,
+    /// Pinned-vertex positions at the end of the last frame.
+    pub(super) pin_last: Vec<Vector>,
+    pub(super) report: ClothReport,
+    pub(super) rho_state: RhoState,
+    pub(super) history: Vec<f64>,
+    pub(super) ws: Workspace,
+    pub(super) x_start: Vec<Vector>,
+    pub(super) pbd_next: Vec<Vector>,
+    pub(super) candidates: Vec<ColliderHandle>,
+    pub(super) clamps: Vec<Clamp>,
+    /// Display colour (sRGB) for [`Effect::frame_meshes`]. Default a warm red.
+    pub color: [u8; 3],
+}
+
+/// The part of a cloth's state that can turn non-finite: what its [`Lifecycle`] saves at the
+/// start of each frame and restores (at rest) on a stop.
+#[derive(Clone, Debug)]
+pub(super) struct ClothState {
+    /// Vertex positions (m).
+    pub positions: Vec<Vector>,
+    /// Vertex velocities (m/s).
+    pub velocities: Vec<Vector>,
+}
+
+impl Rollback for ClothState {
+    fn is_finite(&self) -> bool {
+        self.positions.iter().all(|&p| is_finite(p))
+            && self.velocities.iter().all(|&v| is_finite(v))
+    }
+
+    fn copy_into(&self, out: &mut Self) {
+        out.positions.clone_from(&self.positions);
+        out.velocities.clone_from(&self.velocities);
+    }
+
+    fn come_to_rest(&mut self) {
+        self.velocities.iter_mut().for_each(|v| *v = Vector::ZERO);
+    }
+}
+
+impl Cloth {
+    /// Starts building a cloth from a mesh ([`ClothBuilder::from_mesh`]).
+    pub fn builder(mesh: TriMesh) -> ClothBuilder {
+        ClothBuilder::from_mesh(mesh)
+    }
+
+    /// Vertex positions (m).
+    pub fn positions(&self) -> &[Vector] {
+        &self.state.positions
+    }
+
+    /// Vertex velocities (m/s).
+    pub fn velocities(&self) -> &[Vector] {
+        &self.state.velocities
+    }
+
+    /// Vertex positions, mutably and unvalidated (scripted moves, fault injection). A
+    /// non-finite value stops the cloth at the next step.
+    pub fn positions_mut(&mut self) -> &mut [Vector] {
+        &mut self.state.positions
+    }
+
+    /// Vertex velocities, mutably and unvalidated. A non-finite value stops the cloth at the
+    /// next step.
+    pub fn velocities_mut(&mut self) -> &mut [Vector] {
+        &mut self.state.velocities
+    }
+
+    /// The rest data: springs, masses, triangles.
+    pub fn rest(&self) -> &ClothRest {
+        &self.rest
+    }
+
+    /// The triangles (for display and export).
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.rest.triangles
+    }
+
+    /// The pins.
+    pub fn pins(&self) -> &[Pin] {
+        &self.pins
+    }
+
+    /// Releases the pin of `vertex` (it keeps its current velocity); `false` if it was not
+    /// pinned.
+    pub fn release_pin(&mut self, vertex: u32) -> bool {
+        let Some(k) = self.pins.iter().position(|p| p.vertex == vertex) else {
+            return false;
+        };
+        self.pins.remove(k);
+        self.pin_last.remove(k);
+        self.inv_mass[vertex as usize] = 1.0 / self.rest.masses[vertex as usize];
+        true
+    }
+
+    /// Health: active, or stopped (after a non-finite state, a diverged solve or bad
+    /// parameters) with the reason.
+    pub fn health(&self) -> &Health {
+        self.life.health()
+    }
+
+    /// What the last step measured.
+    pub fn report(&self) -> &ClothReport {
+        &self.report
+    }
+
+    /// The residual after every iteration of the last frame's substeps (each substep: the
+    /// residual of every iterate, then the final one), when
+    /// [`ClothParameters::record_residuals`] is on; empty otherwise.
+    pub fn residual_history(&self) -> &[f64] {
+        &self.history
+    }
+
+    /// The current Chebyshev `rho` of [`super::SpectralRadius::Estimated`] or
+    /// [`super::SpectralRadius::Adaptive`].
+    pub fn rho_estimate(&self) -> Real {
+        self.rho_state.rho
+    }
+
+    /// Frames stepped.
+    pub fn steps(&self) -> u64 {
+        self.life.steps()
+    }
+
+    /// Total mass (kg), pinned vertices included.
+    pub fn mass(&self) -> Real {
+        self.rest.total_mass()
+    }
+
+    /// Per-vertex masses (kg).
+    pub fn masses(&self) -> &[Real] {
+        &self.rest.masses
+    }
+
+    /// Total linear momentum of the cloth (kg m/s), pinned vertices included.
+    pub fn momentum(&self) -> Vector {
+        let p: rapier3d::glamx::DVec3 = self
+            .state
+            .velocities
+            .iter()
+            .zip(&self.rest.masses)
+            .map(|(v, &m)| v.as_dvec3() * m as f64)
+            .sum();
+        p.as_vec3()
+    }
+
+    /// Kinetic energy (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        self.state
+            .velocities
+            .iter()
+            .zip(&self.rest.masses)
+            .map(|(v, &m)| 0.5 * m as f64 * v.as_dvec3().length_squared())
+            .sum()
+    }
+
+    /// Elastic energy of all springs (J) at the current stiffnesses.
+    pub fn elastic_energy(&self) -> f64 {
+        self.rest
+            .springs
+            .iter()
+            .map(|s| {
+                let k = match s.kind {
+                    SpringKind::Stretch => self.params.stiffness,
+                    SpringKind::Bend => self.params.bending_stiffness,
+                };
+                let d = self.state.positions[s.a as usize] - self.state.positions[s.b as usize];
+                spring_energy(d, s.rest_length, k) as f64
+            })
+            .sum()
+    }
+
+    /// Gravitational potential energy (J) in gravity `g` (m/s²), zero at the origin.
+    pub fn potential_energy(&self, g: Vector) -> f64 {
+        self.state
+            .positions
+            .iter()
+            .zip(&self.rest.masses)
+            .map(|(x, &m)| -(m as f64) * x.as_dvec3().dot(g.as_dvec3()))
+            .sum()
+    }
+
+    /// Max and mean `| |x_i - x_j| / L - 1 |` over the stretch springs.
+    pub fn edge_strain(&self) -> (Real, Real) {
+        let (mut max, mut sum, mut n): (Real, f64, usize) = (0.0, 0.0, 0);
+        for s in &self.rest.springs {
+            if s.kind != SpringKind::Stretch {
+                continue;
+            }
+            let e = strain(
+                self.state.positions[s.a as usize] - self.state.positions[s.b as usize],
+                s.rest_length,
+            )
+            .abs();
+            max = max.max(e);
+            sum += e as f64;
+            n += 1;
+        }
+        (max, if n > 0 { (sum / n as f64) as Real } else { 0.0 })
+    }
+
+    /// Inverse masses (1/kg); zero for pinned vertices.
+    pub fn inverse_masses(&self) -> &[Real] {
+        &self.inv_mass
+    }
+}
+
+impl Effect for Cloth {
+    fn name(&self) -> &'static str {
+        "Cloth"
+    }
+
+    fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        // Run the whole step on a rayon worker: the solver's many short parallel loops then
+        // fork from inside the pool instead of each handing its work over from this thread
+        // and blocking until it is done (which cost more than the loops on small cloths).
+        if Grain::QUERY.splits(self.state.positions.len()) {
+            par::on_pool(|| self.step(ctx));
+        } else {
+            self.step(ctx);
+        }
+    }
+
+    /// The cloth's triangles at the current vertex positions, as one [`MeshKind::Body`] mesh
+    /// named "cloth" (the colour is [`Cloth::color`]).
+    fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
+        out.push(FrameMesh::new(
+            "cloth",
+            self.state.positions.clone(),
+            self.rest.triangles.clone(),
+            self.color,
+            MeshKind::Body,
+        ));
+    }
+
+    fn diagnostics(&self) -> Diagnostics {
+        let r = &self.report;
+        Diagnostics {
+            health: self.life.health().clone(),
+            contacts: r.contacts,
+            measures: vec![
+                Measure::new("residual", r.residual, "N"),
+                Measure::new("relative_residual", r.relative_residual, ""),
+                Measure::new("pbd_correction", r.pbd_correction, "m"),
+                Measure::new("max_strain", r.max_strain as f64, ""),
+                Measure::new("mean_strain", r.mean_strain as f64, ""),
+                Measure::new("max_depth", r.max_depth as f64, "m"),
+                Measure::new("restarts", r.restarts as f64, ""),
+                Measure::new("fallbacks", r.fallbacks as f64, ""),
+                Measure::new("time", r.time.as_secs_f64(), "s"),
+            ],
+        }
+    }
+}

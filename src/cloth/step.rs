@@ -1,0 +1,410 @@
+//! One frame of a cloth: the substep loop of [`Cloth::step`] (pins, clamps, the solver, the
+//! velocities, the reactions and the contacts), and the implicit and PBD substeps.
+
+use std::time::Instant;
+
+use rapier3d::dynamics::RigidBodyHandle;
+
+use super::builder::PinTarget;
+use super::contacts::share_injected_momentum;
+use super::kernels::CLAMP_ACTIVE;
+use super::params::{Chebyshev, ClothSolver, DiagonalHessian, StrainLimits};
+use super::pbd;
+use super::solve::{self, ImplicitReport};
+use super::state::ClothReport;
+use super::Cloth;
+use crate::math::{Real, Vector};
+use crate::world::{Rollback, StepContext};
+
+/// A solve whose residual ends this many times above its start has diverged.
+const DIVERGED: f64 = 4.0;
+
+impl Cloth {
+    /// World position of pin `k`'s target now, or `None` for a body that no longer exists.
+    fn pin_target(&self, ctx: &StepContext<'_>, k: usize) -> Option<Vector> {
+        match self.pins[k].target {
+            PinTarget::Fixed(p) => Some(p),
+            PinTarget::Body { body, local } => ctx
+                .colliders
+                .bodies()
+                .get(body)
+                .map(|b| b.position().transform_point(local)),
+        }
+    }
+
+    /// Pin targets at the end of the frame; a removed body frees its pins.
+    fn frame_pin_targets(&mut self, ctx: &StepContext<'_>) -> Vec<Vector> {
+        let mut pin_end = Vec::with_capacity(self.pins.len());
+        let mut k = 0;
+        while k < self.pins.len() {
+            match self.pin_target(ctx, k) {
+                Some(t) => {
+                    pin_end.push(t);
+                    k += 1;
+                }
+                None => {
+                    let v = self.pins[k].vertex;
+                    self.release_pin(v);
+                }
+            }
+        }
+        pin_end
+    }
+
+    /// The pinned vertices of the substep that ends at the fraction `f` of the frame: their
+    /// targets interpolated from the last frame's end to `pin_end`.
+    fn pinned_for_substep(&self, pin_end: &[Vector], f: Real, h: Real) -> Vec<PinnedStep> {
+        self.pins
+            .iter()
+            .enumerate()
+            .map(|(k, pin)| {
+                let i = pin.vertex as usize;
+                let target = self.pin_last[k].lerp(pin_end[k], f);
+                PinnedStep {
+                    vertex: i,
+                    target,
+                    v_new: (target - self.state.positions[i]) / h,
+                    v_old: self.state.velocities[i],
+                    body: match pin.target {
+                        PinTarget::Body { body, .. } => Some(body),
+                        PinTarget::Fixed(_) => None,
+                    },
+                    pull: Vector::ZERO,
+                }
+            })
+            .collect()
+    }
+
+    /// Advances one frame of `ctx.dt` (the body of [`Effect::after_rigid`]); public so that
+    /// tests and tools can step a cloth inside their own effect.
+    ///
+    /// A stopped cloth does not move. The cloth stops (back at the frame's start, at rest) when
+    /// its state was set non-finite between steps, when [`Cloth::params`] fail
+    /// [`ClothParameters::validate`](super::ClothParameters::validate) (the reason is "bad
+    /// parameters: " and the error), when the implicit solve diverges, or when the state turns
+    /// non-finite during the step.
+    pub fn step(&mut self, ctx: &mut StepContext<'_>) {
+        let start = Instant::now();
+        if ctx.dt <= 0.0 || !self.life.begin(&mut self.state) {
+            return;
+        }
+        if let Err(e) = self.params.validate() {
+            self.life
+                .stop(&mut self.state, format!("bad parameters: {e}"));
+            return;
+        }
+        self.history.clear();
+        let p = self.params;
+        let substeps = p.substeps.max(1);
+        let h = ctx.dt / substeps as Real;
+        let gravity = ctx.gravity * p.gravity_scale;
+        let mut report = ClothReport::default();
+
+        let pin_end = self.frame_pin_targets(ctx);
+        self.find_candidates(ctx, gravity);
+
+        let damp = 1.0 / (1.0 + h * p.linear_damping);
+        for s in 0..substeps {
+            let f = (s + 1) as Real / substeps as Real;
+            self.x_start.clone_from(&self.state.positions);
+            let mut pinned_v = self.pinned_for_substep(&pin_end, f, h);
+            let lag = (substeps - 1 - s) as Real * h;
+            self.find_clamps(ctx, lag, h);
+            match p.solver {
+                ClothSolver::Implicit {
+                    iterations,
+                    chebyshev,
+                    hessian,
+                } => {
+                    let r = self.implicit_substep(
+                        h,
+                        gravity,
+                        damp,
+                        &mut pinned_v,
+                        iterations,
+                        chebyshev,
+                        hessian,
+                    );
+                    report.fallbacks += r.fallback as u32;
+                    if r.residual > DIVERGED * r.initial_residual {
+                        self.life
+                            .stop(&mut self.state, "the implicit solve diverged");
+                        return;
+                    }
+                    report.residual = r.residual;
+                    report.relative_residual = if r.initial_residual > 0.0 {
+                        r.residual / r.initial_residual
+                    } else {
+                        0.0
+                    };
+                    report.restarts += r.restarts;
+                    report.rho = r.rho;
+                }
+                ClothSolver::Pbd {
+                    iterations,
+                    alpha,
+                    strain_limits,
+                } => {
+                    report.pbd_correction = self.pbd_substep(
+                        h,
+                        gravity,
+                        damp,
+                        &mut pinned_v,
+                        iterations,
+                        alpha,
+                        strain_limits,
+                    );
+                }
+            }
+            // Velocities from the positions; pinned vertices move with their targets.
+            for ((v, x), x0) in self
+                .state
+                .velocities
+                .iter_mut()
+                .zip(&self.state.positions)
+                .zip(&self.x_start)
+            {
+                *v = (*x - *x0) / h;
+            }
+            if !self.state.is_finite() {
+                self.life
+                    .stop(&mut self.state, "state turned non-finite during a step");
+                return;
+            }
+            self.pin_reactions(ctx, h, gravity, &pinned_v);
+            report.contacts += self.clamp_reactions(ctx, lag);
+            let stats = self.vertex_contacts(ctx, h, lag);
+            report.contacts += stats.contacts;
+            report.max_depth = report.max_depth.max(stats.max_depth);
+        }
+        self.pin_last = pin_end;
+        (report.max_strain, report.mean_strain) = self.edge_strain();
+        self.life.end();
+        report.time = start.elapsed();
+        self.report = report;
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn implicit_substep(
+        &mut self,
+        h: Real,
+        gravity: Vector,
+        damp: Real,
+        pinned: &mut [PinnedStep],
+        iterations: u32,
+        chebyshev: Option<Chebyshev>,
+        hessian: DiagonalHessian,
+    ) -> ImplicitReport {
+        let p = self.params;
+        solve::prepare_implicit(
+            &self.rest,
+            &mut self.ws,
+            &self.inv_mass,
+            p.stiffness,
+            p.bending_stiffness,
+            h,
+            hessian,
+        );
+        for (i, (xt, (x, v))) in self
+            .ws
+            .x_tilde
+            .iter_mut()
+            .zip(
+                self.state
+                    .positions
+                    .iter()
+                    .zip(self.state.velocities.iter_mut()),
+            )
+            .enumerate()
+        {
+            if self.inv_mass[i] > 0.0 {
+                *v *= damp;
+            }
+            *xt = *x + *v * h;
+        }
+        for pin in pinned.iter() {
+            self.ws.x_tilde[pin.vertex] = pin.target;
+        }
+        solve::prepare_tilde(&mut self.ws);
+        solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
+        let history = self.params.record_residuals.then_some(&mut self.history);
+        let mut r = solve::solve_implicit(
+            &self.rest,
+            &mut self.ws,
+            h,
+            gravity,
+            iterations,
+            chebyshev,
+            &mut self.rho_state,
+            history,
+        );
+        // The classic diagonal under-estimates the Hessian of strongly stretched springs
+        // (each then stiff in every direction, 6k at an interior vertex against 4k), and the
+        // Jacobi iteration grows. Solve this substep again with the degree form, which always
+        // contracts (the next substep starts with the classic one again).
+        if r.residual > DIVERGED * r.initial_residual && hessian == DiagonalHessian::Classic {
+            solve::prepare_implicit(
+                &self.rest,
+                &mut self.ws,
+                &self.inv_mass,
+                p.stiffness,
+                p.bending_stiffness,
+                h,
+                DiagonalHessian::Degree,
+            );
+            solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
+            let history = self.params.record_residuals.then_some(&mut self.history);
+            let restarts = r.restarts;
+            r = solve::solve_implicit(
+                &self.rest,
+                &mut self.ws,
+                h,
+                gravity,
+                iterations,
+                chebyshev,
+                &mut self.rho_state,
+                history,
+            );
+            r.restarts += restarts;
+            r.fallback = true;
+        }
+        for ((x, xt), d) in self
+            .state
+            .positions
+            .iter_mut()
+            .zip(&self.ws.x_tilde)
+            .zip(&self.ws.delta)
+        {
+            *x = *xt + *d;
+        }
+        // What each clamp gave its vertex: the multiplier of the contact constraint, read off
+        // the gradient (`grad F = lambda n` where the vertex touches its plane).
+        for c in &mut self.clamps {
+            let i = c.vertex;
+            let x = self.ws.x_tilde[i] + self.ws.delta[i];
+            c.impulse = Vector::ZERO;
+            let k = self.ws.clamp_k[i];
+            if k < Real::INFINITY {
+                // Soft: the body's share moved by the depth, `M depth / h` of momentum.
+                c.impulse = c.normal * (-k * h * solve::clamp_depth(&self.ws, i));
+            } else if c.normal.dot(x) - self.ws.clamp_c[i] <= CLAMP_ACTIVE {
+                let lambda = solve::gradient_at(&self.rest, &self.ws, i, h, gravity).dot(c.normal);
+                if lambda > 0.0 {
+                    c.impulse = c.normal * (lambda * h);
+                }
+            }
+        }
+        // The springs' pull on each pin over the substep (N s), and the momentum the solve gave
+        // the free vertices beyond gravity: what all pins and clamps together delivered.
+        let held = pinned.iter().any(|p| p.body.is_some());
+        if held || self.clamps.iter().any(|c| c.reactive) {
+            if held {
+                for pin in pinned.iter_mut() {
+                    pin.pull = -solve::spring_gradient_at(&self.rest, &self.ws, pin.vertex) * h;
+                }
+            }
+            let mut injected = rapier3d::glamx::DVec3::ZERO;
+            let mut free_mass = 0.0f64;
+            for (i, d) in self.ws.delta.iter().enumerate() {
+                if self.inv_mass[i] > 0.0 {
+                    let m = self.rest.masses[i] as f64;
+                    injected += d.as_dvec3() * m;
+                    free_mass += m;
+                }
+            }
+            let injected = injected / h as f64 - gravity.as_dvec3() * (free_mass * h as f64);
+            share_injected_momentum(pinned, &mut self.clamps, injected);
+        }
+        r
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn pbd_substep(
+        &mut self,
+        h: Real,
+        gravity: Vector,
+        damp: Real,
+        pinned: &mut [PinnedStep],
+        iterations: u32,
+        alpha: Real,
+        limits: StrainLimits,
+    ) -> f64 {
+        for (i, (x, v)) in self
+            .state
+            .positions
+            .iter_mut()
+            .zip(self.state.velocities.iter_mut())
+            .enumerate()
+        {
+            if self.inv_mass[i] > 0.0 {
+                *v = (*v + gravity * h) * damp;
+                *x += *v * h;
+            }
+        }
+        for pin in pinned.iter() {
+            self.state.positions[pin.vertex] = pin.target;
+        }
+        if self.ws.any_clamp {
+            self.ws.clamp_push.fill(0.0);
+        }
+        let held = pinned.iter().any(|p| p.body.is_some());
+        let free_momentum = |x: &[Vector], inv_mass: &[Real], masses: &[Real]| {
+            let mut p = rapier3d::glamx::DVec3::ZERO;
+            for ((x, &w), &m) in x.iter().zip(inv_mass).zip(masses) {
+                if w > 0.0 {
+                    p += x.as_dvec3() * m as f64;
+                }
+            }
+            p
+        };
+        let predicted = if held || self.clamps.iter().any(|c| c.reactive) {
+            free_momentum(&self.state.positions, &self.inv_mass, &self.rest.masses)
+        } else {
+            rapier3d::glamx::DVec3::ZERO
+        };
+        let mut correction = 0.0;
+        for _ in 0..iterations {
+            // What the pins' edges deliver to the free neighbours in this iteration.
+            for pin in pinned.iter_mut().filter(|_| held) {
+                pin.pull -= pbd::pbd_pin_impulse(
+                    &self.rest,
+                    &self.inv_mass,
+                    &self.state.positions,
+                    pin.vertex,
+                    alpha,
+                    limits,
+                ) / h;
+            }
+            correction = pbd::pbd_iteration(
+                &self.rest,
+                &self.inv_mass,
+                &self.state.positions,
+                &mut self.pbd_next,
+                &mut self.ws,
+                alpha,
+                limits,
+            );
+            std::mem::swap(&mut self.state.positions, &mut self.pbd_next);
+        }
+        for c in &mut self.clamps {
+            let m = self.rest.masses[c.vertex];
+            c.impulse = c.normal * (m * self.ws.clamp_push[c.vertex] / h);
+        }
+        if held || self.clamps.iter().any(|c| c.reactive) {
+            let end = free_momentum(&self.state.positions, &self.inv_mass, &self.rest.masses);
+            share_injected_momentum(pinned, &mut self.clamps, (end - predicted) / h as f64);
+        }
+        correction
+    }
+}
+
+/// A pinned vertex during one substep.
+pub(super) struct PinnedStep {
+    pub(super) vertex: usize,
+    pub(super) target: Vector,
+    pub(super) v_new: Vector,
+    pub(super) v_old: Vector,
+    pub(super) body: Option<RigidBodyHandle>,
+    /// Impulse (N s) the cloth's springs exert on the vertex over the substep.
+    pub(super) pull: Vector,
+}
