@@ -31,7 +31,7 @@ use pliant::prelude::*;
 
 /// The relative residual of `c`'s positions as the exact (f64) gradient of the step's objective.
 fn exact_relative_residual(state: &Cloth, after: &Cloth) -> f64 {
-    use pliant::cloth::reference::gradient64;
+    use pliant::cloth::reference::Objective;
     use rapier3d::glamx::DVec3;
     let damp = 1.0 / (1.0 + DT * state.params.linear_damping);
     let w = state.inverse_masses();
@@ -49,16 +49,16 @@ fn exact_relative_residual(state: &Cloth, after: &Cloth) -> f64 {
         })
         .collect();
     let norm = |x: &[DVec3]| {
-        gradient64(
-            state.rest(),
-            state.params.stiffness as f64,
-            0.0,
-            x,
-            &x_tilde,
-            w,
-            DT as f64,
-            G.as_dvec3(),
-        )
+        Objective {
+            rest: state.rest(),
+            k: state.params.stiffness as f64,
+            k_bend: 0.0,
+            x_tilde: &x_tilde,
+            inv_mass: w,
+            h: DT as f64,
+            gravity: G.as_dvec3(),
+        }
+        .gradient(x)
         .iter()
         .map(|g| g.length_squared())
         .sum::<f64>()

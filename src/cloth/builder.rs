@@ -269,7 +269,7 @@ impl ClothBuilder {
                 PinRequest::Here => PinTarget::Fixed(positions[vertex as usize]),
                 PinRequest::BodyHere(body, body_pose) => PinTarget::Body {
                     body,
-                    local: body_pose.inverse_transform_point(positions[vertex as usize]),
+                    local: body_pose.inverse_transform_point(mesh.positions()[vertex as usize]),
                 },
                 PinRequest::At(PinTarget::Fixed(p)) => {
                     if !is_finite(p) {

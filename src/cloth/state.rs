@@ -29,7 +29,8 @@ pub struct ClothReport {
     pub pbd_correction: f64,
     /// Chebyshev restarts in the last frame (all substeps).
     pub restarts: u32,
-    /// Substeps of the last frame whose [`DiagonalHessian::Classic`](super::DiagonalHessian::Classic) solve diverged and were
+    /// Substeps of the last frame whose
+    /// [`DiagonalHessian::Classic`](super::DiagonalHessian::Classic) solve diverged and were
     /// solved again with [`DiagonalHessian::Degree`](super::DiagonalHessian::Degree).
     pub fallbacks: u32,
     /// The Chebyshev `rho` of the last substep (`0` without acceleration).

@@ -195,16 +195,6 @@ impl Cloth {
         chebyshev: Option<Chebyshev>,
         hessian: DiagonalHessian,
     ) -> ImplicitReport {
-        let p = self.params;
-        solve::prepare_implicit(
-            &self.rest,
-            &mut self.ws,
-            &self.inv_mass,
-            p.stiffness,
-            p.bending_stiffness,
-            h,
-            hessian,
-        );
         for (i, (xt, (x, v))) in self
             .ws
             .x_tilde
@@ -225,46 +215,14 @@ impl Cloth {
         for pin in pinned.iter() {
             self.ws.x_tilde[pin.vertex] = pin.target;
         }
-        solve::prepare_tilde(&mut self.ws);
-        solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
-        let history = self.params.record_residuals.then_some(&mut self.history);
-        let mut r = solve::solve_implicit(
-            &self.rest,
-            &mut self.ws,
-            h,
-            gravity,
-            iterations,
-            chebyshev,
-            &mut self.rho_state,
-            history,
-        );
+        let mut r = self.solve_from_tilde(h, gravity, iterations, chebyshev, hessian);
         // The classic diagonal under-estimates the Hessian of strongly stretched springs
         // (each then stiff in every direction, 6k at an interior vertex against 4k), and the
         // Jacobi iteration grows. Solve this substep again with the degree form, which always
         // contracts (the next substep starts with the classic one again).
         if r.residual > DIVERGED * r.initial_residual && hessian == DiagonalHessian::Classic {
-            solve::prepare_implicit(
-                &self.rest,
-                &mut self.ws,
-                &self.inv_mass,
-                p.stiffness,
-                p.bending_stiffness,
-                h,
-                DiagonalHessian::Degree,
-            );
-            solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
-            let history = self.params.record_residuals.then_some(&mut self.history);
             let restarts = r.restarts;
-            r = solve::solve_implicit(
-                &self.rest,
-                &mut self.ws,
-                h,
-                gravity,
-                iterations,
-                chebyshev,
-                &mut self.rho_state,
-                history,
-            );
+            r = self.solve_from_tilde(h, gravity, iterations, chebyshev, DiagonalHessian::Degree);
             r.restarts += restarts;
             r.fallback = true;
         }
@@ -316,6 +274,41 @@ impl Cloth {
             share_injected_momentum(pinned, &mut self.clamps, injected);
         }
         r
+    }
+
+    /// One implicit solve of a substep from the prediction in `ws.x_tilde`, with the diagonal
+    /// `hessian`: the solver's set-up (packing, diagonal, spring damping), then the iterations.
+    fn solve_from_tilde(
+        &mut self,
+        h: Real,
+        gravity: Vector,
+        iterations: u32,
+        chebyshev: Option<Chebyshev>,
+        hessian: DiagonalHessian,
+    ) -> ImplicitReport {
+        let p = self.params;
+        solve::prepare_implicit(
+            &self.rest,
+            &mut self.ws,
+            &self.inv_mass,
+            p.stiffness,
+            p.bending_stiffness,
+            h,
+            hessian,
+        );
+        solve::prepare_tilde(&mut self.ws);
+        solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
+        let history = p.record_residuals.then_some(&mut self.history);
+        solve::solve_implicit(
+            &self.rest,
+            &mut self.ws,
+            h,
+            gravity,
+            iterations,
+            chebyshev,
+            &mut self.rho_state,
+            history,
+        )
     }
 
     #[allow(clippy::too_many_arguments)]

@@ -86,7 +86,16 @@ fn objective_gradient_matches_finite_differences() {
     let (k, h, g) = (8000.0, 1.0 / 30.0, DVec3::new(0.0, -9.8, 0.0));
     let rest = c.rest();
     let w = c.inverse_masses();
-    let grad = reference::gradient64(rest, k, 0.0, &x, &x_tilde, w, h, g);
+    let objective = reference::Objective {
+        rest,
+        k,
+        k_bend: 0.0,
+        x_tilde: &x_tilde,
+        inv_mass: w,
+        h,
+        gravity: g,
+    };
+    let grad = objective.gradient(&x);
     let eps = 1e-6;
     for &i in &[1usize, 21, 220, 440] {
         for axis in 0..3 {
@@ -94,9 +103,7 @@ fn objective_gradient_matches_finite_differences() {
             let mut xm = x.clone();
             xp[i][axis] += eps;
             xm[i][axis] -= eps;
-            let fd = (reference::objective64(rest, k, 0.0, &xp, &x_tilde, w, h, g)
-                - reference::objective64(rest, k, 0.0, &xm, &x_tilde, w, h, g))
-                / (2.0 * eps);
+            let fd = (objective.value(&xp) - objective.value(&xm)) / (2.0 * eps);
             let scale = grad[i].length().max(1.0);
             assert!(
                 (fd - grad[i][axis]).abs() < 1e-5 * scale,
