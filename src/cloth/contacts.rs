@@ -8,10 +8,10 @@ use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
 use super::step::PinnedStep;
 use super::Cloth;
-use crate::collision::{body_inverse_mass_matrix, points_aabb};
+use crate::collision::points_aabb;
 use crate::coupling::{
     particle_candidates, resolve_particle_contacts_at, resolve_particle_contacts_swept,
-    ContactStats,
+    ContactStats, MassSplit,
 };
 use crate::math::{Real, Vector};
 use crate::par::{self, Grain};
@@ -128,26 +128,19 @@ impl Cloth {
         self.clamps = par::filter_map(Grain::QUERY, x.len(), find);
         // Mass splitting: a dynamic body touched by `n` clamps lends each the share `1/n` of
         // its effective mass along the normal at that point.
-        let mut per_body: Vec<(RigidBodyHandle, usize)> = Vec::new();
-        for c in self.clamps.iter().filter(|c| c.reactive) {
-            let b = c.body.expect("reactive implies a body");
-            match per_body.iter_mut().find(|(k, _)| *k == b) {
-                Some((_, n)) => *n += 1,
-                None => per_body.push((b, 1)),
-            }
-        }
+        let split = MassSplit::new(
+            self.clamps
+                .iter()
+                .filter(|c| c.reactive)
+                .map(|c| c.body.expect("reactive implies a body")),
+        );
         for c in &self.clamps {
             let i = c.vertex;
             self.ws.clamp_n[i] = c.normal;
             self.ws.clamp_c[i] = c.normal.dot(c.point) + t;
             let (k, share) = match (c.reactive, c.body) {
                 (true, Some(b)) => {
-                    let n = per_body
-                        .iter()
-                        .find(|(k, _)| *k == b)
-                        .map_or(1, |(_, n)| *n);
-                    let kmat = body_inverse_mass_matrix(&view.bodies()[b], c.point);
-                    let w_body = c.normal.dot(kmat * c.normal) * n as Real;
+                    let w_body = split.inverse_mass(&view, b, c.point, c.normal);
                     let m = self.rest.masses[i];
                     if w_body > 0.0 {
                         let mass = 1.0 / w_body;

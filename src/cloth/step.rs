@@ -104,6 +104,7 @@ impl Cloth {
         self.find_candidates(ctx, gravity);
 
         let damp = 1.0 / (1.0 + h * p.linear_damping);
+        let sub = Substep { h, gravity, damp };
         for s in 0..substeps {
             let f = (s + 1) as Real / substeps as Real;
             self.x_start.clone_from(&self.state.positions);
@@ -116,15 +117,8 @@ impl Cloth {
                     chebyshev,
                     hessian,
                 } => {
-                    let r = self.implicit_substep(
-                        h,
-                        gravity,
-                        damp,
-                        &mut pinned_v,
-                        iterations,
-                        chebyshev,
-                        hessian,
-                    );
+                    let r =
+                        self.implicit_substep(sub, &mut pinned_v, iterations, chebyshev, hessian);
                     report.fallbacks += r.fallback as u32;
                     if r.residual > DIVERGED * r.initial_residual {
                         self.life
@@ -145,15 +139,8 @@ impl Cloth {
                     alpha,
                     strain_limits,
                 } => {
-                    report.pbd_correction = self.pbd_substep(
-                        h,
-                        gravity,
-                        damp,
-                        &mut pinned_v,
-                        iterations,
-                        alpha,
-                        strain_limits,
-                    );
+                    report.pbd_correction =
+                        self.pbd_substep(sub, &mut pinned_v, iterations, alpha, strain_limits);
                 }
             }
             // Velocities from the positions; pinned vertices move with their targets.
@@ -184,17 +171,15 @@ impl Cloth {
         self.report = report;
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn implicit_substep(
         &mut self,
-        h: Real,
-        gravity: Vector,
-        damp: Real,
+        sub: Substep,
         pinned: &mut [PinnedStep],
         iterations: u32,
         chebyshev: Option<Chebyshev>,
         hessian: DiagonalHessian,
     ) -> ImplicitReport {
+        let Substep { h, gravity, damp } = sub;
         for (i, (xt, (x, v))) in self
             .ws
             .x_tilde
@@ -311,17 +296,15 @@ impl Cloth {
         )
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn pbd_substep(
         &mut self,
-        h: Real,
-        gravity: Vector,
-        damp: Real,
+        sub: Substep,
         pinned: &mut [PinnedStep],
         iterations: u32,
         alpha: Real,
         limits: StrainLimits,
     ) -> f64 {
+        let Substep { h, gravity, damp } = sub;
         for (i, (x, v)) in self
             .state
             .positions
@@ -389,6 +372,15 @@ impl Cloth {
         }
         correction
     }
+}
+
+/// What the substeps of a frame share: the substep `h` (s), the scaled gravity (m/s²) and the
+/// velocity damping factor `1 / (1 + h c)`.
+#[derive(Clone, Copy)]
+struct Substep {
+    h: Real,
+    gravity: Vector,
+    damp: Real,
 }
 
 /// A pinned vertex during one substep.

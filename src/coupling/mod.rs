@@ -13,7 +13,10 @@
 //! - [`resolve_particle_contacts`] and its variants at a substep's time and swept along each
 //!   particle's motion.
 
+mod mass_split;
 mod particles;
+
+pub(crate) use mass_split::MassSplit;
 
 pub use particles::{
     particle_candidates, resolve_particle_contacts, resolve_particle_contacts_at,

@@ -15,9 +15,8 @@ use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
 use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
-use crate::collision::{
-    body_inverse_mass_matrix, points_aabb, respond, ColliderView, ContactMaterial,
-};
+use super::MassSplit;
+use crate::collision::{points_aabb, respond, ColliderView, ContactMaterial};
 use crate::error::check_param;
 use crate::math::{Real, Vector};
 use crate::par::{self, Grain};
@@ -235,14 +234,11 @@ fn resolve(
     stats.contacts = hits.len();
 
     // Contacts per reactive body, for mass splitting.
-    let mut per_body: Vec<(RigidBodyHandle, usize)> = Vec::new();
-    for h in hits.iter().filter(|h| h.reactive) {
-        let b = h.body.expect("reactive implies a body");
-        match per_body.iter_mut().find(|(k, _)| *k == b) {
-            Some((_, n)) => *n += 1,
-            None => per_body.push((b, 1)),
-        }
-    }
+    let split = MassSplit::new(
+        hits.iter()
+            .filter(|h| h.reactive)
+            .map(|h| h.body.expect("reactive implies a body")),
+    );
 
     for h in &hits {
         let i = h.particle;
@@ -259,12 +255,7 @@ fn resolve(
         let m = 1.0 / inv_mass[i];
         let share = if h.reactive {
             let b = h.body.expect("reactive implies a body");
-            let n = per_body
-                .iter()
-                .find(|(k, _)| *k == b)
-                .map_or(1, |(_, n)| *n);
-            let k = body_inverse_mass_matrix(&view.bodies()[b], h.point);
-            let w_body = h.normal.dot(k * h.normal) * n as Real;
+            let w_body = split.inverse_mass(&view, b, h.point, h.normal);
             // Particle velocity change = share * (v_new - v_rel).
             inv_mass[i] / (inv_mass[i] + w_body)
         } else {
