@@ -16,8 +16,8 @@ impl Cloth {
     /// The positions one frame of `dt` (s) from now under the implicit method solved to a
     /// relative residual of `tolerance` in `f64` ([`Objective::minimise`]), with pinned
     /// vertices at their current targets and no contacts; one substep of `dt`, whatever
-    /// [`ClothParameters::substeps`] says. A reference for accuracy checks, not a solver: it
-    /// costs hundreds of iterations.
+    /// [`ClothParameters::substeps`](super::ClothParameters::substeps) says. A reference for
+    /// accuracy checks, not a solver: it costs hundreds of iterations.
     pub fn reference_positions(&self, dt: Real, gravity: Vector, tolerance: f64) -> Vec<Vector> {
         let damp = 1.0 / (1.0 + dt * self.params.linear_damping);
         let x_tilde: Vec<_> = (0..self.state.positions.len())
@@ -75,11 +75,11 @@ impl Objective<'_> {
     /// `F(x)` (J).
     pub fn value(&self, x: &[DVec3]) -> f64 {
         let mut f = 0.0;
-        for i in 0..x.len() {
+        for (i, &xi) in x.iter().enumerate() {
             if self.inv_mass[i] > 0.0 {
                 let m = self.rest.masses[i] as f64;
-                f += 0.5 * m / (self.h * self.h) * (x[i] - self.x_tilde[i]).length_squared()
-                    - m * self.gravity.dot(x[i]);
+                f += 0.5 * m / (self.h * self.h) * (xi - self.x_tilde[i]).length_squared()
+                    - m * self.gravity.dot(xi);
             }
         }
         for s in &self.rest.springs {

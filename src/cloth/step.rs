@@ -75,8 +75,9 @@ impl Cloth {
             .collect()
     }
 
-    /// Advances one frame of `ctx.dt` (the body of [`Effect::after_rigid`]); public so that
-    /// tests and tools can step a cloth inside their own effect.
+    /// Advances one frame of `ctx.dt` (the body of
+    /// [`Effect::after_rigid`](crate::Effect::after_rigid)); public so that tests and tools can
+    /// step a cloth inside their own effect.
     ///
     /// A stopped cloth does not move. The cloth stops (back at the frame's start, at rest) when
     /// its state was set non-finite between steps, when [`Cloth::params`] fail
