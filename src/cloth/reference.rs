@@ -2,9 +2,9 @@
 //!
 //! [`Objective::minimise`] minimises the same implicit-Euler objective as the `f32` solver,
 //! `F(x) = 1/(2h^2) |x - x~|_M^2 + sum_e k/2 (|x_i - x_j| - L_e)^2 - x.Mg` ([`Objective`]), by
-//! Newton's method to a tight tolerance;
-//! [`Cloth::reference_positions`] sets it up from a cloth's state. The unit tests, the `cloth_accuracy` example and the
-//! accuracy report compare the solvers with it. It costs hundreds of gathers per solve.
+//! Newton's method to a tight tolerance; [`Cloth::reference_positions`] sets it up from a
+//! cloth's state. The unit tests, the `cloth_accuracy` example and the accuracy report compare
+//! the solvers with it. It costs hundreds of gathers per solve.
 
 use rapier3d::glamx::DVec3;
 
