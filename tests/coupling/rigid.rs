@@ -1,0 +1,1 @@
+//! Coupling hard cases (see the module list in main.rs).
