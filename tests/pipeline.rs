@@ -487,3 +487,64 @@ fn two_worlds_step_concurrently_without_deadlock() {
             .expect("a world did not finish: deadlock");
     }
 }
+
+/// An effect that pushes an impulse and a force in a stage and then stops in it (a blow-up
+/// detected at the end of its frame).
+struct Exploding {
+    body: RigidBodyHandle,
+    stopped: bool,
+}
+
+impl Effect for Exploding {
+    fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.stopped {
+            return;
+        }
+        ctx.apply_impulse(self.body, Vector::new(0.0, 1000.0, 0.0));
+        ctx.add_force(self.body, Vector::new(500.0, 0.0, 0.0));
+        self.stopped = true;
+    }
+
+    fn diagnostics(&self) -> Diagnostics {
+        Diagnostics {
+            health: if self.stopped {
+                Health::Stopped {
+                    reason: "blew up".into(),
+                    step: 0,
+                }
+            } else {
+                Health::Active
+            },
+            ..Default::default()
+        }
+    }
+}
+
+/// The impulses and forces of the frame in which an effect stops are discarded: the body moves
+/// as if the effect had not been there, and the count is in the timings.
+#[test]
+fn ledger_of_a_stopping_frame_is_discarded() {
+    let run = |with: bool| {
+        let mut w = World::new();
+        let (b, _) = w.physics.insert(
+            RigidBodyBuilder::dynamic().translation(Vector::new(0.0, 5.0, 0.0)),
+            ColliderBuilder::ball(0.5).density(100.0),
+        );
+        if with {
+            w.effects.insert(Exploding {
+                body: b,
+                stopped: false,
+            });
+        }
+        w.step();
+        let discarded = w.timings().effects.first().map_or(0, |t| t.discarded);
+        w.step();
+        w.step();
+        (w.physics.bodies[b].linvel(), discarded)
+    };
+    let (plain, _) = run(false);
+    let (with, discarded) = run(true);
+    println!("without the effect {plain:?}, with it {with:?}; discarded {discarded}");
+    assert_eq!(plain, with);
+    assert_eq!(discarded, 2);
+}

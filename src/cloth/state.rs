@@ -271,6 +271,10 @@ impl Effect for Cloth {
         "Cloth"
     }
 
+    fn is_active(&self) -> bool {
+        self.life.is_active()
+    }
+
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         // Run the whole step on a rayon worker: the solver's many short parallel loops then
         // fork from inside the pool instead of each handing its work over from this thread

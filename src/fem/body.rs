@@ -237,6 +237,10 @@ impl Effect for FemBody {
         "FemBody"
     }
 
+    fn is_active(&self) -> bool {
+        self.life.is_active()
+    }
+
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         self.step(ctx);
     }

@@ -515,6 +515,10 @@ impl Effect for ImpulseBody {
         "ImpulseBody"
     }
 
+    fn is_active(&self) -> bool {
+        self.life.is_active()
+    }
+
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         if !self.life.begin(&mut self.state) {
             return;

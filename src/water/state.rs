@@ -280,6 +280,10 @@ impl Effect for ShallowWater {
         "ShallowWater"
     }
 
+    fn is_active(&self) -> bool {
+        self.life.is_active()
+    }
+
     /// The water surface ([`ShallowWater::surface_mesh`]).
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
         out.push(self.surface_mesh());

@@ -80,6 +80,8 @@ pub struct EffectTiming {
     pub after_rigid: Duration,
     /// Ledger entries it pushed that were refused as non-finite.
     pub rejected: usize,
+    /// Ledger entries it pushed in the stage in which it stopped, discarded unapplied.
+    pub discarded: usize,
 }
 
 /// Stage timings of the last step, readable after each step

@@ -62,6 +62,14 @@ pub trait Effect: Any + Send + Sync {
         let _ = ctx;
     }
 
+    /// `false` once the effect has stopped ([`Health::Stopped`](super::Health::Stopped)). The
+    /// pipeline asks after each stage: the ledger entries of a stage in which an effect
+    /// stopped are discarded, so nothing of a failing frame reaches rapier. Default: from
+    /// [`Effect::diagnostics`]; override it when that is not cheap.
+    fn is_active(&self) -> bool {
+        self.diagnostics().health.is_active()
+    }
+
     /// What the last step measured: health, contact count, the solver's accuracy measures.
     fn diagnostics(&self) -> Diagnostics {
         Diagnostics::default()

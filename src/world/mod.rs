@@ -100,7 +100,10 @@ impl World {
     /// - Effects step in insertion order, and ledger entries are applied in the order they were
     ///   pushed, so a scene replays bitwise identically.
     /// - Nothing non-finite reaches rapier: an effect whose state turns non-finite stops
-    ///   ([`Health::Stopped`]) and the ledger refuses non-finite entries.
+    ///   ([`Health::Stopped`]) and the ledger refuses non-finite entries. Whatever an effect
+    ///   pushed in the stage in which it stopped (the frame that went wrong: a blow-up, an
+    ///   energy-budget breach) is discarded, so rapier's bodies move as if the effect had not
+    ///   been there that frame ([`EffectTiming::discarded`] counts it).
     /// - A zero `dt` is a no-op (nothing moves, rapier is not stepped).
     /// - **Hosts with their own loop** ([`EffectSet::step`], or [`EffectSet::before_rigid`] and
     ///   [`EffectSet::after_rigid`] around their own `PhysicsPipeline::step`): the forces of

@@ -276,6 +276,8 @@ impl EffectSet {
                 };
             }
             let rejected_before = self.ledger.rejected;
+            let was_active = effect.is_active();
+            let mark = self.ledger.mark();
             let mut ctx = StepContext {
                 dt: view.dt,
                 gravity: view.gravity,
@@ -289,6 +291,7 @@ impl EffectSet {
                     effect.before_rigid(&mut ctx);
                     t.before_rigid = start.elapsed();
                     t.rejected = 0;
+                    t.discarded = 0;
                 }
                 Stage::AfterRigid => {
                     effect.after_rigid(&mut ctx);
@@ -296,6 +299,11 @@ impl EffectSet {
                 }
             }
             t.rejected += self.ledger.rejected - rejected_before;
+            if was_active && !effect.is_active() {
+                // The frame in which an effect stops is the one that went wrong: none of what it
+                // pushed reaches rapier (its bodies move as if the effect had not been there).
+                t.discarded += self.ledger.discard_since(mark, view.bodies);
+            }
         }
     }
 

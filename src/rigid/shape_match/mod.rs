@@ -223,6 +223,10 @@ impl Effect for ShapeMatchBody {
         "ShapeMatchBody"
     }
 
+    fn is_active(&self) -> bool {
+        self.life.is_active()
+    }
+
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         if !self.life.begin(&mut self.state) {
             return;
