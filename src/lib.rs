@@ -52,6 +52,23 @@
 //! with their own rapier loop call [`EffectSet::before_rigid`] and [`EffectSet::after_rigid`]
 //! around their own `PhysicsPipeline::step` (see [`RapierView`]).
 //!
+//! ## The same word for the same thing
+//!
+//! Every effect's public API uses these names (rapier's where rapier has one):
+//!
+//! | thing | name |
+//! |---|---|
+//! | build one | `X::builder(..) -> XBuilder`, `.pose(Pose)`, `.parameters(XParameters)`, `.build() -> Result<X>` |
+//! | initial velocity | `.linvel(Vector)` (m/s), `.angvel(Vector)` (rad/s) on the builder |
+//! | vertex masses | `.mass(`[`mesh::Mass`]`)` on the builder, or `.density(..)` (kg/m³; kg/m² for cloth), `.total_mass(kg)`, `.vertex_mass(kg)`, `.masses(Vec)` |
+//! | mass read back | `mass()` (kg, total), `masses()` (kg per vertex), `inverse_masses()` |
+//! | per-vertex state | `positions()`, `velocities()` and their `_mut` versions (m, m/s, world frame) |
+//! | a rigid body's state | `center_of_mass()`, `rotation()`, `linvel()`, `angvel()` |
+//! | the knobs | `pub params: XParameters`, with `XParameters::validate()`; checked at build and before every step (a bad value set between steps stops the effect with the reason) |
+//! | what the last step measured | `report() -> &XReport` ([`cloth::ClothReport`], [`fem::FemReport`], [`water::WaterReport`], [`rigid::RigidReport`]), and [`Effect::diagnostics`] built from it |
+//! | alive or not | `health()` ([`Health`]), `steps()` (frames stepped); a stop rolls the state back to the last finite one ([`world::Lifecycle`]) |
+//! | contact knobs | `params.contact: `[`coupling::ContactParameters`] (material, thickness, resting speed), validated by [`coupling::ContactParameters::validate`] |
+//!
 //! ## Modules
 //!
 //! - [`world`]: the pipeline ([`World`], [`EffectSet`], [`Effect`], [`StepContext`]), the
@@ -84,6 +101,7 @@ pub mod cloth;
 pub mod collision;
 pub mod coupling;
 pub mod error;
+#[cfg(feature = "export")]
 pub mod export;
 #[cfg(feature = "fem")]
 pub mod fem;

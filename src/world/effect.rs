@@ -76,7 +76,7 @@ pub trait Effect: Any + Send + Sync {
     }
 
     /// Appends this effect's surfaces, in world coordinates, for mesh sequences and previews
-    /// ([`Frame::of`](crate::export::Frame::of)). Default: nothing to draw.
+    /// (`pliant::export::Frame::of`, feature `export`). Default: nothing to draw.
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
         let _ = out;
     }
