@@ -15,12 +15,16 @@
 mod frame_mesh;
 mod generators;
 mod mass;
+mod normals;
 mod obj;
+mod render;
 mod vertex_mass;
 
 pub use frame_mesh::{FrameMesh, MeshKind};
 pub use generators::{MAX_CUBOID_SUBDIVISIONS, MAX_ICOSPHERE_SUBDIVISIONS};
 pub use mass::MeshMassProperties;
+pub use normals::vertex_normals_into;
+pub use render::RenderMesh;
 pub use vertex_mass::Mass;
 
 use rapier3d::geometry::{ColliderBuilder, TriMeshBuilderError, TriMeshFlags};

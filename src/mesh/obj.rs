@@ -174,7 +174,7 @@ fn obj_prescan(text: &str, path: &Path) -> Result<()> {
     Ok(())
 }
 
-fn parse_obj_at(text: &str, path: &Path) -> Result<TriMesh> {
+pub(super) fn parse_obj_at(text: &str, path: &Path) -> Result<TriMesh> {
     obj_prescan(text, path)?;
     // tobj has more fields behind its cargo features; keep their defaults if some other crate
     // in the tree switches them on.
