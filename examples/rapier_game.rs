@@ -8,7 +8,8 @@
 //! ```
 //!
 //! Everything outside the `pliant` blocks is ordinary rapier code, as in a game that owns its
-//! loop: pliant only borrows the sets for its two calls around rapier's step.
+//! loop: pliant's `EffectSet::step` takes the place of the game's `PhysicsPipeline::step` call,
+//! with the same arguments.
 
 use std::path::PathBuf;
 
@@ -17,12 +18,12 @@ use rapier3d::prelude::*;
 #[path = "common/mod.rs"]
 mod common;
 
-// ---- pliant (1/4): the crate ---------------------------------------------------------------
+// ---- pliant (1/3): the crate ---------------------------------------------------------------
 use pliant::cloth::{ClothBuilder, ClothParameters};
 use pliant::export::{Camera, Frame, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::fem::{FemBody, FemParameters, Material, TetMesh};
 use pliant::water::ShallowWater;
-use pliant::{EffectSet, RapierView};
+use pliant::EffectSet;
 // ---------------------------------------------------------------------------------------------
 
 /// A rapier world as a game keeps it: its own sets and pipeline.
@@ -65,8 +66,10 @@ impl Game {
             .insert_with_parent(collider, h, &mut self.bodies);
     }
 
-    fn step(&mut self) {
-        self.pipeline.step(
+    // ---- pliant (3/3): one call in place of rapier's `self.pipeline.step(..)` ----------------
+    fn step(&mut self, effects: &mut EffectSet) -> Result<(), pliant::PliantError> {
+        effects.step(
+            &mut self.pipeline,
             self.gravity,
             &self.params,
             &mut self.islands,
@@ -80,18 +83,6 @@ impl Game {
             &mut self.ccd,
             &(),
             &(),
-        );
-    }
-
-    // ---- pliant (2/4): lend the sets to pliant for one stage ---------------------------------
-    fn view(&mut self) -> RapierView<'_> {
-        RapierView::new(
-            self.gravity,
-            &self.params,
-            &mut self.bodies,
-            &self.colliders,
-            &self.broad_phase,
-            &self.narrow_phase,
         )
     }
     // -----------------------------------------------------------------------------------------
@@ -198,7 +189,7 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
         );
     }
 
-    // ---- pliant (3/4): the banner, the jelly and the pool ------------------------------------
+    // ---- pliant (2/3): the banner, the jelly and the pool ------------------------------------
     let mut effects = EffectSet::new();
     // A 1.7 x 1.2 m banner hanging from the two posts' tops, pinned at its top corners.
     let (nu, nv) = (18u32, 13u32);
@@ -272,14 +263,7 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
     let mut banner_push: Real = 0.0;
     let mut speed_at_banner: (Real, Real) = (0.0, 0.0);
     for f in 0..frames {
-        // ---- pliant (4/4): the two calls around rapier's own step --------------------------
-        let view = game.view();
-        // rapier's broad phase is empty before its first step: let pliant scan the colliders.
-        let view = if f == 0 { view.scanning() } else { view };
-        effects.before_rigid(view)?;
-        game.step();
-        effects.after_rigid(game.view())?;
-        // -------------------------------------------------------------------------------------
+        game.step(&mut effects)?;
         let t = (f + 1) as Real * game.params.dt;
         recorder.capture(&Frame::of_sets(&effects, &game.bodies, &game.colliders, t))?;
         let p = game.bodies[ball].translation();
@@ -314,7 +298,7 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
     }
     let outputs = recorder.finish("rapier_game")?;
     println!(
-        "rapier_game: {frames} frames of {:.4} s, rapier's own loop with pliant's two calls",
+        "rapier_game: {frames} frames of {:.4} s, rapier's own loop, its step call replaced by pliant's",
         game.params.dt
     );
     for e in &events {
