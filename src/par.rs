@@ -36,6 +36,12 @@ impl Grain {
         cfg!(feature = "parallel") && n >= self.serial_below
     }
 
+    /// Whole effects of one stage (an effect's step is milliseconds of work): side by side
+    /// from two on, one per task.
+    pub(crate) const EFFECTS: Grain = Grain {
+        serial_below: 2,
+        min_len: 1,
+    };
     /// Per-vertex and per-tet work of a few hundred flops (FEM forces and updates, surface
     /// contact pairs).
     pub(crate) const ELEMENT: Grain = Grain {

@@ -129,31 +129,22 @@ pub(super) struct Ledger {
 }
 
 impl Ledger {
-    /// Where the next entries will go (see [`Ledger::discard_since`]).
-    pub(super) fn mark(&self) -> (usize, usize) {
-        (self.impulses.len(), self.forces.len())
+    /// Empties the ledger; returns how many impulses and forces it held.
+    pub(super) fn clear(&mut self) -> usize {
+        let n = self.impulses.len() + self.forces.len();
+        self.impulses.clear();
+        self.forces.clear();
+        self.pending.clear();
+        self.rejected = 0;
+        n
     }
 
-    /// Drops every impulse and force pushed since `mark`, and the velocity changes they would
-    /// have caused. Returns how many entries were dropped.
-    pub(super) fn discard_since(&mut self, mark: (usize, usize), bodies: &RigidBodySet) -> usize {
-        let dropped = self.impulses.len() - mark.0 + self.forces.len() - mark.1;
-        if dropped == 0 {
-            return 0;
-        }
-        self.impulses.truncate(mark.0);
-        self.forces.truncate(mark.1);
-        self.pending.clear();
-        for &(body, lin, ang) in &self.impulses {
-            let mp = bodies[body].mass_properties();
-            let e = self
-                .pending
-                .entry(body)
-                .or_insert((Vector::ZERO, Vector::ZERO));
-            e.0 += mp.effective_inv_mass * lin;
-            e.1 += mp.effective_world_inv_inertia * ang;
-        }
-        dropped
+    /// Moves `other`'s impulses and forces after this ledger's, in their order, and empties it.
+    pub(super) fn merge(&mut self, other: &mut Ledger) {
+        self.impulses.append(&mut other.impulses);
+        self.forces.append(&mut other.forces);
+        other.pending.clear();
+        other.rejected = 0;
     }
 
     fn push_impulse(

@@ -60,6 +60,8 @@ pub struct EffectId {
 struct Slot {
     generation: u32,
     effect: Option<Box<dyn Effect>>,
+    /// What the effect pushed in the running stage, merged into the set's ledger after it.
+    ledger: Ledger,
 }
 /// The effects of a scene, stepped in insertion order.
 ///
@@ -112,6 +114,7 @@ impl EffectSet {
         self.slots.push(Slot {
             generation: 0,
             effect: Some(boxed),
+            ledger: Ledger::default(),
         });
         EffectHandle {
             index: self.slots.len() as u32 - 1,
@@ -246,6 +249,11 @@ impl EffectSet {
         Ok(())
     }
 
+    /// Runs one stage of every effect. Each effect writes its own ledger and sees rapier's
+    /// bodies as the stage found them plus its own queued impulses, so effects are independent
+    /// within a stage: with feature `parallel` they run side by side on rayon's pool, and their
+    /// ledgers are merged in insertion order afterwards, so the result is bitwise the same for
+    /// any thread count.
     fn run_stage(&mut self, stage: Stage, view: &RapierView<'_>) {
         let mut colliders = ColliderView::new(
             view.bodies,
@@ -258,11 +266,10 @@ impl EffectSet {
         }
         let timings = &mut self.timings.effects;
         timings.resize_with(self.slots.len(), EffectTiming::default);
-        for (i, slot) in self.slots.iter_mut().enumerate() {
-            let t = &mut timings[i];
+        let run = |(i, (slot, t)): (usize, (&mut Slot, &mut EffectTiming))| {
             let Some(effect) = slot.effect.as_deref_mut() else {
                 *t = EffectTiming::default();
-                continue;
+                return;
             };
             let id = EffectId {
                 index: i as u32,
@@ -275,14 +282,12 @@ impl EffectSet {
                     ..Default::default()
                 };
             }
-            let rejected_before = self.ledger.rejected;
             let was_active = effect.is_active();
-            let mark = self.ledger.mark();
             let mut ctx = StepContext {
                 dt: view.dt,
                 gravity: view.gravity,
                 colliders,
-                ledger: &mut self.ledger,
+                ledger: &mut slot.ledger,
                 stage,
             };
             let start = Instant::now();
@@ -298,12 +303,32 @@ impl EffectSet {
                     t.after_rigid = start.elapsed();
                 }
             }
-            t.rejected += self.ledger.rejected - rejected_before;
+            t.rejected += slot.ledger.rejected;
             if was_active && !effect.is_active() {
                 // The frame in which an effect stops is the one that went wrong: none of what it
                 // pushed reaches rapier (its bodies move as if the effect had not been there).
-                t.discarded += self.ledger.discard_since(mark, view.bodies);
+                t.discarded += slot.ledger.clear();
             }
+        };
+        if crate::par::Grain::EFFECTS.splits(self.live) {
+            #[cfg(feature = "parallel")]
+            {
+                use rayon::prelude::*;
+                self.slots
+                    .par_iter_mut()
+                    .zip(timings.par_iter_mut())
+                    .enumerate()
+                    .for_each(run);
+            }
+        } else {
+            self.slots
+                .iter_mut()
+                .zip(timings.iter_mut())
+                .enumerate()
+                .for_each(run);
+        }
+        for slot in &mut self.slots {
+            self.ledger.merge(&mut slot.ledger);
         }
     }
 
