@@ -93,8 +93,10 @@ impl StepContext<'_> {
         }
     }
 
-    /// Velocity of `body`'s material at world point `p`, including the impulses queued so far in
-    /// this stage (so several contacts on one body in one stage see each other's effect).
+    /// Velocity of `body`'s material at world point `p`, including the impulses this effect
+    /// queued so far in this stage (so its several contacts on one body see each other's
+    /// effect; other effects' impulses of the same stage are not seen: effects are independent
+    /// within a stage).
     pub fn body_velocity_at(&self, body: Option<RigidBodyHandle>, p: Vector) -> Vector {
         let Some(h) = body else { return Vector::ZERO };
         let Some(b) = self.colliders.bodies().get(h) else {

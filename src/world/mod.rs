@@ -97,8 +97,11 @@ impl World {
     ///   of frame *n* only in stage 3 of frame *n*. Contacts are therefore resolved against
     ///   poses that are at most one frame old. Fast relative motion (more than about the
     ///   effect's contact margin per frame) should be handled with the effect's substeps.
-    /// - Effects step in insertion order, and ledger entries are applied in the order they were
-    ///   pushed, so a scene replays bitwise identically.
+    /// - Within a stage, effects are independent: each sees rapier's bodies as the stage found
+    ///   them plus the impulses it queued itself ([`StepContext::body_velocity_at`]), so with
+    ///   feature `parallel` they run side by side on rayon's pool. Their ledgers are applied in
+    ///   insertion order, each in the order it was pushed, so a scene replays bitwise
+    ///   identically, whatever the thread count.
     /// - Nothing non-finite reaches rapier: an effect whose state turns non-finite stops
     ///   ([`Health::Stopped`]) and the ledger refuses non-finite entries. Whatever an effect
     ///   pushed in the stage in which it stopped (the frame that went wrong: a blow-up, an
