@@ -67,6 +67,7 @@ mod generators;
 mod io;
 mod params;
 mod rest;
+mod skin;
 mod stability;
 mod step;
 
@@ -78,6 +79,7 @@ pub use builder::FemBuilder;
 pub use kernel::TetRest;
 pub use material::{Material, Model, DEFAULT_INVERSION_THRESHOLD};
 pub use params::{FemParameters, Smoothing};
+pub use skin::{FemSurface, Skin};
 pub use surface::SurfaceCoupling;
 pub use tet_mesh::{TetMesh, DEGENERATE_VOLUME_RATIO, TET_FACES};
 pub use tetrahedralize::MAX_TETRAHEDRALIZE_CELLS;
