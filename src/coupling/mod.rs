@@ -15,10 +15,14 @@
 
 mod mass_split;
 mod particles;
+mod surfaces;
 
 pub(crate) use mass_split::MassSplit;
 
 pub use particles::{
     particle_candidates, resolve_particle_contacts, resolve_particle_contacts_at,
     resolve_particle_contacts_swept, ContactParameters, ContactStats,
+};
+pub use surfaces::{
+    resolve_surface_contacts, SurfaceContactParameters, SurfaceContactStats, SurfaceMut,
 };

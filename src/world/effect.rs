@@ -75,6 +75,14 @@ pub trait Effect: Any + Send + Sync {
         Diagnostics::default()
     }
 
+    /// The vertices and triangles this effect lets other effects touch (and itself, for
+    /// self-collision), borrowed for the contact pass that follows stage 3
+    /// ([`resolve_surface_contacts`](crate::coupling::resolve_surface_contacts)). Default: none.
+    /// A stopped effect should publish nothing.
+    fn surface(&mut self) -> Option<crate::coupling::SurfaceMut<'_>> {
+        None
+    }
+
     /// Appends this effect's surfaces, in world coordinates, for mesh sequences and previews
     /// (`pliant::export::Frame::of`, feature `export`). Default: nothing to draw.
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {

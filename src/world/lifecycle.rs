@@ -89,6 +89,12 @@ impl<S: Rollback> Lifecycle<S> {
         self.steps
     }
 
+    /// The state saved at the start of the last frame (the one a stop rolls back to): the
+    /// frame-start positions the contact pass between effects needs.
+    pub fn saved(&self) -> &S {
+        &self.last_finite
+    }
+
     /// The start of a frame. Returns `false` when the effect must not step: it is stopped, or
     /// `state` is not finite (set so between steps, for example through a `positions_mut`),
     /// which stops it here with the reason "state was set to a non-finite value". Otherwise

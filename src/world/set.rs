@@ -12,6 +12,9 @@ use rapier3d::dynamics::{RigidBodyHandle, RigidBodySet};
 use super::context::Ledger;
 use super::{Diagnostics, Effect, EffectTiming, RapierView, Stage, StepContext, StepTimings};
 use crate::collision::ColliderView;
+use crate::coupling::{
+    resolve_surface_contacts, SurfaceContactParameters, SurfaceContactStats, SurfaceMut,
+};
 use crate::error::{PliantError, Result};
 use crate::math::{Real, Vector};
 
@@ -78,6 +81,9 @@ pub struct EffectSet {
     /// and stage 1 scans every collider.
     pub(super) rapier_stepped: bool,
     pub(super) timings: StepTimings,
+    /// The knobs of the contact pass between published surfaces.
+    surface_params: SurfaceContactParameters,
+    surface_stats: SurfaceContactStats,
 }
 
 pub(super) fn check_dt(dt: Real) -> Result<bool> {
@@ -244,9 +250,44 @@ impl EffectSet {
         self.rapier_stepped = true;
         let start = Instant::now();
         self.run_stage(Stage::AfterRigid, &view);
+        self.meet();
         self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();
         Ok(())
+    }
+
+    /// The contact pass between the surfaces effects publish ([`Effect::surface`]), after
+    /// every effect's stage 3. Nothing runs unless two effects publish a surface or one asks
+    /// for self-contact.
+    fn meet(&mut self) {
+        let mut surfaces: Vec<SurfaceMut<'_>> = self
+            .slots
+            .iter_mut()
+            .filter_map(|s| s.effect.as_deref_mut())
+            .filter_map(|e| e.surface())
+            .collect();
+        self.surface_stats = resolve_surface_contacts(&mut surfaces, &self.surface_params);
+    }
+
+    /// The knobs of the contact pass between effects' surfaces (see
+    /// [`resolve_surface_contacts`]).
+    pub fn surface_contact_parameters(&self) -> &SurfaceContactParameters {
+        &self.surface_params
+    }
+
+    /// Sets the knobs of the contact pass between effects' surfaces.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] naming a knob out of range (nothing is changed).
+    pub fn set_surface_contact_parameters(&mut self, p: SurfaceContactParameters) -> Result<()> {
+        p.validate()?;
+        self.surface_params = p;
+        Ok(())
+    }
+
+    /// What the last contact pass between effects' surfaces did.
+    pub fn surface_contacts(&self) -> &SurfaceContactStats {
+        &self.surface_stats
     }
 
     /// Runs one stage of every effect. Each effect writes its own ledger and sees rapier's
