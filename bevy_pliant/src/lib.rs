@@ -152,7 +152,10 @@ impl Plugin for PliantPlugin {
             PliantSet::SyncMeshes.before(bevy::asset::AssetEventSystems),
         );
         if s == PostUpdate.intern() {
-            app.configure_sets(PostUpdate, PliantSet::SyncMeshes.after(PliantSet::AfterRigid));
+            app.configure_sets(
+                PostUpdate,
+                PliantSet::SyncMeshes.after(PliantSet::AfterRigid),
+            );
         }
         app.add_systems(PostUpdate, sync::sync_meshes.in_set(PliantSet::SyncMeshes));
         app.add_observer(step::add_effect_set);

@@ -155,7 +155,8 @@ impl PliantBody {
     /// frame); the vertex is moved there at the first step (`ClothBuilder::attach`). The body
     /// must be in the same rapier context. Only for cloth (other kinds fail to build).
     pub fn attach(mut self, vertex: u32, body: Entity, local: Vec3) -> Self {
-        self.attachments.push((vertex, body, AttachAt::Local(local)));
+        self.attachments
+            .push((vertex, body, AttachAt::Local(local)));
         self
     }
 
@@ -254,7 +255,13 @@ impl PliantBody {
 
 /// What an attachment's entity resolves to this tick.
 enum Resolved {
-    Ready(Vec<(u32, bevy_rapier3d::rapier::dynamics::RigidBodyHandle, Option<Vec3>)>),
+    Ready(
+        Vec<(
+            u32,
+            bevy_rapier3d::rapier::dynamics::RigidBodyHandle,
+            Option<Vec3>,
+        )>,
+    ),
     Wait,
     Fail(String),
 }
@@ -307,7 +314,10 @@ pub(crate) fn insert_effects(
             continue;
         };
         if !attach.is_empty() && !matches!(spec, Spec::Cloth(_)) {
-            let e = format!("{:?} effects take no attachments (only cloth does)", body.kind);
+            let e = format!(
+                "{:?} effects take no attachments (only cloth does)",
+                body.kind
+            );
             fail(&mut commands, entity, &mut body, e);
             continue;
         }
@@ -422,7 +432,10 @@ fn resolve(
 }
 
 fn fail(commands: &mut Commands, entity: Entity, body: &mut PliantBody, error: String) {
-    log::error!("bevy_pliant: the {:?} effect of entity {entity} was not built: {error}", body.kind);
+    log::error!(
+        "bevy_pliant: the {:?} effect of entity {entity} was not built: {error}",
+        body.kind
+    );
     commands.entity(entity).insert(PliantDiagnostics {
         error: Some(error.clone()),
         ..Default::default()

@@ -175,12 +175,12 @@ pub(crate) fn after_rigid(
     for (mut p, sim, colliders, mut rb, config) in &mut contexts {
         // bevy_rapier's step statistics are stale when its pipeline is paused (it does not
         // call its step then), and collision-only steps integrate no bodies.
-        let steps = if config.physics_pipeline_active && config.simulation_mode == SimulationMode::Full
-        {
-            sim.step_stats().num_steps
-        } else {
-            0
-        };
+        let steps =
+            if config.physics_pipeline_active && config.simulation_mode == SimulationMode::Full {
+                sim.step_stats().num_steps
+            } else {
+                0
+            };
         let (dt, calls) = match *mode {
             _ if steps == 0 => (0.0, 1),
             TimestepMode::Fixed { .. } | TimestepMode::Variable { .. } => {

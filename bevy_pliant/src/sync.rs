@@ -85,11 +85,16 @@ impl RenderState {
             Some(u) => u,
             None => grid_uvs.unwrap_or_else(|| planar_uvs(&st.positions)),
         };
-        let mut mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default());
+        let mut mesh = Mesh::new(
+            PrimitiveTopology::TriangleList,
+            RenderAssetUsages::default(),
+        );
         mesh.insert_attribute(Mesh::ATTRIBUTE_POSITION, to_arrays(&st.positions));
         mesh.insert_attribute(Mesh::ATTRIBUTE_NORMAL, to_arrays(&st.normals));
         mesh.insert_attribute(Mesh::ATTRIBUTE_UV_0, uvs);
-        mesh.insert_indices(Indices::U32(st.triangles.iter().flatten().copied().collect()));
+        mesh.insert_indices(Indices::U32(
+            st.triangles.iter().flatten().copied().collect(),
+        ));
         Ok((mesh, st))
     }
 
@@ -115,10 +120,11 @@ impl RenderState {
                 let w = &set[*h];
                 let (g, heights) = (w.grid(), w.heights());
                 self.positions.clear();
-                self.positions.extend(heights.iter().enumerate().map(|(k, &y)| {
-                    let (i, j) = g.cell(k);
-                    g.point(i, j, y as f32)
-                }));
+                self.positions
+                    .extend(heights.iter().enumerate().map(|(k, &y)| {
+                        let (i, j) = g.cell(k);
+                        g.point(i, j, y as f32)
+                    }));
             }
             Handle::Other(id, _) => changed = self.other(set, *id),
         }
@@ -187,7 +193,9 @@ pub(crate) fn sync_meshes(
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
     for mut body in &mut bodies {
-        let Some(live) = body.live_mut() else { continue };
+        let Some(live) = body.live_mut() else {
+            continue;
+        };
         let Ok(p) = contexts.get(live.context) else {
             continue;
         };
@@ -208,7 +216,9 @@ pub(crate) fn sync_meshes(
             );
         }
         if topology_changed {
-            mesh.insert_indices(Indices::U32(st.triangles.iter().flatten().copied().collect()));
+            mesh.insert_indices(Indices::U32(
+                st.triangles.iter().flatten().copied().collect(),
+            ));
             mesh.insert_attribute(Mesh::ATTRIBUTE_UV_0, vec![[0.0f32; 2]; st.positions.len()]);
         }
     }

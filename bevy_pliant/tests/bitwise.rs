@@ -12,11 +12,17 @@ const FRAMES: usize = 180;
 
 fn cloth() -> ClothBuilder {
     // 16 x 16 vertices over 2 x 2 m at y = 1.5, pinned at its four corners: a hammock.
-    ClothBuilder::grid(Vec3::new(-1.0, 1.5, -1.0), Vec3::X * (2.0 / 15.0), Vec3::Z * (2.0 / 15.0), 16, 16)
-        .pin(0)
-        .pin(15)
-        .pin(240)
-        .pin(255)
+    ClothBuilder::grid(
+        Vec3::new(-1.0, 1.5, -1.0),
+        Vec3::X * (2.0 / 15.0),
+        Vec3::Z * (2.0 / 15.0),
+        16,
+        16,
+    )
+    .pin(0)
+    .pin(15)
+    .pin(240)
+    .pin(255)
 }
 
 #[test]
@@ -73,7 +79,11 @@ fn cloth_with_a_ball_is_bitwise_the_plain_loop() {
             "frame {frame}: cloth positions differ by {}",
             max_diff(app_cloth.positions(), plain_cloth.positions())
         );
-        assert_eq!(bits(app_cloth.velocities()), bits(plain_cloth.velocities()), "frame {frame}");
+        assert_eq!(
+            bits(app_cloth.velocities()),
+            bits(plain_cloth.velocities()),
+            "frame {frame}"
+        );
         most_contacts = most_contacts.max(plain_cloth.report().contacts);
         let rb = rapier_bodies(&mut app);
         for h in &handles {
@@ -91,7 +101,10 @@ fn cloth_with_a_ball_is_bitwise_the_plain_loop() {
         min_ball_y = min_ball_y.min(plain.bodies[ball].translation().y);
     }
     // The ball landed in the cloth and the cloth held it above the ground (radius 0.3).
-    assert!(most_contacts > 10, "most cloth vertices in contact: {most_contacts}");
+    assert!(
+        most_contacts > 10,
+        "most cloth vertices in contact: {most_contacts}"
+    );
     assert!(min_ball_y > 0.35, "lowest ball centre {min_ball_y}");
     let diag = app.world().get::<PliantDiagnostics>(entities.1).unwrap();
     assert_eq!(diag.rapier_steps, 1);
@@ -178,7 +191,12 @@ fn jelly_is_bitwise_the_plain_loop() {
             app.update();
             plain.step();
         }
-        let h = app.world().get::<PliantBody>(jelly_e).unwrap().fem_handle().unwrap();
+        let h = app
+            .world()
+            .get::<PliantBody>(jelly_e)
+            .unwrap()
+            .fem_handle()
+            .unwrap();
         let fx = effects(&mut app);
         let a = &fx.effects[h];
         let b = &plain.effects[jelly_h];
@@ -202,5 +220,8 @@ fn jelly_is_bitwise_the_plain_loop() {
     // top (0.61 m) minus a few centimetres of give.
     assert!(most_contacts > 0);
     let y = plain.bodies[handles[2]].translation().y;
-    assert!(y > 0.61 + 0.15 - 0.08 && y < 0.61 + 0.15 + 0.02, "box 2 at y {y}");
+    assert!(
+        y > 0.61 + 0.15 - 0.08 && y < 0.61 + 0.15 + 0.02,
+        "box 2 at y {y}"
+    );
 }

@@ -19,10 +19,16 @@ use bevy_rapier3d::rapier::prelude as rp;
 use common::*;
 
 fn small_cloth() -> ClothBuilder {
-    ClothBuilder::grid(Vec3::new(-0.5, 1.0, -0.5), Vec3::X * 0.1, Vec3::Z * 0.1, 11, 11)
-        .density(0.2)
-        .pin(0)
-        .pin(10)
+    ClothBuilder::grid(
+        Vec3::new(-0.5, 1.0, -0.5),
+        Vec3::X * 0.1,
+        Vec3::Z * 0.1,
+        11,
+        11,
+    )
+    .density(0.2)
+    .pin(0)
+    .pin(10)
 }
 
 fn ball_spec() -> BodySpec {
@@ -40,7 +46,10 @@ fn ball_spec() -> BodySpec {
 fn despawning_the_entity_removes_the_effect() {
     let mut app = app();
     let (ball, cloth) = spawn_with(&mut app, |c| {
-        (ball_spec().spawn(c), c.spawn(PliantBody::cloth(small_cloth())).id())
+        (
+            ball_spec().spawn(c),
+            c.spawn(PliantBody::cloth(small_cloth())).id(),
+        )
     });
     for _ in 0..3 {
         app.update();
@@ -104,7 +113,9 @@ fn a_tick_without_a_rapier_step_leaves_no_force_behind() {
         density: 400.0,
         friction: 0.5,
     };
-    let (bx, pool) = spawn_with(&mut app, |c| (box_spec.spawn(c), c.spawn(PliantBody::water(water)).id()));
+    let (bx, pool) = spawn_with(&mut app, |c| {
+        (box_spec.spawn(c), c.spawn(PliantBody::water(water)).id())
+    });
     for _ in 0..10 {
         app.update();
     }
@@ -119,7 +130,11 @@ fn a_tick_without_a_rapier_step_leaves_no_force_behind() {
     let before = *rapier_bodies(&mut app).bodies[h].position();
     app.update();
     let probe = app.world().resource::<PauseProbe>();
-    assert!(probe.force_seen.y > 50.0, "stage 1 ran: {}", probe.force_seen);
+    assert!(
+        probe.force_seen.y > 50.0,
+        "stage 1 ran: {}",
+        probe.force_seen
+    );
     let b = &rapier_bodies(&mut app).bodies[h];
     assert_eq!(b.user_force(), Vec3::ZERO);
     assert_eq!(b.user_torque(), Vec3::ZERO);
@@ -141,7 +156,12 @@ fn a_tick_without_a_rapier_step_leaves_no_force_behind() {
 
 fn mesh_positions(app: &App, h: &bevy::asset::Handle<Mesh>) -> Vec<Vec3> {
     let meshes = app.world().resource::<Assets<Mesh>>();
-    match meshes.get(h).unwrap().attribute(Mesh::ATTRIBUTE_POSITION).unwrap() {
+    match meshes
+        .get(h)
+        .unwrap()
+        .attribute(Mesh::ATTRIBUTE_POSITION)
+        .unwrap()
+    {
         VertexAttributeValues::Float32x3(v) => v.iter().map(|p| Vec3::from_array(*p)).collect(),
         _ => panic!("positions are not Float32x3"),
     }
@@ -169,14 +189,20 @@ fn mesh_sync_rewrites_the_same_asset_in_place() {
     let h = body.cloth_handle().unwrap();
     let sim = effects(&mut app).effects[h].positions().to_vec();
     assert_eq!(bits(&now), bits(&sim));
-    assert!(max_diff(&first, &now) > 0.05, "the cloth sagged: {}", max_diff(&first, &now));
+    assert!(
+        max_diff(&first, &now) > 0.05,
+        "the cloth sagged: {}",
+        max_diff(&first, &now)
+    );
     let meshes = app.world().resource::<Assets<Mesh>>();
     let mesh = meshes.get(&handle).unwrap();
     let Some(VertexAttributeValues::Float32x3(n)) = mesh.attribute(Mesh::ATTRIBUTE_NORMAL) else {
         panic!("no normals")
     };
     assert_eq!(n.len(), 121);
-    assert!(n.iter().all(|n| (Vec3::from_array(*n).length() - 1.0).abs() < 1e-5));
+    assert!(n
+        .iter()
+        .all(|n| (Vec3::from_array(*n).length() - 1.0).abs() < 1e-5));
     let Some(VertexAttributeValues::Float32x2(uv)) = mesh.attribute(Mesh::ATTRIBUTE_UV_0) else {
         panic!("no uvs")
     };
@@ -198,27 +224,54 @@ fn a_cloth_attached_to_an_entity_follows_its_body() {
     };
     let (pole, cloth) = spawn_with(&mut app, |c| {
         let pole = pole_spec.spawn(c);
-        let cloth = ClothBuilder::grid(Vec3::new(-0.5, 1.0, -0.5), Vec3::X * 0.1, Vec3::Z * 0.1, 11, 11);
+        let cloth = ClothBuilder::grid(
+            Vec3::new(-0.5, 1.0, -0.5),
+            Vec3::X * 0.1,
+            Vec3::Z * 0.1,
+            11,
+            11,
+        );
         // Vertex 0 sits at the pole's centre; vertex 10 hangs 1 m along x from it.
         let e = c
-            .spawn(PliantBody::cloth(cloth).attach_here(0, pole).attach(10, pole, Vec3::new(1.0, 0.0, 0.0)))
+            .spawn(PliantBody::cloth(cloth).attach_here(0, pole).attach(
+                10,
+                pole,
+                Vec3::new(1.0, 0.0, 0.0),
+            ))
             .id();
         (pole, e)
     });
     app.update();
     // Move the pole 1 m along +z over 60 ticks, through its Transform.
     for i in 1..=60 {
-        app.world_mut().get_mut::<Transform>(pole).unwrap().translation =
-            Vec3::new(-0.5, 1.0, -0.5 + i as f32 / 60.0);
+        app.world_mut()
+            .get_mut::<Transform>(pole)
+            .unwrap()
+            .translation = Vec3::new(-0.5, 1.0, -0.5 + i as f32 / 60.0);
         app.update();
     }
-    let h = app.world().get::<PliantBody>(cloth).unwrap().cloth_handle().unwrap();
+    let h = app
+        .world()
+        .get::<PliantBody>(cloth)
+        .unwrap()
+        .cloth_handle()
+        .unwrap();
     let p = effects(&mut app).effects[h].positions().to_vec();
     let hp = handle_of(&mut app, pole);
     let pose = *rapier_bodies(&mut app).bodies[hp].position();
-    assert!((pose.translation - Vec3::new(-0.5, 1.0, 0.5)).length() < 1e-5, "{:?}", pose.translation);
-    let (e0, e10) = ((p[0] - pose.translation).length(), (p[10] - pose * Vec3::new(1.0, 0.0, 0.0)).length());
-    assert!(e0 < 1e-4 && e10 < 1e-4, "attached vertices off their anchors by {e0}, {e10}");
+    assert!(
+        (pose.translation - Vec3::new(-0.5, 1.0, 0.5)).length() < 1e-5,
+        "{:?}",
+        pose.translation
+    );
+    let (e0, e10) = (
+        (p[0] - pose.translation).length(),
+        (p[10] - pose * Vec3::new(1.0, 0.0, 0.0)).length(),
+    );
+    assert!(
+        e0 < 1e-4 && e10 < 1e-4,
+        "attached vertices off their anchors by {e0}, {e10}"
+    );
     // A free vertex of the far side hangs below.
     assert!(p[120].y < 0.5, "{}", p[120].y);
 }
@@ -227,18 +280,33 @@ fn a_cloth_attached_to_an_entity_follows_its_body() {
 fn fixed_update_runs_one_rapier_step_per_fixed_tick_and_matches_post_update() {
     let run = |fixed: bool| {
         let mut app = App::new();
-        app.add_plugins((MinimalPlugins, TransformPlugin, AssetPlugin::default(), MeshPlugin));
+        app.add_plugins((
+            MinimalPlugins,
+            TransformPlugin,
+            AssetPlugin::default(),
+            MeshPlugin,
+        ));
         if fixed {
             app.add_plugins((
                 RapierPhysicsPlugin::<NoUserData>::default().in_fixed_schedule(),
                 PliantPlugin::default().in_fixed_schedule(),
             ));
-            app.insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(1.0 / 60.0)));
+            app.insert_resource(Time::<Fixed>::from_duration(Duration::from_secs_f64(
+                1.0 / 60.0,
+            )));
         } else {
-            app.add_plugins((RapierPhysicsPlugin::<NoUserData>::default(), PliantPlugin::default()));
+            app.add_plugins((
+                RapierPhysicsPlugin::<NoUserData>::default(),
+                PliantPlugin::default(),
+            ));
         }
-        app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)));
-        app.insert_resource(TimestepMode::Fixed { dt: DT, substeps: 1 });
+        app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+            1.0 / 60.0,
+        )));
+        app.insert_resource(TimestepMode::Fixed {
+            dt: DT,
+            substeps: 1,
+        });
         let cloth = spawn_with(&mut app, |c| {
             ball_spec().spawn(c);
             c.spawn(PliantBody::cloth(small_cloth())).id()
@@ -253,14 +321,22 @@ fn fixed_update_runs_one_rapier_step_per_fixed_tick_and_matches_post_update() {
             }
             assert!(updates < 100);
         }
-        let h = app.world().get::<PliantBody>(cloth).unwrap().cloth_handle().unwrap();
+        let h = app
+            .world()
+            .get::<PliantBody>(cloth)
+            .unwrap()
+            .cloth_handle()
+            .unwrap();
         (effects(&mut app).effects[h].positions().to_vec(), updates)
     };
     let (fixed, fixed_updates) = run(true);
     let (post, post_updates) = run(false);
     assert_eq!(post_updates, 60);
     // The first update advances no fixed time (Time's first delta is zero).
-    assert!(fixed_updates == 60 || fixed_updates == 61, "{fixed_updates}");
+    assert!(
+        fixed_updates == 60 || fixed_updates == 61,
+        "{fixed_updates}"
+    );
     assert_eq!(bits(&fixed), bits(&post));
 }
 
@@ -268,25 +344,46 @@ fn fixed_update_runs_one_rapier_step_per_fixed_tick_and_matches_post_update() {
 fn interpolated_mode_steps_the_effects_once_per_rapier_step_and_variable_mode_uses_its_dt() {
     let mut app = app();
     // Rapier at 1/120 s per step under a 1/60 s tick: two rapier steps per tick.
-    app.insert_resource(TimestepMode::Interpolated { dt: 1.0 / 120.0, time_scale: 1.0, substeps: 1 });
+    app.insert_resource(TimestepMode::Interpolated {
+        dt: 1.0 / 120.0,
+        time_scale: 1.0,
+        substeps: 1,
+    });
     let cloth = spawn_with(&mut app, |c| c.spawn(PliantBody::cloth(small_cloth())).id());
     for _ in 0..5 {
         app.update();
     }
-    let h = app.world().get::<PliantBody>(cloth).unwrap().cloth_handle().unwrap();
+    let h = app
+        .world()
+        .get::<PliantBody>(cloth)
+        .unwrap()
+        .cloth_handle()
+        .unwrap();
     let mut total_rapier = 0;
     let cloth_steps = effects(&mut app).effects[h].steps();
     for _ in 0..30 {
         app.update();
         let d = app.world().get::<PliantDiagnostics>(cloth).unwrap();
-        assert!((d.dt - d.rapier_steps as f32 / 120.0).abs() < 1e-7, "{} {}", d.dt, d.rapier_steps);
+        assert!(
+            (d.dt - d.rapier_steps as f32 / 120.0).abs() < 1e-7,
+            "{} {}",
+            d.dt,
+            d.rapier_steps
+        );
         total_rapier += d.rapier_steps;
     }
     // Two rapier steps per tick on average (the accumulator's rounding moves one now and
     // then), and the cloth advanced once per rapier step.
     assert!((59..=61).contains(&total_rapier), "{total_rapier}");
-    assert_eq!(effects(&mut app).effects[h].steps(), cloth_steps + total_rapier as u64);
-    app.insert_resource(TimestepMode::Variable { max_dt: 1.0 / 30.0, time_scale: 0.5, substeps: 1 });
+    assert_eq!(
+        effects(&mut app).effects[h].steps(),
+        cloth_steps + total_rapier as u64
+    );
+    app.insert_resource(TimestepMode::Variable {
+        max_dt: 1.0 / 30.0,
+        time_scale: 0.5,
+        substeps: 1,
+    });
     app.update();
     let d = app.world().get::<PliantDiagnostics>(cloth).unwrap();
     assert_eq!((d.rapier_steps, d.dt), (1, (1.0f32 / 60.0) * 0.5));
@@ -299,7 +396,9 @@ fn a_bad_builder_or_attachment_reports_an_error_on_the_entity() {
     let (bad, not_body) = spawn_with(&mut app, |c| {
         let plain = c.spawn(Transform::default()).id();
         let bad = c.spawn(PliantBody::cloth(small_cloth().pin(9999))).id();
-        let nb = c.spawn(PliantBody::cloth(small_cloth()).attach_here(3, plain)).id();
+        let nb = c
+            .spawn(PliantBody::cloth(small_cloth()).attach_here(3, plain))
+            .id();
         (bad, nb)
     });
     app.update();
@@ -309,7 +408,12 @@ fn a_bad_builder_or_attachment_reports_an_error_on_the_entity() {
         assert!(d.error.is_some());
         assert!(app.world().get::<PliantBody>(e).unwrap().error().is_some());
     }
-    let msg = app.world().get::<PliantDiagnostics>(not_body).unwrap().error.clone().unwrap();
+    let msg = app
+        .world()
+        .get::<PliantDiagnostics>(not_body)
+        .unwrap()
+        .error
+        .clone()
+        .unwrap();
     assert!(msg.contains("not a bevy_rapier RigidBody"), "{msg}");
 }
-

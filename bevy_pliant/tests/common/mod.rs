@@ -176,9 +176,7 @@ impl Plain {
             .map(|(b, _)| plain.bodies.insert(b.clone()))
             .collect();
         for ((_, c), h) in built.into_iter().zip(&handles) {
-            plain
-                .colliders
-                .insert_with_parent(c, *h, &mut plain.bodies);
+            plain.colliders.insert_with_parent(c, *h, &mut plain.bodies);
         }
         (plain, handles)
     }
@@ -235,4 +233,3 @@ pub fn max_diff(a: &[Vec3], b: &[Vec3]) -> f32 {
         .map(|(p, q)| (*p - *q).abs().max_element())
         .fold(0.0, f32::max)
 }
-
