@@ -13,6 +13,10 @@ pub const MAX_CUBOID_SUBDIVISIONS: u32 = 1024;
 /// Largest `subdivisions` accepted by [`TriMesh::icosphere`] (20 * 4^s triangles).
 pub const MAX_ICOSPHERE_SUBDIVISIONS: u32 = 8;
 
+/// The most vertices [`TriMesh::grid`] makes: `2^22` (4 194 304, a 2048 x 2048 grid, about
+/// 48 MB of positions). Larger requests are a typed error, not an allocation failure.
+pub const MAX_GRID_VERTICES: u64 = 1 << 22;
+
 /// Grid lines of the asymmetric body along x, y and z (m), before centring.
 const BODY_XS: [f64; 3] = [0.0, 0.2, 0.5];
 const BODY_YS: [f64; 4] = [0.0, 0.15, 0.3, 0.4];
@@ -343,13 +347,29 @@ impl TriMesh {
     ///
     /// # Errors
     /// [`PliantError::BadParameter`] (`name: "grid size"`) for fewer than 2 vertices along
-    /// either side; [`TriMesh::new`]'s errors (a non-finite or degenerate layout).
+    /// either side or more than [`MAX_GRID_VERTICES`] in all; [`PliantError::NonFinite`] for a
+    /// layout whose far corner is not finite; [`TriMesh::new`]'s errors (a degenerate layout).
     pub fn grid(origin: Vector, du: Vector, dv: Vector, nu: u32, nv: u32) -> Result<TriMesh> {
         if nu < 2 || nv < 2 {
             return Err(PliantError::BadParameter {
                 name: "grid size",
                 value: nu.min(nv) as Real,
                 expected: "at least 2 x 2 vertices",
+            });
+        }
+        let count = nu as u64 * nv as u64;
+        if count > MAX_GRID_VERTICES {
+            return Err(PliantError::BadParameter {
+                name: "grid size",
+                value: count as Real,
+                expected: "at most MAX_GRID_VERTICES (2^22) vertices",
+            });
+        }
+        let far = origin + du * (nu - 1) as Real + dv * (nv - 1) as Real;
+        if !(origin.is_finite() && du.is_finite() && dv.is_finite() && far.is_finite()) {
+            return Err(PliantError::NonFinite {
+                what: "grid corner",
+                index: 0,
             });
         }
         let mut positions = Vec::with_capacity((nu * nv) as usize);

@@ -21,7 +21,7 @@ mod render;
 mod vertex_mass;
 
 pub use frame_mesh::{FrameMesh, MeshKind};
-pub use generators::{MAX_CUBOID_SUBDIVISIONS, MAX_ICOSPHERE_SUBDIVISIONS};
+pub use generators::{MAX_CUBOID_SUBDIVISIONS, MAX_GRID_VERTICES, MAX_ICOSPHERE_SUBDIVISIONS};
 pub use mass::MeshMassProperties;
 pub use normals::vertex_normals_into;
 pub use render::RenderMesh;

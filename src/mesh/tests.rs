@@ -489,3 +489,22 @@ fn obj_load_and_write_errors() {
     ));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Grid sizes are checked before anything is allocated, with overflow-safe arithmetic.
+#[test]
+fn grid_sizes_are_capped() {
+    let huge = TriMesh::grid(Vector::ZERO, Vector::X, Vector::Z, 65536, 65536);
+    assert!(matches!(
+        huge,
+        Err(PliantError::BadParameter {
+            name: "grid size",
+            ..
+        })
+    ));
+    assert!(TriMesh::grid(Vector::ZERO, Vector::X, Vector::Z, u32::MAX, u32::MAX).is_err());
+    assert!(matches!(
+        TriMesh::grid(Vector::ZERO, Vector::X * 1e37, Vector::Z, 100, 2),
+        Err(PliantError::NonFinite { .. })
+    ));
+    assert!(TriMesh::grid(Vector::ZERO, Vector::X, Vector::Z, 2048, 2048).is_ok());
+}
