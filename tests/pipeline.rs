@@ -548,3 +548,40 @@ fn ledger_of_a_stopping_frame_is_discarded() {
     assert_eq!(plain, with);
     assert_eq!(discarded, 2);
 }
+
+/// An effect that pushes a finite but absurd impulse and force (a blow-up that has not turned
+/// non-finite yet).
+struct Absurd(RigidBodyHandle);
+
+impl Effect for Absurd {
+    fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        ctx.apply_impulse(self.0, Vector::new(0.0, 1.0e9, 0.0));
+        ctx.add_force(self.0, Vector::new(1.0e12, 0.0, 0.0));
+        ctx.apply_torque_impulse(self.0, Vector::new(0.0, 0.0, 1.0e9));
+        // A sane one is kept.
+        ctx.apply_impulse(self.0, Vector::new(1.0, 0.0, 0.0));
+    }
+}
+
+/// Finite ledger entries that would change a body's velocity by more than
+/// `MAX_VELOCITY_CHANGE` are refused and counted.
+#[test]
+fn absurd_ledger_entries_are_refused() {
+    let mut w = World::new();
+    w.physics.gravity = Vector::ZERO;
+    let (b, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic(),
+        ColliderBuilder::ball(0.5).mass(2.0),
+    );
+    w.effects.insert(Absurd(b));
+    w.step();
+    assert_eq!(w.timings().effects[0].rejected, 3);
+    w.step();
+    let v = w.physics.bodies[b].linvel();
+    println!(
+        "after two frames: {v:?}, rejected {}",
+        w.timings().effects[0].rejected
+    );
+    assert!((v - Vector::new(1.0, 0.0, 0.0)).length() < 1e-6, "{v:?}");
+    assert!(w.physics.bodies[b].angvel().length() < 1e-6);
+}

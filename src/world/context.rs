@@ -21,8 +21,10 @@ pub enum Stage {
 /// colliders and bodies, and a write-only ledger of impulses and forces for rigid bodies.
 ///
 /// Ledger entries on bodies that are not dynamic (fixed, kinematic, rapier soft-body frames) are
-/// ignored. Non-finite entries are refused and counted (see [`EffectTiming::rejected`](super::EffectTiming::rejected)): nothing
-/// non-finite reaches rapier.
+/// ignored. Non-finite entries, and finite ones that would change a body's velocity by more
+/// than [`MAX_VELOCITY_CHANGE`], are refused and counted (see
+/// [`EffectTiming::rejected`](super::EffectTiming::rejected)): nothing non-finite or absurd
+/// reaches rapier.
 pub struct StepContext<'a> {
     /// Time step of this frame (s).
     pub dt: Real,
@@ -76,20 +78,23 @@ impl StepContext<'_> {
     pub fn add_force_at_point(&mut self, body: RigidBodyHandle, force: Vector, point: Vector) {
         let Some(b) = self.reactive(body) else { return };
         let torque = (point - b.mass_properties().world_com).cross(force);
-        self.ledger.push_force(body, force, torque);
+        self.ledger
+            .push_force(self.colliders.bodies(), self.dt, body, force, torque);
     }
 
     /// Queue a force (N) through `body`'s centre of mass for the next rapier step.
     pub fn add_force(&mut self, body: RigidBodyHandle, force: Vector) {
         if self.reactive(body).is_some() {
-            self.ledger.push_force(body, force, Vector::ZERO);
+            self.ledger
+                .push_force(self.colliders.bodies(), self.dt, body, force, Vector::ZERO);
         }
     }
 
     /// Queue a torque (N m) on `body` for the next rapier step.
     pub fn add_torque(&mut self, body: RigidBodyHandle, torque: Vector) {
         if self.reactive(body).is_some() {
-            self.ledger.push_force(body, Vector::ZERO, torque);
+            self.ledger
+                .push_force(self.colliders.bodies(), self.dt, body, Vector::ZERO, torque);
         }
     }
 
@@ -116,6 +121,12 @@ impl StepContext<'_> {
             .filter(|b| b.is_dynamic() && !b.is_soft_frame())
     }
 }
+
+/// The largest velocity change (m/s, and rad/s for spin) one ledger entry may give a body: a
+/// finite impulse or force past it (an effect blowing up before its state turns non-finite) is
+/// refused and counted like a non-finite one. No contact of a game scene comes near it (a
+/// body hitting a wall at 1 km/s changes its speed by less).
+pub const MAX_VELOCITY_CHANGE: Real = 1.0e4;
 
 /// The write-only record of what effects do to rapier's bodies during one stage.
 #[derive(Default)]
@@ -160,10 +171,15 @@ impl Ledger {
             self.rejected += 1;
             return;
         }
-        self.impulses.push((body, lin, ang));
         let mp = bodies[body].mass_properties();
         let dv = mp.effective_inv_mass * lin;
         let dw = mp.effective_world_inv_inertia * ang;
+        if dv.length() > MAX_VELOCITY_CHANGE || dw.length() > MAX_VELOCITY_CHANGE {
+            // Finite but absurd: a blow-up that has not turned non-finite yet.
+            self.rejected += 1;
+            return;
+        }
+        self.impulses.push((body, lin, ang));
         let e = self
             .pending
             .entry(body)
@@ -172,8 +188,21 @@ impl Ledger {
         e.1 += dw;
     }
 
-    fn push_force(&mut self, body: RigidBodyHandle, force: Vector, torque: Vector) {
-        if !(is_finite(force) && is_finite(torque)) {
+    fn push_force(
+        &mut self,
+        bodies: &RigidBodySet,
+        dt: Real,
+        body: RigidBodyHandle,
+        force: Vector,
+        torque: Vector,
+    ) {
+        let mp = bodies[body].mass_properties();
+        let dv = (mp.effective_inv_mass * force).length() * dt;
+        let dw = (mp.effective_world_inv_inertia * torque).length() * dt;
+        if !(is_finite(force) && is_finite(torque))
+            || dv > MAX_VELOCITY_CHANGE
+            || dw > MAX_VELOCITY_CHANGE
+        {
             self.rejected += 1;
             return;
         }

@@ -27,7 +27,7 @@ mod lifecycle;
 mod set;
 mod view;
 
-pub use context::{Stage, StepContext};
+pub use context::{Stage, StepContext, MAX_VELOCITY_CHANGE};
 pub use diagnostics::{Diagnostics, EffectTiming, Health, Measure, StepTimings};
 pub use effect::Effect;
 pub use lifecycle::{Lifecycle, ParticleState, Rollback};
