@@ -134,7 +134,7 @@ fn main() {
         .ok()
         .flatten()
         .unwrap_or(600);
-    let params = ShallowWaterParameters::default();
+    let params = ShallowWaterParameters::classic();
     let before = machine_parallelism();
     let results = [
         bench(

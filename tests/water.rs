@@ -4,7 +4,7 @@
 #![cfg(feature = "water")]
 
 use pliant::prelude::*;
-use pliant::water::{ShallowWater, ShallowWaterParameters};
+use pliant::water::{ShallowWater, ShallowWaterParameters, WaveCoefficients};
 use pliant::{Health, PliantError};
 use rapier3d::prelude::*;
 
@@ -117,7 +117,7 @@ fn volume_is_conserved_over_ten_thousand_wave_steps() {
 
     // (b) A volume-preserving drop, with no bodies, and (c) with two floating boxes.
     for bodies in [false, true] {
-        let (mut w, h) = pool(ShallowWaterParameters::default());
+        let (mut w, h) = pool(ShallowWaterParameters::classic());
         if bodies {
             add_box(
                 &mut w,
@@ -172,7 +172,7 @@ fn measure_now(water: &ShallowWater) -> f64 {
 #[test]
 fn floating_box_draft_is_archimedes() {
     for density in [250.0, 500.0, 800.0] {
-        let (mut w, h) = pool(ShallowWaterParameters::default());
+        let (mut w, h) = pool(ShallowWaterParameters::classic());
         let b = add_box(
             &mut w,
             FLAT,
@@ -206,7 +206,7 @@ fn floating_box_draft_is_archimedes() {
         // The CG solves converged on every wave step of the last frame.
         assert_eq!(measure(&w, h, "cg_capped"), 0.0);
         // The CG residual reached the tolerance on the mask (recurrence residual, relative).
-        let tol = ShallowWaterParameters::default().cg.tolerance as f64;
+        let tol = ShallowWaterParameters::classic().cg.tolerance as f64;
         assert!(measure(&w, h, "cg_residual") <= tol * 1.0001);
         assert!(measure(&w, h, "cg_solves") == 8.0);
     }
@@ -214,7 +214,7 @@ fn floating_box_draft_is_archimedes() {
 
 #[test]
 fn tilted_floating_box_rights_itself() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     let rot = Rotation::from_axis_angle(Vector::new(0.3, 0.0, 1.0).normalize(), 25f32.to_radians());
     let b = add_box(&mut w, FLAT, 500.0, Vector::new(0.0, 0.0, 0.0), rot);
     assert!(tilt(rot) > 24f32.to_radians());
@@ -245,7 +245,7 @@ fn tilted_floating_box_rights_itself() {
 /// in the surface above it.
 #[test]
 fn heavy_box_sinks_without_instability() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     let half = Vector::splat(0.25);
     let b = add_box(
         &mut w,
@@ -306,7 +306,7 @@ fn heavy_box_sinks_without_instability() {
 /// the wave speed `sqrt(rate) dx / dt_w = 3.39 m/s`, and not before.
 #[test]
 fn dropped_box_sends_waves_to_a_probe_near_the_wall() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     add_box(
         &mut w,
         Vector::splat(0.25),
@@ -364,8 +364,11 @@ fn waves_away_from(water: &ShallowWater, x: Real, z: Real, r: Real) -> f64 {
 fn stable_across_a_sweep_of_gamma() {
     for gamma in [0.0, 1e-3, 4e-3, 0.02, 0.1, 0.3, 1.0] {
         let params = ShallowWaterParameters {
-            gamma,
-            ..Default::default()
+            per_step: Some(WaveCoefficients {
+                gamma,
+                ..WaveCoefficients::classic()
+            }),
+            ..ShallowWaterParameters::classic()
         };
         let (mut w, h) = pool(params);
         let b = add_box(
@@ -422,7 +425,7 @@ fn body_out_of_the_water_feels_no_force() {
         (Vector::new(0.0, 1.5, 0.0), None),
         (Vector::new(6.0, 0.6, 0.0), Some(5.6)),
     ] {
-        let (mut w, h) = pool(ShallowWaterParameters::default());
+        let (mut w, h) = pool(ShallowWaterParameters::classic());
         let b = add_box(
             &mut w,
             FLAT,
@@ -477,7 +480,7 @@ fn body_out_of_the_water_feels_no_force() {
 /// stays finite and the water keeps its volume.
 #[test]
 fn body_thrown_in_at_20_m_per_s_stays_finite() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     let b = add_box(
         &mut w,
         Vector::splat(0.3),
@@ -522,7 +525,7 @@ fn body_thrown_in_at_20_m_per_s_stays_finite() {
 /// makes waves, a fixed pillar stands in it; the volume is kept.
 #[test]
 fn moving_kinematic_body_makes_waves() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     let (paddle, _) = w.physics.insert(
         RigidBodyBuilder::kinematic_position_based().translation(Vector::new(-3.0, 0.0, 0.0)),
         ColliderBuilder::cuboid(0.1, 0.5, 1.0),
@@ -570,12 +573,31 @@ fn bad_input_is_named() {
         "origin"
     );
     let bad_rate = ShallowWaterParameters {
-        rate: 0.7,
-        ..Default::default()
+        per_step: Some(WaveCoefficients {
+            rate: 0.7,
+            ..WaveCoefficients::classic()
+        }),
+        ..ShallowWaterParameters::classic()
     };
     assert_eq!(
         err(ShallowWater::classic_pool().parameters(bad_rate)),
-        "rate"
+        "per_step.rate"
+    );
+    let bad_speed = ShallowWaterParameters {
+        wave_speed: 0.0,
+        ..Default::default()
+    };
+    assert_eq!(
+        err(ShallowWater::classic_pool().parameters(bad_speed)),
+        "wave_speed"
+    );
+    let bad_courant = ShallowWaterParameters {
+        courant: 0.8,
+        ..Default::default()
+    };
+    assert_eq!(
+        err(ShallowWater::classic_pool().parameters(bad_courant)),
+        "courant"
     );
     let mut water = ShallowWater::classic_pool().build().unwrap();
     assert!(matches!(
@@ -600,7 +622,7 @@ fn bad_input_is_named() {
 /// it then pushes nothing, and the world keeps stepping.
 #[test]
 fn non_finite_height_stops_the_water() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     let b = add_box(
         &mut w,
         FLAT,
@@ -642,7 +664,7 @@ fn non_finite_height_stops_the_water() {
 /// step) stops the water with its heights back where the frame began, finite and at rest.
 #[test]
 fn heights_are_finite_after_a_stop() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     w.effects[h].drop_water(0.0, 0.0, 0.5, 0.1).unwrap();
     for _ in 0..10 {
         w.step();
@@ -669,18 +691,18 @@ fn heights_are_finite_after_a_stop() {
 /// reason naming it; the heights stay finite, at rest.
 #[test]
 fn bad_parameters_between_steps_stop_the_water() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     w.effects[h].drop_water(0.0, 0.0, 0.5, 0.1).unwrap();
     for _ in 0..10 {
         w.step();
     }
     let before = w.effects[h].heights().to_vec();
-    w.effects[h].params.rate = 0.7;
+    w.effects[h].params.courant = 0.9;
     w.step();
     match w.effects[h].health() {
         Health::Stopped { reason, step } => {
             assert!(reason.starts_with("bad parameters: "), "{reason}");
-            assert!(reason.contains("rate"), "{reason}");
+            assert!(reason.contains("courant"), "{reason}");
             assert_eq!(*step, 10);
         }
         other => panic!("{other:?}"),
@@ -693,7 +715,7 @@ fn bad_parameters_between_steps_stop_the_water() {
 
 /// The pool_ripples scene for `frames` frames: heights and body poses.
 fn ripples(frames: usize) -> (Vec<f64>, Vec<Pose>) {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     let cube = Vector::splat(0.5);
     let a = add_box(
         &mut w,
@@ -751,7 +773,7 @@ fn replays_bitwise_and_across_thread_counts() {
 #[test]
 fn frame_has_the_water_surface() {
     use pliant::export::MeshKind;
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     add_box(
         &mut w,
         FLAT,
@@ -792,7 +814,7 @@ fn frame_has_the_water_surface() {
 /// phase is empty before its first step; the first frame's queries scan the colliders).
 #[test]
 fn first_frame_sees_a_body_in_the_water() {
-    let (mut w, h) = pool(ShallowWaterParameters::default());
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
     let b = add_box(
         &mut w,
         FLAT,
@@ -816,8 +838,11 @@ fn first_frame_sees_a_body_in_the_water() {
 #[test]
 fn zero_wave_steps_freeze_the_water() {
     let params = ShallowWaterParameters {
-        wave_steps: 0,
-        ..Default::default()
+        per_step: Some(WaveCoefficients {
+            wave_steps: 0,
+            ..WaveCoefficients::classic()
+        }),
+        ..ShallowWaterParameters::classic()
     };
     let (mut w, h) = pool(params);
     w.effects[h].drop_water(2.0, 2.0, 0.5, 0.2).unwrap();

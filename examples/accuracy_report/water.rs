@@ -1,14 +1,14 @@
 //! The shallow-water effect over its two accuracy knobs, on the calm variant of the
 //! `pool_ripples` scene (two flat floating boxes, one pushed, a drop): the conjugate-gradient
 //! tolerance of the virtual heights, and the wave steps per frame (with the waves kept
-//! physically the same, `ShallowWaterParameters::with_wave_steps`), each against a tightly
+//! physically the same, `WaveCoefficients::with_wave_steps`), each against a tightly
 //! solved reference.
 
 #[path = "../pool_ripples/scene.rs"]
 mod scene;
 
 use pliant::prelude::*;
-use pliant::water::ShallowWaterParameters;
+use pliant::water::{ShallowWaterParameters, WaveCoefficients};
 
 use crate::report::{Progress, Row, Sweep};
 use scene::Pool;
@@ -123,7 +123,12 @@ fn row(variant: &str, knob: String, r: &Run, reference: &Run) -> Row {
 
 /// The two sweeps (CG tolerance, wave steps per frame).
 pub fn sweeps(progress: &mut Progress) -> Vec<Sweep> {
-    let base = ShallowWaterParameters::default();
+    let base = ShallowWaterParameters::classic();
+    // The classic numbers rescaled to `n` wave steps per frame.
+    let steps = |n: u32| ShallowWaterParameters {
+        per_step: Some(WaveCoefficients::classic().with_wave_steps(n)),
+        ..base
+    };
     println!(
         "shallow water, calm pool_ripples {FRAMES} frames: knob, ms per frame (water), surface \
          error, box error, CG iterations per solve"
@@ -157,14 +162,14 @@ pub fn sweeps(progress: &mut Progress) -> Vec<Sweep> {
     }
 
     progress.step("shallow water: wave-step reference (64 per frame)");
-    let reference = run(tight(base.with_wave_steps(64)));
+    let reference = run(tight(steps(64)));
     let mut step_rows = Vec::new();
     for n in [1u32, 2, 4, 8, 16, 32] {
         progress.step(&format!("shallow water: {n} wave steps per frame"));
         step_rows.push(row(
             "wave steps (rescaled)",
             format!("{n}"),
-            &measured(base.with_wave_steps(n)),
+            &measured(steps(n)),
             &reference,
         ));
     }

@@ -92,7 +92,7 @@ fn median(v: &mut [Duration]) -> f64 {
 }
 
 fn run(args: &Args) -> Result<(), pliant::PliantError> {
-    let params = ShallowWaterParameters::default();
+    let params = ShallowWaterParameters::classic();
     let mut pool = Pool::classic(params);
     let dt = pool.world.physics.integration_parameters.dt;
     let frames = (args.seconds / dt).round() as usize;
@@ -190,7 +190,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     println!(
         "volume of water: relative change {:.2e} over {} wave steps",
         (water_fx.volume() - volume0) / volume0,
-        frames * params.wave_steps as usize
+        frames * params.per_step.map_or(0, |p| p.wave_steps) as usize
     );
     println!(
         "largest wave at the probe ({}, {}) near the wall: {:.1} mm",

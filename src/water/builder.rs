@@ -34,7 +34,8 @@ impl ShallowWaterBuilder {
         self
     }
 
-    /// The knobs. Default [`ShallowWaterParameters::default`] (the classic exercise's).
+    /// The knobs. Default [`ShallowWaterParameters::default`] (physical units, a game's water);
+    /// [`ShallowWater::classic_pool`] starts from [`ShallowWaterParameters::classic`].
     pub fn parameters(mut self, params: ShallowWaterParameters) -> Self {
         self.params = params;
         self
@@ -94,8 +95,11 @@ impl ShallowWater {
     }
 
     /// The classic exercise's pool: 100 x 100 columns 0.1 m apart, x and z in `[-5, 4.9]`,
-    /// water 1 m deep with its still surface at `y = 0` (floor at `y = -1`), classic parameters.
+    /// water 1 m deep with its still surface at `y = 0` (floor at `y = -1`), the classic
+    /// parameters ([`ShallowWaterParameters::classic`]: per wave step, at the classic 60 Hz).
     pub fn classic_pool() -> ShallowWaterBuilder {
-        Self::builder(100, 100, 0.1).origin(Vector::new(-5.0, -1.0, -5.0))
+        Self::builder(100, 100, 0.1)
+            .origin(Vector::new(-5.0, -1.0, -5.0))
+            .parameters(ShallowWaterParameters::classic())
     }
 }

@@ -101,14 +101,22 @@
 //!
 //! # Units
 //!
-//! The two halves speak different units, on purpose. The height field's update and the
-//! virtual-height feedback are the classic method's *per-step* quantities: `rate` lumps
-//! `c^2 dt_w^2 / dx^2` for the wave step `dt_w = dt / wave_steps`, so the waves travel at
-//! `c = sqrt(rate) dx / dt_w` ([`kernels::speed_of_rate`]): 3.39 m/s for the classic 0.005,
-//! 0.1 m, 8 wave steps at 60 Hz, which is the speed `sqrt(g d)` of shallow water `d = 1.17` m
-//! deep ([`kernels::shallow_water_speed`]); `damping` and `gamma` are per wave step too.
-//! Changing `wave_steps` or the frame rate therefore changes the waves unless they are rescaled
-//! ([`ShallowWaterParameters::with_wave_steps`], [`kernels::rate_for_speed`]). The virtual
+//! The parameters are physical ([`ShallowWaterParameters`]): the wave speed `c` (m/s), the
+//! decay rate of the wave motion (1/s) and the push rate of bodies on the water (1/s). The
+//! scheme above runs on the classic method's *per-wave-step* numbers ([`WaveCoefficients`]),
+//! derived from them each frame for its `dt` and the spacing `dx`
+//! ([`ShallowWaterParameters::coefficients`]): `wave_steps` from the Courant rule
+//! (`c dt_w / dx <= courant`, `dt_w = dt / wave_steps`), `rate = (c dt_w / dx)^2`,
+//! `damping = exp(-k dt_w)`, `gamma = (push_rate dt_w)^2`. So the waves are the same at any
+//! frame rate and spacing.
+//!
+//! The classic exercise states its numbers per wave step (rate 0.005, damping 0.996,
+//! gamma 0.004, 8 wave steps per frame), and [`ShallowWaterParameters::classic`] keeps them so
+//! ([`ShallowWaterParameters::per_step`]): at 60 Hz on 0.1 m columns they are waves of
+//! `c = sqrt(rate) dx / dt_w = 3.39` m/s ([`kernels::speed_of_rate`]), the speed `sqrt(g d)` of
+//! shallow water `d = 1.17` m deep ([`kernels::shallow_water_speed`]), decaying by `e` in
+//! 0.52 s; at another frame rate or spacing the same numbers are other waves (rescale them
+//! with [`WaveCoefficients::with_wave_steps`], [`kernels::rate_for_speed`]). The virtual
 //! heights `vh` are in metres divided by `rate` and never leave the height field.
 //!
 //! The forces on bodies are physical and depend on neither `rate` nor `gamma`: they read only
@@ -149,6 +157,6 @@ mod tests;
 
 pub use builder::ShallowWaterBuilder;
 pub use grid::{HeightGrid, Rect};
-pub use params::{CgParameters, ShallowWaterParameters, WaterDrag};
+pub use params::{CgParameters, ShallowWaterParameters, WaterDrag, WaveCoefficients, MAX_COURANT};
 pub use report::{StageTimes, WaterReport};
 pub use state::{ShallowWater, WaterState};

@@ -59,36 +59,172 @@ impl Default for WaterDrag {
     }
 }
 
-/// The knobs of a [`ShallowWater`](super::ShallowWater). Defaults are the classic exercise's
-/// (its scheme is in the [module docs](super#the-height-field)). The first four are *per wave
-/// step* (the classic method's units, see the [module docs](super#units));
-/// [`ShallowWaterParameters::with_wave_steps`] rescales them to keep the same physical waves at
-/// another number of wave steps per frame.
+/// The classic exercise's wave numbers, *per wave step*: what the wave kernel runs on each
+/// frame ([`kernels::wave_step`](super::kernels::wave_step) and the virtual-height update; the
+/// scheme is in the [module docs](super#the-height-field)).
+///
+/// [`ShallowWaterParameters`] derives them every frame from its physical values, the frame's
+/// `dt` and the grid's spacing ([`ShallowWaterParameters::coefficients`]). Given as
+/// [`ShallowWaterParameters::per_step`], they are used as they are, whatever the frame rate and
+/// spacing: that is how the classic exercise states them ([`WaveCoefficients::classic`]), and
+/// how its scenes reproduce it bit for bit. Then the waves' speed scales with `dx / dt`, their
+/// damping time with `dt` (see the [module docs](super#units)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WaveCoefficients {
+    /// The lumped wave rate `c^2 dt_w^2 / dx^2` (dimensionless), `dt_w` the wave step: the
+    /// square of the Courant number. Classic `0.005`: with spacing 0.1 m and 8 wave steps at
+    /// 60 Hz, waves of 3.39 m/s. Stable up to `0.5`.
+    pub rate: Real,
+    /// Factor on the surface velocity per wave step (dimensionless; `exp(-k dt_w)` for a decay
+    /// rate `k`). Classic `0.996`: wave motion decays by `e` in about 0.52 s at 480 wave steps
+    /// per second. `1.0` switches damping off.
+    pub damping: Real,
+    /// Fraction of the virtual heights applied per wave step, the classic "gamma diminish"
+    /// (dimensionless, `0..=1`; `(push_rate dt_w)^2` for a
+    /// [`ShallowWaterParameters::push_rate`]). Classic `0.004`. Larger values push water out
+    /// from under a body faster (sharper waves from moving bodies); `1.0` brings the masked
+    /// columns to the body's bottom in one wave step; `0.0` switches the body-to-water coupling
+    /// off. Stable over the whole range: the tests sweep it from 0 to 1 (a floating box and a
+    /// drop: no wave higher than the drop's, all decayed after 12 s). An early version without
+    /// the covered fractions, with the level solved for the whole depth and the classic mask,
+    /// piled water up around bodies from about `0.1` and diverged from about `0.7`.
+    pub gamma: Real,
+    /// Wave steps per frame. Classic `8`. Cost: linear (one pass over the grid and one
+    /// virtual-height solve per touching body per wave step). `0` freezes the water (no waves,
+    /// no body-to-water coupling; buoyancy still acts on the frozen surface).
+    pub wave_steps: u32,
+}
+
+impl WaveCoefficients {
+    /// The classic exercise's numbers: rate `0.005`, damping `0.996`, gamma `0.004`, 8 wave
+    /// steps per frame.
+    pub fn classic() -> Self {
+        Self {
+            rate: 0.005,
+            damping: 0.996,
+            gamma: 0.004,
+            wave_steps: 8,
+        }
+    }
+
+    /// These coefficients rescaled to `wave_steps` per frame so the waves stay physically the
+    /// same at the same frame rate: the wave speed (`rate` scales with `(old / new)^2`), the
+    /// damping time (`damping` to the power `old / new`) and the push of bodies on the water
+    /// (`gamma` scales with `(old / new)^2` like `rate`: the virtual-height update is a term of
+    /// the wave equation's acceleration, `gamma / dt_w^2` in physical units). `wave_steps = 0`
+    /// is returned unchanged. `gamma` is capped at 1 (from 8 wave steps, at fewer than 1 per
+    /// frame).
+    pub fn with_wave_steps(&self, wave_steps: u32) -> Self {
+        if wave_steps == 0 || self.wave_steps == 0 {
+            return Self {
+                wave_steps,
+                ..*self
+            };
+        }
+        let ratio = self.wave_steps as f64 / wave_steps as f64;
+        Self {
+            rate: (self.rate as f64 * ratio * ratio) as Real,
+            damping: (self.damping as f64).powf(ratio) as Real,
+            gamma: (self.gamma as f64 * ratio * ratio).min(1.0) as Real,
+            wave_steps,
+        }
+    }
+
+    /// Checks every value.
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the first value
+    /// out of range (`per_step.rate`, `per_step.damping` or `per_step.gamma`).
+    pub fn validate(&self) -> Result<()> {
+        check_param("per_step.rate", self.rate, "in (0, 0.5]", |r| {
+            r > 0.0 && r <= 0.5
+        })?;
+        check_param("per_step.damping", self.damping, "in [0, 1]", |d| {
+            (0.0..=1.0).contains(&d)
+        })?;
+        check_param("per_step.gamma", self.gamma, "in [0, 1]", |g| {
+            (0.0..=1.0).contains(&g)
+        })
+    }
+}
+
+/// The per-wave-step numbers one frame runs on, in `f64` (what the kernels take).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct FrameWaves {
+    pub(super) rate: f64,
+    pub(super) damping: f64,
+    pub(super) gamma: f64,
+    pub(super) steps: u32,
+}
+
+/// Stability bound of the wave step's Courant number `c dt_w / dx` on the square grid,
+/// `1 / sqrt 2` (`rate <= 0.5`, von Neumann).
+pub const MAX_COURANT: Real = std::f32::consts::FRAC_1_SQRT_2;
+
+/// The knobs of a [`ShallowWater`](super::ShallowWater).
+///
+/// The waves are set in physical units: their speed (m/s), their decay rate (1/s) and how fast
+/// bodies push water aside (1/s). Each frame turns them into the per-wave-step numbers of the
+/// classic scheme ([`ShallowWaterParameters::coefficients`], [`WaveCoefficients`]) for that
+/// frame's `dt` and the grid's spacing `dx`, with as many wave steps as the Courant rule asks:
+///
+/// ```text
+/// wave_steps     = max(min_wave_steps, ceil(c dt / (courant dx)), ceil(push_rate dt))
+/// rate           = (c dt_w / dx)^2,       dt_w = dt / wave_steps
+/// damping factor = exp(-damping dt_w)
+/// gamma          = (push_rate dt_w)^2
+/// ```
+///
+/// (one wave step more while `rate > (1 + damping factor) / 4`, the damped scheme's stability
+/// bound, which only a strong damping on long frames reaches), so the same water behaves the
+/// same at any frame rate and any spacing: tested on the pool scene, a dropped box's first wave
+/// reaches a probe at the same time and with the same height at 30, 60 and 120 Hz and with
+/// 0.1 m and 0.05 m columns, within 5 %.
+///
+/// The defaults are a game's: waves of 3 m/s (shallow water about 0.9 m deep) decaying by `e`
+/// in 0.5 s, 1 wave step per frame at 60 Hz on 0.1 m columns (the classic runs 8).
+/// [`ShallowWaterParameters::classic`] is the classic exercise, stated per wave step
+/// ([`ShallowWaterParameters::per_step`]) as the exercise does.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShallowWaterParameters {
-    /// The lumped wave rate `c^2 dt_w^2 / dx^2` (dimensionless), `dt_w` the wave step. Default
-    /// `0.005`: with spacing 0.1 m and 8 wave steps at 60 Hz, waves of 3.39 m/s, the speed of
-    /// shallow water 1.17 m deep. Stable up to `0.5`.
-    pub rate: Real,
-    /// Factor on the surface velocity per wave step (dimensionless). Default `0.996`: wave
-    /// motion decays by `e` in about 0.52 s at 480 wave steps per second. `1.0` switches
-    /// damping off.
+    /// Speed of the waves, `c` (m/s), the same for every wave length (the linear wave
+    /// equation). Default `3.0`. Shallow-water theory gives `sqrt(g depth)`
+    /// ([`kernels::shallow_water_speed`](super::kernels::shallow_water_speed): 3.13 m/s for water
+    /// 1 m deep), which holds for waves much longer than the depth; ripples on deeper water are
+    /// slower, so the speed is set here rather than derived from the rest depth. Cost: the wave
+    /// steps per frame grow linearly with it (the Courant rule). No off value (`> 0`; to freeze
+    /// the water, [`WaveCoefficients::wave_steps`] `= 0` in [`ShallowWaterParameters::per_step`]).
+    pub wave_speed: Real,
+    /// Decay rate of the wave motion, `k` (1/s): the surface velocity decays like `exp(-k t)`,
+    /// by `e` in `1 / k` seconds. Default `2.0` (0.5 s). Free. `0.0` switches damping off
+    /// (waves then ring until the bodies' drag takes them).
     pub damping: Real,
-    /// Wave steps per frame. Default `8`. Cost: linear (one pass over the grid and one
-    /// virtual-height solve per touching body per wave step). `0` freezes the water (no
-    /// waves, no body-to-water coupling; buoyancy still acts on the frozen surface).
-    pub wave_steps: u32,
-    /// Fraction of the virtual heights applied per wave step, the classic "gamma diminish"
-    /// (dimensionless, `0..=1`). Default `0.004`. Larger values push water out from under a
-    /// body faster (sharper waves from moving bodies); `1.0` brings the masked columns to the
-    /// body's bottom in one wave step; `0.0` switches the body-to-water coupling off. Stable
-    /// over the whole range: the tests sweep it from 0 to 1 (a floating box and a drop: no wave
-    /// higher than the drop's, all decayed after 12 s). An early version without the covered
-    /// fractions, with the level solved for the whole depth and the classic mask, piled water up
-    /// around bodies from about `0.1` and diverged from about `0.7`.
-    ///
-    /// The forces on bodies do not depend on it (see the [module docs](super#units)).
-    pub gamma: Real,
+    /// How fast a body pushes the water out from under it (1/s): the water under a body moves
+    /// to the body's bottom like an undamped spring of this angular frequency, a part of the way
+    /// each wave step (the classic "gamma diminish", `gamma = (push_rate dt_w)^2`). Default
+    /// `30.0` (the classic gamma 0.004 at 480 wave steps per second is 30.4 /s). Larger values
+    /// push water aside sooner (sharper waves from moving bodies). Cost: at least
+    /// `push_rate dt` wave steps per frame (so `gamma <= 1`), 1 at 60 Hz for the default. `0.0`
+    /// switches the body-to-water coupling off (bodies still float on the surface). The forces
+    /// on bodies do not depend on it (see the [module docs](super#units)).
+    pub push_rate: Real,
+    /// The largest Courant number `c dt_w / dx` of a wave step (dimensionless, in
+    /// `(0, MAX_COURANT]`, [`MAX_COURANT`] `= 1 / sqrt 2` the stability bound). Default `0.5`
+    /// (a safety factor of 0.71). Cost: the wave steps per frame are `c dt / (courant dx)`,
+    /// rounded up: 1 at 60 Hz with 0.1 m columns and the default speed, 2 with 0.05 m columns
+    /// or at 30 Hz.
+    /// Smaller values run more wave steps; on this scheme they do not make the waves more
+    /// accurate (the spatial error dominates, and the time error partly cancels it), they only
+    /// resolve the push of bodies more finely.
+    pub courant: Real,
+    /// The fewest wave steps per frame (an accuracy knob for the push of bodies). Default `1`.
+    /// Cost: linear in the wave steps run. `0` and `1` are the same (the rule asks for at least
+    /// one).
+    pub min_wave_steps: u32,
+    /// The classic scheme's per-wave-step numbers, used as they are instead of the physical
+    /// values above (which are then ignored), whatever the frame rate and spacing. Default
+    /// `None`; [`ShallowWaterParameters::classic`] sets [`WaveCoefficients::classic`].
+    pub per_step: Option<WaveCoefficients>,
     /// Conjugate-gradient settings for the virtual heights (every wave step) and the surface
     /// level under bodies (once per frame).
     pub cg: CgParameters,
@@ -113,10 +249,12 @@ pub struct ShallowWaterParameters {
 impl Default for ShallowWaterParameters {
     fn default() -> Self {
         Self {
-            rate: 0.005,
-            damping: 0.996,
-            wave_steps: 8,
-            gamma: 0.004,
+            wave_speed: 3.0,
+            damping: 2.0,
+            push_rate: 30.0,
+            courant: 0.5,
+            min_wave_steps: 1,
+            per_step: None,
             cg: CgParameters::default(),
             footprint_samples: 4,
             density: 1000.0,
@@ -127,26 +265,82 @@ impl Default for ShallowWaterParameters {
 }
 
 impl ShallowWaterParameters {
-    /// These parameters rescaled to `wave_steps` per frame so the waves stay physically the
-    /// same: the wave speed (`rate` scales with `(old / new)^2`), the damping time (`damping`
-    /// to the power `old / new`) and the push of bodies on the water (`gamma` scales with
-    /// `(old / new)^2` like `rate`: the virtual-height update is a term of the wave equation's
-    /// acceleration, `gamma / dt_w^2` in physical units). `wave_steps = 0` is returned
-    /// unchanged. `gamma` is capped at 1 (from 8 wave steps, at fewer than 1 per frame).
-    pub fn with_wave_steps(&self, wave_steps: u32) -> Self {
-        if wave_steps == 0 || self.wave_steps == 0 {
-            return Self {
-                wave_steps,
-                ..*self
+    /// The classic exercise: its per-wave-step numbers ([`WaveCoefficients::classic`]: rate
+    /// 0.005, damping 0.996, gamma 0.004, 8 wave steps per frame) in
+    /// [`per_step`](Self::per_step), used as they are. The physical fields hold what those
+    /// numbers are at 60 Hz on 0.1 m columns (waves of 3.394 m/s decaying at 1.924 /s, a push
+    /// rate of 30.36 /s), so `ShallowWaterParameters { per_step: None, ..classic() }` is the
+    /// classic water at any frame rate and spacing (with the Courant rule's wave steps).
+    pub fn classic() -> Self {
+        let c = WaveCoefficients::classic();
+        // The classic wave step: (1 / 60 s) / 8, on 0.1 m columns.
+        let (dtw, dx) = (1.0 / 480.0, 0.1);
+        Self {
+            wave_speed: ((c.rate as f64).sqrt() * dx / dtw) as Real,
+            damping: (-(c.damping as f64).ln() / dtw) as Real,
+            push_rate: ((c.gamma as f64).sqrt() / dtw) as Real,
+            per_step: Some(c),
+            ..Self::default()
+        }
+    }
+
+    /// The per-wave-step numbers of a frame of `dt` seconds on columns `spacing` metres apart
+    /// (the rule in the [type docs](Self)); [`per_step`](Self::per_step) as it is when set. A
+    /// `dt` that is not finite and positive runs no wave step.
+    pub fn coefficients(&self, dt: Real, spacing: Real) -> WaveCoefficients {
+        let w = self.frame_waves(dt, spacing);
+        WaveCoefficients {
+            rate: w.rate as Real,
+            damping: w.damping as Real,
+            gamma: w.gamma as Real,
+            wave_steps: w.steps,
+        }
+    }
+
+    /// [`coefficients`](Self::coefficients) in `f64`, as the kernels take them (the classic
+    /// numbers exactly as given).
+    pub(super) fn frame_waves(&self, dt: Real, spacing: Real) -> FrameWaves {
+        if let Some(p) = self.per_step {
+            return FrameWaves {
+                rate: p.rate as f64,
+                damping: p.damping as f64,
+                gamma: p.gamma as f64,
+                steps: p.wave_steps,
             };
         }
-        let ratio = self.wave_steps as f64 / wave_steps as f64;
-        Self {
-            rate: (self.rate as f64 * ratio * ratio) as Real,
-            damping: (self.damping as f64).powf(ratio) as Real,
-            gamma: (self.gamma as f64 * ratio * ratio).min(1.0) as Real,
-            wave_steps,
-            ..*self
+        let (dt, dx) = (dt as f64, spacing as f64);
+        let (c, push) = (self.wave_speed as f64, self.push_rate as f64);
+        if !(dt.is_finite() && dt > 0.0 && dx > 0.0) {
+            return FrameWaves {
+                rate: 0.0,
+                damping: 1.0,
+                gamma: 0.0,
+                steps: 0,
+            };
+        }
+        // Rounded up, forgiving the rounding of the `f32` inputs (a frame that asks for 2.0
+        // wave steps gets 2, not 3).
+        let up = |x: f64| (x * (1.0 - 1e-6)).ceil().clamp(0.0, u32::MAX as f64) as u32;
+        let mut steps = up(c * dt / (self.courant as f64 * dx))
+            .max(up(push * dt))
+            .max(self.min_wave_steps)
+            .max(1);
+        loop {
+            let dtw = dt / steps as f64;
+            let courant = c * dtw / dx;
+            let gamma = push * dtw;
+            let w = FrameWaves {
+                rate: courant * courant,
+                damping: (-(self.damping as f64) * dtw).exp(),
+                gamma: (gamma * gamma).min(1.0),
+                steps,
+            };
+            // The damped scheme is stable for `rate <= (1 + damping) / 4` (von Neumann), a
+            // little below the undamped 0.5 that `courant <= MAX_COURANT` keeps.
+            if w.rate <= 0.25 * (1.0 + w.damping) || steps == u32::MAX {
+                return w;
+            }
+            steps += 1;
         }
     }
 
@@ -156,13 +350,15 @@ impl ShallowWaterParameters {
     /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the first value
     /// out of range.
     pub fn validate(&self) -> Result<()> {
-        check_param("rate", self.rate, "in (0, 0.5]", |r| r > 0.0 && r <= 0.5)?;
-        check_param("damping", self.damping, "in [0, 1]", |d| {
-            (0.0..=1.0).contains(&d)
+        check_param("wave_speed", self.wave_speed, "finite and > 0", |c| c > 0.0)?;
+        check_param("damping", self.damping, "finite and >= 0", |d| d >= 0.0)?;
+        check_param("push_rate", self.push_rate, "finite and >= 0", |r| r >= 0.0)?;
+        check_param("courant", self.courant, "in (0, 1/sqrt(2)]", |c| {
+            c > 0.0 && c <= MAX_COURANT
         })?;
-        check_param("gamma", self.gamma, "in [0, 1]", |g| {
-            (0.0..=1.0).contains(&g)
-        })?;
+        if let Some(p) = &self.per_step {
+            p.validate()?;
+        }
         check_param("cg.tolerance", self.cg.tolerance, ">= 0", |t| t >= 0.0)?;
         check_param(
             "cg.max_iterations",

@@ -61,6 +61,11 @@ pub struct WaterReport {
     pub submerged_columns: usize,
     /// Total buoyant force on bodies (N, upwards; `buoyancy`).
     pub buoyancy: f64,
+    /// Wave steps run (`wave_steps`; see
+    /// [`ShallowWaterParameters::coefficients`](super::ShallowWaterParameters::coefficients)).
+    pub wave_steps: u32,
+    /// Courant number `c dt_w / dx` of those wave steps, `sqrt(rate)` (`courant`).
+    pub courant: f64,
     /// Stage times (`ms_bodies` to `ms_summary`, in ms there).
     pub times: StageTimes,
 }
@@ -99,6 +104,8 @@ impl WaterReport {
             Measure::new("level_residual", self.level_residual, ""),
             Measure::new("submerged_columns", self.submerged_columns as f64, ""),
             Measure::new("buoyancy", self.buoyancy, "N"),
+            Measure::new("wave_steps", self.wave_steps as f64, ""),
+            Measure::new("courant", self.courant, ""),
             Measure::new("ms_bodies", 1e3 * t.bodies, "ms"),
             Measure::new("ms_levels", 1e3 * t.levels, "ms"),
             Measure::new("ms_forces", 1e3 * t.forces, "ms"),

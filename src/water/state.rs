@@ -11,7 +11,7 @@ use super::params::ShallowWaterParameters;
 use super::region::Region;
 use super::report::WaterReport;
 use crate::error::{check_param, PliantError, Result};
-use crate::math::Real;
+use crate::math::{Real, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::world::{Diagnostics, Effect, Health, Lifecycle, Rollback, StepContext};
 
@@ -235,15 +235,32 @@ impl ShallowWater {
     }
 
     /// The water surface as a triangle mesh in world coordinates: one vertex per column at
-    /// its surface height, two triangles per grid cell, counter-clockwise seen from above.
+    /// its surface height ([`ShallowWater::surface_positions_into`]), two triangles per grid
+    /// cell ([`ShallowWater::surface_triangles`]), counter-clockwise seen from above. Allocates
+    /// a whole mesh; a renderer builds its mesh once from
+    /// [`surface_triangles`](Self::surface_triangles) and refreshes it each frame with
+    /// [`heights_into`](Self::heights_into) or
+    /// [`surface_positions_into`](Self::surface_positions_into) and
+    /// [`normals_into`](Self::normals_into), which allocate nothing.
     pub fn surface_mesh(&self) -> FrameMesh {
+        let mut positions = Vec::new();
+        self.surface_positions_into(&mut positions);
+        FrameMesh::new(
+            "water",
+            positions,
+            self.surface_triangles(),
+            WATER_COLOR,
+            MeshKind::Water,
+        )
+    }
+
+    /// The triangles of the surface grid, the same every frame: two per grid cell,
+    /// `[(i, j), (i, j + 1), (i + 1, j)]` and `[(i + 1, j), (i, j + 1), (i + 1, j + 1)]` as
+    /// vertex indices in [`HeightGrid::index`] order (one vertex per column), counter-clockwise
+    /// seen from above (their normals point up, +y), cells row by row along x.
+    /// `2 (nx - 1) (nz - 1)` triangles.
+    pub fn surface_triangles(&self) -> Vec<[u32; 3]> {
         let g = &self.grid;
-        let positions = (0..g.len())
-            .map(|k| {
-                let (i, j) = g.cell(k);
-                g.point(i, j, self.state.heights[k] as Real)
-            })
-            .collect();
         let mut triangles = Vec::with_capacity(2 * (g.nx() - 1) * (g.nz() - 1));
         for j in 0..g.nz() - 1 {
             for i in 0..g.nx() - 1 {
@@ -252,7 +269,74 @@ impl ShallowWater {
                 triangles.push([v(i + 1, j), v(i, j + 1), v(i + 1, j + 1)]);
             }
         }
-        FrameMesh::new("water", positions, triangles, WATER_COLOR, MeshKind::Water)
+        triangles
+    }
+
+    /// The heights of the last wave step (m above the floor, as [`ShallowWater::heights`]) as
+    /// `f32` into `out`, one per column in [`HeightGrid::index`] order; the surface's world y
+    /// is `grid().floor() + out[k]`, bitwise the y of [`surface_mesh`](Self::surface_mesh)'s
+    /// vertex `k`. No allocation.
+    ///
+    /// # Panics
+    /// If `out.len()` is not the number of columns, [`HeightGrid::len`].
+    pub fn heights_into(&self, out: &mut [f32]) {
+        assert_eq!(
+            out.len(),
+            self.state.heights.len(),
+            "heights_into: the buffer must hold one value per column"
+        );
+        for (o, &h) in out.iter_mut().zip(&self.state.heights) {
+            *o = h as f32;
+        }
+    }
+
+    /// The surface's vertices in world coordinates into `out` (cleared and refilled, its
+    /// buffer reused: no allocation once it holds [`HeightGrid::len`] values), one per column
+    /// in [`HeightGrid::index`] order: the vertices of [`surface_mesh`](Self::surface_mesh).
+    pub fn surface_positions_into(&self, out: &mut Vec<Vector>) {
+        let g = &self.grid;
+        out.clear();
+        out.extend(self.state.heights.iter().enumerate().map(|(k, &h)| {
+            let (i, j) = g.cell(k);
+            g.point(i, j, h as Real)
+        }));
+    }
+
+    /// Area-weighted vertex normals of the surface into `out` (cleared and refilled, its buffer
+    /// reused: no allocation once it holds [`HeightGrid::len`] values), unit length, one per
+    /// column in the vertex order of [`surface_mesh`](Self::surface_mesh) and
+    /// [`surface_triangles`](Self::surface_triangles): each vertex gets the normalised sum of
+    /// the cross products `(b - a) x (c - a)` of the triangles it is in (twice their areas),
+    /// computed on the mesh's `f32` vertices. Still water gives `+y`. Cost: one pass over the
+    /// grid cells.
+    pub fn normals_into(&self, out: &mut Vec<Vector>) {
+        let g = &self.grid;
+        let (nx, nz) = (g.nx(), g.nz());
+        out.clear();
+        out.resize(g.len(), Vector::ZERO);
+        let p = |i: usize, j: usize| g.point(i, j, self.state.heights[g.index(i, j)] as Real);
+        for j in 0..nz - 1 {
+            // The two corners at i carried over from the last cell of the row.
+            let (mut a, mut b) = (p(0, j), p(0, j + 1));
+            for i in 0..nx - 1 {
+                let (c, d) = (p(i + 1, j), p(i + 1, j + 1));
+                // [(i, j), (i, j + 1), (i + 1, j)] and [(i + 1, j), (i, j + 1), (i + 1, j + 1)].
+                let n1 = (b - a).cross(c - a);
+                let n2 = (b - c).cross(d - c);
+                let (ka, kb) = (g.index(i, j), g.index(i, j + 1));
+                let (kc, kd) = (ka + 1, kb + 1);
+                out[ka] += n1;
+                out[kb] += n1 + n2;
+                out[kc] += n1 + n2;
+                out[kd] += n2;
+                (a, b) = (c, d);
+            }
+        }
+        for n in out.iter_mut() {
+            // Every vertex is in a triangle with a positive up component (the grid's
+            // triangles never stand vertical), so the sum is never zero for finite heights.
+            *n = n.normalize_or(Vector::Y);
+        }
     }
 
     /// Health: active, or stopped (after a non-finite state or a bad parameter), with the

@@ -4,6 +4,7 @@
 use std::time::{Duration, Instant};
 
 use super::kernels::{add_laplacian, wave_step};
+use super::params::FrameWaves;
 use super::region::{for_each_region, Region};
 use super::ShallowWater;
 use crate::world::StepContext;
@@ -28,7 +29,10 @@ impl ShallowWater {
             self.summarise();
         }
         self.report = self.report.next_frame();
-        let steps = self.params.wave_steps;
+        let waves = self.params.frame_waves(ctx.dt, self.grid.spacing());
+        self.report.wave_steps = waves.steps;
+        self.report.courant = waves.rate.sqrt();
+        let steps = waves.steps;
         if steps > 0 {
             let dt_w = ctx.dt as f64 / steps as f64;
             for (bump, speed) in self.scratch.pushes.drain(..) {
@@ -50,7 +54,7 @@ impl ShallowWater {
             self.push_forces(ctx);
         }
         let t3 = Instant::now();
-        if !self.wave_steps() {
+        if !self.wave_steps(waves) {
             self.stop("a virtual-height solve turned non-finite");
             return;
         }
@@ -113,14 +117,14 @@ impl ShallowWater {
 
     /// Step 4: the wave steps with the body-to-water coupling. Returns `false` if a solve
     /// produced a non-finite value (which is then not applied).
-    fn wave_steps(&mut self) -> bool {
+    fn wave_steps(&mut self, waves: FrameWaves) -> bool {
         let g = self.grid;
         let p = self.params;
-        let (rate, damping) = (p.rate as f64, p.damping as f64);
-        let scale = rate * p.gamma as f64;
+        let (rate, damping) = (waves.rate, waves.damping);
+        let scale = rate * waves.gamma;
         let (tol, cap) = (p.cg.tolerance as f64, p.cg.max_iterations);
         let s = &mut self.scratch;
-        let couple = p.gamma > 0.0 && p.wave_steps > 0 && !s.regions.is_empty();
+        let couple = waves.gamma > 0.0 && waves.steps > 0 && !s.regions.is_empty();
         if couple {
             for r in &mut s.regions {
                 r.prepare_mask(&g, &s.level, &s.warm);
@@ -130,7 +134,7 @@ impl ShallowWater {
         st.masked_columns = s.regions.iter().map(|r| r.mask.len()).sum();
         let state = &mut self.state;
         let (mut kernel, mut coupling) = (Duration::ZERO, Duration::ZERO);
-        for _ in 0..p.wave_steps {
+        for _ in 0..waves.steps {
             let t0 = Instant::now();
             wave_step(
                 &g,

@@ -2,7 +2,7 @@
 
 use super::grid::{HeightGrid, Rect};
 use super::kernels::*;
-use super::params::ShallowWaterParameters;
+use super::params::{ShallowWaterParameters, WaveCoefficients, MAX_COURANT};
 use crate::error::PliantError;
 use crate::math::{Real, Vector};
 
@@ -291,7 +291,7 @@ fn units_round_trip() {
 
 #[test]
 fn rescaled_wave_steps_keep_the_physics() {
-    let p = ShallowWaterParameters::default();
+    let p = WaveCoefficients::classic();
     let frame = 1.0 / 60.0;
     let dx = 0.1;
     for n in [1, 2, 4, 16, 32] {
@@ -323,11 +323,42 @@ fn bad_parameters_are_named() {
             other => panic!("{other:?}"),
         }
     };
-    assert_eq!(bad(|p| p.rate = 0.6), "rate");
-    assert_eq!(bad(|p| p.rate = Real::NAN), "rate");
-    assert_eq!(bad(|p| p.damping = 1.1), "damping");
-    assert_eq!(bad(|p| p.gamma = -0.1), "gamma");
-    assert_eq!(bad(|p| p.gamma = 1.1), "gamma");
+    let per_step = |p: &mut ShallowWaterParameters| {
+        let mut c = WaveCoefficients::classic();
+        c.rate = 0.6;
+        p.per_step = Some(c);
+    };
+    assert_eq!(bad(per_step), "per_step.rate");
+    let c = WaveCoefficients::classic();
+    let named = |c: WaveCoefficients| match c.validate() {
+        Err(PliantError::BadParameter { name, .. }) => name,
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(
+        named(WaveCoefficients {
+            rate: Real::NAN,
+            ..c
+        }),
+        "per_step.rate"
+    );
+    assert_eq!(
+        named(WaveCoefficients { damping: 1.1, ..c }),
+        "per_step.damping"
+    );
+    assert_eq!(
+        named(WaveCoefficients { gamma: -0.1, ..c }),
+        "per_step.gamma"
+    );
+    assert_eq!(
+        named(WaveCoefficients { gamma: 1.1, ..c }),
+        "per_step.gamma"
+    );
+    assert_eq!(bad(|p| p.wave_speed = 0.0), "wave_speed");
+    assert_eq!(bad(|p| p.wave_speed = Real::NAN), "wave_speed");
+    assert_eq!(bad(|p| p.damping = -1.0), "damping");
+    assert_eq!(bad(|p| p.push_rate = -1.0), "push_rate");
+    assert_eq!(bad(|p| p.courant = 0.0), "courant");
+    assert_eq!(bad(|p| p.courant = 0.75), "courant");
     assert_eq!(bad(|p| p.footprint_samples = 0), "footprint_samples");
     assert_eq!(bad(|p| p.cg.max_iterations = 0), "cg.max_iterations");
     assert_eq!(bad(|p| p.density = -1.0), "density");
@@ -364,4 +395,79 @@ fn grid_lookups() {
     assert_eq!(g.neighbour_count(9, 4), 3);
     let grown = r.grown(4, &g);
     assert_eq!((grown.i0, grown.i1, grown.j0, grown.j1), (0, 9, 0, 7));
+}
+
+/// The physical parameters become the classic per-step numbers at the classic frame and
+/// spacing; the Courant rule picks the wave steps; the classic preset is used as given.
+#[test]
+fn physical_parameters_give_the_per_step_numbers() {
+    let classic = ShallowWaterParameters::classic();
+    let (dt, dx) = (1.0 / 60.0, 0.1);
+    assert_eq!(classic.coefficients(dt, dx), WaveCoefficients::classic());
+    assert_eq!(
+        classic.coefficients(1.0 / 30.0, 0.05),
+        WaveCoefficients::classic()
+    );
+    // The same water in physical units, run with the classic 8 wave steps at 60 Hz.
+    let physical = ShallowWaterParameters {
+        per_step: None,
+        min_wave_steps: 8,
+        ..classic
+    };
+    let w = physical.coefficients(dt, dx);
+    let k = WaveCoefficients::classic();
+    println!("classic in physical units at 60 Hz, 0.1 m: {w:?} (classic {k:?})");
+    assert_eq!(w.wave_steps, 8);
+    assert!((w.rate - k.rate).abs() < 1e-6 * k.rate, "{w:?}");
+    assert!((w.damping - k.damping).abs() < 1e-6, "{w:?}");
+    assert!((w.gamma - k.gamma).abs() < 1e-6 * k.gamma, "{w:?}");
+
+    // The Courant rule: c dt / (courant dx) rounded up, with the default speed 3 m/s and
+    // Courant number 0.5 (exactly 2.0 at 30 Hz on 0.1 m columns gives 2, not 3).
+    let p = ShallowWaterParameters::default();
+    for (hz, dx, steps) in [
+        (60.0, 0.1, 1),
+        (30.0, 0.1, 2),
+        (120.0, 0.1, 1),
+        (60.0, 0.05, 2),
+        (30.0, 0.05, 4),
+        (120.0, 0.05, 1),
+        (10.0, 0.1, 6),
+        (10.0, 0.03, 20),
+    ] {
+        let w = p.coefficients(1.0 / hz, dx);
+        let courant = w.rate.sqrt();
+        println!("{hz} Hz, {dx} m: {w:?}, Courant {courant:.4}");
+        assert_eq!(w.wave_steps, steps, "{hz} Hz, {dx} m");
+        assert!(courant <= p.courant * (1.0 + 1e-6));
+        let dtw = 1.0 / hz / steps as Real;
+        assert!((courant - 3.0 * dtw / dx).abs() < 1e-5);
+        assert!((w.damping - (-2.0 * dtw).exp()).abs() < 1e-6);
+        assert!((w.gamma - (30.0 * dtw).powi(2)).abs() < 1e-5);
+    }
+    // A fast push asks for wave steps of its own (gamma <= 1), a minimum adds more.
+    let push = ShallowWaterParameters {
+        push_rate: 400.0,
+        ..p
+    };
+    let w = push.coefficients(1.0 / 60.0, 0.1);
+    assert_eq!(w.wave_steps, 7);
+    assert!(w.gamma <= 1.0);
+    let min = ShallowWaterParameters {
+        min_wave_steps: 5,
+        ..p
+    };
+    assert_eq!(min.coefficients(1.0 / 60.0, 0.1).wave_steps, 5);
+    // A strong damping on a long frame: the damped bound `rate <= (1 + damping) / 4` holds
+    // at the largest Courant number.
+    let damped = ShallowWaterParameters {
+        damping: 200.0,
+        courant: MAX_COURANT,
+        ..p
+    };
+    let w = damped.coefficients(0.1, 0.1);
+    println!("damped: {w:?}");
+    assert!(w.rate <= 0.25 * (1.0 + w.damping), "{w:?}");
+    // No time, no wave step.
+    assert_eq!(p.coefficients(0.0, 0.1).wave_steps, 0);
 }
