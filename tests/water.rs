@@ -862,3 +862,293 @@ fn zero_wave_steps_freeze_the_water() {
     assert!(y.abs() < 0.01, "not floating at its draft: centre at {y}");
     assert_eq!(measure(&w, h, "cg_solves"), 0.0);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Physical units: the same water at any frame rate and spacing.
+
+/// The pool of [`pool`] (x and z in `[-5, 4.9]`, floor at -1, water 1 m deep, the walls and
+/// slab) with columns `spacing` metres apart, stepped at `hz`.
+fn pool_at(
+    spacing: Real,
+    hz: Real,
+    params: ShallowWaterParameters,
+) -> (World, EffectHandle<ShallowWater>) {
+    let (mut w, _) = pool(ShallowWaterParameters::classic());
+    // Replace the classic water by one of the given spacing over the same extent.
+    w.effects = EffectSet::new();
+    let n = (9.9 / spacing).round() as usize + 1;
+    let water = ShallowWater::builder(n, n, spacing)
+        .origin(Vector::new(-5.0, -1.0, -5.0))
+        .parameters(params)
+        .build()
+        .unwrap();
+    let h = w.effects.insert(water);
+    w.physics.integration_parameters.dt = 1.0 / hz;
+    (w, h)
+}
+
+/// The surface's mean deviation from the still surface (world y 0) over the disc of radius
+/// `r` around `(x, z)` (m), sampled every 2.5 cm (`surface_at`, bilinear between columns), so
+/// the same on any grid; `r = 0` is the point.
+fn probe(water: &ShallowWater, x: Real, z: Real, r: Real) -> f64 {
+    let n = (r / 0.025).round() as i32;
+    let (mut sum, mut count) = (0.0f64, 0);
+    for a in -n..=n {
+        for b in -n..=n {
+            if a * a + b * b <= n * n {
+                let (px, pz) = (x + 0.025 * a as Real, z + 0.025 * b as Real);
+                sum += water.surface_at(px, pz).unwrap() as f64;
+                count += 1;
+            }
+        }
+    }
+    sum / count as f64
+}
+
+/// What a probe saw of a box's first wave.
+#[allow(dead_code)] // read through Debug in failure messages
+#[derive(Debug)]
+struct FirstWave {
+    /// When the probe's deviation first rose above the threshold (s, interpolated between
+    /// frames).
+    arrival: f64,
+    /// When the deviation reached its first peak (s, parabola through the three frames around
+    /// it).
+    peak_time: f64,
+    /// The deviation at that peak (m, the parabola's top).
+    peak: f64,
+}
+
+/// Arrival threshold of the first wave at the probe (m above the still surface; about 7 % of
+/// the wave's crest there).
+const ARRIVAL: f64 = 2.0e-3;
+
+/// A 1.5 x 0.5 x 1.5 m box of density 800 let go with its bottom 5 cm above the surface at
+/// `(-2.5, 0)` in the pool of `spacing` stepped at `hz`, the probe of radius `r` at `(1.5, 0)`
+/// (4 m from the box's centre, 3.25 m from its edge) read every frame for 2 s: the probe's
+/// first wave. Arrival: the first time the probe's deviation exceeds [`ARRIVAL`], linearly
+/// interpolated between the two frames around it. First peak: the first frame after the
+/// arrival higher than both its neighbours, refined by the parabola through the three
+/// (time and height).
+fn box_wave(spacing: Real, hz: Real, r: Real) -> FirstWave {
+    let (mut w, h) = pool_at(spacing, hz, ShallowWaterParameters::default());
+    add_box(
+        &mut w,
+        Vector::new(0.75, 0.25, 0.75),
+        800.0,
+        Vector::new(-2.5, 0.3, 0.0),
+        Rotation::IDENTITY,
+    );
+    let frames = (2.0 * hz).round() as usize;
+    let mut series = vec![(0.0, 0.0)];
+    for f in 0..frames {
+        w.step();
+        let y = probe(&w.effects[h], 1.5, 0.0, r);
+        series.push(((f + 1) as f64 / hz as f64, y));
+    }
+    assert!(w.effects[h].health().is_active());
+    let k = series
+        .iter()
+        .position(|&(_, d)| d > ARRIVAL)
+        .expect("no wave reached the probe");
+    let ((t0, d0), (t1, d1)) = (series[k - 1], series[k]);
+    let arrival = t0 + (t1 - t0) * (ARRIVAL - d0) / (d1 - d0);
+    let m = (k..series.len() - 1)
+        .find(|&m| series[m].1 >= series[m - 1].1 && series[m].1 > series[m + 1].1)
+        .expect("no peak");
+    let (ya, yb, yc) = (series[m - 1].1, series[m].1, series[m + 1].1);
+    let s = 0.5 * (ya - yc) / (ya - 2.0 * yb + yc);
+    FirstWave {
+        arrival,
+        peak_time: series[m].0 + s / hz as f64,
+        peak: yb - 0.25 * (ya - yc) * s,
+    }
+}
+
+/// The water in physical units is the same water at any frame rate and spacing: a dropped
+/// box's first wave reaches a probe at the same time and with the same height at 30, 60 and
+/// 120 Hz, on 0.1 m and on 0.05 m columns over the same pool, within 5 % of the 60 Hz, 0.1 m
+/// run (default parameters: 1 to 4 wave steps per frame by the Courant rule).
+///
+/// The probe is the mean surface over a disc of 0.4 m radius (a small buoy; sampled every
+/// 2.5 cm, the same on both grids): the box's edges also send waves a few columns long, which
+/// the two grids resolve differently and which are not what is compared. A point probe is
+/// printed beside it and held to 15 %: there the 0.05 m grid's crests are 7 to 11 % higher,
+/// and the box itself depends on the frame rate (rapier integrates the buoyancy that pliant
+/// computes at the start of each frame: at 30 Hz the box plunges 6.7 cm deeper than at 120 Hz,
+/// fully under for a few frames), which the 0.4 m probe sees as at most 3.3 %.
+#[test]
+fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
+    let runs = [
+        (0.1, 60.0),
+        (0.1, 30.0),
+        (0.1, 120.0),
+        (0.05, 60.0),
+        (0.05, 30.0),
+        (0.05, 120.0),
+    ];
+    for (r, tolerance) in [(0.4, 0.05), (0.0, 0.15)] {
+        let reference = box_wave(0.1, 60.0, r);
+        println!(
+            "probe of radius {r} m (tolerance {:.0} %): dx, Hz, arrival (s), first peak (s), \
+             first peak (mm), each against 60 Hz, 0.1 m",
+            tolerance * 1e2
+        );
+        let mut worst: f64 = 0.0;
+        for &(dx, hz) in &runs {
+            let fw = box_wave(dx, hz, r);
+            let rel = |a: f64, b: f64| (a - b) / b;
+            let (ea, et, ep) = (
+                rel(fw.arrival, reference.arrival),
+                rel(fw.peak_time, reference.peak_time),
+                rel(fw.peak, reference.peak),
+            );
+            println!(
+                "  {dx:.2} m {hz:>5} Hz: {:.4} ({:+.1} %), {:.4} ({:+.1} %), {:.2} ({:+.1} %)",
+                fw.arrival,
+                ea * 1e2,
+                fw.peak_time,
+                et * 1e2,
+                fw.peak * 1e3,
+                ep * 1e2
+            );
+            assert!(fw.peak > 10.0 * ARRIVAL, "{fw:?}");
+            for (what, e) in [("arrival", ea), ("peak time", et), ("peak", ep)] {
+                assert!(
+                    e.abs() <= tolerance,
+                    "{what} at {dx} m, {hz} Hz (probe radius {r}): {:+.1} %",
+                    e * 1e2
+                );
+                worst = worst.max(e.abs());
+            }
+        }
+        println!("  largest difference {:.1} %", worst * 1e2);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Render data without allocation per frame.
+
+/// A pool with waves and a floating box after `frames` frames.
+fn rippled(frames: usize) -> (World, EffectHandle<ShallowWater>) {
+    let (mut w, h) = pool(ShallowWaterParameters::default());
+    add_box(
+        &mut w,
+        FLAT,
+        500.0,
+        Vector::new(1.0, 0.3, 0.0),
+        Rotation::IDENTITY,
+    );
+    w.effects[h].drop_water(-1.0, 1.0, 0.5, 0.2).unwrap();
+    for _ in 0..frames {
+        w.step();
+    }
+    (w, h)
+}
+
+/// The surface's triangles, heights and positions are those of `surface_mesh()`, bitwise;
+/// the buffers are reused from the second call on.
+#[test]
+fn render_heights_positions_and_triangles_match_the_surface_mesh() {
+    let (mut w, h) = rippled(20);
+    let water = &w.effects[h];
+    let g = *water.grid();
+    let mesh = water.surface_mesh();
+    let triangles = water.surface_triangles();
+    assert_eq!(triangles, mesh.triangles);
+    assert_eq!(triangles.len(), 2 * (g.nx() - 1) * (g.nz() - 1));
+    let mut heights = vec![0.0f32; g.len()];
+    water.heights_into(&mut heights);
+    let mut positions = Vec::new();
+    water.surface_positions_into(&mut positions);
+    assert_eq!(positions, mesh.positions);
+    let mut largest: f32 = 0.0;
+    for (k, p) in mesh.positions.iter().enumerate() {
+        assert_eq!(g.floor() + heights[k], p.y, "column {k}");
+        assert_eq!(heights[k], water.heights()[k] as f32);
+        largest = largest.max((p.y - 0.0).abs());
+    }
+    println!(
+        "{} columns: heights_into and surface_positions_into equal the mesh's y bitwise \
+         (waves up to {:.1} mm)",
+        g.len(),
+        largest * 1e3
+    );
+    assert!(largest > 1e-3, "no waves to compare: {largest}");
+    // The next frames write into the same buffers.
+    let (ptr, cap) = (positions.as_ptr(), positions.capacity());
+    let hptr = heights.as_ptr();
+    for _ in 0..5 {
+        w.step();
+        w.effects[h].surface_positions_into(&mut positions);
+        w.effects[h].heights_into(&mut heights);
+    }
+    assert_eq!((positions.as_ptr(), positions.capacity()), (ptr, cap));
+    assert_eq!(heights.as_ptr(), hptr);
+    assert_eq!(positions, w.effects[h].surface_mesh().positions);
+}
+
+/// `heights_into` needs one value per column.
+#[test]
+#[should_panic(expected = "one value per column")]
+fn heights_into_a_short_buffer_panics() {
+    let water = ShallowWater::classic_pool().build().unwrap();
+    water.heights_into(&mut [0.0; 10]);
+}
+
+/// Normals: still water is +y; a tilted plane has its normal at every vertex (edges and
+/// corners too); on waves they are the area-weighted normals of `surface_mesh()`; the buffer
+/// is reused.
+#[test]
+fn surface_normals_are_area_weighted_and_allocate_once() {
+    let mut water = ShallowWater::classic_pool().build().unwrap();
+    let mut normals = Vec::new();
+    water.normals_into(&mut normals);
+    assert_eq!(normals.len(), water.grid().len());
+    let flat = normals
+        .iter()
+        .map(|n| (*n - Vector::Y).length())
+        .fold(0.0, Real::max);
+    println!("still water: normals within {flat:.1e} of +y");
+    assert!(flat < 1e-6);
+
+    // A plane y = floor + 1 + 0.05 x - 0.02 z (world x, z), set by hand.
+    let g = *water.grid();
+    for (k, h) in water.state_mut().heights.iter_mut().enumerate() {
+        let (i, j) = g.cell(k);
+        let (x, z) = g.column_xz(i, j);
+        *h = 1.0 + 0.05 * x as f64 - 0.02 * z as f64;
+    }
+    let (ptr, cap) = (normals.as_ptr(), normals.capacity());
+    water.normals_into(&mut normals);
+    assert_eq!((normals.as_ptr(), normals.capacity()), (ptr, cap));
+    let expected = Vector::new(-0.05, 1.0, 0.02).normalize();
+    let tilted = normals
+        .iter()
+        .map(|n| (*n - expected).length())
+        .fold(0.0, Real::max);
+    println!("tilted plane: normals within {tilted:.1e} of {expected:?}");
+    assert!(tilted < 1e-5);
+
+    // On waves, the same as the area-weighted normals of the surface mesh.
+    let (w, h) = rippled(30);
+    let water = &w.effects[h];
+    water.normals_into(&mut normals);
+    assert_eq!((normals.as_ptr(), normals.capacity()), (ptr, cap));
+    let mesh = water.surface_mesh();
+    let reference = pliant::mesh::TriMesh::new(mesh.positions, mesh.triangles)
+        .unwrap()
+        .vertex_normals();
+    let (mut diff, mut steepest): (Real, Real) = (0.0, 1.0);
+    for (n, r) in normals.iter().zip(&reference) {
+        diff = diff.max((*n - *r).length());
+        steepest = steepest.min(n.y);
+        assert!((n.length() - 1.0).abs() < 1e-5);
+    }
+    println!(
+        "waves: normals within {diff:.1e} of TriMesh::vertex_normals, steepest {:.1} deg",
+        steepest.acos().to_degrees()
+    );
+    assert!(diff < 1e-5);
+    assert!(steepest < 0.9999, "no waves to compare");
+}
