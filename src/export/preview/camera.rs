@@ -151,7 +151,7 @@ impl Camera {
     }
 }
 
-/// What [`Preview`] draws and how.
+/// What [`Preview`](super::Preview) draws and how.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PreviewSettings {
     /// Image width (pixels), `1..=8192`. Default 640.

@@ -33,7 +33,7 @@ impl Preview {
     /// A renderer with these settings.
     ///
     /// # Errors
-    /// [`PliantError::BadParameter`] or [`PliantError::NonFinite`] naming the first setting
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) or [`PliantError::NonFinite`](crate::PliantError::NonFinite) naming the first setting
     /// out of range (see the field docs of [`PreviewSettings`]).
     pub fn new(settings: PreviewSettings) -> Result<Self> {
         settings.validate()?;
