@@ -92,8 +92,14 @@ pub(super) struct Scratch {
 ///    columns where a body pierces the surface;
 /// 3. buoyancy and drag from each submerged column, pushed as forces at the column points for
 ///    rapier's coming step ([`StepContext::add_force_at_point`]);
-/// 4. `wave_steps` times: a wave step, then the virtual heights on the mask by conjugate
+/// 4. the frame's wave steps ([`ShallowWaterParameters::coefficients`]: from the Courant rule,
+///    or the classic 8), each a wave step, then the virtual heights on the mask by conjugate
 ///    gradient, diminished by `gamma`, and the volume-preserving update of the heights.
+///
+/// For rendering, build the surface's mesh once from [`ShallowWater::surface_triangles`] and
+/// refresh its vertices each frame with [`ShallowWater::heights_into`] (or
+/// [`ShallowWater::surface_positions_into`]) and [`ShallowWater::normals_into`]: no allocation
+/// per frame.
 ///
 /// A collider whose bounds do not reach the water costs one broad-phase miss and nothing else;
 /// a scene with no body in the water runs the wave steps alone.
