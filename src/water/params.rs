@@ -215,7 +215,8 @@ pub struct ShallowWaterParameters {
     /// or at 30 Hz.
     /// Smaller values run more wave steps; on this scheme they do not make the waves more
     /// accurate (the spatial error dominates, and the time error partly cancels it), they only
-    /// resolve the push of bodies more finely.
+    /// resolve the push of bodies more finely. No off value (the rule always applies; raise
+    /// [`min_wave_steps`](Self::min_wave_steps) to run more).
     pub courant: Real,
     /// The fewest wave steps per frame (an accuracy knob for the push of bodies). Default `1`.
     /// Cost: linear in the wave steps run. `0` and `1` are the same (the rule asks for at least
