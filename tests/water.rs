@@ -973,10 +973,10 @@ fn box_wave(spacing: Real, hz: Real, r: Real) -> FirstWave {
 /// The probe is the mean surface over a disc of 0.4 m radius (a small buoy; sampled every
 /// 2.5 cm, the same on both grids): the box's edges also send waves a few columns long, which
 /// the two grids resolve differently and which are not what is compared. A point probe is
-/// printed beside it and held to 15 %: there the 0.05 m grid's crests are 7 to 11 % higher,
+/// printed beside it and held to 15 %: there the 0.05 m grid's crests are 5 to 12 % higher,
 /// and the box itself depends on the frame rate (rapier integrates the buoyancy that pliant
 /// computes at the start of each frame: at 30 Hz the box plunges 6.7 cm deeper than at 120 Hz,
-/// fully under for a few frames), which the 0.4 m probe sees as at most 3.3 %.
+/// fully under for a few frames), which the 0.4 m probe sees as at most 3.2 %.
 #[test]
 fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
     let runs = [
@@ -1023,6 +1023,81 @@ fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
             }
         }
         println!("  largest difference {:.1} %", worst * 1e2);
+    }
+}
+
+/// The wave speed (m/s) and the damping (1/s) are what the water does, at any frame rate and
+/// spacing: a standing wave (the pool's fourth mode along x, 2.5 m from crest to trough) let go
+/// at rest swings with the period `2 L / (4 c)` for the default 3 m/s, `L = nx dx` the pool's
+/// length between its closed walls, and its height decays like `exp(-k t / 2)` for the
+/// default `k = 2 /s` (the damped wave equation `h_tt = c^2 lap h - k h_t`). Period from the
+/// first and last of its crests over 6 s (parabola through the three frames around each),
+/// decay from their heights; both within 0.2 % (the damped scheme's rate carries the
+/// `sqrt(damping)` that takes out its first-order frequency error: without it the period was
+/// 0.9 % short at 60 Hz on 0.1 m columns).
+#[test]
+fn standing_wave_has_the_wave_speed_and_damping_at_any_frame_rate_and_spacing() {
+    let p = ShallowWaterParameters::default();
+    for (dx, hz) in [
+        (0.1, 60.0),
+        (0.1, 30.0),
+        (0.1, 120.0),
+        (0.05, 60.0),
+        (0.05, 30.0),
+    ] {
+        let (mut w, h) = pool_at(dx, hz, p);
+        let g = *w.effects[h].grid();
+        let nx = g.nx();
+        let mode = |k: usize| {
+            let (i, _) = g.cell(k);
+            (std::f64::consts::PI * 4.0 * (i as f64 + 0.5) / nx as f64).cos()
+        };
+        {
+            let s = w.effects[h].state_mut();
+            for k in 0..g.len() {
+                s.heights[k] = 1.0 + 0.02 * mode(k);
+            }
+            s.previous.clone_from(&s.heights);
+        }
+        let norm: f64 = (0..g.len()).map(|k| mode(k) * mode(k)).sum();
+        let frames = (7.5 * hz).round() as usize;
+        let mut a = vec![0.02];
+        for _ in 0..frames {
+            w.step();
+            let hs = w.effects[h].heights();
+            a.push((0..g.len()).map(|k| (hs[k] - 1.0) * mode(k)).sum::<f64>() / norm);
+        }
+        // The crests after the start: (time, height).
+        let dt = 1.0 / hz as f64;
+        let crests: Vec<(f64, f64)> = (1..a.len() - 1)
+            .filter(|&m| a[m] > 0.0 && a[m] >= a[m - 1] && a[m] > a[m + 1])
+            .map(|m| {
+                let (ya, yb, yc) = (a[m - 1], a[m], a[m + 1]);
+                let s = 0.5 * (ya - yc) / (ya - 2.0 * yb + yc);
+                (m as f64 * dt + s * dt, yb - 0.25 * (ya - yc) * s)
+            })
+            .collect();
+        let (first, last) = (crests[0], crests[crests.len() - 1]);
+        let swings = (crests.len() - 1) as f64;
+        let period = (last.0 - first.0) / swings;
+        let decay = (first.1 / last.1).ln() / (last.0 - first.0);
+        // The grid's own mode: (2 / dx) sin(pi m / (2 nx)) in place of pi m / L (0.07 % here).
+        let kx = 2.0 / dx as f64 * (std::f64::consts::PI * 4.0 / (2.0 * nx as f64)).sin();
+        let k = p.damping as f64;
+        let omega = ((p.wave_speed as f64 * kx).powi(2) - 0.25 * k * k).sqrt();
+        let expected = 2.0 * std::f64::consts::PI / omega;
+        println!(
+            "{dx} m, {hz} Hz ({} wave steps): period {period:.4} s (expected {expected:.4}, \
+             {:+.2} %), height decay {decay:.4} /s (expected {:.4}, {:+.2} %) over {swings} \
+             swings",
+            measure(&w, h, "wave_steps"),
+            (period / expected - 1.0) * 1e2,
+            0.5 * k,
+            (decay / (0.5 * k) - 1.0) * 1e2
+        );
+        assert!(swings >= 3.0);
+        assert!((period / expected - 1.0).abs() < 0.002);
+        assert!((decay / (0.5 * k) - 1.0).abs() < 0.002);
     }
 }
 

@@ -106,9 +106,10 @@
 //! scheme above runs on the classic method's *per-wave-step* numbers ([`WaveCoefficients`]),
 //! derived from them each frame for its `dt` and the spacing `dx`
 //! ([`ShallowWaterParameters::coefficients`]): `wave_steps` from the Courant rule
-//! (`c dt_w / dx <= courant`, `dt_w = dt / wave_steps`), `rate = (c dt_w / dx)^2`,
-//! `damping = exp(-k dt_w)`, `gamma = (push_rate dt_w)^2`. So the waves are the same at any
-//! frame rate and spacing.
+//! (`c dt_w / dx <= courant`, `dt_w = dt / wave_steps`), `damping = exp(-k dt_w)`,
+//! `rate = (c dt_w / dx)^2 sqrt(damping)` (the square root takes out the damped scheme's
+//! first-order error in the wave frequency), `gamma = (push_rate dt_w)^2`. So the waves are the
+//! same at any frame rate and spacing.
 //!
 //! The classic exercise states its numbers per wave step (rate 0.005, damping 0.996,
 //! gamma 0.004, 8 wave steps per frame), and [`ShallowWaterParameters::classic`] keeps them so

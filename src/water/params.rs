@@ -151,6 +151,8 @@ impl WaveCoefficients {
 /// The per-wave-step numbers one frame runs on, in `f64` (what the kernels take).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct FrameWaves {
+    /// The Courant number `c dt_w / dx` (`sqrt(rate)` for the classic numbers).
+    pub(super) courant: f64,
     pub(super) rate: f64,
     pub(super) damping: f64,
     pub(super) gamma: f64,
@@ -170,13 +172,15 @@ pub const MAX_COURANT: Real = std::f32::consts::FRAC_1_SQRT_2;
 ///
 /// ```text
 /// wave_steps     = max(min_wave_steps, ceil(c dt / (courant dx)), ceil(push_rate dt))
-/// rate           = (c dt_w / dx)^2,       dt_w = dt / wave_steps
+/// rate           = (c dt_w / dx)^2 sqrt(damping factor),       dt_w = dt / wave_steps
 /// damping factor = exp(-damping dt_w)
 /// gamma          = (push_rate dt_w)^2
 /// ```
 ///
-/// (one wave step more while `rate > (1 + damping factor) / 4`, the damped scheme's stability
-/// bound, which only a strong damping on long frames reaches), so the same water behaves the
+/// (the `sqrt(damping factor)` keeps the damped scheme's frequencies those of the damped wave
+/// equation `h_tt = c^2 lap h - k h_t` to second order in `dt_w`; one wave step more while
+/// `rate > (1 + damping factor) / 4`, the damped scheme's stability bound, which only a strong
+/// damping on long frames reaches), so the same water behaves the
 /// same at any frame rate and any spacing: tested on the pool scene, a dropped box's first wave
 /// reaches a probe at the same time and with the same height at 30, 60 and 120 Hz and with
 /// 0.1 m and 0.05 m columns, within 5 %.
@@ -195,9 +199,11 @@ pub struct ShallowWaterParameters {
     /// steps per frame grow linearly with it (the Courant rule). No off value (`> 0`; to freeze
     /// the water, [`WaveCoefficients::wave_steps`] `= 0` in [`ShallowWaterParameters::per_step`]).
     pub wave_speed: Real,
-    /// Decay rate of the wave motion, `k` (1/s): the surface velocity decays like `exp(-k t)`,
-    /// by `e` in `1 / k` seconds. Default `2.0` (0.5 s). Free. `0.0` switches damping off
-    /// (waves then ring until the bodies' drag takes them).
+    /// Damping of the wave motion, `k` (1/s), the damped wave equation's
+    /// `h_tt = c^2 lap h - k h_t`: a wave's height decays like `exp(-k t / 2)` (its energy like
+    /// `exp(-k t)`), and a surface moving without slope loses its speed like `exp(-k t)`.
+    /// Default `2.0`: waves lose a factor `e` of their height in 1 s. Free. `0.0` switches
+    /// damping off (waves then ring until the bodies' drag takes them).
     pub damping: Real,
     /// How fast a body pushes the water out from under it (1/s): the water under a body moves
     /// to the body's bottom like an undamped spring of this angular frequency, a part of the way
@@ -303,6 +309,7 @@ impl ShallowWaterParameters {
     pub(super) fn frame_waves(&self, dt: Real, spacing: Real) -> FrameWaves {
         if let Some(p) = self.per_step {
             return FrameWaves {
+                courant: (p.rate as f64).sqrt(),
                 rate: p.rate as f64,
                 damping: p.damping as f64,
                 gamma: p.gamma as f64,
@@ -313,6 +320,7 @@ impl ShallowWaterParameters {
         let (c, push) = (self.wave_speed as f64, self.push_rate as f64);
         if !(dt.is_finite() && dt > 0.0 && dx > 0.0) {
             return FrameWaves {
+                courant: 0.0,
                 rate: 0.0,
                 damping: 1.0,
                 gamma: 0.0,
@@ -330,9 +338,13 @@ impl ShallowWaterParameters {
             let dtw = dt / steps as f64;
             let courant = c * dtw / dx;
             let gamma = push * dtw;
+            let damping = (-(self.damping as f64) * dtw).exp();
             let w = FrameWaves {
-                rate: courant * courant,
-                damping: (-(self.damping as f64) * dtw).exp(),
+                courant,
+                // `sqrt(damping)` takes out the damped scheme's first-order error in the wave
+                // frequency (`omega^2 (1 + k dt_w / 2)`, 0.8 % at 2 /s and 60 Hz).
+                rate: courant * courant * damping.sqrt(),
+                damping,
                 gamma: (gamma * gamma).min(1.0),
                 steps,
             };

@@ -64,7 +64,8 @@ pub struct WaterReport {
     /// Wave steps run (`wave_steps`; see
     /// [`ShallowWaterParameters::coefficients`](super::ShallowWaterParameters::coefficients)).
     pub wave_steps: u32,
-    /// Courant number `c dt_w / dx` of those wave steps, `sqrt(rate)` (`courant`).
+    /// Courant number `c dt_w / dx` of those wave steps (`courant`; `sqrt(rate)` for
+    /// [`WaveCoefficients`](super::WaveCoefficients) given per step).
     pub courant: f64,
     /// Stage times (`ms_bodies` to `ms_summary`, in ms there).
     pub times: StageTimes,

@@ -31,7 +31,7 @@ impl ShallowWater {
         self.report = self.report.next_frame();
         let waves = self.params.frame_waves(ctx.dt, self.grid.spacing());
         self.report.wave_steps = waves.steps;
-        self.report.courant = waves.rate.sqrt();
+        self.report.courant = waves.courant;
         let steps = waves.steps;
         if steps > 0 {
             let dt_w = ctx.dt as f64 / steps as f64;

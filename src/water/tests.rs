@@ -418,7 +418,9 @@ fn physical_parameters_give_the_per_step_numbers() {
     let k = WaveCoefficients::classic();
     println!("classic in physical units at 60 Hz, 0.1 m: {w:?} (classic {k:?})");
     assert_eq!(w.wave_steps, 8);
-    assert!((w.rate - k.rate).abs() < 1e-6 * k.rate, "{w:?}");
+    // The rate with the damped scheme's correction, sqrt(damping).
+    let corrected = k.rate * k.damping.sqrt();
+    assert!((w.rate - corrected).abs() < 1e-6 * k.rate, "{w:?}");
     assert!((w.damping - k.damping).abs() < 1e-6, "{w:?}");
     assert!((w.gamma - k.gamma).abs() < 1e-6 * k.gamma, "{w:?}");
 
@@ -436,7 +438,7 @@ fn physical_parameters_give_the_per_step_numbers() {
         (10.0, 0.03, 20),
     ] {
         let w = p.coefficients(1.0 / hz, dx);
-        let courant = w.rate.sqrt();
+        let courant = (w.rate / w.damping.sqrt()).sqrt();
         println!("{hz} Hz, {dx} m: {w:?}, Courant {courant:.4}");
         assert_eq!(w.wave_steps, steps, "{hz} Hz, {dx} m");
         assert!(courant <= p.courant * (1.0 + 1e-6));
