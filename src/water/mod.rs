@@ -29,6 +29,34 @@
 //! assert!(y.abs() < 0.03, "{y}");
 //! ```
 //!
+//! A game's water is set in physical units ([`ShallowWaterParameters`]: the wave speed in m/s,
+//! the damping in 1/s; the wave steps per frame follow from the frame's `dt` and the spacing),
+//! and a renderer builds the surface's mesh once and refreshes it in place each frame:
+//!
+//! ```
+//! use pliant::math::Vector;
+//! use pliant::water::{ShallowWater, ShallowWaterParameters};
+//!
+//! let params = ShallowWaterParameters {
+//!     wave_speed: 2.0, // m/s
+//!     damping: 1.0,    // 1/s: waves lose a factor e of their height in 2 s
+//!     ..Default::default()
+//! };
+//! let water = ShallowWater::builder(64, 64, 0.1)
+//!     .parameters(params)
+//!     .build()
+//!     .unwrap();
+//! let triangles = water.surface_triangles(); // once: the index buffer
+//! let (mut positions, mut normals) = (Vec::<Vector>::new(), Vec::<Vector>::new());
+//! // Every frame, no allocation after the first:
+//! water.surface_positions_into(&mut positions);
+//! water.normals_into(&mut normals);
+//! assert_eq!((positions.len(), normals.len()), (64 * 64, 64 * 64));
+//! assert_eq!(triangles.len(), 2 * 63 * 63);
+//! // 1 wave step per frame at 60 Hz (Courant number 2 / 60 / 0.1 = 0.33 <= 0.5).
+//! assert_eq!(water.params.coefficients(1.0 / 60.0, 0.1).wave_steps, 1);
+//! ```
+//!
 //! # The height field
 //!
 //! Column `(i, j)` holds `h` metres of water above a flat floor. A wave step is the classic
