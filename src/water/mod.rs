@@ -29,6 +29,34 @@
 //! assert!(y.abs() < 0.03, "{y}");
 //! ```
 //!
+//! A game's water is set in physical units ([`ShallowWaterParameters`]: the wave speed in m/s,
+//! the damping in 1/s; the wave steps per frame follow from the frame's `dt` and the spacing),
+//! and a renderer builds the surface's mesh once and refreshes it in place each frame:
+//!
+//! ```
+//! use pliant::math::Vector;
+//! use pliant::water::{ShallowWater, ShallowWaterParameters};
+//!
+//! let params = ShallowWaterParameters {
+//!     wave_speed: 2.0, // m/s
+//!     damping: 1.0,    // 1/s: waves lose a factor e of their height in 2 s
+//!     ..Default::default()
+//! };
+//! let water = ShallowWater::builder(64, 64, 0.1)
+//!     .parameters(params)
+//!     .build()
+//!     .unwrap();
+//! let triangles = water.surface_triangles(); // once: the index buffer
+//! let (mut positions, mut normals) = (Vec::<Vector>::new(), Vec::<Vector>::new());
+//! // Every frame, no allocation after the first:
+//! water.surface_positions_into(&mut positions);
+//! water.normals_into(&mut normals);
+//! assert_eq!((positions.len(), normals.len()), (64 * 64, 64 * 64));
+//! assert_eq!(triangles.len(), 2 * 63 * 63);
+//! // 1 wave step per frame at 60 Hz (Courant number 2 / 60 / 0.1 = 0.33 <= 0.5).
+//! assert_eq!(water.params.coefficients(1.0 / 60.0, 0.1).wave_steps, 1);
+//! ```
+//!
 //! # The height field
 //!
 //! Column `(i, j)` holds `h` metres of water above a flat floor. A wave step is the classic
@@ -101,14 +129,23 @@
 //!
 //! # Units
 //!
-//! The two halves speak different units, on purpose. The height field's update and the
-//! virtual-height feedback are the classic method's *per-step* quantities: `rate` lumps
-//! `c^2 dt_w^2 / dx^2` for the wave step `dt_w = dt / wave_steps`, so the waves travel at
-//! `c = sqrt(rate) dx / dt_w` ([`kernels::speed_of_rate`]): 3.39 m/s for the classic 0.005,
-//! 0.1 m, 8 wave steps at 60 Hz, which is the speed `sqrt(g d)` of shallow water `d = 1.17` m
-//! deep ([`kernels::shallow_water_speed`]); `damping` and `gamma` are per wave step too.
-//! Changing `wave_steps` or the frame rate therefore changes the waves unless they are rescaled
-//! ([`ShallowWaterParameters::with_wave_steps`], [`kernels::rate_for_speed`]). The virtual
+//! The parameters are physical ([`ShallowWaterParameters`]): the wave speed `c` (m/s), the
+//! decay rate of the wave motion (1/s) and the push rate of bodies on the water (1/s). The
+//! scheme above runs on the classic method's *per-wave-step* numbers ([`WaveCoefficients`]),
+//! derived from them each frame for its `dt` and the spacing `dx`
+//! ([`ShallowWaterParameters::coefficients`]): `wave_steps` from the Courant rule
+//! (`c dt_w / dx <= courant`, `dt_w = dt / wave_steps`), `damping = exp(-k dt_w)`,
+//! `rate = (c dt_w / dx)^2 sqrt(damping)` (the square root takes out the damped scheme's
+//! first-order error in the wave frequency), `gamma = (push_rate dt_w)^2`. So the waves are the
+//! same at any frame rate and spacing.
+//!
+//! The classic exercise states its numbers per wave step (rate 0.005, damping 0.996,
+//! gamma 0.004, 8 wave steps per frame), and [`ShallowWaterParameters::classic`] keeps them so
+//! ([`ShallowWaterParameters::per_step`]): at 60 Hz on 0.1 m columns they are waves of
+//! `c = sqrt(rate) dx / dt_w = 3.39` m/s ([`kernels::speed_of_rate`]), the speed `sqrt(g d)` of
+//! shallow water `d = 1.17` m deep ([`kernels::shallow_water_speed`]), decaying by `e` in
+//! 0.52 s; at another frame rate or spacing the same numbers are other waves (rescale them
+//! with [`WaveCoefficients::with_wave_steps`], [`kernels::rate_for_speed`]). The virtual
 //! heights `vh` are in metres divided by `rate` and never leave the height field.
 //!
 //! The forces on bodies are physical and depend on neither `rate` nor `gamma`: they read only
@@ -149,6 +186,6 @@ mod tests;
 
 pub use builder::ShallowWaterBuilder;
 pub use grid::{HeightGrid, Rect};
-pub use params::{CgParameters, ShallowWaterParameters, WaterDrag};
+pub use params::{CgParameters, ShallowWaterParameters, WaterDrag, WaveCoefficients, MAX_COURANT};
 pub use report::{StageTimes, WaterReport};
 pub use state::{ShallowWater, WaterState};
