@@ -190,3 +190,24 @@ pub(crate) fn check_param(
         })
     }
 }
+
+/// Runs a dependency's parser, turning a panic inside it into [`PliantError::Load`] for `path`
+/// ("malformed file: the `parser` panicked on it (message)"): input that a dependency does not
+/// validate never aborts the process.
+pub(crate) fn contain_parser_panic<T>(
+    path: &std::path::Path,
+    parser: &str,
+    parse: impl FnOnce() -> T,
+) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(parse)).map_err(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        PliantError::Load {
+            path: path.to_path_buf(),
+            reason: format!("malformed file: the {parser} panicked on it ({what})"),
+        }
+    })
+}

@@ -6,7 +6,7 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use super::TriMesh;
-use crate::error::{PliantError, Result};
+use crate::error::{contain_parser_panic, PliantError, Result};
 use crate::math::{Real, Vector};
 
 impl TriMesh {
@@ -186,28 +186,14 @@ pub(super) fn parse_obj_at(text: &str, path: &Path) -> Result<TriMesh> {
         ignore_lines: true,
         ..Default::default()
     };
-    let parsed = std::panic::catch_unwind(|| {
+    let (models, _materials) = contain_parser_panic(path, "OBJ parser (tobj)", || {
         let mut reader = text.as_bytes();
         // Materials are not read: no `mtllib` file is opened.
         tobj::load_obj_buf(&mut reader, &options, |_| {
             Ok((Vec::new(), Default::default()))
         })
-    });
-    let models = match parsed {
-        Ok(Ok((models, _materials))) => models,
-        Ok(Err(e)) => return Err(load_err(path, e.to_string())),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_default();
-            return Err(load_err(
-                path,
-                format!("malformed file: the OBJ parser (tobj) panicked on it ({what})"),
-            ));
-        }
-    };
+    })?
+    .map_err(|e| load_err(path, e.to_string()))?;
     // tobj gives every object its own vertex list (in order of first use), so a vertex
     // shared by two objects arrives twice; weld vertices with identical coordinates to get
     // the file's topology back.

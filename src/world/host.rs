@@ -70,15 +70,21 @@ impl EffectSet {
             return Ok(());
         }
         let start = Instant::now();
+        // The sets lent to pliant for one stage.
+        macro_rules! view {
+            () => {
+                RapierView::new(
+                    gravity,
+                    integration_parameters,
+                    bodies,
+                    colliders,
+                    broad_phase,
+                    narrow_phase,
+                )
+            };
+        }
         if !self.is_empty() {
-            self.before_rigid(RapierView::new(
-                gravity,
-                integration_parameters,
-                bodies,
-                colliders,
-                broad_phase,
-                narrow_phase,
-            ))?;
+            self.before_rigid(view!())?;
         }
         let t0 = Instant::now();
         pipeline.step(
@@ -98,14 +104,7 @@ impl EffectSet {
         );
         let rigid = t0.elapsed();
         if !self.is_empty() {
-            self.after_rigid(RapierView::new(
-                gravity,
-                integration_parameters,
-                bodies,
-                colliders,
-                broad_phase,
-                narrow_phase,
-            ))?;
+            self.after_rigid(view!())?;
         }
         self.timings.rigid = rigid;
         self.timings.total = start.elapsed();

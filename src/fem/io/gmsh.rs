@@ -4,7 +4,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::*;
-use crate::error::{PliantError, Result};
+use crate::error::{contain_parser_panic, PliantError, Result};
 use crate::fem::tet_mesh::TetMesh;
 use crate::math::{Real, Vector};
 
@@ -46,24 +46,10 @@ impl TetMesh {
     fn parse_gmsh_at(bytes: &[u8], path: &Path) -> Result<TetMesh> {
         use mshio::mshfile::ElementType;
         let binary = gmsh_prescan(bytes, path)?;
-        let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let msh = contain_parser_panic(path, "Gmsh parser (mshio)", || {
             mshio::parse_msh_bytes(bytes).map_err(|e| msh_error_message(bytes, &e, binary))
-        }));
-        let msh = match parsed {
-            Ok(Ok(msh)) => msh,
-            Ok(Err(reason)) => return Err(load_err(path, reason)),
-            Err(panic) => {
-                let what = panic
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| panic.downcast_ref::<String>().cloned())
-                    .unwrap_or_default();
-                return Err(load_err(
-                    path,
-                    format!("malformed file: the Gmsh parser (mshio) panicked on it ({what})"),
-                ));
-            }
-        };
+        })?
+        .map_err(|reason| load_err(path, reason))?;
         let nodes = msh
             .data
             .nodes
