@@ -78,12 +78,12 @@ impl Sim {
                 .unwrap()
                 .with_model(model),
             substeps,
-            ..FemParameters::default()
+            ..FemParameters::classic()
         };
         params.contact.material.restitution = 0.0;
         params.contact.material.friction = 0.5;
         if let Some(c) = damping {
-            params.linear_damping = c;
+            params.damping = c;
         }
         let body = world.effects.insert(
             FemBody::builder(placed(mesh))

@@ -121,7 +121,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     };
     let house = mesh.translated(Vector::new(0.0, FLOOR + DROP, 0.0));
     let (lo0, hi0) = house.aabb();
-    let mut params = FemParameters::default();
+    let mut params = FemParameters::classic();
     params.material.model = args.model;
     let handle = world.effects.insert(
         FemBody::builder(house)

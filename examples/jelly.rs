@@ -77,7 +77,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
     // The jelly's own elasticity makes the boxes bounce; its contacts are inelastic. A jelly is
     // strongly damped: without it the block is a trampoline that throws the boxes off.
     params.contact.material.restitution = 0.0;
-    params.linear_damping = 4.0;
+    params.damping = 4.0;
     let jelly = world.effects.insert(
         FemBody::builder(block)
             .density(200.0)

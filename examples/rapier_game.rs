@@ -228,7 +228,7 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
         substeps: 10,
         ..FemParameters::default()
     };
-    fem.linear_damping = 3.0;
+    fem.damping = 3.0;
     effects.insert(
         FemBody::builder(jelly)
             .density(250.0)

@@ -40,7 +40,7 @@ fn all_finite(b: &FemBody) -> bool {
 fn classic_house_falls_bounces_and_stays_upright() {
     for model in [Model::StVkGreen, Model::NeoHookean, Model::Corotated] {
         let mut world = classic_world();
-        let mut params = FemParameters::default();
+        let mut params = FemParameters::classic();
         params.material.model = model;
         let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
         let h = world
@@ -111,11 +111,11 @@ fn free_cube(model: Model, substeps: u32, damping_off: bool) -> (World, EffectHa
     let mesh = TetMesh::cuboid(Vector::splat(0.5), [4, 4, 4]).unwrap();
     let mut params = FemParameters {
         substeps,
-        ..FemParameters::default()
+        ..FemParameters::classic()
     };
     params.material.model = model;
     if damping_off {
-        params.linear_damping = 0.0;
+        params.damping = 0.0;
         params.smoothing = Smoothing::OFF;
     }
     let h = world
@@ -175,7 +175,7 @@ fn sliver_tets_stay_finite() {
         world.physics.gravity = Vector::new(0.0, -9.8, 0.0);
         world.physics.integration_parameters.dt = 0.03;
         floor(&mut world, -0.5);
-        let mut params = FemParameters::default();
+        let mut params = FemParameters::classic();
         params.material.model = model;
         let body = FemBody::builder(mesh.clone())
             .parameters(params)
@@ -237,7 +237,7 @@ fn explicit_step_above_the_stability_limit_is_detected_and_reported() {
     );
     let params = FemParameters {
         substeps: 2, // 0.015 s substeps: 5x the classic, 3x the estimated limit
-        ..FemParameters::default()
+        ..FemParameters::classic()
     };
     let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
     let body = FemBody::builder(house).parameters(params).build().unwrap();
@@ -324,7 +324,7 @@ fn house_scene_positions(threads: usize) -> Vec<Vector> {
         .unwrap();
     pool.install(|| {
         let mut world = classic_world();
-        let mut params = FemParameters::default();
+        let mut params = FemParameters::classic();
         params.material.model = Model::NeoHookean;
         let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
         let h = world
@@ -364,7 +364,7 @@ fn soft_block(coupling: bool) -> (World, EffectHandle<FemBody>) {
             enabled: coupling,
             ..SurfaceCoupling::default()
         },
-        ..FemParameters::default()
+        ..FemParameters::classic()
     };
     let h = world.effects.insert(
         FemBody::builder(mesh)
@@ -487,9 +487,9 @@ fn surface_contact_balances_momentum() {
         material: Material::from_young_poisson(5.0e4, 0.3)
             .unwrap()
             .with_model(Model::NeoHookean),
-        linear_damping: 0.0,
+        damping: 0.0,
         smoothing: Smoothing::OFF,
-        ..FemParameters::default()
+        ..FemParameters::classic()
     };
     let h = world.effects.insert(
         FemBody::builder(mesh)
@@ -544,7 +544,7 @@ fn bad_input_is_a_typed_error() {
     ));
     let params = FemParameters {
         substeps: 0,
-        ..FemParameters::default()
+        ..FemParameters::classic()
     };
     assert!(matches!(
         FemBody::builder(mesh.clone()).parameters(params).build(),

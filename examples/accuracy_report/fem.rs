@@ -32,7 +32,7 @@ fn run(model: Model, substeps: u32) -> (Vec<Vector>, f64, bool) {
     );
     let mut params = FemParameters {
         substeps,
-        ..FemParameters::default()
+        ..FemParameters::classic()
     };
     params.material.model = model;
     let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));

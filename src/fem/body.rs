@@ -209,11 +209,24 @@ impl FemBody {
         (f, out.iter().map(|o| o.energy as f64).sum::<f64>() as Real)
     }
 
-    /// The estimated largest stable substep (s) for the material given at build time (see
-    /// [`FemParameters::substeps`]). A CFL estimate: the real limit also depends on the
-    /// deformation (StVK stiffens under stretch, Neo-Hookean under compression).
+    /// The estimated largest stable substep (s) for the current material (see
+    /// [`FemParameters::substeps`] and [`FemParameters::auto_substeps`]): a CFL estimate made at
+    /// build time, rescaled by the square root of the ratio of P-wave moduli when the material
+    /// changed since. The real limit also depends on the deformation (StVK stiffens under
+    /// stretch, Neo-Hookean under compression).
     pub fn stable_dt_estimate(&self) -> Real {
-        self.rest.stable_dt
+        let now = self.params.material.p_wave_modulus();
+        if now == self.rest.stable_modulus || now <= 0.0 {
+            self.rest.stable_dt
+        } else {
+            self.rest.stable_dt * (self.rest.stable_modulus / now).sqrt()
+        }
+    }
+
+    /// The substeps the next frame of `dt` seconds will take (see
+    /// [`FemParameters::auto_substeps`]).
+    pub fn substeps(&self, dt: Real) -> u32 {
+        self.substeps_for(dt)
     }
 
     /// What the last step measured.

@@ -32,16 +32,31 @@ impl FemBody {
     /// The contacts of one substep: vertices against every candidate collider, then the
     /// surface against the dynamic ones.
     pub(super) fn resolve_contacts(&mut self, ctx: &mut StepContext<'_>, input: &Substep) {
-        let Substep { frame_dt, lag, .. } = *input;
+        let Substep {
+            frame_dt, lag, dt, ..
+        } = *input;
         let p = &self.params;
         let sc = &mut self.scratch;
         let inv_mass = &self.rest.inv_mass;
         if sc.candidates.is_empty() {
             return;
         }
+        // Co-integrated, dynamic bodies meet the surface triangles only.
+        let vertex_candidates = if p.surface.enabled && p.surface.co_integrate {
+            sc.passive.clear();
+            sc.passive.extend(
+                sc.candidates
+                    .iter()
+                    .copied()
+                    .filter(|&h| !ctx.colliders.is_reactive(ctx.colliders.colliders()[h].parent())),
+            );
+            &sc.passive
+        } else {
+            &sc.candidates
+        };
         let stats = resolve_particle_contacts_at(
             ctx,
-            &sc.candidates,
+            vertex_candidates,
             &mut self.state.positions,
             &mut self.state.velocities,
             inv_mass,
@@ -55,13 +70,14 @@ impl FemBody {
                 ctx,
                 &sc.candidates,
                 &self.rest.boundary,
-                &self.state.positions,
+                &mut self.state.positions,
                 &mut self.state.velocities,
                 inv_mass,
                 &p.contact,
                 &p.surface,
                 frame_dt,
                 lag,
+                dt,
             );
             self.report.surface_contacts = self.report.surface_contacts.max(n);
         }

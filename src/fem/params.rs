@@ -54,27 +54,64 @@ impl Default for Smoothing {
     }
 }
 
-/// The knobs of a [`FemBody`]. The defaults are the classic "bouncy house" scene's.
+/// The knobs of a [`FemBody`].
+///
+/// The defaults are safe for games: a Neo-Hookean material, as many substeps as the body's
+/// stable-substep estimate asks for, damping that acts on deformation only (free flight and the
+/// momentum of collisions are untouched), and a surface contact that holds rapier bodies resting
+/// on the body at rapier's default step. [`FemParameters::classic`] is the classic "bouncy
+/// house" scene's settings (StVK, 10 fixed substeps, absolute velocity drag), kept for the
+/// classic scenes and the benchmarks so their numbers stay.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FemParameters {
     /// The elastic material. Default: `lambda = 20000`, `mu = 5000` Pa (E = 14000 Pa,
-    /// nu = 0.4), [`super::Model::StVkGreen`].
+    /// nu = 0.4), [`super::Model::NeoHookean`] (it resists compression to any depth, so a heavy
+    /// body resting on a soft block is held instead of crushing it flat).
     pub material: Material,
-    /// Explicit substeps per frame: the substep is `dt / substeps`. Default `10` (0.003 s at a
-    /// 0.03 s frame). Cost: linear. Accuracy: first order in the substep; stability: the
-    /// substep must stay below about [`FemBody::stable_dt_estimate`].
+    /// The fewest explicit substeps per frame: the substep is `dt / n` with `n` this or what
+    /// [`FemParameters::auto_substeps`] asks for, whichever is more. Default `4`. Cost: linear
+    /// in `n`. Accuracy: first order in the substep; stability: the substep must stay below
+    /// about [`FemBody::stable_dt_estimate`].
     pub substeps: u32,
-    /// Velocity damping (1/s): `v *= 1 / (1 + dt_sub c)` every substep. Default `0.3337`
-    /// (the classic factor 0.999 per 0.003 s substep). `0.0` switches it off.
-    pub linear_damping: Real,
+    /// `Some(f)`: each frame takes at least `dt / (f x stable substep)` substeps, the stable
+    /// substep being [`FemBody::stable_dt_estimate`] rescaled to the current material's
+    /// stiffness, and at most [`FemParameters::max_substeps`]. Default `Some(0.5)`. `None`:
+    /// exactly [`FemParameters::substeps`] (the classic scenes). Above `1.0` the estimate is
+    /// exceeded and the integration may blow up (the body then stops, see
+    /// [`FemParameters::instability_ratio`]). Resting and catching: a body stepped beyond its
+    /// stable substep throws whatever rests on it; this keeps the default safe.
+    pub auto_substeps: Option<Real>,
+    /// Cap on the substeps [`FemParameters::auto_substeps`] may choose. Default `200`. A body
+    /// stiffer than the cap allows (a 1 GPa block at a 1/60 s frame) runs at the cap, is found
+    /// unstable and stops, and nothing of that frame reaches rapier.
+    pub max_substeps: u32,
+    /// Material damping (1/s): every substep the vertex velocities *relative to the body's
+    /// rigid motion* (the velocity field with its linear and angular momentum) decay as
+    /// `u *= 1 / (1 + dt_sub c)` (when [`FemParameters::rigid_frame`] is on). It damps
+    /// deformation and leaves free flight, spin and the momentum exchanged in collisions
+    /// unchanged. Default `2.0`. `0.0` switches it off. Resting and catching: it sets how long
+    /// the body rings after a catch or under a body dropped on it; too little and a body resting
+    /// on it keeps rocking, much more (above ~50 /s) and the block creeps back slowly, like
+    /// foam. Cost: nil.
+    pub damping: Real,
+    /// Air drag (1/s) on the absolute vertex velocities, `v *= 1 / (1 + dt_sub a)` every
+    /// substep: it slows free flight and takes momentum out of the world. Default `0.0` (off).
+    pub air_drag: Real,
+    /// Whether [`FemParameters::damping`] and [`FemParameters::smoothing`] act on the velocities
+    /// relative to the body's rigid motion (`true`, default: after them the body's linear and
+    /// angular momentum are restored, so they damp deformation only), or on the absolute
+    /// velocities (`false`: the classic scenes, where both are drag). Cost: two passes over the
+    /// vertices per substep.
+    pub rigid_frame: bool,
     /// Laplacian velocity smoothing. Default: beta `0.9` per `0.003` s. [`Smoothing::OFF`]
-    /// switches it off.
+    /// switches it off. With [`FemParameters::rigid_frame`] it damps deformation only.
     pub smoothing: Smoothing,
     /// How vertices touch rapier's colliders (restitution, friction, thickness), through the
     /// shared [`crate::coupling::resolve_particle_contacts`] (each substep against the
     /// colliders rewound to that substep's time,
-    /// [`crate::coupling::resolve_particle_contacts_at`]). Default: restitution `0.5`, friction
-    /// `0.5`, thickness `0.01` m, resting speed `0.05` m/s. Validated by
+    /// [`crate::coupling::resolve_particle_contacts_at`]). Default: restitution `0.0`, friction
+    /// `0.5`, thickness `0.01` m, resting speed `0.05` m/s (classic: restitution `0.5`). The
+    /// thickness is the gap at which bodies rest on the surface. Validated by
     /// [`ContactParameters::validate`].
     pub contact: ContactParameters,
     /// How the soft surface pushes on dynamic rapier bodies lying on it (see
@@ -95,20 +132,27 @@ pub struct FemParameters {
     /// energy) and a quarter of its kinetic plus elastic energy at the reference (the
     /// integrator's energy oscillation). The first catches fast blow-ups, the second slow
     /// growth. Default `10`. `Real::INFINITY` switches both off (non-finite states still stop
-    /// the body). Cost: sums over tets and vertices per substep.
+    /// the body). Whatever the body pushed on rapier's bodies in the frame it stops is
+    /// discarded. Cost: sums over tets and vertices per substep.
     pub instability_ratio: Real,
 }
 
 impl Default for FemParameters {
     fn default() -> Self {
         FemParameters {
-            material: Material::from_lame(20000.0, 5000.0).expect("valid"),
-            substeps: 10,
-            linear_damping: 0.3337,
+            material: Material::from_lame(20000.0, 5000.0)
+                .expect("valid")
+                .with_model(super::Model::NeoHookean),
+            substeps: 4,
+            auto_substeps: Some(0.5),
+            max_substeps: 200,
+            damping: 2.0,
+            air_drag: 0.0,
+            rigid_frame: true,
             smoothing: Smoothing::default(),
             contact: ContactParameters {
                 material: ContactMaterial {
-                    restitution: 0.5,
+                    restitution: 0.0,
                     friction: 0.5,
                     ..ContactMaterial::default()
                 },
@@ -124,6 +168,28 @@ impl Default for FemParameters {
 }
 
 impl FemParameters {
+    /// The classic "bouncy house" scene's settings, used by the classic scenes
+    /// (`bouncy_house`, `fem_vs_rapier`, the accuracy report): StVK in the Green-strain form,
+    /// 10 fixed substeps (0.003 s at a 0.03 s frame), velocity drag `0.3337` /s on absolute
+    /// velocities (the classic factor 0.999 per substep), smoothing on absolute velocities,
+    /// restitution `0.5`, and the surface coupling of before (see
+    /// [`SurfaceCoupling::classic`]). Not safe at rapier's default step for stiff materials or
+    /// heavy bodies resting on the body.
+    pub fn classic() -> Self {
+        let mut p = FemParameters {
+            material: Material::from_lame(20000.0, 5000.0).expect("valid"),
+            substeps: 10,
+            auto_substeps: None,
+            damping: 0.3337,
+            air_drag: 0.0,
+            rigid_frame: false,
+            surface: SurfaceCoupling::classic(),
+            ..FemParameters::default()
+        };
+        p.contact.material.restitution = 0.5;
+        p
+    }
+
     /// Checks every range documented on the fields. Called by [`super::FemBuilder::build`] and
     /// at the start of every step (a bad value set between steps stops the body with the reason
     /// "bad parameters: ...").
@@ -135,9 +201,12 @@ impl FemParameters {
     pub fn validate(&self) -> Result<()> {
         self.material.validate()?;
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
-        check_param("linear_damping", self.linear_damping, ">= 0 (1/s)", |x| {
-            x >= 0.0
-        })?;
+        check_param("max_substeps", self.max_substeps as Real, ">= 1", |x| x >= 1.0)?;
+        if let Some(f) = self.auto_substeps {
+            check_param("auto_substeps", f, "> 0", |x| x > 0.0)?;
+        }
+        check_param("damping", self.damping, ">= 0 (1/s)", |x| x >= 0.0)?;
+        check_param("air_drag", self.air_drag, ">= 0 (1/s)", |x| x >= 0.0)?;
         check_param("smoothing.beta", self.smoothing.beta, "in [0, 1]", |x| {
             (0.0..=1.0).contains(&x)
         })?;

@@ -27,6 +27,8 @@ pub(crate) struct FemRest {
     /// Rest bounding-box diagonal (m).
     pub size: Real,
     pub stable_dt: Real,
+    /// The P-wave modulus `stable_dt` was estimated for (Pa).
+    pub stable_modulus: Real,
 }
 
 impl FemRest {
@@ -69,6 +71,7 @@ impl FemRest {
             rest_volume,
             size: (hi - lo).length(),
             stable_dt,
+            stable_modulus: material.p_wave_modulus(),
         })
     }
 }

@@ -22,7 +22,11 @@ pub(super) struct Scratch {
     /// Each tet's last SVD factor `V`, to warm-start the next.
     pub tet_v: Vec<Matrix>,
     pub candidates: Vec<ColliderHandle>,
+    /// The candidates that are not dynamic bodies.
+    pub passive: Vec<ColliderHandle>,
     pub surface: SurfaceContacts,
+    /// Per vertex: the velocity the smoothing and damping took this substep.
+    pub taken: Vec<Vector>,
 }
 
 impl Scratch {
@@ -73,7 +77,7 @@ impl FemBody {
                 .stop(&mut self.state, format!("bad parameters: {e}"));
             return;
         }
-        let substeps = self.params.substeps.max(1);
+        let substeps = self.substeps_for(ctx.dt);
         let dt = ctx.dt / substeps as Real;
         let gravity = ctx.gravity * self.params.gravity_scale;
         self.report = FemReport {
@@ -92,6 +96,7 @@ impl FemBody {
             *allowance += frame.gain;
         }
         let mut limit = f64::INFINITY;
+        self.scratch.surface.begin_frame();
         for k in 0..substeps {
             // Substep k meets the colliders where they were at its time in the frame.
             let lag = (substeps - 1 - k) as Real * dt;
@@ -118,12 +123,39 @@ impl FemBody {
                 }
             }
         }
+        self.scratch.surface.end_frame(ctx);
         if !self.state.is_finite() {
             self.life
                 .stop(&mut self.state, "state turned non-finite during a step");
         }
         self.update_measures();
         self.life.end();
+    }
+
+    /// The substeps of a frame of `frame_dt` seconds (see [`super::FemParameters::substeps`]
+    /// and [`super::FemParameters::auto_substeps`]).
+    pub(super) fn substeps_for(&self, frame_dt: Real) -> u32 {
+        let p = &self.params;
+        let mut n = p.substeps.max(1);
+        if let Some(f) = p.auto_substeps {
+            // Compressed elements are stiffer and shorter: the CFL estimate shrinks about as
+            // J^1.5 / sqrt(1 - ln J) for the most compressed tet of the last frame.
+            let j = self.report.min_volume_ratio;
+            let squeeze = if j > 0.0 && j < 1.0 {
+                j.powf(1.5) / (1.0 - j.ln()).sqrt()
+            } else if j <= 0.0 && self.steps() > 0 {
+                0.1
+            } else {
+                1.0
+            };
+            let stable = self.stable_dt_estimate() * squeeze.max(0.1);
+            if stable > 0.0 && stable.is_finite() {
+                let want = (frame_dt / (f * stable)).ceil();
+                let want = if want.is_finite() { want.min(p.max_substeps as Real) } else { 1.0 };
+                n = n.max(want as u32);
+            }
+        }
+        n
     }
 
     /// One substep. Returns the energy `K + U` before it and the total energy (with gravity's
@@ -163,25 +195,61 @@ impl FemBody {
         self.report.elastic_energy = elastic;
 
         // Pass over the vertices (gather): Laplacian smoothing of the velocity with the mean
-        // corner velocity of the incident tets, then symplectic Euler.
-        let damp = 1.0 / (1.0 + dt * p.linear_damping);
+        // corner velocity of the incident tets, then symplectic Euler with damping.
         let inv_mass = &rest.inv_mass;
         let out = &sc.tets;
-        par::for_each2(
-            Grain::ELEMENT,
-            &mut state.velocities,
-            &mut state.positions,
-            |i, v, x| {
-                if b < 1.0 {
-                    let count = (rest.start[i + 1] - rest.start[i]) as Real;
-                    let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
-                    *v = *v * b + avg * (1.0 - b);
-                }
-                let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
-                *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
-                *x += *v * dt;
-            },
-        );
+        if !p.rigid_frame {
+            // The classic path: smoothing and damping on absolute velocities (drag).
+            let damp = 1.0 / (1.0 + dt * (p.damping + p.air_drag));
+            par::for_each2(
+                Grain::ELEMENT,
+                &mut state.velocities,
+                &mut state.positions,
+                |i, v, x| {
+                    if b < 1.0 {
+                        let count = (rest.start[i + 1] - rest.start[i]) as Real;
+                        let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
+                        *v = *v * b + avg * (1.0 - b);
+                    }
+                    let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
+                    *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
+                    *x += *v * dt;
+                },
+            );
+        } else {
+            // Smoothing and damping, then the linear and angular momentum they took restored
+            // with a rigid velocity field: what is left damps the motion relative to the body's
+            // rigid motion only.
+            let damp = 1.0 / (1.0 + dt * p.damping);
+            sc.taken.resize(state.velocities.len(), Vector::ZERO);
+            par::for_each2(
+                Grain::ELEMENT,
+                &mut state.velocities,
+                &mut sc.taken,
+                |i, v, taken| {
+                    let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
+                    let free = *v + (f * inv_mass[i] + gravity) * dt;
+                    if b < 1.0 {
+                        let count = (rest.start[i + 1] - rest.start[i]) as Real;
+                        let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
+                        *v = *v * b + avg * (1.0 - b);
+                    }
+                    *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
+                    *taken = free - *v;
+                },
+            );
+            let (c, dv, dw) = rigid_restore(&state.positions, &rest.masses, &sc.taken);
+            let drag = 1.0 / (1.0 + dt * p.air_drag);
+            par::for_each2(
+                Grain::ELEMENT,
+                &mut state.velocities,
+                &mut state.positions,
+                |_, v, x| {
+                    *v = (*v + dv + dw.cross(*x - c)) * drag;
+                    *x += *v * dt;
+                },
+            );
+        }
         if !state.is_finite() {
             return Err("state turned non-finite during a step".into());
         }
@@ -251,4 +319,44 @@ pub(super) fn kinetic(v: &[Vector], m: &[Real]) -> f64 {
         .zip(m)
         .map(|(v, &m)| 0.5 * m as f64 * v.length_squared() as f64)
         .sum()
+}
+
+/// The rigid velocity field `dv + dw x (x - c)` that carries the linear and angular momentum of
+/// the velocity changes `taken` (`c` the centre of mass): `dv = sum m taken / M`,
+/// `dw = I⁻¹ sum m (x - c) x taken`. Sums in `f64`, relative to the first vertex.
+pub(super) fn rigid_restore(x: &[Vector], m: &[Real], taken: &[Vector]) -> (Vector, Vector, Vector) {
+    use rapier3d::na::{Matrix3, Vector3};
+    let Some(&o) = x.first() else {
+        return (Vector::ZERO, Vector::ZERO, Vector::ZERO);
+    };
+    let mut total = 0.0f64;
+    let mut first = Vector3::<f64>::zeros();
+    let mut second = Matrix3::<f64>::zeros();
+    let mut p = Vector3::<f64>::zeros();
+    let mut l = Vector3::<f64>::zeros();
+    for ((xi, &mi), ti) in x.iter().zip(m).zip(taken) {
+        let r = *xi - o;
+        let r = Vector3::new(r.x as f64, r.y as f64, r.z as f64);
+        let t = Vector3::new(ti.x as f64, ti.y as f64, ti.z as f64);
+        let mi = mi as f64;
+        total += mi;
+        first += r * mi;
+        second += r * r.transpose() * mi;
+        p += t * mi;
+        l += r.cross(&t) * mi;
+    }
+    if total <= 0.0 {
+        return (Vector::ZERO, Vector::ZERO, Vector::ZERO);
+    }
+    let c = first / total;
+    // Second moment about the centre of mass, then the inertia tensor.
+    let s = second - c * c.transpose() * total;
+    let inertia = Matrix3::identity() * s.trace() - s;
+    let l_c = l - c.cross(&p);
+    let dw = inertia
+        .try_inverse()
+        .map_or(Vector3::zeros(), |inv| inv * l_c);
+    let dv = p / total;
+    let to = |v: Vector3<f64>| Vector::new(v.x as Real, v.y as Real, v.z as Real);
+    (o + to(c), to(dv), to(dw))
 }

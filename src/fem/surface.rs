@@ -58,6 +58,15 @@ pub struct SurfaceCoupling {
     pub push_out: Real,
     /// Cap on that separating velocity (m/s). Default `1.0`.
     pub max_push_speed: Real,
+    /// Whether the rapier body's motion is integrated inside the soft body's substeps (see the
+    /// [module docs](self)): an impulse given at one substep moves the body in the later ones,
+    /// and the displacement it implies by the end of the frame is applied to the body with the
+    /// impulses ([`StepContext::displace_body`]). Default `true`. Off (the classic scenes), the
+    /// body follows rapier's path through the frame whatever it is given and feels the
+    /// reaction only from rapier's next step: heavy bodies sink and bounce on stiff or light
+    /// soft bodies. With it on, dynamic bodies touch only the surface triangles (no vertex
+    /// tests against them). Cost: nil.
+    pub co_integrate: bool,
 }
 
 impl Default for SurfaceCoupling {
@@ -65,13 +74,25 @@ impl Default for SurfaceCoupling {
         SurfaceCoupling {
             enabled: true,
             iterations: 8,
-            push_out: 0.05,
+            push_out: 0.5,
             max_push_speed: 1.0,
+            co_integrate: true,
         }
     }
 }
 
 impl SurfaceCoupling {
+    /// The classic scenes' surface coupling (the defaults before the coupling work).
+    pub fn classic() -> Self {
+        SurfaceCoupling {
+            enabled: true,
+            iterations: 8,
+            push_out: 0.05,
+            max_push_speed: 1.0,
+            co_integrate: false,
+        }
+    }
+
     pub(crate) fn validate(&self) -> Result<()> {
         check_param("surface.push_out", self.push_out, "in [0, 1]", |x| {
             (0.0..=1.0).contains(&x)
@@ -87,6 +108,7 @@ impl SurfaceCoupling {
 
 struct Contact {
     tri: [u32; 3],
+    depth: Real,
     bary: [Real; 3],
     body: usize,
     normal: Vector,
@@ -104,10 +126,22 @@ struct Body {
     linvel: Vector,
     angvel: Vector,
     com: Vector,
+    /// The centre of mass at this substep's time (rewound, and moved by the shadow).
+    com_now: Vector,
     inv_mass: Vector,
     inv_inertia: Matrix,
     dv: Vector,
     dw: Vector,
+}
+
+/// A dynamic body's motion within the frame beyond rapier's path: the velocity change the
+/// contacts gave it so far and the displacement and rotation that change caused since.
+struct Shadow {
+    handle: RigidBodyHandle,
+    dv: Vector,
+    dw: Vector,
+    disp: Vector,
+    rot: Vector,
 }
 
 /// Scratch of the surface contact solve.
@@ -116,6 +150,8 @@ pub(crate) struct SurfaceContacts {
     contacts: Vec<Contact>,
     bodies: Vec<Body>,
     colliders: Vec<(ColliderHandle, usize, Aabb, Pose)>,
+    shadows: Vec<Shadow>,
+    moves: Vec<(u32, Vector)>,
 }
 
 fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
@@ -132,6 +168,21 @@ fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
 }
 
 impl SurfaceContacts {
+    /// Starts a frame: no body has moved off rapier's path yet.
+    pub(crate) fn begin_frame(&mut self) {
+        self.shadows.clear();
+    }
+
+    /// Ends a frame: queues the displacement each co-integrated body has beyond rapier's path.
+    pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>) {
+        for s in &self.shadows {
+            if s.disp != Vector::ZERO || s.rot != Vector::ZERO {
+                ctx.displace_body(s.handle, s.disp, s.rot);
+            }
+        }
+        self.shadows.clear();
+    }
+
     /// Finds and solves this substep's surface contacts; returns how many there were.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
@@ -139,19 +190,28 @@ impl SurfaceContacts {
         ctx: &mut StepContext<'_>,
         candidates: &[ColliderHandle],
         boundary: &[[u32; 3]],
-        x: &[Vector],
+        x: &mut [Vector],
         v: &mut [Vector],
         inv_mass: &[Real],
         contact: &ContactParameters,
         params: &SurfaceCoupling,
         frame_dt: Real,
         lag: Real,
+        dt: Real,
     ) -> usize {
         let view = ctx.colliders;
         self.contacts.clear();
         self.bodies.clear();
         self.colliders.clear();
         let thickness = contact.thickness;
+        let coint = params.co_integrate;
+        if coint {
+            // The shadows move on with the velocity the earlier substeps gave them.
+            for s in &mut self.shadows {
+                s.disp += s.dv * dt;
+                s.rot += s.dw * dt;
+            }
+        }
         for &h in candidates {
             let co = &view.colliders()[h];
             if !view.is_reactive(co.parent()) {
@@ -168,6 +228,7 @@ impl SurfaceContacts {
                         linvel: rb.linvel(),
                         angvel: rb.angvel(),
                         com: mp.world_com,
+                        com_now: mp.world_com,
                         inv_mass: mp.effective_inv_mass,
                         inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
                         dv: Vector::ZERO,
@@ -177,18 +238,40 @@ impl SurfaceContacts {
                 }
             };
             // The collider where it was at this substep's time (`lag` before its current pose),
-            // rewound with its body's velocity about the centre of mass.
+            // rewound with its body's velocity about the centre of mass (and, co-integrated,
+            // moved on by what this frame's contacts gave the body).
             let b = &self.bodies[body];
-            let pose = if lag > 0.0 {
-                let back = Rotation::from_scaled_axis(-b.angvel * lag);
+            let (shift, turn) = if coint {
+                let k = match self.shadows.iter().position(|s| s.handle == handle) {
+                    Some(k) => k,
+                    None => {
+                        self.shadows.push(Shadow {
+                            handle,
+                            dv: Vector::ZERO,
+                            dw: Vector::ZERO,
+                            disp: Vector::ZERO,
+                            rot: Vector::ZERO,
+                        });
+                        self.shadows.len() - 1
+                    }
+                };
+                let s = &self.shadows[k];
+                (s.disp, Rotation::from_scaled_axis(s.rot))
+            } else {
+                (Vector::ZERO, Rotation::IDENTITY)
+            };
+            let pose = if lag > 0.0 || coint {
+                let back = turn * Rotation::from_scaled_axis(-b.angvel * lag);
                 let t = co.position().translation;
                 Pose::from_parts(
-                    b.com - b.linvel * lag + back * (t - b.com),
+                    b.com - b.linvel * lag + shift + back * (t - b.com),
                     back * co.position().rotation,
                 )
             } else {
                 *co.position()
             };
+            let com_now = b.com - b.linvel * lag + shift;
+            self.bodies[body].com_now = com_now;
             let aabb = co.shape().compute_aabb(&pose).loosened(thickness);
             self.colliders.push((h, body, aabb, pose));
         }
@@ -198,12 +281,13 @@ impl SurfaceContacts {
         // Detection, in parallel over (collider, triangle) pairs.
         let nt = boundary.len();
         let pairs = self.colliders.len() * nt;
+        let xs: &[Vector] = x;
         let colliders = &self.colliders;
         let found: Vec<(usize, usize, query::Contact)> =
             par::filter_map(Grain::ELEMENT, pairs, |k| {
                 let (c, t) = (k / nt, k % nt);
                 let (h, _, aabb, pose) = &colliders[c];
-                let [a, b, cc] = boundary[t].map(|i| x[i as usize]);
+                let [a, b, cc] = boundary[t].map(|i| xs[i as usize]);
                 let tri_box = Aabb::new(a.min(b).min(cc), a.max(b).max(cc));
                 if !tri_box.intersects(aabb) {
                     return None;
@@ -232,8 +316,13 @@ impl SurfaceContacts {
             // impulse is applied).
             let point = {
                 let bd = &self.bodies[body];
-                let r = hit.point2 - (bd.com - bd.linvel * lag);
-                bd.com + Rotation::from_scaled_axis(bd.angvel * lag) * r
+                if params.co_integrate {
+                    // The lever arm at the substep's time.
+                    bd.com + (hit.point2 - bd.com_now)
+                } else {
+                    let r = hit.point2 - (bd.com - bd.linvel * lag);
+                    bd.com + Rotation::from_scaled_axis(bd.angvel * lag) * r
+                }
             };
             let w_tri: Real = (0..3)
                 .map(|i| bary[i] * bary[i] * inv_mass[tri[i] as usize])
@@ -243,9 +332,14 @@ impl SurfaceContacts {
             let co = &view.colliders()[h];
             let (_, mu) = contact.material.combined_with(co);
             let depth = thickness - hit.dist;
-            let push = (params.push_out * depth / frame_dt).min(params.max_push_speed);
+            let push = if coint {
+                0.0
+            } else {
+                (params.push_out * depth / frame_dt).min(params.max_push_speed)
+            };
             self.contacts.push(Contact {
                 tri,
+                depth,
                 bary,
                 body,
                 normal: n,
@@ -318,6 +412,67 @@ impl SurfaceContacts {
                 ctx.apply_impulse_at_point(self.bodies[c.body].handle, j, c.point);
             }
         }
+        if coint {
+            self.project(x, inv_mass, params.push_out);
+            for b in &self.bodies {
+                if let Some(s) = self.shadows.iter_mut().find(|s| s.handle == b.handle) {
+                    s.dv += b.dv;
+                    s.dw += b.dw;
+                }
+            }
+        }
         self.contacts.len()
+    }
+
+    /// The position pass of co-integrated contacts: each contact's depth below the thickness,
+    /// times `fraction`, is removed by moving the triangle's vertices and the body's shadow
+    /// apart along the normal in proportion to their inverse masses (no velocity changes, so no
+    /// momentum is exchanged). Jacobi: each vertex and each body takes the mean of the
+    /// corrections its contacts ask for.
+    fn project(&mut self, x: &mut [Vector], inv_mass: &[Real], fraction: Real) {
+        self.moves.clear();
+        let mut body_moves = vec![(Vector::ZERO, Vector::ZERO, 0u32); self.bodies.len()];
+        for c in &self.contacts {
+            let n = c.normal;
+            let bd = &self.bodies[c.body];
+            let r = c.point - bd.com;
+            let wb = n.dot(c.k * n);
+            let w = wb + c.w_tri;
+            if w <= 0.0 || c.depth <= 0.0 {
+                continue;
+            }
+            let s = fraction * c.depth / w;
+            let bm = &mut body_moves[c.body];
+            bm.0 += bd.inv_mass * (n * s);
+            bm.1 += bd.inv_inertia * r.cross(n * s);
+            bm.2 += 1;
+            for i in 0..3 {
+                let vi = c.tri[i];
+                self.moves.push((vi, -n * (s * c.bary[i] * inv_mass[vi as usize])));
+            }
+        }
+        // Mean per vertex, in a fixed order.
+        self.moves.sort_by_key(|m| m.0);
+        let mut k = 0;
+        while k < self.moves.len() {
+            let vi = self.moves[k].0;
+            let mut sum = Vector::ZERO;
+            let mut count = 0;
+            while k < self.moves.len() && self.moves[k].0 == vi {
+                sum += self.moves[k].1;
+                count += 1;
+                k += 1;
+            }
+            x[vi as usize] += sum / count as Real;
+        }
+        for (b, (dx, dr, count)) in self.bodies.iter().zip(body_moves) {
+            if count == 0 {
+                continue;
+            }
+            if let Some(s) = self.shadows.iter_mut().find(|s| s.handle == b.handle) {
+                s.disp += dx / count as Real;
+                s.rot += dr / count as Real;
+            }
+        }
     }
 }

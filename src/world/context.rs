@@ -93,6 +93,27 @@ impl StepContext<'_> {
         }
     }
 
+    /// Queue a displacement of `body`, applied after this stage's impulses: its centre of mass
+    /// moves by `translation` (m) and it turns by the rotation vector `rotation` (rad) about it.
+    /// No velocity changes and no momentum is exchanged.
+    ///
+    /// For effects that integrate a rapier body's motion inside their own substeps: an impulse
+    /// the effect gave the body at substep time `t` also moved it by `dv (t_end - t)` by the end
+    /// of the frame, which rapier, having stepped already, cannot know. Queuing that
+    /// displacement puts the body where the substepped motion has it, instead of one frame
+    /// late. The collider poses the other effects read in this stage are not updated; rapier
+    /// moves the colliders with the body at its next step.
+    pub fn displace_body(&mut self, body: RigidBodyHandle, translation: Vector, rotation: Vector) {
+        if self.reactive(body).is_none() {
+            return;
+        }
+        if !(is_finite(translation) && is_finite(rotation)) {
+            self.ledger.rejected += 1;
+            return;
+        }
+        self.ledger.moves.push((body, translation, rotation));
+    }
+
     /// Velocity of `body`'s material at world point `p`, including the impulses queued so far in
     /// this stage (so several contacts on one body in one stage see each other's effect).
     pub fn body_velocity_at(&self, body: Option<RigidBodyHandle>, p: Vector) -> Vector {
@@ -122,6 +143,8 @@ pub(super) struct Ledger {
     pub(super) impulses: Vec<(RigidBodyHandle, Vector, Vector)>,
     /// `(body, force, torque about the centre of mass)`, in push order.
     pub(super) forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// `(body, translation of the centre of mass, rotation vector about it)`, in push order.
+    pub(super) moves: Vec<(RigidBodyHandle, Vector, Vector)>,
     /// Velocity change `(dv, dw)` the queued impulses will cause, per body.
     pub(super) pending: HashMap<RigidBodyHandle, (Vector, Vector)>,
     /// Entries refused because they were not finite.
@@ -130,19 +153,26 @@ pub(super) struct Ledger {
 
 impl Ledger {
     /// Where the next entries will go (see [`Ledger::discard_since`]).
-    pub(super) fn mark(&self) -> (usize, usize) {
-        (self.impulses.len(), self.forces.len())
+    pub(super) fn mark(&self) -> (usize, usize, usize) {
+        (self.impulses.len(), self.forces.len(), self.moves.len())
     }
 
     /// Drops every impulse and force pushed since `mark`, and the velocity changes they would
     /// have caused. Returns how many entries were dropped.
-    pub(super) fn discard_since(&mut self, mark: (usize, usize), bodies: &RigidBodySet) -> usize {
-        let dropped = self.impulses.len() - mark.0 + self.forces.len() - mark.1;
+    pub(super) fn discard_since(
+        &mut self,
+        mark: (usize, usize, usize),
+        bodies: &RigidBodySet,
+    ) -> usize {
+        let dropped = self.impulses.len() - mark.0 + self.forces.len() - mark.1
+            + self.moves.len()
+            - mark.2;
         if dropped == 0 {
             return 0;
         }
         self.impulses.truncate(mark.0);
         self.forces.truncate(mark.1);
+        self.moves.truncate(mark.2);
         self.pending.clear();
         for &(body, lin, ang) in &self.impulses {
             let mp = bodies[body].mass_properties();

@@ -13,7 +13,7 @@ use super::context::Ledger;
 use super::{Diagnostics, Effect, EffectTiming, RapierView, Stage, StepContext, StepTimings};
 use crate::collision::ColliderView;
 use crate::error::{PliantError, Result};
-use crate::math::{Real, Vector};
+use crate::math::{Pose, Real, Rotation, Vector};
 
 /// A typed handle to an effect in an [`EffectSet`]: `set[handle]` is a `T`.
 pub struct EffectHandle<T> {
@@ -325,6 +325,17 @@ impl EffectSet {
         ledger.impulses.clear();
         ledger.pending.clear();
         ledger.rejected = 0;
+        for &(h, dx, rot) in &ledger.moves {
+            if let Some(b) = bodies.get_mut(h) {
+                let com = b.mass_properties().world_com;
+                let pose = *b.position();
+                let turn = Rotation::from_scaled_axis(rot);
+                let rotation = (turn * pose.rotation).normalize();
+                let translation = com + dx + turn * (pose.translation - com);
+                b.set_position(Pose::from_parts(translation, rotation), true);
+            }
+        }
+        ledger.moves.clear();
         if stage == Stage::AfterRigid {
             return;
         }
