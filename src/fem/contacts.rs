@@ -44,12 +44,11 @@ impl FemBody {
         // Co-integrated, dynamic bodies meet the surface triangles only.
         let vertex_candidates = if p.surface.enabled && p.surface.co_integrate {
             sc.passive.clear();
-            sc.passive.extend(
-                sc.candidates
-                    .iter()
-                    .copied()
-                    .filter(|&h| !ctx.colliders.is_reactive(ctx.colliders.colliders()[h].parent())),
-            );
+            sc.passive
+                .extend(sc.candidates.iter().copied().filter(|&h| {
+                    !ctx.colliders
+                        .is_reactive(ctx.colliders.colliders()[h].parent())
+                }));
             &sc.passive
         } else {
             &sc.candidates

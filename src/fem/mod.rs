@@ -35,23 +35,21 @@
 //!
 //! # Rigid bodies on a soft body
 //!
-//! A rapier body is pushed by two mechanisms: soft vertices inside it (the shared particle
-//! routine), and the soft boundary triangles it touches ([`surface`], which explains why this
-//! rather than exposing the surface to rapier as a collider). Both push equal and opposite
-//! impulses, so momentum balances (tested to 1 % with damping off). Limitations: the coupling
-//! is staggered (rapier moves the body, then pliant pushes it), and the penetration is removed
-//! by a gentle velocity bias ([`SurfaceCoupling::push_out`]): a resting body is held at about
-//! the contact thickness above the soft surface (a 100 kg box on the tested block: 6 mm above
-//! the vertices under it) but takes a second or two to settle, and a strong bias makes resting
-//! bodies bounce by themselves. The soft body's damping decides how lively it is: an undamped
-//! block is a trampoline.
+//! A rapier body is pushed by the soft boundary triangles it touches ([`surface`]). With the
+//! default [`SurfaceCoupling::co_integrate`] the body's motion is integrated inside the
+//! substeps and its end-of-frame displacement is queued with the impulses (the design, and why
+//! it rests and adds no energy, is in [`crate::coupling`]); vertices then test only the
+//! colliders that are not dynamic bodies. [`FemParameters::classic`] keeps the staggered
+//! coupling of before (the body follows rapier's path, vertices inside it pushed out by the
+//! shared particle routine, a gentle velocity bias). Both push equal and opposite impulses.
 //!
 //! # Limitations
 //!
 //! - Explicit integration: the substep must stay below the stability limit, which shrinks with
 //!   the element size and grows with the stiffness (see *Stability*).
-//! - Laplacian smoothing and velocity damping are drag: they do not conserve momentum, and the
-//!   smoothing damps rotation as well as deformation.
+//! - With [`FemParameters::rigid_frame`] off (the classic scenes), Laplacian smoothing and
+//!   damping are drag: they do not conserve momentum, and the smoothing damps rotation as well
+//!   as deformation. On (the default) they damp deformation only.
 //! - No self-collision; no collision between two soft bodies.
 //! - Mesh files are read as tets only (TetGen `.node`/`.ele`, Gmsh 4.1 `.msh`); Gmsh node tags
 //!   that are not sparse are taken in file order (what `mshio` gives).

@@ -201,7 +201,9 @@ impl FemParameters {
     pub fn validate(&self) -> Result<()> {
         self.material.validate()?;
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
-        check_param("max_substeps", self.max_substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param("max_substeps", self.max_substeps as Real, ">= 1", |x| {
+            x >= 1.0
+        })?;
         if let Some(f) = self.auto_substeps {
             check_param("auto_substeps", f, "> 0", |x| x > 0.0)?;
         }

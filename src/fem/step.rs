@@ -151,7 +151,11 @@ impl FemBody {
             let stable = self.stable_dt_estimate() * squeeze.max(0.1);
             if stable > 0.0 && stable.is_finite() {
                 let want = (frame_dt / (f * stable)).ceil();
-                let want = if want.is_finite() { want.min(p.max_substeps as Real) } else { 1.0 };
+                let want = if want.is_finite() {
+                    want.min(p.max_substeps as Real)
+                } else {
+                    1.0
+                };
                 n = n.max(want as u32);
             }
         }
@@ -324,7 +328,11 @@ pub(super) fn kinetic(v: &[Vector], m: &[Real]) -> f64 {
 /// The rigid velocity field `dv + dw x (x - c)` that carries the linear and angular momentum of
 /// the velocity changes `taken` (`c` the centre of mass): `dv = sum m taken / M`,
 /// `dw = I⁻¹ sum m (x - c) x taken`. Sums in `f64`, relative to the first vertex.
-pub(super) fn rigid_restore(x: &[Vector], m: &[Real], taken: &[Vector]) -> (Vector, Vector, Vector) {
+pub(super) fn rigid_restore(
+    x: &[Vector],
+    m: &[Real],
+    taken: &[Vector],
+) -> (Vector, Vector, Vector) {
     use rapier3d::na::{Matrix3, Vector3};
     let Some(&o) = x.first() else {
         return (Vector::ZERO, Vector::ZERO, Vector::ZERO);

@@ -21,14 +21,19 @@
 //! 1. contact (parry) within the contact thickness: normal `n` from the triangle to the body
 //!    (one-sided: if it points into the soft body, the triangle's outward normal is used), depth
 //!    `d = thickness - distance`, points on both sides;
-//! 2. target normal velocity of the body relative to the surface point:
-//!    `max(push_out d / dt_frame (capped at max_push_speed), restitution x approach speed)`
-//!    (restitution only above the resting speed). The body's position only changes in rapier's
-//!    next step, hence the frame time step;
+//! 2. target normal velocity of the body relative to the surface point: co-integrated, `0`
+//!    (the position pass of step 5 removes the penetration); classic,
+//!    `push_out d / dt_frame` capped at `max_push_speed` (the body's position only changes in
+//!    rapier's next step, hence the frame time step);
 //! 3. projected Gauss–Seidel over all contacts, `iterations` passes: accumulated normal impulse
 //!    `>= 0`, Coulomb friction on the accumulated tangential impulse (`|j_t| <= mu j_n`);
 //! 4. the vertex velocities change at once, the body's impulses go to the ledger at the end of
-//!    the substep (so the next substep sees the body's new velocity).
+//!    the substep (so the next substep sees the body's new velocity);
+//! 5. co-integrated ([`SurfaceCoupling::co_integrate`]): a position pass moves each contact's
+//!    triangle vertices and the body's shadow apart by `push_out x d`, in proportion to their
+//!    inverse masses (Jacobi mean per vertex and per body); the body's shadow moves on with its
+//!    new velocity in the later substeps, and its displacement beyond rapier's path is queued
+//!    at the end of the frame ([`StepContext::displace_body`]).
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
@@ -50,13 +55,16 @@ pub struct SurfaceCoupling {
     /// bodies only feel the soft vertices inside them (through the shared particle routine).
     pub enabled: bool,
     /// Gauss–Seidel passes over the surface contacts per substep. Default `8`. Cost: linear in
-    /// contacts; fewer passes under-resolve a body resting on many triangles.
+    /// contacts; fewer passes under-resolve a body resting on many triangles (it sinks into
+    /// the thickness layer and rocks).
     pub iterations: u32,
-    /// Fraction of the penetration depth turned into separating velocity per frame
-    /// (dimensionless, `[0, 1]`). Default `0.05`. `0` leaves penetration uncorrected; above
-    /// about `0.2` the bias feeds a bouncing of bodies resting on soft surfaces.
+    /// Co-integrated: the fraction of the penetration below the contact thickness the position
+    /// pass removes per substep (dimensionless, `[0, 1]`); default `0.5`, lower lets bodies sink
+    /// into the thickness layer, `1` is the stiffest. Classic: the fraction turned into
+    /// separating velocity per frame (`0.05`; above about `0.2` the bias feeds a bouncing of
+    /// bodies resting on soft surfaces).
     pub push_out: Real,
-    /// Cap on that separating velocity (m/s). Default `1.0`.
+    /// Classic only: cap on that separating velocity (m/s). Default `1.0`.
     pub max_push_speed: Real,
     /// Whether the rapier body's motion is integrated inside the soft body's substeps (see the
     /// [module docs](self)): an impulse given at one substep moves the body in the later ones,
@@ -448,7 +456,8 @@ impl SurfaceContacts {
             bm.2 += 1;
             for i in 0..3 {
                 let vi = c.tri[i];
-                self.moves.push((vi, -n * (s * c.bary[i] * inv_mass[vi as usize])));
+                self.moves
+                    .push((vi, -n * (s * c.bary[i] * inv_mass[vi as usize])));
             }
         }
         // Mean per vertex, in a fixed order.

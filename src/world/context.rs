@@ -164,9 +164,8 @@ impl Ledger {
         mark: (usize, usize, usize),
         bodies: &RigidBodySet,
     ) -> usize {
-        let dropped = self.impulses.len() - mark.0 + self.forces.len() - mark.1
-            + self.moves.len()
-            - mark.2;
+        let dropped =
+            self.impulses.len() - mark.0 + self.forces.len() - mark.1 + self.moves.len() - mark.2;
         if dropped == 0 {
             return 0;
         }

@@ -12,7 +12,8 @@
 //!                   the forces of stage 1 are taken back out (they last exactly one step)
 //!   3. after_rigid  every effect advances (its own substeps) against the new collider poses;
 //!                   contact reactions go into the ledger as impulses
-//!      apply        ledger -> rapier: impulses on dynamic bodies, in the order they were pushed
+//!      apply        ledger -> rapier: impulses on dynamic bodies, in the order they were pushed,
+//!                   then displacements (StepContext::displace_body)
 //! ```
 //!
 //! Users with their own rapier loop call [`EffectSet::before_rigid`] and
@@ -91,7 +92,12 @@ impl World {
     ///   velocities and advance their own state (with their own substeps) against them. Contacts
     ///   with dynamic bodies push *impulses*, equal and opposite to what the effect's vertices
     ///   received, at the contact points; they are applied to the bodies' velocities at the end
-    ///   of the stage. Momentum exchanged in a contact balances.
+    ///   of the stage. Momentum exchanged in a contact balances. An effect that integrates a
+    ///   body's motion inside its own substeps (the FEM soft body's co-integrated contacts,
+    ///   see [`crate::coupling`]) also queues the *displacement* its impulses imply by the end
+    ///   of the frame ([`StepContext::displace_body`]): applied after the impulses, it moves the
+    ///   body without changing its velocity, so the body is where the substepped contact put it
+    ///   instead of one frame late.
     /// - **The one-frame lag.** A rigid body's reaction to a stage-3 contact changes its velocity
     ///   now but its position only in the next rapier step; and a deformable sees a body's motion
     ///   of frame *n* only in stage 3 of frame *n*. Contacts are therefore resolved against

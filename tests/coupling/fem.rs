@@ -28,7 +28,11 @@ fn params(e: Real) -> FemParameters {
 
 /// A world with the floor and a block of `params` resting on it (bottom at the floor's
 /// contact thickness).
-fn block_world(params: FemParameters, half: Vector, cells: [u32; 3]) -> (World, EffectHandle<FemBody>) {
+fn block_world(
+    params: FemParameters,
+    half: Vector,
+    cells: [u32; 3],
+) -> (World, EffectHandle<FemBody>) {
     let mut world = World::new();
     floor(&mut world);
     let mesh = TetMesh::cuboid(half, cells)
@@ -205,7 +209,6 @@ fn box_on_block_50k_01_to_1() {
     ratio_case(5.0e4, 0.1).assert_rests("50 kPa 0.1 : 1");
 }
 
-
 /// A box resting on a stiff block (E 1 MPa) stepped within its own stability estimate: the box
 /// moves less than 1 cm.
 #[test]
@@ -223,7 +226,9 @@ fn box_rests_on_a_stiff_block() {
         .map(|y| (y - start).abs())
         .fold(0.0, Real::max);
     let moved = sag.max(run.max_offset);
-    run.print(&format!("E 1 MPa, {n} substeps (stable {stable:.2e} s), box 1 : 1"));
+    run.print(&format!(
+        "E 1 MPa, {n} substeps (stable {stable:.2e} s), box 1 : 1"
+    ));
     println!("  box moved at most {:.2} mm", 1e3 * moved);
     assert!(run.healthy);
     assert!(moved < 0.01, "box moved {moved} m");
@@ -349,7 +354,8 @@ fn collision_adds_no_energy() {
             let b = &world.effects[h];
             let rb = &world.physics.bodies[bh];
             // The box's velocity after a step is its own: no gravity, no support to hold.
-            let e = b.kinetic_energy() + b.elastic_energy() + 0.5 * m * rb.linvel().length_squared();
+            let e =
+                b.kinetic_energy() + b.elastic_energy() + 0.5 * m * rb.linvel().length_squared();
             e_max = e_max.max(e);
             dp_max = dp_max.max((pair_momentum(&world, h, bh) - p0).length());
         }
@@ -361,7 +367,10 @@ fn collision_adds_no_energy() {
         results.push((ratio, dp_max / p0.length(), e0, e_max));
     }
     for (ratio, drift, e0, e_max) in results {
-        assert!(e_max <= e0 * 1.001, "{ratio} : 1: energy rose: {e0} -> {e_max}");
+        assert!(
+            e_max <= e0 * 1.001,
+            "{ratio} : 1: energy rose: {e0} -> {e_max}"
+        );
         let _ = drift;
     }
 }
@@ -402,7 +411,8 @@ fn collision_keeps_momentum() {
             let b = &world.effects[h];
             let rb = &world.physics.bodies[bh];
             // The box's velocity after a step is its own: no gravity, no support to hold.
-            let e = b.kinetic_energy() + b.elastic_energy() + 0.5 * m * rb.linvel().length_squared();
+            let e =
+                b.kinetic_energy() + b.elastic_energy() + 0.5 * m * rb.linvel().length_squared();
             e_max = e_max.max(e);
             dp_max = dp_max.max((pair_momentum(&world, h, bh) - p0).length());
         }
@@ -415,7 +425,10 @@ fn collision_keeps_momentum() {
     }
     for (ratio, drift, e0, e_max) in results {
         let _ = (e0, e_max);
-        assert!(drift < 1e-6, "{ratio} : 1: momentum drift {drift:.2e} relative");
+        assert!(
+            drift < 1e-6,
+            "{ratio} : 1: momentum drift {drift:.2e} relative"
+        );
     }
 }
 
@@ -440,7 +453,10 @@ fn stack_of_three_boxes_rests() {
         track.push(world.physics.bodies[boxes[2]].translation());
     }
     let last = &track[240..];
-    let jitter = last.iter().map(|p| (*p - track[299]).length()).fold(0.0, Real::max);
+    let jitter = last
+        .iter()
+        .map(|p| (*p - track[299]).length())
+        .fold(0.0, Real::max);
     let top_box = track[299];
     println!(
         "three 25.6 kg boxes stacked on a 500 kPa block: top box at {top_box:?}, jitter {:.2} mm, healthy {}",
@@ -448,7 +464,10 @@ fn stack_of_three_boxes_rests() {
         world.effects[h].health().is_active()
     );
     assert!(world.effects[h].health().is_active());
-    assert!(Vector::new(top_box.x, 0.0, top_box.z).length() < 0.1, "stack fell");
+    assert!(
+        Vector::new(top_box.x, 0.0, top_box.z).length() < 0.1,
+        "stack fell"
+    );
     assert!(jitter < 0.002, "jitter {jitter}");
 }
 
@@ -484,7 +503,10 @@ fn box_sliding_across_a_slab_stays_on_it() {
         1e3 * max_gap
     );
     assert!(world.effects[h].health().is_active());
-    assert!(max_gap < LIFT_OFF && min_gap > -0.01, "gap {min_gap}..{max_gap}");
+    assert!(
+        max_gap < LIFT_OFF && min_gap > -0.01,
+        "gap {min_gap}..{max_gap}"
+    );
     assert!(tilt < 0.2);
     assert!(rb.linvel().length() < 0.05, "still sliding");
 }
@@ -522,6 +544,13 @@ fn ball_rolling_on_a_slab_stays_on_it() {
         1e3 * max_gap
     );
     assert!(world.effects[h].health().is_active());
-    assert!(max_gap < LIFT_OFF && min_gap > -0.01, "gap {min_gap}..{max_gap}");
-    assert!(rb.linvel().x > 0.3, "the ball stopped rolling: {:?}", rb.linvel());
+    assert!(
+        max_gap < LIFT_OFF && min_gap > -0.01,
+        "gap {min_gap}..{max_gap}"
+    );
+    assert!(
+        rb.linvel().x > 0.3,
+        "the ball stopped rolling: {:?}",
+        rb.linvel()
+    );
 }
