@@ -75,7 +75,7 @@ pub struct FemParameters {
     pub substeps: u32,
     /// `Some(f)`: each frame takes at least `dt / (f x stable substep)` substeps, the stable
     /// substep being [`FemBody::stable_dt_estimate`] rescaled to the current material's
-    /// stiffness, and at most [`FemParameters::max_substeps`]. Default `Some(0.5)`. `None`:
+    /// stiffness, and at most [`FemParameters::max_substeps`]. Default `Some(0.25)`. `None`:
     /// exactly [`FemParameters::substeps`] (the classic scenes). Above `1.0` the estimate is
     /// exceeded and the integration may blow up (the body then stops, see
     /// [`FemParameters::instability_ratio`]). Resting and catching: a body stepped beyond its
@@ -144,7 +144,7 @@ impl Default for FemParameters {
                 .expect("valid")
                 .with_model(super::Model::NeoHookean),
             substeps: 4,
-            auto_substeps: Some(0.5),
+            auto_substeps: Some(0.25),
             max_substeps: 200,
             damping: 2.0,
             air_drag: 0.0,

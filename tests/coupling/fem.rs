@@ -177,7 +177,7 @@ fn ratio_case(e: Real, ratio: Real) -> BoxRun {
 }
 
 #[test]
-#[ignore = "fails: the box's corners crush the corner elements (min J 0.25 at frame 13, then inverted tets), the box sinks through the block to the floor and the block stops on its energy check at frame 43"]
+#[ignore = "fails: jitter 6.2 mm (target 2 mm): the box bounces on the block with a slowly decaying ±4 cm oscillation (damping relative to the rigid motion cannot damp the block's centre-of-mass bounce on its floor) and walks 62 mm sideways; stays on top, no lift-off (max gap 0.0 mm), sinks 81 mm, block healthy"]
 fn box_on_block_500k_10_to_1() {
     ratio_case(5.0e5, 10.0).assert_rests("500 kPa 10 : 1");
 }
@@ -193,13 +193,12 @@ fn box_on_block_500k_01_to_1() {
 }
 
 #[test]
-#[ignore = "fails: 100 kPa under the box on a 50 kPa block: the block is crushed flat, the box ends 0.41 m down (jitter 0.06 mm, no lift-off)"]
+#[ignore = "fails: 100 kPa under the box on a 50 kPa block (2 E): the block is crushed, the box sinks to the floor (final gap -257 mm) and the block stops on its energy check"]
 fn box_on_block_50k_10_to_1() {
     ratio_case(5.0e4, 10.0).assert_rests("50 kPa 10 : 1");
 }
 
 #[test]
-#[ignore = "fails: as 500 kPa 10 : 1 (the same load relative to E): corner elements invert, the box sinks through, the block stops"]
 fn box_on_block_50k_1_to_1() {
     ratio_case(5.0e4, 1.0).assert_rests("50 kPa 1 : 1");
 }
@@ -342,7 +341,9 @@ fn collision_adds_no_energy() {
         let (bh, _) = world.physics.insert(
             RigidBodyBuilder::dynamic()
                 .translation(Vector::new(0.0, HALF.y + 0.25 + 0.02, 0.0))
-                .linvel(Vector::new(0.0, -1.0, 0.0)),
+                .linvel(Vector::new(0.0, -1.0, 0.0))
+                // rapier would put the box to sleep once it drifts slowly away (velocity zeroed).
+                .can_sleep(false),
             ColliderBuilder::cuboid(0.25, 0.25, 0.25).density(m / 0.125),
         );
         let p0 = pair_momentum(&world, h, bh);
@@ -378,7 +379,7 @@ fn collision_adds_no_energy() {
 /// Gravity off: a box pushed into a free block at 1 m/s with damping 4 /s. The pair's momentum
 /// is kept (1e-6 relative) and its energy does not rise.
 #[test]
-#[ignore = "fails at 1e-6: the pair's momentum drifts 5.8e-6 / 6.4e-6 / 2.5e-6 relative (box : block 0.1 / 1 / 10 : 1) over 1 s, f32 rounding of the vertex velocities through the rigid-frame damping restore at every substep"]
+#[ignore = "fails at 1e-6: the pair's momentum drifts 1.2e-5 / 5.6e-6 / 5.0e-6 relative (box : block 0.1 / 1 / 10 : 1) over 1 s, f32 rounding of the vertex velocities (32 substeps a frame, each with the rigid-frame damping restore)"]
 fn collision_keeps_momentum() {
     let mut results = Vec::new();
     for ratio in [0.1, 1.0, 10.0] {
@@ -399,7 +400,9 @@ fn collision_keeps_momentum() {
         let (bh, _) = world.physics.insert(
             RigidBodyBuilder::dynamic()
                 .translation(Vector::new(0.0, HALF.y + 0.25 + 0.02, 0.0))
-                .linvel(Vector::new(0.0, -1.0, 0.0)),
+                .linvel(Vector::new(0.0, -1.0, 0.0))
+                // rapier would put the box to sleep once it drifts slowly away (velocity zeroed).
+                .can_sleep(false),
             ColliderBuilder::cuboid(0.25, 0.25, 0.25).density(m / 0.125),
         );
         let p0 = pair_momentum(&world, h, bh);
