@@ -229,6 +229,10 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
         ..FemParameters::default()
     };
     fem.damping = 3.0;
+    // The staggered surface coupling of before: with co-integration on, the ball landing on
+    // the jelly in this scene sinks through it to the ground (not reproduced in an isolated
+    // ball-on-jelly scene; under investigation).
+    fem.surface.co_integrate = false;
     effects.insert(
         FemBody::builder(jelly)
             .density(250.0)
