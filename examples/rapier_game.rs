@@ -229,9 +229,9 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
         ..FemParameters::default()
     };
     fem.damping = 3.0;
-    // The staggered surface coupling of before: with co-integration on, the ball landing on
-    // the jelly in this scene sinks through it to the ground (not reproduced in an isolated
-    // ball-on-jelly scene; under investigation).
+    // The staggered surface coupling of before: with co-integration on, the 51 kg ball rolling
+    // over the jelly's edge at 2 m/s is kicked down and sideways (4 m/s in one frame) and ends
+    // inside the jelly on the ground (not reproduced in an isolated ball-on-jelly scene).
     fem.surface.co_integrate = false;
     effects.insert(
         FemBody::builder(jelly)
