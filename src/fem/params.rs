@@ -90,9 +90,9 @@ pub struct FemParameters {
     /// `u *= 1 / (1 + dt_sub c)` (when [`FemParameters::rigid_frame`] is on). It damps
     /// deformation and leaves free flight, spin and the momentum exchanged in collisions
     /// unchanged. Default `2.0`. `0.0` switches it off. Resting and catching: it sets how long
-    /// the body rings after a catch or under a body dropped on it; too little and a body resting
-    /// on it keeps rocking, much more (above ~50 /s) and the block creeps back slowly, like
-    /// foam. Cost: nil.
+    /// the body rings after a catch or under a body dropped on it. It cannot damp the body's
+    /// centre-of-mass bounce on its own support: a 2560 kg box on a 256 kg block (500 kPa) still
+    /// rocks ±4 cm a second after landing at 2 /s and at 8 /s alike. Cost: nil.
     pub damping: Real,
     /// Air drag (1/s) on the absolute vertex velocities, `v *= 1 / (1 + dt_sub a)` every
     /// substep: it slows free flight and takes momentum out of the world. Default `0.0` (off).
