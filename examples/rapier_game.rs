@@ -219,7 +219,11 @@ fn run(seconds: Real, out: PathBuf) -> Result<(), pliant::PliantError> {
         substeps: 10,
         ..FemParameters::default()
     };
-    fem.linear_damping = 3.0;
+    fem.damping = 3.0;
+    // The staggered surface coupling of before: with co-integration on, the 51 kg ball rolling
+    // over the jelly's edge at 2 m/s is kicked down and sideways (4 m/s in one frame) and ends
+    // inside the jelly on the ground (not reproduced in an isolated ball-on-jelly scene).
+    fem.surface.co_integrate = false;
     effects.insert(
         FemBody::builder(jelly)
             .density(250.0)

@@ -98,6 +98,27 @@ impl StepContext<'_> {
         }
     }
 
+    /// Queue a displacement of `body`, applied after this stage's impulses: its centre of mass
+    /// moves by `translation` (m) and it turns by the rotation vector `rotation` (rad) about it.
+    /// No velocity changes and no momentum is exchanged.
+    ///
+    /// For effects that integrate a rapier body's motion inside their own substeps: an impulse
+    /// the effect gave the body at substep time `t` also moved it by `dv (t_end - t)` by the end
+    /// of the frame, which rapier, having stepped already, cannot know. Queuing that
+    /// displacement puts the body where the substepped motion has it, instead of one frame
+    /// late. The collider poses the other effects read in this stage are not updated; rapier
+    /// moves the colliders with the body at its next step.
+    pub fn displace_body(&mut self, body: RigidBodyHandle, translation: Vector, rotation: Vector) {
+        if self.reactive(body).is_none() {
+            return;
+        }
+        if !(is_finite(translation) && is_finite(rotation)) {
+            self.ledger.rejected += 1;
+            return;
+        }
+        self.ledger.moves.push((body, translation, rotation));
+    }
+
     /// Velocity of `body`'s material at world point `p`, including the impulses this effect
     /// queued so far in this stage (so its several contacts on one body see each other's
     /// effect; other effects' impulses of the same stage are not seen: effects are independent
@@ -135,6 +156,8 @@ pub(super) struct Ledger {
     pub(super) impulses: Vec<(RigidBodyHandle, Vector, Vector)>,
     /// `(body, force, torque about the centre of mass)`, in push order.
     pub(super) forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// `(body, translation of the centre of mass, rotation vector about it)`, in push order.
+    pub(super) moves: Vec<(RigidBodyHandle, Vector, Vector)>,
     /// Velocity change `(dv, dw)` the queued impulses will cause, per body.
     pub(super) pending: HashMap<RigidBodyHandle, (Vector, Vector)>,
     /// Entries refused because they were not finite.
@@ -142,20 +165,23 @@ pub(super) struct Ledger {
 }
 
 impl Ledger {
-    /// Empties the ledger; returns how many impulses and forces it held.
+    /// Empties the ledger; returns how many impulses, forces and moves it held.
     pub(super) fn clear(&mut self) -> usize {
-        let n = self.impulses.len() + self.forces.len();
+        let n = self.impulses.len() + self.forces.len() + self.moves.len();
         self.impulses.clear();
         self.forces.clear();
+        self.moves.clear();
         self.pending.clear();
         self.rejected = 0;
         n
     }
 
-    /// Moves `other`'s impulses and forces after this ledger's, in their order, and empties it.
+    /// Moves `other`'s impulses, forces and moves after this ledger's, in their order, and
+    /// empties it.
     pub(super) fn merge(&mut self, other: &mut Ledger) {
         self.impulses.append(&mut other.impulses);
         self.forces.append(&mut other.forces);
+        self.moves.append(&mut other.moves);
         other.pending.clear();
         other.rejected = 0;
     }

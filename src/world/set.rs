@@ -16,7 +16,7 @@ use crate::coupling::{
     resolve_surface_contacts, SurfaceContactParameters, SurfaceContactStats, SurfaceMut,
 };
 use crate::error::{PliantError, Result};
-use crate::math::{Real, Vector};
+use crate::math::{Pose, Real, Rotation, Vector};
 
 /// A typed handle to an effect in an [`EffectSet`]: `set[handle]` is a `T`.
 pub struct EffectHandle<T> {
@@ -391,6 +391,17 @@ impl EffectSet {
         ledger.impulses.clear();
         ledger.pending.clear();
         ledger.rejected = 0;
+        for &(h, dx, rot) in &ledger.moves {
+            if let Some(b) = bodies.get_mut(h) {
+                let com = b.mass_properties().world_com;
+                let pose = *b.position();
+                let turn = Rotation::from_scaled_axis(rot);
+                let rotation = (turn * pose.rotation).normalize();
+                let translation = com + dx + turn * (pose.translation - com);
+                b.set_position(Pose::from_parts(translation, rotation), true);
+            }
+        }
+        ledger.moves.clear();
         if stage == Stage::AfterRigid {
             return;
         }
