@@ -15,6 +15,7 @@
 
 mod mass_split;
 mod particles;
+pub(crate) mod rigid;
 
 pub(crate) use mass_split::MassSplit;
 

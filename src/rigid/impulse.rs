@@ -4,8 +4,9 @@
 use rapier3d::geometry::{ColliderHandle, InteractionGroups};
 
 use super::{damping_factor, integrate_rotation, RigidReport};
-use crate::collision::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
+use crate::collision::ContactMaterial;
 use crate::coupling::particle_candidates;
+use crate::coupling::rigid::{Contact, Responder, RigidContacts, SolveParams};
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{cross_matrix, is_finite, to_na64, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::TriMesh;
@@ -60,6 +61,10 @@ pub struct ImpulseParameters {
     /// which stops the jitter of a body at rest. `None` (default) uses `3 |g| dt_sub`, three
     /// substeps' worth of gravity; `Some(0.0)` switches it off.
     pub resting_speed: Option<Real>,
+    /// Gauss-Seidel passes over the substep's contacts, for velocities and for positions.
+    /// Default `10`. Cost: linear in the contacts; accuracy: with several contacts (a face
+    /// resting flat, a body on a ramp) fewer passes leave the friction under-resolved.
+    pub contact_iterations: u32,
     /// Substeps per frame (each: gravity, damping, contacts, integration). Default `4`, as
     /// rapier's default `num_solver_iterations`. Cost: linear; accuracy: the penetration depth at
     /// an impact and the bounce height error shrink with the substep.
@@ -89,6 +94,7 @@ impl Default for ImpulseParameters {
             linear_damping: 0.0667,
             angular_damping: 1.36,
             resting_speed: None,
+            contact_iterations: 10,
             substeps: 4,
             position_correction: 1.0,
             penetration_slop: 1.0e-3,
@@ -114,6 +120,12 @@ impl ImpulseParameters {
             check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
         }
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param(
+            "contact_iterations",
+            self.contact_iterations as Real,
+            ">= 1",
+            |x| x >= 1.0,
+        )?;
         check_param(
             "position_correction",
             self.position_correction,
@@ -183,6 +195,7 @@ pub struct ImpulseBody {
     state: RigidState,
     life: Lifecycle<RigidState>,
     report: RigidReport,
+    contacts: RigidContacts,
     // scratch
     candidates: Vec<ColliderHandle>,
     rotated: Vec<Vector>,
@@ -302,6 +315,7 @@ impl ImpulseBodyBuilder {
             state,
             life: Lifecycle::new(&state),
             report: RigidReport::default(),
+            contacts: RigidContacts::default(),
             candidates: Vec::new(),
             rotated: Vec::with_capacity(n),
         })
@@ -447,66 +461,92 @@ impl ImpulseBody {
             .extend(self.offsets.iter().map(|&r| s.rotation * r));
 
         let view = ctx.colliders;
+        let contacts = &mut self.contacts;
+        contacts.begin_substep();
         for &ch in &self.candidates {
             let Some(collider) = view.colliders().get(ch) else {
                 continue;
             };
-            let body = collider.parent();
-            let mut sum_r = Vector::ZERO;
-            let mut sum_n = Vector::ZERO;
-            let mut count = 0u32;
-            let mut deepest: Option<(Real, Vector)> = None;
-            for &r in &self.rotated {
-                let Some(c) = view.contact_at(ch, s.center_of_mass + r, 0.0, lag) else {
+            let (e, mu) = p.material.combined_with(collider);
+            for (i, &r) in self.rotated.iter().enumerate() {
+                let x = s.center_of_mass + r;
+                let Some(c) = view.contact_at(ch, x, 0.0, lag) else {
                     continue;
                 };
                 if c.distance >= 0.0 {
                     continue;
                 }
-                if deepest.is_none_or(|(d, _)| -c.distance > d) {
-                    deepest = Some((-c.distance, c.normal));
-                }
-                let v_i = s.linvel + s.angvel.cross(r) - ctx.body_velocity_at(body, c.point);
-                if v_i.dot(c.normal) < 0.0 {
-                    sum_r += r;
-                    sum_n += c.normal;
-                    count += 1;
-                }
+                let v = s.linvel + s.angvel.cross(r);
+                contacts.add(ctx, i, r, x, v, &c, e, mu, resting);
             }
-            if count > 0 {
-                let r = sum_r / count as Real;
-                let n = sum_n.normalize_or_zero();
-                if n != Vector::ZERO {
-                    let point = s.center_of_mass + r;
-                    let v_rel = s.linvel + s.angvel.cross(r) - ctx.body_velocity_at(body, point);
-                    let (e, mu) = p.material.combined_with(collider);
-                    let v_new = respond(v_rel, n, e, mu, resting);
-                    let rx = cross_matrix(r);
-                    let mut k = Matrix::IDENTITY * (1.0 / self.mass) - rx * inv_i_world * rx;
-                    let reactive = view.is_reactive(body);
-                    if let (true, Some(b)) = (reactive, body) {
-                        k += body_inverse_mass_matrix(&view.bodies()[b], point);
-                    }
-                    let j = coulomb_impulse(k, v_rel, v_new, n, mu);
-                    if is_finite(j) {
-                        s.linvel += j / self.mass;
-                        s.angvel += inv_i_world * r.cross(j);
-                        if let (true, Some(b)) = (reactive, body) {
-                            ctx.apply_impulse_at_point(b, -j, point);
-                        }
-                        self.report.contacts += 1;
-                    }
-                }
-            }
-            if let Some((depth, n)) = deepest {
-                self.report.max_penetration = self.report.max_penetration.max(depth);
-                let excess = (depth - p.penetration_slop).max(0.0);
-                s.center_of_mass += n * (excess * p.position_correction);
-            }
+        }
+        if !contacts.contacts.is_empty() {
+            self.report.contacts += contacts.contacts.len();
+            let mut body = Response {
+                inv_mass: 1.0 / self.mass,
+                inv_inertia: inv_i_world,
+                ..Response::default()
+            };
+            let depth = contacts.solve(
+                ctx,
+                &mut body,
+                SolveParams {
+                    iterations: p.contact_iterations,
+                    dt,
+                    slop: p.penetration_slop,
+                    correction: p.position_correction,
+                    support: true,
+                    stick: true,
+                },
+            );
+            self.report.max_penetration = self.report.max_penetration.max(depth);
+            s.linvel += body.dv;
+            s.angvel += body.dw;
+            s.center_of_mass += body.dx;
+            s.rotation = integrate_rotation(s.rotation, body.dth, 1.0);
+        } else {
+            contacts.solve(ctx, &mut Response::default(), SolveParams::idle(dt));
         }
 
         s.center_of_mass += s.linvel * dt;
         s.rotation = integrate_rotation(s.rotation, s.angvel, dt);
+    }
+}
+
+/// How an [`ImpulseBody`] responds to contact impulses within one solve: the changes of its
+/// velocities and of its pose, linearised at the substep's pose.
+#[derive(Default)]
+struct Response {
+    inv_mass: Real,
+    inv_inertia: Matrix,
+    dv: Vector,
+    dw: Vector,
+    dx: Vector,
+    dth: Vector,
+}
+
+impl Responder for Response {
+    fn k(&self, c: &Contact) -> Matrix {
+        let rx = cross_matrix(c.offset);
+        Matrix::IDENTITY * self.inv_mass - rx * self.inv_inertia * rx
+    }
+
+    fn dv(&self, c: &Contact) -> Vector {
+        self.dv + self.dw.cross(c.offset)
+    }
+
+    fn apply(&mut self, c: &Contact, j: Vector) {
+        self.dv += j * self.inv_mass;
+        self.dw += self.inv_inertia * c.offset.cross(j);
+    }
+
+    fn dx(&self, c: &Contact) -> Vector {
+        self.dx + self.dth.cross(c.offset)
+    }
+
+    fn push(&mut self, c: &Contact, p: Vector) {
+        self.dx += p * self.inv_mass;
+        self.dth += self.inv_inertia * c.offset.cross(p);
     }
 }
 
@@ -517,6 +557,12 @@ impl Effect for ImpulseBody {
 
     fn is_active(&self) -> bool {
         self.life.is_active()
+    }
+
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() {
+            self.contacts.push_support(ctx);
+        }
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
@@ -552,6 +598,7 @@ impl Effect for ImpulseBody {
             &mut self.candidates,
         );
 
+        self.contacts.begin_frame(dt);
         for k in 0..substeps {
             // Substep k meets moving colliders where they were at its time.
             let lag = (substeps - 1 - k) as Real * dt;

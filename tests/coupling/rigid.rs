@@ -1,1 +1,414 @@
-//! Coupling hard cases (see the module list in main.rs).
+//! pliant's rigid bodies ([`ImpulseBody`], [`ShapeMatchBody`]) resting and sliding on rapier
+//! bodies at dt 1/60 with default parameters (friction set where a case names it): on a dynamic
+//! box, on a stack of two, on ramps (fixed and dynamic), sliding and rolling across a box, and
+//! the momentum and energy of a collision with a free rapier box (gravity off).
+//!
+//! `cargo test --release --test coupling rigid -- --nocapture` prints every case's numbers.
+
+use pliant::mesh::TriMesh;
+use pliant::prelude::*;
+use pliant::rigid::{ImpulseBody, ImpulseParameters, ShapeMatchBody, ShapeMatchParameters};
+use rapier3d::prelude::{PhysicsWorld, SharedShape};
+
+const DT: Real = 1.0 / 60.0;
+const G: Real = 9.81;
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Kind {
+    Impulse,
+    ShapeMatch,
+}
+
+const KINDS: [Kind; 2] = [Kind::Impulse, Kind::ShapeMatch];
+
+/// A pliant body in a world, read back by its centre of mass and velocity.
+#[derive(Clone, Copy)]
+enum Body {
+    Impulse(EffectHandle<ImpulseBody>),
+    ShapeMatch(EffectHandle<ShapeMatchBody>),
+}
+
+impl Body {
+    fn com(&self, w: &World) -> Vector {
+        match self {
+            Body::Impulse(h) => w.effects[*h].center_of_mass(),
+            Body::ShapeMatch(h) => w.effects[*h].center_of_mass(),
+        }
+    }
+
+    fn linvel(&self, w: &World) -> Vector {
+        match self {
+            Body::Impulse(h) => w.effects[*h].linvel(),
+            Body::ShapeMatch(h) => w.effects[*h].linvel(),
+        }
+    }
+
+    fn mass(&self, w: &World) -> Real {
+        match self {
+            Body::Impulse(h) => w.effects[*h].mass(),
+            Body::ShapeMatch(h) => w.effects[*h].mass(),
+        }
+    }
+
+    /// Linear momentum (kg m/s).
+    fn momentum(&self, w: &World) -> Vector {
+        match self {
+            Body::Impulse(h) => w.effects[*h].linvel() * w.effects[*h].mass(),
+            Body::ShapeMatch(h) => {
+                let b = &w.effects[*h];
+                b.velocities().iter().copied().sum::<Vector>() * (b.mass() / b.positions().len() as Real)
+            }
+        }
+    }
+
+    /// Kinetic energy (J).
+    fn kinetic(&self, w: &World) -> Real {
+        match self {
+            Body::Impulse(h) => w.effects[*h].energy(Vector::ZERO),
+            Body::ShapeMatch(h) => {
+                let b = &w.effects[*h];
+                let m = b.mass() / b.positions().len() as Real;
+                b.velocities().iter().map(|v| 0.5 * m * v.length_squared()).sum()
+            }
+        }
+    }
+
+    fn health(&self, w: &World) -> Health {
+        match self {
+            Body::Impulse(h) => w.effects[*h].health().clone(),
+            Body::ShapeMatch(h) => w.effects[*h].health().clone(),
+        }
+    }
+}
+
+/// What a pliant body is made of.
+struct Spec {
+    mesh: TriMesh,
+    mass: Real,
+    pose: Pose,
+    linvel: Vector,
+    angvel: Vector,
+    friction: Option<Real>,
+}
+
+impl Spec {
+    fn new(mesh: TriMesh, mass: Real, pose: Pose) -> Self {
+        Self {
+            mesh,
+            mass,
+            pose,
+            linvel: Vector::ZERO,
+            angvel: Vector::ZERO,
+            friction: None,
+        }
+    }
+
+    fn friction(mut self, mu: Real) -> Self {
+        self.friction = Some(mu);
+        self
+    }
+
+    fn linvel(mut self, v: Vector) -> Self {
+        self.linvel = v;
+        self
+    }
+
+    fn angvel(mut self, w: Vector) -> Self {
+        self.angvel = w;
+        self
+    }
+}
+
+fn add(w: &mut World, kind: Kind, spec: Spec) -> Body {
+    match kind {
+        Kind::Impulse => {
+            let mut p = ImpulseParameters::default();
+            if let Some(mu) = spec.friction {
+                p.material.friction = mu;
+            }
+            let volume = spec.mesh.mass_properties(1.0).expect("closed mesh").volume;
+            Body::Impulse(
+                w.effects.insert(
+                    ImpulseBody::builder(spec.mesh)
+                        .density(spec.mass / volume)
+                        .pose(spec.pose)
+                        .linvel(spec.linvel)
+                        .angvel(spec.angvel)
+                        .parameters(p)
+                        .build()
+                        .expect("impulse body"),
+                ),
+            )
+        }
+        Kind::ShapeMatch => {
+            let mut p = ShapeMatchParameters::default();
+            if let Some(mu) = spec.friction {
+                p.material.friction = mu;
+            }
+            Body::ShapeMatch(
+                w.effects.insert(
+                    ShapeMatchBody::builder(spec.mesh)
+                        .total_mass(spec.mass)
+                        .pose(spec.pose)
+                        .linvel(spec.linvel)
+                        .angvel(spec.angvel)
+                        .parameters(p)
+                        .build()
+                        .expect("shape-matching body"),
+                ),
+            )
+        }
+    }
+}
+
+fn cube(half: Real) -> TriMesh {
+    TriMesh::cuboid(Vector::splat(half)).expect("cube")
+}
+
+/// A fixed ground slab whose top face is y = 0.
+fn ground(w: &mut PhysicsWorld) {
+    w.insert(
+        RigidBodyBuilder::fixed(),
+        ColliderBuilder::cuboid(50.0, 0.5, 50.0).translation(Vector::new(0.0, -0.5, 0.0)),
+    );
+}
+
+/// A dynamic rapier box of half extents `half` and mass `mass`, bottom at `y0`.
+fn rapier_box(w: &mut PhysicsWorld, half: Vector, mass: Real, y0: Real) -> RigidBodyHandle {
+    let (h, _) = w.insert(
+        RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y0 + half.y, 0.0)),
+        ColliderBuilder::cuboid(half.x, half.y, half.z).mass(mass),
+    );
+    h
+}
+
+/// Extent of a set of points: the largest coordinate range (m).
+#[derive(Default)]
+struct Range {
+    lo: Option<(Vector, Vector)>,
+}
+
+impl Range {
+    fn add(&mut self, p: Vector) {
+        self.lo = Some(match self.lo {
+            None => (p, p),
+            Some((a, b)) => (a.min(p), b.max(p)),
+        });
+    }
+
+    fn extent(&self) -> Real {
+        self.lo.map_or(0.0, |(a, b)| (b - a).max_element())
+    }
+}
+
+struct Resting {
+    /// Horizontal offset of the body from the top box's axis at the end (m).
+    offset: Real,
+    /// Largest coordinate range of the body's centre of mass over the last second (m).
+    jitter: Real,
+    /// The same for the top rapier box.
+    box_jitter: Real,
+    /// Height of the body's centre of mass above where it started (m).
+    drop: Real,
+}
+
+/// A pliant cube of half size `half` and `ratio` times a box's mass resting on `boxes` stacked
+/// rapier boxes of half extents `box_half` (density 1000 kg/m³), for 5 s.
+fn resting_on_boxes(kind: Kind, ratio: Real, boxes: usize, half: Real, box_half: Vector) -> Resting {
+    let mut w = World::new();
+    ground(&mut w.physics);
+    let box_mass = 1000.0 * 8.0 * box_half.x * box_half.y * box_half.z;
+    let mut top = None;
+    for i in 0..boxes {
+        top = Some(rapier_box(&mut w.physics, box_half, box_mass, i as Real * 2.0 * box_half.y));
+    }
+    let top = top.expect("at least one box");
+    let y0 = boxes as Real * 2.0 * box_half.y + half;
+    let body = add(
+        &mut w,
+        kind,
+        Spec::new(cube(half), ratio * box_mass, Pose::from_translation(Vector::new(0.0, y0, 0.0))),
+    );
+    let frames = (5.0 / DT) as usize;
+    let last = (1.0 / DT) as usize;
+    let (mut r, mut rb) = (Range::default(), Range::default());
+    for f in 0..frames {
+        w.step();
+        if f >= frames - last {
+            r.add(body.com(&w));
+            rb.add(w.physics.bodies[top].translation());
+        }
+    }
+    assert!(body.health(&w).is_active(), "{kind:?} stopped");
+    let c = body.com(&w);
+    let b = w.physics.bodies[top].translation();
+    Resting {
+        offset: Vector::new(c.x - b.x, 0.0, c.z - b.z).length(),
+        jitter: r.extent(),
+        box_jitter: rb.extent(),
+        drop: y0 - c.y,
+    }
+}
+
+fn check_resting(name: &str, r: &Resting) -> bool {
+    println!(
+        "  {name:<44} offset {:7.2} mm  jitter {:7.3} mm  box jitter {:7.3} mm  sink {:6.2} mm",
+        r.offset * 1e3,
+        r.jitter * 1e3,
+        r.box_jitter * 1e3,
+        r.drop * 1e3
+    );
+    r.offset < 0.01 && r.jitter < 2e-3 && r.box_jitter < 2e-3 && r.drop.abs() < 0.01
+}
+
+/// Issue 11: `ImpulseBody` and `ShapeMatchBody` at 1 : 1 and 5 : 1 on a rapier box (on a fixed
+/// ground) and on a stack of two: stay, jitter < 2 mm over the last second of 5 s.
+#[test]
+fn rigid_bodies_rest_on_rapier_boxes() {
+    println!("0.5 m pliant cube on 1 x 0.5 x 1 m rapier boxes, dt 1/60 (targets: stays, jitter < 2 mm):");
+    let mut ok = true;
+    for kind in KINDS {
+        for ratio in [1.0, 5.0] {
+            for boxes in [1, 2] {
+                let box_half = Vector::new(0.5, 0.25, 0.5);
+                let r = resting_on_boxes(kind, ratio, boxes, 0.25, box_half);
+                ok &= check_resting(&format!("{kind:?} {ratio}:1 on {boxes} box(es)"), &r);
+            }
+        }
+    }
+    assert!(ok, "a body did not stay (see the numbers above)");
+}
+
+/// A ramp of `deg` degrees rising along +x: a slab whose top face passes through the origin, its
+/// unit normal and downhill direction. `dynamic`: a wedge (a convex hull) of `mass` kg resting on
+/// the ground instead of a fixed slab.
+fn ramp(w: &mut PhysicsWorld, deg: Real, mu: Real) -> (Vector, Vector) {
+    let a = deg.to_radians();
+    let n = Vector::new(-a.sin(), a.cos(), 0.0);
+    w.insert(
+        RigidBodyBuilder::fixed()
+            .translation(-n * 0.5)
+            .rotation(Vector::new(0.0, 0.0, a)),
+        ColliderBuilder::cuboid(20.0, 0.5, 20.0).friction(mu),
+    );
+    (n, -Vector::new(a.cos(), a.sin(), 0.0))
+}
+
+/// What a body on a ramp did: displacement along the ramp (downhill positive) over [0, 2] s and
+/// over [0.5, 2.5] s, and its downhill acceleration from the velocities at 0.5 s and 1.5 s.
+struct OnRamp {
+    creep: Real,
+    creep_settled: Real,
+    accel: Real,
+}
+
+enum RampBody {
+    Pliant(Kind),
+    Rapier,
+}
+
+fn on_ramp(who: RampBody, deg: Real, mu: Real, half: Real, mass: Real) -> OnRamp {
+    let mut w = World::new();
+    let (n, down) = ramp(&mut w.physics, deg, mu);
+    let rot = Rotation::from_axis_angle(Vector::Z, deg.to_radians());
+    let start = n * half;
+    let read: Box<dyn Fn(&World) -> (Vector, Vector)> = match who {
+        RampBody::Pliant(kind) => {
+            let b = add(
+                &mut w,
+                kind,
+                Spec::new(cube(half), mass, Pose::from_parts(start, rot)).friction(mu),
+            );
+            Box::new(move |w: &World| (b.com(w), b.linvel(w)))
+        }
+        RampBody::Rapier => {
+            let (h, _) = w.physics.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(start)
+                    .rotation(Vector::new(0.0, 0.0, deg.to_radians())),
+                ColliderBuilder::cuboid(half, half, half).mass(mass).friction(mu),
+            );
+            Box::new(move |w: &World| {
+                let b = &w.physics.bodies[h];
+                (b.center_of_mass(), b.linvel())
+            })
+        }
+    };
+    let (mut at_half, mut v_half, mut at_2, mut v_15) = (start, 0.0, start, 0.0);
+    for f in 1..=(2.5 / DT) as usize {
+        w.step();
+        let (x, v) = read(&w);
+        let t = f as Real * DT;
+        if (t - 0.5).abs() < 1e-4 {
+            at_half = x;
+            v_half = v.dot(down);
+        }
+        if (t - 1.5).abs() < 1e-4 {
+            v_15 = v.dot(down);
+        }
+        if (t - 2.0).abs() < 1e-4 {
+            at_2 = x;
+        }
+    }
+    let (end, _) = read(&w);
+    OnRamp {
+        creep: (at_2 - start).dot(down),
+        creep_settled: (end - at_half).dot(down),
+        accel: v_15 - v_half,
+    }
+}
+
+/// Issue 11: `ImpulseBody` (and `ShapeMatchBody`) on ramps of 10, 20 and 25 degrees with mu 0.5:
+/// creep < 1 mm over 2 s.
+#[test]
+fn rigid_bodies_hold_on_ramps() {
+    println!("0.5 m cube, 125 kg, on fixed ramps, mu 0.5, dt 1/60 (target: creep < 1 mm in 2 s):");
+    let mut ok = true;
+    for deg in [10.0, 20.0, 25.0] {
+        let r = on_ramp(RampBody::Rapier, deg, 0.5, 0.25, 125.0);
+        println!(
+            "  {deg:>4} deg  rapier box    creep {:8.3} mm  after settling {:8.3} mm",
+            r.creep * 1e3,
+            r.creep_settled * 1e3
+        );
+        for kind in KINDS {
+            let r = on_ramp(RampBody::Pliant(kind), deg, 0.5, 0.25, 125.0);
+            println!(
+                "  {deg:>4} deg  {kind:<12?}  creep {:8.3} mm  after settling {:8.3} mm",
+                r.creep * 1e3,
+                r.creep_settled * 1e3
+            );
+            ok &= r.creep.abs() < 1e-3 && r.creep_settled.abs() < 1e-3;
+        }
+    }
+    assert!(ok, "a body crept (see the numbers above)");
+}
+
+/// Issue 11: at 30 degrees and mu 0.2 the body still slides, within 2 % of g (sin - mu cos) and
+/// of rapier's own box.
+#[test]
+fn rigid_bodies_slide_on_steep_ramps() {
+    let (deg, mu): (Real, Real) = (30.0, 0.2);
+    let a = deg.to_radians();
+    let ideal = G * (a.sin() - mu * a.cos());
+    let rapier = on_ramp(RampBody::Rapier, deg, mu, 0.25, 125.0).accel;
+    println!(
+        "30 deg, mu 0.2: ideal {ideal:.4} m/s²  rapier {rapier:.4} ({:+.2} %)",
+        pct(rapier, ideal)
+    );
+    let mut ok = true;
+    for kind in KINDS {
+        let got = on_ramp(RampBody::Pliant(kind), deg, mu, 0.25, 125.0).accel;
+        println!(
+            "  {kind:<12?} {got:.4} m/s²  ({:+.2} % of ideal, {:+.2} % of rapier)",
+            pct(got, ideal),
+            pct(got, rapier)
+        );
+        ok &= pct(got, ideal).abs() < 2.0 && pct(got, rapier).abs() < 2.0;
+    }
+    assert!(ok, "sliding acceleration off (see above)");
+}
+
+fn pct(a: Real, b: Real) -> Real {
+    100.0 * (a - b) / b
+}

@@ -153,6 +153,7 @@ impl ShapeMatchBuilder {
             state,
             report: RigidReport::default(),
             candidates: Vec::new(),
+            contacts: Default::default(),
             scratch: Scratch::default(),
         })
     }

@@ -16,6 +16,7 @@ mod params;
 pub use builder::ShapeMatchBuilder;
 pub use params::ShapeMatchParameters;
 
+use crate::coupling::rigid::RigidContacts;
 use contacts::Scratch;
 
 /// A body of particles held to a shape by shape matching, colliding particle by particle with
@@ -47,6 +48,7 @@ pub struct ShapeMatchBody {
     life: Lifecycle<ParticleState>,
     report: RigidReport,
     candidates: Vec<ColliderHandle>,
+    contacts: RigidContacts,
     scratch: Scratch,
 }
 
@@ -146,7 +148,7 @@ impl ShapeMatchBody {
         for v in &mut self.state.velocities {
             *v = (*v + gravity * dt) * damp;
         }
-        self.solve_contacts(ctx, resting, lag);
+        self.solve_contacts(ctx, dt, resting, lag);
         for (x, v) in self.state.positions.iter_mut().zip(&self.state.velocities) {
             *x += *v * dt;
         }
@@ -227,6 +229,12 @@ impl Effect for ShapeMatchBody {
         self.life.is_active()
     }
 
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() {
+            self.contacts.push_support(ctx);
+        }
+    }
+
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         if !self.life.begin(&mut self.state) {
             return;
@@ -258,6 +266,7 @@ impl Effect for ShapeMatchBody {
             self.params.groups,
             &mut self.candidates,
         );
+        self.contacts.begin_frame(dt);
         for k in 0..substeps {
             // Substep k meets moving colliders where they were at its time.
             let lag = (substeps - 1 - k) as Real * dt;

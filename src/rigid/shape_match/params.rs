@@ -32,6 +32,10 @@ pub struct ShapeMatchParameters {
     /// Default `10`. Cost: linear in contacts; accuracy: with several contacts (a face landing
     /// flat) fewer passes under-resolve the bounce.
     pub contact_iterations: u32,
+    /// Penetration depth (m) left uncorrected by the position pass, as
+    /// [`ImpulseParameters::penetration_slop`](crate::rigid::ImpulseParameters::penetration_slop).
+    /// Default `0.001`.
+    pub penetration_slop: Real,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
     /// Which colliders this body collides with, as rapier's collision groups. Default: all.
@@ -52,6 +56,7 @@ impl Default for ShapeMatchParameters {
             resting_speed: None,
             substeps: 4,
             contact_iterations: 10,
+            penetration_slop: 1.0e-3,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
         }
@@ -75,6 +80,9 @@ impl ShapeMatchParameters {
             check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
         }
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param("penetration_slop", self.penetration_slop, ">= 0", |x| {
+            x >= 0.0
+        })?;
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
     }
 }

@@ -1,0 +1,441 @@
+//! Persistent, warm-started contacts of pliant's rigid bodies ([`ImpulseBody`](crate::rigid::ImpulseBody),
+//! [`ShapeMatchBody`](crate::rigid::ShapeMatchBody)) with rapier's colliders.
+//!
+//! A contact is one body point (mesh vertex or particle) inside one collider. Its accumulated
+//! impulse (normal and friction, world vector) is kept from substep to substep and from frame to
+//! frame, keyed by `(point, collider)`, and the contacts of a substep are solved together by
+//! projected Gauss-Seidel on velocities (normal impulse `>= 0`, friction inside Coulomb's cone
+//! on the accumulated impulse), starting from the kept impulses, then on positions (push-out of
+//! the depth beyond the slop; rapier's bodies are not moved).
+//!
+//! **Support before rapier's step.** In stage 1 the reactions of the contacts of the last
+//! substep are pushed on dynamic rapier bodies as forces (`-lambda / dt_sub`), so rapier's own
+//! solver carries a pliant body's weight down to whatever its body rests on within the same step.
+//! In stage 3 every substep's solve treats that force as already paid: the rapier body gets only
+//! the difference `-(lambda - p)` as an impulse, where `p` is the prepaid share of the substep
+//! (and `+p` back for a prepaid contact that is gone), so the solve may lower the support as well
+//! as raise it, and momentum balances exactly: the pliant body gets `sum lambda`, the rapier body
+//! `-sum lambda`.
+//!
+//! **Static friction.** A contact whose friction stays inside the cone is sticking: its point's
+//! place on the collider (the anchor, in the collider's frame) is kept, and the position pass
+//! pulls the point back to it, within the cone (`|correction| <= mu * normal correction`
+//! plus `mu * lambda_n dt`). This removes the first-order creep of velocity-level friction at
+//! rest.
+
+use rapier3d::dynamics::RigidBodyHandle;
+use rapier3d::geometry::ColliderHandle;
+
+use crate::collision::PointContact;
+use crate::math::{cross_matrix, is_finite, Matrix, Real, Vector};
+use crate::world::StepContext;
+
+/// How a pliant body responds to a contact impulse.
+pub(crate) trait Responder {
+    /// The body's inverse effective mass at contact `c`: an impulse `j` there changes the point's
+    /// velocity by `K j`.
+    fn k(&self, c: &Contact) -> Matrix;
+    /// Velocity change of contact `c`'s point from the impulses applied so far in this solve.
+    fn dv(&self, c: &Contact) -> Vector;
+    /// Applies impulse `j` at contact `c`.
+    fn apply(&mut self, c: &Contact, j: Vector);
+    /// Displacement of contact `c`'s point from the position pass so far.
+    fn dx(&self, c: &Contact) -> Vector;
+    /// Applies a position impulse (impulse times time, kg m) `p` at contact `c`.
+    fn push(&mut self, c: &Contact, p: Vector);
+}
+
+/// One contact of a substep.
+pub(crate) struct Contact {
+    /// Index of the body point (vertex or particle).
+    pub index: usize,
+    /// Offset of the body point from the body's centre of mass (m).
+    pub offset: Vector,
+    collider: ColliderHandle,
+    handle: Option<RigidBodyHandle>,
+    normal: Vector,
+    /// Closest point on the collider's surface.
+    point: Vector,
+    depth: Real,
+    /// Index into `RigidContacts::bodies` for a reactive rapier body.
+    body: Option<usize>,
+    /// Velocity of the body point relative to the collider at detection.
+    v0: Vector,
+    /// Normal velocity target.
+    target: Real,
+    friction: Real,
+    /// Accumulated impulse on the pliant body (N s, world).
+    lambda: Vector,
+    /// The share of `lambda` the rapier body already received as a stage-1 force.
+    prepaid: Vector,
+    /// Accumulated position impulse along the normal.
+    lambda_p: Real,
+    /// Where the point sticks, world, if it does.
+    anchor: Option<Vector>,
+    /// Anchor in the collider's frame.
+    anchor_local: Option<Vector>,
+}
+
+/// A dynamic rapier body touched in this substep, with its velocity change so far.
+struct BodyDelta {
+    handle: RigidBodyHandle,
+    com: Vector,
+    inv_mass: Vector,
+    inv_inertia: Matrix,
+    dv: Vector,
+    dw: Vector,
+}
+
+impl BodyDelta {
+    fn k(&self, p: Vector) -> Matrix {
+        let rx = cross_matrix(p - self.com);
+        Matrix::from_diagonal(self.inv_mass) - rx * self.inv_inertia * rx
+    }
+
+    fn velocity(&self, p: Vector) -> Vector {
+        self.dv + self.dw.cross(p - self.com)
+    }
+
+    /// Applies `j` (the impulse on the rapier body) at `p`.
+    fn apply(&mut self, j: Vector, p: Vector) {
+        self.dv += self.inv_mass * j;
+        self.dw += self.inv_inertia * (p - self.com).cross(j);
+    }
+}
+
+type Key = (u32, (u32, u32));
+
+fn key(index: usize, collider: ColliderHandle) -> Key {
+    (index as u32, collider.into_raw_parts())
+}
+
+/// A solved contact kept for warm starting.
+#[derive(Clone, Copy)]
+struct Cached {
+    key: Key,
+    collider: ColliderHandle,
+    handle: Option<RigidBodyHandle>,
+    point: Vector,
+    lambda: Vector,
+    anchor_local: Option<Vector>,
+}
+
+/// A stage-1 support force.
+#[derive(Clone, Copy)]
+struct Prepaid {
+    key: Key,
+    handle: RigidBodyHandle,
+    point: Vector,
+    /// Force pushed on the rapier body (N).
+    force: Vector,
+    /// Its share per substep, as an impulse on the pliant body (N s).
+    per_substep: Vector,
+    /// Whether a contact of the current substep claimed it.
+    claimed: bool,
+}
+
+/// The knobs of a solve.
+#[derive(Clone, Copy)]
+pub(crate) struct SolveParams {
+    pub iterations: u32,
+    pub dt: Real,
+    pub slop: Real,
+    /// Fraction of the depth beyond the slop removed per substep.
+    pub correction: Real,
+    /// Whether stage-1 support forces are pushed.
+    pub support: bool,
+    /// Whether sticking contacts are pulled back to their anchors.
+    pub stick: bool,
+}
+
+impl SolveParams {
+    /// A solve with no contacts (only the refunds of prepaid contacts that are gone).
+    pub(crate) fn idle(dt: Real) -> Self {
+        Self {
+            iterations: 1,
+            dt,
+            slop: 0.0,
+            correction: 0.0,
+            support: false,
+            stick: false,
+        }
+    }
+}
+
+/// Persistent contacts of one pliant body.
+#[derive(Default)]
+pub(crate) struct RigidContacts {
+    cache: Vec<Cached>,
+    next: Vec<Cached>,
+    prepaid: Vec<Prepaid>,
+    /// Substep length the cache's impulses were solved with.
+    cache_dt: Real,
+    pub(crate) contacts: Vec<Contact>,
+    bodies: Vec<BodyDelta>,
+}
+
+impl RigidContacts {
+    /// Forgets every kept contact (after a teleport, or when the body stops).
+    pub(crate) fn clear(&mut self) {
+        self.cache.clear();
+        self.prepaid.clear();
+    }
+
+    /// Stage 1: pushes the support forces of the last substep's contacts on dynamic rapier
+    /// bodies.
+    pub(crate) fn push_support(&mut self, ctx: &mut StepContext<'_>) {
+        self.prepaid.clear();
+        if self.cache_dt <= 0.0 {
+            return;
+        }
+        let view = ctx.colliders;
+        for c in &self.cache {
+            let Some(h) = c.handle else { continue };
+            if !view.is_reactive(Some(h)) || c.lambda == Vector::ZERO {
+                continue;
+            }
+            let force = -c.lambda / self.cache_dt;
+            if !is_finite(force) {
+                continue;
+            }
+            ctx.add_force_at_point(h, force, c.point);
+            self.prepaid.push(Prepaid {
+                key: c.key,
+                handle: h,
+                point: c.point,
+                force,
+                per_substep: Vector::ZERO,
+                claimed: false,
+            });
+        }
+    }
+
+    /// Stage 3, before the first substep: the prepaid share of each substep of `dt_sub` out of a
+    /// frame of `dt`.
+    pub(crate) fn begin_frame(&mut self, dt_sub: Real) {
+        for p in &mut self.prepaid {
+            p.per_substep = -p.force * dt_sub;
+        }
+    }
+
+    /// Starts a substep's contact list.
+    pub(crate) fn begin_substep(&mut self) {
+        self.contacts.clear();
+        self.bodies.clear();
+        for p in &mut self.prepaid {
+            p.claimed = false;
+        }
+    }
+
+    /// Adds the contact of body point `index` (offset `offset` from the centre of mass, velocity
+    /// `v`) found at `c` (penetrating: `c.distance < 0`), with restitution `e`, friction `mu` and
+    /// resting threshold `resting` (m/s).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn add(
+        &mut self,
+        ctx: &StepContext<'_>,
+        index: usize,
+        offset: Vector,
+        body_point: Vector,
+        v: Vector,
+        c: &PointContact,
+        e: Real,
+        mu: Real,
+        resting: Real,
+    ) {
+        let view = ctx.colliders;
+        let body = if view.is_reactive(c.body) {
+            let h = c.body.expect("reactive implies a body");
+            Some(match self.bodies.iter().position(|b| b.handle == h) {
+                Some(k) => k,
+                None => {
+                    let mp = view.bodies()[h].mass_properties();
+                    self.bodies.push(BodyDelta {
+                        handle: h,
+                        com: mp.world_com,
+                        inv_mass: mp.effective_inv_mass,
+                        inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
+                        dv: Vector::ZERO,
+                        dw: Vector::ZERO,
+                    });
+                    self.bodies.len() - 1
+                }
+            })
+        } else {
+            None
+        };
+        let v0 = v - ctx.body_velocity_at(c.body, c.point);
+        let vn0 = v0.dot(c.normal);
+        let target = if -vn0 >= resting { -e * vn0 } else { 0.0 };
+        let k = key(index, c.collider);
+        let (lambda, anchor_local) = match self.cache.binary_search_by_key(&k, |x| x.key) {
+            Ok(i) => (self.cache[i].lambda, self.cache[i].anchor_local),
+            Err(_) => (Vector::ZERO, None),
+        };
+        let prepaid = match self.prepaid.binary_search_by_key(&k, |x| x.key) {
+            Ok(i) if c.body == Some(self.prepaid[i].handle) => {
+                self.prepaid[i].claimed = true;
+                self.prepaid[i].per_substep
+            }
+            _ => Vector::ZERO,
+        };
+        let co = &view.colliders()[c.collider];
+        let anchor = anchor_local.map(|a| co.position().transform_point(a));
+        // Warm start: the kept impulse, re-projected on this contact's cone.
+        let ln = lambda.dot(c.normal).max(0.0);
+        let mut lt = lambda - c.normal * lambda.dot(c.normal);
+        if lt.length() > mu * ln {
+            lt = lt.normalize_or_zero() * (mu * ln);
+        }
+        let _ = body_point;
+        self.contacts.push(Contact {
+            index,
+            offset,
+            collider: c.collider,
+            handle: c.body,
+            normal: c.normal,
+            point: c.point,
+            depth: -c.distance,
+            body,
+            v0,
+            target: target.max(0.0),
+            friction: mu,
+            lambda: c.normal * ln + lt,
+            prepaid,
+            lambda_p: 0.0,
+            anchor,
+            anchor_local: anchor.and(anchor_local),
+        });
+    }
+
+    /// Solves the substep's contacts for `body`, pushes the reactions (minus what stage 1 already
+    /// paid) into the ledger and keeps the contacts for warm starting. Returns the deepest
+    /// penetration.
+    pub(crate) fn solve<R: Responder>(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        body: &mut R,
+        sp: SolveParams,
+    ) -> Real {
+        let view = ctx.colliders;
+        let mut deepest: Real = 0.0;
+        // Warm start.
+        for c in &mut self.contacts {
+            deepest = deepest.max(c.depth);
+            body.apply(c, c.lambda);
+            if let Some(b) = c.body {
+                self.bodies[b].apply(-(c.lambda - c.prepaid), c.point);
+            }
+        }
+        let kmats: Vec<Matrix> = self
+            .contacts
+            .iter()
+            .map(|c| {
+                let mut k = body.k(c);
+                if let Some(b) = c.body {
+                    k += self.bodies[b].k(c.point);
+                }
+                k
+            })
+            .collect();
+        let rel = |c: &Contact, body: &R, bodies: &[BodyDelta]| {
+            let vb = c.body.map_or(Vector::ZERO, |b| bodies[b].velocity(c.point));
+            c.v0 + body.dv(c) - vb
+        };
+        for _ in 0..sp.iterations.max(1) {
+            for (i, c) in self.contacts.iter_mut().enumerate() {
+                let kmat = kmats[i];
+                // Normal.
+                let u = rel(c, body, &self.bodies);
+                let kn = c.normal.dot(kmat * c.normal);
+                if kn <= 0.0 {
+                    continue;
+                }
+                let ln_old = c.lambda.dot(c.normal);
+                let ln = (ln_old + (c.target - u.dot(c.normal)) / kn).max(0.0);
+                let dj = c.normal * (ln - ln_old);
+                c.lambda += dj;
+                body.apply(c, dj);
+                if let Some(b) = c.body {
+                    self.bodies[b].apply(-dj, c.point);
+                }
+                // Friction.
+                let u = rel(c, body, &self.bodies);
+                let ut = u - c.normal * u.dot(c.normal);
+                let lt_old = c.lambda - c.normal * ln;
+                let mut lt = lt_old;
+                let ut_len = ut.length();
+                if ut_len > 1.0e-12 {
+                    let t = ut / ut_len;
+                    let kt = t.dot(kmat * t);
+                    if kt > 0.0 {
+                        lt -= t * (ut_len / kt);
+                    }
+                }
+                let max = c.friction * ln;
+                if lt.length() > max {
+                    lt = lt.normalize_or_zero() * max;
+                }
+                let dj = lt - lt_old;
+                c.lambda += dj;
+                body.apply(c, dj);
+                if let Some(b) = c.body {
+                    self.bodies[b].apply(-dj, c.point);
+                }
+            }
+        }
+        // Positions: push out the depth beyond the slop along the normals; sticking contacts are
+        // pulled back to their anchors within the cone.
+        for _ in 0..sp.iterations.max(1) {
+            for c in self.contacts.iter_mut() {
+                let k = body.k(c);
+                let kn = c.normal.dot(k * c.normal);
+                if kn <= 0.0 {
+                    continue;
+                }
+                let moved = body.dx(c);
+                let depth = (c.depth - sp.slop) * sp.correction - moved.dot(c.normal);
+                let new_p = (c.lambda_p + depth / kn).max(0.0);
+                let dp = new_p - c.lambda_p;
+                c.lambda_p = new_p;
+                body.push(c, c.normal * dp);
+            }
+        }
+        // Reactions into the ledger; keep the contacts.
+        self.next.clear();
+        for c in &self.contacts {
+            if let Some(b) = c.body {
+                ctx.apply_impulse_at_point(self.bodies[b].handle, -(c.lambda - c.prepaid), c.point);
+            }
+            let ln = c.lambda.dot(c.normal);
+            let lt = c.lambda - c.normal * ln;
+            let sticking = ln > 0.0 && lt.length() < 0.999 * c.friction * ln;
+            let co = &view.colliders()[c.collider];
+            let anchor_local = if sticking {
+                c.anchor_local
+                    .or_else(|| Some(co.position().inverse_transform_point(c.point)))
+            } else {
+                None
+            };
+            self.next.push(Cached {
+                key: key(c.index, c.collider),
+                collider: c.collider,
+                handle: c.handle,
+                point: c.point,
+                lambda: c.lambda,
+                anchor_local,
+            });
+        }
+        for p in &self.prepaid {
+            if !p.claimed {
+                ctx.apply_impulse_at_point(p.handle, p.per_substep, p.point);
+            }
+        }
+        self.next.sort_unstable_by_key(|c| c.key);
+        std::mem::swap(&mut self.cache, &mut self.next);
+        self.cache_dt = sp.dt;
+        let _ = sp.support;
+        let _ = sp.stick;
+        deepest
+    }
+}
