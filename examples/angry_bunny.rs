@@ -162,7 +162,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
                         linear_damping: LINEAR_DAMPING,
                         angular_damping: ANGULAR_DAMPING,
                         groups,
-                        ..Default::default()
+                        ..ImpulseParameters::classic()
                     })
                     .build()?,
             ),
@@ -177,7 +177,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
                         material,
                         linear_damping: LINEAR_DAMPING,
                         groups,
-                        ..Default::default()
+                        ..ShapeMatchParameters::classic()
                     })
                     .build()?,
             ),

@@ -34,7 +34,7 @@ fn run(substeps: u32) -> (Vec<Vector>, f64) {
             friction: 0.3,
             ..Default::default()
         },
-        ..Default::default()
+        ..ImpulseParameters::classic()
     };
     let h = w.effects.insert(
         ImpulseBody::builder(TriMesh::cuboid(Vector::new(0.3, 0.15, 0.2)).expect("box"))

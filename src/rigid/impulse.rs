@@ -49,13 +49,17 @@ impl Default for MassModel {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImpulseParameters {
     /// Restitution and friction, combined with each collider's by rapier's rules.
-    /// Default: restitution `0.5`, friction `0.2` (the classic exercise), both `Average`.
+    /// Default: rapier's collider defaults (restitution `0.0`, friction `0.5`, both `Average`),
+    /// so a pliant body behaves like a rapier body of the same shape; [`ImpulseParameters::classic`]
+    /// has the classic exercise's `0.5` and `0.2`.
     pub material: ContactMaterial,
     /// Linear damping (1/s), applied as rapier does: `v *= 1 / (1 + dt c)` per substep.
-    /// Default `0.0667`, the classic per-step decay 0.999 at dt = 0.015. `0.0` switches it off.
+    /// Default `0.0` (rapier's default); the classic exercise's `0.0667` (per-step decay 0.999 at
+    /// dt = 0.015) is in [`ImpulseParameters::classic`]. Damping acts on the body's motion: it
+    /// slows a sliding or falling body too (`0.0667` takes 7 % off a 3 m/s² slide at 3 m/s).
     pub linear_damping: Real,
-    /// Angular damping (1/s), as `linear_damping`. Default `1.36`, the classic per-step decay
-    /// 0.98 at dt = 0.015. `0.0` switches it off.
+    /// Angular damping (1/s), as `linear_damping`. Default `0.0` (rapier's); classic `1.36`,
+    /// the per-step decay 0.98 at dt = 0.015.
     pub angular_damping: Real,
     /// Resting-contact threshold (m/s): below this approach speed a contact gets no restitution,
     /// which stops the jitter of a body at rest. `None` (default) uses `3 |g| dt_sub`, three
@@ -86,13 +90,9 @@ pub struct ImpulseParameters {
 impl Default for ImpulseParameters {
     fn default() -> Self {
         Self {
-            material: ContactMaterial {
-                restitution: 0.5,
-                friction: 0.2,
-                ..ContactMaterial::default()
-            },
-            linear_damping: 0.0667,
-            angular_damping: 1.36,
+            material: ContactMaterial::default(),
+            linear_damping: 0.0,
+            angular_damping: 0.0,
             resting_speed: None,
             contact_iterations: 10,
             substeps: 4,
@@ -105,6 +105,22 @@ impl Default for ImpulseParameters {
 }
 
 impl ImpulseParameters {
+    /// The classic "angry bunny" exercise's settings (the defaults before the coupling work of
+    /// issue 11): restitution `0.5`, friction `0.2`, linear damping `0.0667`, angular damping
+    /// `1.36`; the rest as [`ImpulseParameters::default`].
+    pub fn classic() -> Self {
+        Self {
+            material: ContactMaterial {
+                restitution: 0.5,
+                friction: 0.2,
+                ..ContactMaterial::default()
+            },
+            linear_damping: 0.0667,
+            angular_damping: 1.36,
+            ..Self::default()
+        }
+    }
+
     /// Checks every knob (also done before every step: a bad value set between steps stops
     /// the body with the reason).
     ///
@@ -477,7 +493,7 @@ impl ImpulseBody {
                     continue;
                 }
                 let v = s.linvel + s.angvel.cross(r);
-                contacts.add(ctx, i, r, x, v, &c, e, mu, resting);
+                contacts.add(ctx, i, r, v, &c, e, mu, resting);
             }
         }
         if !contacts.contacts.is_empty() {
@@ -495,8 +511,6 @@ impl ImpulseBody {
                     dt,
                     slop: p.penetration_slop,
                     correction: p.position_correction,
-                    support: true,
-                    stick: true,
                 },
             );
             self.report.max_penetration = self.report.max_penetration.max(depth);

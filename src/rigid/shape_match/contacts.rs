@@ -81,7 +81,7 @@ impl ShapeMatchBody {
                 let collider = &view.colliders()[pc.collider];
                 let (e, mu) = self.params.material.combined_with(collider);
                 let v = self.state.velocities[i];
-                contacts.add(ctx, i, x - c, x, v, &pc, e, mu, resting);
+                contacts.add(ctx, i, x - c, v, &pc, e, mu, resting);
             }
         }
         if contacts.contacts.is_empty() {
@@ -115,8 +115,6 @@ impl ShapeMatchBody {
                 dt,
                 slop: self.params.penetration_slop,
                 correction: 1.0,
-                support: true,
-                stick: true,
             },
         );
         self.report.max_penetration = self.report.max_penetration.max(depth);

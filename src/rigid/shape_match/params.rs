@@ -18,19 +18,22 @@ pub struct ShapeMatchParameters {
     /// particle alone. Default `1.0`.
     pub stiffness: Real,
     /// Restitution and friction, combined with each collider's by rapier's rules.
-    /// Default: restitution `0.5`, friction `0.2`, both `Average`.
+    /// Default: rapier's collider defaults (restitution `0.0`, friction `0.5`, both `Average`);
+    /// [`ShapeMatchParameters::classic`] has the classic `0.5` and `0.2`.
     pub material: ContactMaterial,
     /// Linear damping of particle velocities (1/s), `v *= 1 / (1 + dt c)` per substep.
-    /// Default `0.0667` (the classic decay 0.999 per 0.015 s step). `0.0` switches it off.
+    /// Default `0.0` (rapier's default); classic `0.0667` (the decay 0.999 per 0.015 s step).
+    /// It slows free and sliding motion too.
     pub linear_damping: Real,
     /// Resting-contact threshold (m/s), as [`ImpulseParameters::resting_speed`](crate::rigid::ImpulseParameters::resting_speed).
     /// `None` (default): `3 |g| dt_sub`.
     pub resting_speed: Option<Real>,
     /// Substeps per frame. Default `4`. Cost: linear.
     pub substeps: u32,
-    /// Gauss-Seidel passes over the contacts per substep, for velocities and for positions.
-    /// Default `10`. Cost: linear in contacts; accuracy: with several contacts (a face landing
-    /// flat) fewer passes under-resolve the bounce.
+    /// Gauss-Seidel passes over the contacts per substep, for velocities and for positions,
+    /// warm-started from the last substep's impulses. Default `10`. Cost: linear in contacts;
+    /// accuracy: with several contacts (a face landing flat, a body resting on a ramp) fewer
+    /// passes under-resolve the bounce and the static friction.
     pub contact_iterations: u32,
     /// Penetration depth (m) left uncorrected by the position pass, as
     /// [`ImpulseParameters::penetration_slop`](crate::rigid::ImpulseParameters::penetration_slop).
@@ -47,12 +50,8 @@ impl Default for ShapeMatchParameters {
         Self {
             beta: 0.0,
             stiffness: 1.0,
-            material: ContactMaterial {
-                restitution: 0.5,
-                friction: 0.2,
-                ..ContactMaterial::default()
-            },
-            linear_damping: 0.0667,
+            material: ContactMaterial::default(),
+            linear_damping: 0.0,
             resting_speed: None,
             substeps: 4,
             contact_iterations: 10,
@@ -64,6 +63,20 @@ impl Default for ShapeMatchParameters {
 }
 
 impl ShapeMatchParameters {
+    /// The classic exercise's settings (the defaults before issue 11): restitution `0.5`,
+    /// friction `0.2`, linear damping `0.0667`; the rest as [`ShapeMatchParameters::default`].
+    pub fn classic() -> Self {
+        Self {
+            material: ContactMaterial {
+                restitution: 0.5,
+                friction: 0.2,
+                ..ContactMaterial::default()
+            },
+            linear_damping: 0.0667,
+            ..Self::default()
+        }
+    }
+
     /// Checks every knob (also done before every step: a bad value set between steps stops
     /// the body with the reason).
     ///
