@@ -12,6 +12,45 @@
 //!   broad-phase query per effect and step).
 //! - [`resolve_particle_contacts`] and its variants at a substep's time and swept along each
 //!   particle's motion.
+//!
+//! # Rigid bodies: ImpulseBody and ShapeMatchBody
+//!
+//! pliant's rigid bodies ([`ImpulseBody`](crate::rigid::ImpulseBody),
+//! [`ShapeMatchBody`](crate::rigid::ShapeMatchBody)) keep **persistent contacts**: one per body
+//! point (mesh vertex or particle) inside a collider, keyed by `(point, collider)`, with the
+//! accumulated impulse `lambda` (normal and friction) it carried in the last substep.
+//!
+//! - **How the force is computed.** Each substep, the contacts are solved together by projected
+//!   Gauss-Seidel on velocities (`contact_iterations` passes): the normal impulse is kept `>= 0`
+//!   and brings the approach speed to the restitution target (0 below the resting threshold),
+//!   the friction impulse stays inside Coulomb's cone `|lambda_t| <= mu lambda_n` on the
+//!   accumulated impulse. It starts from the kept impulses (warm start), and each pass may lower
+//!   an impulse as well as raise it. A dynamic rapier body's own response (its `M^-1` and
+//!   `I^-1` at the contact point) is part of the solve, so an impact shares momentum the way a
+//!   two-body collision does. A position pass then pushes the depth beyond the slop out of the
+//!   colliders (pliant's body moves; rapier's bodies are not moved).
+//! - **When each side feels it.** The pliant body gets every impulse in its own substeps
+//!   (stage 3). A dynamic rapier body gets, in stage 1, the reaction of the last substep's
+//!   contacts as a *force* (`-lambda / dt_sub` at the contact point) for rapier's step, so
+//!   rapier's solver carries the pliant body's weight down to what the rapier body rests on
+//!   within that same step, instead of integrating gravity into it first and being pushed back a
+//!   frame later. In stage 3 the solve treats that force as paid: the rapier body gets
+//!   `-(lambda - p)` as an impulse per contact and substep (`p`: the force's share of the
+//!   substep), and `+p` back for a contact that has gone.
+//! - **Why it balances and rests.** The pliant body receives `sum lambda`, the rapier body
+//!   `-F dt - sum (lambda - p) = -sum lambda`: momentum balances exactly (to f32 rounding: 1e-9
+//!   to 1e-6 relative across a collision, gravity off). In resting contact `lambda` equals the
+//!   force already paid, the stage-3 impulse is zero and nothing is lagged; a contact that
+//!   separates takes its support back in the same frame. Friction solved per contact brings the
+//!   tangential velocity to zero at every contact of a resting body, so it does not creep (the
+//!   old averaged single contact point crept 11 to 73 mm in 2 s on 10 to 25 degree ramps).
+//! - **Energy.** Impacts are solved with the restitution target and the two bodies' masses, so a
+//!   collision (gravity off) loses energy as a two-body collision with that restitution does;
+//!   the support force is the last substep's impulse, which is small right after an impact (the
+//!   impact is taken in its first substep).
+//! - **Known limit.** A heavy pliant body on a light rapier box that itself rests on another
+//!   light box (5 : 1 on a stack of two, for the shape-matching body) can still walk: the
+//!   support is one frame old, and the light top box's tilt is excited by it.
 
 mod mass_split;
 mod particles;

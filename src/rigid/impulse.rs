@@ -1,5 +1,6 @@
-//! The impulse-method rigid body: one averaged contact impulse per collider and substep
-//! (Mirtich and Canny 1995, "Impulse-based simulation of rigid bodies").
+//! The impulse-method rigid body: per-vertex persistent contacts solved by warm-started
+//! sequential impulses each substep (Mirtich and Canny 1995, "Impulse-based simulation of rigid
+//! bodies"; the contact solve is [`crate::coupling::rigid`]'s).
 
 use rapier3d::geometry::{ColliderHandle, InteractionGroups};
 
@@ -189,13 +190,17 @@ impl Rollback for RigidState {
 /// A rigid body made of mesh vertices, integrated by pliant with the impulse method
 /// (Mirtich and Canny 1995) and colliding vertex by vertex with every rapier collider.
 ///
-/// Per substep: gravity and damping; for each collider the body touches, the vertices inside it
-/// (`phi < 0`) and approaching (`v_i . N < 0`) are averaged into one contact point `r` with the
-/// mean normal `N`; one impulse `j = K^-1 (v_new - v_rel)` with `v_new` from
-/// [`respond`](crate::collision::respond) brings `r` to the restitution/friction velocity, with
-/// `K = K_self + K_collider` (the collider's term is zero unless it is a dynamic rapier body, which
-/// receives `-j` at the contact point); the body is moved out of the collider by the deepest
-/// penetration; then `x += dt v`, `q += dt/2 [0, w] q`.
+/// Per substep: gravity and damping; every vertex inside a collider (`phi < 0`) is a contact,
+/// kept from substep to substep and frame to frame with its accumulated impulse; the contacts
+/// are solved together by projected Gauss-Seidel on velocities, warm-started from the kept
+/// impulses (normal impulse `>= 0` towards the restitution target, Coulomb friction on the
+/// accumulated impulse, `K = K_self + K_collider` where the collider's term is zero unless it is
+/// a dynamic rapier body, which receives the reactions at the contact points); a position pass
+/// pushes the depth beyond `penetration_slop` out (moving and turning the body); then
+/// `x += dt v`, `q += dt/2 [0, w] q`. Before rapier's step the body pushes its last substep's
+/// reactions on dynamic rapier bodies as forces (see
+/// [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)), so a
+/// body resting on a rapier box is carried by rapier's own contacts under that box.
 pub struct ImpulseBody {
     /// Vertex offsets from the centre of mass, mesh axes.
     offsets: Vec<Vector>,

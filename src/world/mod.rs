@@ -81,7 +81,10 @@ impl World {
     /// # The coupling contract
     ///
     /// - **Stage 1, before rapier's step.** Effects read the bodies and collider poses as rapier
-    ///   left them at the end of the previous frame, and *write forces* (buoyancy, force fields).
+    ///   left them at the end of the previous frame, and *write forces* (buoyancy, force fields,
+    ///   and the support of pliant bodies resting on rapier bodies: pliant's rigid bodies push
+    ///   the reaction of their last substep's contacts, see
+    ///   [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)).
     ///   The forces are added to the dynamic bodies' user forces for this one step and taken back
     ///   out right after it, so forces you set on a body yourself are kept.
     /// - **Stage 2, rapier's step.** rapier integrates its bodies, with those forces, and solves
@@ -90,8 +93,9 @@ impl World {
     /// - **Stage 3, after rapier's step.** Effects read the *new* collider poses and body
     ///   velocities and advance their own state (with their own substeps) against them. Contacts
     ///   with dynamic bodies push *impulses*, equal and opposite to what the effect's vertices
-    ///   received, at the contact points; they are applied to the bodies' velocities at the end
-    ///   of the stage. Momentum exchanged in a contact balances.
+    ///   received, at the contact points, less whatever the effect already pushed on that body
+    ///   as a stage-1 force for the same contact; they are applied to the bodies' velocities at
+    ///   the end of the stage. Momentum exchanged in a contact balances (force plus impulse).
     /// - **The one-frame lag.** A rigid body's reaction to a stage-3 contact changes its velocity
     ///   now but its position only in the next rapier step; and a deformable sees a body's motion
     ///   of frame *n* only in stage 3 of frame *n*. Contacts are therefore resolved against

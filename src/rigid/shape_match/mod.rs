@@ -24,9 +24,12 @@ use contacts::Scratch;
 ///
 /// Per substep:
 /// 1. `v_i += dt g`, damping.
-/// 2. Contacts of the particles inside colliders, solved by Gauss-Seidel on velocities
+/// 2. Contacts of the particles inside colliders, kept from substep to substep and frame to
+///    frame with their impulses, solved by warm-started Gauss-Seidel on velocities
 ///    (restitution from the approach speed at detection, Coulomb friction on the accumulated
-///    impulse) and then on positions (push-out). A contact impulse acts on the matched motion with
+///    impulse) and then on positions (push-out beyond `penetration_slop`); dynamic rapier bodies
+///    get the last substep's reactions as forces before rapier's step (see
+///    [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)). A contact impulse acts on the matched motion with
 ///    the body's whole mass and inertia (share `alpha`) and on the particle alone (share
 ///    `1 - alpha`); the reaction goes to dynamic rapier bodies. Applying impulses to the single
 ///    particle, as the original method does, makes a rigid body respond to a contact with only
