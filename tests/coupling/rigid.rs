@@ -8,7 +8,7 @@
 use pliant::mesh::TriMesh;
 use pliant::prelude::*;
 use pliant::rigid::{ImpulseBody, ImpulseParameters, ShapeMatchBody, ShapeMatchParameters};
-use rapier3d::prelude::{PhysicsWorld, SharedShape};
+use rapier3d::prelude::PhysicsWorld;
 
 const DT: Real = 1.0 / 60.0;
 const G: Real = 9.81;
@@ -40,13 +40,6 @@ impl Body {
         match self {
             Body::Impulse(h) => w.effects[*h].linvel(),
             Body::ShapeMatch(h) => w.effects[*h].linvel(),
-        }
-    }
-
-    fn mass(&self, w: &World) -> Real {
-        match self {
-            Body::Impulse(h) => w.effects[*h].mass(),
-            Body::ShapeMatch(h) => w.effects[*h].mass(),
         }
     }
 
@@ -377,6 +370,9 @@ struct OnRamp {
     accel: Real,
 }
 
+/// Reads a body's centre of mass and velocity.
+type Reader = Box<dyn Fn(&World) -> (Vector, Vector)>;
+
 enum RampBody {
     Pliant(Kind),
     Rapier,
@@ -387,7 +383,7 @@ fn on_ramp(who: RampBody, deg: Real, mu: Real, half: Real, mass: Real) -> OnRamp
     let (n, down) = ramp(&mut w.physics, deg, mu);
     let rot = Rotation::from_axis_angle(Vector::Z, deg.to_radians());
     let start = n * half;
-    let read: Box<dyn Fn(&World) -> (Vector, Vector)> = match who {
+    let read: Reader = match who {
         RampBody::Pliant(kind) => {
             let b = add(
                 &mut w,
