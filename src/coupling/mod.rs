@@ -48,9 +48,11 @@
 //!   collision (gravity off) loses energy as a two-body collision with that restitution does;
 //!   the support force is the last substep's impulse, which is small right after an impact (the
 //!   impact is taken in its first substep).
-//! - **Known limit.** A heavy pliant body on a light rapier box that itself rests on another
-//!   light box (5 : 1 on a stack of two, for the shape-matching body) can still walk: the
-//!   support is one frame old, and the light top box's tilt is excited by it.
+//! - **Known limit.** The pliant body's inertia is invisible to rapier's step: its support is
+//!   one frame old. A heavy body of large tilt inertia on a light rapier box that itself rests on
+//!   another light box can excite the top box's tilt and walk off (the shape-matching cube, its
+//!   mass at the corners, at 5 : 1 on a stack of two; an impulse body with the same inertia too).
+//!   A solid impulse-body cube holds there (11 mm of drift in 5 s).
 
 mod mass_split;
 mod particles;

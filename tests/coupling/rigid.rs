@@ -321,7 +321,7 @@ fn shape_match_1_to_1_on_a_stack() {
 }
 
 #[test]
-#[ignore = "fails: ShapeMatch 5:1 on a stack of two walks 248 mm off the axis in 5 s, jitter 48.9 mm, top box 30.8 mm (the lagged support excites the light top box's tilt)"]
+#[ignore = "fails: walks 248 mm off the axis in 5 s, jitter 48.9 mm, top box 30.8 mm: the body's tilt inertia (particles at the corners, 3x a solid cube's) is invisible to rapier's step and the light top box's tilt is excited through the one-frame-old support; ImpulseBody with the same inertia (MassModel::Vertices) fails the same way (358 mm)"]
 fn shape_match_5_to_1_on_a_stack() {
     rest_case(Kind::ShapeMatch, 5.0, 2);
 }
@@ -488,7 +488,7 @@ fn pct(a: Real, b: Real) -> Real {
 
 /// Variant: a 0.8 m shape-matching cube of twice the mass on a stack of two.
 #[test]
-#[ignore = "fails: ShapeMatch half 0.4 m 2:1 on a stack of two falls off (offset 933 mm, jitter 851 mm)"]
+#[ignore = "fails: falls off the stack (offset 933 mm, jitter 851 mm), the tilt mode of shape_match_5_to_1_on_a_stack"]
 fn shape_match_large_heavy_cube_on_a_stack() {
     let r = resting_on_boxes(Kind::ShapeMatch, 2.0, 2, 0.4, Vector::new(0.5, 0.25, 0.5));
     assert!(check_resting("ShapeMatch half 0.4 m, 2:1 on 2 box(es)", &r));
@@ -545,6 +545,36 @@ fn bodies_slide_across_a_rapier_box() {
 #[test]
 fn ball_rolls_across_a_rapier_box() {
     println!("ball r 0.2 m rolling at 1 m/s on a 4 x 0.5 x 4 m rapier box:");
+    {
+        // rapier's own body with the same faceted shape (the hull of the icosphere's vertices).
+        let mut w = World::new();
+        ground(&mut w.physics);
+        let r = 0.2;
+        let mesh = TriMesh::icosphere(r, 2).expect("ball");
+        let mass = 1000.0 * mesh.mass_properties(1.0).expect("closed").volume;
+        rapier_box(&mut w.physics, Vector::new(2.0, 0.25, 2.0), mass, 0.0);
+        let (h, _) = w.physics.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(-1.0, 0.5 + r, 0.0))
+                .linvel(Vector::new(1.0, 0.0, 0.0))
+                .angvel(Vector::new(0.0, 0.0, -1.0 / r)),
+            ColliderBuilder::convex_hull(mesh.positions())
+                .expect("hull")
+                .density(1000.0),
+        );
+        let mut hr = Range::default();
+        for _ in 0..(2.0 / DT) as usize {
+            w.step();
+            hr.add(Vector::new(0.0, w.physics.bodies[h].translation().y, 0.0));
+        }
+        let b = &w.physics.bodies[h];
+        println!(
+            "  rapier hull   rolled {:.3} m, speed {:.3} m/s, height range {:.2} mm",
+            b.translation().x + 1.0,
+            b.linvel().length(),
+            hr.extent() * 1e3
+        );
+    }
     let mut ok = true;
     for kind in KINDS {
         let mut w = World::new();
