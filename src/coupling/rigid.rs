@@ -150,6 +150,13 @@ impl SolveParams {
     }
 }
 
+/// A velocity pass changing no impulse by more than this fraction of the largest one ends the
+/// solve.
+const CONVERGED: Real = 1.0e-4;
+
+/// A position pass moving no contact by more than this (m) ends the position solve.
+const POSITION_CONVERGED: Real = 1.0e-6;
+
 /// Persistent contacts of one pliant body.
 #[derive(Default)]
 pub(crate) struct RigidContacts {
@@ -160,6 +167,9 @@ pub(crate) struct RigidContacts {
     cache_dt: Real,
     pub(crate) contacts: Vec<Contact>,
     bodies: Vec<BodyDelta>,
+    // scratch
+    kmats: Vec<Matrix>,
+    kn_self: Vec<Real>,
 }
 
 impl RigidContacts {
@@ -302,22 +312,28 @@ impl RigidContacts {
                 self.bodies[b].apply(-(c.lambda - c.prepaid), c.point);
             }
         }
-        let kmats: Vec<Matrix> = self
-            .contacts
-            .iter()
-            .map(|c| {
-                let mut k = body.k(c);
-                if let Some(b) = c.body {
-                    k += self.bodies[b].k(c.point);
-                }
-                k
-            })
-            .collect();
+        let mut kmats = std::mem::take(&mut self.kmats);
+        let mut kn_self = std::mem::take(&mut self.kn_self);
+        kmats.clear();
+        kn_self.clear();
+        for c in &self.contacts {
+            let k = body.k(c);
+            // The pliant body's own normal response, for the position pass (rapier's bodies are
+            // not moved).
+            kn_self.push(c.normal.dot(k * c.normal));
+            kmats.push(match c.body {
+                Some(b) => k + self.bodies[b].k(c.point),
+                None => k,
+            });
+        }
         let rel = |c: &Contact, body: &R, bodies: &[BodyDelta]| {
             let vb = c.body.map_or(Vector::ZERO, |b| bodies[b].velocity(c.point));
             c.v0 + body.dv(c) - vb
         };
         for _ in 0..sp.iterations.max(1) {
+            // Largest impulse change and largest impulse of the pass: a warm-started resting
+            // contact set converges in one or two passes, an impact takes all of them.
+            let (mut change, mut scale): (Real, Real) = (0.0, 0.0);
             for (i, c) in self.contacts.iter_mut().enumerate() {
                 let kmat = kmats[i];
                 // Normal.
@@ -357,13 +373,17 @@ impl RigidContacts {
                 if let Some(b) = c.body {
                     self.bodies[b].apply(-dj, c.point);
                 }
+                change = change.max((ln - ln_old).abs()).max(dj.length());
+                scale = scale.max(c.lambda.length());
+            }
+            if change <= CONVERGED * scale {
+                break;
             }
         }
         // Positions: push out the depth beyond the slop along the normals.
         for _ in 0..sp.iterations.max(1) {
-            for c in self.contacts.iter_mut() {
-                let k = body.k(c);
-                let kn = c.normal.dot(k * c.normal);
+            let mut moved_most: Real = 0.0;
+            for (c, &kn) in self.contacts.iter_mut().zip(&kn_self) {
                 if kn <= 0.0 {
                     continue;
                 }
@@ -373,13 +393,24 @@ impl RigidContacts {
                 let dp = new_p - c.lambda_p;
                 c.lambda_p = new_p;
                 body.push(c, c.normal * dp);
+                moved_most = moved_most.max((dp * kn).abs());
+            }
+            if moved_most <= POSITION_CONVERGED {
+                break;
             }
         }
+        self.kmats = kmats;
+        self.kn_self = kn_self;
         // Reactions into the ledger; keep the contacts.
         self.next.clear();
+        // One linear and one angular impulse per rapier body and substep (the sum of its
+        // contacts' reactions about its centre of mass).
+        let mut sums = vec![(Vector::ZERO, Vector::ZERO); self.bodies.len()];
         for c in &self.contacts {
             if let Some(b) = c.body {
-                ctx.apply_impulse_at_point(self.bodies[b].handle, -(c.lambda - c.prepaid), c.point);
+                let j = -(c.lambda - c.prepaid);
+                sums[b].0 += j;
+                sums[b].1 += (c.point - self.bodies[b].com).cross(j);
             }
             self.next.push(Cached {
                 key: key(c.index, c.collider),
@@ -387,6 +418,10 @@ impl RigidContacts {
                 point: c.point,
                 lambda: c.lambda,
             });
+        }
+        for (bd, (lin, ang)) in self.bodies.iter().zip(sums) {
+            ctx.apply_impulse(bd.handle, lin);
+            ctx.apply_torque_impulse(bd.handle, ang);
         }
         for p in &self.prepaid {
             if !p.claimed {
