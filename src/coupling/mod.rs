@@ -21,7 +21,9 @@
 //! accumulated impulse `lambda` (normal and friction) it carried in the last substep.
 //!
 //! - **How the force is computed.** Each substep, the contacts are solved together by projected
-//!   Gauss-Seidel on velocities (`contact_iterations` passes): the normal impulse is kept `>= 0`
+//!   Gauss-Seidel on velocities (up to `contact_iterations` passes, fewer once no impulse
+//!   changes by more than 1e-4 of the largest: a warm-started resting body takes one or two,
+//!   an impact all of them): the normal impulse is kept `>= 0`
 //!   and brings the approach speed to the restitution target (0 below the resting threshold),
 //!   the friction impulse stays inside Coulomb's cone `|lambda_t| <= mu lambda_n` on the
 //!   accumulated impulse. It starts from the kept impulses (warm start), and each pass may lower

@@ -67,8 +67,11 @@ pub struct ImpulseParameters {
     /// substeps' worth of gravity; `Some(0.0)` switches it off.
     pub resting_speed: Option<Real>,
     /// Gauss-Seidel passes over the substep's contacts, for velocities and for positions.
-    /// Default `10`. Cost: linear in the contacts; accuracy: with several contacts (a face
-    /// resting flat, a body on a ramp) fewer passes leave the friction under-resolved.
+    /// Default `10`. Cost: linear in the contacts, and the passes stop once the impulses stop
+    /// changing (a warm-started resting body takes one or two); accuracy: with several contacts
+    /// (a face landing or resting flat, a body on a ramp) fewer passes under-resolve the bounce
+    /// and the friction (4 passes: the flat-drop apex 5 % high, the tumbling launch on another
+    /// face).
     pub contact_iterations: u32,
     /// Substeps per frame (each: gravity, damping, contacts, integration). Default `4`, as
     /// rapier's default `num_solver_iterations`. Cost: linear; accuracy: the penetration depth at

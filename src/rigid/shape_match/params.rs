@@ -31,7 +31,8 @@ pub struct ShapeMatchParameters {
     /// Substeps per frame. Default `4`. Cost: linear.
     pub substeps: u32,
     /// Gauss-Seidel passes over the contacts per substep, for velocities and for positions,
-    /// warm-started from the last substep's impulses. Default `10`. Cost: linear in contacts;
+    /// warm-started from the last substep's impulses. Default `10`. Cost: linear in contacts, and
+    /// the passes stop once the impulses stop changing (a resting body takes one or two);
     /// accuracy: with several contacts (a face landing flat, a body resting on a ramp) fewer
     /// passes under-resolve the bounce and the static friction.
     pub contact_iterations: u32,
