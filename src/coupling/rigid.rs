@@ -1,5 +1,6 @@
-//! Persistent, warm-started contacts of pliant's rigid bodies ([`ImpulseBody`](crate::rigid::ImpulseBody),
-//! [`ShapeMatchBody`](crate::rigid::ShapeMatchBody)) with rapier's colliders.
+//! Persistent, warm-started contacts of pliant's rigid bodies
+//! ([`ImpulseBody`](crate::rigid::ImpulseBody), [`ShapeMatchBody`](crate::rigid::ShapeMatchBody))
+//! with rapier's colliders.
 //!
 //! A contact is one body point (mesh vertex or particle) inside one collider. Its accumulated
 //! impulse (normal and friction, world vector) is kept from substep to substep and from frame to

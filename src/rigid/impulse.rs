@@ -51,8 +51,8 @@ impl Default for MassModel {
 pub struct ImpulseParameters {
     /// Restitution and friction, combined with each collider's by rapier's rules.
     /// Default: rapier's collider defaults (restitution `0.0`, friction `0.5`, both `Average`),
-    /// so a pliant body behaves like a rapier body of the same shape; [`ImpulseParameters::classic`]
-    /// has the classic exercise's `0.5` and `0.2`.
+    /// so a pliant body behaves like a rapier body of the same shape;
+    /// [`ImpulseParameters::classic`] has the classic exercise's `0.5` and `0.2`.
     pub material: ContactMaterial,
     /// Linear damping (1/s), applied as rapier does: `v *= 1 / (1 + dt c)` per substep.
     /// Default `0.0` (rapier's default); the classic exercise's `0.0667` (per-step decay 0.999 at

@@ -29,11 +29,12 @@ use contacts::Scratch;
 ///    (restitution from the approach speed at detection, Coulomb friction on the accumulated
 ///    impulse) and then on positions (push-out beyond `penetration_slop`); dynamic rapier bodies
 ///    get the last substep's reactions as forces before rapier's step (see
-///    [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)). A contact impulse acts on the matched motion with
-///    the body's whole mass and inertia (share `alpha`) and on the particle alone (share
-///    `1 - alpha`); the reaction goes to dynamic rapier bodies. Applying impulses to the single
-///    particle, as the original method does, makes a rigid body respond to a contact with only
-///    the contacting particles' mass: a box landing flat then loses most of its bounce.
+///    [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)). A
+///    contact impulse acts on the matched motion with the body's whole mass and inertia (share
+///    `alpha`) and on the particle alone (share `1 - alpha`); the reaction goes to dynamic rapier
+///    bodies. Applying impulses to the single particle, as the original method does, makes a
+///    rigid body respond to a contact with only the contacting particles' mass: a box landing
+///    flat then loses most of its bounce.
 /// 3. `x_i += dt v_i`.
 /// 4. Shape matching: `c = sum m x / M`, `A_pq = sum m (x - c) r^T`, `R` its proper rotation
 ///    (`det R = +1`, also when `det A_pq < 0`), goal `g_i = c + (beta A + (1 - beta) R) r_i`,
