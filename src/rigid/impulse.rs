@@ -1,11 +1,13 @@
-//! The impulse-method rigid body: one averaged contact impulse per collider and substep
-//! (Mirtich and Canny 1995, "Impulse-based simulation of rigid bodies").
+//! The impulse-method rigid body: per-vertex persistent contacts solved by warm-started
+//! sequential impulses each substep (Mirtich and Canny 1995, "Impulse-based simulation of rigid
+//! bodies"; the contact solve is [`crate::coupling::rigid`]'s).
 
 use rapier3d::geometry::{ColliderHandle, InteractionGroups};
 
 use super::{damping_factor, integrate_rotation, RigidReport};
-use crate::collision::{body_inverse_mass_matrix, coulomb_impulse, respond, ContactMaterial};
+use crate::collision::ContactMaterial;
 use crate::coupling::particle_candidates;
+use crate::coupling::rigid::{Contact, Responder, RigidContacts, SolveParams};
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{cross_matrix, is_finite, to_na64, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::TriMesh;
@@ -48,18 +50,29 @@ impl Default for MassModel {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImpulseParameters {
     /// Restitution and friction, combined with each collider's by rapier's rules.
-    /// Default: restitution `0.5`, friction `0.2` (the classic exercise), both `Average`.
+    /// Default: rapier's collider defaults (restitution `0.0`, friction `0.5`, both `Average`),
+    /// so a pliant body behaves like a rapier body of the same shape;
+    /// [`ImpulseParameters::classic`] has the classic exercise's `0.5` and `0.2`.
     pub material: ContactMaterial,
     /// Linear damping (1/s), applied as rapier does: `v *= 1 / (1 + dt c)` per substep.
-    /// Default `0.0667`, the classic per-step decay 0.999 at dt = 0.015. `0.0` switches it off.
+    /// Default `0.0` (rapier's default); the classic exercise's `0.0667` (per-step decay 0.999 at
+    /// dt = 0.015) is in [`ImpulseParameters::classic`]. Damping acts on the body's motion: it
+    /// slows a sliding or falling body too (`0.0667` takes 7 % off a 3 m/s² slide at 3 m/s).
     pub linear_damping: Real,
-    /// Angular damping (1/s), as `linear_damping`. Default `1.36`, the classic per-step decay
-    /// 0.98 at dt = 0.015. `0.0` switches it off.
+    /// Angular damping (1/s), as `linear_damping`. Default `0.0` (rapier's); classic `1.36`,
+    /// the per-step decay 0.98 at dt = 0.015.
     pub angular_damping: Real,
     /// Resting-contact threshold (m/s): below this approach speed a contact gets no restitution,
     /// which stops the jitter of a body at rest. `None` (default) uses `3 |g| dt_sub`, three
     /// substeps' worth of gravity; `Some(0.0)` switches it off.
     pub resting_speed: Option<Real>,
+    /// Gauss-Seidel passes over the substep's contacts, for velocities and for positions.
+    /// Default `10`. Cost: linear in the contacts, and the passes stop once the impulses stop
+    /// changing (a warm-started resting body takes one or two); accuracy: with several contacts
+    /// (a face landing or resting flat, a body on a ramp) fewer passes under-resolve the bounce
+    /// and the friction (4 passes: the flat-drop apex 5 % high, the tumbling launch on another
+    /// face).
+    pub contact_iterations: u32,
     /// Substeps per frame (each: gravity, damping, contacts, integration). Default `4`, as
     /// rapier's default `num_solver_iterations`. Cost: linear; accuracy: the penetration depth at
     /// an impact and the bounce height error shrink with the substep.
@@ -81,14 +94,11 @@ pub struct ImpulseParameters {
 impl Default for ImpulseParameters {
     fn default() -> Self {
         Self {
-            material: ContactMaterial {
-                restitution: 0.5,
-                friction: 0.2,
-                ..ContactMaterial::default()
-            },
-            linear_damping: 0.0667,
-            angular_damping: 1.36,
+            material: ContactMaterial::default(),
+            linear_damping: 0.0,
+            angular_damping: 0.0,
             resting_speed: None,
+            contact_iterations: 10,
             substeps: 4,
             position_correction: 1.0,
             penetration_slop: 1.0e-3,
@@ -99,6 +109,22 @@ impl Default for ImpulseParameters {
 }
 
 impl ImpulseParameters {
+    /// The classic "angry bunny" exercise's settings (the defaults before the coupling work of
+    /// issue 11): restitution `0.5`, friction `0.2`, linear damping `0.0667`, angular damping
+    /// `1.36`; the rest as [`ImpulseParameters::default`].
+    pub fn classic() -> Self {
+        Self {
+            material: ContactMaterial {
+                restitution: 0.5,
+                friction: 0.2,
+                ..ContactMaterial::default()
+            },
+            linear_damping: 0.0667,
+            angular_damping: 1.36,
+            ..Self::default()
+        }
+    }
+
     /// Checks every knob (also done before every step: a bad value set between steps stops
     /// the body with the reason).
     ///
@@ -114,6 +140,12 @@ impl ImpulseParameters {
             check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
         }
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param(
+            "contact_iterations",
+            self.contact_iterations as Real,
+            ">= 1",
+            |x| x >= 1.0,
+        )?;
         check_param(
             "position_correction",
             self.position_correction,
@@ -161,13 +193,17 @@ impl Rollback for RigidState {
 /// A rigid body made of mesh vertices, integrated by pliant with the impulse method
 /// (Mirtich and Canny 1995) and colliding vertex by vertex with every rapier collider.
 ///
-/// Per substep: gravity and damping; for each collider the body touches, the vertices inside it
-/// (`phi < 0`) and approaching (`v_i . N < 0`) are averaged into one contact point `r` with the
-/// mean normal `N`; one impulse `j = K^-1 (v_new - v_rel)` with `v_new` from
-/// [`respond`](crate::collision::respond) brings `r` to the restitution/friction velocity, with
-/// `K = K_self + K_collider` (the collider's term is zero unless it is a dynamic rapier body, which
-/// receives `-j` at the contact point); the body is moved out of the collider by the deepest
-/// penetration; then `x += dt v`, `q += dt/2 [0, w] q`.
+/// Per substep: gravity and damping; every vertex inside a collider (`phi < 0`) is a contact,
+/// kept from substep to substep and frame to frame with its accumulated impulse; the contacts
+/// are solved together by projected Gauss-Seidel on velocities, warm-started from the kept
+/// impulses (normal impulse `>= 0` towards the restitution target, Coulomb friction on the
+/// accumulated impulse, `K = K_self + K_collider` where the collider's term is zero unless it is
+/// a dynamic rapier body, which receives the reactions at the contact points); a position pass
+/// pushes the depth beyond `penetration_slop` out (moving and turning the body); then
+/// `x += dt v`, `q += dt/2 [0, w] q`. Before rapier's step the body pushes its last substep's
+/// reactions on dynamic rapier bodies as forces (see
+/// [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)), so a
+/// body resting on a rapier box is carried by rapier's own contacts under that box.
 pub struct ImpulseBody {
     /// Vertex offsets from the centre of mass, mesh axes.
     offsets: Vec<Vector>,
@@ -183,6 +219,7 @@ pub struct ImpulseBody {
     state: RigidState,
     life: Lifecycle<RigidState>,
     report: RigidReport,
+    contacts: RigidContacts,
     // scratch
     candidates: Vec<ColliderHandle>,
     rotated: Vec<Vector>,
@@ -302,6 +339,7 @@ impl ImpulseBodyBuilder {
             state,
             life: Lifecycle::new(&state),
             report: RigidReport::default(),
+            contacts: RigidContacts::default(),
             candidates: Vec::new(),
             rotated: Vec::with_capacity(n),
         })
@@ -447,66 +485,90 @@ impl ImpulseBody {
             .extend(self.offsets.iter().map(|&r| s.rotation * r));
 
         let view = ctx.colliders;
+        let contacts = &mut self.contacts;
+        contacts.begin_substep();
         for &ch in &self.candidates {
             let Some(collider) = view.colliders().get(ch) else {
                 continue;
             };
-            let body = collider.parent();
-            let mut sum_r = Vector::ZERO;
-            let mut sum_n = Vector::ZERO;
-            let mut count = 0u32;
-            let mut deepest: Option<(Real, Vector)> = None;
-            for &r in &self.rotated {
-                let Some(c) = view.contact_at(ch, s.center_of_mass + r, 0.0, lag) else {
+            let (e, mu) = p.material.combined_with(collider);
+            for (i, &r) in self.rotated.iter().enumerate() {
+                let x = s.center_of_mass + r;
+                let Some(c) = view.contact_at(ch, x, 0.0, lag) else {
                     continue;
                 };
                 if c.distance >= 0.0 {
                     continue;
                 }
-                if deepest.is_none_or(|(d, _)| -c.distance > d) {
-                    deepest = Some((-c.distance, c.normal));
-                }
-                let v_i = s.linvel + s.angvel.cross(r) - ctx.body_velocity_at(body, c.point);
-                if v_i.dot(c.normal) < 0.0 {
-                    sum_r += r;
-                    sum_n += c.normal;
-                    count += 1;
-                }
+                let v = s.linvel + s.angvel.cross(r);
+                contacts.add(ctx, i, r, v, &c, e, mu, resting);
             }
-            if count > 0 {
-                let r = sum_r / count as Real;
-                let n = sum_n.normalize_or_zero();
-                if n != Vector::ZERO {
-                    let point = s.center_of_mass + r;
-                    let v_rel = s.linvel + s.angvel.cross(r) - ctx.body_velocity_at(body, point);
-                    let (e, mu) = p.material.combined_with(collider);
-                    let v_new = respond(v_rel, n, e, mu, resting);
-                    let rx = cross_matrix(r);
-                    let mut k = Matrix::IDENTITY * (1.0 / self.mass) - rx * inv_i_world * rx;
-                    let reactive = view.is_reactive(body);
-                    if let (true, Some(b)) = (reactive, body) {
-                        k += body_inverse_mass_matrix(&view.bodies()[b], point);
-                    }
-                    let j = coulomb_impulse(k, v_rel, v_new, n, mu);
-                    if is_finite(j) {
-                        s.linvel += j / self.mass;
-                        s.angvel += inv_i_world * r.cross(j);
-                        if let (true, Some(b)) = (reactive, body) {
-                            ctx.apply_impulse_at_point(b, -j, point);
-                        }
-                        self.report.contacts += 1;
-                    }
-                }
-            }
-            if let Some((depth, n)) = deepest {
-                self.report.max_penetration = self.report.max_penetration.max(depth);
-                let excess = (depth - p.penetration_slop).max(0.0);
-                s.center_of_mass += n * (excess * p.position_correction);
-            }
+        }
+        if !contacts.contacts.is_empty() {
+            self.report.contacts += contacts.contacts.len();
+            let mut body = Response {
+                inv_mass: 1.0 / self.mass,
+                inv_inertia: inv_i_world,
+                ..Response::default()
+            };
+            let depth = contacts.solve(
+                ctx,
+                &mut body,
+                SolveParams {
+                    iterations: p.contact_iterations,
+                    dt,
+                    slop: p.penetration_slop,
+                    correction: p.position_correction,
+                },
+            );
+            self.report.max_penetration = self.report.max_penetration.max(depth);
+            s.linvel += body.dv;
+            s.angvel += body.dw;
+            s.center_of_mass += body.dx;
+            s.rotation = integrate_rotation(s.rotation, body.dth, 1.0);
+        } else {
+            contacts.solve(ctx, &mut Response::default(), SolveParams::idle(dt));
         }
 
         s.center_of_mass += s.linvel * dt;
         s.rotation = integrate_rotation(s.rotation, s.angvel, dt);
+    }
+}
+
+/// How an [`ImpulseBody`] responds to contact impulses within one solve: the changes of its
+/// velocities and of its pose, linearised at the substep's pose.
+#[derive(Default)]
+struct Response {
+    inv_mass: Real,
+    inv_inertia: Matrix,
+    dv: Vector,
+    dw: Vector,
+    dx: Vector,
+    dth: Vector,
+}
+
+impl Responder for Response {
+    fn k(&self, c: &Contact) -> Matrix {
+        let rx = cross_matrix(c.offset);
+        Matrix::IDENTITY * self.inv_mass - rx * self.inv_inertia * rx
+    }
+
+    fn dv(&self, c: &Contact) -> Vector {
+        self.dv + self.dw.cross(c.offset)
+    }
+
+    fn apply(&mut self, c: &Contact, j: Vector) {
+        self.dv += j * self.inv_mass;
+        self.dw += self.inv_inertia * c.offset.cross(j);
+    }
+
+    fn dx(&self, c: &Contact) -> Vector {
+        self.dx + self.dth.cross(c.offset)
+    }
+
+    fn push(&mut self, c: &Contact, p: Vector) {
+        self.dx += p * self.inv_mass;
+        self.dth += self.inv_inertia * c.offset.cross(p);
     }
 }
 
@@ -517,6 +579,12 @@ impl Effect for ImpulseBody {
 
     fn is_active(&self) -> bool {
         self.life.is_active()
+    }
+
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() {
+            self.contacts.push_support(ctx);
+        }
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
@@ -552,6 +620,7 @@ impl Effect for ImpulseBody {
             &mut self.candidates,
         );
 
+        self.contacts.begin_frame(dt);
         for k in 0..substeps {
             // Substep k meets moving colliders where they were at its time.
             let lag = (substeps - 1 - k) as Real * dt;

@@ -16,6 +16,7 @@ mod params;
 pub use builder::ShapeMatchBuilder;
 pub use params::ShapeMatchParameters;
 
+use crate::coupling::rigid::RigidContacts;
 use contacts::Scratch;
 
 /// A body of particles held to a shape by shape matching, colliding particle by particle with
@@ -23,13 +24,17 @@ use contacts::Scratch;
 ///
 /// Per substep:
 /// 1. `v_i += dt g`, damping.
-/// 2. Contacts of the particles inside colliders, solved by Gauss-Seidel on velocities
+/// 2. Contacts of the particles inside colliders, kept from substep to substep and frame to
+///    frame with their impulses, solved by warm-started Gauss-Seidel on velocities
 ///    (restitution from the approach speed at detection, Coulomb friction on the accumulated
-///    impulse) and then on positions (push-out). A contact impulse acts on the matched motion with
-///    the body's whole mass and inertia (share `alpha`) and on the particle alone (share
-///    `1 - alpha`); the reaction goes to dynamic rapier bodies. Applying impulses to the single
-///    particle, as the original method does, makes a rigid body respond to a contact with only
-///    the contacting particles' mass: a box landing flat then loses most of its bounce.
+///    impulse) and then on positions (push-out beyond `penetration_slop`); dynamic rapier bodies
+///    get the last substep's reactions as forces before rapier's step (see
+///    [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)). A
+///    contact impulse acts on the matched motion with the body's whole mass and inertia (share
+///    `alpha`) and on the particle alone (share `1 - alpha`); the reaction goes to dynamic rapier
+///    bodies. Applying impulses to the single particle, as the original method does, makes a
+///    rigid body respond to a contact with only the contacting particles' mass: a box landing
+///    flat then loses most of its bounce.
 /// 3. `x_i += dt v_i`.
 /// 4. Shape matching: `c = sum m x / M`, `A_pq = sum m (x - c) r^T`, `R` its proper rotation
 ///    (`det R = +1`, also when `det A_pq < 0`), goal `g_i = c + (beta A + (1 - beta) R) r_i`,
@@ -47,6 +52,7 @@ pub struct ShapeMatchBody {
     life: Lifecycle<ParticleState>,
     report: RigidReport,
     candidates: Vec<ColliderHandle>,
+    contacts: RigidContacts,
     scratch: Scratch,
 }
 
@@ -146,7 +152,7 @@ impl ShapeMatchBody {
         for v in &mut self.state.velocities {
             *v = (*v + gravity * dt) * damp;
         }
-        self.solve_contacts(ctx, resting, lag);
+        self.solve_contacts(ctx, dt, resting, lag);
         for (x, v) in self.state.positions.iter_mut().zip(&self.state.velocities) {
             *x += *v * dt;
         }
@@ -227,6 +233,12 @@ impl Effect for ShapeMatchBody {
         self.life.is_active()
     }
 
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() {
+            self.contacts.push_support(ctx);
+        }
+    }
+
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         if !self.life.begin(&mut self.state) {
             return;
@@ -258,6 +270,7 @@ impl Effect for ShapeMatchBody {
             self.params.groups,
             &mut self.candidates,
         );
+        self.contacts.begin_frame(dt);
         for k in 0..substeps {
             // Substep k meets moving colliders where they were at its time.
             let lag = (substeps - 1 - k) as Real * dt;
