@@ -124,7 +124,10 @@ impl ClothBuilder {
     }
 
     /// How the vertex masses are given (see [`Mass`]); the shorthands below set it too.
-    /// Default `Mass::PerVertex(1.0)` (the classic scene).
+    /// Default `Mass::PerVertex(1.0)` (the classic scene). Not yet an areal density: with
+    /// the solver's 32 Jacobi iterations a cloth of fabric weight (0.3 kg/m², 11 g per vertex on
+    /// a 0.2 m grid) does not carry a 10 kg box (it tears through at strain 2.4–2.7, see the
+    /// coupling suite), so pass [`ClothBuilder::density`] where a light cloth is wanted.
     ///
     /// - [`Mass::Density`]: an areal density (kg/m²); each triangle gives a third of its area
     ///   times the density to each corner (lumped mass).

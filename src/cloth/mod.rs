@@ -41,6 +41,11 @@
 //!      restitution and friction relative to the collider's velocity and mass-split reactions
 //!      on dynamic bodies: new contacts, fast ones, and whatever the solve left inside.
 //!
+//!    - *triangle contacts* (experimental, off by default,
+//!      [`ClothParameters::triangle_contacts`]): every triangle near a collider is kept
+//!      `thickness` from the collider's shape (parry's triangle–shape contact), by barycentric
+//!      weights, with the opposite impulse on a dynamic body.
+//!
 //!    Colliders are met where they were at the end of each substep (rewound from rapier's
 //!    end-of-frame pose by their velocity). Momentum: without fixed pins, the impulses of the
 //!    clamps and body pins are made to add up exactly to the momentum the solve gave the cloth,
@@ -48,7 +53,8 @@
 //!
 //! # What pliant guarantees about passing through colliders
 //!
-//! Vertices, not triangles, collide. With [`ClothParameters::swept_contacts`] on (the
+//! By default vertices, not triangles, collide (see
+//! [`ClothParameters::triangle_contacts`] for triangles). With [`ClothParameters::swept_contacts`] on (the
 //! default), each substep sweeps each vertex's motion relative to each collider's motion over
 //! that substep (rapier keeps no previous pose; it is extrapolated back from the body's
 //! velocity): a vertex whose path entered a collider is put back at the entry point on the side
@@ -107,6 +113,7 @@ mod rest;
 pub mod solve;
 mod state;
 mod step;
+mod triangles;
 mod workspace;
 
 #[cfg(test)]

@@ -197,6 +197,25 @@ pub struct ClothParameters {
     /// for vertices moving relative to it by more than the thickness. `false` switches it off
     /// (fast or thin colliders can then pass through).
     pub swept_contacts: bool,
+    /// Triangle contacts after each substep's vertex contacts (experimental): every triangle
+    /// near a collider is kept [`ContactParameters::thickness`] away from the collider's
+    /// shape (parry's contact query between the triangle and the shape, for every rapier
+    /// shape), so that a ball smaller than a cell cannot pass between vertices and a box's
+    /// corner or edge does not cut into a triangle's face. The correction (positions only)
+    /// and an inelastic impulse with friction act on the triangle's vertices by barycentric
+    /// weights; the opposite impulse goes to a dynamic body. Default `false`. Cost: one parry
+    /// contact query per triangle whose bounds meet a collider's, plus a second pass over the
+    /// touching ones, per substep; nothing for a cloth away from colliders.
+    ///
+    /// What it does to catching and resting (the coupling suite, `tests/coupling/cloth.rs`,
+    /// at the `trampoline` example's parameters): a 1 kg ball of radius 0.15 m on 0.2 m cells
+    /// is caught with no cut into the cloth (0.06 m without); a 10 kg box face-down is caught
+    /// (implicit: no cut; PBD: 0.09 m, 0.17 m without), but a box dropped corner-first tears
+    /// through (without: caught, 0.19 m cut). It is not yet momentum balanced against a light
+    /// free cloth (gravity off, a ball thrown in: 24 % drift, energy rises), which is why it
+    /// is off by default: the correction moves the cloth alone, the heavy or lagged rigid body
+    /// never gives way.
+    pub triangle_contacts: bool,
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
     /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.
     pub sweep_reach: Real,
@@ -229,6 +248,7 @@ impl Default for ClothParameters {
                 resting_speed: 0.05,
             },
             swept_contacts: true,
+            triangle_contacts: false,
             sweep_reach: 1.0,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),

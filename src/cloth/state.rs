@@ -43,6 +43,12 @@ pub struct ClothReport {
     pub contacts: usize,
     /// Deepest penetration corrected (m).
     pub max_depth: Real,
+    /// Triangle–collider contacts corrected, summed over the substeps (see
+    /// [`ClothParameters::triangle_contacts`]).
+    pub triangle_contacts: usize,
+    /// Deepest triangle overlap found before correction, `thickness - distance` (m): how far
+    /// a collider's surface had come into a triangle's contact skin.
+    pub max_overlap: Real,
     /// Wall time of the frame in [`Effect::after_rigid`].
     pub time: Duration,
 }

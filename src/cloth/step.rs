@@ -164,6 +164,11 @@ impl Cloth {
             let stats = self.vertex_contacts(ctx, h, lag);
             report.contacts += stats.contacts;
             report.max_depth = report.max_depth.max(stats.max_depth);
+            if p.triangle_contacts {
+                let tri = self.triangle_contacts(ctx, lag);
+                report.triangle_contacts += tri.contacts;
+                report.max_overlap = report.max_overlap.max(tri.max_overlap);
+            }
         }
         self.pin_last = pin_end;
         (report.max_strain, report.mean_strain) = self.edge_strain();

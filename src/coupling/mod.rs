@@ -12,6 +12,34 @@
 //!   broad-phase query per effect and step).
 //! - [`resolve_particle_contacts`] and its variants at a substep's time and swept along each
 //!   particle's motion.
+//!
+//! # Cloth
+//!
+//! A [`Cloth`](crate::cloth::Cloth) meets rapier's colliders in [`Stage::AfterRigid`](crate::Stage),
+//! at each substep, in three layers (see the [cloth module](crate::cloth) for the details):
+//!
+//! 1. *Clamps inside the solve*: vertices within twice the thickness of a collider are held on
+//!    its tangent plane; against a dynamic body each carries its share of the body's effective
+//!    mass (mass splitting), and the clamp's multiplier goes to the body as an impulse, so a
+//!    heavy body on a light cloth is carried by the springs' tension.
+//! 2. *Vertex contacts after the solve*: [`resolve_particle_contacts_swept`] keeps every vertex
+//!    the thickness outside every collider, swept along its motion, with mass-split reactions.
+//! 3. *Triangle contacts* (experimental, off by default:
+//!    [`ClothParameters::triangle_contacts`](crate::cloth::ClothParameters::triangle_contacts)):
+//!    parry's contact query between each nearby cloth triangle and the collider's shape (any
+//!    rapier shape), the correction and an inelastic impulse spread over the triangle's
+//!    vertices by barycentric weights, the opposite impulse on a dynamic body. It keeps a ball
+//!    smaller than a cell from passing between vertices; it does not yet hold a box dropped
+//!    corner-first, and it is not yet momentum balanced against a light free cloth, hence off.
+//!
+//! Every reaction reaches rapier through the ledger after rapier's step, so a body feels the
+//! cloth one frame late (the lag of [`World::step`](crate::World::step)'s contract, unchanged).
+//! How long a cloth keeps bouncing under a body is set by
+//! [`ClothParameters::spring_damping`](crate::cloth::ClothParameters::spring_damping) (implicit
+//! solver: it damps the springs' stretching rate, not the motion) and
+//! [`ClothParameters::linear_damping`](crate::cloth::ClothParameters::linear_damping) (both
+//! solvers: it damps absolute velocities, so it also slows free flight, about 3 m/s per second
+//! at 10 m/s with its default 0.303 /s).
 
 mod mass_split;
 mod particles;
