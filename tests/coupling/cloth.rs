@@ -26,7 +26,6 @@ fn solvers() -> [(&'static str, ClothSolver); 2] {
 enum Shape {
     Ball { r: Real },
     Cuboid { half: Vector },
-    Capsule { half: Real, r: Real },
 }
 
 impl Shape {
@@ -34,7 +33,6 @@ impl Shape {
         match self {
             Shape::Ball { r } => ColliderBuilder::ball(r),
             Shape::Cuboid { half } => ColliderBuilder::cuboid(half.x, half.y, half.z),
-            Shape::Capsule { half, r } => ColliderBuilder::capsule_y(half, r),
         }
     }
 }
@@ -223,10 +221,10 @@ fn cube(mass: Real, half: Real) -> Drop {
 fn corner_cube(mass: Real, half: Real) -> Drop {
     // Rotate (1, 1, 1)/sqrt 3 onto y: about (1, 0, -1)/sqrt 2 by acos(1/sqrt 3).
     let axis = Vector::new(1.0, 0.0, -1.0).normalize();
-    let angle = (1.0 / (3.0 as Real).sqrt()).acos();
+    let angle = (1.0 / Real::sqrt(3.0)).acos();
     Drop {
         rotation: axis * angle,
-        lowest: -half * (3.0 as Real).sqrt(),
+        lowest: -half * Real::sqrt(3.0),
         ..cube(mass, half)
     }
 }
