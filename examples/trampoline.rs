@@ -103,6 +103,9 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         linear_damping: 4.0,
         spring_damping: 50.0,
         substeps: 2,
+        // The box's edges and corners meet the cloth's triangles, not only its vertices: it
+        // rests on the cloth, not in it.
+        triangle_contacts: true,
         ..Default::default()
     };
     let cloth = world.effects.insert(builder.parameters(params).build()?);

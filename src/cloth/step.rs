@@ -165,7 +165,7 @@ impl Cloth {
             report.contacts += stats.contacts;
             report.max_depth = report.max_depth.max(stats.max_depth);
             if p.triangle_contacts {
-                let tri = self.triangle_contacts(ctx, lag);
+                let tri = self.triangle_contacts(ctx, h, lag);
                 report.triangle_contacts += tri.contacts;
                 report.max_overlap = report.max_overlap.max(tri.max_overlap);
             }

@@ -73,6 +73,7 @@ impl Cloth {
     pub(super) fn triangle_contacts(
         &mut self,
         ctx: &mut StepContext<'_>,
+        h: Real,
         lag: Real,
     ) -> TriangleStats {
         let mut stats = TriangleStats::default();
@@ -159,8 +160,8 @@ impl Cloth {
                     &targets[j as usize],
                     verts,
                     (&mut self.state.positions, &mut self.state.velocities),
-                    &self.inv_mass,
-                    (&c, overlap, lag),
+                    (&self.inv_mass, &self.rest.masses),
+                    (&c, overlap, lag, h),
                 );
             }
         }
@@ -174,8 +175,8 @@ fn resolve_triangle(
     target: &Target,
     tri: [usize; 3],
     (positions, velocities): (&mut [Vector], &mut [Vector]),
-    inv_mass: &[Real],
-    (c, overlap, lag): (&query::Contact, Real, Real),
+    (inv_mass, masses): (&[Real], &[Real]),
+    (c, overlap, lag, h): (&query::Contact, Real, Real, Real),
 ) {
     let x = &*positions;
     let bary = barycentric(x[tri[0]], x[tri[1]], x[tri[2]], c.point1);
@@ -193,40 +194,51 @@ fn resolve_triangle(
             return;
         }
     }
-    // Position: the triangle point moves out by the overlap.
-    for q in 0..3 {
-        positions[tri[q]] += n * (overlap * bary[q] * w[q] / w_tri);
-    }
-    // Velocity: an inelastic impulse on the approaching part, with Coulomb friction.
     let point = c.point2;
-    let v_tri: Vector = (0..3).map(|q| velocities[tri[q]] * bary[q]).sum();
-    let shift = ctx.colliders.velocity_at(target.body, point) * lag;
-    let v_body = ctx.body_velocity_at(target.body, point + shift);
-    let v_rel = v_tri - v_body;
-    let vn = v_rel.dot(n);
-    if vn >= 0.0 {
-        return;
-    }
     let k_body = match (target.reactive, target.body) {
         (true, Some(b)) => body_inverse_mass_matrix(&ctx.colliders.bodies()[b], point),
         _ => crate::math::Matrix::ZERO,
     };
     let w_n = w_tri + n.dot(k_body * n);
-    let jn = -vn / w_n;
+    let mut impulse = Vector::ZERO;
+    let v_before = tri.map(|i| velocities[i]);
+    // Position: an impulse that separates the pair by the overlap within the substep, shared
+    // by inverse masses; the cloth moves (and keeps the velocity of that move), the body
+    // receives the opposite impulse.
+    let p = overlap / w_n;
+    for q in 0..3 {
+        let dx = n * (p * bary[q] * w[q]);
+        positions[tri[q]] += dx;
+        velocities[tri[q]] += dx / h;
+    }
+    impulse += n * (p / h);
+    // Velocity: an inelastic impulse on the approaching part, with Coulomb friction.
+    let v_tri: Vector = (0..3).map(|q| velocities[tri[q]] * bary[q]).sum();
+    let shift = ctx.colliders.velocity_at(target.body, point) * lag;
+    let v_body = ctx.body_velocity_at(target.body, point + shift) - k_body * impulse;
+    let v_rel = v_tri - v_body;
+    let vn = v_rel.dot(n);
+    let jn = (-vn / w_n).max(0.0);
     let vt = v_rel - n * vn;
     let vt_len = vt.length();
-    let mut impulse = n * jn;
+    let mut contact = n * jn;
+    let jn_total = jn + impulse.length();
     if vt_len > 1.0e-9 {
         let dir = vt / vt_len;
         let w_t = w_tri + dir.dot(k_body * dir);
-        let jt = (vt_len / w_t).min(target.friction * jn);
-        impulse -= dir * jt;
+        let jt = (vt_len / w_t).min(target.friction * jn_total);
+        contact -= dir * jt;
     }
     for q in 0..3 {
-        velocities[tri[q]] += impulse * (bary[q] * w[q]);
+        velocities[tri[q]] += contact * (bary[q] * w[q]);
     }
     if target.reactive {
+        // Exactly what the cloth received (summed in f64), so that cloth plus body conserve
+        // momentum to rounding.
+        let received: rapier3d::glamx::DVec3 = (0..3)
+            .map(|q| (velocities[tri[q]] - v_before[q]).as_dvec3() * (masses[tri[q]] as f64))
+            .sum();
         let body = target.body.expect("reactive implies a body");
-        ctx.apply_impulse_at_point(body, -impulse, point);
+        ctx.apply_impulse_at_point(body, -received.as_vec3(), point);
     }
 }

@@ -250,7 +250,10 @@ impl Setup {
             ),
             Setup::ExampleWithTriangles(solver) => (
                 ClothParameters {
-                    solver,
+                    solver: match std::env::var("ITER") {
+                        Ok(v) => solver.with_iterations(v.parse().unwrap()),
+                        _ => solver,
+                    },
                     stiffness: 4000.0,
                     linear_damping: 4.0,
                     spring_damping: 50.0,
@@ -438,9 +441,11 @@ fn default_damping_leaves_free_flight_alone() {
 
 /// Design rule: gravity off, a 1 kg ball thrown at 5 m/s into a free cloth with triangle
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
+/// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
 #[ignore = "fails: implicit, momentum drifts 24 % and energy rises from 12.5 J to 139 J"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
+    let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
         let mut world = World::new();
         world.physics.gravity = Vector::ZERO;
@@ -455,7 +460,8 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
             .vertex_mass(0.05)
             .parameters(ClothParameters {
                 solver,
-                triangle_contacts: true,
+                triangle_contacts: std::env::var("TRI").map_or(true, |v| v == "1"),
+                linear_damping: 0.0,
                 ..Default::default()
             })
             .build()
@@ -491,11 +497,17 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
             "gravity off [{name}]: momentum {p0:?} -> {p1:?} (relative {rel:.2e}), energy {e0:.3} J, \
              max {e_max:.3} J, triangle contacts {tri}"
         );
-        assert!(tri > 0, "{name}: no triangle contact");
-        assert!(rel < 1e-6, "{name}: momentum drifted by {rel}");
-        assert!(
-            e_max <= e0 * (1.0 + 1e-4),
-            "{name}: energy rose to {e_max} from {e0}"
-        );
+        if tri == 0 {
+            failures.push(format!("{name}: no triangle contact"));
+        }
+        if rel >= 1e-6 {
+            failures.push(format!("{name}: momentum drifted by {rel:.2e}"));
+        }
+        if e_max > e0 * (1.0 + 1e-4) {
+            failures.push(format!(
+                "{name}: energy rose to {e_max:.3} J from {e0:.3} J"
+            ));
+        }
     }
+    assert!(failures.is_empty(), "{failures:?}");
 }
