@@ -208,13 +208,16 @@ pub struct ClothParameters {
     /// touching ones, per substep; nothing for a cloth away from colliders.
     ///
     /// What it does to catching and resting (the coupling suite, `tests/coupling/cloth.rs`,
-    /// at the `trampoline` example's parameters): a 1 kg ball of radius 0.15 m on 0.2 m cells
-    /// is caught with no cut into the cloth (0.06 m without); a 10 kg box face-down is caught
-    /// (implicit: no cut; PBD: 0.09 m, 0.17 m without), but a box dropped corner-first tears
-    /// through (without: caught, 0.19 m cut). It is not yet momentum balanced against a light
-    /// free cloth (gravity off, a ball thrown in: 24 % drift, energy rises), which is why it
-    /// is off by default: the correction moves the cloth alone, the heavy or lagged rigid body
-    /// never gives way.
+    /// 21 x 21 over 4 x 4 m, bodies dropped 1 m): at the `trampoline` example's parameters
+    /// (0.05 kg per vertex, `stiffness` 4000, `linear_damping` 4, `spring_damping` 50, 2
+    /// substeps) a 1 kg ball of radius 0.15 m on 0.2 m cells and a 10 kg box face-down are
+    /// caught with no cut into the cloth, both solvers (0.06 m and 0.13–0.18 m without); a box
+    /// dropped corner-first is caught by PBD, but tears through the implicit cloth at 32
+    /// iterations (it holds at 128). At the plain defaults (1 kg per vertex, one substep, no
+    /// spring damping) it makes catching worse (the implicit cloth lets the ball through, a
+    /// ball is thrown off at 56 m/s), which is why it is off by default. Momentum: gravity
+    /// off, a ball thrown into a free cloth, 2e-6 relative drift (implicit) against 2e-7
+    /// without; PBD's clamps already drift 2 % without it and 18 % with it.
     pub triangle_contacts: bool,
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
     /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.

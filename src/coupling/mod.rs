@@ -28,9 +28,11 @@
 //!    [`ClothParameters::triangle_contacts`](crate::cloth::ClothParameters::triangle_contacts)):
 //!    parry's contact query between each nearby cloth triangle and the collider's shape (any
 //!    rapier shape), the correction and an inelastic impulse spread over the triangle's
-//!    vertices by barycentric weights, the opposite impulse on a dynamic body. It keeps a ball
-//!    smaller than a cell from passing between vertices; it does not yet hold a box dropped
-//!    corner-first, and it is not yet momentum balanced against a light free cloth, hence off.
+//!    vertices by barycentric weights (the overlap is removed by an impulse shared by inverse
+//!    masses: the cloth keeps the velocity of that move and the body receives exactly the
+//!    momentum the cloth received). It keeps a ball smaller than a cell from passing between
+//!    vertices and a box's edges out of the triangles on a well-damped, substepped cloth; at
+//!    the plain defaults it makes catching worse, hence off (numbers in its docs).
 //!
 //! Every reaction reaches rapier through the ledger after rapier's step, so a body feels the
 //! cloth one frame late (the lag of [`World::step`](crate::World::step)'s contract, unchanged).

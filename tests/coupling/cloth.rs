@@ -311,25 +311,25 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: defaults (1 kg per vertex, 441 kg) sag the trampoline onto the ground"]
+#[ignore = "fails: caught (0.077 / 0.085 m above), but cuts 0.074 / 0.065 m and not at rest (0.109 / 0.233 m/s), implicit / PBD"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 #[test]
-#[ignore = "fails: defaults (1 kg per vertex, 441 kg) sag the trampoline onto the ground"]
+#[ignore = "fails: caught, but cuts 0.127 / 0.142 m and not at rest (0.059 / 0.111 m/s), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: defaults (1 kg per vertex, 441 kg) sag the trampoline onto the ground"]
+#[ignore = "fails: caught, but cuts 0.138 / 0.140 m; PBD not at rest (0.114 m/s), implicit / PBD"]
 fn trampoline_box_corner_first() {
     check_trampoline("box corner-first", &[corner_cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: defaults (1 kg per vertex, 441 kg) sag the trampoline onto the ground"]
+#[ignore = "fails: all caught, but cuts 0.066–0.143 m; PBD not at rest (0.12–0.67 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -350,8 +350,6 @@ fn triangle_contacts_catch_a_ball_smaller_than_a_cell() {
 }
 
 #[test]
-#[ignore = "fails: implicit caught, cut 0.0000 m; PBD caught but cut 0.0925 m (without \
-            triangle contacts: 0.176 / 0.169 m)"]
 fn triangle_contacts_keep_a_box_face_out_of_the_cloth() {
     check_drops(
         "box",
@@ -362,8 +360,8 @@ fn triangle_contacts_keep_a_box_face_out_of_the_cloth() {
 }
 
 #[test]
-#[ignore = "fails: with triangle contacts the corner-first box tears through (strain 2.1 implicit, \
-            1.4 PBD) and lands on the ground; without them it is caught but cuts 0.19 m"]
+#[ignore = "fails: implicit (32 iterations) tears through (strain 1.86) and lands on the ground; \
+            PBD caught, cut 0.000 m, at rest; implicit at 128 iterations: caught, cut 0.0006 m"]
 fn triangle_contacts_catch_corner_first_box() {
     check_drops(
         "box corner-first",
@@ -443,7 +441,9 @@ fn default_damping_leaves_free_flight_alone() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: implicit, momentum drifts 24 % and energy rises from 12.5 J to 139 J"]
+#[ignore = "fails: implicit: momentum 1.96e-6 relative, energy peaks at 65.6 J from 12.5 J; PBD: \
+            momentum 1.8e-1 relative, 59.0 J (without triangle contacts: 2.2e-7 and 54.1 J, \
+            1.8e-2 and 48.8 J: the clamps already raise the energy transiently)"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
@@ -460,7 +460,7 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
             .vertex_mass(0.05)
             .parameters(ClothParameters {
                 solver,
-                triangle_contacts: std::env::var("TRI").map_or(true, |v| v == "1"),
+                triangle_contacts: std::env::var("TRI").map_or(true, |v| v != "0"),
                 linear_damping: 0.0,
                 ..Default::default()
             })
