@@ -77,7 +77,7 @@ fn pliant_world(n: u32, solver: ClothSolver) -> (World, EffectHandle<pliant::clo
             thickness: SKIN,
             resting_speed: 0.05,
         },
-        ..Default::default()
+        ..ClothParameters::classic()
     };
     let cloth = ClothBuilder::grid(
         Vector::new(-SIZE / 2.0, HEIGHT, -SIZE / 2.0),

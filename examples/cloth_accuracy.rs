@@ -233,7 +233,7 @@ fn main() {
             let params = pliant::cloth::ClothParameters {
                 solver,
                 record_residuals: true,
-                ..Default::default()
+                ..pliant::cloth::ClothParameters::classic()
             };
             let c = ClothBuilder::classic(0.0)
                 .parameters(params)

@@ -88,7 +88,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         .insert_collider(ColliderBuilder::ball(RADIUS).friction(0.3), Some(ball));
     let params = ClothParameters {
         solver: args.solver,
-        ..Default::default()
+        ..ClothParameters::classic()
     };
     let cloth = world
         .effects

@@ -18,7 +18,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use pliant::cloth::{ClothBuilder, ClothParameters, ClothSolver};
+use pliant::cloth::{ClothBuilder, ClothParameters, ClothSolver, TriangleContacts};
 use pliant::export::{Camera, Frame, PreviewSettings, SceneRecorder, SceneRecorderOptions};
 use pliant::prelude::*;
 
@@ -105,7 +105,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         substeps: 2,
         // The box's edges and corners meet the cloth's triangles, not only its vertices: it
         // rests on the cloth, not in it.
-        triangle_contacts: true,
+        triangle_contacts: TriangleContacts::All,
         ..Default::default()
     };
     let cloth = world.effects.insert(builder.parameters(params).build()?);

@@ -188,7 +188,7 @@ pub fn sweeps(progress: &mut Progress) -> Vec<Sweep> {
         let mut w = world();
         let params = ClothParameters {
             solver: pbd(its),
-            ..Default::default()
+            ..ClothParameters::classic()
         };
         let h = w.effects.insert(
             ClothBuilder::classic(0.0)

@@ -41,8 +41,8 @@
 //!      restitution and friction relative to the collider's velocity and mass-split reactions
 //!      on dynamic bodies: new contacts, fast ones, and whatever the solve left inside.
 //!
-//!    - *triangle contacts* (experimental, off by default,
-//!      [`ClothParameters::triangle_contacts`]): every triangle near a collider is kept
+//!    - *triangle contacts* ([`ClothParameters::triangle_contacts`], by default against
+//!      fixed and kinematic colliders only): every triangle near a collider is kept
 //!      `thickness` from the collider's shape (parry's triangle–shape contact), by barycentric
 //!      weights, with the opposite impulse on a dynamic body.
 //!
@@ -53,7 +53,7 @@
 //!
 //! # What pliant guarantees about passing through colliders
 //!
-//! By default vertices, not triangles, collide (see
+//! Against dynamic bodies vertices, not triangles, collide by default (see
 //! [`ClothParameters::triangle_contacts`] for triangles). With [`ClothParameters::swept_contacts`] on (the
 //! default), each substep sweeps each vertex's motion relative to each collider's motion over
 //! that substep (rapier keeps no previous pose; it is extrapolated back from the body's
@@ -122,6 +122,7 @@ mod tests;
 pub use builder::{ClothBuilder, Pin, PinTarget};
 pub use params::{
     Chebyshev, ClothParameters, ClothSolver, DiagonalHessian, SpectralRadius, StrainLimits,
+    TriangleContacts,
 };
 pub use rest::{ClothRest, Spring, SpringKind, DEGENERATE_SPRING_RATIO};
 pub use solve::ImplicitReport;

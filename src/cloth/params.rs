@@ -164,6 +164,31 @@ impl Default for ClothSolver {
     }
 }
 
+/// Which colliders a cloth's triangles (not only its vertices) collide with (see
+/// [`ClothParameters::triangle_contacts`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TriangleContacts {
+    /// Vertices only (the classic behaviour: a collider may pass between vertices or cut into
+    /// a triangle's face).
+    Off,
+    /// Fixed and kinematic colliders (the default): drapes and a cloth lying on the ground.
+    #[default]
+    Static,
+    /// Every collider, dynamic rapier bodies too (they receive the opposite impulses).
+    All,
+}
+
+impl TriangleContacts {
+    /// Whether a collider whose body is dynamic (`reactive`) is met by triangles.
+    pub fn meets(self, reactive: bool) -> bool {
+        match self {
+            TriangleContacts::Off => false,
+            TriangleContacts::Static => !reactive,
+            TriangleContacts::All => true,
+        }
+    }
+}
+
 /// The knobs of a [`Cloth`](super::Cloth). May be changed between steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClothParameters {
@@ -197,13 +222,15 @@ pub struct ClothParameters {
     /// for vertices moving relative to it by more than the thickness. `false` switches it off
     /// (fast or thin colliders can then pass through).
     pub swept_contacts: bool,
-    /// Triangle contacts after each substep's vertex contacts (experimental): every triangle
-    /// near a collider is kept [`ContactParameters::thickness`] away from the collider's
+    /// Triangle contacts after each substep's vertex contacts: every triangle near a collider is kept [`ContactParameters::thickness`] away from the collider's
     /// shape (parry's contact query between the triangle and the shape, for every rapier
     /// shape), so that a ball smaller than a cell cannot pass between vertices and a box's
     /// corner or edge does not cut into a triangle's face. The correction (positions only)
     /// and an inelastic impulse with friction act on the triangle's vertices by barycentric
-    /// weights; the opposite impulse goes to a dynamic body. Default `false`. Cost: one parry
+    /// weights; the opposite impulse goes to a dynamic body. Default
+    /// [`TriangleContacts::Static`] (fixed and kinematic colliders: drapes over a capsule, a
+    /// hull and a box then have no triangle cut deeper than the thickness, against 0.07–0.20 m
+    /// without, and PBD's edge strain falls from 0.24–0.99 to 0.09–0.12). Cost: one parry
     /// contact query per triangle whose bounds meet a collider's, plus a second pass over the
     /// touching ones, per substep; nothing for a cloth away from colliders.
     ///
@@ -215,10 +242,11 @@ pub struct ClothParameters {
     /// dropped corner-first is caught by PBD, but tears through the implicit cloth at 32
     /// iterations (it holds at 128). At the plain defaults (1 kg per vertex, one substep, no
     /// spring damping) it makes catching worse (the implicit cloth lets the ball through, a
-    /// ball is thrown off at 56 m/s), which is why it is off by default. Momentum: gravity
+    /// ball is thrown off at 56 m/s), which is why dynamic bodies are left out by default.
+    /// Momentum: gravity
     /// off, a ball thrown into a free cloth, 2e-6 relative drift (implicit) against 2e-7
     /// without; PBD's clamps already drift 2 % without it and 18 % with it.
-    pub triangle_contacts: bool,
+    pub triangle_contacts: TriangleContacts,
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
     /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.
     pub sweep_reach: Real,
@@ -251,7 +279,7 @@ impl Default for ClothParameters {
                 resting_speed: 0.05,
             },
             swept_contacts: true,
-            triangle_contacts: false,
+            triangle_contacts: TriangleContacts::Static,
             sweep_reach: 1.0,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
@@ -261,6 +289,16 @@ impl Default for ClothParameters {
 }
 
 impl ClothParameters {
+    /// The classic scenes' settings (the defaults before triangle contacts): vertices only
+    /// ([`TriangleContacts::Off`]). The classic examples, the `cloth_vs_rapier` benchmark and
+    /// the accuracy report use it, so their numbers stay.
+    pub fn classic() -> Self {
+        Self {
+            triangle_contacts: TriangleContacts::Off,
+            ..Self::default()
+        }
+    }
+
     /// Checks every value's range (the contact's through [`ContactParameters::validate`]).
     /// Called when building and at the start of every step.
     ///

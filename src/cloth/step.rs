@@ -164,7 +164,7 @@ impl Cloth {
             let stats = self.vertex_contacts(ctx, h, lag);
             report.contacts += stats.contacts;
             report.max_depth = report.max_depth.max(stats.max_depth);
-            if p.triangle_contacts {
+            if p.triangle_contacts != super::TriangleContacts::Off {
                 let tri = self.triangle_contacts(ctx, h, lag);
                 report.triangle_contacts += tri.contacts;
                 report.max_overlap = report.max_overlap.max(tri.max_overlap);

@@ -24,7 +24,7 @@
 //!    heavy body on a light cloth is carried by the springs' tension.
 //! 2. *Vertex contacts after the solve*: [`resolve_particle_contacts_swept`] keeps every vertex
 //!    the thickness outside every collider, swept along its motion, with mass-split reactions.
-//! 3. *Triangle contacts* (experimental, off by default:
+//! 3. *Triangle contacts* (by default against fixed and kinematic colliders only:
 //!    [`ClothParameters::triangle_contacts`](crate::cloth::ClothParameters::triangle_contacts)):
 //!    parry's contact query between each nearby cloth triangle and the collider's shape (any
 //!    rapier shape), the correction and an inelastic impulse spread over the triangle's
@@ -32,7 +32,8 @@
 //!    masses: the cloth keeps the velocity of that move and the body receives exactly the
 //!    momentum the cloth received). It keeps a ball smaller than a cell from passing between
 //!    vertices and a box's edges out of the triangles on a well-damped, substepped cloth; at
-//!    the plain defaults it makes catching worse, hence off (numbers in its docs).
+//!    the plain defaults it makes catching dynamic bodies worse, hence only static colliders
+//!    by default (numbers in its docs).
 //!
 //! Every reaction reaches rapier through the ledger after rapier's step, so a body feels the
 //! cloth one frame late (the lag of [`World::step`](crate::World::step)'s contract, unchanged).
