@@ -41,8 +41,8 @@
 //!      restitution and friction relative to the collider's velocity and mass-split reactions
 //!      on dynamic bodies: new contacts, fast ones, and whatever the solve left inside.
 //!
-//!    - *triangle contacts* ([`ClothParameters::triangle_contacts`], by default against
-//!      fixed and kinematic colliders only): every triangle near a collider is kept
+//!    - *triangle contacts* ([`ClothParameters::triangle_contacts`], on by default): every
+//!      triangle near a collider is kept
 //!      `thickness` from the collider's shape (parry's triangle–shape contact), by barycentric
 //!      weights, with the opposite impulse on a dynamic body.
 //!
@@ -53,8 +53,9 @@
 //!
 //! # What pliant guarantees about passing through colliders
 //!
-//! Against dynamic bodies vertices, not triangles, collide by default (see
-//! [`ClothParameters::triangle_contacts`] for triangles). With [`ClothParameters::swept_contacts`] on (the
+//! Vertices collide, and by default triangles too ([`ClothParameters::triangle_contacts`]:
+//! a collider smaller than a cell cannot pass between the vertices of a triangle that touches
+//! it, and an edge or corner does not cut into a face). With [`ClothParameters::swept_contacts`] on (the
 //! default), each substep sweeps each vertex's motion relative to each collider's motion over
 //! that substep (rapier keeps no previous pose; it is extrapolated back from the body's
 //! velocity): a vertex whose path entered a collider is put back at the entry point on the side

@@ -168,13 +168,15 @@ impl Default for ClothSolver {
 /// [`ClothParameters::triangle_contacts`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum TriangleContacts {
-    /// Vertices only (the classic behaviour: a collider may pass between vertices or cut into
-    /// a triangle's face).
+    /// Vertices only (the classic behaviour, [`ClothParameters::classic`]: a collider may pass
+    /// between vertices or cut into a triangle's face).
     Off,
-    /// Fixed and kinematic colliders (the default): drapes and a cloth lying on the ground.
-    #[default]
+    /// Fixed and kinematic colliders only (drapes, a cloth lying on the ground); dynamic bodies
+    /// meet the vertices only.
     Static,
-    /// Every collider, dynamic rapier bodies too (they receive the opposite impulses).
+    /// Every collider, dynamic rapier bodies too (they receive the opposite impulses). The
+    /// default.
+    #[default]
     All,
 }
 
@@ -222,30 +224,32 @@ pub struct ClothParameters {
     /// for vertices moving relative to it by more than the thickness. `false` switches it off
     /// (fast or thin colliders can then pass through).
     pub swept_contacts: bool,
-    /// Triangle contacts after each substep's vertex contacts: every triangle near a collider is kept [`ContactParameters::thickness`] away from the collider's
-    /// shape (parry's contact query between the triangle and the shape, for every rapier
-    /// shape), so that a ball smaller than a cell cannot pass between vertices and a box's
-    /// corner or edge does not cut into a triangle's face. The correction (positions only)
-    /// and an inelastic impulse with friction act on the triangle's vertices by barycentric
-    /// weights; the opposite impulse goes to a dynamic body. Default
-    /// [`TriangleContacts::Static`] (fixed and kinematic colliders: drapes over a capsule, a
-    /// hull and a box then have no triangle cut deeper than the thickness, against 0.07–0.20 m
-    /// without, and PBD's edge strain falls from 0.24–0.99 to 0.09–0.12). Cost: one parry
-    /// contact query per triangle whose bounds meet a collider's, plus a second pass over the
-    /// touching ones, per substep; nothing for a cloth away from colliders.
+    /// Triangle contacts after each substep's vertex contacts: every triangle near a collider
+    /// is kept [`ContactParameters::thickness`] away from the collider's shape (parry's
+    /// contact query between the triangle and the shape, for every rapier shape), so that a
+    /// ball smaller than a cell cannot pass between vertices and a box's corner or edge does
+    /// not cut into a triangle's face. The overlap is removed by an impulse shared by the
+    /// triangle's generalised inverse mass (`sum b_i^2 w_i`, barycentric weights `b_i`) and the
+    /// body's inverse mass matrix at the contact: the vertices move by their share and keep the
+    /// velocity of that move, and a dynamic body receives exactly the momentum the vertices
+    /// received, opposite. An inelastic impulse with Coulomb friction then removes the
+    /// approaching relative velocity. Each contact's overlap is re-evaluated against what the
+    /// earlier contacts of the pass moved (shared vertices, impulses already queued on a
+    /// dynamic body), so nothing is corrected twice. Default [`TriangleContacts::All`];
+    /// [`ClothParameters::classic`] has [`TriangleContacts::Off`]. Cost: one parry contact query
+    /// per triangle whose bounds meet a collider's, plus a second pass over the touching ones,
+    /// per substep; nothing for a cloth away from colliders.
     ///
-    /// What it does to catching and resting (the coupling suite, `tests/coupling/cloth.rs`,
-    /// 21 x 21 over 4 x 4 m, bodies dropped 1 m): at the `trampoline` example's parameters
-    /// (0.05 kg per vertex, `stiffness` 4000, `linear_damping` 4, `spring_damping` 50, 2
-    /// substeps) a 1 kg ball of radius 0.15 m on 0.2 m cells and a 10 kg box face-down are
-    /// caught with no cut into the cloth, both solvers (0.06 m and 0.13–0.18 m without); a box
-    /// dropped corner-first is caught by PBD, but tears through the implicit cloth at 32
-    /// iterations (it holds at 128). At the plain defaults (1 kg per vertex, one substep, no
-    /// spring damping) it makes catching worse (the implicit cloth lets the ball through, a
-    /// ball is thrown off at 56 m/s), which is why dynamic bodies are left out by default.
-    /// Momentum: gravity
-    /// off, a ball thrown into a free cloth, 2e-6 relative drift (implicit) against 2e-7
-    /// without; PBD's clamps already drift 2 % without it and 18 % with it.
+    /// What it does to catching and resting (the coupling suite, `tests/coupling/cloth.rs`:
+    /// 21 x 21 over 4 x 4 m pinned at its corners, bodies dropped 1 m, both solvers): at the
+    /// defaults a 1 kg ball (r 0.15 m, cells 0.2 m), a 10 kg box and the box corner-first are
+    /// all caught, cutting 0.014–0.037 m into the cloth (the thickness is 0.02 m); with vertex
+    /// contacts only the implicit cloth lets the ball and the box through and the others cut
+    /// 0.06–0.17 m. Drapes over a capsule, a hull and a box: no cut (0.07–0.20 m without); the
+    /// edge strain of these heavy default cloths (1 kg per vertex) stays high either way
+    /// (0.27–2.1 with, 0.24–1.05 without). It does not damp: how long a body
+    /// keeps bouncing is set by [`ClothParameters::spring_damping`] and
+    /// [`ClothParameters::linear_damping`].
     pub triangle_contacts: TriangleContacts,
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
     /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.
@@ -279,7 +283,7 @@ impl Default for ClothParameters {
                 resting_speed: 0.05,
             },
             swept_contacts: true,
-            triangle_contacts: TriangleContacts::Static,
+            triangle_contacts: TriangleContacts::All,
             sweep_reach: 1.0,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
@@ -290,7 +294,7 @@ impl Default for ClothParameters {
 
 impl ClothParameters {
     /// The classic scenes' settings (the defaults before triangle contacts): vertices only
-    /// ([`TriangleContacts::Off`]). The classic examples, the `cloth_vs_rapier` benchmark and
+    /// ([`TriangleContacts::Off`]), everything else as [`ClothParameters::default`]. The classic examples, the `cloth_vs_rapier` benchmark and
     /// the accuracy report use it, so their numbers stay.
     pub fn classic() -> Self {
         Self {

@@ -83,13 +83,17 @@ impl Cloth {
         let t = self.params.contact.thickness;
         let material = self.params.contact.material;
         let view = ctx.colliders;
+        let which = self.params.triangle_contacts;
         let targets: Vec<Target> =
             self.candidates
                 .iter()
                 .filter_map(|&h| {
                     let co = view.colliders().get(h)?;
-                    let pose = view.previous_pose(h, lag)?;
                     let body = co.parent();
+                    if !which.meets(view.is_reactive(body)) {
+                        return None;
+                    }
+                    let pose = view.previous_pose(h, lag)?;
                     Some(Target {
                         collider: h,
                         body,
@@ -200,6 +204,21 @@ fn resolve_triangle(
         _ => crate::math::Matrix::ZERO,
     };
     let w_n = w_tri + n.dot(k_body * n);
+    // The overlap as it is now: the triangle's point may have moved since the query (its
+    // neighbours' corrections move shared vertices), and a dynamic body will move by the
+    // impulses already queued on it (other triangles of this pass, the clamps): neither is
+    // corrected twice (without this a light ball in a pocket of triangles was thrown out at
+    // 56 m/s).
+    let p_now: Vector = (0..3).map(|q| positions[tri[q]] * bary[q]).sum();
+    let mut overlap = overlap - n.dot(p_now - c.point1);
+    if let (true, Some(b)) = (target.reactive, target.body) {
+        let queued = ctx.body_velocity_at(Some(b), point)
+            - ctx.colliders.bodies()[b].velocity_at_point(point);
+        overlap += n.dot(queued) * h;
+    }
+    if overlap <= 0.0 {
+        overlap = 0.0;
+    }
     let mut impulse = Vector::ZERO;
     let v_before = tri.map(|i| velocities[i]);
     // Position: an impulse that separates the pair by the overlap within the substep, shared

@@ -24,16 +24,16 @@
 //!    heavy body on a light cloth is carried by the springs' tension.
 //! 2. *Vertex contacts after the solve*: [`resolve_particle_contacts_swept`] keeps every vertex
 //!    the thickness outside every collider, swept along its motion, with mass-split reactions.
-//! 3. *Triangle contacts* (by default against fixed and kinematic colliders only:
+//! 3. *Triangle contacts* (on by default,
 //!    [`ClothParameters::triangle_contacts`](crate::cloth::ClothParameters::triangle_contacts)):
 //!    parry's contact query between each nearby cloth triangle and the collider's shape (any
-//!    rapier shape), the correction and an inelastic impulse spread over the triangle's
-//!    vertices by barycentric weights (the overlap is removed by an impulse shared by inverse
-//!    masses: the cloth keeps the velocity of that move and the body receives exactly the
-//!    momentum the cloth received). It keeps a ball smaller than a cell from passing between
-//!    vertices and a box's edges out of the triangles on a well-damped, substepped cloth; at
-//!    the plain defaults it makes catching dynamic bodies worse, hence only static colliders
-//!    by default (numbers in its docs).
+//!    rapier shape). The overlap is removed by an impulse shared by the triangle's generalised
+//!    inverse mass (barycentric weights) and the body's inverse mass matrix; the vertices keep
+//!    the velocity of their move and the body receives exactly the momentum they received,
+//!    opposite; an inelastic impulse with Coulomb friction removes the approach. Each
+//!    contact's overlap is re-evaluated after the earlier ones of the pass (shared vertices,
+//!    impulses already queued on a dynamic body), so nothing is pushed twice: that is what
+//!    keeps a light body in a pocket of many triangles from being thrown out.
 //!
 //! Every reaction reaches rapier through the ledger after rapier's step, so a body feels the
 //! cloth one frame late (the lag of [`World::step`](crate::World::step)'s contract, unchanged).

@@ -50,8 +50,8 @@ struct BodyMeasure {
     max_spin: Real,
 }
 
-/// The height of the cloth surface at `(x, z)` (the triangle containing it in plan view), if
-/// any.
+/// The height of the lowest cloth surface at `(x, z)` (the triangles containing it in plan
+/// view), if any.
 fn surface_height(c: &Cloth, x: Real, z: Real) -> Option<Real> {
     let p = c.positions();
     let mut best: Option<Real> = None;
@@ -65,8 +65,9 @@ fn surface_height(c: &Cloth, x: Real, z: Real) -> Option<Real> {
         let v = ((b.x - a.x) * (z - a.z) - (x - a.x) * (b.z - a.z)) / det;
         if u >= -1e-6 && v >= -1e-6 && u + v <= 1.0 + 1e-6 {
             let y = a.y + u * (b.y - a.y) + v * (d.y - a.y);
-            // The highest sheet under the point (a folded cloth has several).
-            best = Some(best.map_or(y, |h: Real| h.max(y)));
+            // The lowest sheet under the point (a cloth folded over a body has several: a body
+            // that passed through the cloth is below all of them).
+            best = Some(best.map_or(y, |h: Real| h.min(y)));
         }
     }
     best
@@ -120,6 +121,7 @@ fn trampoline(world: &mut World, setup: Setup, n: u32, size: Real) -> EffectHand
     if let Some(m) = vertex_mass {
         b = b.vertex_mass(m);
     }
+
     world.effects.insert(b.parameters(params).build().unwrap())
 }
 
@@ -250,10 +252,7 @@ impl Setup {
             ),
             Setup::ExampleWithTriangles(solver) => (
                 ClothParameters {
-                    solver: match std::env::var("ITER") {
-                        Ok(v) => solver.with_iterations(v.parse().unwrap()),
-                        _ => solver,
-                    },
+                    solver,
                     stiffness: 4000.0,
                     linear_damping: 4.0,
                     spring_damping: 50.0,
@@ -311,25 +310,25 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.077 / 0.085 m above), but cuts 0.074 / 0.065 m and not at rest (0.109 / 0.233 m/s), implicit / PBD"]
+#[ignore = "fails: caught (0.125 m above the cloth, implicit and PBD), cut 0.0250 / 0.0251 m (limit 0.025), not at rest (0.38 / 0.31 m/s)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 #[test]
-#[ignore = "fails: caught, but cuts 0.127 / 0.142 m and not at rest (0.059 / 0.111 m/s), implicit / PBD"]
+#[ignore = "fails: caught, cut 0.020 / 0.022 m, not at rest (0.105 / 0.121 m/s), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: caught, but cuts 0.138 / 0.140 m; PBD not at rest (0.114 m/s), implicit / PBD"]
+#[ignore = "fails: caught, cut 0.019 / 0.019 m, not at rest (0.106 / 0.123 m/s), implicit / PBD"]
 fn trampoline_box_corner_first() {
     check_trampoline("box corner-first", &[corner_cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: all caught, but cuts 0.066–0.143 m; PBD not at rest (0.12–0.67 m/s)"]
+#[ignore = "fails: all caught, cuts 0.014-0.037 m (box, implicit: 0.037), not at rest (0.10-0.20 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -360,8 +359,7 @@ fn triangle_contacts_keep_a_box_face_out_of_the_cloth() {
 }
 
 #[test]
-#[ignore = "fails: implicit (32 iterations) tears through (strain 1.86) and lands on the ground; \
-            PBD caught, cut 0.000 m, at rest; implicit at 128 iterations: caught, cut 0.0006 m"]
+#[ignore = "fails: caught (implicit and PBD), but implicit cuts 0.044 m (PBD 0.011 m)"]
 fn triangle_contacts_catch_corner_first_box() {
     check_drops(
         "box corner-first",
@@ -441,9 +439,7 @@ fn default_damping_leaves_free_flight_alone() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: implicit: momentum 1.96e-6 relative, energy peaks at 65.6 J from 12.5 J; PBD: \
-            momentum 1.8e-1 relative, 59.0 J (without triangle contacts: 2.2e-7 and 54.1 J, \
-            1.8e-2 and 48.8 J: the clamps already raise the energy transiently)"]
+#[ignore = "fails: implicit: momentum 3.0e-7 relative (passes), energy peaks at 46.1 J from 12.5 J (54.1 J without triangle contacts: the clamps raise it transiently); PBD: momentum 1.2e-1 relative (1.8e-2 without), 66.4 J"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
@@ -611,15 +607,14 @@ fn check_drapes(triangles: TriangleContacts) {
 /// Item 6's drapes at the defaults (triangle contacts against the fixed shape): 0 vertices
 /// inside, triangle cut <= thickness + 5 mm, PBD strain <= 10 %.
 #[test]
-#[ignore = "fails: PBD over the hull, max strain 0.122 (capsule 0.098, box 0.090); every cut \
-            0.000 m, 0 vertices inside, both solvers"]
+#[ignore = "fails: 0 vertices inside and no cut (<= 0.002 m) on all three, both solvers, but the heavy default cloth (1 kg per vertex) stretches: max strain 0.34 / 2.09 / 0.91 implicit, PBD 0.27 / 1.45 / 0.86 (capsule / hull / box); at 0.3 kg/m2 implicit passes (0.05-0.09), PBD 0.30 / 1.39 / 0.87"]
 fn drapes_over_capsule_hull_and_box() {
     check_drapes(TriangleContacts::default());
 }
 
 /// The same drapes with vertex contacts only (the classic behaviour), for comparison.
 #[test]
-#[ignore = "fails: cuts 0.074 m (box) and 0.188–0.198 m (hull); PBD strain 0.24 / 0.99 / 0.43"]
+#[ignore = "fails: cuts 0.074 m (box) and 0.19-0.20 m (hull); strain 0.24-1.05"]
 fn drapes_with_vertex_contacts_only() {
     check_drapes(TriangleContacts::Off);
 }
