@@ -228,11 +228,14 @@ pub struct ClothParameters {
     /// is kept [`ContactParameters::thickness`] away from the collider's shape (parry's
     /// contact query between the triangle and the shape, for every rapier shape), so that a
     /// ball smaller than a cell cannot pass between vertices and a box's corner or edge does
-    /// not cut into a triangle's face. The overlap is removed by an impulse shared by the
-    /// triangle's generalised inverse mass (`sum b_i^2 w_i`, barycentric weights `b_i`) and the
-    /// body's inverse mass matrix at the contact: the vertices move by their share and keep the
-    /// velocity of that move, and a dynamic body receives exactly the momentum the vertices
-    /// received, opposite. An inelastic impulse with Coulomb friction then removes the
+    /// not cut into a triangle's face. The triangle's point moves out by the overlap, its
+    /// vertices by barycentric weights `b_i` scaled by their inverse masses (the rapier body
+    /// cannot move before its next step); the part of the overlap that the body's share of the
+    /// pair's inverse mass would have removed becomes an impulse, given to the vertices and,
+    /// opposite, to a dynamic body (so a light body that sank in during rapier's step is pushed
+    /// back out, and a heavy one does not kick the light vertices away from under it). An
+    /// inelastic impulse with Coulomb friction, shared by the triangle's generalised inverse
+    /// mass `sum b_i^2 w_i` and the body's inverse mass matrix at the contact, then removes the
     /// approaching relative velocity. Each contact's overlap is re-evaluated against what the
     /// earlier contacts of the pass moved (shared vertices, impulses already queued on a
     /// dynamic body), so nothing is corrected twice. Default [`TriangleContacts::All`];
@@ -243,12 +246,12 @@ pub struct ClothParameters {
     /// What it does to catching and resting (the coupling suite, `tests/coupling/cloth.rs`:
     /// 21 x 21 over 4 x 4 m pinned at its corners, bodies dropped 1 m, both solvers): at the
     /// defaults a 1 kg ball (r 0.15 m, cells 0.2 m), a 10 kg box and the box corner-first are
-    /// all caught, cutting 0.014–0.037 m into the cloth (the thickness is 0.02 m); with vertex
+    /// all caught, cutting 0.012–0.033 m into the cloth (the thickness is 0.02 m); with vertex
     /// contacts only the implicit cloth lets the ball and the box through and the others cut
-    /// 0.06–0.17 m. Drapes over a capsule, a hull and a box: no cut (0.07–0.20 m without); the
-    /// edge strain of these heavy default cloths (1 kg per vertex) stays high either way
-    /// (0.27–2.1 with, 0.24–1.05 without). It does not damp: how long a body
-    /// keeps bouncing is set by [`ClothParameters::spring_damping`] and
+    /// 0.06–0.17 m. At the `trampoline` example's parameters all three are caught with cuts
+    /// of at most 0.017 m (0.06–0.19 m without). Drapes over a capsule, a hull and a box: no
+    /// cut deeper than 0.008 m (0.07–0.20 m without). It does not damp: how long a body keeps
+    /// bouncing is set by [`ClothParameters::spring_damping`] and
     /// [`ClothParameters::linear_damping`].
     pub triangle_contacts: TriangleContacts,
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept

@@ -224,13 +224,23 @@ fn resolve_triangle(
     // Position: an impulse that separates the pair by the overlap within the substep, shared
     // by inverse masses; the cloth moves (and keeps the velocity of that move), the body
     // receives the opposite impulse.
-    let p = overlap / w_n;
+    // Position: the triangle point moves out by the whole overlap (the rapier body cannot move
+    // before its next step). Velocity: the part of the overlap that the body's own share of
+    // the pair's inverse mass would have removed (`w_body / (w_tri + w_body)`) becomes an
+    // impulse, given to the cloth and, opposite, to the body: a light body is pushed back out
+    // of the cloth it sank into during rapier's step, a heavy one (whose share is ~0) does not
+    // kick the light vertices away from under it.
     for q in 0..3 {
-        let dx = n * (p * bary[q] * w[q]);
-        positions[tri[q]] += dx;
-        velocities[tri[q]] += dx / h;
+        positions[tri[q]] += n * (overlap * bary[q] * w[q] / w_tri);
     }
-    impulse += n * (p / h);
+    let w_body = w_n - w_tri;
+    if w_body > 0.0 {
+        let p = overlap * (w_body / w_n) / w_n;
+        for q in 0..3 {
+            velocities[tri[q]] += n * (p * bary[q] * w[q] / h);
+        }
+        impulse += n * (p / h);
+    }
     // Velocity: an inelastic impulse on the approaching part, with Coulomb friction.
     let v_tri: Vector = (0..3).map(|q| velocities[tri[q]] * bary[q]).sum();
     let shift = ctx.colliders.velocity_at(target.body, point) * lag;

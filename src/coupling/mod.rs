@@ -27,13 +27,14 @@
 //! 3. *Triangle contacts* (on by default,
 //!    [`ClothParameters::triangle_contacts`](crate::cloth::ClothParameters::triangle_contacts)):
 //!    parry's contact query between each nearby cloth triangle and the collider's shape (any
-//!    rapier shape). The overlap is removed by an impulse shared by the triangle's generalised
-//!    inverse mass (barycentric weights) and the body's inverse mass matrix; the vertices keep
-//!    the velocity of their move and the body receives exactly the momentum they received,
-//!    opposite; an inelastic impulse with Coulomb friction removes the approach. Each
-//!    contact's overlap is re-evaluated after the earlier ones of the pass (shared vertices,
-//!    impulses already queued on a dynamic body), so nothing is pushed twice: that is what
-//!    keeps a light body in a pocket of many triangles from being thrown out.
+//!    rapier shape). The triangle moves out of the shape by the overlap (vertices by
+//!    barycentric weights); the body's share of that overlap (by inverse masses) becomes an
+//!    impulse on the vertices and, opposite, on a dynamic body; an inelastic impulse with
+//!    Coulomb friction removes the approach, the body receiving exactly the momentum the
+//!    vertices received. Each contact's overlap is re-evaluated after the earlier ones of the
+//!    pass (shared vertices, impulses already queued on a dynamic body), so nothing is pushed
+//!    twice: that is what keeps a light body in a pocket of many triangles from being thrown
+//!    out.
 //!
 //! Every reaction reaches rapier through the ledger after rapier's step, so a body feels the
 //! cloth one frame late (the lag of [`World::step`](crate::World::step)'s contract, unchanged).

@@ -310,25 +310,25 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.125 m above the cloth, implicit and PBD), cut 0.0250 / 0.0251 m (limit 0.025), not at rest (0.38 / 0.31 m/s)"]
+#[ignore = "fails: caught (0.125 m above the cloth, implicit and PBD), cut 0.0250 / 0.0251 m (limit 0.025), not at rest (0.44 / 0.32 m/s)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 #[test]
-#[ignore = "fails: caught, cut 0.020 / 0.022 m, not at rest (0.105 / 0.121 m/s), implicit / PBD"]
+#[ignore = "fails: caught, cut 0.023 / 0.022 m, not at rest (0.112 / 0.129 m/s), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: caught, cut 0.019 / 0.019 m, not at rest (0.106 / 0.123 m/s), implicit / PBD"]
+#[ignore = "fails: caught, cut 0.018 / 0.013 m, not at rest (0.110 / 0.124 m/s), implicit / PBD"]
 fn trampoline_box_corner_first() {
     check_trampoline("box corner-first", &[corner_cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: all caught, cuts 0.014-0.037 m (box, implicit: 0.037), not at rest (0.10-0.20 m/s)"]
+#[ignore = "fails: all caught, cuts 0.012-0.033 m (box, implicit: 0.033), not at rest (0.10-1.10 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -339,10 +339,10 @@ fn trampoline_all_together() {
     check_trampoline("ball, box and corner box together", &[b, c, k]);
 }
 
-/// Item 2 with triangle contacts on, at the `trampoline` example's parameters: the ball smaller
-/// than a cell (r 0.15 m, cells 0.2 m) is caught and no triangle is cut deeper than the
-/// thickness + 5 mm (resting is not asserted here: see the item 6 cases above). Without
-/// triangle contacts the same ball cuts 0.060–0.064 m into the cloth.
+/// Item 2, at the `trampoline` example's parameters (a well-damped cloth, 2 substeps): the ball
+/// smaller than a cell (r 0.15 m, cells 0.2 m), the box face-down and the box corner-first are
+/// caught and no triangle is cut deeper than the thickness + 5 mm (resting is not asserted
+/// here: see the item 6 cases above). With vertex contacts only they cut 0.06–0.19 m.
 #[test]
 fn triangle_contacts_catch_a_ball_smaller_than_a_cell() {
     check_drops("ball", &[ball()], Setup::ExampleWithTriangles, false);
@@ -359,7 +359,6 @@ fn triangle_contacts_keep_a_box_face_out_of_the_cloth() {
 }
 
 #[test]
-#[ignore = "fails: caught (implicit and PBD), but implicit cuts 0.044 m (PBD 0.011 m)"]
 fn triangle_contacts_catch_corner_first_box() {
     check_drops(
         "box corner-first",
@@ -439,7 +438,7 @@ fn default_damping_leaves_free_flight_alone() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: implicit: momentum 3.0e-7 relative (passes), energy peaks at 46.1 J from 12.5 J (54.1 J without triangle contacts: the clamps raise it transiently); PBD: momentum 1.2e-1 relative (1.8e-2 without), 66.4 J"]
+#[ignore = "fails: implicit: momentum 9.6e-7 relative (passes), energy peaks at 76 J from 12.5 J (54 J without triangle contacts: the clamps raise it transiently); PBD: momentum 1.3e-1 relative (1.8e-2 without), 86 J"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
@@ -607,7 +606,7 @@ fn check_drapes(triangles: TriangleContacts) {
 /// Item 6's drapes at the defaults (triangle contacts against the fixed shape): 0 vertices
 /// inside, triangle cut <= thickness + 5 mm, PBD strain <= 10 %.
 #[test]
-#[ignore = "fails: 0 vertices inside and no cut (<= 0.002 m) on all three, both solvers, but the heavy default cloth (1 kg per vertex) stretches: max strain 0.34 / 2.09 / 0.91 implicit, PBD 0.27 / 1.45 / 0.86 (capsule / hull / box); at 0.3 kg/m2 implicit passes (0.05-0.09), PBD 0.30 / 1.39 / 0.87"]
+#[ignore = "fails: 0 vertices inside and no cut deeper than 0.008 m on all three, both solvers, but the heavy default cloth (1 kg per vertex) stretches: max strain 0.34 / 2.34 / 1.03 implicit, PBD 0.26 / 2.16 / 0.10 (capsule / hull / box)"]
 fn drapes_over_capsule_hull_and_box() {
     check_drapes(TriangleContacts::default());
 }
