@@ -3,7 +3,8 @@
 //! bounces, comes to rest on the sagging cloth, and nothing passes through.
 //!
 //! The cloth and the box are coupled two-way: the cloth's vertices near the box are held on its
-//! surface inside the implicit solve, and the contact multipliers (the springs' tension carried
+//! surface inside the implicit solve, its triangles are kept out of the box's shape (so the
+//! box's edges and corners rest on the cloth rather than cutting into it), and the contact multipliers (the springs' tension carried
 //! to the box) go to rapier as impulses; rapier moves the box in the next frame (the one-frame
 //! lag of the coupling contract). Stability with the lag: each vertex held against the box
 //! carries its share of the box's mass inside the solve (mass splitting), so the impulse the
