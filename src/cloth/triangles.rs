@@ -110,12 +110,26 @@ impl Cloth {
         // Pairs whose bounds meet (sequential: cheap), then their contacts (parallel: parry).
         let x = &self.state.positions;
         let tris = &self.rest.triangles;
+        // A triangle attached to a body (one of its vertices pinned to it) does not collide
+        // with that body: the pin holds it there, and pushing it off would pump energy
+        // between the two.
+        let attached: Vec<(u32, RigidBodyHandle)> = self
+            .pins
+            .iter()
+            .filter_map(|p| match p.target {
+                super::PinTarget::Body { body, .. } => Some((p.vertex, body)),
+                super::PinTarget::Fixed(_) => None,
+            })
+            .collect();
         let mut pairs: Vec<(u32, u32)> = Vec::new();
         for (k, tri) in tris.iter().enumerate() {
             let [a, b, c] = tri.map(|v| x[v as usize]);
             let tb = Aabb::new(a.min(b).min(c), a.max(b).max(c));
             for (j, target) in targets.iter().enumerate() {
-                if target.bounds.intersects(&tb) {
+                let own = target.body.is_some_and(|body| {
+                    attached.iter().any(|&(v, b)| b == body && tri.contains(&v))
+                });
+                if !own && target.bounds.intersects(&tb) {
                     pairs.push((k as u32, j as u32));
                 }
             }
@@ -185,7 +199,13 @@ fn resolve_triangle(
     let x = &*positions;
     let bary = barycentric(x[tri[0]], x[tri[1]], x[tri[2]], c.point1);
     let w = tri.map(|i| inv_mass[i]);
-    let w_tri: Real = (0..3).map(|q| bary[q] * bary[q] * w[q]).sum();
+    // The generalised inverse mass `sum b_i^2 w_i`, but never below any one vertex's
+    // `b_i w_i`: a contact near pinned vertices, with a small weight on the only free one, would
+    // otherwise move that vertex by `overlap / b_i` (no vertex moves further than the overlap).
+    let w_tri: Real = (0..3)
+        .map(|q| bary[q] * bary[q] * w[q])
+        .sum::<Real>()
+        .max((0..3).map(|q| bary[q] * w[q]).fold(0.0, Real::max));
     if w_tri <= 0.0 {
         return;
     }

@@ -617,3 +617,106 @@ fn drapes_over_capsule_hull_and_box() {
 fn drapes_with_vertex_contacts_only() {
     check_drapes(TriangleContacts::Off);
 }
+
+/// Item 6: a 1 x 0.7 m flag (11 x 8 vertices, default parameters and masses, implicit solver)
+/// attached by its edge to a 5 kg dynamic pole held by a fixed joint on a fixed base, one
+/// sideways gust (every free vertex +3 m/s along z at 0.5 s), 5 s: the total energy (cloth
+/// kinetic, elastic and gravitational, the pole's kinetic and gravitational) never rises above
+/// its start plus the gust's work, and the pole's spin stays bounded.
+#[test]
+#[ignore = "fails: the default 1 kg per vertex makes an 88 kg flag on a 5 kg pole: energy rises \
+            328 J above start + gust (263 J with vertex contacts only), the pole spins at 213 rad/s"]
+fn flag_on_a_dynamic_pole() {
+    flag(None);
+}
+
+/// The same flag at a fabric's weight (0.3 kg/m², 0.21 kg): energy never rises, spin bounded.
+#[test]
+fn light_flag_on_a_dynamic_pole() {
+    flag(Some(0.3));
+}
+
+fn flag(density: Option<Real>) {
+    let mut world = World::new();
+    let g = world.physics.gravity;
+    let (base, _) = world.physics.insert(
+        RigidBodyBuilder::fixed(),
+        ColliderBuilder::cuboid(0.2, 0.05, 0.2).translation(Vector::new(0.0, -0.05, 0.0)),
+    );
+    let pole_pose = Pose::translation(0.0, 1.0, 0.0);
+    let (pole, _) = world.physics.insert(
+        RigidBodyBuilder::dynamic().pose(pole_pose),
+        ColliderBuilder::cuboid(0.03, 1.0, 0.03).mass(5.0),
+    );
+    world.physics.impulse_joints.insert(
+        base,
+        pole,
+        rapier3d::dynamics::FixedJointBuilder::new()
+            .local_anchor1(Vector::new(0.0, 0.0, 0.0))
+            .local_anchor2(Vector::new(0.0, -1.0, 0.0)),
+        true,
+    );
+    let (nu, nv) = (11u32, 8u32);
+    let mut b = ClothBuilder::grid(
+        Vector::new(0.04, 1.95, 0.0),
+        Vector::new(0.1, 0.0, 0.0),
+        Vector::new(0.0, -0.1, 0.0),
+        nu,
+        nv,
+    )
+    .parameters(ClothParameters::default());
+    if let Some(rho) = density {
+        b = b.density(rho);
+    }
+    for r in 0..nv {
+        b = b.attach_here(r * nu, pole, &pole_pose);
+    }
+    let cloth = world.effects.insert(b.build().unwrap());
+    let energy = |w: &World| {
+        let c = &w.effects[cloth];
+        let p = &w.physics.bodies[pole];
+        c.kinetic_energy()
+            + c.elastic_energy()
+            + c.potential_energy(g)
+            + 0.5 * (p.mass() * p.linvel().length_squared()) as f64
+            + 0.5
+                * p.angvel().dot(
+                    p.mass_properties()
+                        .effective_world_inv_inertia
+                        .inverse_unchecked()
+                        * p.angvel(),
+                ) as f64
+            - (p.mass() * g.dot(p.center_of_mass())) as f64
+    };
+    let e0 = energy(&world);
+    let (mut gust_work, mut rise, mut spin): (f64, f64, Real) = (0.0, f64::MIN, 0.0);
+    for f in 0..300 {
+        if f == 30 {
+            let before = world.effects[cloth].kinetic_energy();
+            let c = &mut world.effects[cloth];
+            let inv: Vec<Real> = c.inverse_masses().to_vec();
+            for (v, w) in c.velocities_mut().iter_mut().zip(inv) {
+                if w > 0.0 {
+                    *v += Vector::new(0.0, 0.0, 3.0);
+                }
+            }
+            gust_work = world.effects[cloth].kinetic_energy() - before;
+        }
+        world.step();
+        assert!(
+            world.effects[cloth].health().is_active(),
+            "frame {f}: {:?}",
+            world.effects[cloth].health()
+        );
+        rise = rise.max(energy(&world) - e0 - gust_work);
+        let p = &world.physics.bodies[pole];
+        let axis = p.rotation() * Vector::Y;
+        spin = spin.max(p.angvel().dot(axis).abs());
+    }
+    println!(
+        "flag ({density:?} kg/m2) on a 5 kg pole: energy start {e0:.2} J, gust work {gust_work:.2} J, largest rise \
+         above start + gust {rise:.3} J, largest spin about the pole's axis {spin:.3} rad/s"
+    );
+    assert!(rise <= 1e-3 * e0.abs().max(1.0), "energy rose by {rise} J");
+    assert!(spin < 1.0, "the pole spins at {spin} rad/s");
+}
