@@ -310,25 +310,25 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.125 m above the cloth, implicit and PBD), cut 0.0250 / 0.0251 m (limit 0.025), not at rest (0.44 / 0.32 m/s)"]
+#[ignore = "fails: caught (0.125 m above the cloth, implicit and PBD), cut 0.0250 / 0.0251 m (limit 0.025), not at rest (0.38 / 0.19 m/s)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 #[test]
-#[ignore = "fails: caught, cut 0.023 / 0.022 m, not at rest (0.112 / 0.129 m/s), implicit / PBD"]
+#[ignore = "fails: caught, cut 0.022 / 0.022 m, not at rest (0.114 / 0.132 m/s), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: caught, cut 0.018 / 0.013 m, not at rest (0.110 / 0.124 m/s), implicit / PBD"]
+#[ignore = "fails: caught, cut 0.015 / 0.014 m, not at rest (0.112 / 0.118 m/s), implicit / PBD"]
 fn trampoline_box_corner_first() {
     check_trampoline("box corner-first", &[corner_cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: all caught, cuts 0.012-0.033 m (box, implicit: 0.033), not at rest (0.10-1.10 m/s)"]
+#[ignore = "fails: all caught, cuts 0.004-0.034 m (box, implicit: 0.034), not at rest (0.11-1.7 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -438,7 +438,7 @@ fn default_damping_leaves_free_flight_alone() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: implicit: momentum 9.6e-7 relative (passes), energy peaks at 76 J from 12.5 J (54 J without triangle contacts: the clamps raise it transiently); PBD: momentum 1.3e-1 relative (1.8e-2 without), 86 J"]
+#[ignore = "fails: implicit: momentum 8.1e-7 relative (passes), energy peaks at 79 J from 12.5 J (54 J without triangle contacts: the clamps raise it transiently); PBD: momentum 1.2e-1 relative (1.8e-2 without), 88 J"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
@@ -606,7 +606,7 @@ fn check_drapes(triangles: TriangleContacts) {
 /// Item 6's drapes at the defaults (triangle contacts against the fixed shape): 0 vertices
 /// inside, triangle cut <= thickness + 5 mm, PBD strain <= 10 %.
 #[test]
-#[ignore = "fails: 0 vertices inside and no cut deeper than 0.008 m on all three, both solvers, but the heavy default cloth (1 kg per vertex) stretches: max strain 0.34 / 2.34 / 1.03 implicit, PBD 0.26 / 2.16 / 0.10 (capsule / hull / box)"]
+#[ignore = "fails: 0 vertices inside and no cut deeper than 0.017 m on all three, both solvers, but the heavy default cloth (1 kg per vertex) stretches: max strain 0.34 / 2.36 / 0.97 implicit, PBD 0.27 / 2.16 / 0.10 (capsule / hull / box)"]
 fn drapes_over_capsule_hull_and_box() {
     check_drapes(TriangleContacts::default());
 }
