@@ -246,11 +246,11 @@ pub struct ClothParameters {
     /// What it does to catching and resting (the coupling suite, `tests/coupling/cloth.rs`:
     /// 21 x 21 over 4 x 4 m pinned at its corners, bodies dropped 1 m, both solvers): at the
     /// defaults a 1 kg ball (r 0.15 m, cells 0.2 m), a 10 kg box and the box corner-first are
-    /// all caught, cutting 0.012–0.033 m into the cloth (the thickness is 0.02 m); with vertex
+    /// all caught, cutting 0.004–0.034 m into the cloth (the thickness is 0.02 m); with vertex
     /// contacts only the implicit cloth lets the ball and the box through and the others cut
     /// 0.06–0.17 m. At the `trampoline` example's parameters all three are caught with cuts
     /// of at most 0.017 m (0.06–0.19 m without). Drapes over a capsule, a hull and a box: no
-    /// cut deeper than 0.008 m (0.07–0.20 m without). It does not damp: how long a body keeps
+    /// cut deeper than 0.017 m (0.07–0.20 m without). It does not damp: how long a body keeps
     /// bouncing is set by [`ClothParameters::spring_damping`] and
     /// [`ClothParameters::linear_damping`].
     pub triangle_contacts: TriangleContacts,
