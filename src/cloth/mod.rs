@@ -41,6 +41,11 @@
 //!      restitution and friction relative to the collider's velocity and mass-split reactions
 //!      on dynamic bodies: new contacts, fast ones, and whatever the solve left inside.
 //!
+//!    - *triangle contacts* ([`ClothParameters::triangle_contacts`], on by default): every
+//!      triangle near a collider is kept
+//!      `thickness` from the collider's shape (parry's triangle–shape contact), by barycentric
+//!      weights, with the opposite impulse on a dynamic body.
+//!
 //!    Colliders are met where they were at the end of each substep (rewound from rapier's
 //!    end-of-frame pose by their velocity). Momentum: without fixed pins, the impulses of the
 //!    clamps and body pins are made to add up exactly to the momentum the solve gave the cloth,
@@ -48,7 +53,9 @@
 //!
 //! # What pliant guarantees about passing through colliders
 //!
-//! Vertices, not triangles, collide. With [`ClothParameters::swept_contacts`] on (the
+//! Vertices collide, and by default triangles too ([`ClothParameters::triangle_contacts`]:
+//! a collider smaller than a cell cannot pass between the vertices of a triangle that touches
+//! it, and an edge or corner does not cut into a face). With [`ClothParameters::swept_contacts`] on (the
 //! default), each substep sweeps each vertex's motion relative to each collider's motion over
 //! that substep (rapier keeps no previous pose; it is extrapolated back from the body's
 //! velocity): a vertex whose path entered a collider is put back at the entry point on the side
@@ -107,6 +114,7 @@ mod rest;
 pub mod solve;
 mod state;
 mod step;
+mod triangles;
 mod workspace;
 
 #[cfg(test)]
@@ -115,6 +123,7 @@ mod tests;
 pub use builder::{ClothBuilder, Pin, PinTarget};
 pub use params::{
     Chebyshev, ClothParameters, ClothSolver, DiagonalHessian, SpectralRadius, StrainLimits,
+    TriangleContacts,
 };
 pub use rest::{ClothRest, Spring, SpringKind, DEGENERATE_SPRING_RATIO};
 pub use solve::ImplicitReport;

@@ -164,6 +164,33 @@ impl Default for ClothSolver {
     }
 }
 
+/// Which colliders a cloth's triangles (not only its vertices) collide with (see
+/// [`ClothParameters::triangle_contacts`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TriangleContacts {
+    /// Vertices only (the classic behaviour, [`ClothParameters::classic`]: a collider may pass
+    /// between vertices or cut into a triangle's face).
+    Off,
+    /// Fixed and kinematic colliders only (drapes, a cloth lying on the ground); dynamic bodies
+    /// meet the vertices only.
+    Static,
+    /// Every collider, dynamic rapier bodies too (they receive the opposite impulses). The
+    /// default.
+    #[default]
+    All,
+}
+
+impl TriangleContacts {
+    /// Whether a collider whose body is dynamic (`reactive`) is met by triangles.
+    pub fn meets(self, reactive: bool) -> bool {
+        match self {
+            TriangleContacts::Off => false,
+            TriangleContacts::Static => !reactive,
+            TriangleContacts::All => true,
+        }
+    }
+}
+
 /// The knobs of a [`Cloth`](super::Cloth). May be changed between steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClothParameters {
@@ -197,6 +224,36 @@ pub struct ClothParameters {
     /// for vertices moving relative to it by more than the thickness. `false` switches it off
     /// (fast or thin colliders can then pass through).
     pub swept_contacts: bool,
+    /// Triangle contacts after each substep's vertex contacts: every triangle near a collider
+    /// is kept [`ContactParameters::thickness`] away from the collider's shape (parry's
+    /// contact query between the triangle and the shape, for every rapier shape), so that a
+    /// ball smaller than a cell cannot pass between vertices and a box's corner or edge does
+    /// not cut into a triangle's face. The triangle's point moves out by the overlap, its
+    /// vertices by barycentric weights `b_i` scaled by their inverse masses (the rapier body
+    /// cannot move before its next step); the part of the overlap that the body's share of the
+    /// pair's inverse mass would have removed becomes an impulse, given to the vertices and,
+    /// opposite, to a dynamic body (so a light body that sank in during rapier's step is pushed
+    /// back out, and a heavy one does not kick the light vertices away from under it). An
+    /// inelastic impulse with Coulomb friction, shared by the triangle's generalised inverse
+    /// mass `sum b_i^2 w_i` and the body's inverse mass matrix at the contact, then removes the
+    /// approaching relative velocity. Each contact's overlap is re-evaluated against what the
+    /// earlier contacts of the pass moved (shared vertices, impulses already queued on a
+    /// dynamic body), so nothing is corrected twice. Default [`TriangleContacts::All`];
+    /// [`ClothParameters::classic`] has [`TriangleContacts::Off`]. Cost: one parry contact query
+    /// per triangle whose bounds meet a collider's, plus a second pass over the touching ones,
+    /// per substep; nothing for a cloth away from colliders.
+    ///
+    /// What it does to catching and resting (the coupling suite, `tests/coupling/cloth.rs`:
+    /// 21 x 21 over 4 x 4 m pinned at its corners, bodies dropped 1 m, both solvers): at the
+    /// defaults a 1 kg ball (r 0.15 m, cells 0.2 m), a 10 kg box and the box corner-first are
+    /// all caught, cutting 0.004–0.034 m into the cloth (the thickness is 0.02 m); with vertex
+    /// contacts only the implicit cloth lets the ball and the box through and the others cut
+    /// 0.06–0.17 m. At the `trampoline` example's parameters all three are caught with cuts
+    /// of at most 0.017 m (0.06–0.19 m without). Drapes over a capsule, a hull and a box: no
+    /// cut deeper than 0.017 m (0.07–0.20 m without). It does not damp: how long a body keeps
+    /// bouncing is set by [`ClothParameters::spring_damping`] and
+    /// [`ClothParameters::linear_damping`].
+    pub triangle_contacts: TriangleContacts,
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
     /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.
     pub sweep_reach: Real,
@@ -229,6 +286,7 @@ impl Default for ClothParameters {
                 resting_speed: 0.05,
             },
             swept_contacts: true,
+            triangle_contacts: TriangleContacts::All,
             sweep_reach: 1.0,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
@@ -238,6 +296,16 @@ impl Default for ClothParameters {
 }
 
 impl ClothParameters {
+    /// The classic scenes' settings (the defaults before triangle contacts): vertices only
+    /// ([`TriangleContacts::Off`]), everything else as [`ClothParameters::default`]. The classic examples, the `cloth_vs_rapier` benchmark and
+    /// the accuracy report use it, so their numbers stay.
+    pub fn classic() -> Self {
+        Self {
+            triangle_contacts: TriangleContacts::Off,
+            ..Self::default()
+        }
+    }
+
     /// Checks every value's range (the contact's through [`ContactParameters::validate`]).
     /// Called when building and at the start of every step.
     ///
