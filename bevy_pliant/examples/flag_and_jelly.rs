@@ -97,7 +97,7 @@ fn setup(
     let params = FemParameters {
         material: Material::from_young_poisson(5.0e4, 0.3).unwrap(),
         substeps: 10,
-        linear_damping: 4.0,
+        damping: 4.0,
         ..FemParameters::default()
     };
     commands.spawn((

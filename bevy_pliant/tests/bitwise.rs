@@ -160,7 +160,7 @@ fn jelly_is_bitwise_the_plain_loop() {
             ..FemParameters::default()
         };
         params.contact.material.restitution = 0.0;
-        params.linear_damping = 4.0;
+        params.damping = 4.0;
         FemBody::builder(block).density(200.0).parameters(params)
     };
     let mut app = app();

@@ -11,11 +11,12 @@ use super::kernels::{spring_energy, strain};
 use super::params::ClothParameters;
 use super::rest::{ClothRest, SpringKind};
 use super::workspace::{RhoState, Workspace};
-use crate::math::{is_finite, Real, Vector};
+use crate::coupling::SurfaceMut;
+use crate::math::{Real, Vector};
 use crate::mesh::TriMesh;
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::par::{self, Grain};
-use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, StepContext};
+use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, ParticleState, StepContext};
 
 /// What the last step of a [`Cloth`] measured (also in [`Effect::diagnostics`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -81,29 +82,7 @@ pub struct Cloth {
 
 /// The part of a cloth's state that can turn non-finite: what its [`Lifecycle`] saves at the
 /// start of each frame and restores (at rest) on a stop.
-#[derive(Clone, Debug)]
-pub(super) struct ClothState {
-    /// Vertex positions (m).
-    pub positions: Vec<Vector>,
-    /// Vertex velocities (m/s).
-    pub velocities: Vec<Vector>,
-}
-
-impl Rollback for ClothState {
-    fn is_finite(&self) -> bool {
-        self.positions.iter().all(|&p| is_finite(p))
-            && self.velocities.iter().all(|&v| is_finite(v))
-    }
-
-    fn copy_into(&self, out: &mut Self) {
-        out.positions.clone_from(&self.positions);
-        out.velocities.clone_from(&self.velocities);
-    }
-
-    fn come_to_rest(&mut self) {
-        self.velocities.iter_mut().for_each(|v| *v = Vector::ZERO);
-    }
-}
+pub(super) type ClothState = ParticleState;
 
 impl Cloth {
     /// Starts building a cloth from a mesh ([`ClothBuilder::from_mesh`]).
@@ -279,6 +258,26 @@ impl Effect for Cloth {
 
     fn is_active(&self) -> bool {
         self.life.is_active()
+    }
+
+    /// The cloth's triangles (a two-sided sheet), for contacts with other effects' surfaces;
+    /// pinned vertices have inverse mass 0 and are not moved.
+    fn surface(&mut self) -> Option<SurfaceMut<'_>> {
+        if !self.life.is_active() {
+            return None;
+        }
+        Some(SurfaceMut {
+            positions: &mut self.state.positions,
+            velocities: &mut self.state.velocities,
+            previous: &self.life.saved().positions,
+            inverse_masses: &self.inv_mass,
+            triangles: &self.rest.triangles,
+            vertices: &[],
+            thickness: self.params.contact.thickness,
+            closed: false,
+            self_contact: false,
+            friction: self.params.contact.material.friction,
+        })
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {

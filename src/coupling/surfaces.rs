@@ -147,10 +147,16 @@ fn weighted(x: &[Vector], tri: [usize; 3], w: [Real; 3]) -> Vector {
 
 /// Finds and resolves the contacts between `surfaces` (and within those that ask for it).
 /// Cost: nothing beyond building the hash grid when no two surfaces come near.
+///
+/// `touched` is set to one flag per surface: whether the pass moved any of its vertices (so the
+/// effect can tell its own energy checks that the change came from outside).
 pub fn resolve_surface_contacts(
     surfaces: &mut [SurfaceMut<'_>],
     params: &SurfaceContactParameters,
+    touched: &mut Vec<bool>,
 ) -> SurfaceContactStats {
+    touched.clear();
+    touched.resize(surfaces.len(), false);
     let mut stats = SurfaceContactStats::default();
     if surfaces.is_empty() || !(surfaces.len() > 1 || surfaces.iter().any(|s| s.self_contact)) {
         return stats;
@@ -205,14 +211,20 @@ pub fn resolve_surface_contacts(
         for &v in vertices {
             let v = v as usize;
             let p = sa.positions[v];
-            let Some(cands) = grid.get(&key(p)) else {
-                continue;
-            };
+            // The cells of the vertex now and at the start of the frame, so a vertex that went
+            // through a triangle within the frame still meets it.
             seen.clear();
-            seen.extend(cands.iter().copied().filter(|&(b, _)| {
-                let b = b as usize;
-                b != a || sa.self_contact
-            }));
+            for q in [p, sa.previous[v]] {
+                if let Some(cands) = grid.get(&key(q)) {
+                    seen.extend(cands.iter().copied().filter(|&(b, _)| {
+                        let b = b as usize;
+                        b != a || sa.self_contact
+                    }));
+                }
+            }
+            if seen.is_empty() {
+                continue;
+            }
             seen.sort_unstable();
             seen.dedup();
             for &(b, ti) in &seen {
@@ -234,28 +246,20 @@ pub fn resolve_surface_contacts(
                 if dist >= reach {
                     continue;
                 }
-                // The side the vertex belongs on.
+                // The side the vertex belongs on: the side it was on at the start of the frame
+                // (a sheet), or the outside (a closed surface).
                 let face = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
-                let side = if sb.closed {
-                    face
-                } else {
-                    let prev = sb.previous;
-                    let pc = weighted(prev, tri, w);
-                    let pf = (prev[tri[1]] - prev[tri[0]]).cross(prev[tri[2]] - prev[tri[0]]);
-                    let s = (sa.previous[v] - pc).dot(pf);
-                    if s >= 0.0 {
-                        face
-                    } else {
-                        -face
-                    }
-                };
+                let prev = sb.previous;
+                let pf = (prev[tri[1]] - prev[tri[0]]).cross(prev[tri[2]] - prev[tri[0]]);
+                let was = (sa.previous[v] - weighted(prev, tri, w)).dot(pf.normalize_or_zero());
+                let side = if sb.closed || was >= 0.0 { face } else { -face };
                 let Some(side) = side.try_normalize() else {
                     continue;
                 };
                 // Signed distance on the vertex's side.
                 let signed = d.dot(side);
-                if sb.closed && signed < -reach - 0.5 * cell {
-                    continue; // deep inside a closed body: another face is nearer its side
+                if sb.closed && was < -reach && signed < -reach {
+                    continue; // inside the closed body since before this frame: not this face's
                 }
                 let normal = if signed > 1e-6 && dist > 1e-9 {
                     d / dist
@@ -277,6 +281,8 @@ pub fn resolve_surface_contacts(
     }
     stats.contacts = contacts.len();
     for k in &contacts {
+        touched[k.a] = true;
+        touched[k.b] = true;
         let reach = surfaces[k.a].thickness + surfaces[k.b].thickness;
         stats.max_depth = stats.max_depth.max(reach - k.distance);
     }
@@ -403,7 +409,13 @@ mod tests {
                 friction: 0.3,
             },
         ];
-        let stats = resolve_surface_contacts(&mut surfaces, &SurfaceContactParameters::default());
+        let mut touched = Vec::new();
+        let stats = resolve_surface_contacts(
+            &mut surfaces,
+            &SurfaceContactParameters::default(),
+            &mut touched,
+        );
+        assert_eq!(touched, [true, true]);
         assert_eq!(stats.contacts, 1);
         let p1 = surfaces[0].velocities[0] * m_p
             + surfaces[1].velocities.iter().sum::<Vector>() * m_sheet;

@@ -5,33 +5,14 @@ use super::kernel::TetRest;
 use super::params::FemParameters;
 use super::rest::FemRest;
 use super::step::{gather, kinetic, tet_pass, Scratch, TetOut};
-use crate::math::{is_finite, Matrix, Real, Vector};
+use crate::coupling::SurfaceMut;
+use crate::math::{Matrix, Real, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::par::{self, Grain};
-use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, StepContext};
+use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, ParticleState, StepContext};
 
 /// The state a stop rolls back: vertex positions (m) and velocities (m/s).
-#[derive(Clone, Debug)]
-pub(super) struct FemState {
-    pub positions: Vec<Vector>,
-    pub velocities: Vec<Vector>,
-}
-
-impl Rollback for FemState {
-    fn is_finite(&self) -> bool {
-        self.positions.iter().all(|&p| is_finite(p))
-            && self.velocities.iter().all(|&v| is_finite(v))
-    }
-
-    fn copy_into(&self, out: &mut Self) {
-        out.positions.clone_from(&self.positions);
-        out.velocities.clone_from(&self.velocities);
-    }
-
-    fn come_to_rest(&mut self) {
-        self.velocities.iter_mut().for_each(|v| *v = Vector::ZERO);
-    }
-}
+pub(super) type FemState = ParticleState;
 
 /// What the last step of a [`FemBody`] measured (also in [`Effect::diagnostics`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -256,6 +237,30 @@ impl Effect for FemBody {
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         self.step(ctx);
+    }
+
+    fn surface_moved(&mut self) {
+        self.reset_energy_budget();
+    }
+
+    /// The boundary surface (closed, outward), for contacts with other effects; the contact
+    /// distance is the body's contact thickness.
+    fn surface(&mut self) -> Option<SurfaceMut<'_>> {
+        if !self.life.is_active() {
+            return None;
+        }
+        Some(SurfaceMut {
+            positions: &mut self.state.positions,
+            velocities: &mut self.state.velocities,
+            previous: &self.life.saved().positions,
+            inverse_masses: &self.rest.inv_mass,
+            triangles: &self.rest.boundary,
+            vertices: &self.rest.surface_vertices,
+            thickness: self.params.contact.thickness,
+            closed: true,
+            self_contact: false,
+            friction: self.params.contact.material.friction,
+        })
     }
 
     /// The boundary surface, in world coordinates (only the boundary vertices).

@@ -83,6 +83,11 @@ pub trait Effect: Any + Send + Sync {
         None
     }
 
+    /// Called after the contact pass between effects moved this effect's published surface
+    /// (see [`Effect::surface`]): the change came from outside, so checks that watch the
+    /// effect's own energy should restart from the new state. Default: nothing.
+    fn surface_moved(&mut self) {}
+
     /// Appends this effect's surfaces, in world coordinates, for mesh sequences and previews
     /// (`pliant::export::Frame::of`, feature `export`). Default: nothing to draw.
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {

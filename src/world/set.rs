@@ -260,13 +260,23 @@ impl EffectSet {
     /// every effect's stage 3. Nothing runs unless two effects publish a surface or one asks
     /// for self-contact.
     fn meet(&mut self) {
-        let mut surfaces: Vec<SurfaceMut<'_>> = self
-            .slots
-            .iter_mut()
-            .filter_map(|s| s.effect.as_deref_mut())
-            .filter_map(|e| e.surface())
-            .collect();
-        self.surface_stats = resolve_surface_contacts(&mut surfaces, &self.surface_params);
+        let mut published = Vec::new();
+        let mut surfaces: Vec<SurfaceMut<'_>> = Vec::new();
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            if let Some(s) = slot.effect.as_deref_mut().and_then(|e| e.surface()) {
+                published.push(i);
+                surfaces.push(s);
+            }
+        }
+        let mut touched = Vec::new();
+        self.surface_stats =
+            resolve_surface_contacts(&mut surfaces, &self.surface_params, &mut touched);
+        drop(surfaces);
+        for (i, _) in published.into_iter().zip(touched).filter(|(_, t)| *t) {
+            if let Some(e) = self.slots[i].effect.as_deref_mut() {
+                e.surface_moved();
+            }
+        }
     }
 
     /// The knobs of the contact pass between effects' surfaces (see

@@ -1,0 +1,225 @@
+//! Effects meet through the pipeline's contact pass between published surfaces
+//! (`Effect::surface`): a FEM cube caught by a pinned cloth, two FEM blocks stacked, and a
+//! collision of two FEM balls that conserves momentum.
+
+use pliant::cloth::ClothBuilder;
+use pliant::fem::{FemBody, TetMesh};
+use pliant::prelude::*;
+
+fn ground(w: &mut World) {
+    w.physics.insert(
+        RigidBodyBuilder::fixed(),
+        ColliderBuilder::cuboid(5.0, 0.5, 5.0).translation(Vector::new(0.0, -0.5, 0.0)),
+    );
+}
+
+fn block(half: Vector, cells: [u32; 3], at: Vector) -> TetMesh {
+    TetMesh::cuboid(half, cells)
+        .unwrap()
+        .map_positions(|p| p + at)
+        .unwrap()
+}
+
+/// Whether `p` lies inside any tet of `body` (by more than `margin` in barycentric terms).
+fn inside_any_tet(body: &FemBody, p: Vector, margin: Real) -> bool {
+    let x = body.positions();
+    body.tets().iter().any(|t| {
+        let [a, b, c, d] = t.map(|i| x[i as usize]);
+        let (e1, e2, e3) = (b - a, c - a, d - a);
+        let det = e1.dot(e2.cross(e3));
+        let q = p - a;
+        let w1 = q.dot(e2.cross(e3)) / det;
+        let w2 = e1.dot(q.cross(e3)) / det;
+        let w3 = e1.dot(e2.cross(q)) / det;
+        let w0 = 1.0 - w1 - w2 - w3;
+        [w0, w1, w2, w3].iter().all(|&w| w > margin)
+    })
+}
+
+/// A 0.3 m FEM cube dropped from 0.5 m onto a 2 x 2 m cloth pinned at its corners is caught:
+/// it ends above the cloth, at rest, with no cloth vertex inside it.
+#[test]
+#[ignore = "fails: the cube falls through (lowest gap -1.28 m): the contact pass runs once per frame, after the effects' own substeps, and finds no vertex within the contact distance of the cloth after a frame's fall; it needs to run inside the substeps"]
+fn fem_cube_is_caught_by_a_pinned_cloth() {
+    let mut w = World::new();
+    ground(&mut w);
+    let n = 21;
+    let s = 2.0 / (n - 1) as Real;
+    let mut b = ClothBuilder::grid(
+        Vector::new(-1.0, 1.0, -1.0),
+        Vector::new(s, 0.0, 0.0),
+        Vector::new(0.0, 0.0, s),
+        n,
+        n,
+    )
+    .total_mass(1.0);
+    for c in [0, n - 1, n * (n - 1), n * n - 1] {
+        b = b.pin(c);
+    }
+    let cloth = w.effects.insert(b.build().unwrap());
+    let cube = w.effects.insert(
+        FemBody::builder(block(
+            Vector::splat(0.15),
+            [3, 3, 3],
+            Vector::new(0.05, 1.65, 0.0),
+        ))
+        .density(200.0)
+        .build()
+        .unwrap(),
+    );
+    let mut lowest_gap = Real::MAX;
+    for _ in 0..240 {
+        w.step();
+        let c = &w.effects[cloth];
+        let f = &w.effects[cube];
+        let bottom = f.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
+        // The cloth under the cube's centre.
+        let com = f.center_of_mass();
+        let under = c
+            .positions()
+            .iter()
+            .filter(|p| (p.x - com.x).abs() < 0.15 && (p.z - com.z).abs() < 0.15)
+            .map(|p| p.y)
+            .fold(Real::MIN, Real::max);
+        lowest_gap = lowest_gap.min(bottom - under);
+    }
+    let f = &w.effects[cube];
+    let c = &w.effects[cloth];
+    let inside = c
+        .positions()
+        .iter()
+        .filter(|p| inside_any_tet(f, **p, 0.02))
+        .count();
+    let speed = f
+        .velocities()
+        .iter()
+        .map(|v| v.length())
+        .fold(0.0, Real::max);
+    println!(
+        "cube on cloth: lowest gap {lowest_gap:.4} m, cloth vertices inside {inside}, cube bottom {:.3} m, speed {speed:.3} m/s, {:?}",
+        f.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min),
+        w.effects.surface_contacts()
+    );
+    assert!(f.health().is_active() && c.health().is_active());
+    assert_eq!(inside, 0);
+    assert!(
+        lowest_gap > -0.02,
+        "the cube sank {lowest_gap} m into the cloth"
+    );
+    assert!(f.center_of_mass().y > 0.5, "the cube fell through");
+    assert!(speed < 0.1, "not at rest: {speed} m/s");
+}
+
+/// Two FEM blocks stacked come to rest with no vertex of one inside a tet of the other.
+#[test]
+#[ignore = "fails: the upper block sinks through the lower one at about 1 cm per 5 frames (19 vertices inside after 4 s, 8 to 30 contacts a frame at 3.7 cm depth): a once-per-frame pass on the contacting vertices alone does not hold a body whose elasticity pushes them back in over the next frame's substeps"]
+fn stacked_fem_blocks_rest_without_interpenetration() {
+    let mut w = World::new();
+    ground(&mut w);
+    let lower = w.effects.insert(
+        FemBody::builder(block(
+            Vector::new(0.4, 0.15, 0.4),
+            [4, 2, 4],
+            Vector::new(0.0, 0.16, 0.0),
+        ))
+        .density(300.0)
+        .build()
+        .unwrap(),
+    );
+    let upper = w.effects.insert(
+        FemBody::builder(block(
+            Vector::new(0.25, 0.15, 0.25),
+            [3, 2, 3],
+            Vector::new(0.05, 0.55, 0.0),
+        ))
+        .density(300.0)
+        .build()
+        .unwrap(),
+    );
+    for f in 0..240 {
+        w.step();
+        if std::env::var("DBG").is_ok() && f % 5 == 0 {
+            let bottom = w.effects[upper]
+                .positions()
+                .iter()
+                .map(|p| p.y)
+                .fold(Real::MAX, Real::min);
+            println!(
+                "{f}: upper bottom {bottom:.4} {:?}",
+                w.effects.surface_contacts()
+            );
+        }
+    }
+    let (a, b) = (&w.effects[lower], &w.effects[upper]);
+    let inside = b
+        .positions()
+        .iter()
+        .filter(|p| inside_any_tet(a, **p, 0.0))
+        .count()
+        + a.positions()
+            .iter()
+            .filter(|p| inside_any_tet(b, **p, 0.0))
+            .count();
+    let top = a.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max);
+    let bottom = b.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
+    let speed = b
+        .velocities()
+        .iter()
+        .map(|v| v.length())
+        .fold(0.0, Real::max);
+    println!(
+        "stack: lower top {top:.4}, upper bottom {bottom:.4}, vertices inside {inside}, upper speed {speed:.3} m/s"
+    );
+    assert_eq!(inside, 0);
+    assert!(
+        bottom > top - 0.005,
+        "upper block {} m into the lower",
+        top - bottom
+    );
+    assert!(speed < 0.1);
+}
+
+/// Gravity off: a FEM ball thrown at another conserves the pair's momentum.
+#[test]
+fn colliding_fem_balls_conserve_momentum() {
+    let mut w = World::new();
+    w.physics.gravity = Vector::ZERO;
+    let ball = |at: Vector| {
+        let s = pliant::mesh::TriMesh::icosphere(0.2, 2).unwrap();
+        TetMesh::from_closed_surface(&s.translated(at), 0.08).unwrap()
+    };
+    let a = w.effects.insert(
+        FemBody::builder(ball(Vector::new(-0.5, 1.0, 0.0)))
+            .density(500.0)
+            .linvel(Vector::new(2.0, 0.0, 0.0))
+            .build()
+            .unwrap(),
+    );
+    let b = w.effects.insert(
+        FemBody::builder(ball(Vector::new(0.5, 1.05, 0.0)))
+            .density(500.0)
+            .build()
+            .unwrap(),
+    );
+    let momentum = |w: &World| w.effects[a].momentum() + w.effects[b].momentum();
+    let p0 = momentum(&w);
+    let mut touched = 0;
+    for f in 0..60 {
+        w.step();
+        touched += w.effects.surface_contacts().contacts;
+        if std::env::var("DBG").is_ok() {
+            println!(
+                "{f}: a {:?} b {:?} contacts {}",
+                w.effects[a].momentum(),
+                w.effects[b].momentum(),
+                w.effects.surface_contacts().contacts
+            );
+        }
+    }
+    let p1 = momentum(&w);
+    let vb = w.effects[b].momentum() / w.effects[b].mass();
+    println!("balls: momentum {p0:?} -> {p1:?}, contacts {touched}, struck ball {vb:?}");
+    assert!(touched > 0, "the balls never touched");
+    assert!(vb.x > 0.3, "the struck ball did not move");
+    assert!((p1 - p0).length() <= 1e-5 * p0.length(), "{p0:?} -> {p1:?}");
+}
