@@ -1,0 +1,153 @@
+//! The knobs of an [`ImpulseBody`](super::ImpulseBody): where its mass comes from and how it
+//! meets colliders.
+
+use rapier3d::geometry::InteractionGroups;
+
+use crate::collision::ContactMaterial;
+use crate::error::{check_param, Result};
+use crate::math::{Matrix, Real, Vector};
+
+/// Where an [`ImpulseBody`]'s mass and inertia come from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MassModel {
+    /// A solid of uniform `density` (kg/m³) bounded by the (closed) mesh, by exact volume
+    /// integrals: the same mass and inertia rapier gives a collider of that shape and density.
+    Solid {
+        /// Density in kg/m³.
+        density: Real,
+    },
+    /// The classic exercise's model: equal point masses at the mesh vertices, `total_mass` kg in
+    /// all, `I = sum m (|r|^2 Id - r r^T)`. The mesh need not be closed.
+    Vertices {
+        /// Total mass in kg.
+        total_mass: Real,
+    },
+    /// Given directly.
+    Explicit {
+        /// Mass in kg.
+        mass: Real,
+        /// Centre of mass in mesh coordinates (m).
+        center_of_mass: Vector,
+        /// Inertia tensor about the centre of mass, mesh axes (kg m²).
+        inertia: Matrix,
+    },
+}
+
+impl Default for MassModel {
+    fn default() -> Self {
+        MassModel::Solid { density: 1000.0 }
+    }
+}
+
+/// The accuracy and contact knobs of an [`ImpulseBody`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImpulseParameters {
+    /// Restitution and friction, combined with each collider's by rapier's rules.
+    /// Default: rapier's collider defaults (restitution `0.0`, friction `0.5`, both `Average`),
+    /// so a pliant body behaves like a rapier body of the same shape;
+    /// [`ImpulseParameters::classic`] has the classic exercise's `0.5` and `0.2`.
+    pub material: ContactMaterial,
+    /// Linear damping (1/s), applied as rapier does: `v *= 1 / (1 + dt c)` per substep.
+    /// Default `0.0` (rapier's default); the classic exercise's `0.0667` (per-step decay 0.999 at
+    /// dt = 0.015) is in [`ImpulseParameters::classic`]. Damping acts on the body's motion: it
+    /// slows a sliding or falling body too (`0.0667` takes 7 % off a 3 m/s² slide at 3 m/s).
+    pub linear_damping: Real,
+    /// Angular damping (1/s), as `linear_damping`. Default `0.0` (rapier's); classic `1.36`,
+    /// the per-step decay 0.98 at dt = 0.015.
+    pub angular_damping: Real,
+    /// Resting-contact threshold (m/s): below this approach speed a contact gets no restitution,
+    /// which stops the jitter of a body at rest. `None` (default) uses `3 |g| dt_sub`, three
+    /// substeps' worth of gravity; `Some(0.0)` switches it off.
+    pub resting_speed: Option<Real>,
+    /// Gauss-Seidel passes over the substep's contacts, for velocities and for positions.
+    /// Default `10`. Cost: linear in the contacts, and the passes stop once the impulses stop
+    /// changing (a warm-started resting body takes one or two); accuracy: with several contacts
+    /// (a face landing or resting flat, a body on a ramp) fewer passes under-resolve the bounce
+    /// and the friction (4 passes: the flat-drop apex 5 % high, the tumbling launch on another
+    /// face).
+    pub contact_iterations: u32,
+    /// Substeps per frame (each: gravity, damping, contacts, integration). Default `4`, as
+    /// rapier's default `num_solver_iterations`. Cost: linear; accuracy: the penetration depth at
+    /// an impact and the bounce height error shrink with the substep.
+    pub substeps: u32,
+    /// Fraction (0..=1) of the penetration depth removed by moving the body out along the contact
+    /// normal after each contact. Default `1.0`; `0.0` is the classic method without projection
+    /// (vertices then rest a little inside the collider).
+    pub position_correction: Real,
+    /// Penetration depth (m) left uncorrected, as rapier's allowed linear error: correcting the
+    /// tiny penetrations of a resting or sliding body would turn its rocking into lift (and
+    /// extra friction). Default `0.001`.
+    pub penetration_slop: Real,
+    /// Multiplier on rapier's gravity. Default `1.0`.
+    pub gravity_scale: Real,
+    /// Which colliders this body collides with, as rapier's collision groups. Default: all.
+    pub groups: InteractionGroups,
+}
+
+impl Default for ImpulseParameters {
+    fn default() -> Self {
+        Self {
+            material: ContactMaterial::default(),
+            linear_damping: 0.0,
+            angular_damping: 0.0,
+            resting_speed: None,
+            contact_iterations: 10,
+            substeps: 4,
+            position_correction: 1.0,
+            penetration_slop: 1.0e-3,
+            gravity_scale: 1.0,
+            groups: InteractionGroups::all(),
+        }
+    }
+}
+
+impl ImpulseParameters {
+    /// The classic "angry bunny" exercise's settings (the defaults before the coupling work of
+    /// issue 11): restitution `0.5`, friction `0.2`, linear damping `0.0667`, angular damping
+    /// `1.36`; the rest as [`ImpulseParameters::default`].
+    pub fn classic() -> Self {
+        Self {
+            material: ContactMaterial {
+                restitution: 0.5,
+                friction: 0.2,
+                ..ContactMaterial::default()
+            },
+            linear_damping: 0.0667,
+            angular_damping: 1.36,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every knob (also done before every step: a bad value set between steps stops
+    /// the body with the reason).
+    ///
+    /// # Errors
+    /// [`PliantError::BadParameter`] naming the knob.
+    pub fn validate(&self) -> Result<()> {
+        self.material.validate()?;
+        check_param("linear_damping", self.linear_damping, ">= 0", |x| x >= 0.0)?;
+        check_param("angular_damping", self.angular_damping, ">= 0", |x| {
+            x >= 0.0
+        })?;
+        if let Some(r) = self.resting_speed {
+            check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
+        }
+        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_param(
+            "contact_iterations",
+            self.contact_iterations as Real,
+            ">= 1",
+            |x| x >= 1.0,
+        )?;
+        check_param(
+            "position_correction",
+            self.position_correction,
+            "in [0, 1]",
+            |x| (0.0..=1.0).contains(&x),
+        )?;
+        check_param("penetration_slop", self.penetration_slop, ">= 0", |x| {
+            x >= 0.0
+        })?;
+        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
+    }
+}
