@@ -5,6 +5,7 @@
 mod builder;
 mod params;
 
+#[cfg(feature = "shape-matching")]
 pub(crate) use builder::checked_inverse_inertia;
 pub use builder::ImpulseBodyBuilder;
 pub use params::{ImpulseParameters, MassModel};
