@@ -331,9 +331,9 @@ fn main() {
     println!();
     for (scene, held, still) in verdicts {
         println!(
-            "verdict {scene}: pliant {} every body rapier's soft bodies held; {} as still (jitter <= rapier's or 2 mm)",
+            "verdict {scene}: pliant {} every body rapier's soft bodies held; as still as rapier's or within 2 mm: {}",
             if held { "held" } else { "MISSED" },
-            if still { "as" } else { "NOT" }
+            if still { "yes" } else { "NO" }
         );
     }
 }

@@ -95,7 +95,7 @@ fn setup(
         .unwrap()
         .translated(Vec3::new(0.0, 0.31, 0.0));
     let params = FemParameters {
-        material: Material::from_young_poisson(5.0e4, 0.3).unwrap(),
+        material: pliant::fem::Material::from_young_poisson(5.0e4, 0.3).unwrap(),
         substeps: 10,
         damping: 4.0,
         ..FemParameters::default()

@@ -1,4 +1,4 @@
-//! The knobs of an [`ImpulseBody`](super::ImpulseBody): where its mass comes from and how it
+//! The knobs of an [`ImpulseBody`](super::ImpulseBody)(super::ImpulseBody): where its mass comes from and how it
 //! meets colliders.
 
 use rapier3d::geometry::InteractionGroups;
@@ -7,7 +7,7 @@ use crate::collision::ContactMaterial;
 use crate::error::{check_param, Result};
 use crate::math::{Matrix, Real, Vector};
 
-/// Where an [`ImpulseBody`]'s mass and inertia come from.
+/// Where an [`ImpulseBody`](super::ImpulseBody)'s mass and inertia come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MassModel {
     /// A solid of uniform `density` (kg/m³) bounded by the (closed) mesh, by exact volume
@@ -39,7 +39,7 @@ impl Default for MassModel {
     }
 }
 
-/// The accuracy and contact knobs of an [`ImpulseBody`].
+/// The accuracy and contact knobs of an [`ImpulseBody`](super::ImpulseBody).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImpulseParameters {
     /// Restitution and friction, combined with each collider's by rapier's rules.
@@ -122,7 +122,7 @@ impl ImpulseParameters {
     /// the body with the reason).
     ///
     /// # Errors
-    /// [`PliantError::BadParameter`] naming the knob.
+    /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the knob.
     pub fn validate(&self) -> Result<()> {
         self.material.validate()?;
         check_param("linear_damping", self.linear_damping, ">= 0", |x| x >= 0.0)?;
