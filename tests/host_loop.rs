@@ -226,3 +226,31 @@ fn effect_set_and_world_are_send_and_sync() {
     send_sync::<World>();
     send_sync::<Box<dyn Effect>>();
 }
+
+/// Render normals straight from the effects, into buffers the caller keeps.
+#[test]
+fn cloth_and_shape_matching_normals_into_reuse_the_buffer() {
+    use pliant::cloth::ClothBuilder;
+    use pliant::rigid::ShapeMatchBody;
+    let cloth = ClothBuilder::grid(Vector::ZERO, Vector::X * 0.1, Vector::Z * 0.1, 5, 4)
+        .build()
+        .unwrap();
+    let mut n = Vec::new();
+    cloth.normals_into(&mut n);
+    assert_eq!(n.len(), 20);
+    // A flat grid laid along x then z faces dv x du = +y.
+    assert!(n.iter().all(|v| (*v - Vector::Y).length() < 1e-6), "{n:?}");
+    let (ptr, cap) = (n.as_ptr(), n.capacity());
+    cloth.normals_into(&mut n);
+    assert_eq!((n.as_ptr(), n.capacity()), (ptr, cap));
+    let body = ShapeMatchBody::builder(TriMesh::icosphere(0.5, 2).unwrap())
+        .build()
+        .unwrap();
+    body.normals_into(&mut n);
+    let c = body.center_of_mass();
+    assert!(body
+        .positions()
+        .iter()
+        .zip(&n)
+        .all(|(p, v)| (*p - c).normalize().dot(*v) > 0.98));
+}

@@ -95,6 +95,13 @@ impl Cloth {
         &self.state.positions
     }
 
+    /// Area-weighted vertex normals of the cloth's triangles at the current positions, into
+    /// `out` (its buffer reused: no allocation once it has the size; see
+    /// [`vertex_normals_into`](crate::mesh::vertex_normals_into)).
+    pub fn normals_into(&self, out: &mut Vec<Vector>) {
+        crate::mesh::vertex_normals_into(&self.state.positions, self.triangles(), out);
+    }
+
     /// Vertex velocities (m/s).
     pub fn velocities(&self) -> &[Vector] {
         &self.state.velocities

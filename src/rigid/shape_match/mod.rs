@@ -75,6 +75,13 @@ impl ShapeMatchBody {
         &self.state.positions
     }
 
+    /// Area-weighted vertex normals of the body's triangles at the current positions, into
+    /// `out` (its buffer reused: no allocation once it has the size; see
+    /// [`vertex_normals_into`](crate::mesh::vertex_normals_into)).
+    pub fn normals_into(&self, out: &mut Vec<Vector>) {
+        crate::mesh::vertex_normals_into(&self.state.positions, self.triangles(), out);
+    }
+
     /// Particle velocities (m/s).
     pub fn velocities(&self) -> &[Vector] {
         &self.state.velocities
