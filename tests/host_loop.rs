@@ -254,3 +254,83 @@ fn cloth_and_shape_matching_normals_into_reuse_the_buffer() {
         .zip(&n)
         .all(|(p, v)| (*p - c).normalize().dot(*v) > 0.98));
 }
+
+/// Pins at run time: a falling cloth's corner pinned mid-air stops there, a pinned vertex
+/// follows a kinematic target, and a vertex attached to a dynamic rapier body after build
+/// pulls that body down (the pull reaches the body), then lets go when detached.
+#[test]
+fn pins_and_attachments_change_at_run_time() {
+    use pliant::cloth::{ClothBuilder, PinTarget};
+    let mut w = World::new();
+    let (hanger, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(3.0, 2.0, 0.0))
+            .gravity_scale(0.0)
+            .can_sleep(false),
+        ColliderBuilder::ball(0.05).mass(1.0).sensor(true),
+    );
+    let c = w.effects.insert(
+        ClothBuilder::grid(
+            Vector::new(-0.5, 2.0, -0.5),
+            Vector::X * 0.1,
+            Vector::Z * 0.1,
+            11,
+            11,
+        )
+        .total_mass(1.21)
+        .build()
+        .unwrap(),
+    );
+    for _ in 0..10 {
+        w.step();
+    }
+    // Pin a corner where it is, mid-fall.
+    let corner = w.effects[c].positions()[0];
+    w.effects[c].pin_here(0).unwrap();
+    for _ in 0..30 {
+        w.step();
+    }
+    let held = w.effects[c].positions()[0];
+    println!("corner pinned at {corner:?}, after 0.5 s at {held:?}");
+    assert!((held - corner).length() < 1e-6);
+    // A kinematic target: move the pin 0.3 m along x over 30 frames.
+    for f in 1..=30 {
+        let target = corner + Vector::new(0.01 * f as Real, 0.0, 0.0);
+        w.effects[c].set_pin(0, PinTarget::Fixed(target)).unwrap();
+        w.step();
+    }
+    let moved = w.effects[c].positions()[0];
+    assert!(
+        (moved - (corner + Vector::new(0.3, 0.0, 0.0))).length() < 1e-5,
+        "{moved:?}"
+    );
+    // Attach the far corner to the weightless body: the hanging cloth pulls it down.
+    w.effects[c]
+        .set_pin(
+            120,
+            PinTarget::Body {
+                body: hanger,
+                local: Vector::ZERO,
+            },
+        )
+        .unwrap();
+    for _ in 0..30 {
+        w.step();
+    }
+    let v = w.physics.bodies[hanger].linvel();
+    println!("attached body pulled to {v:?}");
+    assert!(v.y < -0.1, "the pull did not reach the body: {v:?}");
+    assert!(w.effects[c].release_pin(120));
+    let y0 = w.physics.bodies[hanger].linvel().y;
+    w.step();
+    w.step();
+    // Detached: no more pull on the weightless body.
+    assert!((w.physics.bodies[hanger].linvel().y - y0).abs() < 0.05);
+    assert!(matches!(
+        w.effects[c].set_pin(999, PinTarget::Fixed(Vector::ZERO)),
+        Err(pliant::PliantError::BadIndex { .. })
+    ));
+    assert!(w.effects[c]
+        .set_pin(1, PinTarget::Fixed(Vector::splat(Real::NAN)))
+        .is_err());
+}

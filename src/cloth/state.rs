@@ -5,14 +5,15 @@ use std::time::Duration;
 
 use rapier3d::geometry::ColliderHandle;
 
-use super::builder::{ClothBuilder, Pin};
+use super::builder::{ClothBuilder, Pin, PinTarget};
 use super::contacts::Clamp;
 use super::kernels::{spring_energy, strain};
 use super::params::ClothParameters;
 use super::rest::{ClothRest, SpringKind};
 use super::workspace::{RhoState, Workspace};
 use crate::coupling::SurfaceMut;
-use crate::math::{Real, Vector};
+use crate::error::{PliantError, Result};
+use crate::math::{is_finite, Real, Vector};
 use crate::mesh::TriMesh;
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::par::{self, Grain};
@@ -132,6 +133,63 @@ impl Cloth {
     /// The pins.
     pub fn pins(&self) -> &[Pin] {
         &self.pins
+    }
+
+    /// Pins `vertex` at run time, or changes the target of its pin: [`PinTarget::Fixed`] holds
+    /// it at a world point (setting a new point every frame makes it a kinematic target: the
+    /// vertex moves there over the next frame, interpolated over the substeps), and
+    /// [`PinTarget::Body`] attaches it to a rapier body at a local point (grabbing, hooking a
+    /// cape to a character): it follows the body and a dynamic body receives the pull, as a pin
+    /// given to the builder does. A body that no longer exists frees the pin at the next step.
+    /// [`Cloth::release_pin`] detaches it.
+    ///
+    /// # Errors
+    /// [`PliantError::BadIndex`] for a vertex out of range; [`PliantError::NonFinite`] for a
+    /// non-finite point.
+    pub fn set_pin(&mut self, vertex: u32, target: PinTarget) -> Result<()> {
+        let n = self.state.positions.len();
+        if vertex as usize >= n {
+            return Err(PliantError::BadIndex {
+                element: "pin",
+                index: self.pins.len(),
+                vertex: vertex as usize,
+                count: n,
+            });
+        }
+        let finite = match target {
+            PinTarget::Fixed(p) => is_finite(p),
+            PinTarget::Body { local, .. } => is_finite(local),
+        };
+        if !finite {
+            return Err(PliantError::NonFinite {
+                what: "pin target",
+                index: vertex as usize,
+            });
+        }
+        match self.pins.iter().position(|p| p.vertex == vertex) {
+            Some(k) => self.pins[k].target = target,
+            None => {
+                self.pins.push(Pin { vertex, target });
+                self.pin_last.push(self.state.positions[vertex as usize]);
+                self.inv_mass[vertex as usize] = 0.0;
+                self.state.velocities[vertex as usize] = Vector::ZERO;
+            }
+        }
+        Ok(())
+    }
+
+    /// Pins `vertex` where it is now ([`Cloth::set_pin`] with its current position).
+    ///
+    /// # Errors
+    /// [`PliantError::BadIndex`] for a vertex out of range.
+    pub fn pin_here(&mut self, vertex: u32) -> Result<()> {
+        let p = self
+            .state
+            .positions
+            .get(vertex as usize)
+            .copied()
+            .unwrap_or(Vector::ZERO);
+        self.set_pin(vertex, PinTarget::Fixed(p))
     }
 
     /// Releases the pin of `vertex` (it keeps its current velocity); `false` if it was not
