@@ -86,12 +86,11 @@ impl Cloth {
     /// non-finite during the step.
     pub fn step(&mut self, ctx: &mut StepContext<'_>) {
         let start = Instant::now();
-        if ctx.dt <= 0.0 || !self.life.begin(&mut self.state) {
-            return;
-        }
-        if let Err(e) = self.params.validate() {
-            self.life
-                .stop(&mut self.state, format!("bad parameters: {e}"));
+        if ctx.dt <= 0.0
+            || !self
+                .life
+                .begin_checked(&mut self.state, self.params.validate())
+        {
             return;
         }
         self.history.clear();

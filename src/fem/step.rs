@@ -69,12 +69,10 @@ impl FemBody {
     /// One frame: validation, candidate colliders, the energy allowance, then `substeps`
     /// substeps; a failed check stops the body through its lifecycle.
     pub(super) fn step(&mut self, ctx: &mut StepContext<'_>) {
-        if !self.life.begin(&mut self.state) {
-            return;
-        }
-        if let Err(e) = self.params.validate() {
-            self.life
-                .stop(&mut self.state, format!("bad parameters: {e}"));
+        if !self
+            .life
+            .begin_checked(&mut self.state, self.params.validate())
+        {
             return;
         }
         let substeps = self.substeps_for(ctx.dt);

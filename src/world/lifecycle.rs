@@ -111,6 +111,20 @@ impl<S: Rollback> Lifecycle<S> {
         true
     }
 
+    /// [`Lifecycle::begin`], then the effect's parameter check: a bad parameter (set between
+    /// steps, the fields being public) stops the effect here, where it stands and at rest, with
+    /// the reason "bad parameters: " and the error. Returns whether the frame may run.
+    pub fn begin_checked(&mut self, state: &mut S, params: crate::Result<()>) -> bool {
+        if !self.begin(state) {
+            return false;
+        }
+        if let Err(e) = params {
+            self.stop(state, format!("bad parameters: {e}"));
+            return false;
+        }
+        true
+    }
+
     /// Stops the effect: `state` goes back to the last finite state saved by
     /// [`Lifecycle::begin`] (or the initial one), at rest, and the health records `reason` and
     /// the step. A stopped effect stays stopped.

@@ -247,12 +247,10 @@ impl Effect for ShapeMatchBody {
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
-        if !self.life.begin(&mut self.state) {
-            return;
-        }
-        if let Err(e) = self.params.validate() {
-            self.life
-                .stop(&mut self.state, format!("bad parameters: {e}"));
+        if !self
+            .life
+            .begin_checked(&mut self.state, self.params.validate())
+        {
             return;
         }
         self.report = RigidReport::default();
