@@ -20,6 +20,36 @@ pub use shape_match::{ShapeMatchBody, ShapeMatchBuilder, ShapeMatchParameters};
 use crate::math::{Real, Rotation, Vector};
 use crate::world::{Diagnostics, Health, Measure};
 
+/// The timing of one frame of a rigid body: its substeps, their length (s), the scaled gravity
+/// (m/s²) and the resting-contact threshold (m/s: the given one, or `3 |g| dt_sub`).
+pub(crate) struct SubstepClock {
+    pub substeps: u32,
+    pub dt: Real,
+    pub gravity: Vector,
+    pub resting: Real,
+}
+
+impl SubstepClock {
+    pub(crate) fn new(
+        frame_dt: Real,
+        gravity: Vector,
+        substeps: u32,
+        gravity_scale: Real,
+        resting_speed: Option<Real>,
+    ) -> Self {
+        let substeps = substeps.max(1);
+        let dt = frame_dt / substeps as Real;
+        let gravity = gravity * gravity_scale;
+        let resting = resting_speed.unwrap_or(3.0 * gravity.length() * dt);
+        Self {
+            substeps,
+            dt,
+            gravity,
+            resting,
+        }
+    }
+}
+
 /// What a rigid body's last step measured ([`ImpulseBody::report`],
 /// `ShapeMatchBody::report`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

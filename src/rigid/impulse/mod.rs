@@ -12,7 +12,7 @@ pub use params::{ImpulseParameters, MassModel};
 
 use rapier3d::geometry::ColliderHandle;
 
-use super::{damping_factor, integrate_rotation, RigidReport};
+use super::{damping_factor, integrate_rotation, RigidReport, SubstepClock};
 use crate::coupling::particle_candidates;
 use crate::coupling::rigid::{Contact, Responder, RigidContacts, SolveParams};
 use crate::math::{cross_matrix, is_finite, Matrix, Pose, Real, Rotation, Vector};
@@ -307,13 +307,18 @@ impl Effect for ImpulseBody {
             return;
         }
         self.report = RigidReport::default();
-        let substeps = self.params.substeps.max(1);
-        let dt = ctx.dt / substeps as Real;
-        let gravity = ctx.gravity * self.params.gravity_scale;
-        let resting = self
-            .params
-            .resting_speed
-            .unwrap_or(3.0 * gravity.length() * dt);
+        let SubstepClock {
+            substeps,
+            dt,
+            gravity,
+            resting,
+        } = SubstepClock::new(
+            ctx.dt,
+            ctx.gravity,
+            self.params.substeps,
+            self.params.gravity_scale,
+            self.params.resting_speed,
+        );
 
         // Candidates once per frame: the vertices' bounds swept by this frame's motion.
         let world = self.world_vertices();

@@ -3,7 +3,7 @@
 
 use rapier3d::geometry::ColliderHandle;
 
-use super::{damping_factor, RigidReport};
+use super::{damping_factor, RigidReport, SubstepClock};
 use crate::coupling::particle_candidates;
 use crate::math::{outer, polar_rotation, Matrix, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
@@ -254,13 +254,18 @@ impl Effect for ShapeMatchBody {
             return;
         }
         self.report = RigidReport::default();
-        let substeps = self.params.substeps.max(1);
-        let dt = ctx.dt / substeps as Real;
-        let gravity = ctx.gravity * self.params.gravity_scale;
-        let resting = self
-            .params
-            .resting_speed
-            .unwrap_or(3.0 * gravity.length() * dt);
+        let SubstepClock {
+            substeps,
+            dt,
+            gravity,
+            resting,
+        } = SubstepClock::new(
+            ctx.dt,
+            ctx.gravity,
+            self.params.substeps,
+            self.params.gravity_scale,
+            self.params.resting_speed,
+        );
         let vmax = self
             .state
             .velocities
