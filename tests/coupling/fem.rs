@@ -318,10 +318,10 @@ fn free_flight_is_not_damped() {
     assert!((v.x - 10.0).abs() < 1e-3, "{v:?}");
 }
 
-/// Gravity off: a box pushed into a free block at 1 m/s with damping 4 /s. The pair's momentum
-/// is kept (1e-6 relative) and its energy does not rise.
-#[test]
-fn collision_adds_no_energy() {
+/// Gravity off: a box pushed into a free block at 1 m/s with damping 4 /s, for box : block
+/// ratios 0.1, 1 and 10. Per ratio: `(ratio, largest momentum drift of the pair relative to its
+/// start, starting energy (J), largest kinetic plus elastic energy over 1 s (J))`.
+fn push_box_into_free_block() -> Vec<(Real, Real, Real, Real)> {
     let mut results = Vec::new();
     for ratio in [0.1, 1.0, 10.0] {
         let mut world = World::new();
@@ -367,67 +367,25 @@ fn collision_adds_no_energy() {
         );
         results.push((ratio, dp_max / p0.length(), e0, e_max));
     }
-    for (ratio, drift, e0, e_max) in results {
+    results
+}
+
+/// The collision adds no energy (kinetic plus elastic never above the start, to 0.1 %).
+#[test]
+fn collision_adds_no_energy() {
+    for (ratio, _, e0, e_max) in push_box_into_free_block() {
         assert!(
             e_max <= e0 * 1.001,
             "{ratio} : 1: energy rose: {e0} -> {e_max}"
         );
-        let _ = drift;
     }
 }
 
-/// Gravity off: a box pushed into a free block at 1 m/s with damping 4 /s. The pair's momentum
-/// is kept (1e-6 relative) and its energy does not rise.
+/// The collision keeps the pair's momentum to 1e-6 relative.
 #[test]
 #[ignore = "fails at 1e-6: the pair's momentum drifts 1.2e-5 / 5.6e-6 / 5.0e-6 relative (box : block 0.1 / 1 / 10 : 1) over 1 s, f32 rounding of the vertex velocities (32 substeps a frame, each with the rigid-frame damping restore)"]
 fn collision_keeps_momentum() {
-    let mut results = Vec::new();
-    for ratio in [0.1, 1.0, 10.0] {
-        let mut world = World::new();
-        world.physics.gravity = Vector::ZERO;
-        let mesh = TetMesh::cuboid(HALF, [8, 4, 8]).unwrap();
-        let h = world.effects.insert(
-            FemBody::builder(mesh)
-                .density(1000.0)
-                .parameters(FemParameters {
-                    damping: 4.0,
-                    ..params(5.0e5)
-                })
-                .build()
-                .unwrap(),
-        );
-        let m = ratio * BLOCK_MASS;
-        let (bh, _) = world.physics.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(Vector::new(0.0, HALF.y + 0.25 + 0.02, 0.0))
-                .linvel(Vector::new(0.0, -1.0, 0.0))
-                // rapier would put the box to sleep once it drifts slowly away (velocity zeroed).
-                .can_sleep(false),
-            ColliderBuilder::cuboid(0.25, 0.25, 0.25).density(m / 0.125),
-        );
-        let p0 = pair_momentum(&world, h, bh);
-        let e0 = 0.5 * m;
-        let mut e_max: Real = 0.0;
-        let mut dp_max: Real = 0.0;
-        for _ in 0..60 {
-            world.step();
-            let b = &world.effects[h];
-            let rb = &world.physics.bodies[bh];
-            // The box's velocity after a step is its own: no gravity, no support to hold.
-            let e =
-                b.kinetic_energy() + b.elastic_energy() + 0.5 * m * rb.linvel().length_squared();
-            e_max = e_max.max(e);
-            dp_max = dp_max.max((pair_momentum(&world, h, bh) - p0).length());
-        }
-        let p1 = pair_momentum(&world, h, bh);
-        println!(
-            "push 1 m/s, box : block {ratio} : 1: momentum {p0:?} -> {p1:?} (max drift {:.2e} relative), energy {e0:.2} J -> max {e_max:.2} J",
-            dp_max / p0.length()
-        );
-        results.push((ratio, dp_max / p0.length(), e0, e_max));
-    }
-    for (ratio, drift, e0, e_max) in results {
-        let _ = (e0, e_max);
+    for (ratio, drift, _, _) in push_box_into_free_block() {
         assert!(
             drift < 1e-6,
             "{ratio} : 1: momentum drift {drift:.2e} relative"
