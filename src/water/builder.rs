@@ -73,6 +73,7 @@ impl ShallowWaterBuilder {
             state,
             initial_sum: h0 * n as f64,
             dirty: false,
+            buoyancy: Vec::new(),
             report: WaterReport::default(),
             scratch,
         };

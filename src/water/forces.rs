@@ -5,7 +5,35 @@ use rapier3d::dynamics::RigidBodyHandle;
 
 use super::ShallowWater;
 use crate::math::{Real, Vector};
-use crate::world::StepContext;
+use crate::world::{EffectId, StepContext};
+
+/// The water's hydrostatic push on one body in the last frame ([`ShallowWater::buoyancy`]):
+/// the sum of its columns' buoyancy (drag not included).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyBuoyancy {
+    /// The rapier body, or `None` for a pliant body's published surface.
+    pub body: Option<RigidBodyHandle>,
+    /// The pliant effect whose published surface this is, or `None` for a rapier body.
+    pub effect: Option<EffectId>,
+    /// The total force (N): `rho_w g V` up, plus the surface slope's horizontal part.
+    pub force: Vector,
+    /// The total torque about [`BodyBuoyancy::reference`] (N m).
+    pub torque: Vector,
+    /// The point the torque is taken about: the rapier body's centre of mass, or the mean of
+    /// a surface's vertices (m, world).
+    pub reference: Vector,
+    /// The submerged volume `V` (m³).
+    pub volume: f64,
+}
+
+impl BodyBuoyancy {
+    /// Adds a force at a point, from a wet volume.
+    pub(super) fn add(&mut self, point: Vector, force: Vector, volume: f64) {
+        self.force += force;
+        self.torque += (point - self.reference).cross(force);
+        self.volume += volume;
+    }
+}
 
 /// A force on a body from one submerged column, before the drag's implicit factor.
 pub(super) struct ColumnForce {
@@ -26,6 +54,24 @@ impl ShallowWater {
         let forces = &self.scratch.forces;
         let factors = drag_factors(forces, ctx, k);
         let mut lift = 0.0;
+        self.buoyancy.retain(|b| b.effect.is_some());
+        let bodies = ctx.colliders.bodies();
+        for f in forces {
+            let b = match self.buoyancy.iter().position(|b| b.body == Some(f.body)) {
+                Some(b) => b,
+                None => {
+                    self.buoyancy.push(BodyBuoyancy {
+                        body: Some(f.body),
+                        reference: bodies
+                            .get(f.body)
+                            .map_or(f.point, |rb| rb.mass_properties().world_com),
+                        ..Default::default()
+                    });
+                    self.buoyancy.len() - 1
+                }
+            };
+            self.buoyancy[b].add(f.point, f.buoyancy, f.volume);
+        }
         for f in forces {
             let factor = factors
                 .iter()
@@ -45,7 +91,6 @@ impl ShallowWater {
         let rho = p.density as f64;
         let gy = (-ctx.gravity.y).max(0.0) as f64;
         let dx = g.spacing() as f64;
-        let area = dx * dx;
         let (kv, kh) = (p.drag.vertical as f64, p.drag.horizontal as f64);
         let s = &mut self.scratch;
         let h = &self.state.heights;
@@ -80,27 +125,17 @@ impl ShallowWater {
                     continue;
                 };
                 for (l, (i, j)) in fp.rect.cells().enumerate() {
-                    let column = &fp.samples[fp.start[l] as usize..fp.start[l + 1] as usize];
+                    let column = fp.column(l);
                     if column.is_empty() {
                         continue;
                     }
                     let level = surface(i, j);
-                    // The column's submerged volume and the centroid of its samples' wet parts.
-                    let (mut volume, mut centroid) = (0.0f64, [0.0f64; 3]);
-                    for q in column {
-                        let low = q.low.max(0.0);
-                        let depth = level.min(q.top) - low;
-                        if depth > 0.0 {
-                            let v = depth * q.weight * area;
-                            volume += v;
-                            centroid[0] += v * q.x as f64;
-                            centroid[1] += v * (low + 0.5 * depth);
-                            centroid[2] += v * q.z as f64;
-                        }
-                    }
+                    // The column's submerged volume and its centroid, exact for the mesh.
+                    let (volume, moment) = super::clip::wet(column, level);
                     if volume <= 0.0 || volume.is_nan() {
                         continue;
                     }
+                    let centroid = [moment[0], moment[1], moment[2]];
                     submerged += 1;
                     let point = Vector::new(
                         (centroid[0] / volume) as Real,

@@ -172,19 +172,23 @@
 //!   densities below about 1 kg/m³).
 
 mod builder;
+mod clip;
 mod footprint;
 mod forces;
 mod grid;
+mod immerse;
 pub mod kernels;
 mod params;
 mod region;
 mod report;
+mod shapes;
 mod state;
 mod step;
 #[cfg(test)]
 mod tests;
 
 pub use builder::ShallowWaterBuilder;
+pub use forces::BodyBuoyancy;
 pub use grid::{HeightGrid, Rect};
 pub use params::{CgParameters, ShallowWaterParameters, WaterDrag, WaveCoefficients, MAX_COURANT};
 pub use report::{StageTimes, WaterReport};

@@ -4,7 +4,7 @@
 use rapier3d::geometry::ColliderHandle;
 
 use super::footprint::Footprint;
-use super::forces::ColumnForce;
+use super::forces::{BodyBuoyancy, ColumnForce};
 use super::grid::{HeightGrid, Rect};
 use super::kernels::zero_volume_bump;
 use super::params::ShallowWaterParameters;
@@ -13,7 +13,9 @@ use super::report::WaterReport;
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{Real, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
-use crate::world::{Diagnostics, Effect, Health, Lifecycle, Rollback, StepContext};
+use crate::world::{
+    Diagnostics, Effect, Health, Lifecycle, PublishedSurface, Rollback, StepContext,
+};
 
 /// The time-varying part of a [`ShallowWater`]: the heights of this and the previous wave step.
 ///
@@ -76,6 +78,8 @@ pub(super) struct Scratch {
     pub(super) level: Vec<f64>,
     pub(super) forces: Vec<ColumnForce>,
     pub(super) pushes: Vec<(Vec<(usize, f64)>, f64)>,
+    /// The published surfaces' footprints, from the end of the last frame.
+    pub(super) immersed: super::immerse::Immersed,
 }
 
 /// A shallow-water height field coupled two-way with rapier's rigid bodies (feature `water`;
@@ -118,11 +122,25 @@ pub struct ShallowWater {
     pub(super) life: Lifecycle<WaterState>,
     pub(super) initial_sum: f64,
     pub(super) dirty: bool,
+    /// The hydrostatic push on each body in the water in the last frame.
+    pub(super) buoyancy: Vec<BodyBuoyancy>,
     pub(super) report: WaterReport,
     pub(super) scratch: Scratch,
 }
 
 impl ShallowWater {
+    /// The hydrostatic push on each body in the water in the last frame: rapier bodies (from
+    /// stage 1) then pliant bodies' surfaces (from stage 3), each its total buoyancy force and
+    /// torque and submerged volume. Drag is not included.
+    pub fn buoyancy(&self) -> &[BodyBuoyancy] {
+        &self.buoyancy
+    }
+
+    /// The hydrostatic push on a rapier body in the last frame, if it was in the water.
+    pub fn buoyancy_of(&self, body: rapier3d::dynamics::RigidBodyHandle) -> Option<&BodyBuoyancy> {
+        self.buoyancy.iter().find(|b| b.body == Some(body))
+    }
+
     /// Where the columns stand.
     pub fn grid(&self) -> &HeightGrid {
         &self.grid
@@ -381,6 +399,15 @@ impl Effect for ShallowWater {
 
     fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
         self.step(ctx);
+    }
+
+    /// The water holds up the pliant bodies in it (see the [module docs](super)).
+    fn acts_on_surfaces(&self) -> bool {
+        true
+    }
+
+    fn act_on_surfaces(&mut self, surfaces: &mut [PublishedSurface<'_>], dt: Real, gravity: Vector) {
+        self.immerse(surfaces, dt, gravity);
     }
 
     fn diagnostics(&self) -> Diagnostics {

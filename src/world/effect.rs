@@ -2,7 +2,9 @@
 
 use std::any::Any;
 
-use super::{Diagnostics, StepContext};
+use super::{Diagnostics, EffectId, StepContext};
+use crate::coupling::SurfaceMut;
+use crate::math::{Real, Vector};
 use crate::mesh::FrameMesh;
 
 /// A solver stepped beside rapier: cloth, a soft body, water, a force field of your own.
@@ -88,9 +90,36 @@ pub trait Effect: Any + Send + Sync {
     /// effect's own energy should restart from the new state. Default: nothing.
     fn surface_moved(&mut self) {}
 
+    /// Whether this effect acts on the surfaces the other effects publish
+    /// ([`Effect::act_on_surfaces`]; a water holding up the bodies in it). Default: `false`,
+    /// and then nothing is collected for it.
+    fn acts_on_surfaces(&self) -> bool {
+        false
+    }
+
+    /// Stage 3, after the contact pass between effects: acts on the surfaces the *other*
+    /// effects publish ([`Effect::surface`]), in stepping order, and sets
+    /// [`PublishedSurface::moved`] on those it changed (their [`Effect::surface_moved`] is then
+    /// called). Called only when [`Effect::acts_on_surfaces`] is `true` and the effect is
+    /// active; `dt` (s) and `gravity` (m/s²) are the frame's. Default: nothing.
+    fn act_on_surfaces(&mut self, surfaces: &mut [PublishedSurface<'_>], dt: Real, gravity: Vector) {
+        let _ = (surfaces, dt, gravity);
+    }
+
     /// Appends this effect's surfaces, in world coordinates, for mesh sequences and previews
     /// (`pliant::export::Frame::of`, feature `export`). Default: nothing to draw.
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
         let _ = out;
     }
+}
+
+/// One effect's published surface ([`Effect::surface`]), handed to an effect that acts on the
+/// others' ([`Effect::act_on_surfaces`]).
+pub struct PublishedSurface<'a> {
+    /// The effect that published it.
+    pub effect: EffectId,
+    /// Its vertices, velocities, inverse masses and triangles.
+    pub surface: SurfaceMut<'a>,
+    /// Set by the acting effect when it changed the positions or velocities.
+    pub moved: bool,
 }

@@ -9,6 +9,8 @@ use std::time::Instant;
 
 use rapier3d::dynamics::{RigidBodyHandle, RigidBodySet};
 
+mod immerse;
+
 use super::context::Ledger;
 use super::{Diagnostics, Effect, EffectTiming, RapierView, Stage, StepContext, StepTimings};
 use crate::collision::ColliderView;
@@ -95,6 +97,12 @@ pub(super) fn check_dt(dt: Real) -> Result<bool> {
         });
     }
     Ok(dt > 0.0)
+}
+
+impl EffectId {
+    pub(super) fn new(index: u32, generation: u32) -> Self {
+        Self { index, generation }
+    }
 }
 
 impl EffectSet {
@@ -251,6 +259,7 @@ impl EffectSet {
         let start = Instant::now();
         self.run_stage(Stage::AfterRigid, &view);
         self.meet();
+        self.immerse(view.dt, view.gravity);
         self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();
         Ok(())

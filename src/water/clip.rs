@@ -1,0 +1,377 @@
+//! Exact footprints: a closed triangle mesh cut into the vertical prisms of the columns under
+//! it ([`Piece`]s), and the integrals the water needs from them (the submerged volume and its
+//! centroid per column, the bottom and cover for the mask, the hydrostatic pressure on each
+//! triangle), all exact for the mesh at a flat surface level per column.
+//!
+//! For a closed, outward-wound mesh, a vertical line through it crosses it at bottoms (faces
+//! pointing down) and tops (faces pointing up), alternately. So the length of the line inside
+//! the body and below a height `L` is `sum_k sign(n_y) clamp(y_k, 0, L)` over its crossings,
+//! and the submerged volume in a column is `sum_pieces int clamp(y, 0, L) dA_xz` with the
+//! *signed* projected area (positive for up-facing pieces). Each piece is a triangle clipped
+//! to the column's square (Sutherland-Hodgman, 4 edges, at most 7 corners); `y` is linear on
+//! it, so after one more clip at `y = L` (and at the floor) the integrals of polynomials of
+//! degree 2 are exact with the edge-midpoint rule on a fan of triangles.
+
+use crate::math::Vector;
+
+use super::grid::{HeightGrid, Rect};
+
+/// A corner of a clipped polygon: world position (f64, `y` above the floor) and barycentric
+/// weights in the triangle it was cut from.
+#[derive(Clone, Copy, Default)]
+pub(super) struct Corner {
+    pub(super) p: [f64; 3],
+    pub(super) b: [f64; 3],
+}
+
+/// A clipped polygon, at most 10 corners (a triangle cut by 4 column edges and 2 levels).
+#[derive(Clone, Copy)]
+pub(super) struct Poly {
+    pub(super) n: usize,
+    pub(super) c: [Corner; 10],
+}
+
+impl Poly {
+    fn new() -> Self {
+        Poly {
+            n: 0,
+            c: [Corner::default(); 10],
+        }
+    }
+
+    /// A horizontal square of side `side` centred on `(x, z)` at height `y`, facing up or down.
+    pub(super) fn square(x: f64, z: f64, side: f64, y: f64, up: bool) -> Self {
+        let h = 0.5 * side;
+        let mut corners = [(x - h, z - h), (x - h, z + h), (x + h, z + h), (x + h, z - h)];
+        if !up {
+            corners.reverse();
+        }
+        let mut poly = Poly::new();
+        for (cx, cz) in corners {
+            poly.push(Corner {
+                p: [cx, y, cz],
+                b: [0.0; 3],
+            });
+        }
+        poly
+    }
+
+    fn corners(&self) -> &[Corner] {
+        &self.c[..self.n]
+    }
+
+    /// The part where `sign (p[axis] - value) <= 0`.
+    fn clip(&self, axis: usize, value: f64, sign: f64) -> Poly {
+        let mut out = Poly::new();
+        let n = self.n;
+        for k in 0..n {
+            let (a, b) = (self.c[k], self.c[(k + 1) % n]);
+            let (da, db) = (sign * (a.p[axis] - value), sign * (b.p[axis] - value));
+            if da <= 0.0 {
+                out.push(a);
+            }
+            if (da < 0.0 && db > 0.0) || (da > 0.0 && db < 0.0) {
+                let t = da / (da - db);
+                let mut c = Corner::default();
+                for d in 0..3 {
+                    c.p[d] = a.p[d] + t * (b.p[d] - a.p[d]);
+                    c.b[d] = a.b[d] + t * (b.b[d] - a.b[d]);
+                }
+                c.p[axis] = value;
+                out.push(c);
+            }
+        }
+        out
+    }
+
+    fn push(&mut self, c: Corner) {
+        if self.n < self.c.len() {
+            self.c[self.n] = c;
+            self.n += 1;
+        }
+    }
+
+    /// Signed area of the projection on the xz plane, positive for an up-facing polygon.
+    pub(super) fn area_xz(&self) -> f64 {
+        let c = self.corners();
+        let mut a = 0.0;
+        for k in 0..c.len() {
+            let (p, q) = (c[k].p, c[(k + 1) % c.len()].p);
+            a += p[2] * q[0] - p[0] * q[2];
+        }
+        0.5 * a
+    }
+
+    /// Calls `f` with each triangle of a fan over the polygon.
+    fn fan(&self, mut f: impl FnMut(&Corner, &Corner, &Corner)) {
+        for k in 1..self.n.saturating_sub(1) {
+            f(&self.c[0], &self.c[k], &self.c[k + 1]);
+        }
+    }
+}
+
+/// One triangle of a mesh clipped to one column's square.
+#[derive(Clone, Copy)]
+pub(super) struct Piece {
+    /// Local index of the column in the footprint's rectangle.
+    pub(super) column: u32,
+    /// Index of the triangle in the mesh.
+    pub(super) triangle: u32,
+    pub(super) poly: Poly,
+}
+
+/// Cuts a closed mesh (`y` above the floor) into pieces over the columns of `rect` (the
+/// triangles' parts outside it are dropped), sorted by column; `start` gets the offsets.
+pub(super) fn cut(
+    g: &HeightGrid,
+    rect: &Rect,
+    vertices: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+    pieces: &mut Vec<Piece>,
+    start: &mut Vec<u32>,
+) {
+    pieces.clear();
+    let dx = g.spacing() as f64;
+    let o = g.origin();
+    let (ox, oz) = (o.x as f64, o.z as f64);
+    for (t, tri) in triangles.iter().enumerate() {
+        let mut poly = Poly::new();
+        for (k, &v) in tri.iter().enumerate() {
+            let mut b = [0.0; 3];
+            b[k] = 1.0;
+            poly.push(Corner {
+                p: vertices[v as usize],
+                b,
+            });
+        }
+        let (mut x0, mut x1, mut z0, mut z1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for c in poly.corners() {
+            x0 = x0.min(c.p[0]);
+            x1 = x1.max(c.p[0]);
+            z0 = z0.min(c.p[2]);
+            z1 = z1.max(c.p[2]);
+        }
+        if !(x0.is_finite() && x1.is_finite() && z0.is_finite() && z1.is_finite()) {
+            continue;
+        }
+        // Columns whose squares [c - dx/2, c + dx/2] overlap the triangle's bounds.
+        let col = |v: f64, o: f64| ((v - o) / dx + 0.5).floor();
+        let i0 = col(x0, ox).max(rect.i0 as f64) as usize;
+        let i1 = col(x1, ox).min(rect.i1 as f64);
+        let j0 = col(z0, oz).max(rect.j0 as f64) as usize;
+        let j1 = col(z1, oz).min(rect.j1 as f64);
+        if i1 < i0 as f64 || j1 < j0 as f64 {
+            continue;
+        }
+        let (i1, j1) = (i1 as usize, j1 as usize);
+        for i in i0..=i1 {
+            let xl = ox + (i as f64 - 0.5) * dx;
+            let strip = poly.clip(0, xl, -1.0).clip(0, xl + dx, 1.0);
+            if strip.n < 3 {
+                continue;
+            }
+            for j in j0..=j1 {
+                let zl = oz + (j as f64 - 0.5) * dx;
+                let cell = strip.clip(2, zl, -1.0).clip(2, zl + dx, 1.0);
+                if cell.n >= 3 && cell.area_xz() != 0.0 {
+                    pieces.push(Piece {
+                        column: rect.local(i, j) as u32,
+                        triangle: t as u32,
+                        poly: cell,
+                    });
+                }
+            }
+        }
+    }
+    pieces.sort_by_key(|p| p.column);
+    start.clear();
+    let mut k = 0;
+    for l in 0..rect.len() as u32 {
+        start.push(k as u32);
+        while k < pieces.len() && pieces[k].column == l {
+            k += 1;
+        }
+    }
+    start.push(pieces.len() as u32);
+}
+
+/// The mask's view of one column: the covered fraction of its square, the mean bottom over
+/// the covered part and the highest top (m above the floor); `None` if no piece is there.
+pub(super) fn column_extent(pieces: &[Piece], cell_area: f64) -> Option<(f64, f64, f64)> {
+    let (mut down, mut low, mut top) = (0.0f64, 0.0f64, f64::NEG_INFINITY);
+    for p in pieces {
+        let a = p.poly.area_xz();
+        if a < 0.0 {
+            let mut m = 0.0;
+            p.poly.fan(|q0, q1, q2| {
+                let t = Poly::tri_area_xz(q0, q1, q2);
+                m += t * (q0.p[1] + q1.p[1] + q2.p[1]) / 3.0;
+            });
+            down -= a;
+            low -= m;
+        } else {
+            for c in p.poly.corners() {
+                top = top.max(c.p[1]);
+            }
+        }
+    }
+    if down <= 0.0 || !top.is_finite() {
+        return None;
+    }
+    Some(((down / cell_area).min(1.0), low / down, top))
+}
+
+impl Poly {
+    fn tri_area_xz(a: &Corner, b: &Corner, c: &Corner) -> f64 {
+        let (u, v) = (
+            [b.p[0] - a.p[0], b.p[2] - a.p[2]],
+            [c.p[0] - a.p[0], c.p[2] - a.p[2]],
+        );
+        0.5 * (u[1] * v[0] - u[0] * v[1])
+    }
+}
+
+/// The submerged part of one column below the level `level` (m above the floor), above the
+/// floor: its volume (m³) and its first moments `int (x, y, z) dV` (y above the floor).
+pub(super) fn wet(pieces: &[Piece], level: f64) -> (f64, [f64; 3]) {
+    let (mut v, mut m) = (0.0f64, [0.0f64; 3]);
+    // A fan triangle on which the line's clamped height is `h(p)` at its corners (linear).
+    let mut add = |poly: &Poly, h: &dyn Fn(&Corner) -> f64| {
+        poly.fan(|a, b, c| {
+            let t = Poly::tri_area_xz(a, b, c);
+            let (ha, hb, hc) = (h(a), h(b), h(c));
+            v += t * (ha + hb + hc) / 3.0;
+            // Degree 2, exact with the edge midpoints.
+            for (p, q, hp, hq) in [(a, b, ha, hb), (b, c, hb, hc), (c, a, hc, ha)] {
+                let hm = 0.5 * (hp + hq);
+                m[0] += t / 3.0 * 0.5 * (p.p[0] + q.p[0]) * hm;
+                m[1] += t / 3.0 * 0.5 * hm * hm;
+                m[2] += t / 3.0 * 0.5 * (p.p[2] + q.p[2]) * hm;
+            }
+        });
+    };
+    let level = level.max(0.0);
+    for p in pieces {
+        let below = p.poly.clip(1, level, 1.0).clip(1, 0.0, -1.0);
+        add(&below, &|c: &Corner| c.p[1]);
+        let above = p.poly.clip(1, level, -1.0);
+        add(&above, &|_: &Corner| level);
+    }
+    (v, m)
+}
+
+/// The hydrostatic pressure `rho g (level - y)` on one piece below `level`, as forces on the
+/// three corners of its triangle (N): the consistent load `-int p N_i n dA` with `N_i` the
+/// barycentric weights, so the forces' sum and moment are the pressure's exactly.
+pub(super) fn pressure(piece: &Piece, level: f64, rho_g: f64) -> [[f64; 3]; 3] {
+    let mut f = [[0.0f64; 3]; 3];
+    let below = piece.poly.clip(1, level, 1.0);
+    below.fan(|a, b, c| {
+        let (u, w) = (sub(b.p, a.p), sub(c.p, a.p));
+        // Vector area, outward for an outward-wound mesh (clipping keeps the winding).
+        let area = [
+            0.5 * (u[1] * w[2] - u[2] * w[1]),
+            0.5 * (u[2] * w[0] - u[0] * w[2]),
+            0.5 * (u[0] * w[1] - u[1] * w[0]),
+        ];
+        for (p, q) in [(a, b), (b, c), (c, a)] {
+            let y = 0.5 * (p.p[1] + q.p[1]);
+            let pr = rho_g * (level - y) / 3.0;
+            for i in 0..3 {
+                let bi = 0.5 * (p.b[i] + q.b[i]);
+                for d in 0..3 {
+                    f[i][d] -= pr * bi * area[d];
+                }
+            }
+        }
+    });
+    f
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// A world point (f32) as f64 with `y` above `floor`.
+pub(super) fn lift(v: Vector, floor: f64) -> [f64; 3] {
+    [v.x as f64, v.y as f64 - floor, v.z as f64]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{Pose, Rotation};
+    use rapier3d::parry::shape::{Ball, Capsule, Cuboid, Shape};
+
+    /// Sum over the columns of the wet volume of `shape` at `level`, and of the columns' bottoms
+    /// times their cover.
+    fn wet_total(shape: &dyn Shape, pose: &Pose, level: f64) -> (f64, [f64; 3]) {
+        let g = HeightGrid::new(40, 40, 0.1, Vector::new(-2.0, -1.0, -2.0)).unwrap();
+        let (mut v, mut t) = (Vec::new(), Vec::new());
+        assert!(super::super::shapes::append_mesh(
+            shape, pose, -1.0, &mut v, &mut t
+        ));
+        let rect = g.full_rect();
+        let (mut pieces, mut start) = (Vec::new(), Vec::new());
+        cut(&g, &rect, &v, &t, &mut pieces, &mut start);
+        let (mut vol, mut m) = (0.0, [0.0; 3]);
+        for l in 0..rect.len() {
+            let (a, b) = wet(&pieces[start[l] as usize..start[l + 1] as usize], level);
+            vol += a;
+            for d in 0..3 {
+                m[d] += b[d];
+            }
+        }
+        (vol, m)
+    }
+
+    /// A box cut into columns at any yaw and tilt: the wet volume and its centroid are the
+    /// exact ones of the box below the plane.
+    #[test]
+    fn box_wet_volume_is_exact() {
+        let c = Cuboid::new(Vector::new(0.5, 0.2, 0.3));
+        for (yaw, tilt, x) in [(0.0, 0.0, 0.0), (0.785, 0.0, 0.001), (0.3, 0.05, 0.037)] {
+            let rot = Rotation::from_rotation_y(yaw) * Rotation::from_rotation_x(tilt);
+            let pose = Pose::from_parts(Vector::new(x, 0.0, 0.02), rot);
+            // Level at the box's centre (y = 0 is 1 m above the floor): for tilt 0 half of it.
+            let (v, m) = wet_total(&c, &pose, 1.0);
+            if tilt == 0.0 {
+                let exact = 0.12;
+                println!("yaw {yaw}: {v} vs {exact}");
+                assert!((v / exact - 1.0).abs() < 1e-6, "{v} {exact}");
+                // Centroid of the lower half: 0.1 m below the centre, 0.9 above the floor.
+                assert!((m[1] / v - 0.9).abs() < 1e-6, "{}", m[1] / v);
+                assert!((m[0] / v - x as f64).abs() < 1e-6, "{}", m[0] / v);
+            }
+            // Fully submerged: the whole box.
+            let (v, _) = wet_total(&c, &pose, 2.0);
+            assert!((v / 0.24 - 1.0).abs() < 1e-6, "{v}");
+        }
+    }
+
+    /// Balls and capsules: the tessellation is scaled to the exact volume; half submerged
+    /// (by symmetry) is exact too, a quarter within 0.2 %.
+    #[test]
+    fn ball_and_capsule_volumes() {
+        let ball = Ball::new(0.25);
+        let pi = std::f64::consts::PI;
+        let pose = Pose::from_translation(Vector::new(0.013, 0.0, -0.021));
+        let full = 4.0 / 3.0 * pi * 0.25f64.powi(3);
+        let (v, _) = wet_total(&ball, &pose, 2.0);
+        assert!((v / full - 1.0).abs() < 1e-6, "{v} {full}");
+        let (v, _) = wet_total(&ball, &pose, 1.0);
+        assert!((v / (0.5 * full) - 1.0).abs() < 1e-6, "{v}");
+        // Cap of height r/2: pi h^2 (3r - h) / 3.
+        let (r, h) = (0.25f64, 0.125f64);
+        let cap = pi * h * h * (3.0 * r - h) / 3.0;
+        let (v, _) = wet_total(&ball, &pose, 1.0 - 0.125);
+        println!("ball cap {v} vs {cap}: {:.2e}", v / cap - 1.0);
+        assert!((v / cap - 1.0).abs() < 2e-3, "{v} {cap}");
+        let capsule = Capsule::new_x(0.4, 0.2);
+        let full = pi * 0.04 * 0.8 + 4.0 / 3.0 * pi * 0.008;
+        let (v, _) = wet_total(&capsule, &pose, 2.0);
+        assert!((v / full - 1.0).abs() < 1e-6, "{v} {full}");
+        let (v, _) = wet_total(&capsule, &pose, 1.0);
+        assert!((v / (0.5 * full) - 1.0).abs() < 1e-6, "{v}");
+    }
+}
