@@ -62,6 +62,7 @@ impl ShallowWaterBuilder {
         let scratch = Scratch {
             next: vec![h0; n],
             warm: vec![0.0; n],
+            offset: vec![0.0; n],
             level: vec![h0; n],
             ..Default::default()
         };

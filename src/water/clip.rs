@@ -42,7 +42,12 @@ impl Poly {
     /// A horizontal square of side `side` centred on `(x, z)` at height `y`, facing up or down.
     pub(super) fn square(x: f64, z: f64, side: f64, y: f64, up: bool) -> Self {
         let h = 0.5 * side;
-        let mut corners = [(x - h, z - h), (x - h, z + h), (x + h, z + h), (x + h, z - h)];
+        let mut corners = [
+            (x - h, z - h),
+            (x - h, z + h),
+            (x + h, z + h),
+            (x + h, z - h),
+        ];
         if !up {
             corners.reverse();
         }

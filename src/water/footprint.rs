@@ -154,8 +154,21 @@ fn footprint(
         ..Default::default()
     };
     let (mut vertices, mut triangles) = (Vec::new(), Vec::new());
-    if shapes_mesh(co.shape(), co.position(), floor as f64, &mut vertices, &mut triangles) {
-        clip::cut(g, &rect, &vertices, &triangles, &mut fp.pieces, &mut fp.start);
+    if shapes_mesh(
+        co.shape(),
+        co.position(),
+        floor as f64,
+        &mut vertices,
+        &mut triangles,
+    ) {
+        clip::cut(
+            g,
+            &rect,
+            &vertices,
+            &triangles,
+            &mut fp.pieces,
+            &mut fp.start,
+        );
     } else {
         let margin = 0.01 * (aabb.maxs.y - aabb.mins.y).max(0.1);
         let line = VerticalLine {

@@ -43,7 +43,12 @@ impl ShallowWater {
     }
 
     /// Buoyancy and drag on every published surface, and their footprints for the next frame.
-    pub(super) fn immerse(&mut self, surfaces: &mut [PublishedSurface<'_>], dt: Real, gravity: Vector) {
+    pub(super) fn immerse(
+        &mut self,
+        surfaces: &mut [PublishedSurface<'_>],
+        dt: Real,
+        gravity: Vector,
+    ) {
         let mut immersed = std::mem::take(&mut self.scratch.immersed);
         immersed.footprints.clear();
         self.buoyancy.retain(|b| b.effect.is_none());
@@ -189,7 +194,11 @@ impl ShallowWater {
         let s = &mut published.surface;
         let mut moved = false;
         let all = s.vertices.is_empty();
-        let n = if all { s.positions.len() } else { s.vertices.len() };
+        let n = if all {
+            s.positions.len()
+        } else {
+            s.vertices.len()
+        };
         for k in 0..n {
             let v = if all { k } else { s.vertices[k] as usize };
             if s.inverse_masses.get(v).copied().unwrap_or(0.0) <= 0.0 {

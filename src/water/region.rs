@@ -1,6 +1,8 @@
 //! Regions: the blocks of columns under colliders whose footprints touch, each one system for
 //! the surface level under its bodies and for the virtual heights on its mask.
 
+use super::clip;
+use super::footprint::Footprint;
 use super::grid::{HeightGrid, Rect};
 use super::kernels::{conjugate_gradient, CgReport, CgScratch, MaskedLaplacian};
 use super::ShallowWater;
@@ -29,7 +31,18 @@ pub(super) struct Region {
     pub(super) x_prev: Vec<f64>,
     pub(super) level: MaskedLaplacian,
     pub(super) level_report: CgReport,
+    /// The members' submerged volume over each column of `rect` at the level, over the
+    /// column's area (m): what the water under them must give up.
+    pub(super) displaced: Vec<f64>,
+    /// The displacement's integral correction, per mask column (m), see
+    /// [`ShallowWater::correct_displacement`].
+    pub(super) offset: Vec<f64>,
 }
+
+/// Gain of the displacement's integral correction, per frame: small enough that the water
+/// under a body settles without overshoot (the coupling itself relaxes by about 3 % a frame
+/// at the classic `gamma`), large enough to settle in a few seconds.
+const DISPLACEMENT_GAIN: f64 = 0.02;
 
 impl ShallowWater {
     /// Groups footprints whose rectangles (grown by one column) touch into regions.
@@ -80,6 +93,7 @@ impl ShallowWater {
             for (i, j) in old.cells() {
                 if !s.regions.iter().any(|r| r.rect.contains(i, j)) {
                     s.warm[g.index(i, j)] = 0.0;
+                    s.offset[g.index(i, j)] = 0.0;
                 }
             }
         }
@@ -115,13 +129,66 @@ impl ShallowWater {
     }
 }
 
+impl ShallowWater {
+    /// After the frame's wave steps: the integral correction of the displacement. The
+    /// coupling alone leaves the water under a body's edge columns above its bottom (at the
+    /// classic `gamma`, the wave step brings back from the neighbours about as much as the
+    /// virtual heights push out), so the pool rose by only about 73 % of the displaced volume.
+    /// Each frame, every masked column's excess over its target `level - V / dx^2` (`V` the
+    /// members' submerged volume over it) is added, times a small gain, to the push; in the
+    /// steady state the water under a floating body holds exactly its displaced volume. The
+    /// correction conserves the water's volume like every push (it only changes `vh`).
+    pub(super) fn correct_displacement(&mut self) {
+        let g = self.grid;
+        let s = &mut self.scratch;
+        let h = &self.state.heights;
+        for r in &s.regions {
+            for (i, j) in r.rect.cells() {
+                s.offset[g.index(i, j)] = 0.0;
+            }
+        }
+        for r in &s.regions {
+            for (k, &c) in r.mask.cells.iter().enumerate() {
+                let (i, j) = r.mask.coords[k];
+                let l = r.rect.local(i as usize, j as usize);
+                let depth = r.displaced[l];
+                let target = s.level[c] - depth;
+                // Bounded by four times the column's displaced depth: a transient (a body
+                // thrown in) cannot wind it up.
+                s.offset[c] = (r.offset[k] + DISPLACEMENT_GAIN * (h[c] - target))
+                    .clamp(-4.0 * depth, 4.0 * depth);
+            }
+        }
+    }
+}
+
 impl Region {
     /// Builds the mask for this frame: the columns under a member whose bottom is below, and
     /// whose top above, the surface level around it (the body pierces the surface there).
     /// Decided from the geometry and the level at the start of the frame, not from the moving
     /// water, so a column does not flicker in and out of contact between wave steps. Starts
     /// the solution from the last one (`warm`).
-    pub(super) fn prepare_mask(&mut self, g: &HeightGrid, level: &[f64], warm: &[f64]) {
+    pub(super) fn prepare_mask(
+        &mut self,
+        g: &HeightGrid,
+        level: &[f64],
+        warm: &[f64],
+        offset: &[f64],
+        footprints: &[Footprint],
+    ) {
+        let dx2 = (g.spacing() as f64).powi(2);
+        self.displaced.clear();
+        self.displaced.resize(self.rect.len(), 0.0);
+        for &m in &self.members {
+            let fp = &footprints[m];
+            for (l, (i, j)) in fp.rect.cells().enumerate() {
+                let column = fp.column(l);
+                if !column.is_empty() {
+                    let wet = clip::wet(column, level[g.index(i, j)]).0;
+                    self.displaced[self.rect.local(i, j)] += wet / dx2;
+                }
+            }
+        }
         let rect = self.rect;
         let (low, top, hit) = (&self.low, &self.top, &self.hit);
         self.mask.rebuild(g, &rect, |l| {
@@ -132,8 +199,10 @@ impl Region {
         let n = self.mask.len();
         self.b.resize(n, 0.0);
         self.x.resize(n, 0.0);
+        self.offset.resize(n, 0.0);
         for (k, &c) in self.mask.cells.iter().enumerate() {
             self.x[k] = warm[c];
+            self.offset[k] = offset[c];
         }
         self.x_prev.clear();
     }
@@ -147,7 +216,7 @@ impl Region {
         for (k, &c) in self.mask.cells.iter().enumerate() {
             let (i, j) = self.mask.coords[k];
             let l = rect.local(i as usize, j as usize);
-            self.b[k] = self.cover[l] * (next[c] - self.low[l]) / rate;
+            self.b[k] = (self.cover[l] * (next[c] - self.low[l]) + self.offset[k]) / rate;
         }
         // Warm start: the last frame's solution at the first wave step, then the linear
         // extrapolation of the last two (the solution drifts smoothly within a frame; about 30 %

@@ -72,7 +72,8 @@ pub(super) fn append_mesh(
             // The capsule's own frame: its segment's centre, its axis along local y.
             let centre = c.center();
             let axis = c.segment.b - c.segment.a;
-            let turn = crate::math::Rotation::from_rotation_arc(Vector::Y, axis.normalize_or(Vector::Y));
+            let turn =
+                crate::math::Rotation::from_rotation_arc(Vector::Y, axis.normalize_or(Vector::Y));
             let frame = Pose::from_parts(centre, turn);
             let world = Pose::from_parts(
                 pose.rotation * frame.translation + pose.translation,

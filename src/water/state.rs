@@ -73,6 +73,8 @@ pub(super) struct Scratch {
     pub(super) last_rects: Vec<Rect>,
     /// Undiminished virtual heights of the last solve, per column: the warm start.
     pub(super) warm: Vec<f64>,
+    /// The displacement's integral correction of the last frame, per column (m).
+    pub(super) offset: Vec<f64>,
     /// Surface level under the bodies, per column, solved at the start of the frame: what the
     /// mask and the buoyancy read, and the next frame's warm start.
     pub(super) level: Vec<f64>,
@@ -406,7 +408,12 @@ impl Effect for ShallowWater {
         true
     }
 
-    fn act_on_surfaces(&mut self, surfaces: &mut [PublishedSurface<'_>], dt: Real, gravity: Vector) {
+    fn act_on_surfaces(
+        &mut self,
+        surfaces: &mut [PublishedSurface<'_>],
+        dt: Real,
+        gravity: Vector,
+    ) {
         self.immerse(surfaces, dt, gravity);
     }
 

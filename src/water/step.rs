@@ -127,7 +127,7 @@ impl ShallowWater {
         let couple = waves.gamma > 0.0 && waves.steps > 0 && !s.regions.is_empty();
         if couple {
             for r in &mut s.regions {
-                r.prepare_mask(&g, &s.level, &s.warm);
+                r.prepare_mask(&g, &s.level, &s.warm, &s.offset, &s.footprints);
             }
         }
         let st = &mut self.report;
@@ -174,6 +174,10 @@ impl ShallowWater {
                 }
             }
         }
+        if couple {
+            self.correct_displacement();
+        }
+        let st = &mut self.report;
         st.times.wave_kernel = kernel.as_secs_f64();
         st.times.coupling = coupling.as_secs_f64();
         true

@@ -102,7 +102,12 @@ pub trait Effect: Any + Send + Sync {
     /// [`PublishedSurface::moved`] on those it changed (their [`Effect::surface_moved`] is then
     /// called). Called only when [`Effect::acts_on_surfaces`] is `true` and the effect is
     /// active; `dt` (s) and `gravity` (m/s²) are the frame's. Default: nothing.
-    fn act_on_surfaces(&mut self, surfaces: &mut [PublishedSurface<'_>], dt: Real, gravity: Vector) {
+    fn act_on_surfaces(
+        &mut self,
+        surfaces: &mut [PublishedSurface<'_>],
+        dt: Real,
+        gravity: Vector,
+    ) {
         let _ = (surfaces, dt, gravity);
     }
 
