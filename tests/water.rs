@@ -1232,3 +1232,6 @@ fn surface_normals_are_area_weighted_and_allocate_once() {
 
 #[path = "water/exact.rs"]
 mod exact;
+
+#[path = "water/pliant.rs"]
+mod pliant_bodies;

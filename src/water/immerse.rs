@@ -7,8 +7,9 @@
 //! is kept for the next frame's wave steps, where it displaces the water like a rapier body,
 //! and the hydrostatic pressure `rho_w g (level - y)` on its triangles below each column's
 //! level is pushed into its vertices' velocities (`dv = F dt / m`) as the consistent load of
-//! each triangle, so the forces' sum and moment are the buoyancy's exactly. A linear drag,
-//! shared among the wet vertices in proportion to their pressure forces, lets it settle. An
+//! each triangle, so the forces' sum and moment are the buoyancy's exactly. A linear drag on
+//! the vertices' mean velocity over the frame, shared among the wet vertices in proportion to
+//! their pressure forces, lets it settle. An
 //! open surface (a cloth) is held up: its vertices below the surface are put back on it and
 //! lose their downward velocity.
 
@@ -172,13 +173,23 @@ impl ShallowWater {
             if inv_m <= 0.0 {
                 continue;
             }
-            // This vertex's share of the body's drag `-rho_w V k v`, implicit in its velocity.
+            // This vertex's share of the body's drag `-rho_w V k v`, on its mean velocity over
+            // the frame (from the frame's start, when published: a body at rest feels none),
+            // at most stopping it.
             let share = rho * volume * (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt() / total;
+            let now = s.positions[v];
+            let mean = match s.previous.get(v) {
+                Some(&p0) if s.previous.len() == s.positions.len() && dt > 0.0 => {
+                    (now - p0) / dt as Real
+                }
+                _ => s.velocities[v],
+            };
             let vel = &mut s.velocities[v];
             let mut u = [vel.x as f64, vel.y as f64, vel.z as f64];
+            let m = [mean.x as f64, mean.y as f64, mean.z as f64];
             for (d, k) in [(0, kh), (1, kv), (2, kh)] {
-                let c = dt * inv_m * share * k;
-                u[d] = (u[d] + dt * inv_m * f[d]) / (1.0 + c);
+                let c = (dt * inv_m * share * k).min(1.0);
+                u[d] += dt * inv_m * f[d] - c * m[d];
             }
             *vel = Vector::new(u[0] as Real, u[1] as Real, u[2] as Real);
         }

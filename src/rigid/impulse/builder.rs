@@ -126,6 +126,7 @@ impl ImpulseBodyBuilder {
             contacts: RigidContacts::default(),
             candidates: Vec::new(),
             rotated: Vec::with_capacity(n),
+            published: Default::default(),
         })
     }
 }

@@ -4,6 +4,7 @@
 
 mod builder;
 mod params;
+mod surface;
 
 #[cfg(feature = "shape-matching")]
 pub(crate) use builder::checked_inverse_inertia;
@@ -83,6 +84,8 @@ pub struct ImpulseBody {
     // scratch
     pub(super) candidates: Vec<ColliderHandle>,
     pub(super) rotated: Vec<Vector>,
+    /// The vertex buffers of its published surface.
+    pub(super) published: surface::Published,
 }
 
 impl ImpulseBody {
@@ -347,6 +350,16 @@ impl Effect for ImpulseBody {
             }
         }
         self.life.end();
+    }
+
+    /// The mesh's vertices moving with the body (closed), for other effects (a water's
+    /// buoyancy); what they change comes back as one impulse on the body.
+    fn surface(&mut self) -> Option<crate::coupling::SurfaceMut<'_>> {
+        self.publish()
+    }
+
+    fn surface_moved(&mut self) {
+        self.take_back();
     }
 
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {

@@ -155,6 +155,7 @@ impl ShapeMatchBuilder {
             candidates: Vec::new(),
             contacts: Default::default(),
             scratch: Scratch::default(),
+            inverse_masses: Vec::new(),
         })
     }
 }

@@ -54,6 +54,8 @@ pub struct ShapeMatchBody {
     candidates: Vec<ColliderHandle>,
     contacts: RigidContacts,
     scratch: Scratch,
+    /// `1 / m` per particle, for its published surface.
+    inverse_masses: Vec<Real>,
 }
 
 pub(super) fn centroid(x: &[Vector], m: &[Real], total: Real) -> Vector {
@@ -234,6 +236,29 @@ pub(super) fn inertia_inverse_about(x: &[Vector], m: &[Real], c: Vector) -> Matr
 impl Effect for ShapeMatchBody {
     fn name(&self) -> &'static str {
         "ShapeMatchBody"
+    }
+
+    /// The particles and the mesh's triangles (closed when built from a closed mesh), for
+    /// other effects (a water's buoyancy); the next step's matching takes their changes in.
+    fn surface(&mut self) -> Option<crate::coupling::SurfaceMut<'_>> {
+        if !self.life.is_active() || self.triangles.is_empty() {
+            return None;
+        }
+        if self.inverse_masses.len() != self.masses.len() {
+            self.inverse_masses = self.masses.iter().map(|&m| 1.0 / m).collect();
+        }
+        Some(crate::coupling::SurfaceMut {
+            positions: &mut self.state.positions,
+            velocities: &mut self.state.velocities,
+            previous: &self.life.saved().positions,
+            inverse_masses: &self.inverse_masses,
+            triangles: &self.triangles,
+            vertices: &[],
+            thickness: 0.0,
+            closed: true,
+            self_contact: false,
+            friction: self.params.material.friction,
+        })
     }
 
     fn is_active(&self) -> bool {
