@@ -16,26 +16,24 @@ use crate::math::Vector;
 
 use super::grid::{HeightGrid, Rect};
 
-/// A corner of a clipped polygon: world position (f64, `y` above the floor) and barycentric
-/// weights in the triangle it was cut from.
+/// A corner of a clipped polygon: world position (f64, `y` above the floor).
 #[derive(Clone, Copy, Default)]
 pub(super) struct Corner {
     pub(super) p: [f64; 3],
-    pub(super) b: [f64; 3],
 }
 
-/// A clipped polygon, at most 10 corners (a triangle cut by 4 column edges and 2 levels).
+/// A clipped polygon, at most 9 corners (a triangle cut by 4 column edges, then by 2 levels).
 #[derive(Clone, Copy)]
 pub(super) struct Poly {
     pub(super) n: usize,
-    pub(super) c: [Corner; 10],
+    pub(super) c: [Corner; 9],
 }
 
 impl Poly {
     fn new() -> Self {
         Poly {
             n: 0,
-            c: [Corner::default(); 10],
+            c: [Corner::default(); 9],
         }
     }
 
@@ -53,10 +51,7 @@ impl Poly {
         }
         let mut poly = Poly::new();
         for (cx, cz) in corners {
-            poly.push(Corner {
-                p: [cx, y, cz],
-                b: [0.0; 3],
-            });
+            poly.push(Corner { p: [cx, y, cz] });
         }
         poly
     }
@@ -80,7 +75,6 @@ impl Poly {
                 let mut c = Corner::default();
                 for d in 0..3 {
                     c.p[d] = a.p[d] + t * (b.p[d] - a.p[d]);
-                    c.b[d] = a.b[d] + t * (b.b[d] - a.b[d]);
                 }
                 c.p[axis] = value;
                 out.push(c);
@@ -125,29 +119,49 @@ pub(super) struct Piece {
     pub(super) poly: Poly,
 }
 
+/// The square of a polygon's largest extent, the scale of its areas.
+fn flat_scale(poly: &Poly) -> f64 {
+    let c = poly.corners();
+    let mut s: f64 = 0.0;
+    for a in c {
+        for b in c {
+            s = s
+                .max((a.p[0] - b.p[0]).abs())
+                .max((a.p[1] - b.p[1]).abs())
+                .max((a.p[2] - b.p[2]).abs());
+        }
+    }
+    s * s
+}
+
 /// Cuts a closed mesh (`y` above the floor) into pieces over the columns of `rect` (the
 /// triangles' parts outside it are dropped), sorted by column; `start` gets the offsets.
+/// Vertical triangles are kept only `with_walls` (for the pressure on a pliant body's sides;
+/// the columns' volumes do not need them).
 pub(super) fn cut(
     g: &HeightGrid,
     rect: &Rect,
     vertices: &[[f64; 3]],
     triangles: &[[u32; 3]],
+    with_walls: bool,
     pieces: &mut Vec<Piece>,
     start: &mut Vec<u32>,
 ) {
     pieces.clear();
+    start.clear();
     let dx = g.spacing() as f64;
     let o = g.origin();
     let (ox, oz) = (o.x as f64, o.z as f64);
     for (t, tri) in triangles.iter().enumerate() {
         let mut poly = Poly::new();
-        for (k, &v) in tri.iter().enumerate() {
-            let mut b = [0.0; 3];
-            b[k] = 1.0;
+        for &v in tri {
             poly.push(Corner {
                 p: vertices[v as usize],
-                b,
             });
+        }
+        if !with_walls && poly.area_xz().abs() <= 1e-12 * flat_scale(&poly) {
+            // A vertical face adds nothing to the columns' integrals (zero projected area).
+            continue;
         }
         let (mut x0, mut x1, mut z0, mut z1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         for c in poly.corners() {
@@ -188,16 +202,26 @@ pub(super) fn cut(
             }
         }
     }
-    pieces.sort_by_key(|p| p.column);
+    // By column (a counting sort: one copy of each piece).
     start.clear();
-    let mut k = 0;
-    for l in 0..rect.len() as u32 {
-        start.push(k as u32);
-        while k < pieces.len() && pieces[k].column == l {
-            k += 1;
-        }
+    start.resize(rect.len() + 1, 0);
+    for p in pieces.iter() {
+        start[p.column as usize + 1] += 1;
     }
-    start.push(pieces.len() as u32);
+    for l in 0..rect.len() {
+        start[l + 1] += start[l];
+    }
+    if pieces.is_empty() {
+        return;
+    }
+    let mut next = start.clone();
+    let mut sorted = vec![pieces[0]; pieces.len()];
+    for p in pieces.iter() {
+        let k = &mut next[p.column as usize];
+        sorted[*k as usize] = *p;
+        *k += 1;
+    }
+    *pieces = sorted;
 }
 
 /// The mask's view of one column: the covered fraction of its square, the mean bottom over
@@ -268,9 +292,26 @@ pub(super) fn wet(pieces: &[Piece], level: f64) -> (f64, [f64; 3]) {
 /// The hydrostatic pressure `rho g (level - y)` on one piece below `level`, as forces on the
 /// three corners of its triangle (N): the consistent load `-int p N_i n dA` with `N_i` the
 /// barycentric weights, so the forces' sum and moment are the pressure's exactly.
-pub(super) fn pressure(piece: &Piece, level: f64, rho_g: f64) -> [[f64; 3]; 3] {
+pub(super) fn pressure(
+    piece: &Piece,
+    corners: [[f64; 3]; 3],
+    level: f64,
+    rho_g: f64,
+) -> [[f64; 3]; 3] {
     let mut f = [[0.0f64; 3]; 3];
     let below = piece.poly.clip(1, level, 1.0);
+    // Barycentric weights of a point of the triangle's plane (by sub-areas along its normal).
+    let [t0, t1, t2] = corners;
+    let n = cross(sub(t1, t0), sub(t2, t0));
+    let nn = dot(n, n);
+    if nn <= 0.0 {
+        return f;
+    }
+    let bary = |p: [f64; 3]| -> [f64; 3] {
+        let b1 = dot(cross(sub(p, t0), sub(t2, t0)), n) / nn;
+        let b2 = dot(cross(sub(t1, t0), sub(p, t0)), n) / nn;
+        [1.0 - b1 - b2, b1, b2]
+    };
     below.fan(|a, b, c| {
         let (u, w) = (sub(b.p, a.p), sub(c.p, a.p));
         // Vector area, outward for an outward-wound mesh (clipping keeps the winding).
@@ -280,10 +321,15 @@ pub(super) fn pressure(piece: &Piece, level: f64, rho_g: f64) -> [[f64; 3]; 3] {
             0.5 * (u[0] * w[1] - u[1] * w[0]),
         ];
         for (p, q) in [(a, b), (b, c), (c, a)] {
-            let y = 0.5 * (p.p[1] + q.p[1]);
-            let pr = rho_g * (level - y) / 3.0;
+            let mid = [
+                0.5 * (p.p[0] + q.p[0]),
+                0.5 * (p.p[1] + q.p[1]),
+                0.5 * (p.p[2] + q.p[2]),
+            ];
+            let pr = rho_g * (level - mid[1]) / 3.0;
+            let b = bary(mid);
             for i in 0..3 {
-                let bi = 0.5 * (p.b[i] + q.b[i]);
+                let bi = b[i];
                 for d in 0..3 {
                     f[i][d] -= pr * bi * area[d];
                 }
@@ -291,6 +337,18 @@ pub(super) fn pressure(piece: &Piece, level: f64, rho_g: f64) -> [[f64; 3]; 3] {
         }
     });
     f
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -318,7 +376,7 @@ mod tests {
         ));
         let rect = g.full_rect();
         let (mut pieces, mut start) = (Vec::new(), Vec::new());
-        cut(&g, &rect, &v, &t, &mut pieces, &mut start);
+        cut(&g, &rect, &v, &t, false, &mut pieces, &mut start);
         let (mut vol, mut m) = (0.0, [0.0; 3]);
         for l in 0..rect.len() {
             let (a, b) = wet(&pieces[start[l] as usize..start[l + 1] as usize], level);

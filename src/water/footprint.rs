@@ -36,6 +36,9 @@ pub(super) struct Footprint {
     pub(super) start: Vec<u32>,
     /// Vertical lines cast (shapes without a boundary mesh only).
     pub(super) rays: usize,
+    /// Per column, the submerged volume (m³) and its first moments at the frame's level
+    /// ([`clip::wet`]), from [`ShallowWater::wet_columns`].
+    pub(super) wet: Vec<(f64, [f64; 3])>,
 }
 
 impl Footprint {
@@ -64,6 +67,27 @@ impl Footprint {
 }
 
 impl ShallowWater {
+    /// After the level solve: every footprint's submerged volume per column, at the level
+    /// (under a body) or the height, once for the buoyancy and the displacement.
+    pub(super) fn wet_columns(&mut self) {
+        let g = self.grid;
+        let s = &mut self.scratch;
+        let (level, h) = (&s.level, &self.state.heights);
+        for fp in &mut s.footprints {
+            fp.wet.clear();
+            fp.wet.resize(fp.rect.len(), (0.0, [0.0; 3]));
+            for (l, (i, j)) in fp.rect.cells().enumerate() {
+                let column = &fp.pieces[fp.start[l] as usize..fp.start[l + 1] as usize];
+                if column.is_empty() {
+                    continue;
+                }
+                let k = g.index(i, j);
+                let at = if fp.cover[l] > 0.0 { level[k] } else { h[k] };
+                fp.wet[l] = clip::wet(column, at);
+            }
+        }
+    }
+
     /// Step 1: the colliders reaching the water and their footprints, then the published
     /// surfaces' (kept from the end of the last frame).
     pub(super) fn find_footprints(&mut self, view: &ColliderView<'_>) {
@@ -166,6 +190,7 @@ fn footprint(
             &rect,
             &vertices,
             &triangles,
+            false,
             &mut fp.pieces,
             &mut fp.start,
         );
@@ -228,10 +253,7 @@ fn sampled(
                     continue;
                 };
                 for (y, up) in [(lo as f64 - floor, false), (hi as f64 - floor, true)] {
-                    let mut poly = Poly::square(cx, cz, side, y, up);
-                    for c in &mut poly.c[..4] {
-                        c.b = [1.0 / 3.0; 3];
-                    }
+                    let poly = Poly::square(cx, cz, side, y, up);
                     pieces.push(Piece {
                         column: l as u32,
                         triangle: 0,

@@ -125,13 +125,8 @@ impl ShallowWater {
                     continue;
                 };
                 for (l, (i, j)) in fp.rect.cells().enumerate() {
-                    let column = fp.column(l);
-                    if column.is_empty() {
-                        continue;
-                    }
-                    let level = surface(i, j);
                     // The column's submerged volume and its centroid, exact for the mesh.
-                    let (volume, moment) = super::clip::wet(column, level);
+                    let (volume, moment) = fp.wet[l];
                     if volume <= 0.0 || volume.is_nan() {
                         continue;
                     }

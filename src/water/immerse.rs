@@ -105,6 +105,7 @@ impl ShallowWater {
             &rect,
             &immersed.vertices,
             s.triangles,
+            true,
             &mut fp.pieces,
             &mut fp.start,
         );
@@ -129,7 +130,8 @@ impl ShallowWater {
             volume += clip::wet(column, level).0;
             for piece in column {
                 let tri = s.triangles[piece.triangle as usize];
-                let f = clip::pressure(piece, level, rho_g);
+                let corners = tri.map(|v| immersed.vertices[v as usize]);
+                let f = clip::pressure(piece, corners, level, rho_g);
                 for (c, &v) in tri.iter().enumerate() {
                     for d in 0..3 {
                         forces[v as usize][d] += f[c][d];

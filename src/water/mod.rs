@@ -72,15 +72,18 @@
 //!
 //! # Body to water: virtual heights
 //!
-//! Every rapier collider whose bounds reach the water (dynamic, kinematic or fixed) is cut by
-//! a vertical line through each column under it, by a parry ray cast from below and one from
-//! above (one exact clip for cuboids and balls): `low`, the height of its bottom above the
-//! floor, and `top`, of its top (a miss: the column does not touch it). The *mask* is the set of
+//! Every rapier collider whose bounds reach the water (dynamic, kinematic or fixed), and every
+//! closed surface a pliant effect publishes ([`Effect::surface`](crate::Effect::surface)), is
+//! cut into the vertical prisms of the columns under it, exactly: each triangle of its
+//! boundary (a box's 12, a convex polyhedron's or triangle mesh's own, a ball or capsule
+//! tessellated and scaled to its exact volume) is clipped to each column's square. Per column
+//! this gives `cover`, the fraction of the square under the body, `low`, its mean bottom over
+//! that part, and `top`, its highest top, all above the floor. The *mask* is the set of
 //! columns where the body pierces the surface, `low < level < top`, with `level` the surface
-//! around the body (below). After each wave step, `A vh = cover (new_h - low) / rate` is solved
-//! on the mask by conjugate gradient, `A` the negative Laplacian restricted to the mask (zero
-//! outside it, closed at the grid edge), warm-started from the last solution, on the rectangle
-//! of columns under the body only (bodies whose rectangles touch share one system). Then
+//! around the body (below). After each wave step, `A vh = (cover (new_h - low) + o) / rate` is
+//! solved on the mask by conjugate gradient, `A` the negative Laplacian restricted to the mask
+//! (zero outside it, closed at the grid edge), warm-started from the last solution, on the
+//! rectangle of columns under the body only (bodies whose rectangles touch share one system). Then
 //! `new_h += rate sum_nb (gamma vh_nb - gamma vh)`: with `gamma = 1` this would bring the
 //! masked columns to the body's bottom in one step, the water going to their neighbours; the
 //! classic `gamma = 0.004` does a small part of it each step, which keeps the waves gentle. The
@@ -100,19 +103,34 @@
 //!   right-hand side is negative where it has fallen below). Columns where the surrounding
 //!   water is above the body's top are left out, so a sunken body holds no hole in the
 //!   surface.
-//! - A column at a body's edge enters with its covered fraction `cover` (from the sub-rays of
-//!   [`ShallowWaterParameters::footprint_samples`]), so the coupling changes smoothly as an
-//!   edge sweeps over columns.
+//! - A column at a body's edge enters with its exact covered fraction `cover`, so the coupling
+//!   changes smoothly as an edge sweeps over columns.
+//! - The integral correction `o` (m, per masked column): with the classic `gamma` the wave step
+//!   brings back into a body's edge columns about as much water as the virtual heights push
+//!   out, so the water under a floating body held only about 73 % of its displaced volume.
+//!   Once per frame each masked column's excess over its target `level - V / dx^2` (`V` the
+//!   submerged volume over it) is added to `o` times a gain of 0.02 (`o` bounded by four times
+//!   the displaced depth, so a body thrown in does not wind it up). In the steady state the
+//!   pool rises by the displaced volume over its area (within 0.1 %, measured); `o` only
+//!   changes `vh`, so the update still conserves `sum h` exactly.
 //! - A bottom below the floor counts as the floor.
 //!
 //! # Water to body
 //!
 //! Buoyancy is Archimedes' principle, in SI units with the water's density: each column under
 //! a dynamic body contributes the weight of the water its submerged part displaces,
-//! `rho_w g V`, `V = dx^2 (min(level, top) - low)`, applied at the centre of that submerged
-//! part, so rapier integrates it and the torque follows from the offsets. At the body's edge a
-//! column's volume and centre come from `s x s` sub-rays (`footprint_samples`), so the buoyant
-//! area does not jump by a row of columns as the edge crosses them. `level` is the surface the
+//! `rho_w g V`, applied at the centroid of that part, so rapier integrates it and the torque
+//! follows from the offsets. `V` and its centroid are exact for the boundary at a flat level
+//! over the column: a closed boundary crosses a vertical line alternately going in (faces
+//! pointing down) and out (faces up), so the line's length inside the body and between the
+//! floor and `level` is `sum sign(n_y) clamp(y, 0, level)` over its crossings, and
+//! `V = sum int clamp(y, 0, level) dA` over the column's boundary pieces with the signed
+//! projected area; `y` is linear on a piece, so one more clip at `level` and at the floor
+//! makes the integrals (of degree 2 for the centroid) exact with the edge-midpoint rule. So a
+//! box held at its draft gets `rho_w g V` to rounding at any yaw and position over the columns,
+//! and the torque of a tilted one is the exact one. Each body's total is
+//! [`ShallowWater::buoyancy`] ([`BodyBuoyancy`]: force, torque about its centre of mass,
+//! submerged volume). `level` is the surface the
 //! water has around the body, carried in under it: the discrete harmonic extension of the
 //! heights of the columns around the footprint (`L level = 0` under the body, `level = h`
 //! around it; a second conjugate-gradient solve on the same kind of operator, once per frame,
@@ -148,6 +166,22 @@
 //! with [`WaveCoefficients::with_wave_steps`], [`kernels::rate_for_speed`]). The virtual
 //! heights `vh` are in metres divided by `rate` and never leave the height field.
 //!
+//! # Pliant bodies in the water
+//!
+//! After the contact pass of stage 3, the water reads the surfaces the other effects publish
+//! ([`Effect::act_on_surfaces`](crate::Effect::act_on_surfaces)), without knowing their types:
+//! a closed surface (a FEM body's boundary, an [`ImpulseBody`](crate::rigid::ImpulseBody)'s or
+//! a shape-matching body's mesh) is cut into the columns like a collider; its footprint
+//! displaces the water in the next frame's wave steps, and the hydrostatic pressure
+//! `rho_w g (level - y)` on its triangles below each column's level is pushed into its
+//! vertices' velocities (`dv = F dt / m`) as each triangle's consistent load (the pressure times
+//! the barycentric weights, exact with the edge-midpoint rule), so the net force and torque
+//! are the buoyancy's exactly, for a rigid or a deformable body alike. The drag
+//! `-rho_w V (k_h, k_v, k_h) v` is shared among the wet vertices in proportion to their
+//! pressure forces, on their mean velocity over the frame (so a body at rest feels none), at
+//! most stopping them. An open surface (a cloth) is held up: its vertices below the surface
+//! are put back on it and lose their downward velocity (it does not displace the water).
+//!
 //! The forces on bodies are physical and depend on neither `rate` nor `gamma`: they read only
 //! the surface *around* a body, not the heights under it (which the coupling holds somewhere
 //! between the surface and the body's bottom, by an amount that depends on `gamma`). The two
@@ -159,10 +193,16 @@
 //!
 //! - Linear waves on a flat floor; no horizontal currents, so bodies drift only by the surface
 //!   slope; the heights may go negative in extreme waves (no wet/dry handling).
-//! - Each column sees a collider as one interval, from the first hit from below to the first
-//!   from above: a cup is filled in. Overlapping colliders of one body count their overlap
-//!   twice, as rapier's mass properties do. A body narrower than the spacing can fall between
-//!   columns; outside the grid a body gets no buoyancy.
+//! - The submerged volume is exact for closed boundaries (a cup closed by its rim is not
+//!   filled in, but its mask column is decided from the lowest bottom and highest top); balls
+//!   and capsules are tessellations scaled to their exact volume (a ball's cap a quarter of its
+//!   height deep is 0.17 % off, half submerged exact by symmetry); an open triangle mesh gives
+//!   meaningless volumes. Shapes with no closed boundary (height fields, half spaces, round
+//!   shapes) are sampled by vertical lines (`footprint_samples`). The level over one column is
+//!   flat. Overlapping colliders of one body count their overlap twice, as rapier's mass
+//!   properties do. Outside the grid a body gets no buoyancy.
+//! - A pliant body's buoyancy is a velocity change at the end of the frame (its own integrator
+//!   is not told of it), from the level solved at the start of the frame.
 //! - A fully submerged column does not displace the surface (a sunken body raises no water).
 //! - Colliders must not cover the whole pool above its floor (a ground slab belongs at or below
 //!   `floor`): the mask would then have no border and its system is singular. A collider whose

@@ -1,7 +1,6 @@
 //! Regions: the blocks of columns under colliders whose footprints touch, each one system for
 //! the surface level under its bodies and for the virtual heights on its mask.
 
-use super::clip;
 use super::footprint::Footprint;
 use super::grid::{HeightGrid, Rect};
 use super::kernels::{conjugate_gradient, CgReport, CgScratch, MaskedLaplacian};
@@ -31,8 +30,8 @@ pub(super) struct Region {
     pub(super) x_prev: Vec<f64>,
     pub(super) level: MaskedLaplacian,
     pub(super) level_report: CgReport,
-    /// The members' submerged volume over each column of `rect` at the level, over the
-    /// column's area (m): what the water under them must give up.
+    /// The members' submerged volume over each mask column at the level, over the column's
+    /// area (m): what the water under them must give up.
     pub(super) displaced: Vec<f64>,
     /// The displacement's integral correction, per mask column (m), see
     /// [`ShallowWater::correct_displacement`].
@@ -149,9 +148,7 @@ impl ShallowWater {
         }
         for r in &s.regions {
             for (k, &c) in r.mask.cells.iter().enumerate() {
-                let (i, j) = r.mask.coords[k];
-                let l = r.rect.local(i as usize, j as usize);
-                let depth = r.displaced[l];
+                let depth = r.displaced[k];
                 let target = s.level[c] - depth;
                 // Bounded by four times the column's displaced depth: a transient (a body
                 // thrown in) cannot wind it up.
@@ -176,19 +173,6 @@ impl Region {
         offset: &[f64],
         footprints: &[Footprint],
     ) {
-        let dx2 = (g.spacing() as f64).powi(2);
-        self.displaced.clear();
-        self.displaced.resize(self.rect.len(), 0.0);
-        for &m in &self.members {
-            let fp = &footprints[m];
-            for (l, (i, j)) in fp.rect.cells().enumerate() {
-                let column = fp.column(l);
-                if !column.is_empty() {
-                    let wet = clip::wet(column, level[g.index(i, j)]).0;
-                    self.displaced[self.rect.local(i, j)] += wet / dx2;
-                }
-            }
-        }
         let rect = self.rect;
         let (low, top, hit) = (&self.low, &self.top, &self.hit);
         self.mask.rebuild(g, &rect, |l| {
@@ -200,9 +184,20 @@ impl Region {
         self.b.resize(n, 0.0);
         self.x.resize(n, 0.0);
         self.offset.resize(n, 0.0);
+        self.displaced.clear();
+        self.displaced.resize(n, 0.0);
+        let dx2 = (g.spacing() as f64).powi(2);
         for (k, &c) in self.mask.cells.iter().enumerate() {
             self.x[k] = warm[c];
             self.offset[k] = offset[c];
+            let (i, j) = self.mask.coords[k];
+            let (i, j) = (i as usize, j as usize);
+            for &m in &self.members {
+                let fp = &footprints[m];
+                if fp.rect.contains(i, j) {
+                    self.displaced[k] += fp.wet[fp.rect.local(i, j)].0 / dx2;
+                }
+            }
         }
         self.x_prev.clear();
     }

@@ -87,13 +87,13 @@ pub(super) struct Scratch {
 /// A shallow-water height field coupled two-way with rapier's rigid bodies (feature `water`;
 /// the classic "pool ripples" exercise; theory and units in the [module docs](super)).
 ///
-/// Everything happens in [`Effect::before_rigid`], once per frame, against the poses rapier
-/// left at the end of the last frame:
+/// The water's frame happens in [`Effect::before_rigid`], once per frame, against the poses
+/// rapier left at the end of the last frame (the pliant bodies' buoyancy follows in
+/// [`Effect::act_on_surfaces`], see the [module docs](super#pliant-bodies-in-the-water)):
 ///
-/// 1. the colliders whose bounds reach the water are found by rapier's broad phase, and each is
-///    cut by a vertical line through every column under it (parry ray casts from below and from
-///    above, an exact clip for cuboids and balls; a miss means the column does not touch it),
-///    with sub-rays at its edges;
+/// 1. the colliders whose bounds reach the water are found by rapier's broad phase, and each
+///    one's boundary is clipped exactly to the columns under it (with the published surfaces
+///    of pliant bodies, kept from the end of the last frame);
 /// 2. the surface level around and under them, by conjugate gradient, and the mask: the
 ///    columns where a body pierces the surface;
 /// 3. buoyancy and drag from each submerged column, pushed as forces at the column points for

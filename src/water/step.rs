@@ -49,6 +49,7 @@ impl ShallowWater {
             self.stop("a surface-level solve turned non-finite");
             return;
         }
+        self.wet_columns();
         let t2 = Instant::now();
         if self.params.density > 0.0 {
             self.push_forces(ctx);
