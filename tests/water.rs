@@ -168,7 +168,7 @@ fn measure_now(water: &ShallowWater) -> f64 {
 }
 
 /// Archimedes: a box of density rho floats with draft rho / rho_w of its height, measured from
-/// the surface around it.
+/// the surface around it, and the pool rises by the volume it displaces.
 #[test]
 fn floating_box_draft_is_archimedes() {
     for density in [250.0, 500.0, 800.0] {
@@ -197,6 +197,24 @@ fn floating_box_draft_is_archimedes() {
             err < 0.05,
             "density {density}: draft {draft:.4}, expected {expected:.4} ({:.1} %)",
             100.0 * err
+        );
+        // The water pushed out from under it raises the pool by its displaced volume (its mass
+        // over the water's density) within 2 %.
+        let water = &w.effects[h];
+        let area = water.grid().len() as f64 * (water.grid().spacing() as f64).powi(2);
+        let rise = ring_level(water, 0.3, -0.4, 1.5, 3.5) as f64;
+        let displaced = rb.mass() as f64 / 1000.0;
+        let e = rise * area / displaced - 1.0;
+        println!(
+            "  level rise {:.3} mm, displaced volume / pool area {:.3} mm ({:+.2} %)",
+            rise * 1e3,
+            displaced / area * 1e3,
+            e * 1e2
+        );
+        assert!(
+            e.abs() < 0.02,
+            "density {density}: level rise {:+.2} %",
+            e * 1e2
         );
         assert!(
             rb.linvel().length() < 0.01,

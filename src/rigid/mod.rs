@@ -99,6 +99,30 @@ pub(crate) fn damping_factor(coefficient: Real, dt: Real) -> Real {
     1.0 / (1.0 + dt * coefficient)
 }
 
+/// A rigid-or-particle body's mesh published as a closed surface for other effects (a water's
+/// buoyancy): every vertex takes part, no contact thickness, no self-contact.
+pub(crate) fn closed_surface<'a>(
+    positions: &'a mut [Vector],
+    velocities: &'a mut [Vector],
+    previous: &'a [Vector],
+    inverse_masses: &'a [Real],
+    triangles: &'a [[u32; 3]],
+    friction: Real,
+) -> crate::coupling::SurfaceMut<'a> {
+    crate::coupling::SurfaceMut {
+        positions,
+        velocities,
+        previous,
+        inverse_masses,
+        triangles,
+        vertices: &[],
+        thickness: 0.0,
+        closed: true,
+        self_contact: false,
+        friction,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -178,7 +178,7 @@ fn footprint(
         ..Default::default()
     };
     let (mut vertices, mut triangles) = (Vec::new(), Vec::new());
-    if shapes_mesh(
+    if super::shapes::append_mesh(
         co.shape(),
         co.position(),
         floor as f64,
@@ -206,16 +206,6 @@ fn footprint(
     }
     let dx = g.spacing() as f64;
     fp.summarise(dx * dx).then_some(fp)
-}
-
-fn shapes_mesh(
-    shape: &dyn Shape,
-    pose: &Pose,
-    floor: f64,
-    vertices: &mut Vec<[f64; 3]>,
-    triangles: &mut Vec<[u32; 3]>,
-) -> bool {
-    super::shapes::append_mesh(shape, pose, floor, vertices, triangles)
 }
 
 /// Every column whose square overlaps the bounds `[mins, maxs]` (in x and z).

@@ -1,6 +1,7 @@
 //! Exact footprints: the lift and torque of boxes held in the water against the exact
 //! Archimedes values, at every yaw and offset over the columns; righting of a stable box; a
-//! horizontal capsule comes to rest; the displaced water raises the pool by its volume.
+//! horizontal capsule comes to rest (the pool's rise by the displaced volume is checked in
+//! `floating_box_draft_is_archimedes`).
 
 use super::*;
 
@@ -168,37 +169,4 @@ fn horizontal_capsule_comes_to_rest() {
     assert!(spin < 0.01, "still spinning at {spin} rad/s");
     assert!(rb.linvel().length() < 0.01);
     assert!(w.effects[h].health().is_active());
-}
-
-/// The water pushed out from under floating boxes raises the pool by their displaced volume
-/// (their mass over the water's density) within 2 %.
-#[test]
-fn level_rises_by_the_displaced_volume() {
-    for density in [250.0, 500.0, 800.0] {
-        let (mut w, h) = pool(ShallowWaterParameters::classic());
-        let b = add_box(
-            &mut w,
-            FLAT,
-            density,
-            Vector::new(0.3, 0.2, -0.4),
-            Rotation::IDENTITY,
-        );
-        for _ in 0..600 {
-            w.step();
-        }
-        let water = &w.effects[h];
-        let g = water.grid();
-        let area = (g.len() as f64) * (g.spacing() as f64).powi(2);
-        let rise = ring_level(water, 0.3, -0.4, 1.5, 3.5) as f64 - 0.0;
-        let displaced = w.physics.bodies[b].mass() as f64 / 1000.0;
-        let e = rise * area / displaced - 1.0;
-        println!(
-            "density {density}: level rise {:.3} mm, displaced volume / pool area {:.3} mm \
-             ({:+.2} %)",
-            rise * 1e3,
-            displaced / area * 1e3,
-            e * 1e2
-        );
-        assert!(e.abs() < 0.02, "density {density}: {:+.2} %", e * 1e2);
-    }
 }

@@ -6,6 +6,18 @@ use super::*;
 use pliant::mesh::TriMesh;
 use pliant::rigid::ImpulseBody;
 
+/// Steps 10 s; returns how far `centre` moved in the last second.
+fn settle(w: &mut World, centre: impl Fn(&World) -> Vector) -> Real {
+    let mut earlier = Vector::ZERO;
+    for f in 0..600 {
+        w.step();
+        if f == 539 {
+            earlier = centre(w);
+        }
+    }
+    (centre(w) - earlier).length()
+}
+
 /// A FEM cube of density 500 floats with the water displacing its weight: the submerged
 /// volume (exact for its boundary) within 2 % of `m / rho_w`, the buoyancy within 2 % of its
 /// weight, at rest; the water's volume kept to 1e-12.
@@ -22,16 +34,9 @@ fn fem_cube_floats_at_its_draft() {
         .effects
         .insert(FemBody::builder(mesh).density(500.0).build().unwrap());
     let s0 = w.effects[h].height_sum();
-    let mut earlier = Vector::ZERO;
-    for f in 0..600 {
-        w.step();
-        if f == 539 {
-            earlier = w.effects[body].center_of_mass();
-        }
-    }
+    let drift = settle(&mut w, |w| w.effects[body].center_of_mass());
     let b = &w.effects[body];
     assert!(b.health().is_active());
-    let drift = (b.center_of_mass() - earlier).length();
     let m = b.mass() as f64;
     let rec = *w.effects[h]
         .buoyancy()
@@ -71,15 +76,8 @@ fn impulse_box_floats_at_its_draft() {
             .unwrap(),
     );
     let s0 = w.effects[h].height_sum();
-    let mut earlier = Vector::ZERO;
-    for f in 0..600 {
-        w.step();
-        if f == 539 {
-            earlier = w.effects[body].center_of_mass();
-        }
-    }
+    let drift = settle(&mut w, |w| w.effects[body].center_of_mass());
     let b = &w.effects[body];
-    let drift = (b.center_of_mass() - earlier).length();
     let c = b.center_of_mass();
     let level = ring_level(&w.effects[h], c.x, c.z, 1.3, 2.2);
     let bottom = b

@@ -42,18 +42,14 @@ impl ImpulseBody {
         let n = self.offsets.len().max(1) as Real;
         p.inverse_masses.clear();
         p.inverse_masses.resize(self.offsets.len(), n / self.mass);
-        Some(SurfaceMut {
-            positions: &mut p.positions,
-            velocities: &mut p.velocities,
-            previous: &p.previous,
-            inverse_masses: &p.inverse_masses,
-            triangles: &self.triangles,
-            vertices: &[],
-            thickness: 0.0,
-            closed: true,
-            self_contact: false,
-            friction: self.params.material.friction,
-        })
+        Some(crate::rigid::closed_surface(
+            &mut p.positions,
+            &mut p.velocities,
+            &p.previous,
+            &p.inverse_masses,
+            &self.triangles,
+            self.params.material.friction,
+        ))
     }
 
     /// The vertex velocity changes since publication, as one impulse: `J = sum m_i dv_i` on

@@ -247,18 +247,14 @@ impl Effect for ShapeMatchBody {
         if self.inverse_masses.len() != self.masses.len() {
             self.inverse_masses = self.masses.iter().map(|&m| 1.0 / m).collect();
         }
-        Some(crate::coupling::SurfaceMut {
-            positions: &mut self.state.positions,
-            velocities: &mut self.state.velocities,
-            previous: &self.life.saved().positions,
-            inverse_masses: &self.inverse_masses,
-            triangles: &self.triangles,
-            vertices: &[],
-            thickness: 0.0,
-            closed: true,
-            self_contact: false,
-            friction: self.params.material.friction,
-        })
+        Some(crate::rigid::closed_surface(
+            &mut self.state.positions,
+            &mut self.state.velocities,
+            &self.life.saved().positions,
+            &self.inverse_masses,
+            &self.triangles,
+            self.params.material.friction,
+        ))
     }
 
     fn is_active(&self) -> bool {
