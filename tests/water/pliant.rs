@@ -164,3 +164,33 @@ fn cloth_on_the_water_is_held_up() {
     println!("cloth on the water: lowest vertex {lowest:.4} m, surface {level:.4} m");
     assert!(lowest > level - 0.01, "sank to {lowest}");
 }
+
+/// A shape-matching box of density 250 floats at its draft within 1 %.
+#[cfg(feature = "shape-matching")]
+#[test]
+fn shape_matching_box_floats_at_its_draft() {
+    use pliant::rigid::ShapeMatchBody;
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
+    let body = w.effects.insert(
+        ShapeMatchBody::builder(TriMesh::cuboid(FLAT).unwrap())
+            .density(250.0)
+            .pose(Pose::from_translation(Vector::new(0.3, 0.2, -0.4)))
+            .build()
+            .unwrap(),
+    );
+    let drift = settle(&mut w, |w| w.effects[body].center_of_mass());
+    let b = &w.effects[body];
+    let c = b.center_of_mass();
+    let level = ring_level(&w.effects[h], c.x, c.z, 1.3, 2.2);
+    let bottom = b.positions().iter().map(|v| v.y).fold(Real::MAX, Real::min);
+    let draft = level - bottom;
+    let e = draft / (2.0 * FLAT.y * 0.25) - 1.0;
+    println!(
+        "shape-matching box, density 250: draft {draft:.4} m vs {:.4} ({:+.2} %), moved \
+         {drift:.5} m in the last second",
+        2.0 * FLAT.y * 0.25,
+        e * 1e2
+    );
+    assert!(e.abs() < 0.01, "{:+.2} %", e * 1e2);
+    assert!(drift < 2e-3, "moved {drift} m in the last second");
+}
