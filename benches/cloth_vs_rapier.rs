@@ -15,192 +15,48 @@
 //! the classic method, no bending springs) and its default velocity damping (the implicit
 //! integration dissipates too). rapier-cloth-core: the same grid and triangles, its area-based
 //! masses at 0.25 kg/m² (1 kg), XPBD edge compliance `1 / K`, its default dihedral bending and
-//! damping, 32 iterations per 1/60 s step (its default is 8) and the fixed ball as a contact
-//! source (a unilateral plane per particle near the sphere). Contact skin 0.01 m for all.
+//! damping, 32 iterations per 1/60 s step (its default is 8 with one substep) and the fixed
+//! ball as a contact source (a unilateral plane per particle near the sphere, at the start or
+//! the end of the step). Contact skin 0.01 m for all.
 //!
 //! Reported: median ms per step (after a 10 % warm-up), max edge strain at rest (over the grid's
 //! horizontal and vertical neighbour edges, which both meshes have), lowest distance from the
 //! ball's centre, and pliant's implicit 1-to-2-thread speedup (separate interleaved runs).
 //!
-//! Run: `cargo bench --bench cloth_vs_rapier` (add `-- --quick` for the 21 and 64 grids only,
-//! `-- --threads-only` for the thread scaling alone).
+//! Part 2, at matched accuracy (the scene and sweep are in `benches/compare/cloth.rs`): each
+//! simulator's accuracy knob swept on the 64 x 64 grid over 120 steps, all runs interleaved in
+//! blocks of 10 steps (pliant: implicit iterations 4 ... 64, and 2 substeps x 16; rapier:
+//! `num_solver_iterations` 1 ... 16 with the material fixed; rapier-cloth-core: substeps x
+//! iterations from 1 x 8 to 8 x 8), each against its own converged reference (pliant 4
+//! substeps x 256 iterations, rapier 32 substeps, rapier-cloth-core 16 x 16): the RMS vertex
+//! distance over the last 10 steps, the max edge strain, and the time ratio at matched error
+//! (interpolated on the curves) beside the at-defaults ratio.
+//!
+//! Run: `cargo bench --bench cloth_vs_rapier` (add `-- --quick` for the 21 and 64 grids only
+//! and a 2-point sweep on the 21 x 21 grid over 60 steps; `-- --threads-only` for the thread
+//! scaling alone). No timing is asserted; the 1- and 2-thread runs must agree bitwise.
 
 use std::time::{Duration, Instant};
 
-use pliant::cloth::{Chebyshev, ClothBuilder, ClothParameters, ClothSolver, DiagonalHessian};
-use pliant::collision::ContactMaterial;
-use pliant::coupling::ContactParameters;
+#[path = "compare/cloth.rs"]
+mod cloth;
+#[path = "compare/matched.rs"]
+mod matched;
+
+use cloth::{
+    closest, grid_strain, implicit, pliant_world, rapier_world, xpbd_cloth, xpbd_settings,
+    BallSource, ITERATIONS,
+};
+use pliant::cloth::ClothSolver;
 use pliant::prelude::*;
 use pliant::EffectHandle;
-use rapier3d::dynamics::SpringCoefficients;
-use rapier3d::pipeline::PhysicsWorld;
-use rapier3d::prelude::{SoftBodyBuilder, SoftBodyHandle, SoftBodyMaterial};
-use rapier_cloth_core::{
-    Cloth as XCloth, ClothError, ClothMaterial, Contact as XContact, ContactKey, ContactSource,
-    ContactStage, GridBuilder, Solver as XSolver, SolverSettings, Vec3 as XVec3,
-};
+use rapier_cloth_core::Solver as XSolver;
 
 const STEPS: usize = 300;
-const SIZE: Real = 2.0;
-const MASS: Real = 1.0;
-const HEIGHT: Real = 1.0;
-const RADIUS: Real = 0.5;
-const SKIN: Real = 0.01;
-/// Stiffness of every edge (N/m).
-const EDGE_K: Real = 200.0;
-/// rapier's bend edges keep its default frequency.
-const BEND_HZ: Real = 10.0;
-
-fn ball_world() -> PhysicsWorld {
-    let mut w = PhysicsWorld::new();
-    w.insert(
-        RigidBodyBuilder::fixed(),
-        ColliderBuilder::ball(RADIUS).friction(0.5),
-    );
-    w
-}
-
-/// The natural frequency (Hz) of an edge of stiffness `k` between two particles of mass `m`.
-fn frequency(k: Real, m: Real) -> Real {
-    (2.0 * k / m).sqrt() / (2.0 * std::f32::consts::PI)
-}
-
-fn pliant_world(n: u32, solver: ClothSolver) -> (World, EffectHandle<pliant::cloth::Cloth>) {
-    let mut world = World::from_physics(ball_world());
-    let m = MASS / (n * n) as Real;
-    let s = SIZE / (n - 1) as Real;
-    let params = ClothParameters {
-        solver,
-        stiffness: EDGE_K,
-        contact: ContactParameters {
-            material: ContactMaterial::default(),
-            thickness: SKIN,
-            resting_speed: 0.05,
-        },
-        ..ClothParameters::classic()
-    };
-    let cloth = ClothBuilder::grid(
-        Vector::new(-SIZE / 2.0, HEIGHT, -SIZE / 2.0),
-        Vector::new(s, 0.0, 0.0),
-        Vector::new(0.0, 0.0, s),
-        n,
-        n,
-    )
-    .vertex_mass(m)
-    .parameters(params)
-    .build()
-    .expect("grid cloth");
-    let h = world.effects.insert(cloth);
-    (world, h)
-}
-
-fn rapier_world(n: u32) -> (PhysicsWorld, SoftBodyHandle) {
-    let mut w = ball_world();
-    let m = MASS / (n * n) as Real;
-    let s = SIZE / (n - 1) as Real;
-    let material = SoftBodyMaterial {
-        edge_softness: SpringCoefficients::new(frequency(EDGE_K, m), 1.0),
-        bend_softness: SpringCoefficients::new(BEND_HZ, 1.0),
-        ..Default::default()
-    };
-    let cloth = SoftBodyBuilder::cloth(
-        Vector::new(-SIZE / 2.0, HEIGHT, -SIZE / 2.0),
-        Vector::new(s, 0.0, 0.0),
-        Vector::new(0.0, 0.0, s),
-        n as usize,
-        n as usize,
-    )
-    .material(material)
-    .particle_mass(m)
-    .particle_radius(SKIN)
-    .can_sleep(false);
-    let h = w.insert_soft_body(cloth);
-    (w, h)
-}
-
-/// Max `| |x_a - x_b| / L - 1 |` over the grid's horizontal and vertical neighbour edges, for
-/// positions indexed `row * n + col` (pliant) or `col * n + row` (rapier: the same set of edges).
-fn grid_strain(x: &[Vector], n: usize) -> Real {
-    let rest = SIZE / (n - 1) as Real;
-    let mut max: Real = 0.0;
-    for r in 0..n {
-        for c in 0..n {
-            let i = r * n + c;
-            if c + 1 < n {
-                max = max.max(((x[i] - x[i + 1]).length() / rest - 1.0).abs());
-            }
-            if r + 1 < n {
-                max = max.max(((x[i] - x[i + n]).length() / rest - 1.0).abs());
-            }
-        }
-    }
-    max
-}
-
-/// The fixed ball as rapier-cloth-core's contact source.
-struct BallSource;
-
-impl ContactSource for BallSource {
-    fn contacts(
-        &mut self,
-        _previous: &[XVec3],
-        positions: &[XVec3],
-        radius: Real,
-        _stage: ContactStage,
-        out: &mut Vec<XContact>,
-    ) -> Result<(), ClothError> {
-        for (i, p) in positions.iter().enumerate() {
-            let d = p.length();
-            if d < RADIUS + radius + 0.05 && d > 1e-6 {
-                let normal = *p / d;
-                out.push(XContact {
-                    key: ContactKey {
-                        particle: i as u32,
-                        external: 0,
-                        feature: 0,
-                    },
-                    normal,
-                    point: normal * RADIUS,
-                    surface_velocity: XVec3::ZERO,
-                    friction: 0.5,
-                });
-            }
-        }
-        Ok(())
-    }
-}
-
-/// rapier-cloth-core's cloth on the same grid.
-fn xpbd_cloth(n: u32) -> XCloth {
-    let mesh = GridBuilder::new(n as usize, n as usize)
-        .size(SIZE, SIZE)
-        .origin(XVec3::new(-SIZE / 2.0, HEIGHT, -SIZE / 2.0))
-        .build()
-        .expect("grid");
-    let material = ClothMaterial {
-        surface_density: MASS / (SIZE * SIZE),
-        stretch_compliance: 1.0 / EDGE_K,
-        contact_radius: SKIN,
-        ..ClothMaterial::default()
-    };
-    XCloth::new(mesh, material).expect("cloth")
-}
-
-fn closest(x: &[Vector]) -> Real {
-    x.iter().map(|p| p.length()).fold(Real::MAX, Real::min)
-}
 
 fn median(v: &mut [Duration]) -> f64 {
     v.sort_unstable();
     v[v.len() / 2].as_secs_f64() * 1e3
-}
-
-fn implicit() -> ClothSolver {
-    ClothSolver::Implicit {
-        iterations: 32,
-        chebyshev: Some(Chebyshev::default()),
-        hessian: DiagonalHessian::Classic,
-    }
 }
 
 fn main() {
@@ -209,7 +65,8 @@ fn main() {
     let sizes: &[u32] = if quick { &[21, 64] } else { &[21, 64, 128] };
     let warm = STEPS / 10;
     println!(
-        "cloth over a fixed ball: {STEPS} steps at 1/60 s, 2 x 2 m, 1 kg, edges k = {EDGE_K} N/m (rapier: the same as a frequency), threads: {}",
+        "cloth over a fixed ball: {STEPS} steps at 1/60 s, 2 x 2 m, 1 kg, edges k = {} N/m (rapier: the same as a frequency), threads: {}",
+        cloth::EDGE_K,
         rayon::current_num_threads()
     );
     println!(
@@ -218,16 +75,13 @@ fn main() {
     println!("|---|---|---:|---:|---:|---:|");
     let mut per_size: Vec<(u32, f64, f64)> = Vec::new();
     for &n in sizes.iter().filter(|_| !threads_only) {
-        let (mut wi, hi) = pliant_world(n, implicit());
-        let (mut wp, hp) = pliant_world(n, ClothSolver::pbd());
-        let (mut wr, hr) = rapier_world(n);
+        let (mut wi, hi) = pliant_world(n, implicit(ITERATIONS), 1);
+        let (mut wp, hp) = pliant_world(n, ClothSolver::pbd(), 1);
+        let (mut wr, hr) = rapier_world(n, 4);
         let mut xc = xpbd_cloth(n);
         let mut xs = XSolver::new();
-        let settings = SolverSettings {
-            iterations: 32,
-            ..SolverSettings::default()
-        };
-        let gravity = ball_world().gravity;
+        let settings = xpbd_settings(1, ITERATIONS);
+        let gravity = cloth::ball_world().gravity;
         // Blocks of steps in rotating order: close enough in time that load drifts hit all
         // four alike, long enough that one simulator's threads and caches do not disturb the
         // next one's every step.
@@ -283,6 +137,7 @@ fn main() {
         }
         per_size.push((n, mi, mr));
     }
+    let at_defaults = per_size.clone();
     if let [(_, a, _), .., (n_last, b, _)] = per_size[..] {
         if per_size.len() >= 3 {
             let (_, m64, _) = per_size[1];
@@ -292,6 +147,35 @@ fn main() {
             );
         }
         let _ = a;
+    }
+
+    // Part 2: at matched accuracy.
+    if !threads_only {
+        let (n, steps) = if quick { (21, 60) } else { (64, 120) };
+        println!();
+        println!(
+            "Part 2: at matched accuracy, {n} x {n}, {steps} steps, every run interleaved; error = RMS vertex distance over the last 10 steps from the simulator's own converged reference"
+        );
+        let curves = cloth::sweep(n, steps, quick, &mut |s| eprintln!("  {s}"));
+        println!("| grid | simulator | knob | median ms/step | error (m) | max edge strain |");
+        println!("|---|---|---|---:|---:|---:|");
+        let scene = format!("{n} x {n}");
+        for (c, strains) in &curves {
+            for (line, strain) in matched::rows(&scene, c).iter().zip(strains) {
+                println!("{line} {strain:.4} |");
+            }
+        }
+        for theirs in [1, 2] {
+            for l in matched::matched_lines(&scene, &curves[0].0, &curves[theirs].0) {
+                println!("{l}");
+            }
+        }
+        if let Some((_, mi, mr)) = at_defaults.iter().find(|(m, _, _)| *m == n) {
+            println!(
+                "{scene}: at defaults in Part 1 (300 steps) rapier / pliant implicit = {:.2}x",
+                mr / mi
+            );
+        }
     }
 
     // Thread scaling of the implicit cloth: one and two rayon threads, interleaved.
@@ -307,8 +191,8 @@ fn main() {
         .build()
         .expect("pool");
     for &n in sizes {
-        let (mut w1, h1) = pliant_world(n, implicit());
-        let (mut w2, h2) = pliant_world(n, implicit());
+        let (mut w1, h1) = pliant_world(n, implicit(ITERATIONS), 1);
+        let (mut w2, h2) = pliant_world(n, implicit(ITERATIONS), 1);
         let (mut t1, mut t2) = (Vec::new(), Vec::new());
         for s in 0..STEPS {
             let a = |w: &mut World, h: EffectHandle<pliant::cloth::Cloth>| {

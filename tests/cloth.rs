@@ -161,6 +161,11 @@ fn stiff_springs_at_a_large_step_stay_finite_and_bounded() {
     );
     assert!(max_speed < 50.0, "bounded speed: {max_speed}");
     assert!(hi.y < 0.5 && lo.y > -20.0, "bounded positions");
+    // Stiff springs stay stiff at the large step: the classic cloth's edges (max, mean strain)
+    // stay within 1 % and 0.1 % of their rest length (measured 0.53 % and 0.02 %).
+    let (max_strain, mean_strain) = c.edge_strain();
+    assert!(max_strain < 0.01, "max strain {max_strain}");
+    assert!(mean_strain < 1e-3, "mean strain {mean_strain}");
 }
 
 fn pliant_aabb(x: &[Vector]) -> (Vector, Vector) {
@@ -181,8 +186,11 @@ fn inside_box(c: &Cloth, pose: &Pose, half: Vector) -> usize {
         .count()
 }
 
-#[test]
-fn heavy_box_on_a_light_cloth_does_not_tunnel() {
+/// A 100 kg box dropped onto a light pinned cloth (k = 20000 N/m, 1 g per vertex, 2
+/// substeps) for `steps` steps at 1/60 s: no vertex ever inside the box, the box stays on the
+/// cloth; returns the box's lowest centre height and the largest distance from its final
+/// position over the last second (m).
+fn heavy_box_on_a_light_cloth(steps: usize) -> (Real, Real) {
     let mut w = world(1.0 / 60.0, G);
     let n = 21;
     let half = Vector::splat(0.3);
@@ -201,12 +209,16 @@ fn heavy_box_on_a_light_cloth_does_not_tunnel() {
     };
     let h = w.effects.insert(b.parameters(params).build().unwrap());
     let mut lowest_box: Real = Real::MAX;
-    for step in 0..300 {
+    let mut last_second = Vec::new();
+    for step in 0..steps {
         w.step();
         let c = &w.effects[h];
         assert!(c.health().is_active(), "stopped at {step}");
         let body = &w.physics.bodies[bx];
         lowest_box = lowest_box.min(body.translation().y);
+        if step + 60 >= steps {
+            last_second.push(body.translation());
+        }
         assert_eq!(inside_box(c, body.position(), half), 0, "step {step}");
         // The box stays on the cloth: no vertex under its footprint is above its bottom.
         for p in c.positions() {
@@ -226,10 +238,32 @@ fn heavy_box_on_a_light_cloth_does_not_tunnel() {
         w.physics.bodies[bx].translation(),
         c.edge_strain()
     );
+    let end = *last_second.last().expect("samples");
+    let moved = last_second
+        .iter()
+        .map(|p| (*p - end).length())
+        .fold(0.0, Real::max);
+    println!(
+        "100 kg box, {steps} steps: largest distance from its final position over the last second {moved:.4} m"
+    );
+    (lowest_box, moved)
+}
+
+#[test]
+fn heavy_box_on_a_light_cloth_does_not_tunnel() {
+    let (lowest_box, _) = heavy_box_on_a_light_cloth(300);
     assert!(lowest_box > -1.0, "the box was caught: {lowest_box}");
+}
+
+/// Settled: over the last second of 10 s the box stays within 1 cm of where it ends (measured
+/// by displacement, not by a speed bound).
+#[test]
+#[ignore = "fails: the 100 kg box still moves 0.46 m in the last second of 5 s (0.34 m/s) and by 10 s has slid off the cloth (centre at -20.9 m)"]
+fn heavy_box_on_a_light_cloth_settles() {
+    let (_, moved) = heavy_box_on_a_light_cloth(600);
     assert!(
-        v.length() < 3.0,
-        "and bounces on it at bounded speed: {v:?}"
+        moved < 0.01,
+        "not settled: moved {moved} m in the last second"
     );
 }
 

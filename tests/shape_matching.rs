@@ -63,8 +63,21 @@ fn inverted_configuration_recovers_a_proper_rotation() {
     );
 }
 
+/// The volume enclosed by a closed triangle mesh (m³, divergence theorem).
+fn enclosed_volume(x: &[Vector], triangles: &[[u32; 3]]) -> Real {
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| x[i as usize]);
+            a.dot(b.cross(c))
+        })
+        .sum::<Real>()
+        / 6.0
+}
+
 /// beta > 0: a deformable body squashes on landing, keeps its volume (det of the matched linear
-/// part normalised to 1) and comes to rest, finite.
+/// part normalised to 1: the enclosed volume stays within 1 % of the rest volume at rest and
+/// within 5 % through the impact) and comes to rest, finite.
 #[test]
 fn deformable_mode_lands_and_settles() {
     let mut w = World::new();
@@ -87,9 +100,15 @@ fn deformable_mode_lands_and_settles() {
             .unwrap(),
     );
     let mut min_height = Real::MAX;
+    let v0 = {
+        let b = &w.effects[h];
+        enclosed_volume(b.positions(), b.triangles())
+    };
+    let mut worst: Real = 0.0;
     for _ in 0..400 {
         w.step();
         let b = &w.effects[h];
+        worst = worst.max((enclosed_volume(b.positions(), b.triangles()) / v0 - 1.0).abs());
         let (lo, hi) = b
             .positions()
             .iter()
@@ -116,4 +135,12 @@ fn deformable_mode_lands_and_settles() {
             (lo.min(p.y), hi.max(p.y))
         });
     assert!((hi - lo) > 0.5, "rest height {}", hi - lo);
+    let rest = enclosed_volume(b.positions(), b.triangles()) / v0 - 1.0;
+    println!(
+        "shape matching beta 0.6: squashed to {min_height:.3} m; volume change at rest {:+.3} %, largest {:.3} %",
+        100.0 * rest,
+        100.0 * worst
+    );
+    assert!(rest.abs() < 0.01, "volume at rest off by {rest}");
+    assert!(worst < 0.05, "volume through the impact off by {worst}");
 }

@@ -1,6 +1,8 @@
 //! One command writes pliant's accuracy-cost report: every solver's accuracy knobs swept, each
 //! setting's cost (ms) and error against a converged reference, as a Markdown report with a
-//! table per solver and log-log plots of error against time.
+//! table per solver and log-log plots of error against time; then the comparison benchmarks'
+//! curves (pliant against rapier's soft bodies and rapier-cloth-core, each against its own
+//! converged reference) and the coupling scenes' contact knobs against penetration and jitter.
 //!
 //! ```text
 //! cargo run --release --example accuracy_report -- [--out out/report]
@@ -8,6 +10,7 @@
 
 #[cfg(feature = "cloth")]
 mod cloth;
+mod compare;
 #[cfg(feature = "fem")]
 mod fem;
 mod impulse;
@@ -47,7 +50,7 @@ fn run(out: &std::path::Path) -> Result<(), String> {
     let cloth_steps = cloth::STEPS;
     #[cfg(not(feature = "cloth"))]
     let cloth_steps = 0;
-    let mut progress = Progress::new(8 + cloth_steps + 15 + fem_steps);
+    let mut progress = Progress::new(8 + cloth_steps + 15 + fem_steps + compare::STEPS);
     #[allow(unused_mut)]
     let mut sweeps: Vec<Sweep> = vec![impulse::sweep(&mut progress)];
     #[cfg(feature = "cloth")]
@@ -56,6 +59,11 @@ fn run(out: &std::path::Path) -> Result<(), String> {
     sweeps.extend(water::sweeps(&mut progress));
     #[cfg(feature = "fem")]
     sweeps.push(fem::sweep(&mut progress));
+    // The comparisons with rapier's soft bodies and rapier-cloth-core, and the coupling
+    // scenes' contact knobs (the report needs both `cloth` and `fem`).
+    sweeps.push(compare::fem_sweep(&mut progress));
+    sweeps.push(compare::cloth_sweep(&mut progress));
+    sweeps.extend(compare::coupling_sweeps(&mut progress));
     let mut md = String::from(
         "# pliant: what accuracy costs\n\nEach solver's accuracy knobs, swept on a fixed scene: \
          the cost of a setting against its error, measured against a converged reference run \

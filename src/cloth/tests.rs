@@ -206,6 +206,40 @@ fn implicit_solvers_converge_to_the_f64_newton_reference() {
     assert!(last < 1e-3, "plain 512 iterations: {last} m");
 }
 
+/// The Chebyshev weight is carried from iteration to iteration (`omega_k` from `omega_{k-1}`):
+/// it jumps from 1 to `2 / (2 - rho^2)`, then falls monotonically to the optimal SOR weight
+/// `2 / (1 + sqrt(1 - rho^2))` and stays there (to 1e-5); a weight recomputed from a restart
+/// every iteration would stay at 1 or `2 / (2 - rho^2)`.
+#[test]
+fn chebyshev_omega_persists_to_its_optimal_value() {
+    for rho in [0.5f32, 0.9, 0.99] {
+        let optimal = 2.0 / (1.0 + (1.0 - rho * rho).sqrt());
+        let mut omega = 1.0;
+        let mut seq = Vec::new();
+        for k in 0..400 {
+            omega = super::kernels::chebyshev_omega(k, omega, rho);
+            seq.push(omega);
+        }
+        println!(
+            "rho {rho}: omega 0..4 {:?}, omega 399 {}, optimal {optimal}",
+            &seq[..4],
+            seq[399]
+        );
+        assert_eq!(seq[0], 1.0);
+        assert!((seq[1] - 2.0 / (2.0 - rho * rho)).abs() < 1e-6);
+        assert!(seq[1] - optimal > 1e-3, "{seq:?}");
+        assert!(
+            seq[1..].windows(2).all(|w| w[1] <= w[0] + 1e-6),
+            "falls monotonically"
+        );
+        assert!(
+            (seq[399] - optimal).abs() < 1e-5,
+            "{} vs {optimal}",
+            seq[399]
+        );
+    }
+}
+
 #[test]
 fn chebyshev_omega_persists_and_restarts_on_overestimated_rho() {
     let c = swinging();
@@ -224,6 +258,33 @@ fn chebyshev_omega_persists_and_restarts_on_overestimated_rho() {
     );
     assert!(bad.report().restarts > 0);
     assert!(bad.report().relative_residual < 1.0);
+    // With a sound rho the carried weight accelerates: fewer restarts and a lower residual
+    // than the same iterations without acceleration.
+    let plain = one_step(
+        c.clone(),
+        ClothSolver::Implicit {
+            iterations: 64,
+            chebyshev: None,
+            hessian: DiagonalHessian::Classic,
+        },
+    );
+    let good = one_step(
+        c.clone(),
+        ClothSolver::Implicit {
+            iterations: 64,
+            chebyshev: Some(Chebyshev::default()),
+            hessian: DiagonalHessian::Classic,
+        },
+    );
+    println!(
+        "64 iterations: plain residual {:.3e}, Chebyshev {:.3e} ({} restarts), hopeless rho {:.3e} ({} restarts)",
+        plain.report().relative_residual,
+        good.report().relative_residual,
+        good.report().restarts,
+        bad.report().relative_residual,
+        bad.report().restarts
+    );
+    assert!(good.report().relative_residual < 0.5 * plain.report().relative_residual);
     assert!(bad.positions().iter().all(|p| p.is_finite()));
 }
 
