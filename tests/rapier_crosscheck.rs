@@ -192,11 +192,13 @@ fn drop_bounce_apex() {
     let shape = bounce_apex(Kind::ShapeMatch);
     println!("drop 2 m, e = 0.5, dt = 1/480: ideal apex {ideal:.4} m");
     print_against(ideal, rapier, impulse, shape);
-    assert!(pct(rapier, ideal).abs() < 5.0);
-    assert!(pct(impulse, ideal).abs() < 5.0);
+    // The README's figures, at these tolerances (measured: rapier -1.69 %, ImpulseBody
+    // +0.20 %, ShapeMatchBody +0.13 % of the ideal apex).
+    assert!(pct(rapier, ideal).abs() < 2.0);
+    assert!(pct(impulse, ideal).abs() < 0.5);
     assert!(pct(impulse, rapier).abs() < 3.0);
-    assert!(pct(shape, ideal).abs() < 10.0);
-    assert!(pct(shape, rapier).abs() < 10.0);
+    assert!(pct(shape, ideal).abs() < 0.5);
+    assert!(pct(shape, rapier).abs() < 3.0);
 }
 
 #[test]
@@ -207,10 +209,13 @@ fn sliding_distance_is_coulomb() {
     let shape = stopping_distance(Kind::ShapeMatch);
     println!("slide 3 m/s, mu = 0.3: ideal v^2/(2 mu g) = {ideal:.4} m");
     print_against(ideal, rapier, impulse, shape);
-    assert!(pct(impulse, ideal).abs() < 5.0);
-    assert!(pct(impulse, rapier).abs() < 5.0);
-    assert!(pct(shape, ideal).abs() < 10.0);
-    assert!(pct(shape, rapier).abs() < 10.0);
+    // The README's figures, at these tolerances (measured: -0.05 % of the ideal for all
+    // three, the two pliant bodies within 0.01 % of rapier).
+    assert!(pct(rapier, ideal).abs() < 0.2);
+    assert!(pct(impulse, ideal).abs() < 0.2);
+    assert!(pct(impulse, rapier).abs() < 0.1);
+    assert!(pct(shape, ideal).abs() < 0.2);
+    assert!(pct(shape, rapier).abs() < 0.1);
 }
 
 fn pct(a: Real, b: Real) -> Real {
@@ -344,8 +349,10 @@ fn tumbling_launch_comes_to_rest_like_rapier() {
             pct(p.com_height, r.com_height)
         );
         assert_eq!(p.face_down, r.face_down, "different face down at dt {dt}");
-        assert!(pct(p.com_height, r.com_height).abs() < 2.0);
-        assert!(p.jitter < 1e-3, "ImpulseBody jitter {}", p.jitter);
-        assert!(r.jitter < 1e-3, "rapier jitter {}", r.jitter);
+        // The README's figures: com height within 0.2 % of rapier's (measured 0.02-0.08 %),
+        // jitter over the last 2 s below 0.01 mm (measured 0.000 mm).
+        assert!(pct(p.com_height, r.com_height).abs() < 0.2);
+        assert!(p.jitter < 1e-5, "ImpulseBody jitter {}", p.jitter);
+        assert!(r.jitter < 1e-5, "rapier jitter {}", r.jitter);
     }
 }

@@ -381,6 +381,19 @@ fn collision_adds_no_energy() {
     }
 }
 
+/// What the README states of this collision: the pair's momentum drifts at most 2e-5 relative
+/// over 1 s (f32 rounding; measured 5e-6 to 1.2e-5); the 1e-6 target is the ignored test below.
+#[test]
+fn collision_keeps_momentum_to_f32_rounding() {
+    for (ratio, drift, _, _) in push_box_into_free_block() {
+        println!("{ratio} : 1: momentum drift {drift:.2e} relative");
+        assert!(
+            drift < 2e-5,
+            "{ratio} : 1: momentum drift {drift:.2e} relative"
+        );
+    }
+}
+
 /// The collision keeps the pair's momentum to 1e-6 relative.
 #[test]
 #[ignore = "fails at 1e-6: the pair's momentum drifts 1.2e-5 / 5.6e-6 / 5.0e-6 relative (box : block 0.1 / 1 / 10 : 1) over 1 s, f32 rounding of the vertex velocities (32 substeps a frame, each with the rigid-frame damping restore)"]
