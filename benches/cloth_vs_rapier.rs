@@ -165,6 +165,8 @@ fn main() {
                 println!("{line} {strain:.4} |");
             }
         }
+        // Enforced (no timing): pliant's curve converges to its reference.
+        matched::assert_converges(&curves[0].0);
         for theirs in [1, 2] {
             for l in matched::matched_lines(&scene, &curves[0].0, &curves[theirs].0) {
                 println!("{l}");

@@ -180,6 +180,9 @@ fn main() {
                 println!("{line} {:.3e} |", m.trajectory);
             }
         }
+        // Enforced (no timing): pliant's curves converge to their reference.
+        matched::assert_converges(&curves[0].0);
+        matched::assert_converges(&curves[1].0);
         for (ours, theirs) in [(0, 2), (1, 3), (1, 2)] {
             for l in matched_lines(body, &curves[ours].0, &curves[theirs].0) {
                 println!("{l}");

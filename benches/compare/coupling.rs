@@ -247,39 +247,64 @@ pub struct Outcome {
     pub ms: f64,
 }
 
-pub fn simulate(mut run: Run, frames: usize) -> Outcome {
-    let dt = run.world.physics.integration_parameters.dt;
-    let last_second = (1.0 / dt).round() as usize;
-    let mut times = Vec::with_capacity(frames);
-    let (mut depth, mut lost): (Real, bool) = (0.0, false);
-    let mut heights = Vec::new();
+pub fn simulate(run: Run, frames: usize) -> Outcome {
+    simulate_all(vec![run], frames).pop().expect("one run")
+}
+
+/// Runs `runs` side by side, frame by frame in rotating order (so drifts in machine load hit
+/// all alike), and measures each.
+pub fn simulate_all(mut runs: Vec<Run>, frames: usize) -> Vec<Outcome> {
+    struct Rec {
+        times: Vec<Duration>,
+        depth: Real,
+        lost: bool,
+        heights: Vec<Real>,
+    }
+    let mut recs: Vec<Rec> = runs
+        .iter()
+        .map(|_| Rec {
+            times: Vec::with_capacity(frames),
+            depth: 0.0,
+            lost: false,
+            heights: Vec::new(),
+        })
+        .collect();
+    let m = runs.len();
     for f in 0..frames {
-        let t0 = Instant::now();
-        run.world.step();
-        times.push(t0.elapsed());
-        let b = &run.world.physics.bodies[run.body];
-        let c = b.translation();
-        if let Some(surface) = run.surface_under(c) {
-            depth = depth.max(surface - (c.y - run.low));
-            // Below the surface by more than its own size: through.
-            lost |= c.y < surface - run.low;
-        } else {
-            lost = true; // off the deformable
-        }
-        if f + last_second >= frames {
-            heights.push(c.y);
+        for j in 0..m {
+            let k = (j + f) % m;
+            let (run, rec) = (&mut runs[k], &mut recs[k]);
+            let last_second = (1.0 / run.world.physics.integration_parameters.dt).round() as usize;
+            let t0 = Instant::now();
+            run.world.step();
+            rec.times.push(t0.elapsed());
+            let c = run.world.physics.bodies[run.body].translation();
+            if let Some(surface) = run.surface_under(c) {
+                rec.depth = rec.depth.max(surface - (c.y - run.low));
+                // Below the surface by more than its own size: through.
+                rec.lost |= c.y < surface - run.low;
+            } else {
+                rec.lost = true; // off the deformable
+            }
+            if f + last_second >= frames {
+                rec.heights.push(c.y);
+            }
         }
     }
-    let b = &run.world.physics.bodies[run.body];
-    let jitter = heights.iter().copied().fold(Real::MIN, Real::max)
-        - heights.iter().copied().fold(Real::MAX, Real::min);
-    Outcome {
-        lost,
-        depth,
-        jitter,
-        speed: b.linvel().length(),
-        ms: median(&mut times),
-    }
+    runs.iter()
+        .zip(recs)
+        .map(|(run, mut rec)| {
+            let jitter = rec.heights.iter().copied().fold(Real::MIN, Real::max)
+                - rec.heights.iter().copied().fold(Real::MAX, Real::min);
+            Outcome {
+                lost: rec.lost,
+                depth: rec.depth,
+                jitter,
+                speed: run.world.physics.bodies[run.body].linvel().length(),
+                ms: median(&mut rec.times),
+            }
+        })
+        .collect()
 }
 
 fn median(v: &mut [Duration]) -> f64 {
@@ -464,29 +489,35 @@ pub struct KnobRow {
 }
 
 /// The knob sweep of one scene: the 10 kg box on the trampoline (`trampoline_scene`) or the
-/// box at 1 : 1 on the block, every family of [`families`], `frames` frames each.
+/// box at 1 : 1 on the block, every setting of every family of [`families`], `frames` frames,
+/// all runs interleaved.
 pub fn knob_sweep(
     trampoline_scene: bool,
     frames: usize,
     progress: &mut dyn FnMut(&str),
 ) -> Vec<KnobRow> {
     let mut rows = Vec::new();
+    let mut runs = Vec::new();
     for fam in families(trampoline_scene) {
         let rapier = fam.name.starts_with("rapier");
         for (setting, default, knobs) in fam.settings {
-            progress(&format!("{}: {setting}", fam.name));
-            let run = if trampoline_scene {
+            runs.push(if trampoline_scene {
                 trampoline(Drop::Box, rapier, knobs)
             } else {
                 box_on_block(Drop::BoxOnBlock(BLOCK_MASS), rapier, knobs)
-            };
-            rows.push(KnobRow {
-                family: fam.name.clone(),
-                setting,
-                default,
-                outcome: simulate(run, frames),
             });
+            rows.push((fam.name.clone(), setting, default));
         }
     }
-    rows
+    progress(&format!("{} runs interleaved, {frames} frames", runs.len()));
+    simulate_all(runs, frames)
+        .into_iter()
+        .zip(rows)
+        .map(|(outcome, (family, setting, default))| KnobRow {
+            family,
+            setting,
+            default,
+            outcome,
+        })
+        .collect()
 }

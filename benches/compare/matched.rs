@@ -65,6 +65,7 @@ impl Curve {
     /// The cost (ms) of reaching error `e` on this curve (see the module docs), and whether it
     /// is an upper bound (the cheapest setting already does better).
     pub fn cost_at(&self, e: f64) -> Option<(f64, bool)> {
+        let e = e.max(1e-12);
         let front = self.front();
         let first = *front.first()?;
         if e >= first.1 {
@@ -151,4 +152,28 @@ pub fn median(v: &mut [f64]) -> f64 {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
+}
+
+/// The accuracy check a benchmark enforces on its own simulator's curve (no timing): every point
+/// finite, and the default setting closer to the converged reference than the coarsest setting
+/// of the sweep (the knob converges). Panics with the numbers otherwise.
+pub fn assert_converges(c: &Curve) {
+    for p in &c.points {
+        assert!(p.error.is_finite(), "{}: {} diverged", c.name, p.knob);
+    }
+    let coarsest = c
+        .points
+        .iter()
+        .max_by(|a, b| a.error.total_cmp(&b.error))
+        .expect("points");
+    let d = c.default_point().expect("a default point");
+    assert!(
+        c.points.len() == 1 || d.error < coarsest.error,
+        "{}: the default ({}, error {:.3e}) is no closer to the reference than {} ({:.3e})",
+        c.name,
+        d.knob,
+        d.error,
+        coarsest.knob,
+        coarsest.error
+    );
 }

@@ -25,7 +25,7 @@ const CLOTH_STEPS: usize = 120;
 const COUPLING_FRAMES: usize = 300;
 
 /// Progress steps announced.
-pub const STEPS: usize = FEM_FRAMES / 30 + CLOTH_STEPS / 10 + 16 + 9;
+pub const STEPS: usize = FEM_FRAMES / 30 + CLOTH_STEPS / 10 + 2;
 
 fn rows_of(curves: &[(matched::Curve, Vec<String>)]) -> Vec<Row> {
     let mut rows = Vec::new();
