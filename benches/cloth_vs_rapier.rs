@@ -29,7 +29,8 @@
 //! `num_solver_iterations` 1 ... 16 with the material fixed; rapier-cloth-core: substeps x
 //! iterations from 1 x 8 to 8 x 8), each against its own converged reference (pliant 4
 //! substeps x 256 iterations, rapier 32 substeps, rapier-cloth-core 16 x 16): the RMS vertex
-//! distance over the last 10 steps, the max edge strain, and the time ratio at matched error
+//! distance over the first second (the fall, impact and first wrap; the drape after it is
+//! chaotic), the max edge strain at the end, and the time ratio at matched error
 //! (interpolated on the curves) beside the at-defaults ratio.
 //!
 //! Run: `cargo bench --bench cloth_vs_rapier` (add `-- --quick` for the 21 and 64 grids only
@@ -45,7 +46,7 @@ mod matched;
 
 use cloth::{
     closest, grid_strain, implicit, pliant_world, rapier_world, xpbd_cloth, xpbd_settings,
-    BallSource, ITERATIONS,
+    xpbd_step, ITERATIONS,
 };
 use pliant::cloth::ClothSolver;
 use pliant::prelude::*;
@@ -80,8 +81,7 @@ fn main() {
         let (mut wr, hr) = rapier_world(n, 4);
         let mut xc = xpbd_cloth(n);
         let mut xs = XSolver::new();
-        let settings = xpbd_settings(1, ITERATIONS);
-        let gravity = cloth::ball_world().gravity;
+        let settings = xpbd_settings(ITERATIONS);
         // Blocks of steps in rotating order: close enough in time that load drifts hit all
         // four alike, long enough that one simulator's threads and caches do not disturb the
         // next one's every step.
@@ -97,15 +97,8 @@ fn main() {
                         1 => wp.step(),
                         2 => wr.step(),
                         _ => {
-                            xs.step_with_contacts(
-                                &mut xc,
-                                1.0 / 60.0,
-                                gravity,
-                                &settings,
-                                &[],
-                                &mut BallSource,
-                            )
-                            .expect("rapier-cloth-core step");
+                            xpbd_step(&mut xc, &mut xs, &settings, 1)
+                                .expect("rapier-cloth-core step");
                         }
                     }
                     if b * BLOCK + i >= warm {
@@ -151,10 +144,14 @@ fn main() {
 
     // Part 2: at matched accuracy.
     if !threads_only {
-        let (n, steps) = if quick { (21, 60) } else { (64, 120) };
+        let (n, steps) = if quick {
+            (21, cloth::TRAJECTORY)
+        } else {
+            (64, 120)
+        };
         println!();
         println!(
-            "Part 2: at matched accuracy, {n} x {n}, {steps} steps, every run interleaved; error = RMS vertex distance over the last 10 steps from the simulator's own converged reference"
+            "Part 2: at matched accuracy, {n} x {n}, {steps} steps, every run interleaved; error = RMS vertex distance over the first second from the simulator's own converged reference"
         );
         let curves = cloth::sweep(n, steps, quick, &mut |s| eprintln!("  {s}"));
         println!("| grid | simulator | knob | median ms/step | error (m) | max edge strain |");

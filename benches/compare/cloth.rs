@@ -13,9 +13,10 @@
 //!
 //! Accuracy knobs swept: pliant's implicit iterations (Chebyshev, 1 substep); rapier's
 //! `num_solver_iterations` (its substeps); rapier-cloth-core's substeps x iterations. Error:
-//! the RMS vertex distance, over the last 10 steps, from the same simulator's converged
-//! reference (pliant: 4 substeps x 256 iterations; rapier: 32 substeps; rapier-cloth-core:
-//! 16 substeps x 16 iterations); the max edge strain beside it.
+//! the RMS vertex distance over the first second (every 5 steps: the fall, the impact and the
+//! first wrap; later the drape is chaotic) from the same simulator's converged reference
+//! (pliant: 4 substeps x 256 iterations; rapier: 32 substeps; rapier-cloth-core: 16 substeps x
+//! 16 iterations); the max edge strain at the end beside it.
 
 #![allow(dead_code)]
 
@@ -203,14 +204,28 @@ pub fn xpbd_cloth(n: u32) -> XCloth {
     XCloth::new(mesh, material).expect("cloth")
 }
 
-/// rapier-cloth-core's settings for `substeps x iterations` per 1/60 s step.
-pub fn xpbd_settings(substeps: u32, iterations: u32) -> SolverSettings {
+/// rapier-cloth-core's settings for `iterations` per call (its `max_substep` only bounds the
+/// `h` it accepts; substeps are calls of `h = dt / n`, see [`xpbd_step`]).
+pub fn xpbd_settings(iterations: u32) -> SolverSettings {
     SolverSettings {
         iterations: iterations as usize,
-        // ceil(dt / max_substep) substeps; a hair above dt / n so rounding gives n.
-        max_substep: DT / substeps as Real * 1.0001,
         ..SolverSettings::default()
     }
+}
+
+/// One 1/60 s step of rapier-cloth-core as `substeps` solver calls of `dt / substeps`.
+pub fn xpbd_step(
+    cloth: &mut XCloth,
+    solver: &mut XSolver,
+    settings: &SolverSettings,
+    substeps: u32,
+) -> Result<(), ClothError> {
+    let gravity = Vector::new(0.0, -9.81, 0.0);
+    let h = DT / substeps as Real;
+    for _ in 0..substeps {
+        solver.step_with_contacts(cloth, h, gravity, settings, &[], &mut BallSource)?;
+    }
+    Ok(())
 }
 
 pub fn closest(x: &[Vector]) -> Real {
@@ -221,7 +236,7 @@ pub fn closest(x: &[Vector]) -> Real {
 pub enum ClothSim {
     Pliant(Box<World>, EffectHandle<Cloth>),
     Rapier(Box<PhysicsWorld>, SoftBodyHandle),
-    Xpbd(Box<XCloth>, Box<XSolver>, SolverSettings, bool),
+    Xpbd(Box<XCloth>, Box<XSolver>, SolverSettings, u32, bool),
 }
 
 /// Which simulator, with its knob.
@@ -266,7 +281,8 @@ impl Setting {
             Setting::Xpbd(s, it) => ClothSim::Xpbd(
                 Box::new(xpbd_cloth(n)),
                 Box::new(XSolver::new()),
-                xpbd_settings(s, it),
+                xpbd_settings(it),
+                s,
                 true,
             ),
         }
@@ -278,11 +294,8 @@ impl ClothSim {
         match self {
             ClothSim::Pliant(w, _) => w.step(),
             ClothSim::Rapier(w, _) => w.step(),
-            ClothSim::Xpbd(c, s, settings, ok) => {
-                let gravity = Vector::new(0.0, -9.81, 0.0);
-                *ok &= s
-                    .step_with_contacts(c, DT, gravity, settings, &[], &mut BallSource)
-                    .is_ok();
+            ClothSim::Xpbd(c, s, settings, n, ok) => {
+                *ok &= xpbd_step(c, s, settings, *n).is_ok();
             }
         }
     }
@@ -339,6 +352,11 @@ pub fn headline(s: Setting) -> bool {
     )
 }
 
+/// Steps over which the trajectory error is taken (the fall, the impact and the first wrap,
+/// 1 s): later the drape's folds and its slide on the ball are chaotic, and every simulator's
+/// distance from its own reference grows with time whatever its setting.
+pub const TRAJECTORY: usize = 60;
+
 /// Every setting of [`settings`] on an `n x n` grid for `steps` steps, interleaved in blocks
 /// of 10 steps in rotating order; returns per simulator the curve (error against its own
 /// reference) and the max edge strain at the end of each point.
@@ -355,6 +373,10 @@ pub fn sweep(
     let mut alive = vec![true; list.len()];
     const BLOCK: usize = 10;
     let m = list.len();
+    assert!(
+        steps >= TRAJECTORY,
+        "the sweep needs at least {TRAJECTORY} steps"
+    );
     for b in 0..steps.div_ceil(BLOCK) {
         progress(&format!(
             "{n} x {n}: step {} of {steps}, {m} runs",
@@ -373,7 +395,7 @@ pub fn sweep(
                     times[k].push(ms);
                 }
                 alive[k] = sims[k].healthy();
-                if i + 10 >= steps {
+                if (i + 1) % 5 == 0 && i < TRAJECTORY {
                     tails[k].push(sims[k].positions());
                 }
             }

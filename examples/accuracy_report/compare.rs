@@ -135,8 +135,10 @@ pub fn cloth_sweep(progress: &mut Progress) -> Sweep {
             "The cloth benchmark's scene at 21 x 21 (2 x 2 m, 1 kg, edges 200 N/m) falling \
              onto a fixed ball, {CLOTH_STEPS} steps of 1/60 s, all runs interleaved in blocks \
              of 10 steps. Knobs: pliant's implicit iterations (Chebyshev), rapier's \
-             substeps, rapier-cloth-core's substeps x iterations. Error: RMS vertex distance \
-             over the last 10 steps from the simulator's own converged reference."
+             substeps, rapier-cloth-core's substeps x iterations (substeps as solver calls of \
+             dt / n). Error: RMS vertex distance over the first second (the fall, the impact \
+             and the first wrap; the drape after it is chaotic) from the simulator's own \
+             converged reference; the max edge strain at the end beside it."
         ),
         knob: "setting".into(),
         cost_unit: "step".into(),
