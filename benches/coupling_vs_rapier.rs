@@ -16,7 +16,7 @@
 //! rapier's step and pliant's effects, or rapier's step with its soft bodies). The verdict
 //! line says, per scene, whether pliant held everything rapier held.
 //!
-//! Part 2 sweeps each side's contact knobs on the 10 kg box on the trampoline and the 1 : 1 box
+//! Part 2 sweeps each side's contact knobs on the 10 kg box on the trampoline and the 10 : 1 box
 //! on the block (pliant: cloth substeps, iterations and contact thickness; FEM substeps and
 //! contact thickness, each read from and set on the default parameters; rapier:
 //! `num_solver_iterations`) and prints penetration and jitter against cost, with the time at
@@ -101,7 +101,7 @@ fn main() {
     println!("|---|---|---|---|---:|---:|---:|");
     for (scene, tramp) in [
         ("trampoline, 10 kg box", true),
-        ("box 1 : 1 on block", false),
+        ("box 10 : 1 on block", false),
     ] {
         let rows = coupling::knob_sweep(tramp, frames, &mut |s| eprintln!("  {scene}: {s}"));
         for r in &rows {

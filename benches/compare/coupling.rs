@@ -489,7 +489,7 @@ pub struct KnobRow {
 }
 
 /// The knob sweep of one scene: the 10 kg box on the trampoline (`trampoline_scene`) or the
-/// box at 1 : 1 on the block, every setting of every family of [`families`], `frames` frames,
+/// box at 10 : 1 on the block, every setting of every family of [`families`], `frames` frames,
 /// all runs interleaved.
 pub fn knob_sweep(
     trampoline_scene: bool,
@@ -504,7 +504,7 @@ pub fn knob_sweep(
             runs.push(if trampoline_scene {
                 trampoline(Drop::Box, rapier, knobs)
             } else {
-                box_on_block(Drop::BoxOnBlock(BLOCK_MASS), rapier, knobs)
+                box_on_block(Drop::BoxOnBlock(10.0 * BLOCK_MASS), rapier, knobs)
             });
             rows.push((fam.name.clone(), setting, default));
         }

@@ -162,7 +162,7 @@ pub fn coupling_sweeps(progress: &mut Progress) -> Vec<Sweep> {
         (
             "coupling_block_depth",
             "coupling_block_jitter",
-            "box 1 : 1 on a 500 kPa block",
+            "box 10 : 1 on a 500 kPa block",
             false,
         ),
     ] {
