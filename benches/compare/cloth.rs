@@ -395,7 +395,7 @@ pub fn sweep(
                     times[k].push(ms);
                 }
                 alive[k] = sims[k].healthy();
-                if (i + 1) % 5 == 0 && i < TRAJECTORY {
+                if (i + 1).is_multiple_of(5) && i < TRAJECTORY {
                     tails[k].push(sims[k].positions());
                 }
             }

@@ -245,7 +245,7 @@ impl Trace {
         self.times.push(t0.elapsed().as_secs_f64() * 1e3);
         let (v, y, ok) = self.sim.measure();
         self.ok &= ok && v.is_finite() && y.is_finite();
-        if (f + 1) % 10 == 0 {
+        if (f + 1).is_multiple_of(10) {
             self.trajectory.push(self.sim.positions());
         }
         if f + 30 >= frames {
@@ -323,7 +323,7 @@ pub fn sweep(
         .collect();
     let m = traces.len();
     for f in 0..frames {
-        if f % 30 == 0 {
+        if f.is_multiple_of(30) {
             progress(&format!("frame {f} of {frames}, {m} runs interleaved"));
         }
         for j in 0..m {
