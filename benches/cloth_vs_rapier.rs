@@ -35,7 +35,8 @@
 //!
 //! Run: `cargo bench --bench cloth_vs_rapier` (add `-- --quick` for the 21 and 64 grids only
 //! and a 2-point sweep on the 21 x 21 grid over 60 steps; `-- --threads-only` for the thread
-//! scaling alone). No timing is asserted; the 1- and 2-thread runs must agree bitwise.
+//! scaling alone, `-- --sweep-only` for Part 2 alone). No timing is asserted; the 1- and
+//! 2-thread runs must agree bitwise.
 
 use std::time::{Duration, Instant};
 
@@ -63,6 +64,7 @@ fn median(v: &mut [Duration]) -> f64 {
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let threads_only = std::env::args().any(|a| a == "--threads-only");
+    let sweep_only = std::env::args().any(|a| a == "--sweep-only");
     let sizes: &[u32] = if quick { &[21, 64] } else { &[21, 64, 128] };
     let warm = STEPS / 10;
     println!(
@@ -75,7 +77,7 @@ fn main() {
     );
     println!("|---|---|---:|---:|---:|---:|");
     let mut per_size: Vec<(u32, f64, f64)> = Vec::new();
-    for &n in sizes.iter().filter(|_| !threads_only) {
+    for &n in sizes.iter().filter(|_| !threads_only && !sweep_only) {
         let (mut wi, hi) = pliant_world(n, implicit(ITERATIONS), 1);
         let (mut wp, hp) = pliant_world(n, ClothSolver::pbd(), 1);
         let (mut wr, hr) = rapier_world(n, 4);
@@ -177,6 +179,9 @@ fn main() {
         }
     }
 
+    if sweep_only {
+        return;
+    }
     // Thread scaling of the implicit cloth: one and two rayon threads, interleaved.
     println!();
     println!("| grid | pliant implicit 1 thread ms/step | 2 threads ms/step | speedup |");
