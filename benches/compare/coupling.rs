@@ -319,16 +319,51 @@ pub struct Family {
     pub settings: Vec<(String, bool, Knobs)>,
 }
 
-fn cloth_label(k: &Knobs, f: fn(&ClothParameters) -> String) -> String {
-    let mut p = ClothParameters::default();
-    (k.cloth)(&mut p);
-    f(&p)
+/// A family of cloth settings: each tweak applied to the default parameters, labelled by
+/// `label` of the tweaked parameters; the no-op tweak `|_| {}` is the default.
+fn cloth_family(
+    name: &str,
+    tweaks: &[fn(&mut ClothParameters)],
+    default: usize,
+    label: fn(&ClothParameters) -> String,
+) -> Family {
+    let settings = tweaks
+        .iter()
+        .enumerate()
+        .map(|(i, &f)| {
+            let mut p = ClothParameters::default();
+            f(&mut p);
+            let k = Knobs {
+                cloth: f,
+                ..Knobs::default()
+            };
+            (label(&p), i == default, k)
+        })
+        .collect();
+    family(name, settings)
 }
 
-fn fem_label(k: &Knobs, f: fn(&FemParameters) -> String) -> String {
-    let mut p = FemParameters::default();
-    (k.fem)(&mut p);
-    f(&p)
+/// [`cloth_family`] for the FEM block.
+fn fem_family(
+    name: &str,
+    tweaks: &[fn(&mut FemParameters)],
+    default: usize,
+    label: fn(&FemParameters) -> String,
+) -> Family {
+    let settings = tweaks
+        .iter()
+        .enumerate()
+        .map(|(i, &f)| {
+            let mut p = FemParameters::default();
+            f(&mut p);
+            let k = Knobs {
+                fem: f,
+                ..Knobs::default()
+            };
+            (label(&p), i == default, k)
+        })
+        .collect();
+    family(name, settings)
 }
 
 fn cloth_iterations(p: &ClothParameters) -> u32 {
@@ -359,106 +394,64 @@ pub fn families(trampoline_scene: bool) -> Vec<Family> {
     let d = Knobs::default();
     let mut out = Vec::new();
     if trampoline_scene {
-        let subs: [fn(&mut ClothParameters); 3] =
-            [|_| {}, |p| p.substeps *= 2, |p| p.substeps *= 4];
-        out.push(family(
+        out.push(cloth_family(
             "pliant cloth substeps",
-            subs.iter()
-                .enumerate()
-                .map(|(i, &f)| {
-                    let k = Knobs { cloth: f, ..d };
-                    (cloth_label(&k, |p| format!("{}", p.substeps)), i == 0, k)
-                })
-                .collect(),
+            &[|_| {}, |p| p.substeps *= 2, |p| p.substeps *= 4],
+            0,
+            |p| format!("{}", p.substeps),
         ));
-        let its: [fn(&mut ClothParameters); 4] = [
-            |p| set_cloth_iterations(p, (cloth_iterations(p) / 4).max(1)),
-            |p| set_cloth_iterations(p, (cloth_iterations(p) / 2).max(1)),
-            |_| {},
-            |p| set_cloth_iterations(p, cloth_iterations(p) * 4),
-        ];
-        out.push(family(
+        out.push(cloth_family(
             "pliant cloth iterations",
-            its.iter()
-                .enumerate()
-                .map(|(i, &f)| {
-                    let k = Knobs { cloth: f, ..d };
-                    (
-                        cloth_label(&k, |p| format!("{}", cloth_iterations(p))),
-                        i == 2,
-                        k,
-                    )
-                })
-                .collect(),
+            &[
+                |p| set_cloth_iterations(p, (cloth_iterations(p) / 4).max(1)),
+                |p| set_cloth_iterations(p, (cloth_iterations(p) / 2).max(1)),
+                |_| {},
+                |p| set_cloth_iterations(p, cloth_iterations(p) * 4),
+            ],
+            2,
+            |p| format!("{}", cloth_iterations(p)),
         ));
-        let th: [fn(&mut ClothParameters); 4] = [
-            |p| p.contact.thickness *= 0.5,
-            |_| {},
-            |p| p.contact.thickness *= 2.0,
-            |p| p.contact.thickness *= 4.0,
-        ];
-        out.push(family(
+        out.push(cloth_family(
             "pliant cloth contact thickness",
-            th.iter()
-                .enumerate()
-                .map(|(i, &f)| {
-                    let k = Knobs { cloth: f, ..d };
-                    (
-                        cloth_label(&k, |p| format!("{} m", p.contact.thickness)),
-                        i == 1,
-                        k,
-                    )
-                })
-                .collect(),
+            &[
+                |p| p.contact.thickness *= 0.5,
+                |_| {},
+                |p| p.contact.thickness *= 2.0,
+                |p| p.contact.thickness *= 4.0,
+            ],
+            1,
+            |p| format!("{} m", p.contact.thickness),
         ));
     } else {
-        let subs: [fn(&mut FemParameters); 4] = [
-            |p| {
-                p.substeps = 1;
-                p.auto_substeps = p.auto_substeps.map(|f| f * 2.0);
-            },
-            |_| {},
-            |p| {
-                p.substeps *= 2;
-                p.auto_substeps = p.auto_substeps.map(|f| f * 0.5);
-            },
-            |p| {
-                p.substeps *= 4;
-                p.auto_substeps = p.auto_substeps.map(|f| f * 0.25);
-            },
-        ];
-        out.push(family(
+        out.push(fem_family(
             "pliant FEM substeps (min, auto factor)",
-            subs.iter()
-                .enumerate()
-                .map(|(i, &f)| {
-                    let k = Knobs { fem: f, ..d };
-                    (
-                        fem_label(&k, |p| format!("{}, {:?}", p.substeps, p.auto_substeps)),
-                        i == 1,
-                        k,
-                    )
-                })
-                .collect(),
+            &[
+                |p| {
+                    p.substeps = 1;
+                    p.auto_substeps = p.auto_substeps.map(|f| f * 2.0);
+                },
+                |_| {},
+                |p| {
+                    p.substeps *= 2;
+                    p.auto_substeps = p.auto_substeps.map(|f| f * 0.5);
+                },
+                |p| {
+                    p.substeps *= 4;
+                    p.auto_substeps = p.auto_substeps.map(|f| f * 0.25);
+                },
+            ],
+            1,
+            |p| format!("{}, {:?}", p.substeps, p.auto_substeps),
         ));
-        let th: [fn(&mut FemParameters); 3] = [
-            |p| p.contact.thickness *= 0.5,
-            |_| {},
-            |p| p.contact.thickness *= 2.0,
-        ];
-        out.push(family(
+        out.push(fem_family(
             "pliant FEM contact thickness",
-            th.iter()
-                .enumerate()
-                .map(|(i, &f)| {
-                    let k = Knobs { fem: f, ..d };
-                    (
-                        fem_label(&k, |p| format!("{} m", p.contact.thickness)),
-                        i == 1,
-                        k,
-                    )
-                })
-                .collect(),
+            &[
+                |p| p.contact.thickness *= 0.5,
+                |_| {},
+                |p| p.contact.thickness *= 2.0,
+            ],
+            1,
+            |p| format!("{} m", p.contact.thickness),
         ));
     }
     out.push(family(
