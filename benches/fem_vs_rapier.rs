@@ -27,7 +27,8 @@
 //! equal error.
 //!
 //! Run: `cargo bench --bench fem_vs_rapier` (add `-- --quick` for 60 frames at defaults and a
-//! 2-point sweep of the house over 45 frames; no timing is asserted in either mode).
+//! 2-point sweep of the house over 45 frames; `-- --sweep-only` skips Part 1, `--house-only`
+//! sweeps the house alone; no timing is asserted in any mode; pliant's curves must converge).
 
 #[path = "compare/fem.rs"]
 mod fem;
@@ -64,6 +65,8 @@ fn rapier_kinds() -> [Kind; 4] {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    let sweep_only = std::env::args().any(|a| a == "--sweep-only");
+    let house_only = std::env::args().any(|a| a == "--house-only");
     let frames = if quick { 60 } else { 300 };
     let boxm = TetMesh::cuboid(Vector::new(1.5, 1.2, 1.5), [10, 8, 10]).unwrap();
     let house = TetMesh::house();
@@ -88,7 +91,7 @@ fn main() {
         );
     }
     let mut table = Vec::new();
-    for (body, mesh) in bodies {
+    for (body, mesh) in bodies.into_iter().filter(|_| !sweep_only) {
         for model in Model::ALL {
             let kind = Kind::Pliant(model);
             table.push(Row::new(body, kind, Sim::of(kind, mesh, 1.0, 0)));
@@ -162,7 +165,7 @@ fn main() {
     println!(
         "Part 2: at matched accuracy, {sweep_frames} frames, every run of a body interleaved; error = RMS vertex distance (relative to the COM, last 30 frames) from the simulator's own converged reference"
     );
-    let swept: Vec<(&str, &TetMesh)> = if quick {
+    let swept: Vec<(&str, &TetMesh)> = if quick || house_only {
         vec![("house", &house)]
     } else {
         bodies.to_vec()
