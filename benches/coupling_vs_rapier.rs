@@ -69,13 +69,17 @@ fn main() {
             let mut jitter = [0.0; 2];
             for (k, rapier) in [false, true].into_iter().enumerate() {
                 let o = simulate(make(drop, rapier, Knobs::default()), frames);
-                held[k] = !o.lost;
+                held[k] = !o.lost && !o.stopped;
                 jitter[k] = o.jitter;
                 println!(
                     "| {scene} | {} | {} | {} | {:.4} | {:.4} | {:.3} | {:.2} |",
                     drop.name(),
                     if rapier { "rapier soft body" } else { "pliant" },
-                    if o.lost { "NO" } else { "yes" },
+                    match (o.lost, o.stopped) {
+                        (_, true) => "stopped",
+                        (true, false) => "NO",
+                        (false, false) => "yes",
+                    },
                     o.depth,
                     o.jitter,
                     o.speed,
@@ -110,7 +114,11 @@ fn main() {
                 r.family,
                 r.setting,
                 if r.default { " (default)" } else { "" },
-                if r.outcome.lost { "NO" } else { "yes" },
+                match (r.outcome.lost, r.outcome.stopped) {
+                    (_, true) => "stopped",
+                    (true, false) => "NO",
+                    (false, false) => "yes",
+                },
                 r.outcome.depth,
                 r.outcome.jitter,
                 r.outcome.ms
@@ -119,7 +127,10 @@ fn main() {
         // Penetration as the error: pliant's cheapest way to rapier's default depth.
         let curve = |pred: &dyn Fn(&str) -> bool, name: &str| {
             let mut c = matched::Curve::new(name);
-            for r in rows.iter().filter(|r| pred(&r.family) && !r.outcome.lost) {
+            for r in rows
+                .iter()
+                .filter(|r| pred(&r.family) && !r.outcome.lost && !r.outcome.stopped)
+            {
                 c.points.push(matched::Point {
                     knob: r.setting.clone(),
                     ms: r.outcome.ms,

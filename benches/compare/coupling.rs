@@ -204,6 +204,15 @@ pub fn box_on_block(drop: Drop, rapier: bool, knobs: Knobs) -> Run {
 }
 
 impl Run {
+    /// Whether the pliant deformable is still running (rapier's soft bodies: always).
+    pub fn healthy(&self) -> bool {
+        match &self.soft {
+            Deformable::PliantCloth(h) => self.world.effects[*h].health().is_active(),
+            Deformable::PliantFem(h) => self.world.effects[*h].health().is_active(),
+            Deformable::Rapier(_) => true,
+        }
+    }
+
     /// Height of the deformable's surface under `(x, z)` (m): the cloth interpolated over its
     /// grid cell (by the rest layout), the block's highest vertex within the box's footprint.
     pub fn surface_under(&self, p: Vector) -> Option<Real> {
@@ -241,6 +250,8 @@ impl Run {
 
 pub struct Outcome {
     pub lost: bool,
+    /// The pliant deformable stopped (its instability check, or non-finite state).
+    pub stopped: bool,
     pub depth: Real,
     pub jitter: Real,
     pub speed: Real,
@@ -298,6 +309,7 @@ pub fn simulate_all(mut runs: Vec<Run>, frames: usize) -> Vec<Outcome> {
                 - rec.heights.iter().copied().fold(Real::MAX, Real::min);
             Outcome {
                 lost: rec.lost,
+                stopped: !run.healthy(),
                 depth: rec.depth,
                 jitter,
                 speed: run.world.physics.bodies[run.body].linvel().length(),

@@ -201,8 +201,10 @@ pub fn coupling_sweeps(progress: &mut Progress) -> Vec<Sweep> {
              substeps. Cost: median ms per step of the whole world.",
             COUPLING_FRAMES as f64 / 60.0
         );
-        let note = "A body that fell through or was thrown off is marked `held: NO`; its depth \
-                    and jitter are those of the run until the end."
+        let note = "A body that fell through or was thrown off is marked `held: NO`, a pliant \
+                    body that stopped on its instability check `deformable stopped` (its \
+                    vertices freeze, so the jitter of what rests on it reads 0); depth and \
+                    jitter are those of the run until the end."
             .to_string();
         out.push(Sweep {
             id: id_depth,

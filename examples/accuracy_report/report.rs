@@ -256,12 +256,14 @@ fn series_of(s: &Sweep) -> Vec<(String, Vec<(f64, f64)>)> {
     variants(&s.rows)
         .into_iter()
         .map(|v| {
-            let pts = s
+            // By cost, so each line runs left to right.
+            let mut pts: Vec<(f64, f64)> = s
                 .rows
                 .iter()
                 .filter(|r| r.variant == v)
                 .map(|r| (r.ms, r.error))
                 .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             (v, pts)
         })
         .collect()
