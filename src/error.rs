@@ -57,6 +57,17 @@ pub enum PliantError {
         /// The offending value.
         value: Real,
     },
+    /// A mass (or another quantity) is finite as given but overflows `f32` once computed (a
+    /// density of `f32::MAX` times a volume, a sum of vertex masses).
+    #[error("{what} is {value}: too large for f32 ({hint})")]
+    TooLarge {
+        /// What overflowed ("mass of vertex 3", "mass of FEM body").
+        what: String,
+        /// The value computed (usually infinite).
+        value: Real,
+        /// What to change.
+        hint: &'static str,
+    },
     /// The inertia tensor is singular or not positive definite (for example a flat or
     /// collinear set of points).
     #[error(

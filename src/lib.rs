@@ -109,6 +109,7 @@ pub mod math;
 pub mod mesh;
 mod par;
 pub mod rigid;
+pub mod validate;
 #[cfg(feature = "water")]
 pub mod water;
 pub mod world;

@@ -12,6 +12,7 @@ use super::workspace::{RhoState, Workspace};
 use crate::error::{PliantError, Result};
 use crate::math::{is_finite, Pose, Real, Vector};
 use crate::mesh::{Mass, TriMesh};
+use crate::validate::{check_body_size, check_pose, extent};
 use crate::world::Lifecycle;
 
 /// Where a pinned vertex is held.
@@ -219,21 +220,20 @@ impl ClothBuilder {
     /// The mesh's errors ([`TriMesh::new`]: empty, non-finite vertex, bad index, degenerate
     /// triangle); [`PliantError::Degenerate`] (`"spring"`) for a zero-length spring;
     /// [`PliantError::BadIndex`] (`"pin"`) for a pin out of range;
-    /// [`PliantError::NonFinite`] for a pin position, the pose or the velocity;
+    /// [`PliantError::NonFinite`] for a pin position, the pose or the velocity (and the mesh is
+    /// validated again, so one made non-finite through [`TriMesh::positions_mut`] is refused);
+    /// [`PliantError::BadParameter`] for a mesh outside the sizes `f32` can step
+    /// ([`crate::validate::MIN_BODY_SIZE`], [`crate::validate::MAX_BODY_SIZE`]: `"body size"`)
+    /// or a rotation that is not a unit quaternion (`"pose.rotation"`);
     /// [`PliantError::NonPositiveMass`]; [`PliantError::BadParameter`] for a parameter or a mass
     /// list of the wrong length.
     pub fn build(self) -> Result<Cloth> {
         self.params.validate()?;
         let mesh = self.mesh?;
-        let pose_ok = is_finite(self.pose.translation)
-            && self.pose.rotation.is_finite()
-            && self.pose.rotation.is_normalized();
-        if !pose_ok {
-            return Err(PliantError::NonFinite {
-                what: "pose",
-                index: 0,
-            });
-        }
+        // Again: a mesh given whole may have been edited through `positions_mut`.
+        mesh.validate()?;
+        check_body_size(extent(mesh.positions()))?;
+        check_pose(&self.pose)?;
         // The identity is skipped, so that a cloth without a pose keeps its mesh bit for bit.
         let mesh = if self.pose == Pose::IDENTITY {
             mesh

@@ -6,6 +6,7 @@ use crate::collision::ContactMaterial;
 use crate::coupling::ContactParameters;
 use crate::error::{check_param, Result};
 use crate::math::Real;
+use crate::validate::{check_iterations, check_substeps};
 
 /// The diagonal approximation `D` of the objective's Hessian used by the implicit solver's
 /// Newton (Jacobi) steps `x <- x - D^-1 g`.
@@ -96,7 +97,8 @@ pub enum ClothSolver {
     /// Hessian, optionally Chebyshev-accelerated.
     Implicit {
         /// Newton (Jacobi) iterations per substep. Default `32`. Cost: linear (one gather over
-        /// the springs each). Accuracy: see the crate's accuracy report.
+        /// the springs each). Accuracy: see the crate's accuracy report. In
+        /// `1..=`[`MAX_ITERATIONS`](crate::validate::MAX_ITERATIONS).
         iterations: u32,
         /// Acceleration; `None` for the plain iteration. Default `Some(Chebyshev::default())`.
         chebyshev: Option<Chebyshev>,
@@ -108,7 +110,8 @@ pub enum ClothSolver {
     /// iteration.
     Pbd {
         /// Jacobi iterations per substep. Default `32`. Cost: linear. The cloth's apparent
-        /// stiffness grows with it (and falls with resolution): that is PBD's known trait.
+        /// stiffness grows with it (and falls with resolution): that is PBD's known trait. In
+        /// `1..=`[`MAX_ITERATIONS`](crate::validate::MAX_ITERATIONS).
         iterations: u32,
         /// Blend weight `alpha` of the current position (dimensionless, `> 0`). Default `0.2`.
         /// Larger is softer and slower to converge.
@@ -214,7 +217,8 @@ pub struct ClothParameters {
     pub linear_damping: Real,
     /// Substeps per frame. Default `1`. Cost: linear (each substep runs the whole solver and
     /// the contacts). More substeps make PBD stiffer and contacts with fast bodies smoother;
-    /// the implicit solver is stable without.
+    /// the implicit solver is stable without. In
+    /// `1..=`[`MAX_SUBSTEPS`](crate::validate::MAX_SUBSTEPS).
     pub substeps: u32,
     /// Contact thickness, restitution, friction and resting threshold. Default: thickness
     /// `0.02` m, restitution `0`, friction `0.5`, resting speed `0.05` m/s.
@@ -318,7 +322,7 @@ impl ClothParameters {
                 chebyshev,
                 ..
             } => {
-                check_param("iterations", iterations as Real, ">= 1", |x| x >= 1.0)?;
+                check_iterations("iterations", iterations)?;
                 if let Some(c) = chebyshev {
                     let unit = |x: Real| x > 0.0 && x < 1.0;
                     match c.rho {
@@ -345,7 +349,7 @@ impl ClothParameters {
                 alpha,
                 strain_limits,
             } => {
-                check_param("iterations", iterations as Real, ">= 1", |x| x >= 1.0)?;
+                check_iterations("iterations", iterations)?;
                 check_param("alpha", alpha, "> 0", |x| x > 0.0)?;
                 check_param("compress", strain_limits.compress, "in [0, 1)", |x| {
                     (0.0..1.0).contains(&x)
@@ -366,7 +370,7 @@ impl ClothParameters {
         check_param("linear_damping", self.linear_damping, ">= 0 (1/s)", |x| {
             x >= 0.0
         })?;
-        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_substeps("substeps", self.substeps)?;
         self.contact.validate()?;
         check_param("sweep_reach", self.sweep_reach, ">= 0 (m)", |x| x >= 0.0)?;
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)

@@ -6,8 +6,9 @@ use super::params::FemParameters;
 use super::rest::FemRest;
 use super::tet_mesh::TetMesh;
 use crate::error::{PliantError, Result};
-use crate::math::{is_finite, Pose, Real, Vector};
+use crate::math::{Pose, Real, Vector};
 use crate::mesh::Mass;
+use crate::validate::{check_body_size, check_pose, check_vector, extent};
 
 /// Builds a [`FemBody`].
 pub struct FemBuilder {
@@ -79,29 +80,22 @@ impl FemBuilder {
     ///
     /// # Errors
     /// - a parameter out of range ([`FemParameters::validate`]);
-    /// - [`PliantError::NonFinite`] for a non-finite pose or velocity;
+    /// - [`PliantError::NonFinite`] for a non-finite pose or velocity, or a total mass that
+    ///   overflows `f32`; [`PliantError::BadParameter`] (`"pose.rotation"`) for a rotation that
+    ///   is not a unit quaternion;
+    /// - [`PliantError::BadParameter`] (`"stable substep"`) when the mesh's stable substep
+    ///   estimate ([`FemBody::stable_dt_estimate`]) is not positive (a sliver tet or a material
+    ///   far too stiff for the mass: no substep count could step it);
     /// - [`PliantError::Degenerate`] (`element: "vertex"`) for a vertex no tet uses
     ///   (see [`TetMesh::compacted`]), or a tet whose volume rounds to zero in `f32`;
     /// - [`PliantError::NonPositiveMass`] for a zero, negative or non-finite mass or density;
     /// - [`PliantError::BadParameter`] (`"masses.len()"`) for a mass list of the wrong length.
     pub fn build(self) -> Result<FemBody> {
         self.params.validate()?;
-        if !is_finite(self.linvel) {
-            return Err(PliantError::NonFinite {
-                what: "velocity",
-                index: 0,
-            });
-        }
-        let pose_ok = is_finite(self.pose.translation)
-            && self.pose.rotation.is_finite()
-            && self.pose.rotation.is_normalized();
-        if !pose_ok {
-            return Err(PliantError::NonFinite {
-                what: "pose",
-                index: 0,
-            });
-        }
+        check_vector("velocity", self.linvel)?;
+        check_pose(&self.pose)?;
         let mesh = self.mesh.transformed(&self.pose);
+        check_body_size(extent(mesh.positions()))?;
         let n = mesh.num_vertices();
         if let Some(i) = mesh.used_vertices().iter().position(|u| !u) {
             return Err(PliantError::Degenerate {

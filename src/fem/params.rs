@@ -10,6 +10,7 @@ use crate::collision::ContactMaterial;
 use crate::coupling::ContactParameters;
 use crate::error::{check_param, PliantError, Result};
 use crate::math::Real;
+use crate::validate::check_substeps;
 
 /// Laplacian velocity smoothing: each substep every vertex's velocity is blended with the mean
 /// velocity of its tets' corners, `v_i <- b v_i + (1 - b) (sum over incident tets of the sum of
@@ -71,7 +72,8 @@ pub struct FemParameters {
     /// The fewest explicit substeps per frame: the substep is `dt / n` with `n` this or what
     /// [`FemParameters::auto_substeps`] asks for, whichever is more. Default `4`. Cost: linear
     /// in `n`. Accuracy: first order in the substep; stability: the substep must stay below
-    /// about [`FemBody::stable_dt_estimate`].
+    /// about [`FemBody::stable_dt_estimate`]. In
+    /// `1..=`[`MAX_SUBSTEPS`](crate::validate::MAX_SUBSTEPS).
     pub substeps: u32,
     /// `Some(f)`: each frame takes at least `dt / (f x stable substep)` substeps, the stable
     /// substep being [`FemBody::stable_dt_estimate`] rescaled to the current material's
@@ -83,7 +85,8 @@ pub struct FemParameters {
     pub auto_substeps: Option<Real>,
     /// Cap on the substeps [`FemParameters::auto_substeps`] may choose. Default `200`. A body
     /// stiffer than the cap allows (a 1 GPa block at a 1/60 s frame) runs at the cap, is found
-    /// unstable and stops, and nothing of that frame reaches rapier.
+    /// unstable and stops, and nothing of that frame reaches rapier. In
+    /// `1..=`[`MAX_SUBSTEPS`](crate::validate::MAX_SUBSTEPS).
     pub max_substeps: u32,
     /// Material damping (1/s): every substep the vertex velocities *relative to the body's
     /// rigid motion* (the velocity field with its linear and angular momentum) decay as
@@ -200,10 +203,8 @@ impl FemParameters {
     /// `"thickness"`).
     pub fn validate(&self) -> Result<()> {
         self.material.validate()?;
-        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
-        check_param("max_substeps", self.max_substeps as Real, ">= 1", |x| {
-            x >= 1.0
-        })?;
+        check_substeps("substeps", self.substeps)?;
+        check_substeps("max_substeps", self.max_substeps)?;
         if let Some(f) = self.auto_substeps {
             check_param("auto_substeps", f, "> 0", |x| x > 0.0)?;
         }

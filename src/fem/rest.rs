@@ -52,9 +52,17 @@ impl FemRest {
         let masses = mass.vertex_masses(&lumped, rest_volume)?;
         let inv_mass = masses.iter().map(|m| 1.0 / m).collect();
         let total_mass = masses.iter().sum();
+        crate::validate::check_mass("FEM body", total_mass)?;
         let (start, incidence) = incidence_of(&tets, n);
         let (lo, hi) = mesh.aabb();
         let stable_dt = stable_dt_estimate(mesh, &rest, &masses, &lumped, material);
+        if !(stable_dt.is_finite() && stable_dt > 0.0) {
+            return Err(crate::PliantError::BadParameter {
+                name: "stable substep",
+                value: stable_dt,
+                expected: "> 0 s (a tet too thin, or a material too stiff for its mass, to step)",
+            });
+        }
         let boundary = boundary_of(&tets);
         let (surface_vertices, surface_triangles) = compact_surface(&boundary, n);
         Ok(FemRest {

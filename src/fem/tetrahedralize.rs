@@ -51,10 +51,15 @@ impl TetMesh {
     /// - [`PliantError::BadParameter`] (`"cell_size"`) for a non-positive size or one giving
     ///   more than [`MAX_TETRAHEDRALIZE_CELLS`] cells;
     /// - [`PliantError::NotClosed`] when the surface is not closed and consistently wound;
+    /// - [`PliantError::Degenerate`] (`"triangle mesh"`, "inside out: ...") when it is wound
+    ///   inside out (negative enclosed volume), or encloses no volume;
     /// - [`PliantError::Empty`] when no cell centre is inside (the cell is too coarse).
     pub fn from_closed_surface(surface: &TriMesh, cell_size: Real) -> Result<TetMesh> {
         check_param("cell_size", cell_size, "finite and > 0 (m)", |h| h > 0.0)?;
         surface.is_closed()?;
+        // An inside-out surface (closed, consistently wound the wrong way) contains no cell
+        // centre: say so rather than "use smaller cells".
+        surface.mass_properties(1.0)?;
         let (lo, hi) = surface.aabb();
         let dims = ((hi - lo) / cell_size).ceil().max(Vector::ONE);
         let n = [dims.x as usize, dims.y as usize, dims.z as usize];

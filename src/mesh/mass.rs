@@ -123,11 +123,19 @@ impl TriMesh {
             }
         }
         let volume = vol6 / 6.0;
-        if !volume.is_finite() || volume <= 0.0 {
+        if volume < 0.0 {
             return Err(PliantError::Degenerate {
                 element: "triangle mesh",
                 index: 0,
-                reason: "enclosed volume is not positive (inside-out winding?)",
+                reason: "inside out: the enclosed volume is negative, so the triangles wind \
+                         clockwise seen from outside (reverse every triangle's vertex order)",
+            });
+        }
+        if !volume.is_finite() || volume == 0.0 {
+            return Err(PliantError::Degenerate {
+                element: "triangle mesh",
+                index: 0,
+                reason: "enclosed volume is zero or not finite",
             });
         }
         let g = [

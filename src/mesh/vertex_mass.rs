@@ -29,23 +29,14 @@ impl Mass {
     ///
     /// # Errors
     /// [`PliantError::NonPositiveMass`] for a density, total or vertex mass that is not
-    /// positive and finite (naming it); [`PliantError::BadParameter`] (`masses.len()`) for a
+    /// positive (naming it), [`PliantError::TooLarge`] for one that overflows `f32`; [`PliantError::BadParameter`] (`masses.len()`) for a
     /// list of the wrong length.
     #[cfg_attr(
         not(any(feature = "fem", feature = "cloth", feature = "shape-matching")),
         allow(dead_code)
     )]
     pub(crate) fn vertex_masses(self, lumped: &[Real], measure: Real) -> Result<Vec<Real>> {
-        let positive = |what: &str, m: Real| {
-            if m.is_finite() && m > 0.0 {
-                Ok(())
-            } else {
-                Err(PliantError::NonPositiveMass {
-                    what: what.into(),
-                    value: m,
-                })
-            }
-        };
+        let positive = crate::validate::check_mass;
         let n = lumped.len();
         let masses = match self {
             Mass::Density(rho) => {
@@ -68,15 +59,8 @@ impl Mass {
                 list
             }
         };
-        if let Some((i, &m)) = masses
-            .iter()
-            .enumerate()
-            .find(|(_, m)| !(m.is_finite() && **m > 0.0))
-        {
-            return Err(PliantError::NonPositiveMass {
-                what: format!("vertex {i}"),
-                value: m,
-            });
+        for (i, &m) in masses.iter().enumerate() {
+            positive(&format!("vertex {i}"), m)?;
         }
         Ok(masses)
     }

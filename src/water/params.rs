@@ -4,6 +4,7 @@ use rapier3d::geometry::InteractionGroups;
 
 use crate::error::{check_param, Result};
 use crate::math::Real;
+use crate::validate::{check_count, check_iterations, MAX_FOOTPRINT_SAMPLES, MAX_WAVE_STEPS};
 
 /// Conjugate-gradient settings of the virtual-height and surface-level solves.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,7 +19,8 @@ pub struct CgParameters {
     /// stops at an absolute `r.r < 1e-10`, about `1e-8` relative for a 1 m cube.)
     pub tolerance: Real,
     /// Iteration cap per solve. Default `128` (the classic exercise). Cost: at most this many
-    /// applications of the masked Laplacian per solve.
+    /// applications of the masked Laplacian per solve. In
+    /// `1..=`[`MAX_ITERATIONS`](crate::validate::MAX_ITERATIONS).
     pub max_iterations: u32,
 }
 
@@ -91,7 +93,8 @@ pub struct WaveCoefficients {
     pub gamma: Real,
     /// Wave steps per frame. Classic `8`. Cost: linear (one pass over the grid and one
     /// virtual-height solve per touching body per wave step). `0` freezes the water (no waves,
-    /// no body-to-water coupling; buoyancy still acts on the frozen surface).
+    /// no body-to-water coupling; buoyancy still acts on the frozen surface). At most
+    /// [`MAX_WAVE_STEPS`](crate::validate::MAX_WAVE_STEPS).
     pub wave_steps: u32,
 }
 
@@ -134,7 +137,8 @@ impl WaveCoefficients {
     ///
     /// # Errors
     /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the first value
-    /// out of range (`per_step.rate`, `per_step.damping` or `per_step.gamma`).
+    /// out of range (`per_step.rate`, `per_step.damping`, `per_step.gamma` or
+    /// `per_step.wave_steps`).
     pub fn validate(&self) -> Result<()> {
         check_param("per_step.rate", self.rate, "in (0, 0.5]", |r| {
             r > 0.0 && r <= 0.5
@@ -144,7 +148,14 @@ impl WaveCoefficients {
         })?;
         check_param("per_step.gamma", self.gamma, "in [0, 1]", |g| {
             (0.0..=1.0).contains(&g)
-        })
+        })?;
+        check_count(
+            "per_step.wave_steps",
+            self.wave_steps,
+            0,
+            MAX_WAVE_STEPS,
+            "in [0, 1000] (MAX_WAVE_STEPS)",
+        )
     }
 }
 
@@ -226,7 +237,9 @@ pub struct ShallowWaterParameters {
     pub courant: Real,
     /// The fewest wave steps per frame (an accuracy knob for the push of bodies). Default `1`.
     /// Cost: linear in the wave steps run. `0` and `1` are the same (the rule asks for at least
-    /// one).
+    /// one). At most [`MAX_WAVE_STEPS`](crate::validate::MAX_WAVE_STEPS); a frame whose Courant
+    /// rule asks for more (a huge `wave_speed` on fine columns) stops the water with the
+    /// reason.
     pub min_wave_steps: u32,
     /// The classic scheme's per-wave-step numbers, used as they are instead of the physical
     /// values above (which are then ignored), whatever the frame rate and spacing. Default
@@ -242,7 +255,8 @@ pub struct ShallowWaterParameters {
     /// column per frame: 1289 lines per frame for a 1.2 m box, against 170 at `1`. `1` is the
     /// classic point sampling: the buoyant area jumps by a whole row of columns (`dx / W` of a
     /// body `W` wide) as an edge crosses a column, and a 1.2 x 0.5 x 1.2 m box let go tilted by
-    /// 25 degrees came to rest 5.0 degrees from upright (0.7 at `2` and `4`, 0.4 at `8`).
+    /// 25 degrees came to rest 5.0 degrees from upright (0.7 at `2` and `4`, 0.4 at `8`). In
+    /// `1..=`[`MAX_FOOTPRINT_SAMPLES`](crate::validate::MAX_FOOTPRINT_SAMPLES).
     pub footprint_samples: u32,
     /// Water density (kg/m³) for buoyancy and drag. Default `1000`. `0.0` switches the forces on
     /// bodies off (the water still feels the bodies).
@@ -329,7 +343,9 @@ impl ShallowWaterParameters {
         }
         // Rounded up, forgiving the rounding of the `f32` inputs (a frame that asks for 2.0
         // wave steps gets 2, not 3).
-        let up = |x: f64| (x * (1.0 - 1e-6)).ceil().clamp(0.0, u32::MAX as f64) as u32;
+        // Past the cap the frame is refused (see `ShallowWater`'s step), so counting stops there.
+        let cap = MAX_WAVE_STEPS as f64 + 1.0;
+        let up = |x: f64| (x * (1.0 - 1e-6)).ceil().clamp(0.0, cap) as u32;
         let mut steps = up(c * dt / (self.courant as f64 * dx))
             .max(up(push * dt))
             .max(self.min_wave_steps)
@@ -350,7 +366,7 @@ impl ShallowWaterParameters {
             };
             // The damped scheme is stable for `rate <= (1 + damping) / 4` (von Neumann), a
             // little below the undamped 0.5 that `courant <= MAX_COURANT` keeps.
-            if w.rate <= 0.25 * (1.0 + w.damping) || steps == u32::MAX {
+            if w.rate <= 0.25 * (1.0 + w.damping) || steps > MAX_WAVE_STEPS {
                 return w;
             }
             steps += 1;
@@ -373,17 +389,20 @@ impl ShallowWaterParameters {
             p.validate()?;
         }
         check_param("cg.tolerance", self.cg.tolerance, ">= 0", |t| t >= 0.0)?;
-        check_param(
-            "cg.max_iterations",
-            self.cg.max_iterations as Real,
-            ">= 1",
-            |n| n >= 1.0,
+        check_iterations("cg.max_iterations", self.cg.max_iterations)?;
+        check_count(
+            "min_wave_steps",
+            self.min_wave_steps,
+            0,
+            MAX_WAVE_STEPS,
+            "in [0, 1000] (MAX_WAVE_STEPS)",
         )?;
-        check_param(
+        check_count(
             "footprint_samples",
-            self.footprint_samples as Real,
-            ">= 1",
-            |n| n >= 1.0,
+            self.footprint_samples,
+            1,
+            MAX_FOOTPRINT_SAMPLES,
+            "in [1, 64] (MAX_FOOTPRINT_SAMPLES)",
         )?;
         check_param("density", self.density, ">= 0", |d| d >= 0.0)?;
         check_param("drag.vertical", self.drag.vertical, ">= 0", |d| d >= 0.0)?;

@@ -30,6 +30,19 @@ impl ShallowWater {
         }
         self.report = self.report.next_frame();
         let waves = self.params.frame_waves(ctx.dt, self.grid.spacing());
+        if waves.steps > crate::validate::MAX_WAVE_STEPS {
+            self.stop(format!(
+                "bad parameters: this frame (dt {} s, columns {} m apart) asks for more than \
+                 MAX_WAVE_STEPS = {} wave steps (wave_speed {} m/s, push_rate {} /s, courant {})",
+                ctx.dt,
+                self.grid.spacing(),
+                crate::validate::MAX_WAVE_STEPS,
+                self.params.wave_speed,
+                self.params.push_rate,
+                self.params.courant
+            ));
+            return;
+        }
         self.report.wave_steps = waves.steps;
         self.report.courant = waves.courant;
         let steps = waves.steps;

@@ -22,7 +22,8 @@ pub enum Stage {
 ///
 /// Ledger entries on bodies that are not dynamic (fixed, kinematic, rapier soft-body frames) are
 /// ignored. Non-finite entries, and finite ones that would change a body's velocity by more
-/// than [`MAX_VELOCITY_CHANGE`], are refused and counted (see
+/// than [`MAX_VELOCITY_CHANGE`] (one entry, or the sum of one effect's impulses on a body in a
+/// stage; a displacement farther than `MAX_VELOCITY_CHANGE dt`), are refused and counted (see
 /// [`EffectTiming::rejected`](super::EffectTiming::rejected)): nothing non-finite or absurd
 /// reaches rapier.
 pub struct StepContext<'a> {
@@ -112,7 +113,12 @@ impl StepContext<'_> {
         if self.reactive(body).is_none() {
             return;
         }
-        if !(is_finite(translation) && is_finite(rotation)) {
+        // A move no velocity below MAX_VELOCITY_CHANGE could make in this frame is refused too.
+        let reach = MAX_VELOCITY_CHANGE * self.dt;
+        if !(is_finite(translation) && is_finite(rotation))
+            || translation.length() > reach
+            || rotation.length() > reach
+        {
             self.ledger.rejected += 1;
             return;
         }
@@ -200,18 +206,23 @@ impl Ledger {
         let mp = bodies[body].mass_properties();
         let dv = mp.effective_inv_mass * lin;
         let dw = mp.effective_world_inv_inertia * ang;
-        if dv.length() > MAX_VELOCITY_CHANGE || dw.length() > MAX_VELOCITY_CHANGE {
-            // Finite but absurd: a blow-up that has not turned non-finite yet.
-            self.rejected += 1;
-            return;
-        }
-        self.impulses.push((body, lin, ang));
+        // Finite but absurd (a blow-up that has not turned non-finite yet), in one entry or in
+        // the sum of this effect's entries on the body in this stage.
         let e = self
             .pending
             .entry(body)
             .or_insert((Vector::ZERO, Vector::ZERO));
-        e.0 += dv;
-        e.1 += dw;
+        let (total_v, total_w) = (e.0 + dv, e.1 + dw);
+        if dv.length() > MAX_VELOCITY_CHANGE
+            || dw.length() > MAX_VELOCITY_CHANGE
+            || total_v.length() > MAX_VELOCITY_CHANGE
+            || total_w.length() > MAX_VELOCITY_CHANGE
+        {
+            self.rejected += 1;
+            return;
+        }
+        *e = (total_v, total_w);
+        self.impulses.push((body, lin, ang));
     }
 
     fn push_force(

@@ -3,10 +3,13 @@
 
 use super::{ImpulseBody, ImpulseParameters, MassModel, RigidState};
 use crate::coupling::rigid::RigidContacts;
-use crate::error::{check_param, PliantError, Result};
-use crate::math::{is_finite, to_na64, Matrix, Pose, Real, Vector};
+use crate::error::{check_param, Result};
+use crate::math::{Matrix, Pose, Real, Vector};
 use crate::mesh::TriMesh;
 use crate::rigid::RigidReport;
+use crate::validate::{
+    check_body_size, check_mass, check_pose, check_vector, checked_inverse_inertia, extent,
+};
 use crate::world::Lifecycle;
 
 /// Builds an [`ImpulseBody`] from a mesh.
@@ -58,22 +61,20 @@ impl ImpulseBodyBuilder {
     /// Validates and builds.
     ///
     /// # Errors
-    /// A non-closed mesh with [`MassModel::Solid`], a non-positive mass or density, a degenerate
-    /// inertia tensor, non-finite pose or velocities, or a parameter out of range.
+    /// A non-closed mesh with [`MassModel::Solid`], a non-positive or overflowing mass or
+    /// density, a non-finite or degenerate inertia tensor or centre of mass, a non-finite pose
+    /// or velocity, a rotation that is not a unit quaternion, a body smaller than
+    /// [`MIN_BODY_SIZE`](crate::validate::MIN_BODY_SIZE), or a parameter out of range (the
+    /// shared checks of [`crate::validate`]).
     pub fn build(self) -> Result<ImpulseBody> {
         self.params.validate()?;
-        for (what, v) in [("velocity", self.linvel), ("angular velocity", self.angvel)] {
-            if !is_finite(v) {
-                return Err(PliantError::NonFinite { what, index: 0 });
-            }
-        }
-        if !is_finite(self.pose.translation) || !self.pose.rotation.is_finite() {
-            return Err(PliantError::NonFinite {
-                what: "pose",
-                index: 0,
-            });
-        }
+        check_vector("velocity", self.linvel)?;
+        check_vector("angular velocity", self.angvel)?;
+        check_pose(&self.pose)?;
         let positions = self.mesh.positions();
+        // First: a body too small for f32 also has an inertia too small to invert.
+        let size = extent(positions);
+        check_body_size(size)?;
         let (mass, com_local, inertia) = match self.mass {
             MassModel::Solid { density } => {
                 let mp = self.mesh.mass_properties(density)?;
@@ -95,14 +96,12 @@ impl ImpulseBodyBuilder {
                 mass,
                 center_of_mass,
                 inertia,
-            } => (mass, center_of_mass, inertia),
+            } => {
+                check_vector("center of mass", center_of_mass)?;
+                (mass, center_of_mass, inertia)
+            }
         };
-        if !(mass.is_finite() && mass > 0.0) {
-            return Err(PliantError::NonPositiveMass {
-                what: "impulse body".into(),
-                value: mass,
-            });
-        }
+        check_mass("impulse body", mass)?;
         let inv_inertia = checked_inverse_inertia(inertia)?;
         let offsets: Vec<Vector> = positions.iter().map(|&p| p - com_local).collect();
         let state = RigidState {
@@ -119,6 +118,7 @@ impl ImpulseBodyBuilder {
             inertia,
             inv_inertia,
             com_local,
+            size,
             params: self.params,
             state,
             life: Lifecycle::new(&state),
@@ -128,20 +128,6 @@ impl ImpulseBodyBuilder {
             rotated: Vec::with_capacity(n),
         })
     }
-}
-
-/// Inverse of a symmetric inertia tensor, refusing one that is not positive definite.
-pub(crate) fn checked_inverse_inertia(inertia: Matrix) -> Result<Matrix> {
-    let eig = to_na64(inertia).symmetric_eigen().eigenvalues;
-    let smallest = eig.min();
-    let largest = eig.max();
-    if !(smallest.is_finite() && largest.is_finite()) || smallest <= 1.0e-9 * largest.max(1e-30) {
-        return Err(PliantError::DegenerateInertia {
-            smallest: smallest as Real,
-            largest: largest as Real,
-        });
-    }
-    Ok(inertia.inverse())
 }
 
 impl ImpulseBody {

@@ -6,7 +6,6 @@ mod builder;
 mod params;
 
 #[cfg(feature = "shape-matching")]
-pub(crate) use builder::checked_inverse_inertia;
 pub use builder::ImpulseBodyBuilder;
 pub use params::{ImpulseParameters, MassModel};
 
@@ -17,6 +16,7 @@ use crate::coupling::particle_candidates;
 use crate::coupling::rigid::{Contact, Responder, RigidContacts, SolveParams};
 use crate::math::{cross_matrix, is_finite, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
+use crate::validate::scaled_slop;
 use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, StepContext};
 
 /// Position, orientation and velocities of a rigid body.
@@ -74,6 +74,8 @@ pub struct ImpulseBody {
     pub(super) inv_inertia: Matrix,
     /// Centre of mass in mesh coordinates.
     pub(super) com_local: Vector,
+    /// The body's size (m, bounding-box diagonal), which caps the penetration slop.
+    pub(super) size: Real,
     /// The knobs; may be changed between steps.
     pub params: ImpulseParameters,
     pub(super) state: RigidState,
@@ -229,7 +231,7 @@ impl ImpulseBody {
                 SolveParams {
                     iterations: p.contact_iterations,
                     dt,
-                    slop: p.penetration_slop,
+                    slop: scaled_slop(p.penetration_slop, self.size),
                     correction: p.position_correction,
                 },
             );

@@ -6,6 +6,7 @@ use rapier3d::geometry::InteractionGroups;
 use crate::collision::ContactMaterial;
 use crate::error::{check_param, Result};
 use crate::math::{Matrix, Real, Vector};
+use crate::validate::{check_iterations, check_substeps};
 
 /// Where an [`ImpulseBody`](super::ImpulseBody)'s mass and inertia come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,11 +65,12 @@ pub struct ImpulseParameters {
     /// changing (a warm-started resting body takes one or two); accuracy: with several contacts
     /// (a face landing or resting flat, a body on a ramp) fewer passes under-resolve the bounce
     /// and the friction (4 passes: the flat-drop apex 5 % high, the tumbling launch on another
-    /// face).
+    /// face). At most [`MAX_ITERATIONS`](crate::validate::MAX_ITERATIONS).
     pub contact_iterations: u32,
     /// Substeps per frame (each: gravity, damping, contacts, integration). Default `4`, as
     /// rapier's default `num_solver_iterations`. Cost: linear; accuracy: the penetration depth at
-    /// an impact and the bounce height error shrink with the substep.
+    /// an impact and the bounce height error shrink with the substep. In
+    /// `1..=`[`MAX_SUBSTEPS`](crate::validate::MAX_SUBSTEPS).
     pub substeps: u32,
     /// Fraction (0..=1) of the penetration depth removed by moving the body out along the contact
     /// normal after each contact. Default `1.0`; `0.0` is the classic method without projection
@@ -76,7 +78,9 @@ pub struct ImpulseParameters {
     pub position_correction: Real,
     /// Penetration depth (m) left uncorrected, as rapier's allowed linear error: correcting the
     /// tiny penetrations of a resting or sliding body would turn its rocking into lift (and
-    /// extra friction). Default `0.001`.
+    /// extra friction). Default `0.001`. Capped at
+    /// [`SLOP_FRACTION`](crate::validate::SLOP_FRACTION) (1 %) of the body's size (its
+    /// bounding-box diagonal), so a 1 mm body rests on the ground, not inside it.
     pub penetration_slop: Real,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
@@ -132,13 +136,8 @@ impl ImpulseParameters {
         if let Some(r) = self.resting_speed {
             check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
         }
-        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
-        check_param(
-            "contact_iterations",
-            self.contact_iterations as Real,
-            ">= 1",
-            |x| x >= 1.0,
-        )?;
+        check_substeps("substeps", self.substeps)?;
+        check_iterations("contact_iterations", self.contact_iterations)?;
         check_param(
             "position_correction",
             self.position_correction,

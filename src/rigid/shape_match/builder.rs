@@ -5,8 +5,10 @@ use super::{centroid, inertia, ShapeMatchBody, ShapeMatchParameters};
 use crate::error::{PliantError, Result};
 use crate::math::{is_finite, outer, Matrix, Pose, Real, Vector};
 use crate::mesh::{Mass, TriMesh};
-use crate::rigid::impulse::checked_inverse_inertia;
 use crate::rigid::RigidReport;
+use crate::validate::{
+    check_body_size, check_mass, check_pose, check_vector, checked_inverse_inertia, extent,
+};
 use crate::world::{Lifecycle, ParticleState};
 
 /// Builds a [`ShapeMatchBody`].
@@ -94,11 +96,11 @@ impl ShapeMatchBuilder {
                 index: i,
             });
         }
-        for (what, v) in [("velocity", self.linvel), ("angular velocity", self.angvel)] {
-            if !is_finite(v) {
-                return Err(PliantError::NonFinite { what, index: 0 });
-            }
-        }
+        check_vector("velocity", self.linvel)?;
+        check_vector("angular velocity", self.angvel)?;
+        check_pose(&self.pose)?;
+        let size = extent(&self.particles);
+        check_body_size(size)?;
         // Each particle stands for an equal share of the body.
         let measure = match self.mass {
             Mass::Density(_) => TriMesh::new(self.particles.clone(), self.triangles.clone())
@@ -115,6 +117,7 @@ impl ShapeMatchBuilder {
             .mass
             .vertex_masses(&vec![measure / n as Real; n], measure)?;
         let total_mass: Real = masses.iter().sum();
+        check_mass("shape-matching body", total_mass)?;
         let world: Vec<Vector> = self
             .particles
             .iter()
@@ -146,6 +149,7 @@ impl ShapeMatchBuilder {
             rest,
             masses,
             total_mass,
+            size,
             inv_aqq,
             triangles: self.triangles,
             params: self.params,

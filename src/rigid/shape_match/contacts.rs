@@ -113,7 +113,7 @@ impl ShapeMatchBody {
             SolveParams {
                 iterations: self.params.contact_iterations,
                 dt,
-                slop: self.params.penetration_slop,
+                slop: crate::validate::scaled_slop(self.params.penetration_slop, self.size),
                 correction: 1.0,
             },
         );

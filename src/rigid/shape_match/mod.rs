@@ -43,6 +43,8 @@ pub struct ShapeMatchBody {
     rest: Vec<Vector>,
     masses: Vec<Real>,
     total_mass: Real,
+    /// The body's size (m, bounding-box diagonal of the rest shape), which caps the slop.
+    size: Real,
     /// `(sum m r r^T)^-1`, when the rest shape has a volume.
     inv_aqq: Option<Matrix>,
     triangles: Vec<[u32; 3]>,

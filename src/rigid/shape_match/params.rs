@@ -5,6 +5,7 @@ use rapier3d::geometry::InteractionGroups;
 use crate::collision::ContactMaterial;
 use crate::error::{check_param, Result};
 use crate::math::Real;
+use crate::validate::{check_iterations, check_substeps};
 
 /// The knobs of a [`ShapeMatchBody`](super::ShapeMatchBody).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,17 +29,20 @@ pub struct ShapeMatchParameters {
     /// Resting-contact threshold (m/s), as [`ImpulseParameters::resting_speed`](crate::rigid::ImpulseParameters::resting_speed).
     /// `None` (default): `3 |g| dt_sub`.
     pub resting_speed: Option<Real>,
-    /// Substeps per frame. Default `4`. Cost: linear.
+    /// Substeps per frame, in `1..=`[`MAX_SUBSTEPS`](crate::validate::MAX_SUBSTEPS). Default
+    /// `4`. Cost: linear.
     pub substeps: u32,
     /// Gauss-Seidel passes over the contacts per substep, for velocities and for positions,
     /// warm-started from the last substep's impulses. Default `10`. Cost: linear in contacts, and
     /// the passes stop once the impulses stop changing (a resting body takes one or two);
     /// accuracy: with several contacts (a face landing flat, a body resting on a ramp) fewer
-    /// passes under-resolve the bounce and the static friction.
+    /// passes under-resolve the bounce and the static friction. In
+    /// `1..=`[`MAX_ITERATIONS`](crate::validate::MAX_ITERATIONS).
     pub contact_iterations: u32,
     /// Penetration depth (m) left uncorrected by the position pass, as
     /// [`ImpulseParameters::penetration_slop`](crate::rigid::ImpulseParameters::penetration_slop).
-    /// Default `0.001`.
+    /// Default `0.001`, capped at 1 % of the body's size
+    /// ([`SLOP_FRACTION`](crate::validate::SLOP_FRACTION)).
     pub penetration_slop: Real,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
@@ -93,7 +97,8 @@ impl ShapeMatchParameters {
         if let Some(r) = self.resting_speed {
             check_param("resting_speed", r, ">= 0", |x| x >= 0.0)?;
         }
-        check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        check_substeps("substeps", self.substeps)?;
+        check_iterations("contact_iterations", self.contact_iterations)?;
         check_param("penetration_slop", self.penetration_slop, ">= 0", |x| {
             x >= 0.0
         })?;
