@@ -29,6 +29,9 @@ pub const MAX_WAVE_STEPS: u32 = 1000;
 /// The most sub-rays per axis of a water body's footprint (`footprint_samples`): `64`, 4096
 /// vertical lines per edge column. The default is 4.
 pub const MAX_FOOTPRINT_SAMPLES: u32 = 64;
+/// The most columns of a water grid (`nx * nz`): `2^22` (2048 x 2048, about 200 MB of
+/// heights and scratch). The classic pool has 10,000.
+pub const MAX_WATER_COLUMNS: u64 = 1 << 22;
 /// The smallest body (m, the diagonal of its bounding box) the rigid solvers build: `1e-4`
 /// (0.1 mm). Below it the mass (`rho L^3`) and the inertia (`rho L^5`, `1e-17` kg m² for 0.1 mm
 /// of water) approach the bottom of `f32`'s range and the contact impulses lose their digits.
@@ -74,6 +77,20 @@ pub(crate) fn check_iterations(name: &'static str, value: u32) -> Result<()> {
         MAX_ITERATIONS,
         "in [1, 10000] (MAX_ITERATIONS)",
     )
+}
+
+/// A water grid of `nx x nz` columns: at most [`MAX_WATER_COLUMNS`], the product taken without
+/// overflow (`2^32 x 2^32` does not wrap to 0).
+pub(crate) fn check_columns(nx: usize, nz: usize) -> Result<()> {
+    let n = (nx as u64).checked_mul(nz as u64);
+    match n {
+        Some(n) if n <= MAX_WATER_COLUMNS => Ok(()),
+        _ => Err(PliantError::BadParameter {
+            name: "nx * nz",
+            value: nx as Real * nz as Real,
+            expected: "at most MAX_WATER_COLUMNS (2^22) columns",
+        }),
+    }
 }
 
 /// A placement: a finite translation and a finite unit quaternion.

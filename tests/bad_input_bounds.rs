@@ -41,6 +41,22 @@ fn bad_name<T>(case: &str, r: Result<T, PliantError>) -> &'static str {
     }
 }
 
+/// Water grids are capped with overflow-safe arithmetic (`2^32 x 2^32` used to wrap to 0
+/// columns, `usize::MAX x 2` to panic, `1e6 x 1e6` to abort).
+#[test]
+fn water_grid_sizes_are_capped() {
+    for (nx, nz) in [
+        (1usize << 32, 1usize << 32),
+        (usize::MAX, 2),
+        (1_000_000, 1_000_000),
+        (2049, 2048),
+    ] {
+        let r = ShallowWater::builder(nx, nz, 0.1).build();
+        assert_eq!(bad_name(&format!("water {nx} x {nz}"), r), "nx * nz");
+    }
+    assert!(ShallowWater::builder(2048, 8, 0.1).build().is_ok());
+}
+
 /// Every count that multiplies a frame's work is refused at `u32::MAX` and just past its cap,
 /// and accepted at the cap, in every parameter type.
 #[test]
@@ -183,6 +199,12 @@ fn counts_are_capped_in_every_parameter_type() {
             assert_eq!(bad_name("footprint", p.validate()), "footprint_samples");
         }
     }
+    let mut fem = FemParameters::default();
+    fem.surface.iterations = u32::MAX;
+    assert_eq!(
+        bad_name("fem surface", fem.validate()),
+        "surface.iterations"
+    );
     // The builders refuse them too (they call `validate`).
     let r = ImpulseBody::builder(cube())
         .parameters(ImpulseParameters {

@@ -56,7 +56,8 @@ pub struct SurfaceCoupling {
     pub enabled: bool,
     /// Gauss–Seidel passes over the surface contacts per substep. Default `8`. Cost: linear in
     /// contacts; fewer passes under-resolve a body resting on many triangles (it sinks into
-    /// the thickness layer and rocks).
+    /// the thickness layer and rocks). At most
+    /// [`MAX_ITERATIONS`](crate::validate::MAX_ITERATIONS).
     pub iterations: u32,
     /// Co-integrated: the fraction of the penetration below the contact thickness the position
     /// pass removes per substep (dimensionless, `[0, 1]`); default `0.5`, lower lets bodies sink
@@ -102,6 +103,13 @@ impl SurfaceCoupling {
     }
 
     pub(crate) fn validate(&self) -> Result<()> {
+        crate::validate::check_count(
+            "surface.iterations",
+            self.iterations,
+            0,
+            crate::validate::MAX_ITERATIONS,
+            "in [0, 10000] (MAX_ITERATIONS)",
+        )?;
         check_param("surface.push_out", self.push_out, "in [0, 1]", |x| {
             (0.0..=1.0).contains(&x)
         })?;

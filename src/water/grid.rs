@@ -20,12 +20,14 @@ impl HeightGrid {
     /// A grid of `nx` by `nz` columns.
     ///
     /// # Errors
-    /// [`PliantError::BadParameter`] naming `nx` or `nz` (fewer than 2 columns), or `spacing`
-    /// (not finite and positive); [`PliantError::NonFinite`] for a non-finite `origin`.
+    /// [`PliantError::BadParameter`] naming `nx` or `nz` (fewer than 2 columns), `"nx * nz"`
+    /// (more than [`MAX_WATER_COLUMNS`](crate::validate::MAX_WATER_COLUMNS), overflow-safe), or
+    /// `spacing` (not finite and positive); [`PliantError::NonFinite`] for a non-finite `origin`.
     pub fn new(nx: usize, nz: usize, spacing: Real, origin: Vector) -> Result<Self> {
         check_param("nx", nx as Real, ">= 2", |n| n >= 2.0)?;
         check_param("nz", nz as Real, ">= 2", |n| n >= 2.0)?;
         check_param("spacing", spacing, "finite and > 0", |s| s > 0.0)?;
+        crate::validate::check_columns(nx, nz)?;
         if !is_finite(origin) {
             return Err(PliantError::NonFinite {
                 what: "origin",
