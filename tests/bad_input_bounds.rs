@@ -630,3 +630,41 @@ fn inside_out_surface_is_named() {
     }
     assert!(TetMesh::from_closed_surface(&cube, 0.1).is_ok());
 }
+
+/// Found by the builder fuzzer: an adaptive or estimated spectral radius with `max` below 0.5
+/// built, then panicked in the cloth's step (`clamp(0.5, max)` with `max < 0.5`). It is now a
+/// typed error.
+#[test]
+fn cloth_rho_max_below_one_half_is_an_error() {
+    use pliant::cloth::{Chebyshev, SpectralRadius};
+    for rho in [
+        SpectralRadius::Adaptive {
+            initial: 0.3,
+            max: 0.09,
+        },
+        SpectralRadius::Estimated {
+            initial: 0.3,
+            max: 0.09,
+        },
+    ] {
+        let solver = match ClothSolver::implicit() {
+            ClothSolver::Implicit {
+                iterations,
+                hessian,
+                ..
+            } => ClothSolver::Implicit {
+                iterations,
+                chebyshev: Some(Chebyshev { rho, delay: 4 }),
+                hessian,
+            },
+            s => s,
+        };
+        let r = ClothBuilder::grid(Vector::ZERO, Vector::X, Vector::Z, 3, 3)
+            .parameters(ClothParameters {
+                solver,
+                ..Default::default()
+            })
+            .build();
+        assert_eq!(bad_name("rho", r), "rho max");
+    }
+}

@@ -40,7 +40,7 @@ pub enum SpectralRadius {
     Estimated {
         /// Estimate before the first step (`(0, 1)`). Default `0.98`.
         initial: Real,
-        /// Upper clamp (`(0, 1)`). Default `0.995`.
+        /// Upper clamp (`[0.5, 1)`). Default `0.995`.
         max: Real,
     },
     /// Adapted across steps to the observed convergence: after each solve, the mean residual
@@ -53,7 +53,7 @@ pub enum SpectralRadius {
     Adaptive {
         /// Starting `rho` (`(0, 1)`). Default `0.98`.
         initial: Real,
-        /// Upper clamp (`(0, 1)`). Default `0.999`.
+        /// Upper clamp (`[0.5, 1)`: the estimate is clamped to `[0.5, max]`). Default `0.999`.
         max: Real,
     },
 }
@@ -325,15 +325,17 @@ impl ClothParameters {
                 check_iterations("iterations", iterations)?;
                 if let Some(c) = chebyshev {
                     let unit = |x: Real| x > 0.0 && x < 1.0;
+                    let upper = |x: Real| (0.5..1.0).contains(&x);
                     match c.rho {
                         SpectralRadius::Fixed(r) => check_param("rho", r, "in (0, 1)", unit)?,
+                        // The estimates are clamped to `[0.5, max]`.
                         SpectralRadius::Adaptive { initial, max } => {
                             check_param("rho initial", initial, "in (0, 1)", unit)?;
-                            check_param("rho max", max, "in (0, 1)", unit)?;
+                            check_param("rho max", max, "in [0.5, 1)", upper)?;
                         }
                         SpectralRadius::Estimated { initial, max } => {
                             check_param("rho initial", initial, "in (0, 1)", unit)?;
-                            check_param("rho max", max, "in (0, 1)", unit)?;
+                            check_param("rho max", max, "in [0.5, 1)", upper)?;
                             check_param(
                                 "delay",
                                 c.delay as Real,

@@ -308,6 +308,14 @@ impl SurfaceContacts {
                 if !tri_box.intersects(aabb) {
                     return None;
                 }
+                // parry's EPA panics on some triangles far larger than the collider (a body
+                // blowing up within a frame, which its instability check then stops): a
+                // triangle beyond the largest body pliant builds, or without area, is skipped.
+                let span = (tri_box.maxs - tri_box.mins).max_element();
+                let area2 = (b - a).cross(cc - a).length_squared();
+                if !(span <= crate::validate::MAX_BODY_SIZE && area2 > 0.0) {
+                    return None;
+                }
                 let co = &view.colliders()[*h];
                 let tri = Triangle::new(a, b, cc);
                 let hit = query::contact(&Pose::IDENTITY, &tri, pose, co.shape(), thickness)
