@@ -18,6 +18,7 @@ use pliant::cloth::{
 };
 use pliant::coupling::ContactParameters;
 use pliant::fem::{FemBody, FemParameters, Material, Model, Smoothing, TetMesh};
+use pliant::math::Matrix;
 use pliant::mesh::{Mass, TriMesh};
 use pliant::prelude::*;
 use pliant::rigid::{
@@ -28,7 +29,6 @@ use pliant::water::{
     CgParameters, ShallowWater, ShallowWaterParameters, WaterDrag, WaveCoefficients,
 };
 use pliant::PliantError;
-use rapier3d::math::Matrix;
 
 /// Where the bytes come from.
 pub trait Source {
