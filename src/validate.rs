@@ -81,6 +81,7 @@ pub(crate) fn check_iterations(name: &'static str, value: u32) -> Result<()> {
 
 /// A water grid of `nx x nz` columns: at most [`MAX_WATER_COLUMNS`], the product taken without
 /// overflow (`2^32 x 2^32` does not wrap to 0).
+#[cfg_attr(not(feature = "water"), allow(dead_code))]
 pub(crate) fn check_columns(nx: usize, nz: usize) -> Result<()> {
     let n = (nx as u64).checked_mul(nz as u64);
     match n {

@@ -5,7 +5,6 @@
 mod builder;
 mod params;
 
-#[cfg(feature = "shape-matching")]
 pub use builder::ImpulseBodyBuilder;
 pub use params::{ImpulseParameters, MassModel};
 
