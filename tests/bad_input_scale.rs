@@ -19,21 +19,22 @@ fn resting(edge: Real, shape_match: bool) -> (Real, Real) {
     );
     let mesh = TriMesh::cuboid(Vector::splat(edge / 2.0)).unwrap();
     let pose = Pose::from_translation(Vector::new(0.0, edge, 0.0));
-    let lowest: Box<dyn Fn(&World) -> (Real, Real)>;
-    if shape_match {
+    // The lowest vertex's height and the speed, read from the world.
+    type Probe = Box<dyn Fn(&World) -> (Real, Real)>;
+    let lowest: Probe = if shape_match {
         let h = w
             .effects
             .insert(ShapeMatchBody::builder(mesh).pose(pose).build().unwrap());
-        lowest = Box::new(move |w: &World| {
+        Box::new(move |w: &World| {
             let b = &w.effects[h];
             let y = b.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
             (y, b.linvel().length())
-        });
+        })
     } else {
         let h = w
             .effects
             .insert(ImpulseBody::builder(mesh).pose(pose).build().unwrap());
-        lowest = Box::new(move |w: &World| {
+        Box::new(move |w: &World| {
             let b = &w.effects[h];
             let y = b
                 .world_vertices()
@@ -41,8 +42,8 @@ fn resting(edge: Real, shape_match: bool) -> (Real, Real) {
                 .map(|p| p.y)
                 .fold(Real::MAX, Real::min);
             (y, b.linvel().length())
-        });
-    }
+        })
+    };
     let mut speed: Real = 0.0;
     for frame in 0..120 {
         w.step();

@@ -75,10 +75,7 @@ fn explicit(com: Vector, inertia: Matrix) -> Got {
 
 /// Steps a world with a ground and `effect` for 3 frames, calls `spoil` on it, steps once
 /// more, and returns the reason it stopped with.
-fn stopped_after<E: Effect + 'static>(effect: E, spoil: impl FnOnce(&mut E)) -> Got
-where
-    E: HasHealth,
-{
+fn stopped_after<E: Effect + HasHealth + 'static>(effect: E, spoil: impl FnOnce(&mut E)) -> Got {
     let mut w = World::new();
     w.physics.insert(
         RigidBodyBuilder::fixed(),
@@ -165,8 +162,11 @@ fn rho_max_below_half() -> Got {
         .build())
 }
 
+/// A named case of the table.
+type Case = (&'static str, Box<dyn Fn() -> Got>);
+
 /// Every case of the table, by name.
-fn cases() -> Vec<(&'static str, Box<dyn Fn() -> Got>)> {
+fn cases() -> Vec<Case> {
     let node4 = "4 3 0 0\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n";
     vec![
         (
