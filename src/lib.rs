@@ -86,10 +86,13 @@
 //! - [`water`]: the shallow-water height field and its two-way coupling with rapier's bodies.
 //! - [`export`]: mesh sequences (OBJ/PLY per frame), a headless software preview, PNG and GIF.
 //! - [`math`]: glam/nalgebra glue, SVD with rotation factors, proper polar decomposition.
+//! - [`validate`]: the checks every builder shares, and their documented caps (substeps,
+//!   iterations, wave steps, body sizes).
 //!
 //! ## Errors and numerical trouble
 //!
-//! Builders validate their input and return a [`PliantError`] naming the offending element. At
+//! Builders validate their input and return a [`PliantError`] naming the offending element (the
+//! shared checks and caps are in [`validate`]). At
 //! run time an effect whose state turns non-finite stops ([`Health::Stopped`]), reports it in
 //! its [`Diagnostics`], and no longer touches rapier; the ledger refuses non-finite impulses
 //! and forces, so nothing non-finite reaches rapier. A zero time step is a no-op.

@@ -1,13 +1,12 @@
 //! Small bodies: the rigid solvers' penetration slop scales with the body (at most 1 % of its
 //! size, `pliant::validate::SLOP_FRACTION`), so a millimetre body rests on the ground instead of
-//! inside it, and a body smaller than `MIN_BODY_SIZE` is a typed build error rather than a NaN
-//! on its first step.
+//! inside it (a body smaller than `MIN_BODY_SIZE` is a typed build error:
+//! `tests/bad_input_bounds.rs`).
 
 use pliant::mesh::TriMesh;
 use pliant::prelude::*;
 use pliant::rigid::{ImpulseBody, ShapeMatchBody};
 use pliant::validate::{MIN_BODY_SIZE, SLOP_FRACTION};
-use pliant::PliantError;
 
 /// How deep (m) the lowest vertex of a cube of edge `edge` rests below the ground after two
 /// seconds, and its largest speed over the last half second, for each rigid solver.
@@ -81,29 +80,5 @@ fn small_bodies_rest_on_the_ground_not_inside_it() {
             );
             assert!(speed <= 0.01 * edge + 1.0e-4, "{who} {edge}: {speed}");
         }
-    }
-}
-
-/// A 1e-6 m body is refused at build (it used to build and turn non-finite on its first step).
-#[test]
-fn a_body_too_small_for_f32_is_a_build_error() {
-    let mesh = TriMesh::cuboid(Vector::splat(0.5e-6)).unwrap();
-    for e in [
-        ImpulseBody::builder(mesh.clone()).build().err(),
-        ShapeMatchBody::builder(mesh).build().err(),
-    ] {
-        let e = e.expect("accepted");
-        println!("{e}");
-        assert!(
-            matches!(
-                e,
-                PliantError::BadParameter {
-                    name: "body size",
-                    ..
-                }
-            ),
-            "{e:?}"
-        );
-        assert!(e.to_string().contains("MIN_BODY_SIZE"));
     }
 }
