@@ -56,7 +56,8 @@ pub struct SurfaceCoupling {
     pub enabled: bool,
     /// Gauss–Seidel passes over the surface contacts per substep. Default `8`. Cost: linear in
     /// contacts; fewer passes under-resolve a body resting on many triangles (it sinks into
-    /// the thickness layer and rocks).
+    /// the thickness layer and rocks). At most
+    /// [`MAX_ITERATIONS`](crate::validate::MAX_ITERATIONS).
     pub iterations: u32,
     /// Co-integrated: the fraction of the penetration below the contact thickness the position
     /// pass removes per substep (dimensionless, `[0, 1]`); default `0.5`, lower lets bodies sink
@@ -102,6 +103,13 @@ impl SurfaceCoupling {
     }
 
     pub(crate) fn validate(&self) -> Result<()> {
+        crate::validate::check_count(
+            "surface.iterations",
+            self.iterations,
+            0,
+            crate::validate::MAX_ITERATIONS,
+            "in [0, 10000] (MAX_ITERATIONS)",
+        )?;
         check_param("surface.push_out", self.push_out, "in [0, 1]", |x| {
             (0.0..=1.0).contains(&x)
         })?;
@@ -298,6 +306,14 @@ impl SurfaceContacts {
                 let [a, b, cc] = boundary[t].map(|i| xs[i as usize]);
                 let tri_box = Aabb::new(a.min(b).min(cc), a.max(b).max(cc));
                 if !tri_box.intersects(aabb) {
+                    return None;
+                }
+                // parry's EPA panics on some triangles far larger than the collider (a body
+                // blowing up within a frame, which its instability check then stops): a
+                // triangle beyond the largest body pliant builds, or without area, is skipped.
+                let span = (tri_box.maxs - tri_box.mins).max_element();
+                let area2 = (b - a).cross(cc - a).length_squared();
+                if !(span <= crate::validate::MAX_BODY_SIZE && area2 > 0.0) {
                     return None;
                 }
                 let co = &view.colliders()[*h];
