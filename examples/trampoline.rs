@@ -107,6 +107,9 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         // The box's edges and corners meet the cloth's triangles, not only its vertices: it
         // rests on the cloth, not in it.
         triangle_contacts: TriangleContacts::All,
+        // This light, well-damped cloth catches without tethers (with them, PBD cuts 0.028 m
+        // into the box).
+        stretch_limit: None,
         ..Default::default()
     };
     let cloth = world.effects.insert(builder.parameters(params).build()?);

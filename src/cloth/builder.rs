@@ -124,10 +124,15 @@ impl ClothBuilder {
     }
 
     /// How the vertex masses are given (see [`Mass`]); the shorthands below set it too.
-    /// Default `Mass::PerVertex(1.0)` (the classic scene). Not yet an areal density: with
-    /// the solver's 32 Jacobi iterations a cloth of fabric weight (0.3 kg/m², 11 g per vertex on
-    /// a 0.2 m grid) does not carry a 10 kg box (it tears through at strain 2.4–2.7, see the
-    /// coupling suite), so pass [`ClothBuilder::density`] where a light cloth is wanted.
+    /// Default `Mass::PerVertex(1.0)` (the classic scene). Not yet an areal density: a cloth of
+    /// fabric weight (0.3 kg/m², 12 g per vertex on a 0.2 m grid) at the default stiffness and
+    /// 1/60 s is far stiffer than its mass (`4 k` is about 700 times `m / h^2` on the solver's
+    /// diagonal), so the 32 Jacobi iterations of a substep leave most of the residual (0.4–0.6
+    /// of it on the coupling suite's trampoline): the cloth sags 0.6–0.9 m under its own weight
+    /// and a 10 kg box tears through (strain 2.1–2.3), with more substeps or iterations too, and
+    /// the contacts after the solve let the box drag the light vertices along. Pass
+    /// [`ClothBuilder::density`] where a light cloth is wanted (with a lower
+    /// [`ClothParameters::stiffness`] or more substeps), for example a flag or a cape.
     ///
     /// - [`Mass::Density`]: an areal density (kg/m²); each triangle gives a third of its area
     ///   times the density to each corner (lumped mass).
@@ -339,6 +344,7 @@ impl ClothBuilder {
             ws,
             candidates: Vec::new(),
             clamps: Vec::new(),
+            tethers: Default::default(),
             color: [200, 70, 60],
         })
     }

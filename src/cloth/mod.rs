@@ -107,6 +107,7 @@
 mod builder;
 mod contacts;
 pub mod kernels;
+mod limit;
 mod params;
 mod pbd;
 pub mod reference;
@@ -114,6 +115,7 @@ mod rest;
 pub mod solve;
 mod state;
 mod step;
+mod tethers;
 mod triangles;
 mod workspace;
 

@@ -198,19 +198,37 @@ pub struct ClothParameters {
     pub solver: ClothSolver,
     /// Stiffness `k` of the stretch springs (N/m). Default `8000` (the classic scene). The
     /// implicit solver is stable at any value; PBD ignores it (its stiffness comes from the
-    /// iteration count).
+    /// iteration count). Catching and resting: stiffer springs stop a body in a shorter
+    /// distance and sag less under it, but the implicit solver's fixed iterations converge
+    /// only while `4 k` is not much larger than a vertex's `m / h^2` (mass over the squared
+    /// substep): far beyond that (a cloth of a few grams per vertex at `k = 8000` and
+    /// 1/60 s, where the ratio is about 700) the iterations cannot carry a load from a
+    /// contact to the pins within a substep, the cloth behaves much softer than `k` and sags,
+    /// and a heavy body tears through. Lower `k`, or add substeps (the ratio falls with `h^2`).
     pub stiffness: Real,
     /// Stiffness of the bend springs (N/m), if the cloth was built with them. Default `100`.
     pub bending_stiffness: Real,
-    /// Damping of the springs' stretching rate (N s/m per spring), implicit like the springs:
-    /// the force `c ((v_i - v_j) . d) d` along each spring's direction `d`. Default `0` (the
-    /// classic scene has none). It damps bouncing and rocking of bodies resting on the cloth,
-    /// which [`ClothParameters::linear_damping`] cannot when the vertices are light. Cost: one
-    /// more dot product per spring and iteration when on. The implicit solver only; PBD
-    /// ignores it.
+    /// Damping of the springs' stretching rate (N s/m per spring): the force
+    /// `c ((v_i - v_j) . d) d` along each spring's direction `d`. Default `50`; classic `0`.
+    /// It damps deformation only: a cloth in free flight or moving rigidly feels nothing, and
+    /// its impulses are equal and opposite on a spring's ends, so a collision's momentum is
+    /// kept. **It sets how long a cloth bounces**: how fast a body caught by a trampoline comes
+    /// to rest (at the default, a 10 kg box dropped 1 m onto the coupling suite's 21 x 21
+    /// trampoline moves less than 0.04 m/s after 9 s; at `0` it keeps bouncing at
+    /// 0.2–0.4 m/s), and how fast a drape stops swinging. It does not change whether a body is
+    /// caught. The implicit solver integrates it implicitly with the springs (stable at any
+    /// value); PBD applies it after each substep as one Gauss–Seidel pass over the springs,
+    /// each removing the share `c h w / (1 + c h w)` of its ends' relative velocity along it
+    /// (`w` the ends' summed inverse mass: also stable at any value). Cost: one more dot
+    /// product per spring and iteration (implicit) or one pass over the springs per substep
+    /// (PBD).
     pub spring_damping: Real,
-    /// Linear damping of vertex velocities (1/s): `v *= 1 / (1 + h c)` each substep.
-    /// Default `0.303` (the classic `0.99` per 1/30 s step). `0` switches it off.
+    /// Air drag (1/s) on absolute vertex velocities: `v *= 1 / (1 + h c)` each substep.
+    /// Default `0` (off): it slows free flight (about `c` times the speed per second) and takes
+    /// momentum out of collisions, so deformation is damped by
+    /// [`ClothParameters::spring_damping`] instead. [`ClothParameters::classic`] has `0.303`
+    /// (the classic `0.99` per 1/30 s step). It damps a body's bouncing only through the
+    /// cloth's motion, and it slows a body that rests on the cloth as the cloth swings.
     pub linear_damping: Real,
     /// Substeps per frame. Default `1`. Cost: linear (each substep runs the whole solver and
     /// the contacts). More substeps make PBD stiffer and contacts with fast bodies smoother;
@@ -251,8 +269,8 @@ pub struct ClothParameters {
     /// 0.06–0.17 m. At the `trampoline` example's parameters all three are caught with cuts
     /// of at most 0.017 m (0.06–0.19 m without). Drapes over a capsule, a hull and a box: no
     /// cut deeper than 0.017 m (0.07–0.20 m without). It does not damp: how long a body keeps
-    /// bouncing is set by [`ClothParameters::spring_damping`] and
-    /// [`ClothParameters::linear_damping`].
+    /// bouncing is set by [`ClothParameters::spring_damping`] (and shortened by
+    /// [`ClothParameters::stretch_limit`]).
     pub triangle_contacts: TriangleContacts,
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
     /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.
@@ -265,6 +283,33 @@ pub struct ClothParameters {
     /// [`Cloth::residual_history`](super::Cloth::residual_history)). Default `false`. Cost: a
     /// small vector push per iteration.
     pub record_residuals: bool,
+    /// Strain limit `s` (dimensionless, `>= 0`) applied after each substep's solve, both
+    /// solvers; `None` switches it off. Default `Some(0.1)`; [`ClothParameters::classic`]
+    /// `None`. Two parts:
+    ///
+    /// - *Tethers* (long-range attachments, Kim, Tang and Müller 2012): every free vertex is
+    ///   kept within `1 + s` times its rest distance of each of its four nearest fixed pins
+    ///   ([`PinTarget::Fixed`](super::PinTarget::Fixed)); the pin has infinite mass, so one
+    ///   projection holds the vertex whatever it carries.
+    /// - *Implicit solver*: four Gauss–Seidel passes (alternating sweep order) that shorten every
+    ///   stretch spring longer than `1 + s` of its rest length, moving its ends by their
+    ///   inverse masses (a vertex pressed against a dynamic body counting with the body's share
+    ///   of mass, so the cloth is pulled up to a heavy body rather than the body slipping
+    ///   through). PBD has its own limits ([`StrainLimits`]).
+    ///
+    /// What it does to catching and resting: a body caught by a pinned cloth cannot push it
+    /// further than the tethers allow, so it is stopped in a shorter distance and bounces
+    /// less (the coupling suite's trampoline: boxes at rest, below 0.04 m/s in the last second
+    /// of 10 s, against 0.22–0.36 m/s without it, both solvers; their cut into the cloth is
+    /// the same). It keeps a cloth within `s` of the distances to its pins in the rest shape,
+    /// so it does not hold a cloth that is meant to stretch further: raise `s` (or pass
+    /// `None`) for a rubber sheet. The rest distance is the straight line in the rest shape
+    /// for a flat mesh, otherwise the shortest path along the springs (never tighter than
+    /// the rest shape). Cost: up to four distance checks per free vertex and a pass over the
+    /// springs per Gauss–Seidel pass, per substep, only when on; the tethers are rebuilt
+    /// (one shortest-path search per fixed pin, or a distance per vertex and pin on a flat
+    /// mesh) when the set of fixed pins changes.
+    pub stretch_limit: Option<Real>,
 }
 
 impl Default for ClothParameters {
@@ -273,8 +318,8 @@ impl Default for ClothParameters {
             solver: ClothSolver::default(),
             stiffness: 8000.0,
             bending_stiffness: 100.0,
-            spring_damping: 0.0,
-            linear_damping: 0.303,
+            spring_damping: 50.0,
+            linear_damping: 0.0,
             substeps: 1,
             contact: ContactParameters {
                 material: ContactMaterial {
@@ -291,17 +336,22 @@ impl Default for ClothParameters {
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
             record_residuals: false,
+            stretch_limit: Some(0.1),
         }
     }
 }
 
 impl ClothParameters {
-    /// The classic scenes' settings (the defaults before triangle contacts): vertices only
-    /// ([`TriangleContacts::Off`]), everything else as [`ClothParameters::default`]. The classic examples, the `cloth_vs_rapier` benchmark and
+    /// The classic scenes' settings: vertex contacts only ([`TriangleContacts::Off`]), air drag
+    /// `linear_damping = 0.303` /s, no spring damping, no strain limit; everything else as
+    /// [`ClothParameters::default`]. The classic examples, the `cloth_vs_rapier` benchmark and
     /// the accuracy report use it, so their numbers stay.
     pub fn classic() -> Self {
         Self {
             triangle_contacts: TriangleContacts::Off,
+            linear_damping: 0.303,
+            spring_damping: 0.0,
+            stretch_limit: None,
             ..Self::default()
         }
     }
@@ -367,6 +417,9 @@ impl ClothParameters {
             x >= 0.0
         })?;
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
+        if let Some(s) = self.stretch_limit {
+            check_param("stretch_limit", s, ">= 0", |x| x >= 0.0)?;
+        }
         self.contact.validate()?;
         check_param("sweep_reach", self.sweep_reach, ">= 0 (m)", |x| x >= 0.0)?;
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)

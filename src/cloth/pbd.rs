@@ -130,3 +130,35 @@ pub(super) fn pbd_pin_impulse(
     }
     total
 }
+
+/// Spring damping for PBD, applied to the velocities after a substep: one Gauss–Seidel pass
+/// over the springs, each removing the share `c h w / (1 + c h w)` (`w = w_a + w_b`) of its
+/// ends' relative velocity along the spring (an implicit damper of `c` N s/m per spring). Each
+/// spring's impulse is equal and opposite on its ends, so the cloth's linear momentum does not
+/// change, uniform motion is left alone (free flight, a collision's momentum) and the kinetic
+/// energy only falls. Springs to a pinned vertex (`w = 0`) are damped against it as well;
+/// springs whose both ends are pinned are skipped.
+pub(super) fn damp_springs(
+    rest: &ClothRest,
+    inv_mass: &[Real],
+    x: &[Vector],
+    v: &mut [Vector],
+    c: Real,
+    h: Real,
+) {
+    if c <= 0.0 {
+        return;
+    }
+    for sp in &rest.springs {
+        let (a, b) = (sp.a as usize, sp.b as usize);
+        let w = inv_mass[a] + inv_mass[b];
+        if w <= 0.0 {
+            continue;
+        }
+        let d = (x[a] - x[b]).normalize_or_zero();
+        let rel = (v[a] - v[b]).dot(d);
+        let j = -rel * (c * h / (1.0 + c * h * w));
+        v[a] += d * (j * inv_mass[a]);
+        v[b] -= d * (j * inv_mass[b]);
+    }
+}

@@ -147,6 +147,7 @@ pub(super) fn prepare_damping(
     x_start: &[Vector],
     c: Real,
     h: Real,
+    hessian: DiagonalHessian,
 ) {
     ws.damping_c = if c > 0.0 { c / h } else { 0.0 };
     if ws.damping_c == 0.0 {
@@ -156,10 +157,20 @@ pub(super) fn prepare_damping(
     for ((u, xt), x0) in ws.u.iter_mut().zip(&ws.x_tilde).zip(x_start) {
         *u = *xt - *x0;
     }
-    // The damping adds at most `c/h` per spring to the diagonal.
+    // The damping adds at most `c/h` per spring to the diagonal; with the classic diagonal the
+    // same bound at every vertex (the largest degree), so that a Jacobi step on equal masses
+    // keeps conserving linear momentum.
+    let most = (0..ws.inv_diag.len())
+        .map(|i| rest.slots(i).len())
+        .max()
+        .unwrap_or(0) as Real;
     for (i, d) in ws.inv_diag.iter_mut().enumerate() {
         if *d > 0.0 {
-            let extra = ws.damping_c * rest.slots(i).len() as Real;
+            let springs = match hessian {
+                DiagonalHessian::Classic => most,
+                DiagonalHessian::Degree => rest.slots(i).len() as Real,
+            };
+            let extra = ws.damping_c * springs;
             *d = 1.0 / (1.0 / *d + extra);
         }
     }
@@ -283,8 +294,8 @@ pub(super) fn spring_gradient_at(rest: &ClothRest, ws: &Workspace, i: usize) -> 
 }
 
 /// Minimises the implicit-Euler objective from `ws.delta = 0` (`x = x~`), leaving the result in
-/// `ws.delta`. `history`, if given, receives the residual of every iterate (before each update,
-/// then the final one).
+/// `ws.delta`. `history`, if given, receives the residual
+/// of every iterate (before each update, then the final one).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn solve_implicit(
     rest: &ClothRest,
@@ -451,6 +462,32 @@ pub(super) fn solve_implicit(
         }
     }
     report
+}
+
+/// For a cloth that nothing holds (no pin, no clamp in this substep), sets the mass-weighted
+/// mean of `ws.delta` over the free vertices to its exact value `h^2 g`: the springs' forces
+/// sum to zero, so the objective's minimiser has exactly that mean, and what the iterations
+/// left of it (the uniform mode, the slowest to converge when `4 k` dominates `m / h^2` on the
+/// diagonal) is the only error in the cloth's momentum. Free flight is then exact.
+pub(super) fn correct_free_momentum(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: Vector) {
+    let (mut sum, mut mass) = (rapier3d::glamx::DVec3::ZERO, 0.0f64);
+    for (i, d) in ws.delta.iter().enumerate() {
+        if ws.inv_diag[i] > 0.0 {
+            let m = rest.masses[i] as f64;
+            sum += d.as_dvec3() * m;
+            mass += m;
+        }
+    }
+    if mass <= 0.0 {
+        return;
+    }
+    let shift = (gravity * (h * h)).as_dvec3() - sum / mass;
+    let shift = shift.as_vec3();
+    for (i, d) in ws.delta.iter_mut().enumerate() {
+        if ws.inv_diag[i] > 0.0 {
+            *d += shift;
+        }
+    }
 }
 
 /// The full gradient of the objective at vertex `i` (N), from the last force pass (after

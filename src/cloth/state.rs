@@ -77,6 +77,7 @@ pub struct Cloth {
     pub(super) pbd_next: Vec<Vector>,
     pub(super) candidates: Vec<ColliderHandle>,
     pub(super) clamps: Vec<Clamp>,
+    pub(super) tethers: super::tethers::Tethers,
     /// Display colour (sRGB) for [`Effect::frame_meshes`]. Default a warm red.
     pub color: [u8; 3],
 }

@@ -19,6 +19,10 @@ use crate::world::{Rollback, StepContext};
 /// A solve whose residual ends this many times above its start has diverged.
 const DIVERGED: f64 = 4.0;
 
+/// Gauss–Seidel passes of [`ClothParameters::stretch_limit`](super::ClothParameters::stretch_limit)
+/// per implicit substep.
+const STRAIN_PASSES: u32 = 4;
+
 impl Cloth {
     /// World position of pin `k`'s target now, or `None` for a body that no longer exists.
     fn pin_target(&self, ctx: &StepContext<'_>, k: usize) -> Option<Vector> {
@@ -103,6 +107,15 @@ impl Cloth {
         let pin_end = self.frame_pin_targets(ctx);
         self.find_candidates(ctx, gravity);
 
+        if p.stretch_limit.is_some() {
+            let fixed: Vec<u32> = self
+                .pins
+                .iter()
+                .filter(|q| matches!(q.target, PinTarget::Fixed(_)))
+                .map(|q| q.vertex)
+                .collect();
+            self.tethers.update(&self.rest, &self.inv_mass, &fixed);
+        }
         let damp = 1.0 / (1.0 + h * p.linear_damping);
         let sub = Substep { h, gravity, damp };
         for s in 0..substeps {
@@ -152,6 +165,16 @@ impl Cloth {
                 .zip(&self.x_start)
             {
                 *v = (*x - *x0) / h;
+            }
+            if let ClothSolver::Pbd { .. } = p.solver {
+                pbd::damp_springs(
+                    &self.rest,
+                    &self.inv_mass,
+                    &self.state.positions,
+                    &mut self.state.velocities,
+                    p.spring_damping,
+                    h,
+                );
             }
             if !self.state.is_finite() {
                 self.life
@@ -212,9 +235,31 @@ impl Cloth {
         // contracts (the next substep starts with the classic one again).
         if r.residual > DIVERGED * r.initial_residual && hessian == DiagonalHessian::Classic {
             let restarts = r.restarts;
-            r = self.solve_from_tilde(h, gravity, iterations, chebyshev, DiagonalHessian::Degree);
+            r = self.solve_from_tilde(
+                h,
+                gravity,
+                iterations,
+                chebyshev,
+                DiagonalHessian::Degree,
+            );
             r.restarts += restarts;
             r.fallback = true;
+        }
+        if pinned.is_empty() && self.clamps.is_empty() {
+            solve::correct_free_momentum(&self.rest, &mut self.ws, h, gravity);
+        }
+        if let Some(stretch) = self.params.stretch_limit {
+            let anchors = fixed_targets(pinned);
+            self.tethers
+                .apply(&anchors, stretch, Some(&self.ws.x_tilde), &mut self.ws.delta);
+            super::limit::limit_strain(
+                &self.rest,
+                &mut self.ws,
+                &self.inv_mass,
+                stretch,
+                STRAIN_PASSES,
+                h,
+            );
         }
         for ((x, xt), d) in self
             .state
@@ -287,7 +332,14 @@ impl Cloth {
             hessian,
         );
         solve::prepare_tilde(&mut self.ws);
-        solve::prepare_damping(&self.rest, &mut self.ws, &self.x_start, p.spring_damping, h);
+        solve::prepare_damping(
+            &self.rest,
+            &mut self.ws,
+            &self.x_start,
+            p.spring_damping,
+            h,
+            hessian,
+        );
         let history = p.record_residuals.then_some(&mut self.history);
         solve::solve_implicit(
             &self.rest,
@@ -367,6 +419,11 @@ impl Cloth {
             );
             std::mem::swap(&mut self.state.positions, &mut self.pbd_next);
         }
+        if let Some(stretch) = self.params.stretch_limit {
+            let anchors = fixed_targets(pinned);
+            self.tethers
+                .apply(&anchors, stretch, None, &mut self.state.positions);
+        }
         for c in &mut self.clamps {
             let m = self.rest.masses[c.vertex];
             c.impulse = c.normal * (m * self.ws.clamp_push[c.vertex] / h);
@@ -377,6 +434,15 @@ impl Cloth {
         }
         correction
     }
+}
+
+/// The targets of the fixed pins of a substep, in pin order (the order of the tethers' key).
+fn fixed_targets(pinned: &[PinnedStep]) -> Vec<Vector> {
+    pinned
+        .iter()
+        .filter(|p| p.body.is_none())
+        .map(|p| p.target)
+        .collect()
 }
 
 /// What the substeps of a frame share: the substep `h` (s), the scaled gravity (m/s²) and the

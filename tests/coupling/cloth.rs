@@ -131,6 +131,8 @@ struct Drop {
     at: Vector,
     rotation: Vector,
     lowest: Real,
+    /// Initial velocity (m/s).
+    linvel: Vector,
 }
 
 /// Runs `seconds` and measures each body.
@@ -187,7 +189,8 @@ fn drop_scene(setup: Setup, drops: &[Drop], seconds: Real) -> (Vec<BodyMeasure>,
             world.physics.insert(
                 RigidBodyBuilder::dynamic()
                     .translation(d.at + Vector::new(0.0, h, 0.0))
-                    .rotation(d.rotation),
+                    .rotation(d.rotation)
+                    .linvel(d.linvel),
                 d.shape.collider().mass(d.mass),
             )
         })
@@ -204,6 +207,7 @@ fn ball() -> Drop {
         at: Vector::ZERO,
         rotation: Vector::ZERO,
         lowest: -0.15,
+        linvel: Vector::ZERO,
     }
 }
 
@@ -216,6 +220,7 @@ fn cube(mass: Real, half: Real) -> Drop {
         at: Vector::new(0.03, 0.0, -0.02),
         rotation: Vector::new(0.0, 0.3, 0.0),
         lowest: -half,
+        linvel: Vector::ZERO,
     }
 }
 
@@ -232,8 +237,8 @@ fn corner_cube(mass: Real, half: Real) -> Drop {
 }
 
 /// The cloth of a scene: default parameters (and masses) with `solver`, or the `trampoline`
-/// example's parameters (0.05 kg per vertex, k 4000, damping 4 /s and 50 N s/m, 2 substeps)
-/// with triangle contacts on.
+/// example's parameters (0.05 kg per vertex, k 4000, damping 4 /s and 50 N s/m, 2 substeps,
+/// no strain limit) with triangle contacts on.
 #[derive(Clone, Copy)]
 enum Setup {
     Defaults(ClothSolver),
@@ -258,6 +263,7 @@ impl Setup {
                     spring_damping: 50.0,
                     substeps: 2,
                     triangle_contacts: TriangleContacts::All,
+                    stretch_limit: None,
                     ..Default::default()
                 },
                 Some(0.05),
@@ -310,25 +316,24 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.125 m above the cloth, implicit and PBD), cut 0.0250 / 0.0251 m (limit 0.025), not at rest (0.38 / 0.19 m/s)"]
+#[ignore = "fails: caught (0.160 / 0.150 m above the cloth), cut 0.011 / 0.019 m, not at rest: 0.18 / 0.87 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 #[test]
-#[ignore = "fails: caught, cut 0.022 / 0.022 m, not at rest (0.114 / 0.132 m/s), implicit / PBD"]
+#[ignore = "fails: caught and at rest (0.012 / 0.030 m/s), but cut 0.0301 / 0.0315 m (limit 0.025), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: caught, cut 0.015 / 0.014 m, not at rest (0.112 / 0.118 m/s), implicit / PBD"]
 fn trampoline_box_corner_first() {
     check_trampoline("box corner-first", &[corner_cube(10.0, 0.15)]);
 }
 
 #[test]
-#[ignore = "fails: all caught, cuts 0.004-0.034 m (box, implicit: 0.034), not at rest (0.11-1.7 m/s)"]
+#[ignore = "fails: all caught, cuts 0.009-0.025 m, boxes at rest implicit (0.033 / 0.034 m/s) but not PBD (0.058 / 0.051), the ball not (0.17 / 0.47 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -337,6 +342,35 @@ fn trampoline_all_together() {
     let mut k = corner_cube(10.0, 0.15);
     k.at = Vector::new(0.0, 0.0, -0.8);
     check_trampoline("ball, box and corner box together", &[b, c, k]);
+}
+
+/// Variant: a 50 kg box (five times the issue's), dropped 1 m.
+#[test]
+#[ignore = "fails: implicit passes (cut 0.014 m, 0.039 m/s); PBD cut 0.0301 m, not at rest (0.23 m/s)"]
+fn trampoline_heavy_box() {
+    check_trampoline("50 kg box", &[cube(50.0, 0.15)]);
+}
+
+/// Variant: the ball and the 10 kg box at once, 1.2 m apart.
+#[test]
+#[ignore = "fails: box at rest (0.045 / 0.034 m/s), ball not (0.65 / 0.069 m/s), implicit ball cut 0.0266 m"]
+fn trampoline_ball_and_box() {
+    let mut b = ball();
+    b.at = Vector::new(-0.6, 0.0, 0.0);
+    let mut c = cube(10.0, 0.15);
+    c.at = Vector::new(0.6, 0.0, 0.1);
+    check_trampoline("ball and box", &[b, c]);
+}
+
+/// Variant: the ball thrown sideways (1.5 m/s along x from x = -1 m) as it drops, so it lands
+/// off-centre and rolls across the cloth into the middle.
+#[test]
+#[ignore = "fails: caught; implicit cut 0.0278 m, 0.26 m/s at 10 s; PBD cut 0.036 m and the ball is thrown off at 82 m/s (energy gain)"]
+fn trampoline_ball_rolling_across() {
+    let mut b = ball();
+    b.at = Vector::new(-1.0, 0.0, 0.2);
+    b.linvel = Vector::new(1.5, 0.0, 0.0);
+    check_trampoline("ball rolling across", &[b]);
 }
 
 /// Item 2, at the `trampoline` example's parameters (a well-damped cloth, 2 substeps): the ball
@@ -397,9 +431,6 @@ fn free_fall_error(params: ClothParameters, linvel: Vector) -> Real {
 /// Item 4: spring damping damps deformation, not motion: a cloth thrown at 10 m/s flies the
 /// same with `spring_damping` 50 as without (no velocity damping in either).
 #[test]
-#[ignore = "fails: implicit, 1 s of free flight ends 0.142 m/s short of g t without spring \
-            damping and 0.061 m/s with it (the 32 Jacobi iterations do not converge the uniform \
-            mode: the diagonal carries 4k, so the damping changes the error through the solve)"]
 fn spring_damping_leaves_free_flight_alone() {
     for (name, solver) in solvers() {
         let params = |c: Real| ClothParameters {
@@ -424,21 +455,45 @@ fn spring_damping_leaves_free_flight_alone() {
     }
 }
 
-/// Item 4 at the defaults: `linear_damping` (0.303 /s by default) acts on absolute velocities.
+/// Item 4 at the defaults: the default damping (spring damping, no air drag) does not slow a
+/// cloth thrown at 10 m/s: after 1 s of free flight its mean velocity differs from the same
+/// cloth's with every damping off by less than 1e-3 m/s (both are also compared with `g t`; at
+/// 50 m up, f32 rounding of the positions alone gives a few mm/s there).
 #[test]
-#[ignore = "fails: the default linear_damping 0.303 /s slows a cloth thrown at 10 m/s by \
-            about 3 m/s in 1 s of free flight (the default is unchanged: the classic scenes use it)"]
 fn default_damping_leaves_free_flight_alone() {
-    let err = free_fall_error(ClothParameters::default(), Vector::new(10.0, 0.0, 0.0));
-    println!("free flight, defaults: error {err:.3} m/s");
-    assert!(err < 1e-3, "{err}");
+    let v0 = Vector::new(10.0, 0.0, 0.0);
+    for (name, solver) in solvers() {
+        let defaults = ClothParameters {
+            solver,
+            ..Default::default()
+        };
+        let undamped = ClothParameters {
+            spring_damping: 0.0,
+            linear_damping: 0.0,
+            ..defaults
+        };
+        let (err, err0) = (free_fall_error(defaults, v0), free_fall_error(undamped, v0));
+        let classic = free_fall_error(
+            ClothParameters {
+                solver,
+                ..ClothParameters::classic()
+            },
+            v0,
+        );
+        println!(
+            "free flight [{name}], defaults: error against g t {err:.2e} m/s, without damping \
+             {err0:.2e} m/s (classic, with its air drag: {classic:.3} m/s)"
+        );
+        assert!((err - err0).abs() < 1e-3, "{name}: {err} vs {err0}");
+        assert!(err < 2e-2, "{name}: {err}");
+    }
 }
 
 /// Design rule: gravity off, a 1 kg ball thrown at 5 m/s into a free cloth with triangle
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: implicit: momentum 8.1e-7 relative (passes), energy peaks at 79 J from 12.5 J (54 J without triangle contacts: the clamps raise it transiently); PBD: momentum 1.2e-1 relative (1.8e-2 without), 88 J"]
+#[ignore = "fails: implicit: momentum 1.6e-6 relative, energy peaks at 114 J from 12.5 J; PBD: momentum 1.2e-1 relative, 104 J"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
@@ -606,14 +661,44 @@ fn check_drapes(triangles: TriangleContacts) {
 /// Item 6's drapes at the defaults (triangle contacts against the fixed shape): 0 vertices
 /// inside, triangle cut <= thickness + 5 mm, PBD strain <= 10 %.
 #[test]
-#[ignore = "fails: 0 vertices inside and no cut deeper than 0.017 m on all three, both solvers, but the heavy default cloth (1 kg per vertex) stretches: max strain 0.34 / 2.36 / 0.97 implicit, PBD 0.27 / 2.16 / 0.10 (capsule / hull / box)"]
+#[ignore = "fails: 0 vertices inside, cuts <= 0.026 m (PBD hull 0.0264), but the heavy default cloth (1 kg per vertex) stretches: max strain 0.23 / 2.11 / 0.70 implicit, PBD 0.26 / 2.24 / 0.84 (capsule / hull / box; PBD box 0.10 at spring damping 10, 0.08 at 0)"]
 fn drapes_over_capsule_hull_and_box() {
     check_drapes(TriangleContacts::default());
 }
 
+/// Variant: the same cloth dropped over a fixed sphere (r 0.4 m).
+#[test]
+#[ignore = "fails: 0 vertices inside, no cut, but max strain 0.20 implicit, 0.33 PBD (target PBD <= 0.10)"]
+fn drape_over_a_sphere() {
+    let mut failures = Vec::new();
+    for (sname, solver) in solvers() {
+        let (inside, cut, strain, low) = drape(
+            solver,
+            ColliderBuilder::ball(0.4),
+            TriangleContacts::default(),
+        );
+        let t = ClothParameters::default().contact.thickness;
+        println!(
+            "drape over a sphere [{sname}]: {inside} vertices inside, deepest cut {cut:.4} m \
+             (limit {:.3}), max strain in the last second {strain:.3}, lowest vertex {low:.3} m",
+            t + SLACK
+        );
+        if inside > 0 {
+            failures.push(format!("{sname}: {inside} vertices inside"));
+        }
+        if cut > t + SLACK {
+            failures.push(format!("{sname}: cut {cut:.4} m"));
+        }
+        if sname == "pbd" && strain > 0.1 {
+            failures.push(format!("{sname}: strain {strain:.3}"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
 /// The same drapes with vertex contacts only (the classic behaviour), for comparison.
 #[test]
-#[ignore = "fails: cuts 0.074 m (box) and 0.19-0.20 m (hull); strain 0.24-1.05"]
+#[ignore = "fails: cuts 0.069-0.072 m (box) and 0.15-0.19 m (hull); strain 0.17-1.35"]
 fn drapes_with_vertex_contacts_only() {
     check_drapes(TriangleContacts::Off);
 }
@@ -624,8 +709,7 @@ fn drapes_with_vertex_contacts_only() {
 /// kinetic, elastic and gravitational, the pole's kinetic and gravitational) never rises above
 /// its start plus the gust's work, and the pole's spin stays bounded.
 #[test]
-#[ignore = "fails: the default 1 kg per vertex makes an 88 kg flag on a 5 kg pole: energy rises \
-            328 J above start + gust (263 J with vertex contacts only), the pole spins at 213 rad/s"]
+#[ignore = "fails: the default 1 kg per vertex makes an 88 kg flag on a 5 kg pole: energy rises 2621 J above start + gust, the pole spins at 229 rad/s"]
 fn flag_on_a_dynamic_pole() {
     flag(None);
 }
@@ -720,3 +804,4 @@ fn flag(density: Option<Real>) {
     assert!(rise <= 1e-3 * e0.abs().max(1.0), "energy rose by {rise} J");
     assert!(spin < 1.0, "the pole spins at {spin} rad/s");
 }
+
