@@ -100,8 +100,8 @@ impl ClothBuilder {
     /// Chebyshev acceleration, Wang 2015): 21 x 21 vertices over a horizontal
     /// 10 x 10 m square at height `y` (x and z in `[-5, 5]`), 1 kg per vertex, vertices 0 and
     /// 20 (the two ends of the row at `z = -5`) pinned where they are; 441 vertices, 800
-    /// triangles, 1240 springs, no bending springs; the default parameters are the classic
-    /// ones (`k = 8000`, damping 0.99 per 1/30 s).
+    /// triangles, 1240 springs, no bending springs; the parameters are
+    /// [`ClothParameters::classic`] (`k = 8000`, air drag 0.99 per 1/30 s, vertex contacts).
     pub fn classic(y: Real) -> Self {
         Self::grid(
             Vector::new(-5.0, y, -5.0),
@@ -113,6 +113,7 @@ impl ClothBuilder {
         .vertex_mass(1.0)
         .pin(0)
         .pin(20)
+        .parameters(ClothParameters::classic())
     }
 
     /// Adds bending springs between the opposite vertices of every edge shared by two

@@ -12,18 +12,25 @@
 //! 1. Pinned vertices move to their targets (fixed points, or anchors on rapier bodies,
 //!    interpolated between the body's previous and current pose).
 //! 2. The solver ([`ClothSolver`]):
-//!    - **Implicit**: `v *= 1/(1 + h c)`, `x~ = x + h v`, then minimise
+//!    - **Implicit**: `v *= 1/(1 + h c)` (air drag, off by default), `x~ = x + h v`, then minimise
 //!      `F(x) = 1/(2h^2) |x - x~|_M^2 + sum_e k/2 (|x_i - x_j| - L_e)^2 - x.Mg`
 //!      by `iterations` Jacobi-Newton steps `x <- x - D^-1 g` with a diagonal Hessian `D`
 //!      ([`DiagonalHessian`]), optionally Chebyshev-accelerated ([`Chebyshev`]):
 //!      `x^(k+1) = omega_k (x^k - D^-1 g^k) + (1 - omega_k) x^(k-1)`, with `omega_k` carried
 //!      across iterations, a delay of plain iterations before it starts, and a restart (back to
 //!      plain iterations) whenever the residual grows.
-//!    - **Pbd**: `v += h g`, damping, `x += h v`, then `iterations` Jacobi passes that move
+//!    - **Pbd**: `v += h g`, air drag, `x += h v`, then `iterations` Jacobi passes that move
 //!      every free vertex to `(alpha x_i + sum of its edges' targets) / (alpha + n_i)`, each
 //!      edge outside its strain limits asking for the nearest limit length (mass-weighted, so a
 //!      pinned end does not move).
-//! 3. `v = (x - x_start) / h`.
+//!    - Then, for both, the strain limit ([`ClothParameters::stretch_limit`], default 10 %):
+//!      tethers hold every free vertex within `1 + s` of its rest distance to its nearest fixed
+//!      pins, and (implicit) Gauss–Seidel passes shorten springs stretched beyond `1 + s`. An
+//!      implicit cloth that nothing holds gets the exact momentum of free flight (the iterate's
+//!      mass-weighted mean displacement set to `h^2 g`).
+//! 3. `v = (x - x_start) / h`; PBD then applies the spring damping
+//!    ([`ClothParameters::spring_damping`]) as one pass of equal and opposite impulses along
+//!    the springs (the implicit solver has it inside the solve).
 //! 4. Pins on dynamic bodies push the impulse that held their vertex onto the body.
 //! 5. Contacts, in two parts, both through the collision layer:
 //!    - *inside the solve*: vertices that start the substep within twice the contact thickness

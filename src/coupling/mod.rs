@@ -117,14 +117,37 @@
 //!    twice: that is what keeps a light body in a pocket of many triangles from being thrown
 //!    out.
 //!
+//! After the solve and before these contacts, *tethers* and strain passes
+//! ([`ClothParameters::stretch_limit`](crate::cloth::ClothParameters::stretch_limit), on by
+//! default at 10 %) keep every vertex within `1.1` times its rest distance of its nearest fixed
+//! pins and shorten springs stretched beyond it, a vertex pressed against a dynamic body
+//! counting with the body's share of mass: a caught body cannot push a pinned cloth beyond
+//! that, which is what lets it come to rest instead of bouncing on a deep, lagged rebound.
+//!
 //! Every reaction reaches rapier through the ledger after rapier's step, so a body feels the
 //! cloth one frame late (the lag of [`World::step`](crate::World::step)'s contract, unchanged).
-//! How long a cloth keeps bouncing under a body is set by
-//! [`ClothParameters::spring_damping`](crate::cloth::ClothParameters::spring_damping) (implicit
-//! solver: it damps the springs' stretching rate, not the motion) and
-//! [`ClothParameters::linear_damping`](crate::cloth::ClothParameters::linear_damping) (both
-//! solvers: it damps absolute velocities, so it also slows free flight, about 3 m/s per second
-//! at 10 m/s with its default 0.303 /s).
+//!
+//! **Damping and resting.** How long a cloth keeps bouncing under a body is set by
+//! [`ClothParameters::spring_damping`](crate::cloth::ClothParameters::spring_damping) (default
+//! 50 N s/m per spring, both solvers): it damps the springs' stretching rate only, with
+//! impulses equal and opposite on each spring's ends, so a cloth in free flight is not slowed
+//! and a collision keeps its momentum. Air drag on absolute velocities is the separate
+//! [`ClothParameters::linear_damping`](crate::cloth::ClothParameters::linear_damping), off by
+//! default (the classic preset keeps its 0.303 /s). An implicit cloth that nothing holds (no
+//! pin, no contact) gets its momentum exactly (the unconverged uniform mode of the Jacobi
+//! iterations is corrected), so free flight is exact to f32 rounding.
+//!
+//! Measured at the defaults (1 kg per vertex, dt 1/60; `tests/coupling/cloth.rs`, 21 x 21
+//! trampoline over 4 x 4 m pinned at its corners, bodies dropped 1 m): every body is caught
+//! (none below the cloth, both solvers); 10 kg boxes face-down and corner-first come to rest
+//! (0.01–0.05 m/s in the last second of 10 s; a 50 kg box too with the implicit solver), but a
+//! box's face cuts up to 0.03 m into the cloth (limit thickness + 5 mm = 0.025 m) and the 1 kg
+//! ball keeps rolling in its pocket (0.18–0.87 m/s). Known limits: a light cloth (areal
+//! density, grams per vertex) at the default stiffness does not converge in the implicit
+//! solver's iterations and lets a heavy body tear through (see
+//! [`ClothBuilder::mass`](crate::cloth::ClothBuilder::mass)); a ball thrown across a PBD
+//! trampoline can be thrown off (energy gain through the lagged reactions); gravity off, a
+//! ball thrown into a free cloth transiently raises the total energy (12.5 J to about 110 J).
 
 mod mass_split;
 mod particles;
