@@ -102,7 +102,7 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         solver: args.solver,
         stiffness: 4000.0,
         linear_damping: 4.0,
-        spring_damping: 50.0,
+        spring_damping: 2000.0,
         substeps: 2,
         // The box's edges and corners meet the cloth's triangles, not only its vertices: it
         // rests on the cloth, not in it.

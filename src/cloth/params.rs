@@ -208,20 +208,24 @@ pub struct ClothParameters {
     pub stiffness: Real,
     /// Stiffness of the bend springs (N/m), if the cloth was built with them. Default `100`.
     pub bending_stiffness: Real,
-    /// Damping of the springs' stretching rate (N s/m per spring): the force
-    /// `c ((v_i - v_j) . d) d` along each spring's direction `d`. Default `50`; classic `0`.
+    /// Damping rate (1/s) of the springs' stretching: each spring between vertices `i` and `j`
+    /// gets the force `c ((v_i - v_j) . d) d` along its direction `d`, with
+    /// `c = rate m_i m_j / (m_i + m_j)` (N s/m, the ends' reduced mass), so the stretching
+    /// velocity of a spring between free vertices decays at `rate` whatever the cloth weighs.
+    /// Default `100` (`c = 50` N s/m between two 1 kg vertices); classic `0`.
     /// It damps deformation only: a cloth in free flight or moving rigidly feels nothing, and
     /// its impulses are equal and opposite on a spring's ends, so a collision's momentum is
     /// kept. **It sets how long a cloth bounces**: how fast a body caught by a trampoline comes
-    /// to rest (at the default, a 10 kg box dropped 1 m onto the coupling suite's 21 x 21
-    /// trampoline moves less than 0.04 m/s after 9 s; at `0` it keeps bouncing at
-    /// 0.2–0.4 m/s), and how fast a drape stops swinging. It does not change whether a body is
-    /// caught. The implicit solver integrates it implicitly with the springs (stable at any
-    /// value); PBD applies it after each substep as one Gauss–Seidel pass over the springs,
-    /// each removing the share `c h w / (1 + c h w)` of its ends' relative velocity along it
-    /// (`w` the ends' summed inverse mass: also stable at any value). Cost: one more dot
-    /// product per spring and iteration (implicit) or one pass over the springs per substep
-    /// (PBD).
+    /// to rest (at the default, 10 kg boxes dropped 1 m onto the coupling suite's 21 x 21
+    /// trampoline move at 0.01–0.05 m/s in the last second of 10 s; at `0` they keep bouncing)
+    /// and how fast a drape stops swinging. It does not change whether a body is caught. With
+    /// PBD a strong damping also slows the strain correction (the default stretches a drape
+    /// over a box to 0.84, against 0.10 at 20). The implicit solver integrates it implicitly
+    /// with the springs (stable at any value); PBD applies it after each substep as one
+    /// Gauss–Seidel pass over the springs, each removing the share `c h w / (1 + c h w)` of its
+    /// ends' relative velocity along it (`w` the ends' summed inverse mass: also stable at any
+    /// value). Cost: one more dot product per spring and iteration (implicit) or one pass over
+    /// the springs per substep (PBD).
     pub spring_damping: Real,
     /// Air drag (1/s) on absolute vertex velocities: `v *= 1 / (1 + h c)` each substep.
     /// Default `0` (off): it slows free flight (about `c` times the speed per second) and takes
@@ -318,7 +322,7 @@ impl Default for ClothParameters {
             solver: ClothSolver::default(),
             stiffness: 8000.0,
             bending_stiffness: 100.0,
-            spring_damping: 50.0,
+            spring_damping: 100.0,
             linear_damping: 0.0,
             substeps: 1,
             contact: ContactParameters {
@@ -410,7 +414,7 @@ impl ClothParameters {
             ">= 0 (N/m)",
             |x| x >= 0.0,
         )?;
-        check_param("spring_damping", self.spring_damping, ">= 0 (N s/m)", |x| {
+        check_param("spring_damping", self.spring_damping, ">= 0 (1/s)", |x| {
             x >= 0.0
         })?;
         check_param("linear_damping", self.linear_damping, ">= 0 (1/s)", |x| {

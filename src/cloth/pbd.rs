@@ -131,22 +131,23 @@ pub(super) fn pbd_pin_impulse(
     total
 }
 
-/// Spring damping for PBD, applied to the velocities after a substep: one Gauss–Seidel pass
-/// over the springs, each removing the share `c h w / (1 + c h w)` (`w = w_a + w_b`) of its
-/// ends' relative velocity along the spring (an implicit damper of `c` N s/m per spring). Each
-/// spring's impulse is equal and opposite on its ends, so the cloth's linear momentum does not
-/// change, uniform motion is left alone (free flight, a collision's momentum) and the kinetic
-/// energy only falls. Springs to a pinned vertex (`w = 0`) are damped against it as well;
-/// springs whose both ends are pinned are skipped.
+/// Spring damping for PBD at the rate `rate` (1/s), applied to the velocities after a substep:
+/// one Gauss–Seidel pass over the springs, each removing the share `c h w / (1 + c h w)` of its
+/// ends' relative velocity along it (`c` the spring's coefficient,
+/// [`damping_coefficient`](super::solve::damping_coefficient), `w = w_a + w_b`: an implicit
+/// damper). Each spring's impulse is equal and opposite on its ends, so the cloth's linear
+/// momentum does not change, uniform motion is left alone (free flight, a collision's
+/// momentum) and the kinetic energy only falls. Springs to a pinned vertex (`w_b = 0`) are
+/// damped against it as well; springs whose both ends are pinned are skipped.
 pub(super) fn damp_springs(
     rest: &ClothRest,
     inv_mass: &[Real],
     x: &[Vector],
     v: &mut [Vector],
-    c: Real,
+    rate: Real,
     h: Real,
 ) {
-    if c <= 0.0 {
+    if rate <= 0.0 {
         return;
     }
     for sp in &rest.springs {
@@ -155,6 +156,7 @@ pub(super) fn damp_springs(
         if w <= 0.0 {
             continue;
         }
+        let c = super::solve::damping_coefficient(rest, a, b, rate);
         let d = (x[a] - x[b]).normalize_or_zero();
         let rel = (v[a] - v[b]).dot(d);
         let j = -rel * (c * h / (1.0 + c * h * w));

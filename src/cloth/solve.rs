@@ -80,10 +80,18 @@ pub(super) fn spring_forces(ws: &mut Workspace) {
         damping_c,
         u,
         d_hat,
+        spring_c,
         ..
     } = ws;
-    let (delta, spring, spring_dt, u, d_hat, c) =
-        (&*delta, &*spring, &*spring_dt, &*u, &*d_hat, *damping_c);
+    let (delta, spring, spring_dt, u, d_hat, spring_c, c) = (
+        &*delta,
+        &*spring,
+        &*spring_dt,
+        &*u,
+        &*d_hat,
+        &*spring_c,
+        *damping_c,
+    );
     par::map_chunks(Grain::CHUNK, spring_f, CHUNK, partials, |first, out| {
         if c > 0.0 {
             for (o, e) in out.iter_mut().zip(first..) {
@@ -92,7 +100,7 @@ pub(super) fn spring_forces(ws: &mut Workspace) {
                 let dd = delta[a] - delta[b];
                 let mut f = spring_gradient(spring_dt[e] + dd, sp.rest, sp.k);
                 let n = d_hat[e];
-                f += n * (c * n.dot(u[a] - u[b] + dd));
+                f += n * (spring_c[e] * n.dot(u[a] - u[b] + dd));
                 *o = Vec3A::from(f);
             }
             return 0.0;
@@ -139,17 +147,19 @@ pub(super) fn prepare_tilde(ws: &mut Workspace) {
     out.extend(spring.iter().map(|sp| x[sp.a as usize] - x[sp.b as usize]));
 }
 
-/// Sets up spring damping `c` (N s/m) for a substep of `h` from `x_start` (call after
-/// `ws.x_tilde` is filled); `c = 0` switches it off.
+/// Sets up spring damping at the rate `rate` (1/s) for a substep of `h` from `x_start` (call
+/// after `ws.x_tilde` is filled): each spring gets `c_e = rate mu_e` (N s/m), `mu_e` the
+/// reduced mass of its ends' rest masses (see [`damping_coefficient`]); `rate = 0` switches it
+/// off.
 pub(super) fn prepare_damping(
     rest: &ClothRest,
     ws: &mut Workspace,
     x_start: &[Vector],
-    c: Real,
+    rate: Real,
     h: Real,
     hessian: DiagonalHessian,
 ) {
-    ws.damping_c = if c > 0.0 { c / h } else { 0.0 };
+    ws.damping_c = if rate > 0.0 { rate / h } else { 0.0 };
     if ws.damping_c == 0.0 {
         return;
     }
@@ -157,21 +167,29 @@ pub(super) fn prepare_damping(
     for ((u, xt), x0) in ws.u.iter_mut().zip(&ws.x_tilde).zip(x_start) {
         *u = *xt - *x0;
     }
-    // The damping adds at most `c/h` per spring to the diagonal; with the classic diagonal the
-    // same bound at every vertex (the largest degree), so that a Jacobi step on equal masses
-    // keeps conserving linear momentum.
-    let most = (0..ws.inv_diag.len())
-        .map(|i| rest.slots(i).len())
-        .max()
-        .unwrap_or(0) as Real;
-    for (i, d) in ws.inv_diag.iter_mut().enumerate() {
-        if *d > 0.0 {
-            let springs = match hessian {
+    ws.spring_c.clear();
+    ws.spring_c.extend(
+        rest.springs
+            .iter()
+            .map(|sp| damping_coefficient(rest, sp.a as usize, sp.b as usize, rate) / h),
+    );
+    // The damping adds `c_e / h` per spring to the diagonal; with the classic diagonal the same
+    // bound at every vertex (the largest sum), so that a Jacobi step on equal masses keeps
+    // conserving linear momentum.
+    let sum = |i: usize| -> Real {
+        rest.slots(i)
+            .map(|s| ws.spring_c[rest.inc_spring[s] as usize])
+            .sum()
+    };
+    let most = (0..ws.inv_diag.len()).map(sum).fold(0.0, Real::max);
+    for i in 0..ws.inv_diag.len() {
+        let d = ws.inv_diag[i];
+        if d > 0.0 {
+            let extra = match hessian {
                 DiagonalHessian::Classic => most,
-                DiagonalHessian::Degree => rest.slots(i).len() as Real,
+                DiagonalHessian::Degree => sum(i),
             };
-            let extra = ws.damping_c * springs;
-            *d = 1.0 / (1.0 / *d + extra);
+            ws.inv_diag[i] = 1.0 / (1.0 / d + extra);
         }
     }
     ws.d_hat.clear();
@@ -180,6 +198,14 @@ pub(super) fn prepare_damping(
             .iter()
             .map(|sp| (x_start[sp.a as usize] - x_start[sp.b as usize]).normalize_or_zero()),
     );
+}
+
+/// The damping coefficient (N s/m) of the spring between `a` and `b` at the damping rate
+/// `rate` (1/s): `rate m_a m_b / (m_a + m_b)` with the rest masses, so that the relative
+/// velocity of two free ends along the spring decays at `rate` whatever the masses.
+pub(super) fn damping_coefficient(rest: &ClothRest, a: usize, b: usize, rate: Real) -> Real {
+    let (ma, mb) = (rest.masses[a], rest.masses[b]);
+    rate * ma * mb / (ma + mb)
 }
 
 /// The depth `min(n . x - c, 0)` (m) of a clamped vertex below its plane.

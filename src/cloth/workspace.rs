@@ -58,6 +58,8 @@ pub(super) struct Workspace {
     pub damping_c: Real,
     pub u: Vec<Vector>,
     pub d_hat: Vec<Vector>,
+    /// Each spring's damping coefficient over the substep, `c_e / h` (N/m), when damping is on.
+    pub spring_c: Vec<Real>,
 }
 
 impl Workspace {

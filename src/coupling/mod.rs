@@ -128,8 +128,8 @@
 //! cloth one frame late (the lag of [`World::step`](crate::World::step)'s contract, unchanged).
 //!
 //! **Damping and resting.** How long a cloth keeps bouncing under a body is set by
-//! [`ClothParameters::spring_damping`](crate::cloth::ClothParameters::spring_damping) (default
-//! 50 N s/m per spring, both solvers): it damps the springs' stretching rate only, with
+//! [`ClothParameters::spring_damping`](crate::cloth::ClothParameters::spring_damping) (a rate,
+//! default 100 /s, both solvers): it damps the springs' stretching rate only, with
 //! impulses equal and opposite on each spring's ends, so a cloth in free flight is not slowed
 //! and a collision keeps its momentum. Air drag on absolute velocities is the separate
 //! [`ClothParameters::linear_damping`](crate::cloth::ClothParameters::linear_damping), off by

@@ -237,7 +237,8 @@ fn corner_cube(mass: Real, half: Real) -> Drop {
 }
 
 /// The cloth of a scene: default parameters (and masses) with `solver`, or the `trampoline`
-/// example's parameters (0.05 kg per vertex, k 4000, damping 4 /s and 50 N s/m, 2 substeps,
+/// example's parameters (0.05 kg per vertex, k 4000, damping 4 /s and 2000 /s (50 N s/m per
+/// spring), 2 substeps,
 /// no strain limit) with triangle contacts on.
 #[derive(Clone, Copy)]
 enum Setup {
@@ -260,7 +261,7 @@ impl Setup {
                     solver,
                     stiffness: 4000.0,
                     linear_damping: 4.0,
-                    spring_damping: 50.0,
+                    spring_damping: 2000.0,
                     substeps: 2,
                     triangle_contacts: TriangleContacts::All,
                     stretch_limit: None,
@@ -316,13 +317,13 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.160 / 0.150 m above the cloth), cut 0.011 / 0.019 m, not at rest: 0.18 / 0.87 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket)"]
+#[ignore = "fails: caught (0.137 / 0.150 m above the cloth), cut 0.014 / 0.019 m, not at rest: 0.25 / 0.87 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 #[test]
-#[ignore = "fails: caught and at rest (0.012 / 0.030 m/s), but cut 0.0301 / 0.0315 m (limit 0.025), implicit / PBD"]
+#[ignore = "fails: caught and at rest (0.011 / 0.030 m/s), but cut 0.0301 / 0.0315 m (limit 0.025), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
@@ -333,7 +334,7 @@ fn trampoline_box_corner_first() {
 }
 
 #[test]
-#[ignore = "fails: all caught, cuts 0.009-0.025 m, boxes at rest implicit (0.033 / 0.034 m/s) but not PBD (0.058 / 0.051), the ball not (0.17 / 0.47 m/s)"]
+#[ignore = "fails: all caught, cuts 0.009-0.025 m, boxes at rest implicit (0.032 / 0.033 m/s) but not PBD (0.058 / 0.051), the ball not (0.20 / 0.47 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -346,14 +347,14 @@ fn trampoline_all_together() {
 
 /// Variant: a 50 kg box (five times the issue's), dropped 1 m.
 #[test]
-#[ignore = "fails: implicit passes (cut 0.014 m, 0.039 m/s); PBD cut 0.0301 m, not at rest (0.23 m/s)"]
+#[ignore = "fails: caught; implicit cut 0.014 m, 0.051 m/s in the last second; PBD cut 0.0301 m, 0.23 m/s"]
 fn trampoline_heavy_box() {
     check_trampoline("50 kg box", &[cube(50.0, 0.15)]);
 }
 
 /// Variant: the ball and the 10 kg box at once, 1.2 m apart.
 #[test]
-#[ignore = "fails: box at rest (0.045 / 0.034 m/s), ball not (0.65 / 0.069 m/s), implicit ball cut 0.0266 m"]
+#[ignore = "fails: box at rest (0.036 / 0.034 m/s), ball not (0.51 / 0.069 m/s), implicit ball cut 0.0266 m"]
 fn trampoline_ball_and_box() {
     let mut b = ball();
     b.at = Vector::new(-0.6, 0.0, 0.0);
@@ -365,7 +366,7 @@ fn trampoline_ball_and_box() {
 /// Variant: the ball thrown sideways (1.5 m/s along x from x = -1 m) as it drops, so it lands
 /// off-centre and rolls across the cloth into the middle.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.0278 m, 0.26 m/s at 10 s; PBD cut 0.036 m and the ball is thrown off at 82 m/s (energy gain)"]
+#[ignore = "fails: caught; implicit cut 0.031 m, 0.48 m/s at 10 s; PBD cut 0.036 m and the ball is thrown off at 82 m/s (energy gain)"]
 fn trampoline_ball_rolling_across() {
     let mut b = ball();
     b.at = Vector::new(-1.0, 0.0, 0.2);
@@ -429,7 +430,7 @@ fn free_fall_error(params: ClothParameters, linvel: Vector) -> Real {
 }
 
 /// Item 4: spring damping damps deformation, not motion: a cloth thrown at 10 m/s flies the
-/// same with `spring_damping` 50 as without (no velocity damping in either).
+/// same with `spring_damping` 100 /s as without (no velocity damping in either).
 #[test]
 fn spring_damping_leaves_free_flight_alone() {
     for (name, solver) in solvers() {
@@ -442,11 +443,11 @@ fn spring_damping_leaves_free_flight_alone() {
         let v0 = Vector::new(10.0, 0.0, 0.0);
         let (undamped, damped) = (
             free_fall_error(params(0.0), v0),
-            free_fall_error(params(50.0), v0),
+            free_fall_error(params(100.0), v0),
         );
         println!(
             "free flight [{name}]: error against g t {undamped:.3e} m/s without spring damping, \
-             {damped:.3e} m/s with 50 N s/m"
+             {damped:.3e} m/s with 100 /s"
         );
         assert!(
             (damped - undamped).abs() < 1e-3,
@@ -493,7 +494,7 @@ fn default_damping_leaves_free_flight_alone() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: implicit: momentum 1.6e-6 relative, energy peaks at 114 J from 12.5 J; PBD: momentum 1.2e-1 relative, 104 J"]
+#[ignore = "fails: implicit: momentum 6.9e-7 relative (passes), energy peaks at 76.5 J from 12.5 J; PBD: momentum 1.2e-1 relative, 98 J"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
@@ -661,14 +662,14 @@ fn check_drapes(triangles: TriangleContacts) {
 /// Item 6's drapes at the defaults (triangle contacts against the fixed shape): 0 vertices
 /// inside, triangle cut <= thickness + 5 mm, PBD strain <= 10 %.
 #[test]
-#[ignore = "fails: 0 vertices inside, cuts <= 0.026 m (PBD hull 0.0264), but the heavy default cloth (1 kg per vertex) stretches: max strain 0.23 / 2.11 / 0.70 implicit, PBD 0.26 / 2.24 / 0.84 (capsule / hull / box; PBD box 0.10 at spring damping 10, 0.08 at 0)"]
+#[ignore = "fails: 0 vertices inside, cuts <= 0.026 m (PBD hull 0.0264), but the heavy default cloth (1 kg per vertex) stretches: max strain 0.23 / 2.08 / 0.75 implicit, PBD 0.26 / 2.24 / 0.84 (capsule / hull / box; PBD box 0.10 at the spring damping's old 0)"]
 fn drapes_over_capsule_hull_and_box() {
     check_drapes(TriangleContacts::default());
 }
 
 /// Variant: the same cloth dropped over a fixed sphere (r 0.4 m).
 #[test]
-#[ignore = "fails: 0 vertices inside, no cut, but max strain 0.20 implicit, 0.33 PBD (target PBD <= 0.10)"]
+#[ignore = "fails: 0 vertices inside, no cut, but max strain 0.24 implicit, 0.33 PBD (target PBD <= 0.10)"]
 fn drape_over_a_sphere() {
     let mut failures = Vec::new();
     for (sname, solver) in solvers() {
@@ -698,7 +699,7 @@ fn drape_over_a_sphere() {
 
 /// The same drapes with vertex contacts only (the classic behaviour), for comparison.
 #[test]
-#[ignore = "fails: cuts 0.069-0.072 m (box) and 0.15-0.19 m (hull); strain 0.17-1.35"]
+#[ignore = "fails: cuts 0.069-0.072 m (box) and 0.15-0.19 m (hull); strain 0.18-1.35"]
 fn drapes_with_vertex_contacts_only() {
     check_drapes(TriangleContacts::Off);
 }
@@ -709,7 +710,7 @@ fn drapes_with_vertex_contacts_only() {
 /// kinetic, elastic and gravitational, the pole's kinetic and gravitational) never rises above
 /// its start plus the gust's work, and the pole's spin stays bounded.
 #[test]
-#[ignore = "fails: the default 1 kg per vertex makes an 88 kg flag on a 5 kg pole: energy rises 2621 J above start + gust, the pole spins at 229 rad/s"]
+#[ignore = "fails: the default 1 kg per vertex makes an 88 kg flag on a 5 kg pole: energy rises 1.3e4 J above start + gust, the pole spins at 367 rad/s (the 0.3 kg/m2 flag passes)"]
 fn flag_on_a_dynamic_pole() {
     flag(None);
 }
