@@ -68,8 +68,10 @@ pub(super) fn limit_strain(
             ws.delta[a] -= corr * wa;
             ws.delta[b] += corr * wb;
             for i in [a, b] {
-                if ws.any_clamp && ws.clamp_n[i] != Vector::ZERO && ws.clamp_k[i] == Real::INFINITY {
-                    ws.delta[i] = clamp_delta(ws.clamp_n[i], ws.clamp_c[i], ws.x_tilde[i], ws.delta[i]);
+                if ws.any_clamp && ws.clamp_n[i] != Vector::ZERO && ws.clamp_k[i] == Real::INFINITY
+                {
+                    ws.delta[i] =
+                        clamp_delta(ws.clamp_n[i], ws.clamp_c[i], ws.x_tilde[i], ws.delta[i]);
                 }
             }
         }

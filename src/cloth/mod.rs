@@ -26,8 +26,9 @@
 //!    - Then, for both, the strain limit ([`ClothParameters::stretch_limit`], default 10 %):
 //!      tethers hold every free vertex within `1 + s` of its rest distance to its nearest fixed
 //!      pins, and (implicit) Gauss–Seidel passes shorten springs stretched beyond `1 + s`. An
-//!      implicit cloth that nothing holds gets the exact momentum of free flight (the iterate's
-//!      mass-weighted mean displacement set to `h^2 g`).
+//!      implicit cloth that nothing holds gets the exact momentum of free flight
+//!      ([`ClothParameters::exact_free_flight`]: the iterate's mass-weighted mean displacement
+//!      set to `h^2 g`).
 //! 3. `v = (x - x_start) / h`; PBD then applies the spring damping
 //!    ([`ClothParameters::spring_damping`]) as one pass of equal and opposite impulses along
 //!    the springs (the implicit solver has it inside the solve).

@@ -314,6 +314,14 @@ pub struct ClothParameters {
     /// (one shortest-path search per fixed pin, or a distance per vertex and pin on a flat
     /// mesh) when the set of fixed pins changes.
     pub stretch_limit: Option<Real>,
+    /// Implicit solver: when nothing holds the cloth in a substep (no pin, no contact), set the
+    /// mass-weighted mean of the solve's displacement to its exact value `h^2 g` (the springs'
+    /// forces sum to zero), removing what the fixed iterations leave of the uniform mode, the
+    /// slowest to converge. Free flight is then exact (to f32 rounding; 0.14 m/s short of
+    /// `g t` after 1 s without it, at 1 kg per vertex). Default `true`;
+    /// [`ClothParameters::classic`] `false`. Cost: one pass over the vertices per substep in
+    /// flight; nothing to catching or resting (it is off while anything touches the cloth).
+    pub exact_free_flight: bool,
 }
 
 impl Default for ClothParameters {
@@ -341,13 +349,15 @@ impl Default for ClothParameters {
             groups: InteractionGroups::all(),
             record_residuals: false,
             stretch_limit: Some(0.1),
+            exact_free_flight: true,
         }
     }
 }
 
 impl ClothParameters {
     /// The classic scenes' settings: vertex contacts only ([`TriangleContacts::Off`]), air drag
-    /// `linear_damping = 0.303` /s, no spring damping, no strain limit; everything else as
+    /// `linear_damping = 0.303` /s, no spring damping, no strain limit, no free-flight
+    /// correction; everything else as
     /// [`ClothParameters::default`]. The classic examples, the `cloth_vs_rapier` benchmark and
     /// the accuracy report use it, so their numbers stay.
     pub fn classic() -> Self {
@@ -356,6 +366,7 @@ impl ClothParameters {
             linear_damping: 0.303,
             spring_damping: 0.0,
             stretch_limit: None,
+            exact_free_flight: false,
             ..Self::default()
         }
     }

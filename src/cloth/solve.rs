@@ -495,7 +495,12 @@ pub(super) fn solve_implicit(
 /// sum to zero, so the objective's minimiser has exactly that mean, and what the iterations
 /// left of it (the uniform mode, the slowest to converge when `4 k` dominates `m / h^2` on the
 /// diagonal) is the only error in the cloth's momentum. Free flight is then exact.
-pub(super) fn correct_free_momentum(rest: &ClothRest, ws: &mut Workspace, h: Real, gravity: Vector) {
+pub(super) fn correct_free_momentum(
+    rest: &ClothRest,
+    ws: &mut Workspace,
+    h: Real,
+    gravity: Vector,
+) {
     let (mut sum, mut mass) = (rapier3d::glamx::DVec3::ZERO, 0.0f64);
     for (i, d) in ws.delta.iter().enumerate() {
         if ws.inv_diag[i] > 0.0 {

@@ -235,23 +235,21 @@ impl Cloth {
         // contracts (the next substep starts with the classic one again).
         if r.residual > DIVERGED * r.initial_residual && hessian == DiagonalHessian::Classic {
             let restarts = r.restarts;
-            r = self.solve_from_tilde(
-                h,
-                gravity,
-                iterations,
-                chebyshev,
-                DiagonalHessian::Degree,
-            );
+            r = self.solve_from_tilde(h, gravity, iterations, chebyshev, DiagonalHessian::Degree);
             r.restarts += restarts;
             r.fallback = true;
         }
-        if pinned.is_empty() && self.clamps.is_empty() {
+        if self.params.exact_free_flight && pinned.is_empty() && self.clamps.is_empty() {
             solve::correct_free_momentum(&self.rest, &mut self.ws, h, gravity);
         }
         if let Some(stretch) = self.params.stretch_limit {
             let anchors = fixed_targets(pinned);
-            self.tethers
-                .apply(&anchors, stretch, Some(&self.ws.x_tilde), &mut self.ws.delta);
+            self.tethers.apply(
+                &anchors,
+                stretch,
+                Some(&self.ws.x_tilde),
+                &mut self.ws.delta,
+            );
             super::limit::limit_strain(
                 &self.rest,
                 &mut self.ws,

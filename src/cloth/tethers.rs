@@ -49,7 +49,10 @@ impl Tethers {
                 .map(|&p| x.iter().map(|&q| (q - x[p as usize]).length()).collect())
                 .collect()
         } else {
-            fixed.iter().map(|&p| path_lengths(rest, p as usize)).collect()
+            fixed
+                .iter()
+                .map(|&p| path_lengths(rest, p as usize))
+                .collect()
         };
         let mut near: Vec<(Real, u32)> = Vec::with_capacity(fixed.len());
         for (i, &w) in inv_mass.iter().enumerate() {

@@ -134,8 +134,10 @@
 //! and a collision keeps its momentum. Air drag on absolute velocities is the separate
 //! [`ClothParameters::linear_damping`](crate::cloth::ClothParameters::linear_damping), off by
 //! default (the classic preset keeps its 0.303 /s). An implicit cloth that nothing holds (no
-//! pin, no contact) gets its momentum exactly (the unconverged uniform mode of the Jacobi
-//! iterations is corrected), so free flight is exact to f32 rounding.
+//! pin, no contact) gets its momentum exactly
+//! ([`ClothParameters::exact_free_flight`](crate::cloth::ClothParameters::exact_free_flight):
+//! the unconverged uniform mode of the Jacobi iterations is corrected), so free flight is exact
+//! to f32 rounding.
 //!
 //! Measured at the defaults (1 kg per vertex, dt 1/60; `tests/coupling/cloth.rs`, 21 x 21
 //! trampoline over 4 x 4 m pinned at its corners, bodies dropped 1 m): every body is caught

@@ -805,4 +805,3 @@ fn flag(density: Option<Real>) {
     assert!(rise <= 1e-3 * e0.abs().max(1.0), "energy rose by {rise} J");
     assert!(spin < 1.0, "the pole spins at {spin} rad/s");
 }
-
