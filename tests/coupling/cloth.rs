@@ -634,9 +634,17 @@ fn drape_shapes() -> [(&'static str, ColliderBuilder); 3] {
 }
 
 fn check_drapes(triangles: TriangleContacts) {
+    check_shapes(|| drape_shapes().into(), triangles);
+}
+
+/// The drape checks over the shapes `shapes` gives (once per solver).
+fn check_shapes(
+    shapes: impl Fn() -> Vec<(&'static str, ColliderBuilder)>,
+    triangles: TriangleContacts,
+) {
     let mut failures = Vec::new();
     for (sname, solver) in solvers() {
-        for (name, shape) in drape_shapes() {
+        for (name, shape) in shapes() {
             let (inside, cut, strain, low) = drape(solver, shape, triangles);
             let t = ClothParameters::default().contact.thickness;
             println!(
@@ -671,30 +679,10 @@ fn drapes_over_capsule_hull_and_box() {
 #[test]
 #[ignore = "fails: 0 vertices inside, no cut, but max strain 0.24 implicit, 0.33 PBD (target PBD <= 0.10)"]
 fn drape_over_a_sphere() {
-    let mut failures = Vec::new();
-    for (sname, solver) in solvers() {
-        let (inside, cut, strain, low) = drape(
-            solver,
-            ColliderBuilder::ball(0.4),
-            TriangleContacts::default(),
-        );
-        let t = ClothParameters::default().contact.thickness;
-        println!(
-            "drape over a sphere [{sname}]: {inside} vertices inside, deepest cut {cut:.4} m \
-             (limit {:.3}), max strain in the last second {strain:.3}, lowest vertex {low:.3} m",
-            t + SLACK
-        );
-        if inside > 0 {
-            failures.push(format!("{sname}: {inside} vertices inside"));
-        }
-        if cut > t + SLACK {
-            failures.push(format!("{sname}: cut {cut:.4} m"));
-        }
-        if sname == "pbd" && strain > 0.1 {
-            failures.push(format!("{sname}: strain {strain:.3}"));
-        }
-    }
-    assert!(failures.is_empty(), "{failures:?}");
+    check_shapes(
+        || vec![("sphere", ColliderBuilder::ball(0.4))],
+        TriangleContacts::default(),
+    );
 }
 
 /// The same drapes with vertex contacts only (the classic behaviour), for comparison.
