@@ -181,6 +181,7 @@ impl Row {
 
 fn stable_substeps(mesh: &TetMesh, model: Model, frames: usize) -> u32 {
     let probe = FemBody::builder(placed(mesh))
+        .vertex_mass(1.0)
         .material(
             Material::from_young_poisson(E, NU)
                 .unwrap()

@@ -43,9 +43,13 @@ fn classic_house_falls_bounces_and_stays_upright() {
         let mut params = FemParameters::classic();
         params.material.model = model;
         let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
-        let h = world
-            .effects
-            .insert(FemBody::builder(house).parameters(params).build().unwrap());
+        let h = world.effects.insert(
+            FemBody::builder(house)
+                .vertex_mass(1.0)
+                .parameters(params)
+                .build()
+                .unwrap(),
+        );
         let start = world.effects[h].center_of_mass().y;
         let (mut impact, mut low, mut apex) = (None, Real::MAX, Real::MIN);
         for f in 0..150 {
@@ -118,9 +122,13 @@ fn free_cube(model: Model, substeps: u32, damping_off: bool) -> (World, EffectHa
         params.damping = 0.0;
         params.smoothing = Smoothing::OFF;
     }
-    let h = world
-        .effects
-        .insert(FemBody::builder(mesh).parameters(params).build().unwrap());
+    let h = world.effects.insert(
+        FemBody::builder(mesh)
+            .vertex_mass(1.0)
+            .parameters(params)
+            .build()
+            .unwrap(),
+    );
     (world, h)
 }
 
@@ -178,6 +186,7 @@ fn sliver_tets_stay_finite() {
         let mut params = FemParameters::classic();
         params.material.model = model;
         let body = FemBody::builder(mesh.clone())
+            .vertex_mass(1.0)
             .parameters(params)
             .build()
             .unwrap();
@@ -200,6 +209,7 @@ fn sliver_tets_stay_finite() {
         params.substeps = substeps;
         let h = world.effects.insert(
             FemBody::builder(mesh.clone())
+                .vertex_mass(1.0)
                 .parameters(params)
                 .build()
                 .unwrap(),
@@ -240,7 +250,11 @@ fn explicit_step_above_the_stability_limit_is_detected_and_reported() {
         ..FemParameters::classic()
     };
     let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
-    let body = FemBody::builder(house).parameters(params).build().unwrap();
+    let body = FemBody::builder(house)
+        .vertex_mass(1.0)
+        .parameters(params)
+        .build()
+        .unwrap();
     assert!(body.stable_dt_estimate() < 0.015);
     let h = world.effects.insert(body);
     let mut stopped_at = None;
@@ -327,9 +341,13 @@ fn house_scene_positions(threads: usize) -> Vec<Vector> {
         let mut params = FemParameters::classic();
         params.material.model = Model::NeoHookean;
         let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
-        let h = world
-            .effects
-            .insert(FemBody::builder(house).parameters(params).build().unwrap());
+        let h = world.effects.insert(
+            FemBody::builder(house)
+                .vertex_mass(1.0)
+                .parameters(params)
+                .build()
+                .unwrap(),
+        );
         for _ in 0..40 {
             world.step();
         }
@@ -571,4 +589,17 @@ fn bad_input_is_a_typed_error() {
     world.step();
     assert!(!world.effects[h].health().is_active());
     assert!(all_finite(&world.effects[h]));
+}
+
+/// Default masses come from a density (1000 kg/m³), not from the vertex count: a 0.5 m cube
+/// weighs 125 kg at any mesh resolution.
+#[test]
+fn default_mass_is_from_density() {
+    for cells in [2, 4, 6] {
+        let mesh = TetMesh::cuboid(Vector::splat(0.25), [cells; 3]).unwrap();
+        let b = FemBody::builder(mesh).build().unwrap();
+        println!("0.5 m cube, {cells}³ cells: {:.3} kg", b.mass());
+        assert!((b.mass() - 125.0).abs() < 1e-3 * 125.0, "{}", b.mass());
+    }
+    assert_eq!(pliant::fem::DEFAULT_DENSITY, 1000.0);
 }

@@ -38,6 +38,7 @@ fn run(model: Model, substeps: u32) -> (Vec<Vector>, f64, bool) {
     let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
     let h = world.effects.insert(
         FemBody::builder(house)
+            .vertex_mass(1.0)
             .parameters(params)
             .build()
             .expect("house"),

@@ -9,6 +9,9 @@ use crate::error::{PliantError, Result};
 use crate::math::{is_finite, Pose, Real, Vector};
 use crate::mesh::Mass;
 
+/// The default density of a [`FemBody`] (kg/m³): water's.
+pub const DEFAULT_DENSITY: Real = 1000.0;
+
 /// Builds a [`FemBody`].
 pub struct FemBuilder {
     mesh: TetMesh,
@@ -20,7 +23,8 @@ pub struct FemBuilder {
 
 impl FemBuilder {
     /// How the vertex masses are given (see [`Mass`]); the shorthands below set it too.
-    /// Default `Mass::PerVertex(1.0)` (the classic scene).
+    /// Default `Mass::Density(1000.0)`: water's density, 1000 kg/m³ (a 0.5 m jelly cube weighs
+    /// 125 kg whatever its mesh resolution). The classic scenes use `vertex_mass(1.0)`.
     pub fn mass(mut self, mass: Mass) -> Self {
         self.mass = mass;
         self
@@ -32,7 +36,8 @@ impl FemBuilder {
         self
     }
 
-    /// The same mass (kg) for every vertex. The default, with 1 kg (the classic scene).
+    /// The same mass (kg) for every vertex (the classic scenes: 1 kg). The body's mass then
+    /// grows with the mesh resolution; prefer [`FemBuilder::density`].
     pub fn vertex_mass(mut self, m: Real) -> Self {
         self.mass = Mass::PerVertex(m);
         self
@@ -124,7 +129,7 @@ impl FemBody {
     pub fn builder(mesh: TetMesh) -> FemBuilder {
         FemBuilder {
             mesh,
-            mass: Mass::PerVertex(1.0),
+            mass: Mass::Density(DEFAULT_DENSITY),
             pose: Pose::IDENTITY,
             linvel: Vector::ZERO,
             params: FemParameters::default(),

@@ -73,7 +73,7 @@ mod tet_mesh;
 mod tetrahedralize;
 
 pub use body::{FemBody, FemReport};
-pub use builder::FemBuilder;
+pub use builder::{FemBuilder, DEFAULT_DENSITY};
 pub use kernel::TetRest;
 pub use material::{Material, Model, DEFAULT_INVERSION_THRESHOLD};
 pub use params::{FemParameters, Smoothing};
