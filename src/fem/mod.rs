@@ -68,6 +68,7 @@ mod rest;
 mod skin;
 mod stability;
 mod step;
+mod viscosity;
 
 mod tet_mesh;
 mod tetrahedralize;

@@ -94,6 +94,20 @@ pub struct FemParameters {
     /// centre-of-mass bounce on its own support: a 2560 kg box on a 256 kg block (500 kPa) still
     /// rocks ±4 cm a second after landing at 2 /s and at 8 /s alike. Cost: nil.
     pub damping: Real,
+    /// Strain-rate damping (s): a viscous stress `beta (lambda tr(D) I + 2 mu D)` on the rate
+    /// of deformation `D` (Kelvin–Voigt, stiffness-proportional: a vibration mode of angular
+    /// frequency `w` gets the damping ratio about `beta w / 2`). Rigid motion has no rate of
+    /// deformation, so free flight, spin and the momentum of collisions are untouched. Each
+    /// vertex's viscous velocity change is limited by its own stiffness bound, which keeps it
+    /// stable at any substep (it is the viscous force where the viscosity is weak, a
+    /// relaxation toward the neighbours' velocities where it is strong). Needs
+    /// [`FemParameters::rigid_frame`]. Default `0.02` s. `0.0` switches it off (the classic
+    /// scenes). Resting and catching: this is what stops a heavy rapier body bouncing on the
+    /// block (the block-and-body spring, 1.5–3 Hz for a box ten times the block's mass, is
+    /// damped at about `beta w² / 2` per second); at `0.0` a 2560 kg box on a 256 kg, 500 kPa
+    /// block still rocks ±4 cm a second after landing. Cost: one pass over the tets per
+    /// substep without a decomposition (about a fifth of the elastic pass).
+    pub strain_damping: Real,
     /// Air drag (1/s) on the absolute vertex velocities, `v *= 1 / (1 + dt_sub a)` every
     /// substep: it slows free flight and takes momentum out of the world. Default `0.0` (off).
     pub air_drag: Real,
@@ -147,6 +161,7 @@ impl Default for FemParameters {
             auto_substeps: Some(0.25),
             max_substeps: 200,
             damping: 2.0,
+            strain_damping: 0.02,
             air_drag: 0.0,
             rigid_frame: true,
             smoothing: Smoothing::default(),
@@ -181,6 +196,7 @@ impl FemParameters {
             substeps: 10,
             auto_substeps: None,
             damping: 0.3337,
+            strain_damping: 0.0,
             air_drag: 0.0,
             rigid_frame: false,
             surface: SurfaceCoupling::classic(),
@@ -208,6 +224,9 @@ impl FemParameters {
             check_param("auto_substeps", f, "> 0", |x| x > 0.0)?;
         }
         check_param("damping", self.damping, ">= 0 (1/s)", |x| x >= 0.0)?;
+        check_param("strain_damping", self.strain_damping, ">= 0 (s)", |x| {
+            x >= 0.0
+        })?;
         check_param("air_drag", self.air_drag, ">= 0 (1/s)", |x| x >= 0.0)?;
         check_param("smoothing.beta", self.smoothing.beta, "in [0, 1]", |x| {
             (0.0..=1.0).contains(&x)

@@ -10,6 +10,7 @@ use super::material::Material;
 use super::rest::FemRest;
 use super::stability::{check_energy, FrameBudget};
 use super::surface::SurfaceContacts;
+use super::viscosity::{viscous_pass, ViscousOut};
 use crate::math::{Matrix, Real, Vector};
 use crate::par::{self, Grain};
 use crate::world::{Rollback, StepContext};
@@ -27,6 +28,8 @@ pub(super) struct Scratch {
     pub surface: SurfaceContacts,
     /// Per vertex: the velocity the smoothing and damping took this substep.
     pub taken: Vec<Vector>,
+    /// Per tet: the strain-rate damping's forces and bounds.
+    pub viscous: Vec<ViscousOut>,
 }
 
 impl Scratch {
@@ -224,6 +227,19 @@ impl FemBody {
             // rigid motion only.
             let damp = 1.0 / (1.0 + dt * p.damping);
             sc.taken.resize(state.velocities.len(), Vector::ZERO);
+            let beta = p.strain_damping;
+            if beta > 0.0 {
+                sc.viscous.resize(rest.tets.len(), ViscousOut::default());
+                viscous_pass(
+                    rest,
+                    &p.material,
+                    beta,
+                    &state.positions,
+                    &state.velocities,
+                    &mut sc.viscous,
+                );
+            }
+            let visc = &sc.viscous;
             par::for_each2(
                 Grain::ELEMENT,
                 &mut state.velocities,
@@ -231,12 +247,26 @@ impl FemBody {
                 |i, v, taken| {
                     let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
                     let free = *v + (f * inv_mass[i] + gravity) * dt;
+                    // Strain-rate damping from the substep's starting velocities, limited per
+                    // vertex (see `super::viscosity`).
+                    let dv_visc = if beta > 0.0 && inv_mass[i] > 0.0 {
+                        let fv = gather(rest, i, |k| visc[k / 4].forces[k % 4]);
+                        let mut g = 0.0;
+                        for &k in
+                            &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize]
+                        {
+                            g += visc[k as usize / 4].bound[k as usize % 4];
+                        }
+                        fv * (dt / (rest.masses[i] + dt * g))
+                    } else {
+                        Vector::ZERO
+                    };
                     if b < 1.0 {
                         let count = (rest.start[i + 1] - rest.start[i]) as Real;
                         let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
                         *v = *v * b + avg * (1.0 - b);
                     }
-                    *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
+                    *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp + dv_visc;
                     *taken = free - *v;
                 },
             );

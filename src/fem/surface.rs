@@ -82,7 +82,7 @@ impl Default for SurfaceCoupling {
         SurfaceCoupling {
             enabled: true,
             iterations: 8,
-            push_out: 0.5,
+            push_out: 0.1,
             max_push_speed: 1.0,
             co_integrate: true,
         }

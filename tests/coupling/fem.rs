@@ -155,6 +155,22 @@ fn box_on_block(
         run.sink = run.sink.max(top0 - bottom);
         run.max_offset = run.max_offset.max(Vector::new(c.x, 0.0, c.z).length());
         run.heights.push(c.y);
+        if std::env::var("TRACE").is_ok() && (run.heights.len() % 15 == 0 || run.heights.len() < 12) {
+            let tilt = (rb.rotation() * Vector::Y).angle_between(Vector::Y);
+            let r = b.report();
+            if r.min_volume_ratio < 0.8 && std::env::var("WORST").is_ok() {
+                let x = b.positions();
+                for (t, rest) in b.tets().iter().zip(b.tet_rest()) {
+                    let c = t.map(|i| x[i as usize]);
+                    let j = pliant::fem::kernel::signed_volume(c) / rest.volume;
+                    if j < 0.75 {
+                        let m = (c[0] + c[1] + c[2] + c[3]) / 4.0;
+                        println!("    J {j:.2} at {:.3} {:.3} {:.3}", m.x, m.y, m.z);
+                    }
+                }
+            }
+            println!("  f {} x {:.1} z {:.1} mm tilt {:.4} gap {:.1} minJ {:.3} inv {} sub {}", run.heights.len(), 1e3 * c.x, 1e3 * c.z, tilt, 1e3 * gap, r.min_volume_ratio, r.inverted_tets, b.substeps(1.0/60.0));
+        }
         run.final_gap = gap;
         run.healthy &= b.health().is_active();
     }
@@ -173,6 +189,10 @@ fn ratio_case(e: Real, ratio: Real) -> BoxRun {
     let (mut world, h) = block_world(params(e), HALF, [8, 4, 8]);
     let run = box_on_block(&mut world, h, 0.5, ratio * BLOCK_MASS, 0.01, 300);
     run.print(&format!("E {e:.0} Pa, box : block {ratio} : 1"));
+    if std::env::var("TRACE").is_ok() {
+        let t: Vec<String> = run.heights.iter().step_by(5).map(|y| format!("{:.0}", 1e3 * y)).collect();
+        println!("heights mm every 5 frames: {}", t.join(" "));
+    }
     run
 }
 
@@ -514,4 +534,54 @@ fn ball_rolling_on_a_slab_stays_on_it() {
         "the ball stopped rolling: {:?}",
         rb.linvel()
     );
+}
+
+#[test]
+#[ignore = "probe"]
+fn probe_box_on_block() {
+    let env = |k: &str, d: f32| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
+    let e = env("E", 5e5);
+    let ratio = env("RATIO", 10.0);
+    let hz = env("HZ", 60.0);
+    let sd = env("SD", 0.02);
+    let c = env("CELLS", 1.0) as u32;
+    let mut p = params(e);
+    p.strain_damping = sd;
+    p.damping = env("DAMP", 2.0);
+    let (mut world, h) = block_world(p, HALF, [8 * c, 4 * c, 8 * c]);
+    world.physics.integration_parameters.dt = 1.0 / hz;
+    let frames = (5.0 * hz) as usize;
+    let run = box_on_block(&mut world, h, 0.5, ratio * BLOCK_MASS, 0.01, frames);
+    run.print(&format!("probe E {e} ratio {ratio} hz {hz} sd {sd} cells x{c}"));
+}
+
+#[test]
+#[ignore = "probe"]
+fn probe_flat_box() {
+    let env = |k: &str, d: f32| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
+    let hh = env("HH", 0.1);
+    let mut p = params(env("E", 5e5));
+    p.rigid_frame = env("RF", 1.0) > 0.5;
+    if env("SMOOTH", 1.0) < 0.5 {
+        p.smoothing = pliant::fem::Smoothing::OFF;
+    }
+    p.contact.material.friction = env("MU", 0.5);
+    p.surface.push_out = env("PUSH", 0.5);
+    p.surface.iterations = env("IT", 8.0) as u32;
+    let (mut world, h) = block_world(p, HALF, [8, 4, 8]);
+    let top = top_near(&world.effects[h], 0.0, 0.0, 10.0);
+    let m = 2560.0;
+    let (bh, _) = world.physics.insert(
+        RigidBodyBuilder::dynamic().translation(Vector::new(0.0, top + hh + 0.01, 0.0)),
+        ColliderBuilder::cuboid(0.25, hh, 0.25).density(m / (0.5 * 0.5 * 2.0 * hh)),
+    );
+    for f in 0..300 {
+        world.step();
+        let rb = &world.physics.bodies[bh];
+        if f % 30 == 29 {
+            let c = rb.translation();
+            let tilt = (rb.rotation() * Vector::Y).angle_between(Vector::Y);
+            println!("half height {hh}: f {f} x {:.1} z {:.1} y {:.1} mm tilt {tilt:.4}", 1e3 * c.x, 1e3 * c.z, 1e3 * c.y);
+        }
+    }
 }

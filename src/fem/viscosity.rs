@@ -1,0 +1,84 @@
+//! Strain-rate (Kelvin–Voigt) damping of a [`super::FemBody`]: a viscous stress proportional to
+//! the rate of deformation, stiffness-proportional (Rayleigh `beta`):
+//!
+//! ```text
+//! L = [v1 - v0, v2 - v0, v3 - v0] D_s⁻¹          (spatial velocity gradient, D_s current edges)
+//! D = (L + Lᵀ) / 2                               (rate of deformation)
+//! sigma = beta (lambda tr(D) I + 2 mu D)          (Cauchy viscous stress, Pa)
+//! [f1 f2 f3] = -v sigma D_s⁻ᵀ,  f0 = -(f1 + f2 + f3)   (v the current volume)
+//! ```
+//!
+//! A rigid motion has an antisymmetric `L`, so `D = 0`: the damping acts on deformation only,
+//! at any rotation. `sigma` is symmetric, so each tet's forces have zero sum and zero torque.
+//!
+//! Explicitly integrated, this damping would need a substep below `rho h² / (beta E)`. Instead
+//! each vertex takes the viscous force limited by its own stiffness bound: the velocity change
+//! is `dt f_i / (m_i + dt G_i)`, `G_i = sum over its tets of v beta (lambda + 2 mu) |grad N_i|
+//! sum_j |grad N_j|`, a Gershgorin bound of the viscous matrix's row `i`. The update is then a
+//! contraction of the deformation velocities at any substep (it only ever removes kinetic
+//! energy of deformation; unconditionally stable), equal to the viscous force where the
+//! viscosity is weak and to a relaxation toward the neighbours' velocities where it is strong.
+//! The per-vertex scaling breaks the exact momentum balance; the step restores the body's
+//! linear and angular momentum afterwards with the rest of what damping took.
+
+use super::kernel::edge_matrix;
+use super::material::Material;
+use super::rest::FemRest;
+use crate::math::{Matrix, Real, Vector};
+use crate::par::{self, Grain};
+
+/// One tet's viscous corner forces (N) and the corners' stiffness bounds `G` (N s/m).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct ViscousOut {
+    pub forces: [Vector; 4],
+    pub bound: [Real; 4],
+}
+
+/// Below this volume ratio a tet is too flat for its current `D_s⁻¹`: it gets no viscous
+/// force (the elastic forces of its recovery do the work).
+const FLAT: Real = 0.05;
+
+/// The viscous forces and bounds of every tet (parallel over tets).
+pub(super) fn viscous_pass(
+    rest: &FemRest,
+    material: &Material,
+    beta: Real,
+    x: &[Vector],
+    v: &[Vector],
+    out: &mut [ViscousOut],
+) {
+    let (lambda, mu) = (beta * material.lambda, beta * material.mu);
+    let modulus = lambda + 2.0 * mu;
+    par::fill(Grain::ELEMENT, out, |t| {
+        let tet = rest.tets[t];
+        let ds = edge_matrix(tet.map(|i| x[i as usize]));
+        let det = ds.determinant();
+        let volume = det / 6.0;
+        if volume <= FLAT * rest.rest[t].volume {
+            return ViscousOut::default();
+        }
+        let inv = ds.inverse();
+        let vd = edge_matrix(tet.map(|i| v[i as usize]));
+        let l = vd * inv;
+        let d = (l + l.transpose()) * 0.5;
+        let tr = d.x_axis.x + d.y_axis.y + d.z_axis.z;
+        let sigma = Matrix::from_diagonal(Vector::splat(lambda * tr)) + d * (2.0 * mu);
+        let h = sigma * inv.transpose() * (-volume);
+        let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
+        // Shape-function gradients: the rows of D_s⁻¹ for corners 1..3, minus their sum for 0.
+        let it = inv.transpose();
+        let g = [
+            -(it.x_axis + it.y_axis + it.z_axis),
+            it.x_axis,
+            it.y_axis,
+            it.z_axis,
+        ]
+        .map(|g| g.length());
+        let sum: Real = g.iter().sum();
+        let k = volume * modulus * sum;
+        ViscousOut {
+            forces: [-(f1 + f2 + f3), f1, f2, f3],
+            bound: g.map(|gi| k * gi),
+        }
+    });
+}
