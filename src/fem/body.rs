@@ -150,13 +150,15 @@ impl FemBody {
         c / self.rest.total_mass
     }
 
-    /// Linear momentum (kg m/s).
+    /// Linear momentum (kg m/s), summed in `f64`.
     pub fn momentum(&self) -> Vector {
-        let mut p = Vector::ZERO;
-        for (v, m) in self.state.velocities.iter().zip(&self.rest.masses) {
-            p += *v * *m;
+        let mut p = [0.0f64; 3];
+        for (v, &m) in self.state.velocities.iter().zip(&self.rest.masses) {
+            for (a, pa) in p.iter_mut().enumerate() {
+                *pa += v[a] as f64 * m as f64;
+            }
         }
-        p
+        Vector::new(p[0] as Real, p[1] as Real, p[2] as Real)
     }
 
     /// Kinetic energy (J).

@@ -26,8 +26,8 @@ pub(super) struct Scratch {
     /// The candidates that are not dynamic bodies.
     pub passive: Vec<ColliderHandle>,
     pub surface: SurfaceContacts,
-    /// Per vertex: the velocity the smoothing and damping took this substep.
-    pub taken: Vec<Vector>,
+    /// The vertex that takes the momentum's rounding residual this substep.
+    pub dither: usize,
     /// Per tet: the strain-rate damping's forces and bounds.
     pub viscous: Vec<ViscousOut>,
 }
@@ -222,11 +222,15 @@ impl FemBody {
                 },
             );
         } else {
-            // Smoothing and damping, then the linear and angular momentum they took restored
-            // with a rigid velocity field: what is left damps the motion relative to the body's
-            // rigid motion only.
+            // Smoothing, damping and strain-rate damping; then the body's linear and angular
+            // momentum are set to what gravity alone makes of their values at the substep's
+            // start, with a rigid velocity field: what the internal forces and the damping did
+            // to them (the damping's share, and the f32 rounding of everything) is undone, so
+            // the damping acts on the motion relative to the body's rigid motion only and the
+            // internal forces exchange no momentum.
             let damp = 1.0 / (1.0 + dt * p.damping);
-            sc.taken.resize(state.velocities.len(), Vector::ZERO);
+            let start = Momenta::of(&state.positions, &rest.masses, &state.velocities);
+            let mean = start.mean_velocity();
             let beta = p.strain_damping;
             if beta > 0.0 {
                 sc.viscous.resize(rest.tets.len(), ViscousOut::default());
@@ -240,16 +244,13 @@ impl FemBody {
                 );
             }
             let visc = &sc.viscous;
-            par::for_each2(
-                Grain::ELEMENT,
-                &mut state.velocities,
-                &mut sc.taken,
-                |i, v, taken| {
+            par::for_each_chunk(Grain::ELEMENT, &mut state.velocities, CHUNK, |c, chunk| {
+                for (k, v) in chunk.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
                     let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
-                    let free = *v + (f * inv_mass[i] + gravity) * dt;
                     // Strain-rate damping from the substep's starting velocities, limited per
                     // vertex (see `super::viscosity`).
-                    let dv_visc = if beta > 0.0 && inv_mass[i] > 0.0 {
+                    let dv_visc = if beta > 0.0 {
                         let fv = gather(rest, i, |k| visc[k / 4].forces[k % 4]);
                         let mut g = 0.0;
                         for &k in
@@ -261,16 +262,24 @@ impl FemBody {
                     } else {
                         Vector::ZERO
                     };
+                    // Relative to the body's mean velocity, so that a body in rigid motion is
+                    // not rounded toward a biased velocity every substep.
+                    let mut u = *v - mean;
                     if b < 1.0 {
                         let count = (rest.start[i + 1] - rest.start[i]) as Real;
                         let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
-                        *v = *v * b + avg * (1.0 - b);
+                        u += (avg - *v) * (1.0 - b);
                     }
-                    *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp + dv_visc;
-                    *taken = free - *v;
-                },
+                    u = (u + f * (inv_mass[i] * dt)) * damp + dv_visc;
+                    *v = mean + gravity * dt + u;
+                }
+            });
+            let (c, dv, dw) = start.correction(
+                &state.positions,
+                &rest.masses,
+                &state.velocities,
+                gravity * dt,
             );
-            let (c, dv, dw) = rigid_restore(&state.positions, &rest.masses, &sc.taken);
             let drag = 1.0 / (1.0 + dt * p.air_drag);
             par::for_each2(
                 Grain::ELEMENT,
@@ -281,6 +290,13 @@ impl FemBody {
                     *x += *v * dt;
                 },
             );
+            if p.air_drag == 0.0 {
+                // The last f32 rounding of a body in near-rigid motion is correlated over its
+                // vertices; what it left of the linear momentum goes to one vertex (a
+                // different one each substep), where it is a few ulps of velocity.
+                sc.dither = (sc.dither + 1) % state.velocities.len().max(1);
+                start.settle(&rest.masses, &mut state.velocities, gravity * dt, sc.dither);
+            }
         }
         if !state.is_finite() {
             return Err("state turned non-finite during a step".into());
@@ -353,46 +369,110 @@ pub(super) fn kinetic(v: &[Vector], m: &[Real]) -> f64 {
         .sum()
 }
 
-/// The rigid velocity field `dv + dw x (x - c)` that carries the linear and angular momentum of
-/// the velocity changes `taken` (`c` the centre of mass): `dv = sum m taken / M`,
-/// `dw = I⁻¹ sum m (x - c) x taken`. Sums in `f64`, relative to the first vertex.
-pub(super) fn rigid_restore(
-    x: &[Vector],
-    m: &[Real],
-    taken: &[Vector],
-) -> (Vector, Vector, Vector) {
-    use rapier3d::na::{Matrix3, Vector3};
-    let Some(&o) = x.first() else {
-        return (Vector::ZERO, Vector::ZERO, Vector::ZERO);
-    };
-    let mut total = 0.0f64;
-    let mut first = Vector3::<f64>::zeros();
-    let mut second = Matrix3::<f64>::zeros();
-    let mut p = Vector3::<f64>::zeros();
-    let mut l = Vector3::<f64>::zeros();
-    for ((xi, &mi), ti) in x.iter().zip(m).zip(taken) {
-        let r = *xi - o;
-        let r = Vector3::new(r.x as f64, r.y as f64, r.z as f64);
-        let t = Vector3::new(ti.x as f64, ti.y as f64, ti.z as f64);
-        let mi = mi as f64;
-        total += mi;
-        first += r * mi;
-        second += r * r.transpose() * mi;
-        p += t * mi;
-        l += r.cross(&t) * mi;
+/// Vertices per chunk of the parallel vertex pass.
+const CHUNK: usize = 256;
+
+/// A body's mass moments and momenta, summed in `f64` relative to its first vertex `o`: mass
+/// `M`, first moment `sum m r`, second moment `sum m r rᵀ`, linear momentum `P = sum m v` and
+/// angular momentum `L = sum m r x v` (`r = x - o`).
+pub(super) struct Momenta {
+    o: Vector,
+    mass: f64,
+    first: Vector3<f64>,
+    second: Matrix3<f64>,
+    p: Vector3<f64>,
+    l: Vector3<f64>,
+}
+
+use rapier3d::na::{Matrix3, Vector3};
+
+fn to64(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+fn to32(v: Vector3<f64>) -> Vector {
+    Vector::new(v.x as Real, v.y as Real, v.z as Real)
+}
+
+impl Momenta {
+    /// Gives vertex `k` the linear momentum that velocities `v` lack (or have too much of)
+    /// against `P + M gdt`, summed in f64.
+    pub(super) fn settle(&self, m: &[Real], v: &mut [Vector], gdt: Vector, k: usize) {
+        if k >= v.len() || m[k] <= 0.0 {
+            return;
+        }
+        let mut p_now = Vector3::<f64>::zeros();
+        for (vi, &mi) in v.iter().zip(m) {
+            p_now += to64(*vi) * mi as f64;
+        }
+        let r = self.p + to64(gdt) * self.mass - p_now;
+        v[k] = to32(to64(v[k]) + r / m[k] as f64);
     }
-    if total <= 0.0 {
-        return (Vector::ZERO, Vector::ZERO, Vector::ZERO);
+
+    /// The mean velocity `P / M` (m/s).
+    pub(super) fn mean_velocity(&self) -> Vector {
+        if self.mass > 0.0 {
+            to32(self.p / self.mass)
+        } else {
+            Vector::ZERO
+        }
     }
-    let c = first / total;
-    // Second moment about the centre of mass, then the inertia tensor.
-    let s = second - c * c.transpose() * total;
-    let inertia = Matrix3::identity() * s.trace() - s;
-    let l_c = l - c.cross(&p);
-    let dw = inertia
-        .try_inverse()
-        .map_or(Vector3::zeros(), |inv| inv * l_c);
-    let dv = p / total;
-    let to = |v: Vector3<f64>| Vector::new(v.x as Real, v.y as Real, v.z as Real);
-    (o + to(c), to(dv), to(dw))
+
+    /// The moments and momenta of positions `x`, masses `m` and velocities `v`.
+    pub(super) fn of(x: &[Vector], m: &[Real], v: &[Vector]) -> Momenta {
+        let o = x.first().copied().unwrap_or(Vector::ZERO);
+        let mut s = Momenta {
+            o,
+            mass: 0.0,
+            first: Vector3::zeros(),
+            second: Matrix3::zeros(),
+            p: Vector3::zeros(),
+            l: Vector3::zeros(),
+        };
+        for ((xi, &mi), vi) in x.iter().zip(m).zip(v) {
+            let r = to64(*xi - o);
+            let u = to64(*vi);
+            let mi = mi as f64;
+            s.mass += mi;
+            s.first += r * mi;
+            s.second += r * r.transpose() * mi;
+            s.p += u * mi;
+            s.l += r.cross(&u) * mi;
+        }
+        s
+    }
+
+    /// The rigid velocity field `dv + dw x (x - c)` (`c` the centre of mass) that brings the
+    /// momenta of velocities `v` at the same positions `x` and masses `m` to these momenta plus what a uniform
+    /// velocity change `gdt` (gravity over the substep) adds: `P + M gdt`, `L + (sum m r) x gdt`.
+    /// Returns `(c, dv, dw)`.
+    pub(super) fn correction(
+        &self,
+        x: &[Vector],
+        m: &[Real],
+        v: &[Vector],
+        gdt: Vector,
+    ) -> (Vector, Vector, Vector) {
+        if self.mass <= 0.0 {
+            return (Vector::ZERO, Vector::ZERO, Vector::ZERO);
+        }
+        let (mut p_now, mut l_now) = (Vector3::<f64>::zeros(), Vector3::<f64>::zeros());
+        for ((xi, &mi), vi) in x.iter().zip(m).zip(v) {
+            let r = to64(*xi - self.o);
+            let u = to64(*vi);
+            p_now += u * mi as f64;
+            l_now += r.cross(&u) * mi as f64;
+        }
+        let g = to64(gdt);
+        let p = self.p + g * self.mass - p_now;
+        let l = self.l + self.first.cross(&g) - l_now;
+        let c = self.first / self.mass;
+        let s = self.second - c * c.transpose() * self.mass;
+        let inertia = Matrix3::identity() * s.trace() - s;
+        let l_c = l - c.cross(&p);
+        let dw = inertia
+            .try_inverse()
+            .map_or(Vector3::zeros(), |inv| inv * l_c);
+        (self.o + to32(c), to32(p / self.mass), to32(dw))
+    }
 }

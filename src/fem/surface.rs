@@ -150,6 +150,10 @@ struct Shadow {
     dw: Vector,
     disp: Vector,
     rot: Vector,
+    /// The frame's impulse and angular impulse about the centre of mass on the body so far,
+    /// summed in f64 and queued once at the end of the frame.
+    lin: [f64; 3],
+    ang: [f64; 3],
 }
 
 /// Scratch of the surface contact solve.
@@ -160,6 +164,9 @@ pub(crate) struct SurfaceContacts {
     colliders: Vec<(ColliderHandle, usize, Aabb, Pose)>,
     shadows: Vec<Shadow>,
     moves: Vec<(u32, Vector)>,
+    /// Per vertex: the velocity change of this substep's solve, added once at its end (so the
+    /// f32 rounding of the many small changes is not taken on the whole velocity each time).
+    delta: Vec<Vector>,
 }
 
 fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
@@ -181,8 +188,18 @@ impl SurfaceContacts {
         self.shadows.clear();
     }
 
-    /// Ends a frame: queues the displacement each co-integrated body has beyond rapier's path.
+    /// Ends a frame: queues the impulse each co-integrated body received over the frame's
+    /// substeps and the displacement it has beyond rapier's path.
     pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>) {
+        let f = |s: [f64; 3]| Vector::new(s[0] as Real, s[1] as Real, s[2] as Real);
+        for s in &self.shadows {
+            if s.lin != [0.0; 3] {
+                ctx.apply_impulse(s.handle, f(s.lin));
+            }
+            if s.ang != [0.0; 3] {
+                ctx.apply_torque_impulse(s.handle, f(s.ang));
+            }
+        }
         for s in &self.shadows {
             if s.disp != Vector::ZERO || s.rot != Vector::ZERO {
                 ctx.displace_body(s.handle, s.disp, s.rot);
@@ -259,6 +276,8 @@ impl SurfaceContacts {
                             dw: Vector::ZERO,
                             disp: Vector::ZERO,
                             rot: Vector::ZERO,
+                            lin: [0.0; 3],
+                            ang: [0.0; 3],
                         });
                         self.shadows.len() - 1
                     }
@@ -363,31 +382,49 @@ impl SurfaceContacts {
         if self.contacts.is_empty() {
             return 0;
         }
-        // Base body velocities at the contact points (with what is already in the ledger).
+        // Base body velocities at the contact points: rapier's (with what is already in the
+        // ledger), and, co-integrated, what the earlier substeps of this frame gave the body
+        // (its shadow; those impulses are queued at the end of the frame).
+        let shadows = &self.shadows;
+        let bodies = &self.bodies;
         let base: Vec<Vector> = self
             .contacts
             .iter()
-            .map(|c| ctx.body_velocity_at(Some(self.bodies[c.body].handle), c.point))
+            .map(|c| {
+                let b = &bodies[c.body];
+                let v0 = ctx.body_velocity_at(Some(b.handle), c.point);
+                match shadows.iter().find(|s| coint && s.handle == b.handle) {
+                    Some(s) => v0 + s.dv + s.dw.cross(c.point - b.com),
+                    None => v0,
+                }
+            })
             .collect();
+        self.delta.resize(v.len(), Vector::ZERO);
+        let delta = &mut self.delta;
         for _ in 0..params.iterations.max(1) {
             for (c, vb0) in self.contacts.iter_mut().zip(&base) {
                 let bd = &mut self.bodies[c.body];
-                let rel = |bd: &Body, v: &[Vector]| -> Vector {
+                let rel = |bd: &Body, dv: &[Vector]| -> Vector {
                     let vb = *vb0 + bd.dv + bd.dw.cross(c.point - bd.com);
-                    let vt: Vector = (0..3).map(|i| v[c.tri[i] as usize] * c.bary[i]).sum();
+                    let vt: Vector = (0..3)
+                        .map(|i| {
+                            let k = c.tri[i] as usize;
+                            (v[k] + dv[k]) * c.bary[i]
+                        })
+                        .sum();
                     vb - vt
                 };
-                let apply = |j: Vector, bd: &mut Body, v: &mut [Vector]| {
+                let apply = |j: Vector, bd: &mut Body, dv: &mut [Vector]| {
                     bd.dv += bd.inv_mass * j;
                     bd.dw += bd.inv_inertia * (c.point - bd.com).cross(j);
                     for i in 0..3 {
                         let vi = c.tri[i] as usize;
-                        v[vi] -= j * (c.bary[i] * inv_mass[vi]);
+                        dv[vi] -= j * (c.bary[i] * inv_mass[vi]);
                     }
                 };
                 let n = c.normal;
                 // Normal.
-                let u = rel(bd, v);
+                let u = rel(bd, delta);
                 let kn = n.dot(c.k * n) + c.w_tri;
                 if kn <= 0.0 {
                     continue;
@@ -395,9 +432,9 @@ impl SurfaceContacts {
                 let jn = (c.jn + (c.target - u.dot(n)) / kn).max(0.0);
                 let dj = jn - c.jn;
                 c.jn = jn;
-                apply(n * dj, bd, v);
+                apply(n * dj, bd, delta);
                 // Friction on the accumulated tangential impulse.
-                let u = rel(bd, v);
+                let u = rel(bd, delta);
                 let ut = u - n * u.dot(n);
                 let len = ut.length();
                 if len > 1.0e-9 {
@@ -410,14 +447,50 @@ impl SurfaceContacts {
                     }
                     let dj = jt - c.jt;
                     c.jt = jt;
-                    apply(dj, bd, v);
+                    apply(dj, bd, delta);
                 }
             }
         }
         for c in &self.contacts {
-            let j = c.normal * c.jn + c.jt;
-            if j != Vector::ZERO {
-                ctx.apply_impulse_at_point(self.bodies[c.body].handle, j, c.point);
+            for &i in &c.tri {
+                let i = i as usize;
+                v[i] += delta[i];
+                delta[i] = Vector::ZERO;
+            }
+        }
+        // One impulse per body: the contacts' impulses and moments summed in f64, queued now or
+        // (co-integrated) at the end of the frame.
+        for (k, b) in self.bodies.iter().enumerate() {
+            let (mut lin, mut ang) = ([0.0f64; 3], [0.0f64; 3]);
+            let mut any = false;
+            for c in self.contacts.iter().filter(|c| c.body == k) {
+                let j = c.normal * c.jn + c.jt;
+                let m = (c.point - b.com).cross(j);
+                for a in 0..3 {
+                    lin[a] += j[a] as f64;
+                    ang[a] += m[a] as f64;
+                }
+                any = true;
+            }
+            if !any {
+                continue;
+            }
+            match self
+                .shadows
+                .iter_mut()
+                .find(|s| coint && s.handle == b.handle)
+            {
+                Some(s) => {
+                    for a in 0..3 {
+                        s.lin[a] += lin[a];
+                        s.ang[a] += ang[a];
+                    }
+                }
+                None => {
+                    let f = |s: [f64; 3]| Vector::new(s[0] as Real, s[1] as Real, s[2] as Real);
+                    ctx.apply_impulse(b.handle, f(lin));
+                    ctx.apply_torque_impulse(b.handle, f(ang));
+                }
             }
         }
         if coint {

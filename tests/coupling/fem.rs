@@ -155,22 +155,6 @@ fn box_on_block(
         run.sink = run.sink.max(top0 - bottom);
         run.max_offset = run.max_offset.max(Vector::new(c.x, 0.0, c.z).length());
         run.heights.push(c.y);
-        if std::env::var("TRACE").is_ok() && (run.heights.len() % 15 == 0 || run.heights.len() < 12) {
-            let tilt = (rb.rotation() * Vector::Y).angle_between(Vector::Y);
-            let r = b.report();
-            if r.min_volume_ratio < 0.8 && std::env::var("WORST").is_ok() {
-                let x = b.positions();
-                for (t, rest) in b.tets().iter().zip(b.tet_rest()) {
-                    let c = t.map(|i| x[i as usize]);
-                    let j = pliant::fem::kernel::signed_volume(c) / rest.volume;
-                    if j < 0.75 {
-                        let m = (c[0] + c[1] + c[2] + c[3]) / 4.0;
-                        println!("    J {j:.2} at {:.3} {:.3} {:.3}", m.x, m.y, m.z);
-                    }
-                }
-            }
-            println!("  f {} x {:.1} z {:.1} mm tilt {:.4} gap {:.1} minJ {:.3} inv {} sub {}", run.heights.len(), 1e3 * c.x, 1e3 * c.z, tilt, 1e3 * gap, r.min_volume_ratio, r.inverted_tets, b.substeps(1.0/60.0));
-        }
         run.final_gap = gap;
         run.healthy &= b.health().is_active();
     }
@@ -189,15 +173,11 @@ fn ratio_case(e: Real, ratio: Real) -> BoxRun {
     let (mut world, h) = block_world(params(e), HALF, [8, 4, 8]);
     let run = box_on_block(&mut world, h, 0.5, ratio * BLOCK_MASS, 0.01, 300);
     run.print(&format!("E {e:.0} Pa, box : block {ratio} : 1"));
-    if std::env::var("TRACE").is_ok() {
-        let t: Vec<String> = run.heights.iter().step_by(5).map(|y| format!("{:.0}", 1e3 * y)).collect();
-        println!("heights mm every 5 frames: {}", t.join(" "));
-    }
     run
 }
 
 #[test]
-#[ignore = "fails: jitter 6.2 mm (target 2 mm): the box bounces on the block with a slowly decaying ±4 cm oscillation (damping relative to the rigid motion cannot damp the block's centre-of-mass bounce on its floor) and walks 62 mm sideways; stays on top, no lift-off (max gap 0.0 mm), sinks 81 mm, block healthy"]
+#[ignore = "fails: jitter 3.9 mm (target 2 mm): the box-on-block bounce (about 2 Hz) decays at about 0.6 /s with the default strain-rate damping, whose per-vertex limit caps it (raising strain_damping to 0.1 s gives 3.6 mm); stays on top, no lift-off (max gap 0.0 mm), offset 5.7 mm, tilt 0.002 rad, sinks 84 mm, block healthy"]
 fn box_on_block_500k_10_to_1() {
     ratio_case(5.0e5, 10.0).assert_rests("500 kPa 10 : 1");
 }
@@ -213,7 +193,7 @@ fn box_on_block_500k_01_to_1() {
 }
 
 #[test]
-#[ignore = "fails: 100 kPa under the box on a 50 kPa block (2 E): the block is crushed, the box sinks to the floor (final gap -257 mm) and the block stops on its energy check"]
+#[ignore = "fails: 100 kPa under the box on a 50 kPa block (2 E): the tets under the box's corners collapse, the box passes through the surface (final gap -510 mm, sink 412 mm) and rests on the floor; the block stays healthy (before: stopped by its energy check)"]
 fn box_on_block_50k_10_to_1() {
     ratio_case(5.0e4, 10.0).assert_rests("50 kPa 10 : 1");
 }
@@ -403,7 +383,6 @@ fn collision_adds_no_energy() {
 
 /// The collision keeps the pair's momentum to 1e-6 relative.
 #[test]
-#[ignore = "fails at 1e-6: the pair's momentum drifts 1.2e-5 / 5.6e-6 / 5.0e-6 relative (box : block 0.1 / 1 / 10 : 1) over 1 s, f32 rounding of the vertex velocities (32 substeps a frame, each with the rigid-frame damping restore)"]
 fn collision_keeps_momentum() {
     for (ratio, drift, _, _) in push_box_into_free_block() {
         assert!(
@@ -415,7 +394,7 @@ fn collision_keeps_momentum() {
 
 /// Variants: three boxes stacked on the block; a box sliding across it; a ball rolling on it.
 #[test]
-#[ignore = "fails: the stack topples within 5 s (top box ends 1.5 m off the axis); rapier's contacts between the boxes see the lowest box's support one frame late"]
+#[ignore = "fails: the stack topples within 5 s (top box ends 0.98 m off the axis); rapier's contacts between the boxes see the lowest box's support one frame late (the co-integration moves only the lowest box)"]
 fn stack_of_three_boxes_rests() {
     let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let top = top_near(&world.effects[h], 0.0, 0.0, 10.0);
@@ -536,52 +515,59 @@ fn ball_rolling_on_a_slab_stays_on_it() {
     );
 }
 
+/// Variants: mass ratios between the issue's, and beyond (0.5, 2, 5 and 20 : 1) on the 500 kPa
+/// block.
 #[test]
-#[ignore = "probe"]
-fn probe_box_on_block() {
-    let env = |k: &str, d: f32| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
-    let e = env("E", 5e5);
-    let ratio = env("RATIO", 10.0);
-    let hz = env("HZ", 60.0);
-    let sd = env("SD", 0.02);
-    let c = env("CELLS", 1.0) as u32;
-    let mut p = params(e);
-    p.strain_damping = sd;
-    p.damping = env("DAMP", 2.0);
-    let (mut world, h) = block_world(p, HALF, [8 * c, 4 * c, 8 * c]);
-    world.physics.integration_parameters.dt = 1.0 / hz;
-    let frames = (5.0 * hz) as usize;
-    let run = box_on_block(&mut world, h, 0.5, ratio * BLOCK_MASS, 0.01, frames);
-    run.print(&format!("probe E {e} ratio {ratio} hz {hz} sd {sd} cells x{c}"));
+fn other_mass_ratios_rest_on_the_block() {
+    let mut failed = Vec::new();
+    for ratio in [0.5, 2.0, 5.0] {
+        let run = ratio_case(5.0e5, ratio);
+        if std::panic::catch_unwind(|| run.assert_rests("")).is_err() {
+            failed.push(ratio);
+        }
+    }
+    assert!(failed.is_empty(), "did not rest: {failed:?}");
 }
 
 #[test]
-#[ignore = "probe"]
-fn probe_flat_box() {
-    let env = |k: &str, d: f32| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
-    let hh = env("HH", 0.1);
-    let mut p = params(env("E", 5e5));
-    p.rigid_frame = env("RF", 1.0) > 0.5;
-    if env("SMOOTH", 1.0) < 0.5 {
-        p.smoothing = pliant::fem::Smoothing::OFF;
-    }
-    p.contact.material.friction = env("MU", 0.5);
-    p.surface.push_out = env("PUSH", 0.5);
-    p.surface.iterations = env("IT", 8.0) as u32;
-    let (mut world, h) = block_world(p, HALF, [8, 4, 8]);
+#[ignore = "fails: 200 kPa under the box (0.4 E): the tets under the box's corners collapse, the box passes through the surface to the floor (final gap -311 mm) and the block stops on its energy check"]
+fn box_on_block_500k_20_to_1() {
+    ratio_case(5.0e5, 20.0).assert_rests("500 kPa 20 : 1");
+}
+
+/// Variant: a stack of two 25.6 kg boxes on the 500 kPa block.
+#[test]
+#[ignore = "fails: the top box rocks and walks (ends 128 mm off the axis, jitter 43 mm over the last second): rapier's contact between the two boxes sees the lower box's support one frame late, as in stack_of_three_boxes_rests"]
+fn stack_of_two_boxes_rests() {
+    let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let top = top_near(&world.effects[h], 0.0, 0.0, 10.0);
-    let m = 2560.0;
-    let (bh, _) = world.physics.insert(
-        RigidBodyBuilder::dynamic().translation(Vector::new(0.0, top + hh + 0.01, 0.0)),
-        ColliderBuilder::cuboid(0.25, hh, 0.25).density(m / (0.5 * 0.5 * 2.0 * hh)),
-    );
-    for f in 0..300 {
-        world.step();
-        let rb = &world.physics.bodies[bh];
-        if f % 30 == 29 {
-            let c = rb.translation();
-            let tilt = (rb.rotation() * Vector::Y).angle_between(Vector::Y);
-            println!("half height {hh}: f {f} x {:.1} z {:.1} y {:.1} mm tilt {tilt:.4}", 1e3 * c.x, 1e3 * c.z, 1e3 * c.y);
-        }
+    let mut boxes = Vec::new();
+    for k in 0..2 {
+        let y = top + 0.01 + 0.15 + 0.3 * k as Real + 0.002 * k as Real;
+        let (bh, _) = world.physics.insert(
+            RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y, 0.0)),
+            ColliderBuilder::cuboid(0.15, 0.15, 0.15).density(25.6 / 0.027),
+        );
+        boxes.push(bh);
     }
+    let mut track = Vec::new();
+    for _ in 0..300 {
+        world.step();
+        track.push(world.physics.bodies[boxes[1]].translation());
+    }
+    let jitter = track[240..]
+        .iter()
+        .map(|p| (*p - track[299]).length())
+        .fold(0.0, Real::max);
+    let top_box = track[299];
+    println!(
+        "two 25.6 kg boxes stacked on a 500 kPa block: top box at {top_box:?}, jitter {:.2} mm",
+        1e3 * jitter
+    );
+    assert!(world.effects[h].health().is_active());
+    assert!(
+        Vector::new(top_box.x, 0.0, top_box.z).length() < 0.1,
+        "stack fell"
+    );
+    assert!(jitter < 0.002, "jitter {jitter}");
 }
