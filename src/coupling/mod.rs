@@ -29,27 +29,44 @@
 //!   then a position pass that removes the penetration below the contact thickness by moving
 //!   the triangle's vertices and the body's shadow apart in proportion to their inverse masses
 //!   (no velocity change, no momentum).
-//! - **When each side feels it.** The soft vertices at once, in the substep. The rapier body
-//!   through the ledger at the end of the stage: the impulses (its velocity) and the
-//!   displacement its shadow has beyond rapier's path
+//! - **When each side feels it.** The soft vertices at once, in the substep (the solve works
+//!   on per-vertex velocity changes, added once at its end). The rapier body through the
+//!   ledger at the end of the stage: the impulses of all the frame's substeps, summed in f64
+//!   and queued once (its velocity), and the displacement its shadow has beyond rapier's path
 //!   ([`StepContext::displace_body`](crate::StepContext::displace_body)), so it ends the frame
 //!   where the substepped motion has it, not one frame late.
 //! - **Why it rests.** A resting body is caught within the substep its gravity-driven path
 //!   reaches the contact thickness, and stays there: its end-of-frame position no longer sinks
-//!   by the frame's `g dt²` nor bounces on a lagged correction (box on a 500 kPa block,
-//!   box : block 1 : 1 and 0.1 : 1: < 0.1 mm of jitter). Its velocity after the stage holds the
-//!   support rapier's next gravity step uses up.
+//!   by the frame's `g dt²` nor bounces on a lagged correction. Its velocity after the stage
+//!   holds the support rapier's next gravity step uses up. The position pass removes only a
+//!   tenth of the depth per substep ([`SurfaceCoupling::push_out`](crate::fem::SurfaceCoupling),
+//!   default `0.1`): it moves vertices without a force, and at `0.5` those moves fed a slow
+//!   walk of a heavy box along the mesh's diagonal (2560 kg on a 256 kg, 500 kPa block: 100 mm
+//!   and 0.06 rad in 5 s, at dt 1/60 and 1/240 alike, for a flat and a tall box alike; 2 mm at
+//!   `0.1`). The bounce of a heavy body on the block (the body-on-block spring) is damped by the
+//!   strain-rate damping ([`FemParameters::strain_damping`](crate::fem::FemParameters)), which
+//!   acts on the block's rate of deformation and so on that spring. Measured (tests/coupling,
+//!   jitter over the last second of 5 s): box : block 0.1, 0.5, 1, 2 and 5 : 1 on 500 kPa and
+//!   0.1 and 1 : 1 on 50 kPa below 0.5 mm; 10 : 1 on 500 kPa 3.9 mm.
 //! - **Why it adds no energy and keeps momentum.** Every impulse is applied equal and opposite
 //!   to the triangle's vertices and the body; the position pass and the displacement exchange
-//!   no momentum and only remove penetration. Damping acts on deformation only
-//!   ([`FemParameters::damping`](crate::fem::FemParameters::damping)). Measured (tests/coupling):
-//!   a box pushed into a free block at 1 m/s, gravity off, never has more kinetic plus elastic
-//!   energy than at the start; the pair's momentum drifts 2.5e-6 to 6.4e-6 relative in 1 s
-//!   (f32 rounding).
+//!   no momentum and only remove penetration. Damping acts on deformation only: the body's
+//!   linear and angular momentum after the internal forces and the damping are set, in f64, to
+//!   their values at the substep's start plus gravity's, and the vertex update works on the
+//!   velocities relative to the body's mean velocity, so f32 rounding does not drift either
+//!   (the last rounding residual of the linear momentum goes to one vertex per substep).
+//!   Measured (tests/coupling): a box pushed into a free block at 1 m/s, gravity off, never has
+//!   more kinetic plus elastic energy than at the start; the pair's momentum stays within
+//!   3e-10 to 1e-7 relative over 1 s (before: 5e-6 to 1.2e-5).
+//! - **What was tried and not kept.** Two or three passes of the strain-rate damping per
+//!   substep (applied after the elastic update) and a per-vertex limit half as strict both made
+//!   the heavy box's walk worse (offset 40 to 220 mm); a larger `strain_damping` does not damp
+//!   the bounce more (3.6 mm at 0.1 s): the per-vertex limit caps it.
 //! - **Limits.** Vertices do not test dynamic colliders (the triangles do); a body touched by
 //!   two FEM bodies gets each one's displacement; rapier's own contacts between bodies stacked
-//!   on the FEM body still see the support one frame late (a stack of three topples); a sharp
-//!   heavy box (load above about 0.2 E) crushes the corner elements of a coarse mesh.
+//!   on the FEM body still see the support one frame late (stacks of two and three topple); a
+//!   sharp heavy box (load above about 0.3 E) collapses the corner elements of a coarse mesh
+//!   and goes through.
 
 //! # Rigid bodies: ImpulseBody and ShapeMatchBody
 //!

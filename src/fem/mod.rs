@@ -9,7 +9,12 @@
 //!    its incident tets (a gather through precomputed incidence lists, so the result is the same
 //!    for any thread count);
 //! 2. Laplacian velocity smoothing with blend `beta` ([`Smoothing`]);
-//! 3. symplectic Euler: `v = (v + dt (f / m + g)) / (1 + dt c)`, `x += dt v`;
+//! 3. symplectic Euler: `v = (v + dt (f / m + g)) / (1 + dt c)`, `x += dt v`; by default
+//!    ([`FemParameters::rigid_frame`]) the damping `c` and the smoothing act on the velocities
+//!    relative to the body's mean velocity, with the strain-rate damping of
+//!    [`FemParameters::strain_damping`] (a Kelvin–Voigt viscous stress, limited per vertex so
+//!    it is stable at any substep), and the body's linear and angular momentum are then reset
+//!    to their values at the substep's start plus gravity's (summed in f64);
 //! 4. contacts of the vertices with every rapier collider through the shared
 //!    [`crate::coupling::resolve_particle_contacts`] (projection to a thickness, restitution,
 //!    Coulomb friction, reactions on dynamic bodies with mass splitting);

@@ -90,9 +90,9 @@ pub struct FemParameters {
     /// `u *= 1 / (1 + dt_sub c)` (when [`FemParameters::rigid_frame`] is on). It damps
     /// deformation and leaves free flight, spin and the momentum exchanged in collisions
     /// unchanged. Default `2.0`. `0.0` switches it off. Resting and catching: it sets how long
-    /// the body rings after a catch or under a body dropped on it. It cannot damp the body's
-    /// centre-of-mass bounce on its own support: a 2560 kg box on a 256 kg block (500 kPa) still
-    /// rocks ±4 cm a second after landing at 2 /s and at 8 /s alike. Cost: nil.
+    /// the body rings after a catch. It barely damps a heavy body bouncing on the block (the
+    /// block's mass is small beside the body's): that is
+    /// [`FemParameters::strain_damping`]'s job. Cost: nil.
     pub damping: Real,
     /// Strain-rate damping (s): a viscous stress `beta (lambda tr(D) I + 2 mu D)` on the rate
     /// of deformation `D` (Kelvin–Voigt, stiffness-proportional: a vibration mode of angular

@@ -59,8 +59,11 @@ pub struct SurfaceCoupling {
     /// the thickness layer and rocks).
     pub iterations: u32,
     /// Co-integrated: the fraction of the penetration below the contact thickness the position
-    /// pass removes per substep (dimensionless, `[0, 1]`); default `0.5`, lower lets bodies sink
-    /// into the thickness layer, `1` is the stiffest. Classic: the fraction turned into
+    /// pass removes per substep (dimensionless, `[0, 1]`); default `0.1`. Resting: lower lets
+    /// bodies sink into the thickness layer; higher moves the soft vertices more without a
+    /// force, which makes a heavy resting body walk (at `0.5` a box ten times the block's mass
+    /// walks 100 mm and tips 0.06 rad in 5 s; at `0.1`, 2 to 6 mm). Catching is done by the
+    /// velocity pass, not by this. Classic: the fraction turned into
     /// separating velocity per frame (`0.05`; above about `0.2` the bias feeds a bouncing of
     /// bodies resting on soft surfaces).
     pub push_out: Real,

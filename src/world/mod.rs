@@ -99,7 +99,8 @@ impl World {
     ///   [`crate::coupling`]); they are applied to the bodies' velocities at the end of the
     ///   stage. Momentum exchanged in a contact balances (force plus impulse). An effect that
     ///   integrates a body's motion inside its own substeps (the FEM soft body's co-integrated
-    ///   contacts) also queues the *displacement* its impulses imply by the end of the frame
+    ///   contacts, which sum a body's impulses over the frame's substeps and queue them once)
+    ///   also queues the *displacement* its impulses imply by the end of the frame
     ///   ([`StepContext::displace_body`]): applied after the impulses, it moves the body without
     ///   changing its velocity, so the body is where the substepped contact put it instead of
     ///   one frame late.

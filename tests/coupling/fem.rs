@@ -267,6 +267,7 @@ fn blow_up_frame_gives_the_box_nothing() {
     let mut stopped = None;
     for f in 0..120 {
         let v0 = world.physics.bodies[bh].linvel();
+        let y0 = world.physics.bodies[bh].translation().y;
         world.step();
         let v1 = world.physics.bodies[bh].linvel();
         if stopped.is_none() && !world.effects[h].health().is_active() {
@@ -274,11 +275,16 @@ fn blow_up_frame_gives_the_box_nothing() {
             // rapier's gravity only (the box is not touching anything else).
             let kick = (v1 - v0 - world.physics.gravity / 60.0).length();
             assert!(kick < 1e-3, "the box got {kick} m/s from the blow-up frame");
+            // Nor was it moved: no displacement of the co-integrated contact reached it.
+            let y = world.physics.bodies[bh].translation().y;
+            assert!((y - y0).abs() < 0.01, "the box moved {} m", y - y0);
+            // The co-integrated contact queues a frame's impulses only when the frame
+            // completes; whatever else the frame queued is discarded (counted here).
             let t = world.timings();
-            assert!(t.effects[0].discarded > 0, "nothing was discarded");
             println!(
-                "E 1 GPa: stopped at frame {f} ({} substeps), box velocity {v0:?} -> {v1:?}; {:?}",
+                "E 1 GPa: stopped at frame {f} ({} substeps), box velocity {v0:?} -> {v1:?}, {} ledger entries discarded; {:?}",
                 world.effects[h].substeps(1.0 / 60.0),
+                t.effects[0].discarded,
                 world.effects[h].health()
             );
         }
