@@ -42,14 +42,7 @@ fn classic_house_falls_bounces_and_stays_upright() {
         let mut world = classic_world();
         let mut params = FemParameters::classic();
         params.material.model = model;
-        let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
-        let h = world.effects.insert(
-            FemBody::builder(house)
-                .vertex_mass(1.0)
-                .parameters(params)
-                .build()
-                .unwrap(),
-        );
+        let h = world.effects.insert(classic_house(params));
         let start = world.effects[h].center_of_mass().y;
         let (mut impact, mut low, mut apex) = (None, Real::MAX, Real::MIN);
         for f in 0..150 {
@@ -106,6 +99,16 @@ fn classic_house_falls_bounces_and_stays_upright() {
             "{model:?}: volume ratio {ratio}"
         );
     }
+}
+
+/// The classic house (1 kg per vertex) with `params`, dropped from 0.92 m above the floor.
+fn classic_house(params: FemParameters) -> FemBody {
+    let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
+    FemBody::builder(house)
+        .vertex_mass(1.0)
+        .parameters(params)
+        .build()
+        .unwrap()
 }
 
 /// A free cube of 384 tets, without gravity or colliders.
@@ -340,14 +343,7 @@ fn house_scene_positions(threads: usize) -> Vec<Vector> {
         let mut world = classic_world();
         let mut params = FemParameters::classic();
         params.material.model = Model::NeoHookean;
-        let house = TetMesh::house().translated(Vector::new(0.0, -3.0 + 0.92, 0.0));
-        let h = world.effects.insert(
-            FemBody::builder(house)
-                .vertex_mass(1.0)
-                .parameters(params)
-                .build()
-                .unwrap(),
-        );
+        let h = world.effects.insert(classic_house(params));
         for _ in 0..40 {
             world.step();
         }

@@ -402,10 +402,16 @@ fn collision_keeps_momentum() {
 #[test]
 #[ignore = "fails: the stack topples within 5 s (top box ends 0.98 m off the axis); rapier's contacts between the boxes see the lowest box's support one frame late (the co-integration moves only the lowest box)"]
 fn stack_of_three_boxes_rests() {
+    stack_on_block(3);
+}
+
+/// `n` 25.6 kg boxes (0.3 m) stacked on the 500 kPa block, 5 s: the top box stays over the
+/// block's axis (within 0.1 m) with a jitter below 2 mm over the last second.
+fn stack_on_block(n: usize) {
     let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let top = top_near(&world.effects[h], 0.0, 0.0, 10.0);
     let mut boxes = Vec::new();
-    for k in 0..3 {
+    for k in 0..n {
         let y = top + 0.01 + 0.15 + 0.3 * k as Real + 0.002 * k as Real;
         let (bh, _) = world.physics.insert(
             RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y, 0.0)),
@@ -416,7 +422,7 @@ fn stack_of_three_boxes_rests() {
     let mut track = Vec::new();
     for _ in 0..300 {
         world.step();
-        track.push(world.physics.bodies[boxes[2]].translation());
+        track.push(world.physics.bodies[boxes[n - 1]].translation());
     }
     let last = &track[240..];
     let jitter = last
@@ -425,7 +431,7 @@ fn stack_of_three_boxes_rests() {
         .fold(0.0, Real::max);
     let top_box = track[299];
     println!(
-        "three 25.6 kg boxes stacked on a 500 kPa block: top box at {top_box:?}, jitter {:.2} mm, healthy {}",
+        "{n} 25.6 kg boxes stacked on a 500 kPa block: top box at {top_box:?}, jitter {:.2} mm, healthy {}",
         1e3 * jitter,
         world.effects[h].health().is_active()
     );
@@ -545,35 +551,5 @@ fn box_on_block_500k_20_to_1() {
 #[test]
 #[ignore = "fails: the top box rocks and walks (ends 128 mm off the axis, jitter 43 mm over the last second): rapier's contact between the two boxes sees the lower box's support one frame late, as in stack_of_three_boxes_rests"]
 fn stack_of_two_boxes_rests() {
-    let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
-    let top = top_near(&world.effects[h], 0.0, 0.0, 10.0);
-    let mut boxes = Vec::new();
-    for k in 0..2 {
-        let y = top + 0.01 + 0.15 + 0.3 * k as Real + 0.002 * k as Real;
-        let (bh, _) = world.physics.insert(
-            RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y, 0.0)),
-            ColliderBuilder::cuboid(0.15, 0.15, 0.15).density(25.6 / 0.027),
-        );
-        boxes.push(bh);
-    }
-    let mut track = Vec::new();
-    for _ in 0..300 {
-        world.step();
-        track.push(world.physics.bodies[boxes[1]].translation());
-    }
-    let jitter = track[240..]
-        .iter()
-        .map(|p| (*p - track[299]).length())
-        .fold(0.0, Real::max);
-    let top_box = track[299];
-    println!(
-        "two 25.6 kg boxes stacked on a 500 kPa block: top box at {top_box:?}, jitter {:.2} mm",
-        1e3 * jitter
-    );
-    assert!(world.effects[h].health().is_active());
-    assert!(
-        Vector::new(top_box.x, 0.0, top_box.z).length() < 0.1,
-        "stack fell"
-    );
-    assert!(jitter < 0.002, "jitter {jitter}");
+    stack_on_block(2);
 }
