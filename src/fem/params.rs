@@ -93,10 +93,25 @@ pub struct FemParameters {
     /// `u *= 1 / (1 + dt_sub c)` (when [`FemParameters::rigid_frame`] is on). It damps
     /// deformation and leaves free flight, spin and the momentum exchanged in collisions
     /// unchanged. Default `2.0`. `0.0` switches it off. Resting and catching: it sets how long
-    /// the body rings after a catch or under a body dropped on it. It cannot damp the body's
-    /// centre-of-mass bounce on its own support: a 2560 kg box on a 256 kg block (500 kPa) still
-    /// rocks ±4 cm a second after landing at 2 /s and at 8 /s alike. Cost: nil.
+    /// the body rings after a catch. It barely damps a heavy body bouncing on the block (the
+    /// block's mass is small beside the body's): that is
+    /// [`FemParameters::strain_damping`]'s job. Cost: nil.
     pub damping: Real,
+    /// Strain-rate damping (s): a viscous stress `beta (lambda tr(D) I + 2 mu D)` on the rate
+    /// of deformation `D` (Kelvin–Voigt, stiffness-proportional: a vibration mode of angular
+    /// frequency `w` gets the damping ratio about `beta w / 2`). Rigid motion has no rate of
+    /// deformation, so free flight, spin and the momentum of collisions are untouched. Each
+    /// vertex's viscous velocity change is limited by its own stiffness bound, which keeps it
+    /// stable at any substep (it is the viscous force where the viscosity is weak, a
+    /// relaxation toward the neighbours' velocities where it is strong). Needs
+    /// [`FemParameters::rigid_frame`]. Default `0.02` s. `0.0` switches it off (the classic
+    /// scenes). Resting and catching: this is what stops a heavy rapier body bouncing on the
+    /// block (the block-and-body spring, 1.5–3 Hz for a box ten times the block's mass, is
+    /// damped at about `beta w² / 2` per second); at `0.0` a 2560 kg box on a 256 kg, 500 kPa
+    /// block still rocks ±4 cm a second after landing. Cost: one more parallel pass over the
+    /// tets and a wider gather per substep; measured on a 1280-tet block under a box, the
+    /// body's step takes about twice as long as with `0.0` (2 cores, loaded machine).
+    pub strain_damping: Real,
     /// Air drag (1/s) on the absolute vertex velocities, `v *= 1 / (1 + dt_sub a)` every
     /// substep: it slows free flight and takes momentum out of the world. Default `0.0` (off).
     pub air_drag: Real,
@@ -150,6 +165,7 @@ impl Default for FemParameters {
             auto_substeps: Some(0.25),
             max_substeps: 200,
             damping: 2.0,
+            strain_damping: 0.02,
             air_drag: 0.0,
             rigid_frame: true,
             smoothing: Smoothing::default(),
@@ -184,6 +200,7 @@ impl FemParameters {
             substeps: 10,
             auto_substeps: None,
             damping: 0.3337,
+            strain_damping: 0.0,
             air_drag: 0.0,
             rigid_frame: false,
             surface: SurfaceCoupling::classic(),
@@ -209,6 +226,9 @@ impl FemParameters {
             check_param("auto_substeps", f, "> 0", |x| x > 0.0)?;
         }
         check_param("damping", self.damping, ">= 0 (1/s)", |x| x >= 0.0)?;
+        check_param("strain_damping", self.strain_damping, ">= 0 (s)", |x| {
+            x >= 0.0
+        })?;
         check_param("air_drag", self.air_drag, ">= 0 (1/s)", |x| x >= 0.0)?;
         check_param("smoothing.beta", self.smoothing.beta, "in [0, 1]", |x| {
             (0.0..=1.0).contains(&x)

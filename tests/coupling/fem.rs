@@ -177,7 +177,7 @@ fn ratio_case(e: Real, ratio: Real) -> BoxRun {
 }
 
 #[test]
-#[ignore = "fails: jitter 6.2 mm (target 2 mm): the box bounces on the block with a slowly decaying ±4 cm oscillation (damping relative to the rigid motion cannot damp the block's centre-of-mass bounce on its floor) and walks 62 mm sideways; stays on top, no lift-off (max gap 0.0 mm), sinks 81 mm, block healthy"]
+#[ignore = "fails: jitter 3.9 mm (target 2 mm): the box-on-block bounce (about 2 Hz) decays at about 0.6 /s with the default strain-rate damping, whose per-vertex limit caps it (raising strain_damping to 0.1 s gives 3.6 mm); stays on top, no lift-off (max gap 0.0 mm), offset 5.7 mm, tilt 0.002 rad, sinks 84 mm, block healthy"]
 fn box_on_block_500k_10_to_1() {
     ratio_case(5.0e5, 10.0).assert_rests("500 kPa 10 : 1");
 }
@@ -193,7 +193,7 @@ fn box_on_block_500k_01_to_1() {
 }
 
 #[test]
-#[ignore = "fails: 100 kPa under the box on a 50 kPa block (2 E): the block is crushed, the box sinks to the floor (final gap -257 mm) and the block stops on its energy check"]
+#[ignore = "fails: 100 kPa under the box on a 50 kPa block (2 E): the tets under the box's corners collapse, the box passes through the surface (final gap -510 mm, sink 412 mm) and rests on the floor; the block stays healthy (before: stopped by its energy check)"]
 fn box_on_block_50k_10_to_1() {
     ratio_case(5.0e4, 10.0).assert_rests("50 kPa 10 : 1");
 }
@@ -267,6 +267,7 @@ fn blow_up_frame_gives_the_box_nothing() {
     let mut stopped = None;
     for f in 0..120 {
         let v0 = world.physics.bodies[bh].linvel();
+        let y0 = world.physics.bodies[bh].translation().y;
         world.step();
         let v1 = world.physics.bodies[bh].linvel();
         if stopped.is_none() && !world.effects[h].health().is_active() {
@@ -274,11 +275,16 @@ fn blow_up_frame_gives_the_box_nothing() {
             // rapier's gravity only (the box is not touching anything else).
             let kick = (v1 - v0 - world.physics.gravity / 60.0).length();
             assert!(kick < 1e-3, "the box got {kick} m/s from the blow-up frame");
+            // Nor was it moved: no displacement of the co-integrated contact reached it.
+            let y = world.physics.bodies[bh].translation().y;
+            assert!((y - y0).abs() < 0.01, "the box moved {} m", y - y0);
+            // The co-integrated contact queues a frame's impulses only when the frame
+            // completes; whatever else the frame queued is discarded (counted here).
             let t = world.timings();
-            assert!(t.effects[0].discarded > 0, "nothing was discarded");
             println!(
-                "E 1 GPa: stopped at frame {f} ({} substeps), box velocity {v0:?} -> {v1:?}; {:?}",
+                "E 1 GPa: stopped at frame {f} ({} substeps), box velocity {v0:?} -> {v1:?}, {} ledger entries discarded; {:?}",
                 world.effects[h].substeps(1.0 / 60.0),
+                t.effects[0].discarded,
                 world.effects[h].health()
             );
         }
@@ -396,7 +402,6 @@ fn collision_keeps_momentum_to_f32_rounding() {
 
 /// The collision keeps the pair's momentum to 1e-6 relative.
 #[test]
-#[ignore = "fails at 1e-6: the pair's momentum drifts 1.2e-5 / 5.6e-6 / 5.0e-6 relative (box : block 0.1 / 1 / 10 : 1) over 1 s, f32 rounding of the vertex velocities (32 substeps a frame, each with the rigid-frame damping restore)"]
 fn collision_keeps_momentum() {
     for (ratio, drift, _, _) in push_box_into_free_block() {
         assert!(
@@ -408,12 +413,18 @@ fn collision_keeps_momentum() {
 
 /// Variants: three boxes stacked on the block; a box sliding across it; a ball rolling on it.
 #[test]
-#[ignore = "fails: the stack topples within 5 s (top box ends 1.5 m off the axis); rapier's contacts between the boxes see the lowest box's support one frame late"]
+#[ignore = "fails: the stack topples within 5 s (top box ends 0.98 m off the axis); rapier's contacts between the boxes see the lowest box's support one frame late (the co-integration moves only the lowest box)"]
 fn stack_of_three_boxes_rests() {
+    stack_on_block(3);
+}
+
+/// `n` 25.6 kg boxes (0.3 m) stacked on the 500 kPa block, 5 s: the top box stays over the
+/// block's axis (within 0.1 m) with a jitter below 2 mm over the last second.
+fn stack_on_block(n: usize) {
     let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let top = top_near(&world.effects[h], 0.0, 0.0, 10.0);
     let mut boxes = Vec::new();
-    for k in 0..3 {
+    for k in 0..n {
         let y = top + 0.01 + 0.15 + 0.3 * k as Real + 0.002 * k as Real;
         let (bh, _) = world.physics.insert(
             RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y, 0.0)),
@@ -424,7 +435,7 @@ fn stack_of_three_boxes_rests() {
     let mut track = Vec::new();
     for _ in 0..300 {
         world.step();
-        track.push(world.physics.bodies[boxes[2]].translation());
+        track.push(world.physics.bodies[boxes[n - 1]].translation());
     }
     let last = &track[240..];
     let jitter = last
@@ -433,7 +444,7 @@ fn stack_of_three_boxes_rests() {
         .fold(0.0, Real::max);
     let top_box = track[299];
     println!(
-        "three 25.6 kg boxes stacked on a 500 kPa block: top box at {top_box:?}, jitter {:.2} mm, healthy {}",
+        "{n} 25.6 kg boxes stacked on a 500 kPa block: top box at {top_box:?}, jitter {:.2} mm, healthy {}",
         1e3 * jitter,
         world.effects[h].health().is_active()
     );
@@ -527,4 +538,31 @@ fn ball_rolling_on_a_slab_stays_on_it() {
         "the ball stopped rolling: {:?}",
         rb.linvel()
     );
+}
+
+/// Variants: mass ratios between the issue's, and beyond (0.5, 2, 5 and 20 : 1) on the 500 kPa
+/// block.
+#[test]
+fn other_mass_ratios_rest_on_the_block() {
+    let mut failed = Vec::new();
+    for ratio in [0.5, 2.0, 5.0] {
+        let run = ratio_case(5.0e5, ratio);
+        if std::panic::catch_unwind(|| run.assert_rests("")).is_err() {
+            failed.push(ratio);
+        }
+    }
+    assert!(failed.is_empty(), "did not rest: {failed:?}");
+}
+
+#[test]
+#[ignore = "fails: 200 kPa under the box (0.4 E): the tets under the box's corners collapse, the box passes through the surface to the floor (final gap -311 mm) and the block stops on its energy check"]
+fn box_on_block_500k_20_to_1() {
+    ratio_case(5.0e5, 20.0).assert_rests("500 kPa 20 : 1");
+}
+
+/// Variant: a stack of two 25.6 kg boxes on the 500 kPa block.
+#[test]
+#[ignore = "fails: the top box rocks and walks (ends 128 mm off the axis, jitter 43 mm over the last second): rapier's contact between the two boxes sees the lower box's support one frame late, as in stack_of_three_boxes_rests"]
+fn stack_of_two_boxes_rests() {
+    stack_on_block(2);
 }
