@@ -9,7 +9,9 @@ use crate::coupling::SurfaceMut;
 use crate::math::{Matrix, Real, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::par::{self, Grain};
-use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, ParticleState, StepContext};
+use crate::world::{
+    Diagnostics, Effect, FrameSlice, Health, Lifecycle, Measure, ParticleState, StepContext,
+};
 
 /// The state a stop rolls back: vertex positions (m) and velocities (m/s).
 pub(super) type FemState = ParticleState;
@@ -52,6 +54,8 @@ pub struct FemBody {
     /// `(H_0, allowance)` of the energy-budget check: total energy at the reference time and
     /// what the body may have gained since (J). `None` until the next step sets it.
     pub(super) budget: Option<(f64, f64)>,
+    /// The frame in progress when stage 3 is cut into slices.
+    pub(super) frame: Option<super::step::FemFrame>,
 }
 
 impl FemBody {
@@ -66,6 +70,7 @@ impl FemBody {
             report: FemReport::default(),
             scratch: Scratch::new(nt),
             budget: None,
+            frame: None,
         }
     }
 
@@ -237,6 +242,14 @@ impl Effect for FemBody {
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         self.step(ctx);
+    }
+
+    fn substeps(&self, dt: Real) -> u32 {
+        self.substeps_for(dt)
+    }
+
+    fn after_rigid_slice(&mut self, ctx: &mut StepContext<'_>, slice: FrameSlice) {
+        self.step_slice(ctx, slice);
     }
 
     fn surface_moved(&mut self) {

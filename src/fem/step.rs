@@ -12,7 +12,7 @@ use super::stability::{check_energy, FrameBudget};
 use super::surface::SurfaceContacts;
 use crate::math::{Matrix, Real, Vector};
 use crate::par::{self, Grain};
-use crate::world::{Rollback, StepContext};
+use crate::world::{FrameSlice, Rollback, StepContext};
 
 /// Scratch buffers reused across substeps.
 #[derive(Default)]
@@ -57,6 +57,15 @@ pub(super) struct Substep {
     pub budget: Option<(f64, f64)>,
 }
 
+/// What a frame's first slice leaves for the others (see [`FemBody::step_slice`]).
+pub(super) struct FemFrame {
+    substeps: u32,
+    dt: Real,
+    gravity: Vector,
+    budget: FrameBudget,
+    limit: f64,
+}
+
 /// What the pass over the tets leaves for the vertex pass.
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct TetOut {
@@ -69,33 +78,58 @@ impl FemBody {
     /// One frame: validation, candidate colliders, the energy allowance, then `substeps`
     /// substeps; a failed check stops the body through its lifecycle.
     pub(super) fn step(&mut self, ctx: &mut StepContext<'_>) {
-        if !self
-            .life
-            .begin_checked(&mut self.state, self.params.validate())
-        {
-            return;
+        self.step_slice(ctx, FrameSlice::WHOLE);
+    }
+
+    /// The substeps of `slice` of a frame (see [`FrameSlice`]): the first slice begins the
+    /// frame (validation, candidates, the energy allowance), the last ends it.
+    pub(super) fn step_slice(&mut self, ctx: &mut StepContext<'_>, slice: FrameSlice) {
+        if slice.is_first() {
+            self.frame = None;
+            if !self
+                .life
+                .begin_checked(&mut self.state, self.params.validate())
+            {
+                return;
+            }
+            let substeps = self.substeps_for(ctx.dt);
+            let dt = ctx.dt / substeps as Real;
+            let gravity = ctx.gravity * self.params.gravity_scale;
+            self.report = FemReport {
+                substep_dt: dt,
+                ..FemReport::default()
+            };
+            self.find_candidates(ctx, gravity);
+            let budget = FrameBudget::new(
+                &self.rest,
+                &self.params.material,
+                gravity,
+                &ctx.colliders,
+                &self.scratch.candidates,
+            );
+            if let Some((_, allowance)) = &mut self.budget {
+                *allowance += budget.gain;
+            }
+            self.scratch.surface.begin_frame();
+            self.frame = Some(FemFrame {
+                substeps,
+                dt,
+                gravity,
+                budget,
+                limit: f64::INFINITY,
+            });
         }
-        let substeps = self.substeps_for(ctx.dt);
-        let dt = ctx.dt / substeps as Real;
-        let gravity = ctx.gravity * self.params.gravity_scale;
-        self.report = FemReport {
-            substep_dt: dt,
-            ..FemReport::default()
+        let Some(frame) = self.frame.take() else {
+            return; // stopped earlier in the frame
         };
-        self.find_candidates(ctx, gravity);
-        let frame = FrameBudget::new(
-            &self.rest,
-            &self.params.material,
+        let FemFrame {
+            substeps,
+            dt,
             gravity,
-            &ctx.colliders,
-            &self.scratch.candidates,
-        );
-        if let Some((_, allowance)) = &mut self.budget {
-            *allowance += frame.gain;
-        }
-        let mut limit = f64::INFINITY;
-        self.scratch.surface.begin_frame();
-        for k in 0..substeps {
+            ..
+        } = frame;
+        let mut limit = frame.limit;
+        for k in slice.range(substeps) {
             // Substep k meets the colliders where they were at its time in the frame.
             let lag = (substeps - 1 - k) as Real * dt;
             let input = Substep {
@@ -108,9 +142,9 @@ impl FemBody {
             };
             match self.substep(ctx, input) {
                 Ok((energy, total)) if k == 0 => {
-                    limit = frame.limit(self.params.instability_ratio, energy);
+                    limit = frame.budget.limit(self.params.instability_ratio, energy);
                     if self.budget.is_none() && self.params.instability_ratio.is_finite() {
-                        self.budget = Some(frame.reference(energy, total));
+                        self.budget = Some(frame.budget.reference(energy, total));
                     }
                 }
                 Ok(_) => {}
@@ -120,6 +154,10 @@ impl FemBody {
                     return;
                 }
             }
+        }
+        if !slice.is_last() {
+            self.frame = Some(FemFrame { limit, ..frame });
+            return;
         }
         self.scratch.surface.end_frame(ctx);
         if !self.state.is_finite() {

@@ -3,7 +3,41 @@
 use std::any::Any;
 
 use super::{Diagnostics, StepContext};
+use crate::math::Real;
 use crate::mesh::FrameMesh;
+
+/// One part of stage 3 of a frame cut into `count` slices (see [`Effect::after_rigid_slice`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameSlice {
+    /// Which slice, `0..count`.
+    pub index: u32,
+    /// How many slices the frame is cut into (at least 1).
+    pub count: u32,
+}
+
+impl FrameSlice {
+    /// The whole frame, as one slice.
+    pub const WHOLE: FrameSlice = FrameSlice { index: 0, count: 1 };
+
+    /// Whether this is the frame's first slice (the effect begins its frame here).
+    pub fn is_first(&self) -> bool {
+        self.index == 0
+    }
+
+    /// Whether this is the frame's last slice (the effect ends its frame here).
+    pub fn is_last(&self) -> bool {
+        self.index + 1 >= self.count
+    }
+
+    /// The substeps, of the frame's `substeps`, that this slice advances: the slices split
+    /// them in order, as evenly as they go (a slice gets none when there are more slices
+    /// than substeps).
+    pub fn range(&self, substeps: u32) -> std::ops::Range<u32> {
+        let count = self.count.max(1) as u64;
+        let at = |i: u64| (i * substeps as u64 / count) as u32;
+        at(self.index as u64)..at(self.index as u64 + 1)
+    }
+}
 
 /// A solver stepped beside rapier: cloth, a soft body, water, a force field of your own.
 ///
@@ -81,6 +115,27 @@ pub trait Effect: Any + Send + Sync {
     /// A stopped effect should publish nothing.
     fn surface(&mut self) -> Option<crate::coupling::SurfaceMut<'_>> {
         None
+    }
+
+    /// How many substeps this effect takes in a frame of `dt` seconds, when it can be advanced
+    /// a part of a frame at a time ([`Effect::after_rigid_slice`]). The pipeline then cuts
+    /// stage 3 into as many slices as the most substeps of the effects whose surfaces are near
+    /// each other, and runs the contact pass between effects after each slice, so contacts act
+    /// within the frame. Default `1` (the effect is advanced whole in the first slice).
+    fn substeps(&self, dt: Real) -> u32 {
+        let _ = dt;
+        1
+    }
+
+    /// Stage 3 cut into slices (see [`Effect::substeps`]): advance this effect over the
+    /// substeps of [`FrameSlice::range`], with `ctx.dt` the whole frame's. The slices of a frame
+    /// come in order, the first with [`FrameSlice::is_first`]; a frame that is not cut is one
+    /// slice. Default: the whole [`Effect::after_rigid`] in the first slice, nothing in the
+    /// others.
+    fn after_rigid_slice(&mut self, ctx: &mut StepContext<'_>, slice: FrameSlice) {
+        if slice.is_first() {
+            self.after_rigid(ctx);
+        }
     }
 
     /// Called after the contact pass between effects moved this effect's published surface

@@ -30,7 +30,7 @@ mod view;
 
 pub use context::{Stage, StepContext, MAX_VELOCITY_CHANGE};
 pub use diagnostics::{Diagnostics, EffectTiming, Health, Measure, StepTimings};
-pub use effect::Effect;
+pub use effect::{Effect, FrameSlice};
 pub use lifecycle::{Lifecycle, ParticleState, Rollback};
 pub use set::{EffectHandle, EffectId, EffectSet};
 pub use view::RapierView;

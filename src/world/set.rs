@@ -10,7 +10,9 @@ use std::time::Instant;
 use rapier3d::dynamics::{RigidBodyHandle, RigidBodySet};
 
 use super::context::Ledger;
-use super::{Diagnostics, Effect, EffectTiming, RapierView, Stage, StepContext, StepTimings};
+use super::{
+    Diagnostics, Effect, EffectTiming, FrameSlice, RapierView, Stage, StepContext, StepTimings,
+};
 use crate::collision::ColliderView;
 use crate::coupling::{
     resolve_surface_contacts, SurfaceContactParameters, SurfaceContactStats, SurfaceMut,
@@ -84,6 +86,11 @@ pub struct EffectSet {
     /// The knobs of the contact pass between published surfaces.
     surface_params: SurfaceContactParameters,
     surface_stats: SurfaceContactStats,
+    /// Per slot: the published surface's positions at the start of the running slice of
+    /// stage 3.
+    previous: Vec<Vec<Vector>>,
+    /// The effects whose surface a contact pass moved this frame.
+    touched: Vec<usize>,
 }
 
 pub(super) fn check_dt(dt: Real) -> Result<bool> {
@@ -223,7 +230,7 @@ impl EffectSet {
             // rapier's broad phase is filled by its first step.
             view.scan = true;
         }
-        self.run_stage(Stage::BeforeRigid, &view);
+        self.run_stage(Stage::BeforeRigid, &view, FrameSlice::WHOLE);
         self.apply_ledger(view.bodies, Stage::BeforeRigid);
         self.timings.before_rigid = start.elapsed();
         Ok(())
@@ -249,30 +256,115 @@ impl EffectSet {
         }
         self.rapier_stepped = true;
         let start = Instant::now();
-        self.run_stage(Stage::AfterRigid, &view);
-        self.meet();
+        let (count, meets) = self.plan_slices(view.dt, view.gravity);
+        self.touched.clear();
+        self.surface_stats = SurfaceContactStats::default();
+        for index in 0..count {
+            let slice = FrameSlice { index, count };
+            if meets {
+                self.save_previous();
+            }
+            self.run_stage(Stage::AfterRigid, &view, slice);
+            if meets {
+                self.meet(count > 1);
+            }
+        }
+        self.moved_surfaces();
         self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();
         Ok(())
     }
 
+    /// How many slices stage 3 is cut into this frame, and whether the contact pass between
+    /// published surfaces runs at all. It runs when two effects publish a surface or one asks
+    /// for self-contact; the frame is cut when two surfaces' bounding boxes, grown by how far
+    /// their vertices can go in the frame (`|v|max dt + |g| dt² + 2 thickness`), overlap, or a
+    /// surface asks for self-contact: then into as many slices as the most substeps of the
+    /// publishing effects ([`Effect::substeps`]), so contacts act within the frame.
+    fn plan_slices(&mut self, dt: Real, gravity: Vector) -> (u32, bool) {
+        let mut most = 1u32;
+        let mut boxes: Vec<(Vector, Vector)> = Vec::new();
+        let mut self_contact = false;
+        for slot in &mut self.slots {
+            let Some(e) = slot.effect.as_deref_mut() else {
+                continue;
+            };
+            let n = e.substeps(dt);
+            let Some(s) = e.surface() else {
+                continue;
+            };
+            most = most.max(n);
+            self_contact |= s.self_contact;
+            let (mut lo, mut hi, mut speed) = (Vector::splat(Real::MAX), Vector::splat(Real::MIN), 0.0);
+            let mut grow = |i: usize| {
+                lo = lo.min(s.positions[i]);
+                hi = hi.max(s.positions[i]);
+                speed = Real::max(speed, s.velocities[i].length_squared());
+            };
+            if s.vertices.is_empty() {
+                (0..s.positions.len()).for_each(&mut grow);
+            } else {
+                s.vertices.iter().for_each(|&i| grow(i as usize));
+            }
+            let reach = speed.sqrt() * dt + gravity.length() * dt * dt + 2.0 * s.thickness;
+            boxes.push((lo - Vector::splat(reach), hi + Vector::splat(reach)));
+        }
+        let meets = boxes.len() > 1 || self_contact;
+        let near = self_contact
+            || boxes.iter().enumerate().any(|(i, a)| {
+                boxes[i + 1..]
+                    .iter()
+                    .any(|b| a.0.cmple(b.1).all() && b.0.cmple(a.1).all())
+            });
+        (if near { most } else { 1 }, meets)
+    }
+
+    /// Keeps the published surfaces' positions at the start of a slice: which side of a sheet
+    /// a vertex was on, for the contact pass that follows the slice.
+    fn save_previous(&mut self) {
+        self.previous.resize_with(self.slots.len(), Vec::new);
+        for (slot, kept) in self.slots.iter_mut().zip(&mut self.previous) {
+            kept.clear();
+            if let Some(s) = slot.effect.as_deref_mut().and_then(|e| e.surface()) {
+                kept.extend_from_slice(s.positions);
+            }
+        }
+    }
+
     /// The contact pass between the surfaces effects publish ([`Effect::surface`]), after
-    /// every effect's stage 3. Nothing runs unless two effects publish a surface or one asks
-    /// for self-contact.
-    fn meet(&mut self) {
+    /// a slice of stage 3 (see [`EffectSet::plan_slices`]); `sliced`: the surfaces' `previous`
+    /// positions are those at the start of the slice, kept by [`EffectSet::save_previous`].
+    fn meet(&mut self, sliced: bool) {
         let mut published = Vec::new();
         let mut surfaces: Vec<SurfaceMut<'_>> = Vec::new();
         for (i, slot) in self.slots.iter_mut().enumerate() {
-            if let Some(s) = slot.effect.as_deref_mut().and_then(|e| e.surface()) {
+            if let Some(mut s) = slot.effect.as_deref_mut().and_then(|e| e.surface()) {
+                if sliced {
+                    if let Some(p) = self.previous.get(i) {
+                        if p.len() == s.positions.len() {
+                            s.previous = p;
+                        }
+                    }
+                }
                 published.push(i);
                 surfaces.push(s);
             }
         }
         let mut touched = Vec::new();
-        self.surface_stats =
-            resolve_surface_contacts(&mut surfaces, &self.surface_params, &mut touched);
+        let stats = resolve_surface_contacts(&mut surfaces, &self.surface_params, &mut touched);
         drop(surfaces);
+        self.surface_stats.contacts += stats.contacts;
+        self.surface_stats.max_depth = self.surface_stats.max_depth.max(stats.max_depth);
         for (i, _) in published.into_iter().zip(touched).filter(|(_, t)| *t) {
+            self.touched.push(i);
+        }
+    }
+
+    /// Tells the effects whose surface the contact passes of this frame moved.
+    fn moved_surfaces(&mut self) {
+        self.touched.sort_unstable();
+        self.touched.dedup();
+        for &i in &self.touched {
             if let Some(e) = self.slots[i].effect.as_deref_mut() {
                 e.surface_moved();
             }
@@ -305,7 +397,7 @@ impl EffectSet {
     /// within a stage: with feature `parallel` they run side by side on rayon's pool, and their
     /// ledgers are merged in insertion order afterwards, so the result is bitwise the same for
     /// any thread count.
-    fn run_stage(&mut self, stage: Stage, view: &RapierView<'_>) {
+    fn run_stage(&mut self, stage: Stage, view: &RapierView<'_>, slice: FrameSlice) {
         let mut colliders = ColliderView::new(
             view.bodies,
             view.colliders,
@@ -350,11 +442,16 @@ impl EffectSet {
                     t.discarded = 0;
                 }
                 Stage::AfterRigid => {
-                    effect.after_rigid(&mut ctx);
-                    t.after_rigid = start.elapsed();
+                    if slice.is_first() {
+                        t.after_rigid = Default::default();
+                    }
+                    effect.after_rigid_slice(&mut ctx, slice);
+                    t.after_rigid += start.elapsed();
                 }
             }
-            t.rejected += slot.ledger.rejected;
+            if slice.is_last() {
+                t.rejected += slot.ledger.rejected;
+            }
             if was_active && !effect.is_active() {
                 // The frame in which an effect stops is the one that went wrong: none of what it
                 // pushed reaches rapier (its bodies move as if the effect had not been there).
@@ -378,8 +475,10 @@ impl EffectSet {
                 .enumerate()
                 .for_each(run);
         }
-        for slot in &mut self.slots {
-            self.ledger.merge(&mut slot.ledger);
+        if slice.is_last() {
+            for slot in &mut self.slots {
+                self.ledger.merge(&mut slot.ledger);
+            }
         }
     }
 
