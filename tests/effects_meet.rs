@@ -56,7 +56,11 @@ fn fem_cube_is_caught_by_a_pinned_cloth() {
     for c in [0, n - 1, n * (n - 1), n * n - 1] {
         b = b.pin(c);
     }
-    let cloth = w.effects.insert(b.build().unwrap());
+    let mut cloth = b.build().unwrap();
+    if let Ok(n) = std::env::var("CLOTH_SUB") {
+        cloth.params.substeps = n.parse().unwrap();
+    }
+    let cloth = w.effects.insert(cloth);
     let cube = w.effects.insert(
         FemBody::builder(block(
             Vector::splat(0.15),
@@ -82,6 +86,12 @@ fn fem_cube_is_caught_by_a_pinned_cloth() {
             .map(|p| p.y)
             .fold(Real::MIN, Real::max);
         lowest_gap = lowest_gap.min(bottom - under);
+        if std::env::var("DBG").is_ok() {
+            println!(
+                "bottom {bottom:.4} under {under:.4} {:?}",
+                w.effects.surface_contacts()
+            );
+        }
     }
     let f = &w.effects[cube];
     let c = &w.effects[cloth];
@@ -112,7 +122,7 @@ fn fem_cube_is_caught_by_a_pinned_cloth() {
 
 /// Two FEM blocks stacked come to rest with no vertex of one inside a tet of the other.
 #[test]
-#[ignore = "fails: the upper block sinks through the lower one at about 1 cm per 5 frames (19 vertices inside after 4 s, 8 to 30 contacts a frame at 3.7 cm depth): a once-per-frame pass on the contacting vertices alone does not hold a body whose elasticity pushes them back in over the next frame's substeps"]
+
 fn stacked_fem_blocks_rest_without_interpenetration() {
     let mut w = World::new();
     ground(&mut w);

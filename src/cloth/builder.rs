@@ -339,6 +339,7 @@ impl ClothBuilder {
             ws,
             candidates: Vec::new(),
             clamps: Vec::new(),
+            frame: None,
             color: [200, 70, 60],
         })
     }

@@ -17,7 +17,9 @@ use crate::math::{is_finite, Real, Vector};
 use crate::mesh::TriMesh;
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::par::{self, Grain};
-use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, ParticleState, StepContext};
+use crate::world::{
+    Diagnostics, Effect, FrameSlice, Health, Lifecycle, Measure, ParticleState, StepContext,
+};
 
 /// What the last step of a [`Cloth`] measured (also in [`Effect::diagnostics`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -77,6 +79,8 @@ pub struct Cloth {
     pub(super) pbd_next: Vec<Vector>,
     pub(super) candidates: Vec<ColliderHandle>,
     pub(super) clamps: Vec<Clamp>,
+    /// The frame in progress when stage 3 is cut into slices.
+    pub(super) frame: Option<super::step::ClothFrame>,
     /// Display colour (sRGB) for [`Effect::frame_meshes`]. Default a warm red.
     pub color: [u8; 3],
 }
@@ -343,6 +347,19 @@ impl Effect for Cloth {
             self_contact: false,
             friction: self.params.contact.material.friction,
         })
+    }
+
+    fn substeps(&self, dt: Real) -> u32 {
+        let _ = dt;
+        self.params.substeps.max(1)
+    }
+
+    fn after_rigid_slice(&mut self, ctx: &mut StepContext<'_>, slice: FrameSlice) {
+        if Grain::QUERY.splits(self.state.positions.len()) {
+            par::on_pool(|| self.step_slice(ctx, slice));
+        } else {
+            self.step_slice(ctx, slice);
+        }
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {

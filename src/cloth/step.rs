@@ -14,7 +14,7 @@ use super::solve::{self, ImplicitReport};
 use super::state::ClothReport;
 use super::Cloth;
 use crate::math::{Real, Vector};
-use crate::world::{Rollback, StepContext};
+use crate::world::{FrameSlice, Rollback, StepContext};
 
 /// A solve whose residual ends this many times above its start has diverged.
 const DIVERGED: f64 = 4.0;
@@ -85,30 +85,75 @@ impl Cloth {
     /// parameters: " and the error), when the implicit solve diverges, or when the state turns
     /// non-finite during the step.
     pub fn step(&mut self, ctx: &mut StepContext<'_>) {
+        self.step_slice(ctx, FrameSlice::WHOLE);
+    }
+
+    /// The substeps of `slice` of a frame (see [`FrameSlice`]): the first slice begins the
+    /// frame (validation, pin targets, candidate colliders), the last ends it. A frame cut into
+    /// more slices than [`ClothParameters::substeps`](super::ClothParameters::substeps) takes
+    /// one substep per slice, so the cloth answers contacts with other effects within the
+    /// frame.
+    pub(super) fn step_slice(&mut self, ctx: &mut StepContext<'_>, slice: FrameSlice) {
         let start = Instant::now();
-        if ctx.dt <= 0.0
-            || !self
-                .life
-                .begin_checked(&mut self.state, self.params.validate())
-        {
-            return;
+        if slice.is_first() {
+            self.frame = None;
+            if ctx.dt <= 0.0
+                || !self
+                    .life
+                    .begin_checked(&mut self.state, self.params.validate())
+            {
+                return;
+            }
+            self.history.clear();
+            let p = self.params;
+            let substeps = p.substeps.max(slice.count).max(1);
+            let h = ctx.dt / substeps as Real;
+            let gravity = ctx.gravity * p.gravity_scale;
+            let pin_end = self.frame_pin_targets(ctx);
+            self.find_candidates(ctx, gravity);
+            let damp = 1.0 / (1.0 + h * p.linear_damping);
+            self.frame = Some(ClothFrame {
+                substeps,
+                sub: Substep { h, gravity, damp },
+                pin_end,
+                report: ClothReport::default(),
+            });
         }
-        self.history.clear();
+        let Some(mut frame) = self.frame.take() else {
+            return; // stopped earlier in the frame
+        };
+        if !self.run_substeps(ctx, &mut frame, slice) {
+            return; // stopped
+        }
+        if !slice.is_last() {
+            frame.report.time += start.elapsed();
+            self.frame = Some(frame);
+        } else {
+            self.pin_last = frame.pin_end;
+            let mut report = frame.report;
+            (report.max_strain, report.mean_strain) = self.edge_strain();
+            self.life.end();
+            report.time += start.elapsed();
+            self.report = report;
+        }
+    }
+
+    /// The substeps of `slice`; `false` if the cloth stopped.
+    fn run_substeps(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        frame: &mut ClothFrame,
+        slice: FrameSlice,
+    ) -> bool {
         let p = self.params;
-        let substeps = p.substeps.max(1);
-        let h = ctx.dt / substeps as Real;
-        let gravity = ctx.gravity * p.gravity_scale;
-        let mut report = ClothReport::default();
-
-        let pin_end = self.frame_pin_targets(ctx);
-        self.find_candidates(ctx, gravity);
-
-        let damp = 1.0 / (1.0 + h * p.linear_damping);
-        let sub = Substep { h, gravity, damp };
-        for s in 0..substeps {
+        let (substeps, sub) = (frame.substeps, frame.sub);
+        let (h, gravity) = (sub.h, sub.gravity);
+        let pin_end = &frame.pin_end;
+        let report = &mut frame.report;
+        for s in slice.range(substeps) {
             let f = (s + 1) as Real / substeps as Real;
             self.x_start.clone_from(&self.state.positions);
-            let mut pinned_v = self.pinned_for_substep(&pin_end, f, h);
+            let mut pinned_v = self.pinned_for_substep(pin_end, f, h);
             let lag = (substeps - 1 - s) as Real * h;
             self.find_clamps(ctx, lag, h);
             match p.solver {
@@ -123,7 +168,7 @@ impl Cloth {
                     if r.residual > DIVERGED * r.initial_residual {
                         self.life
                             .stop(&mut self.state, "the implicit solve diverged");
-                        return;
+                        return false;
                     }
                     report.residual = r.residual;
                     report.relative_residual = if r.initial_residual > 0.0 {
@@ -156,7 +201,7 @@ impl Cloth {
             if !self.state.is_finite() {
                 self.life
                     .stop(&mut self.state, "state turned non-finite during a step");
-                return;
+                return false;
             }
             self.pin_reactions(ctx, h, gravity, &pinned_v);
             report.contacts += self.clamp_reactions(ctx, lag);
@@ -169,11 +214,7 @@ impl Cloth {
                 report.max_overlap = report.max_overlap.max(tri.max_overlap);
             }
         }
-        self.pin_last = pin_end;
-        (report.max_strain, report.mean_strain) = self.edge_strain();
-        self.life.end();
-        report.time = start.elapsed();
-        self.report = report;
+        true
     }
 
     fn implicit_substep(
@@ -386,6 +427,16 @@ struct Substep {
     h: Real,
     gravity: Vector,
     damp: Real,
+}
+
+/// What a frame's first slice leaves for the others (see [`Cloth::step_slice`]).
+#[derive(Clone)]
+pub(super) struct ClothFrame {
+    substeps: u32,
+    sub: Substep,
+    /// The pinned vertices' targets at the end of the frame.
+    pin_end: Vec<Vector>,
+    report: ClothReport,
 }
 
 /// A pinned vertex during one substep.

@@ -12,9 +12,10 @@
 //!    surfaces, and of its own when the surface asks for self-contact, skipping the triangles
 //!    it is a corner of): the closest point on the triangle and its barycentric weights `w`.
 //!    The contact distance is the sum of the two thicknesses. The side a vertex belongs on is
-//!    the side it was on at the start of the frame (`previous` positions), so a vertex that
-//!    crossed a thin sheet within the frame is brought back, not pushed through; on a closed
-//!    surface (a FEM body's boundary) it is the outside.
+//!    the side it was on at `previous` positions (the start of the frame, or of the slice of
+//!    it the pass follows), so a vertex that crossed a thin sheet since then is brought back,
+//!    not pushed through, however far behind it is now (when the closest point lies inside the
+//!    triangle); on a closed surface (a FEM body's boundary) it is the outside.
 //! 3. **Response**, Gauss-Seidel over the contacts in a fixed order (surface, vertex,
 //!    triangle), [`SurfaceContactParameters::iterations`] passes: the gap below the contact
 //!    distance is closed by moving the vertex and the triangle's corners along the normal in
@@ -243,13 +244,20 @@ pub fn resolve_surface_contacts(
                 let c = weighted(sb.positions, tri, w);
                 let d = p - c;
                 let dist = d.length();
-                if dist >= reach {
+                let prev = sb.previous;
+                // How far the vertex and the triangle went since `previous`: a vertex farther
+                // than the contact distance is a contact only if it went through the triangle.
+                let travel = (p - sa.previous[v]).length()
+                    + tri
+                        .iter()
+                        .map(|&i| (sb.positions[i] - prev[i]).length())
+                        .fold(0.0, Real::max);
+                if dist >= reach + travel {
                     continue;
                 }
                 // The side the vertex belongs on: the side it was on at the start of the frame
                 // (a sheet), or the outside (a closed surface).
                 let face = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
-                let prev = sb.previous;
                 let pf = (prev[tri[1]] - prev[tri[0]]).cross(prev[tri[2]] - prev[tri[0]]);
                 let was = (sa.previous[v] - weighted(prev, tri, w)).dot(pf.normalize_or_zero());
                 let side = if sb.closed || was >= 0.0 { face } else { -face };
@@ -260,6 +268,14 @@ pub fn resolve_surface_contacts(
                 let signed = d.dot(side);
                 if sb.closed && was < -reach && signed < -reach {
                     continue; // inside the closed body since before this frame: not this face's
+                }
+                // Beyond the contact distance: only a vertex that crossed the triangle's
+                // inside (it was on its side, it is now behind the triangle's face).
+                let crossed = (!sb.closed || was >= -reach)
+                    && signed < 0.0
+                    && w.iter().all(|&x| x > 0.0);
+                if dist >= reach && !crossed {
+                    continue;
                 }
                 let normal = if signed > 1e-6 && dist > 1e-9 {
                     d / dist

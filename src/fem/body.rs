@@ -254,6 +254,10 @@ impl Effect for FemBody {
 
     fn surface_moved(&mut self) {
         self.reset_energy_budget();
+        if let Some(frame) = &mut self.frame {
+            // Mid-frame: the within-frame limit restarts from the next substep's energy.
+            frame.rebase = true;
+        }
     }
 
     /// The boundary surface (closed, outward), for contacts with other effects; the contact

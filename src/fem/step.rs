@@ -64,6 +64,9 @@ pub(super) struct FemFrame {
     gravity: Vector,
     budget: FrameBudget,
     limit: f64,
+    /// Something outside moved the body since the last substep: the next one sets the limit
+    /// and the budget's reference again.
+    pub rebase: bool,
 }
 
 /// What the pass over the tets leaves for the vertex pass.
@@ -117,6 +120,7 @@ impl FemBody {
                 gravity,
                 budget,
                 limit: f64::INFINITY,
+                rebase: true,
             });
         }
         let Some(frame) = self.frame.take() else {
@@ -128,7 +132,7 @@ impl FemBody {
             gravity,
             ..
         } = frame;
-        let mut limit = frame.limit;
+        let (mut limit, mut rebase) = (frame.limit, frame.rebase);
         for k in slice.range(substeps) {
             // Substep k meets the colliders where they were at its time in the frame.
             let lag = (substeps - 1 - k) as Real * dt;
@@ -141,7 +145,8 @@ impl FemBody {
                 budget: self.budget,
             };
             match self.substep(ctx, input) {
-                Ok((energy, total)) if k == 0 => {
+                Ok((energy, total)) if rebase => {
+                    rebase = false;
                     limit = frame.budget.limit(self.params.instability_ratio, energy);
                     if self.budget.is_none() && self.params.instability_ratio.is_finite() {
                         self.budget = Some(frame.budget.reference(energy, total));
@@ -156,7 +161,11 @@ impl FemBody {
             }
         }
         if !slice.is_last() {
-            self.frame = Some(FemFrame { limit, ..frame });
+            self.frame = Some(FemFrame {
+                limit,
+                rebase,
+                ..frame
+            });
             return;
         }
         self.scratch.surface.end_frame(ctx);

@@ -140,7 +140,9 @@ pub trait Effect: Any + Send + Sync {
 
     /// Called after the contact pass between effects moved this effect's published surface
     /// (see [`Effect::surface`]): the change came from outside, so checks that watch the
-    /// effect's own energy should restart from the new state. Default: nothing.
+    /// effect's own energy should restart from the new state. When stage 3 is cut into slices
+    /// ([`Effect::after_rigid_slice`]) this comes between the slices of a frame too. Default:
+    /// nothing.
     fn surface_moved(&mut self) {}
 
     /// Appends this effect's surfaces, in world coordinates, for mesh sequences and previews

@@ -89,8 +89,6 @@ pub struct EffectSet {
     /// Per slot: the published surface's positions at the start of the running slice of
     /// stage 3.
     previous: Vec<Vec<Vector>>,
-    /// The effects whose surface a contact pass moved this frame.
-    touched: Vec<usize>,
 }
 
 pub(super) fn check_dt(dt: Real) -> Result<bool> {
@@ -257,7 +255,6 @@ impl EffectSet {
         self.rapier_stepped = true;
         let start = Instant::now();
         let (count, meets) = self.plan_slices(view.dt, view.gravity);
-        self.touched.clear();
         self.surface_stats = SurfaceContactStats::default();
         for index in 0..count {
             let slice = FrameSlice { index, count };
@@ -269,7 +266,6 @@ impl EffectSet {
                 self.meet(count > 1);
             }
         }
-        self.moved_surfaces();
         self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();
         Ok(())
@@ -356,15 +352,6 @@ impl EffectSet {
         self.surface_stats.contacts += stats.contacts;
         self.surface_stats.max_depth = self.surface_stats.max_depth.max(stats.max_depth);
         for (i, _) in published.into_iter().zip(touched).filter(|(_, t)| *t) {
-            self.touched.push(i);
-        }
-    }
-
-    /// Tells the effects whose surface the contact passes of this frame moved.
-    fn moved_surfaces(&mut self) {
-        self.touched.sort_unstable();
-        self.touched.dedup();
-        for &i in &self.touched {
             if let Some(e) = self.slots[i].effect.as_deref_mut() {
                 e.surface_moved();
             }
