@@ -39,7 +39,7 @@ fn inside_any_tet(body: &FemBody, p: Vector, margin: Real) -> bool {
 /// A 0.3 m FEM cube dropped from 0.5 m onto a 2 x 2 m cloth pinned at its corners is caught:
 /// it ends above the cloth, at rest, with no cloth vertex inside it.
 #[test]
-#[ignore = "fails: the cube falls through (lowest gap -1.28 m): the contact pass runs once per frame, after the effects' own substeps, and finds no vertex within the contact distance of the cloth after a frame's fall; it needs to run inside the substeps"]
+#[ignore = "fails: the cube is caught now (bottom 0.57 m after 4 s, no cloth vertex inside) but keeps bouncing on the undamped cloth (speed 0.75 m/s after 4 s) and the cloth wraps its sides (lowest gap -0.050 m by this measure)"]
 fn fem_cube_is_caught_by_a_pinned_cloth() {
     let mut w = World::new();
     ground(&mut w);

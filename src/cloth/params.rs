@@ -257,6 +257,15 @@ pub struct ClothParameters {
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
     /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.
     pub sweep_reach: Real,
+    /// Self-collision: `Some(t)` keeps any two parts of the cloth at least `t` metres apart
+    /// (a vertex from the triangles it is not a corner of), so a cloth that folds does not pass
+    /// through itself. Resolved by the pipeline's contact pass between effects' surfaces
+    /// ([`crate::coupling::resolve_surface_contacts`]), which then runs inside the frame, one
+    /// slice per substep. Keep `t` below the rest edge length (a vertex then stays clear of the
+    /// triangles of its neighbours in a flat cloth) and above the distance a vertex moves in a
+    /// substep for a crisp fold. Default `None` (off: the cloth pays nothing for it). Cost:
+    /// a hash-grid pass over the triangles and the vertices each substep.
+    pub self_collision: Option<Real>,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
     /// Which colliders the cloth collides with, as rapier's collision groups. Default: all.
@@ -288,6 +297,7 @@ impl Default for ClothParameters {
             swept_contacts: true,
             triangle_contacts: TriangleContacts::All,
             sweep_reach: 1.0,
+            self_collision: None,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
             record_residuals: false,
@@ -369,6 +379,11 @@ impl ClothParameters {
         check_param("substeps", self.substeps as Real, ">= 1", |x| x >= 1.0)?;
         self.contact.validate()?;
         check_param("sweep_reach", self.sweep_reach, ">= 0 (m)", |x| x >= 0.0)?;
+        if let Some(t) = self.self_collision {
+            check_param("self_collision", t, "finite and > 0 (m)", |x| {
+                x.is_finite() && x > 0.0
+            })?;
+        }
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
     }
 }

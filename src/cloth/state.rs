@@ -344,7 +344,8 @@ impl Effect for Cloth {
             vertices: &[],
             thickness: self.params.contact.thickness,
             closed: false,
-            self_contact: false,
+            self_contact: self.params.self_collision.is_some(),
+            self_thickness: self.params.self_collision.unwrap_or(0.0),
             friction: self.params.contact.material.friction,
         })
     }

@@ -52,6 +52,9 @@ pub struct SurfaceMut<'a> {
     /// Whether the surface's own vertices collide with its own triangles (cloth
     /// self-collision).
     pub self_contact: bool,
+    /// The whole distance (m) two parts of this surface keep from each other when
+    /// `self_contact` is set.
+    pub self_thickness: Real,
     /// Coulomb friction coefficient of this surface; a contact uses the mean of its two.
     pub friction: Real,
 }
@@ -142,6 +145,15 @@ fn closest_on_triangle(p: Vector, t: [Vector; 3]) -> [Real; 3] {
     [1.0 - v - w, v, w]
 }
 
+/// The contact distance between a vertex of `a` and a triangle of `b` (m).
+fn pair_reach(a: &SurfaceMut<'_>, b: &SurfaceMut<'_>, same: bool) -> Real {
+    if same {
+        a.self_thickness
+    } else {
+        a.thickness + b.thickness
+    }
+}
+
 fn weighted(x: &[Vector], tri: [usize; 3], w: [Real; 3]) -> Vector {
     x[tri[0]] * w[0] + x[tri[1]] * w[1] + x[tri[2]] * w[2]
 }
@@ -162,7 +174,16 @@ pub fn resolve_surface_contacts(
     if surfaces.is_empty() || !(surfaces.len() > 1 || surfaces.iter().any(|s| s.self_contact)) {
         return stats;
     }
-    let max_thickness = surfaces.iter().map(|s| s.thickness).fold(0.0, Real::max);
+    let max_thickness = surfaces
+        .iter()
+        .map(|s| {
+            s.thickness.max(if s.self_contact {
+                s.self_thickness
+            } else {
+                0.0
+            })
+        })
+        .fold(0.0, Real::max);
     // Cell size: the mean triangle extent, at least twice the largest contact distance.
     let (mut extent, mut count) = (0.0, 0usize);
     for s in surfaces.iter() {
@@ -238,7 +259,7 @@ pub fn resolve_surface_contacts(
                 if sa.inverse_masses[v] == 0.0 && tri.iter().all(|&i| sb.inverse_masses[i] == 0.0) {
                     continue;
                 }
-                let reach = sa.thickness + sb.thickness;
+                let reach = pair_reach(sa, sb, a == b);
                 let corners = tri.map(|i| sb.positions[i]);
                 let w = closest_on_triangle(p, corners);
                 let c = weighted(sb.positions, tri, w);
@@ -271,11 +292,18 @@ pub fn resolve_surface_contacts(
                 }
                 // Beyond the contact distance: only a vertex that crossed the triangle's
                 // inside (it was on its side, it is now behind the triangle's face).
-                let crossed = (!sb.closed || was >= -reach)
-                    && signed < 0.0
-                    && w.iter().all(|&x| x > 0.0);
-                if dist >= reach && !crossed {
-                    continue;
+                if dist >= reach {
+                    // Crossed: in front of the triangle then and behind it now, over its
+                    // inside both times.
+                    let crossed = (!sb.closed || was >= -reach)
+                        && signed < 0.0
+                        && w.iter().all(|&x| x > 0.0)
+                        && closest_on_triangle(sa.previous[v], tri.map(|i| prev[i]))
+                            .iter()
+                            .all(|&x| x > 0.0);
+                    if !crossed {
+                        continue;
+                    }
                 }
                 let normal = if signed > 1e-6 && dist > 1e-9 {
                     d / dist
@@ -299,7 +327,7 @@ pub fn resolve_surface_contacts(
     for k in &contacts {
         touched[k.a] = true;
         touched[k.b] = true;
-        let reach = surfaces[k.a].thickness + surfaces[k.b].thickness;
+        let reach = pair_reach(&surfaces[k.a], &surfaces[k.b], k.a == k.b);
         stats.max_depth = stats.max_depth.max(reach - k.distance);
     }
     // Response.
@@ -314,7 +342,7 @@ pub fn resolve_surface_contacts(
             if denom <= 0.0 {
                 continue;
             }
-            let reach = surfaces[k.a].thickness + surfaces[k.b].thickness;
+            let reach = pair_reach(&surfaces[k.a], &surfaces[k.b], k.a == k.b);
             let p = surfaces[k.a].positions[k.v];
             let c = weighted(surfaces[k.b].positions, k.tri, k.w);
             let gap = (p - c).dot(k.normal);
@@ -410,6 +438,7 @@ mod tests {
                 thickness: 0.005,
                 closed: false,
                 self_contact: false,
+                self_thickness: 0.0,
                 friction: 0.3,
             },
             SurfaceMut {
@@ -422,6 +451,7 @@ mod tests {
                 thickness: 0.005,
                 closed: false,
                 self_contact: false,
+                self_thickness: 0.0,
                 friction: 0.3,
             },
         ];

@@ -276,6 +276,7 @@ impl Effect for FemBody {
             thickness: self.params.contact.thickness,
             closed: true,
             self_contact: false,
+            self_thickness: 0.0,
             friction: self.params.contact.material.friction,
         })
     }

@@ -291,7 +291,8 @@ impl EffectSet {
             };
             most = most.max(n);
             self_contact |= s.self_contact;
-            let (mut lo, mut hi, mut speed) = (Vector::splat(Real::MAX), Vector::splat(Real::MIN), 0.0);
+            let (mut lo, mut hi, mut speed) =
+                (Vector::splat(Real::MAX), Vector::splat(Real::MIN), 0.0);
             let mut grow = |i: usize| {
                 lo = lo.min(s.positions[i]);
                 hi = hi.max(s.positions[i]);
