@@ -78,6 +78,7 @@ fn drop_cloth(self_collision: Option<Real>, frames: u32) -> (World, EffectHandle
     .total_mass(0.2)
     .parameters(ClothParameters {
         self_collision,
+        substeps: std::env::var("SUB").map_or(1, |s| s.parse().unwrap()),
         ..ClothParameters::default()
     })
     .build()

@@ -129,6 +129,7 @@
 mod mass_split;
 mod particles;
 pub(crate) mod rigid;
+mod surface_grid;
 mod surfaces;
 
 pub(crate) use mass_split::MassSplit;

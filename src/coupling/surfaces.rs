@@ -24,8 +24,7 @@
 //!    `-w_i j n` on the corners, with Coulomb friction on the tangential velocity. What one
 //!    side gains the other loses: momentum is conserved to rounding.
 
-use std::collections::HashMap;
-
+use super::surface_grid::{find_contacts, pair_reach, weighted, TriangleGrid};
 use crate::error::{check_param, Result};
 use crate::math::{Real, Vector};
 
@@ -59,6 +58,20 @@ pub struct SurfaceMut<'a> {
     pub friction: Real,
 }
 
+impl SurfaceMut<'_> {
+    /// Half the largest contact distance this surface can take part in (m): its thickness
+    /// when it meets other surfaces (`several`), half its self-contact distance.
+    pub(super) fn grow(&self, several: bool) -> Real {
+        let other = if several { self.thickness } else { 0.0 };
+        let own = if self.self_contact {
+            0.5 * self.self_thickness
+        } else {
+            0.0
+        };
+        other.max(own)
+    }
+}
+
 /// The accuracy knobs of the surface contact pass.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfaceContactParameters {
@@ -66,11 +79,21 @@ pub struct SurfaceContactParameters {
     /// stacks of contacts (a vertex touching two triangles) more exactly. At least 1, at most
     /// 64.
     pub iterations: u32,
+    /// The most slices the pipeline cuts stage 3 of a frame into when surfaces are near each
+    /// other (default `8`): enough that no vertex goes farther than half its contact distance
+    /// in a slice, but no more than this, nor fewer than the effects' own substeps. Cost: the
+    /// effects near each other take at least this many substeps when they move fast (a cloth
+    /// of one substep then costs up to this many times its own step), and the contact pass
+    /// runs once per slice. At least 1, at most 64.
+    pub max_slices: u32,
 }
 
 impl Default for SurfaceContactParameters {
     fn default() -> Self {
-        Self { iterations: 4 }
+        Self {
+            iterations: 4,
+            max_slices: 8,
+        }
     }
 }
 
@@ -81,6 +104,9 @@ impl SurfaceContactParameters {
     /// [`PliantError::BadParameter`](crate::PliantError::BadParameter) naming the knob.
     pub fn validate(&self) -> Result<()> {
         check_param("iterations", self.iterations as Real, "in 1..=64", |x| {
+            (1.0..=64.0).contains(&x)
+        })?;
+        check_param("max_slices", self.max_slices as Real, "in 1..=64", |x| {
             (1.0..=64.0).contains(&x)
         })
     }
@@ -93,69 +119,6 @@ pub struct SurfaceContactStats {
     pub contacts: usize,
     /// The largest gap closed, below the contact distance (m).
     pub max_depth: Real,
-}
-
-struct Contact {
-    a: usize,
-    v: usize,
-    b: usize,
-    tri: [usize; 3],
-    w: [Real; 3],
-    normal: Vector,
-    distance: Real,
-    friction: Real,
-}
-
-/// Closest point of triangle `t` to `p`: the barycentric weights (Ericson, "Real-Time
-/// Collision Detection", 5.1.5).
-fn closest_on_triangle(p: Vector, t: [Vector; 3]) -> [Real; 3] {
-    let [a, b, c] = t;
-    let (ab, ac, ap) = (b - a, c - a, p - a);
-    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return [1.0, 0.0, 0.0];
-    }
-    let bp = p - b;
-    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
-    if d3 >= 0.0 && d4 <= d3 {
-        return [0.0, 1.0, 0.0];
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let v = d1 / (d1 - d3);
-        return [1.0 - v, v, 0.0];
-    }
-    let cp = p - c;
-    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
-    if d6 >= 0.0 && d5 <= d6 {
-        return [0.0, 0.0, 1.0];
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let w = d2 / (d2 - d6);
-        return [1.0 - w, 0.0, w];
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return [0.0, 1.0 - w, w];
-    }
-    let denom = 1.0 / (va + vb + vc);
-    let (v, w) = (vb * denom, vc * denom);
-    [1.0 - v - w, v, w]
-}
-
-/// The contact distance between a vertex of `a` and a triangle of `b` (m).
-fn pair_reach(a: &SurfaceMut<'_>, b: &SurfaceMut<'_>, same: bool) -> Real {
-    if same {
-        a.self_thickness
-    } else {
-        a.thickness + b.thickness
-    }
-}
-
-fn weighted(x: &[Vector], tri: [usize; 3], w: [Real; 3]) -> Vector {
-    x[tri[0]] * w[0] + x[tri[1]] * w[1] + x[tri[2]] * w[2]
 }
 
 /// Finds and resolves the contacts between `surfaces` (and within those that ask for it).
@@ -174,155 +137,10 @@ pub fn resolve_surface_contacts(
     if surfaces.is_empty() || !(surfaces.len() > 1 || surfaces.iter().any(|s| s.self_contact)) {
         return stats;
     }
-    let max_thickness = surfaces
-        .iter()
-        .map(|s| {
-            s.thickness.max(if s.self_contact {
-                s.self_thickness
-            } else {
-                0.0
-            })
-        })
-        .fold(0.0, Real::max);
-    // Cell size: the mean triangle extent, at least twice the largest contact distance.
-    let (mut extent, mut count) = (0.0, 0usize);
-    for s in surfaces.iter() {
-        for t in s.triangles {
-            let [a, b, c] = t.map(|i| s.positions[i as usize]);
-            extent += (a - b).length().max((b - c).length()).max((c - a).length());
-            count += 1;
-        }
-    }
-    if count == 0 {
+    let Some(grid) = TriangleGrid::new(surfaces) else {
         return stats;
-    }
-    let cell = (extent / count as Real).max(4.0 * max_thickness).max(1e-4);
-    let key = |p: Vector| -> [i32; 3] { (p / cell).floor().to_array().map(|x| x as i32) };
-    let mut grid: HashMap<[i32; 3], Vec<(u32, u32)>> = HashMap::new();
-    for (si, s) in surfaces.iter().enumerate() {
-        let reach = 2.0 * max_thickness;
-        for (ti, t) in s.triangles.iter().enumerate() {
-            let [a, b, c] = t.map(|i| s.positions[i as usize]);
-            let (lo, hi) = (
-                key(a.min(b).min(c) - Vector::splat(reach)),
-                key(a.max(b).max(c) + Vector::splat(reach)),
-            );
-            for x in lo[0]..=hi[0] {
-                for y in lo[1]..=hi[1] {
-                    for z in lo[2]..=hi[2] {
-                        grid.entry([x, y, z])
-                            .or_default()
-                            .push((si as u32, ti as u32));
-                    }
-                }
-            }
-        }
-    }
-    // Narrow phase, in a fixed order.
-    let mut contacts = Vec::new();
-    let mut seen: Vec<(u32, u32)> = Vec::new();
-    for (a, sa) in surfaces.iter().enumerate() {
-        let n = sa.positions.len();
-        let all: Vec<u32>;
-        let vertices = if sa.vertices.is_empty() {
-            all = (0..n as u32).collect();
-            &all
-        } else {
-            sa.vertices
-        };
-        for &v in vertices {
-            let v = v as usize;
-            let p = sa.positions[v];
-            // The cells of the vertex now and at the start of the frame, so a vertex that went
-            // through a triangle within the frame still meets it.
-            seen.clear();
-            for q in [p, sa.previous[v]] {
-                if let Some(cands) = grid.get(&key(q)) {
-                    seen.extend(cands.iter().copied().filter(|&(b, _)| {
-                        let b = b as usize;
-                        b != a || sa.self_contact
-                    }));
-                }
-            }
-            if seen.is_empty() {
-                continue;
-            }
-            seen.sort_unstable();
-            seen.dedup();
-            for &(b, ti) in &seen {
-                let (b, ti) = (b as usize, ti as usize);
-                let sb = &surfaces[b];
-                let tri = sb.triangles[ti].map(|i| i as usize);
-                if b == a && tri.contains(&v) {
-                    continue;
-                }
-                if sa.inverse_masses[v] == 0.0 && tri.iter().all(|&i| sb.inverse_masses[i] == 0.0) {
-                    continue;
-                }
-                let reach = pair_reach(sa, sb, a == b);
-                let corners = tri.map(|i| sb.positions[i]);
-                let w = closest_on_triangle(p, corners);
-                let c = weighted(sb.positions, tri, w);
-                let d = p - c;
-                let dist = d.length();
-                let prev = sb.previous;
-                // How far the vertex and the triangle went since `previous`: a vertex farther
-                // than the contact distance is a contact only if it went through the triangle.
-                let travel = (p - sa.previous[v]).length()
-                    + tri
-                        .iter()
-                        .map(|&i| (sb.positions[i] - prev[i]).length())
-                        .fold(0.0, Real::max);
-                if dist >= reach + travel {
-                    continue;
-                }
-                // The side the vertex belongs on: the side it was on at the start of the frame
-                // (a sheet), or the outside (a closed surface).
-                let face = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
-                let pf = (prev[tri[1]] - prev[tri[0]]).cross(prev[tri[2]] - prev[tri[0]]);
-                let was = (sa.previous[v] - weighted(prev, tri, w)).dot(pf.normalize_or_zero());
-                let side = if sb.closed || was >= 0.0 { face } else { -face };
-                let Some(side) = side.try_normalize() else {
-                    continue;
-                };
-                // Signed distance on the vertex's side.
-                let signed = d.dot(side);
-                if sb.closed && was < -reach && signed < -reach {
-                    continue; // inside the closed body since before this frame: not this face's
-                }
-                // Beyond the contact distance: only a vertex that crossed the triangle's
-                // inside (it was on its side, it is now behind the triangle's face).
-                if dist >= reach {
-                    // Crossed: in front of the triangle then and behind it now, over its
-                    // inside both times.
-                    let crossed = (!sb.closed || was >= -reach)
-                        && signed < 0.0
-                        && w.iter().all(|&x| x > 0.0)
-                        && closest_on_triangle(sa.previous[v], tri.map(|i| prev[i]))
-                            .iter()
-                            .all(|&x| x > 0.0);
-                    if !crossed {
-                        continue;
-                    }
-                }
-                let normal = if signed > 1e-6 && dist > 1e-9 {
-                    d / dist
-                } else {
-                    side
-                };
-                contacts.push(Contact {
-                    a,
-                    v,
-                    b,
-                    tri,
-                    w,
-                    normal,
-                    distance: if signed > 1e-6 { dist } else { signed },
-                    friction: 0.5 * (sa.friction + sb.friction),
-                });
-            }
-        }
-    }
+    };
+    let contacts = find_contacts(surfaces, &grid);
     stats.contacts = contacts.len();
     for k in &contacts {
         touched[k.a] = true;
@@ -386,6 +204,7 @@ pub fn resolve_surface_contacts(
 
 #[cfg(test)]
 mod tests {
+    use super::super::surface_grid::closest_on_triangle;
     use super::*;
 
     #[test]

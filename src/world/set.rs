@@ -272,13 +272,15 @@ impl EffectSet {
     }
 
     /// How many slices stage 3 is cut into this frame, and whether the contact pass between
-    /// published surfaces runs at all. It runs when two effects publish a surface or one asks
-    /// for self-contact; the frame is cut when two surfaces' bounding boxes, grown by how far
-    /// their vertices can go in the frame (`|v|max dt + |g| dt² + 2 thickness`), overlap, or a
-    /// surface asks for self-contact: then into as many slices as the most substeps of the
-    /// publishing effects ([`Effect::substeps`]), so contacts act within the frame.
+    /// published surfaces runs at all. It runs when two surfaces' bounding boxes, grown by how
+    /// far their vertices can go in the frame (`|v|max dt + |g| dt² + 2 thickness`), overlap,
+    /// or a surface asks for self-contact (otherwise no contact can arise in the frame); the
+    /// frame is then cut into as many slices as the most substeps of the publishing effects
+    /// ([`Effect::substeps`]), and more if a vertex could go farther than half its contact
+    /// distance in a slice (up to [`SurfaceContactParameters::max_slices`]), so contacts act
+    /// within the frame and none is stepped over.
     fn plan_slices(&mut self, dt: Real, gravity: Vector) -> (u32, bool) {
-        let mut most = 1u32;
+        let (mut most, mut fine) = (1u32, 1u32);
         let mut boxes: Vec<(Vector, Vector)> = Vec::new();
         let mut self_contact = false;
         for slot in &mut self.slots {
@@ -303,17 +305,27 @@ impl EffectSet {
             } else {
                 s.vertices.iter().for_each(|&i| grow(i as usize));
             }
-            let reach = speed.sqrt() * dt + gravity.length() * dt * dt + 2.0 * s.thickness;
+            let travel = speed.sqrt() * dt + gravity.length() * dt * dt;
+            let reach = travel + 2.0 * s.thickness;
             boxes.push((lo - Vector::splat(reach), hi + Vector::splat(reach)));
+            // Slices in which no vertex goes farther than half the contact distance.
+            let distance = if s.self_contact {
+                s.self_thickness.min(2.0 * s.thickness)
+            } else {
+                2.0 * s.thickness
+            };
+            if distance > 0.0 {
+                let need = (travel / (0.5 * distance)).ceil();
+                fine = fine.max(need.min(self.surface_params.max_slices as Real) as u32);
+            }
         }
-        let meets = boxes.len() > 1 || self_contact;
         let near = self_contact
             || boxes.iter().enumerate().any(|(i, a)| {
                 boxes[i + 1..]
                     .iter()
                     .any(|b| a.0.cmple(b.1).all() && b.0.cmple(a.1).all())
             });
-        (if near { most } else { 1 }, meets)
+        (if near { most.max(fine) } else { 1 }, near)
     }
 
     /// Keeps the published surfaces' positions at the start of a slice: which side of a sheet
