@@ -78,7 +78,6 @@ fn drop_cloth(self_collision: Option<Real>, frames: u32) -> (World, EffectHandle
     .total_mass(0.2)
     .parameters(ClothParameters {
         self_collision,
-        substeps: std::env::var("SUB").map_or(1, |s| s.parse().unwrap()),
         ..ClothParameters::default()
     })
     .build()
@@ -100,7 +99,7 @@ fn drop_cloth(self_collision: Option<Real>, frames: u32) -> (World, EffectHandle
 }
 
 #[test]
-#[ignore = "fails: 1316 intersecting triangle pairs after 3 s (1960 without self-collision), max strain 0.167 against 0.043 without: vertex-triangle contacts once per frame at the default single substep do not keep folds apart; edge-edge contacts are not built yet"]
+#[ignore = "fails: 1238 intersecting triangle pairs after 3 s (1960 without self-collision), max strain 0.172 against 0.043 without: vertex-triangle contacts alone (no edge-edge yet) do not keep sharp folds apart and the pushes fight the bending"]
 fn cloth_dropped_vertically_folds_without_passing_through_itself() {
     let (w, h, strain) = drop_cloth(Some(0.008), 180);
     let c = &w.effects[h];

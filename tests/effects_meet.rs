@@ -233,3 +233,158 @@ fn colliding_fem_balls_conserve_momentum() {
     assert!(vb.x > 0.3, "the struck ball did not move");
     assert!((p1 - p0).length() <= 1e-5 * p0.length(), "{p0:?} -> {p1:?}");
 }
+
+/// A scene where every part of the contact pass runs: a 41 x 41 self-colliding cloth pinned at
+/// two corners, a FEM cube falling onto it and a FEM block under it; every cloth and FEM
+/// vertex position after 60 frames, as bits.
+fn meeting_scene_bits() -> Vec<u32> {
+    let mut w = World::new();
+    ground(&mut w);
+    let n = 41;
+    let s = 1.6 / (n - 1) as Real;
+    let cloth = ClothBuilder::grid(
+        Vector::new(-0.8, 0.8, -0.8),
+        Vector::new(s, 0.0, 0.0),
+        Vector::new(0.0, 0.0, s),
+        n,
+        n,
+    )
+    .total_mass(0.5)
+    .pin(0)
+    .pin(n - 1)
+    .parameters(pliant::cloth::ClothParameters {
+        self_collision: Some(0.01),
+        ..Default::default()
+    })
+    .build()
+    .unwrap();
+    let cloth = w.effects.insert(cloth);
+    let cube = w.effects.insert(
+        FemBody::builder(block(
+            Vector::splat(0.15),
+            [3, 3, 3],
+            Vector::new(0.1, 1.2, 0.0),
+        ))
+        .density(300.0)
+        .build()
+        .unwrap(),
+    );
+    let base = w.effects.insert(
+        FemBody::builder(block(
+            Vector::new(0.4, 0.2, 0.4),
+            [4, 2, 4],
+            Vector::new(0.0, 0.21, 0.0),
+        ))
+        .density(300.0)
+        .build()
+        .unwrap(),
+    );
+    for _ in 0..60 {
+        w.step();
+    }
+    let mut out = Vec::new();
+    for p in w.effects[cloth]
+        .positions()
+        .iter()
+        .chain(w.effects[cube].positions())
+        .chain(w.effects[base].positions())
+    {
+        out.extend(p.to_array().map(f32::to_bits));
+    }
+    out
+}
+
+/// The contact pass between effects gives bitwise the same run on 1, 2 and 4 threads.
+#[cfg(feature = "parallel")]
+#[test]
+fn meeting_effects_are_bitwise_deterministic_across_thread_counts() {
+    let run = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(meeting_scene_bits)
+    };
+    let one = run(1);
+    for n in [2, 4] {
+        let other = run(n);
+        let differ = one.iter().zip(&other).filter(|(a, b)| a != b).count();
+        println!(
+            "{n} threads: {differ} of {} words differ from 1 thread",
+            one.len()
+        );
+        assert_eq!(differ, 0);
+    }
+}
+
+/// A cloth dropped onto a FEM block drapes over it: no cloth vertex ends inside the block and
+/// the cloth over the block's top rests on it (a light sheet falls slowly through the air:
+/// it starts 0.14 m above the block and is watched for 5 s).
+#[test]
+fn cloth_falls_onto_a_fem_block_and_drapes_over_it() {
+    let mut w = World::new();
+    ground(&mut w);
+    let base = w.effects.insert(
+        FemBody::builder(block(
+            Vector::new(0.3, 0.2, 0.3),
+            [3, 2, 3],
+            Vector::new(0.0, 0.21, 0.0),
+        ))
+        .density(300.0)
+        .build()
+        .unwrap(),
+    );
+    let n = 25;
+    let s = 1.2 / (n - 1) as Real;
+    let cloth = w.effects.insert(
+        ClothBuilder::grid(
+            Vector::new(-0.6, 0.55, -0.6),
+            Vector::new(s, 0.0, 0.0),
+            Vector::new(0.0, 0.0, s),
+            n,
+            n,
+        )
+        .total_mass(0.3)
+        .build()
+        .unwrap(),
+    );
+    for k in 0..300 {
+        w.step();
+        if std::env::var("DBG").is_ok() && k % 10 == 0 {
+            let c = &w.effects[cloth];
+            let mid = c.positions()[(n * n / 2) as usize];
+            println!(
+                "{k}: cloth middle {mid:?} {:?}",
+                w.effects.surface_contacts()
+            );
+        }
+    }
+    let (f, c) = (&w.effects[base], &w.effects[cloth]);
+    let inside = c
+        .positions()
+        .iter()
+        .filter(|p| inside_any_tet(f, **p, 0.0))
+        .count();
+    let top = f.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max);
+    let over: Vec<Real> = c
+        .positions()
+        .iter()
+        .filter(|p| p.x.abs() < 0.2 && p.z.abs() < 0.2)
+        .map(|p| p.y)
+        .collect();
+    let lowest_over = over.iter().copied().fold(Real::MAX, Real::min);
+    let speed = c
+        .positions()
+        .iter()
+        .zip(c.velocities())
+        .filter(|(p, _)| p.x.abs() < 0.2 && p.z.abs() < 0.2)
+        .map(|(_, v)| v.length())
+        .fold(0.0, Real::max);
+    println!(
+        "cloth on block: {inside} cloth vertices inside, block top {top:.4} m, lowest cloth over the top {lowest_over:.4} m, its speed {speed:.3} m/s"
+    );
+    assert!(f.health().is_active() && c.health().is_active());
+    assert_eq!(inside, 0);
+    assert!(lowest_over > top - 0.005, "the cloth sank into the block");
+    assert!(speed < 0.1, "not at rest: {speed} m/s");
+}

@@ -295,6 +295,7 @@ fn vertex_triangle(
         // it then and behind it now, over its inside both times).
         let crossed = (!sb.closed || was >= -reach)
             && signed < 0.0
+            && signed > -(reach + travel)
             && w.iter().all(|&x| x > 0.0)
             && closest_on_triangle(sa.previous[v], tri.map(|i| prev[i]))
                 .iter()
