@@ -388,3 +388,60 @@ fn cloth_falls_onto_a_fem_block_and_drapes_over_it() {
     assert!(lowest_over > top - 0.005, "the cloth sank into the block");
     assert!(speed < 0.1, "not at rest: {speed} m/s");
 }
+
+/// A shape-matching box (a subdivided cube's particles) dropped onto a pinned cloth is caught:
+/// no particle ends below the cloth under it.
+#[test]
+fn shape_matching_box_is_caught_by_a_pinned_cloth() {
+    use pliant::rigid::ShapeMatchBody;
+    let mut w = World::new();
+    ground(&mut w);
+    let n = 21;
+    let s = 2.0 / (n - 1) as Real;
+    let mut b = ClothBuilder::grid(
+        Vector::new(-1.0, 1.0, -1.0),
+        Vector::new(s, 0.0, 0.0),
+        Vector::new(0.0, 0.0, s),
+        n,
+        n,
+    )
+    .total_mass(1.0);
+    for c in [0, n - 1, n * (n - 1), n * n - 1] {
+        b = b.pin(c);
+    }
+    let cloth = w.effects.insert(b.build().unwrap());
+    let mesh = pliant::mesh::TriMesh::cuboid_subdivided(Vector::splat(0.15), 3)
+        .unwrap()
+        .translated(Vector::new(0.05, 1.4, 0.0));
+    let body = w.effects.insert(
+        ShapeMatchBody::builder(mesh)
+            .total_mass(2.0)
+            .build()
+            .unwrap(),
+    );
+    let mut lowest_gap = Real::MAX;
+    for _ in 0..180 {
+        w.step();
+        let (c, f) = (&w.effects[cloth], &w.effects[body]);
+        let com = f.center_of_mass();
+        let bottom = f.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
+        let under = c
+            .positions()
+            .iter()
+            .filter(|p| (p.x - com.x).abs() < 0.1 && (p.z - com.z).abs() < 0.1)
+            .map(|p| p.y)
+            .fold(Real::MAX, Real::min);
+        lowest_gap = lowest_gap.min(bottom - under);
+    }
+    let f = &w.effects[body];
+    println!(
+        "shape-matching box on cloth: centre {:.3} m, lowest gap to the cloth under it {lowest_gap:.4} m",
+        f.center_of_mass().y
+    );
+    assert!(f.health().is_active() && w.effects[cloth].health().is_active());
+    assert!(f.center_of_mass().y > 0.4, "the box fell through the cloth");
+    assert!(
+        lowest_gap > -0.02,
+        "the box sank {lowest_gap} m through the cloth"
+    );
+}

@@ -144,6 +144,7 @@ impl ShapeMatchBuilder {
         let state = ParticleState::new(world, velocities);
         Ok(ShapeMatchBody {
             rest,
+            inv_masses: masses.iter().map(|&m| 1.0 / m).collect(),
             masses,
             total_mass,
             inv_aqq,

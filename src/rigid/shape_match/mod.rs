@@ -4,7 +4,7 @@
 use rapier3d::geometry::ColliderHandle;
 
 use super::{damping_factor, RigidReport, SubstepClock};
-use crate::coupling::particle_candidates;
+use crate::coupling::{particle_candidates, SurfaceMut};
 use crate::math::{outer, polar_rotation, Matrix, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::world::{Diagnostics, Effect, Health, Lifecycle, ParticleState, Rollback, StepContext};
@@ -18,6 +18,10 @@ pub use params::ShapeMatchParameters;
 
 use crate::coupling::rigid::RigidContacts;
 use contacts::Scratch;
+
+/// Half the distance (m) a shape-matching body keeps from other effects' surfaces (see
+/// [`Effect::surface`]).
+pub(crate) const SURFACE_THICKNESS: Real = 0.005;
 
 /// A body of particles held to a shape by shape matching, colliding particle by particle with
 /// every rapier collider.
@@ -42,6 +46,8 @@ use contacts::Scratch;
 pub struct ShapeMatchBody {
     rest: Vec<Vector>,
     masses: Vec<Real>,
+    /// `1 / m` per particle, for the contact pass between effects' surfaces.
+    inv_masses: Vec<Real>,
     total_mass: Real,
     /// `(sum m r r^T)^-1`, when the rest shape has a volume.
     inv_aqq: Option<Matrix>,
@@ -244,6 +250,29 @@ impl Effect for ShapeMatchBody {
         if self.life.is_active() {
             self.contacts.push_support(ctx);
         }
+    }
+
+    /// The particles and, when built from a mesh, its triangles (a closed, outward surface),
+    /// for contacts with other effects' surfaces (cloth, FEM bodies), kept
+    /// 5 mm thick; shape matching then carries what the contacts did to the
+    /// particles to the whole body.
+    fn surface(&mut self) -> Option<SurfaceMut<'_>> {
+        if !self.life.is_active() {
+            return None;
+        }
+        Some(SurfaceMut {
+            positions: &mut self.state.positions,
+            velocities: &mut self.state.velocities,
+            previous: &self.life.saved().positions,
+            inverse_masses: &self.inv_masses,
+            triangles: &self.triangles,
+            vertices: &[],
+            thickness: SURFACE_THICKNESS,
+            closed: true,
+            self_contact: false,
+            self_thickness: 0.0,
+            friction: self.params.material.friction,
+        })
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
