@@ -125,6 +125,22 @@
 //! [`ClothParameters::linear_damping`](crate::cloth::ClothParameters::linear_damping) (both
 //! solvers: it damps absolute velocities, so it also slows free flight, about 3 m/s per second
 //! at 10 m/s with its default 0.303 /s).
+//!
+//! # Effects against effects
+//!
+//! Effects meet each other through the surfaces they publish ([`Effect::surface`](crate::Effect::surface):
+//! cloth, FEM bodies' boundaries, shape-matching bodies' particles), never through each other's
+//! types. When two published surfaces' bounding boxes, grown by how far their vertices can go
+//! in the frame, overlap (or a cloth asks for self-collision), the pipeline cuts stage 3 into
+//! slices: at least as many as the most substeps of those effects, more when vertices move
+//! farther than half their contact distance per slice (up to
+//! [`SurfaceContactParameters::max_slices`]). Each effect advances the substeps of a slice
+//! ([`Effect::after_rigid_slice`](crate::Effect::after_rigid_slice); a cloth of fewer substeps
+//! takes one per slice), then [`resolve_surface_contacts`] resolves vertex–triangle contacts
+//! between them with equal and opposite impulses, in a fixed order, so a stack of soft bodies is
+//! held within the frame and runs are bitwise the same for any thread count. A scene whose
+//! surfaces stay apart pays one pass over their vertices per frame (the bounding boxes); an
+//! effect that publishes nothing pays nothing.
 
 mod mass_split;
 mod particles;

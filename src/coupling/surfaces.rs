@@ -2,20 +2,24 @@
 //! one effect's vertices against another's triangles (cloth against a FEM body, two FEM
 //! bodies), and a cloth against itself, resolved with equal and opposite impulses.
 //!
-//! After every effect's stage 3, the pipeline collects the published surfaces
-//! ([`SurfaceMut`]) and calls [`resolve_surface_contacts`]:
+//! After each slice of stage 3 in which published surfaces are near each other (see
+//! [the coupling layer](crate::coupling#effects-against-effects)), the pipeline collects the
+//! published surfaces ([`SurfaceMut`]) and calls [`resolve_surface_contacts`]:
 //!
-//! 1. **Broad phase**: a uniform hash grid over every triangle's bounding box grown by the
-//!    contact distance (cell size: the mean triangle extent, at least twice the largest
-//!    thickness). A scene where no two surfaces come near costs one pass over the triangles.
-//! 2. **Narrow phase**: each vertex against the triangles of the cells it falls in (of other
+//! 1. **Broad phase**: a dense spatial hash (a table of twice as many buckets as triangles,
+//!    filled in two passes, in triangle order) of every triangle's bounding box over its
+//!    `previous` and current corners, grown by half its surface's contact distance (cell size:
+//!    the mean triangle extent, at least four times that).
+//! 2. **Narrow phase**, in parallel over the vertices, collected in vertex order: each vertex's
+//!    motion box against the triangles of the cells it covers (of other
 //!    surfaces, and of its own when the surface asks for self-contact, skipping the triangles
 //!    it is a corner of): the closest point on the triangle and its barycentric weights `w`.
-//!    The contact distance is the sum of the two thicknesses. The side a vertex belongs on is
+//!    The contact distance is the sum of the two thicknesses (a surface against itself: its
+//!    `self_thickness`). The side a vertex belongs on is
 //!    the side it was on at `previous` positions (the start of the frame, or of the slice of
 //!    it the pass follows), so a vertex that crossed a thin sheet since then is brought back,
-//!    not pushed through, however far behind it is now (when the closest point lies inside the
-//!    triangle); on a closed surface (a FEM body's boundary) it is the outside.
+//!    not pushed through, however far behind it is now (by at most how far the two moved,
+//!    over the triangle's inside then and now); on a closed surface (a FEM body's boundary) it is the outside.
 //! 3. **Response**, Gauss-Seidel over the contacts in a fixed order (surface, vertex,
 //!    triangle), [`SurfaceContactParameters::iterations`] passes: the gap below the contact
 //!    distance is closed by moving the vertex and the triangle's corners along the normal in

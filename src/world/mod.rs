@@ -12,6 +12,9 @@
 //!                   the forces of stage 1 are taken back out (they last exactly one step)
 //!   3. after_rigid  every effect advances (its own substeps) against the new collider poses;
 //!                   contact reactions go into the ledger as impulses
+//!      meet         effects' published surfaces (Effect::surface) that come near each other:
+//!                   stage 3 is cut into slices (Effect::after_rigid_slice), each followed by
+//!                   the contact pass between them (coupling::resolve_surface_contacts)
 //!      apply        ledger -> rapier: impulses on dynamic bodies, in the order they were pushed,
 //!                   then displacements (StepContext::displace_body)
 //! ```
