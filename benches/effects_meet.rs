@@ -75,7 +75,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let (frames, warmup) = (200, 20);
+    let (frames, warmup) = (60, 10);
     let mut plain = cloth_world(None);
     let mut selfc = cloth_world(Some(0.008));
     let mut fem = fem_world();
