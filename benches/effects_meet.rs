@@ -7,6 +7,8 @@
 //! - *self-collision, pass only*: the time of the contact passes (stage 3 less the cloth's own
 //!   step) over the cloth's own step time in the world without self-collision (target at most
 //!   1.0);
+//! - *self-collision, whole*: the self-colliding cloth's stage 3 (its own substeps, one per
+//!   slice, and the passes) over the plain cloth's stage 3;
 //! - *two FEM cubes apart*: stage 3 over the two bodies' own time when their surfaces are far
 //!   apart (the pass runs, finds nothing: target at most 1.02).
 //!
@@ -80,7 +82,7 @@ fn main() {
     let mut selfc = cloth_world(Some(0.008));
     let mut fem = fem_world();
     let (mut r_plain, mut r_self, mut r_fem) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut t_plain, mut t_pass) = (Vec::new(), Vec::new());
+    let (mut t_plain, mut t_pass, mut r_whole) = (Vec::new(), Vec::new(), Vec::new());
     for f in 0..frames + warmup {
         plain.step();
         selfc.step();
@@ -92,6 +94,9 @@ fn main() {
         r_plain.push(plain.timings().after_rigid.as_secs_f64() / cloth);
         let pass = (selfc.timings().after_rigid.saturating_sub(own(&selfc))).as_secs_f64();
         r_self.push(pass / cloth);
+        r_whole.push(
+            selfc.timings().after_rigid.as_secs_f64() / plain.timings().after_rigid.as_secs_f64(),
+        );
         t_plain.push(cloth * 1e3);
         t_pass.push(pass * 1e3);
         r_fem.push(fem.timings().after_rigid.as_secs_f64() / own(&fem).as_secs_f64());
@@ -106,6 +111,10 @@ fn main() {
         "  64 x 64 cloth, self-collision: contact passes / cloth's step   {:.3}  (passes {:.2} ms)",
         median(r_self),
         median(t_pass)
+    );
+    println!(
+        "  64 x 64 cloth, self-collision: whole stage 3 / plain cloth's    {:.3}",
+        median(r_whole)
     );
     println!(
         "  two FEM cubes apart: stage 3 / the bodies' own steps           {:.3}",
