@@ -28,6 +28,7 @@ mod diagnostics;
 mod effect;
 mod host;
 mod lifecycle;
+mod meet;
 mod set;
 mod view;
 

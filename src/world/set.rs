@@ -14,9 +14,7 @@ use super::{
     Diagnostics, Effect, EffectTiming, FrameSlice, RapierView, Stage, StepContext, StepTimings,
 };
 use crate::collision::ColliderView;
-use crate::coupling::{
-    resolve_surface_contacts, SurfaceContactParameters, SurfaceContactStats, SurfaceMut,
-};
+use crate::coupling::{SurfaceContactParameters, SurfaceContactStats};
 use crate::error::{PliantError, Result};
 use crate::math::{Pose, Real, Rotation, Vector};
 
@@ -62,9 +60,9 @@ pub struct EffectId {
     generation: u32,
 }
 
-struct Slot {
+pub(super) struct Slot {
     generation: u32,
-    effect: Option<Box<dyn Effect>>,
+    pub(super) effect: Option<Box<dyn Effect>>,
     /// What the effect pushed in the running stage, merged into the set's ledger after it.
     ledger: Ledger,
 }
@@ -73,7 +71,7 @@ struct Slot {
 /// An empty set costs nothing per step: [`World::step`](super::World::step) then runs rapier alone.
 #[derive(Default)]
 pub struct EffectSet {
-    slots: Vec<Slot>,
+    pub(super) slots: Vec<Slot>,
     live: usize,
     ledger: Ledger,
     /// The user's own force and torque on each body the ledger added forces to before the last
@@ -84,11 +82,11 @@ pub struct EffectSet {
     pub(super) rapier_stepped: bool,
     pub(super) timings: StepTimings,
     /// The knobs of the contact pass between published surfaces.
-    surface_params: SurfaceContactParameters,
-    surface_stats: SurfaceContactStats,
+    pub(super) surface_params: SurfaceContactParameters,
+    pub(super) surface_stats: SurfaceContactStats,
     /// Per slot: the published surface's positions at the start of the running slice of
     /// stage 3.
-    previous: Vec<Vec<Vector>>,
+    pub(super) previous: Vec<Vec<Vector>>,
 }
 
 pub(super) fn check_dt(dt: Real) -> Result<bool> {
@@ -269,127 +267,6 @@ impl EffectSet {
         self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();
         Ok(())
-    }
-
-    /// How many slices stage 3 is cut into this frame, and whether the contact pass between
-    /// published surfaces runs at all. It runs when two surfaces' bounding boxes, grown by how
-    /// far their vertices can go in the frame (`|v|max dt + |g| dt² + 2 thickness`), overlap,
-    /// or a surface asks for self-contact (otherwise no contact can arise in the frame); the
-    /// frame is then cut into as many slices as the most substeps of the publishing effects
-    /// ([`Effect::substeps`]), and more if a vertex could go farther than half its contact
-    /// distance in a slice (up to [`SurfaceContactParameters::max_slices`]), so contacts act
-    /// within the frame and none is stepped over.
-    fn plan_slices(&mut self, dt: Real, gravity: Vector) -> (u32, bool) {
-        let (mut most, mut fine) = (1u32, 1u32);
-        let mut boxes: Vec<(Vector, Vector)> = Vec::new();
-        let mut self_contact = false;
-        for slot in &mut self.slots {
-            let Some(e) = slot.effect.as_deref_mut() else {
-                continue;
-            };
-            let n = e.substeps(dt);
-            let Some(s) = e.surface() else {
-                continue;
-            };
-            most = most.max(n);
-            self_contact |= s.self_contact;
-            let (mut lo, mut hi, mut speed) =
-                (Vector::splat(Real::MAX), Vector::splat(Real::MIN), 0.0);
-            let mut grow = |i: usize| {
-                lo = lo.min(s.positions[i]);
-                hi = hi.max(s.positions[i]);
-                speed = Real::max(speed, s.velocities[i].length_squared());
-            };
-            if s.vertices.is_empty() {
-                (0..s.positions.len()).for_each(&mut grow);
-            } else {
-                s.vertices.iter().for_each(|&i| grow(i as usize));
-            }
-            let travel = speed.sqrt() * dt + gravity.length() * dt * dt;
-            let reach = travel + 2.0 * s.thickness;
-            boxes.push((lo - Vector::splat(reach), hi + Vector::splat(reach)));
-            // Slices in which no vertex goes farther than half the contact distance.
-            let distance = if s.self_contact {
-                s.self_thickness.min(2.0 * s.thickness)
-            } else {
-                2.0 * s.thickness
-            };
-            if distance > 0.0 {
-                let need = (travel / (0.5 * distance)).ceil();
-                fine = fine.max(need.min(self.surface_params.max_slices as Real) as u32);
-            }
-        }
-        let near = self_contact
-            || boxes.iter().enumerate().any(|(i, a)| {
-                boxes[i + 1..]
-                    .iter()
-                    .any(|b| a.0.cmple(b.1).all() && b.0.cmple(a.1).all())
-            });
-        (if near { most.max(fine) } else { 1 }, near)
-    }
-
-    /// Keeps the published surfaces' positions at the start of a slice: which side of a sheet
-    /// a vertex was on, for the contact pass that follows the slice.
-    fn save_previous(&mut self) {
-        self.previous.resize_with(self.slots.len(), Vec::new);
-        for (slot, kept) in self.slots.iter_mut().zip(&mut self.previous) {
-            kept.clear();
-            if let Some(s) = slot.effect.as_deref_mut().and_then(|e| e.surface()) {
-                kept.extend_from_slice(s.positions);
-            }
-        }
-    }
-
-    /// The contact pass between the surfaces effects publish ([`Effect::surface`]), after
-    /// a slice of stage 3 (see [`EffectSet::plan_slices`]); `sliced`: the surfaces' `previous`
-    /// positions are those at the start of the slice, kept by [`EffectSet::save_previous`].
-    fn meet(&mut self, sliced: bool) {
-        let mut published = Vec::new();
-        let mut surfaces: Vec<SurfaceMut<'_>> = Vec::new();
-        for (i, slot) in self.slots.iter_mut().enumerate() {
-            if let Some(mut s) = slot.effect.as_deref_mut().and_then(|e| e.surface()) {
-                if sliced {
-                    if let Some(p) = self.previous.get(i) {
-                        if p.len() == s.positions.len() {
-                            s.previous = p;
-                        }
-                    }
-                }
-                published.push(i);
-                surfaces.push(s);
-            }
-        }
-        let mut touched = Vec::new();
-        let stats = resolve_surface_contacts(&mut surfaces, &self.surface_params, &mut touched);
-        drop(surfaces);
-        self.surface_stats.contacts += stats.contacts;
-        self.surface_stats.max_depth = self.surface_stats.max_depth.max(stats.max_depth);
-        for (i, _) in published.into_iter().zip(touched).filter(|(_, t)| *t) {
-            if let Some(e) = self.slots[i].effect.as_deref_mut() {
-                e.surface_moved();
-            }
-        }
-    }
-
-    /// The knobs of the contact pass between effects' surfaces (see
-    /// [`resolve_surface_contacts`]).
-    pub fn surface_contact_parameters(&self) -> &SurfaceContactParameters {
-        &self.surface_params
-    }
-
-    /// Sets the knobs of the contact pass between effects' surfaces.
-    ///
-    /// # Errors
-    /// [`PliantError::BadParameter`] naming a knob out of range (nothing is changed).
-    pub fn set_surface_contact_parameters(&mut self, p: SurfaceContactParameters) -> Result<()> {
-        p.validate()?;
-        self.surface_params = p;
-        Ok(())
-    }
-
-    /// What the last contact pass between effects' surfaces did.
-    pub fn surface_contacts(&self) -> &SurfaceContactStats {
-        &self.surface_stats
     }
 
     /// Runs one stage of every effect. Each effect writes its own ledger and sees rapier's
