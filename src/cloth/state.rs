@@ -335,19 +335,17 @@ impl Effect for Cloth {
         if !self.life.is_active() {
             return None;
         }
-        Some(SurfaceMut {
-            positions: &mut self.state.positions,
-            velocities: &mut self.state.velocities,
-            previous: &self.life.saved().positions,
-            inverse_masses: &self.inv_mass,
-            triangles: &self.rest.triangles,
-            vertices: &[],
-            thickness: self.params.contact.thickness,
-            closed: false,
-            self_contact: self.params.self_collision.is_some(),
-            self_thickness: self.params.self_collision.unwrap_or(0.0),
-            friction: self.params.contact.material.friction,
-        })
+        let mut s = SurfaceMut::of_particles(
+            &mut self.state,
+            self.life.saved(),
+            &self.inv_mass,
+            &self.rest.triangles,
+            self.params.contact.thickness,
+            self.params.contact.material.friction,
+        );
+        s.self_contact = self.params.self_collision.is_some();
+        s.self_thickness = self.params.self_collision.unwrap_or(0.0);
+        Some(s)
     }
 
     fn substeps(&self, dt: Real) -> u32 {

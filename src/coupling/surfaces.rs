@@ -31,6 +31,7 @@
 use super::surface_grid::{find_contacts, pair_reach, weighted, TriangleGrid};
 use crate::error::{check_param, Result};
 use crate::math::{Real, Vector};
+use crate::world::ParticleState;
 
 /// What an effect lets other effects touch, borrowed for the contact pass after stage 3.
 pub struct SurfaceMut<'a> {
@@ -62,7 +63,33 @@ pub struct SurfaceMut<'a> {
     pub friction: Real,
 }
 
-impl SurfaceMut<'_> {
+impl<'a> SurfaceMut<'a> {
+    /// A two-sided sheet over a particle state (`previous`: the state at the start of the
+    /// frame), all vertices taking part, no self-contact; set `closed` and the self-contact
+    /// fields after when they differ.
+    pub fn of_particles(
+        state: &'a mut ParticleState,
+        previous: &'a ParticleState,
+        inverse_masses: &'a [Real],
+        triangles: &'a [[u32; 3]],
+        thickness: Real,
+        friction: Real,
+    ) -> SurfaceMut<'a> {
+        SurfaceMut {
+            positions: &mut state.positions,
+            velocities: &mut state.velocities,
+            previous: &previous.positions,
+            inverse_masses,
+            triangles,
+            vertices: &[],
+            thickness,
+            closed: false,
+            self_contact: false,
+            self_thickness: 0.0,
+            friction,
+        }
+    }
+
     /// Half the largest contact distance this surface can take part in (m): its thickness
     /// when it meets other surfaces (`several`), half its self-contact distance.
     pub(super) fn grow(&self, several: bool) -> Real {

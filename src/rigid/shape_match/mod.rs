@@ -260,19 +260,16 @@ impl Effect for ShapeMatchBody {
         if !self.life.is_active() {
             return None;
         }
-        Some(SurfaceMut {
-            positions: &mut self.state.positions,
-            velocities: &mut self.state.velocities,
-            previous: &self.life.saved().positions,
-            inverse_masses: &self.inv_masses,
-            triangles: &self.triangles,
-            vertices: &[],
-            thickness: SURFACE_THICKNESS,
-            closed: true,
-            self_contact: false,
-            self_thickness: 0.0,
-            friction: self.params.material.friction,
-        })
+        let mut s = SurfaceMut::of_particles(
+            &mut self.state,
+            self.life.saved(),
+            &self.inv_masses,
+            &self.triangles,
+            SURFACE_THICKNESS,
+            self.params.material.friction,
+        );
+        s.closed = true;
+        Some(s)
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
