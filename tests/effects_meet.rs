@@ -39,7 +39,7 @@ fn inside_any_tet(body: &FemBody, p: Vector, margin: Real) -> bool {
 /// A 0.3 m FEM cube dropped from 0.5 m onto a 2 x 2 m cloth pinned at its corners is caught:
 /// it ends above the cloth, at rest, with no cloth vertex inside it.
 #[test]
-#[ignore = "fails: the cube falls through (lowest gap -1.28 m): the contact pass runs once per frame, after the effects' own substeps, and finds no vertex within the contact distance of the cloth after a frame's fall; it needs to run inside the substeps"]
+#[ignore = "fails: the cube is caught now (bottom 0.57 m after 4 s, no cloth vertex inside) but keeps bouncing on the undamped cloth (speed 0.75 m/s after 4 s) and the cloth wraps its sides (lowest gap -0.050 m by this measure)"]
 fn fem_cube_is_caught_by_a_pinned_cloth() {
     let mut w = World::new();
     ground(&mut w);
@@ -56,7 +56,11 @@ fn fem_cube_is_caught_by_a_pinned_cloth() {
     for c in [0, n - 1, n * (n - 1), n * n - 1] {
         b = b.pin(c);
     }
-    let cloth = w.effects.insert(b.build().unwrap());
+    let mut cloth = b.build().unwrap();
+    if let Ok(n) = std::env::var("CLOTH_SUB") {
+        cloth.params.substeps = n.parse().unwrap();
+    }
+    let cloth = w.effects.insert(cloth);
     let cube = w.effects.insert(
         FemBody::builder(block(
             Vector::splat(0.15),
@@ -82,6 +86,12 @@ fn fem_cube_is_caught_by_a_pinned_cloth() {
             .map(|p| p.y)
             .fold(Real::MIN, Real::max);
         lowest_gap = lowest_gap.min(bottom - under);
+        if std::env::var("DBG").is_ok() {
+            println!(
+                "bottom {bottom:.4} under {under:.4} {:?}",
+                w.effects.surface_contacts()
+            );
+        }
     }
     let f = &w.effects[cube];
     let c = &w.effects[cloth];
@@ -112,7 +122,7 @@ fn fem_cube_is_caught_by_a_pinned_cloth() {
 
 /// Two FEM blocks stacked come to rest with no vertex of one inside a tet of the other.
 #[test]
-#[ignore = "fails: the upper block sinks through the lower one at about 1 cm per 5 frames (19 vertices inside after 4 s, 8 to 30 contacts a frame at 3.7 cm depth): a once-per-frame pass on the contacting vertices alone does not hold a body whose elasticity pushes them back in over the next frame's substeps"]
+
 fn stacked_fem_blocks_rest_without_interpenetration() {
     let mut w = World::new();
     ground(&mut w);
@@ -222,4 +232,216 @@ fn colliding_fem_balls_conserve_momentum() {
     assert!(touched > 0, "the balls never touched");
     assert!(vb.x > 0.3, "the struck ball did not move");
     assert!((p1 - p0).length() <= 1e-5 * p0.length(), "{p0:?} -> {p1:?}");
+}
+
+/// A scene where every part of the contact pass runs: a 41 x 41 self-colliding cloth pinned at
+/// two corners, a FEM cube falling onto it and a FEM block under it; every cloth and FEM
+/// vertex position after 60 frames, as bits.
+fn meeting_scene_bits() -> Vec<u32> {
+    let mut w = World::new();
+    ground(&mut w);
+    let n = 41;
+    let s = 1.6 / (n - 1) as Real;
+    let cloth = ClothBuilder::grid(
+        Vector::new(-0.8, 0.8, -0.8),
+        Vector::new(s, 0.0, 0.0),
+        Vector::new(0.0, 0.0, s),
+        n,
+        n,
+    )
+    .total_mass(0.5)
+    .pin(0)
+    .pin(n - 1)
+    .parameters(pliant::cloth::ClothParameters {
+        self_collision: Some(0.01),
+        ..Default::default()
+    })
+    .build()
+    .unwrap();
+    let cloth = w.effects.insert(cloth);
+    let cube = w.effects.insert(
+        FemBody::builder(block(
+            Vector::splat(0.15),
+            [3, 3, 3],
+            Vector::new(0.1, 1.2, 0.0),
+        ))
+        .density(300.0)
+        .build()
+        .unwrap(),
+    );
+    let base = w.effects.insert(
+        FemBody::builder(block(
+            Vector::new(0.4, 0.2, 0.4),
+            [4, 2, 4],
+            Vector::new(0.0, 0.21, 0.0),
+        ))
+        .density(300.0)
+        .build()
+        .unwrap(),
+    );
+    for _ in 0..60 {
+        w.step();
+    }
+    let mut out = Vec::new();
+    for p in w.effects[cloth]
+        .positions()
+        .iter()
+        .chain(w.effects[cube].positions())
+        .chain(w.effects[base].positions())
+    {
+        out.extend(p.to_array().map(f32::to_bits));
+    }
+    out
+}
+
+/// The contact pass between effects gives bitwise the same run on 1, 2 and 4 threads.
+#[cfg(feature = "parallel")]
+#[test]
+fn meeting_effects_are_bitwise_deterministic_across_thread_counts() {
+    let run = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(meeting_scene_bits)
+    };
+    let one = run(1);
+    for n in [2, 4] {
+        let other = run(n);
+        let differ = one.iter().zip(&other).filter(|(a, b)| a != b).count();
+        println!(
+            "{n} threads: {differ} of {} words differ from 1 thread",
+            one.len()
+        );
+        assert_eq!(differ, 0);
+    }
+}
+
+/// A cloth dropped onto a FEM block drapes over it: no cloth vertex ends inside the block and
+/// the cloth over the block's top rests on it (a light sheet falls slowly through the air:
+/// it starts 0.14 m above the block and is watched for 5 s).
+#[test]
+fn cloth_falls_onto_a_fem_block_and_drapes_over_it() {
+    let mut w = World::new();
+    ground(&mut w);
+    let base = w.effects.insert(
+        FemBody::builder(block(
+            Vector::new(0.3, 0.2, 0.3),
+            [3, 2, 3],
+            Vector::new(0.0, 0.21, 0.0),
+        ))
+        .density(300.0)
+        .build()
+        .unwrap(),
+    );
+    let n = 25;
+    let s = 1.2 / (n - 1) as Real;
+    let cloth = w.effects.insert(
+        ClothBuilder::grid(
+            Vector::new(-0.6, 0.55, -0.6),
+            Vector::new(s, 0.0, 0.0),
+            Vector::new(0.0, 0.0, s),
+            n,
+            n,
+        )
+        .total_mass(0.3)
+        .build()
+        .unwrap(),
+    );
+    for k in 0..300 {
+        w.step();
+        if std::env::var("DBG").is_ok() && k % 10 == 0 {
+            let c = &w.effects[cloth];
+            let mid = c.positions()[(n * n / 2) as usize];
+            println!(
+                "{k}: cloth middle {mid:?} {:?}",
+                w.effects.surface_contacts()
+            );
+        }
+    }
+    let (f, c) = (&w.effects[base], &w.effects[cloth]);
+    let inside = c
+        .positions()
+        .iter()
+        .filter(|p| inside_any_tet(f, **p, 0.0))
+        .count();
+    let top = f.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max);
+    let over: Vec<Real> = c
+        .positions()
+        .iter()
+        .filter(|p| p.x.abs() < 0.2 && p.z.abs() < 0.2)
+        .map(|p| p.y)
+        .collect();
+    let lowest_over = over.iter().copied().fold(Real::MAX, Real::min);
+    let speed = c
+        .positions()
+        .iter()
+        .zip(c.velocities())
+        .filter(|(p, _)| p.x.abs() < 0.2 && p.z.abs() < 0.2)
+        .map(|(_, v)| v.length())
+        .fold(0.0, Real::max);
+    println!(
+        "cloth on block: {inside} cloth vertices inside, block top {top:.4} m, lowest cloth over the top {lowest_over:.4} m, its speed {speed:.3} m/s"
+    );
+    assert!(f.health().is_active() && c.health().is_active());
+    assert_eq!(inside, 0);
+    assert!(lowest_over > top - 0.005, "the cloth sank into the block");
+    assert!(speed < 0.1, "not at rest: {speed} m/s");
+}
+
+/// A shape-matching box (a subdivided cube's particles) dropped onto a pinned cloth is caught:
+/// no particle ends below the cloth under it.
+#[test]
+fn shape_matching_box_is_caught_by_a_pinned_cloth() {
+    use pliant::rigid::ShapeMatchBody;
+    let mut w = World::new();
+    ground(&mut w);
+    let n = 21;
+    let s = 2.0 / (n - 1) as Real;
+    let mut b = ClothBuilder::grid(
+        Vector::new(-1.0, 1.0, -1.0),
+        Vector::new(s, 0.0, 0.0),
+        Vector::new(0.0, 0.0, s),
+        n,
+        n,
+    )
+    .total_mass(1.0);
+    for c in [0, n - 1, n * (n - 1), n * n - 1] {
+        b = b.pin(c);
+    }
+    let cloth = w.effects.insert(b.build().unwrap());
+    let mesh = pliant::mesh::TriMesh::cuboid_subdivided(Vector::splat(0.15), 3)
+        .unwrap()
+        .translated(Vector::new(0.05, 1.4, 0.0));
+    let body = w.effects.insert(
+        ShapeMatchBody::builder(mesh)
+            .total_mass(2.0)
+            .build()
+            .unwrap(),
+    );
+    let mut lowest_gap = Real::MAX;
+    for _ in 0..180 {
+        w.step();
+        let (c, f) = (&w.effects[cloth], &w.effects[body]);
+        let com = f.center_of_mass();
+        let bottom = f.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min);
+        let under = c
+            .positions()
+            .iter()
+            .filter(|p| (p.x - com.x).abs() < 0.1 && (p.z - com.z).abs() < 0.1)
+            .map(|p| p.y)
+            .fold(Real::MAX, Real::min);
+        lowest_gap = lowest_gap.min(bottom - under);
+    }
+    let f = &w.effects[body];
+    println!(
+        "shape-matching box on cloth: centre {:.3} m, lowest gap to the cloth under it {lowest_gap:.4} m",
+        f.center_of_mass().y
+    );
+    assert!(f.health().is_active() && w.effects[cloth].health().is_active());
+    assert!(f.center_of_mass().y > 0.4, "the box fell through the cloth");
+    assert!(
+        lowest_gap > -0.02,
+        "the box sank {lowest_gap} m through the cloth"
+    );
 }

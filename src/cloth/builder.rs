@@ -346,6 +346,7 @@ impl ClothBuilder {
             candidates: Vec::new(),
             clamps: Vec::new(),
             tethers: Default::default(),
+            frame: None,
             color: [200, 70, 60],
         })
     }

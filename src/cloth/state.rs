@@ -17,7 +17,9 @@ use crate::math::{is_finite, Real, Vector};
 use crate::mesh::TriMesh;
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::par::{self, Grain};
-use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, ParticleState, StepContext};
+use crate::world::{
+    Diagnostics, Effect, FrameSlice, Health, Lifecycle, Measure, ParticleState, StepContext,
+};
 
 /// What the last step of a [`Cloth`] measured (also in [`Effect::diagnostics`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -78,6 +80,8 @@ pub struct Cloth {
     pub(super) candidates: Vec<ColliderHandle>,
     pub(super) clamps: Vec<Clamp>,
     pub(super) tethers: super::tethers::Tethers,
+    /// The frame in progress when stage 3 is cut into slices.
+    pub(super) frame: Option<super::step::ClothFrame>,
     /// Display colour (sRGB) for [`Effect::frame_meshes`]. Default a warm red.
     pub color: [u8; 3],
 }
@@ -332,18 +336,30 @@ impl Effect for Cloth {
         if !self.life.is_active() {
             return None;
         }
-        Some(SurfaceMut {
-            positions: &mut self.state.positions,
-            velocities: &mut self.state.velocities,
-            previous: &self.life.saved().positions,
-            inverse_masses: &self.inv_mass,
-            triangles: &self.rest.triangles,
-            vertices: &[],
-            thickness: self.params.contact.thickness,
-            closed: false,
-            self_contact: false,
-            friction: self.params.contact.material.friction,
-        })
+        let mut s = SurfaceMut::of_particles(
+            &mut self.state,
+            self.life.saved(),
+            &self.inv_mass,
+            &self.rest.triangles,
+            self.params.contact.thickness,
+            self.params.contact.material.friction,
+        );
+        s.self_contact = self.params.self_collision.is_some();
+        s.self_thickness = self.params.self_collision.unwrap_or(0.0);
+        Some(s)
+    }
+
+    fn substeps(&self, dt: Real) -> u32 {
+        let _ = dt;
+        self.params.substeps.max(1)
+    }
+
+    fn after_rigid_slice(&mut self, ctx: &mut StepContext<'_>, slice: FrameSlice) {
+        if Grain::QUERY.splits(self.state.positions.len()) {
+            par::on_pool(|| self.step_slice(ctx, slice));
+        } else {
+            self.step_slice(ctx, slice);
+        }
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {

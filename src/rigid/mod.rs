@@ -119,6 +119,7 @@ pub(crate) fn closed_surface<'a>(
         thickness: 0.0,
         closed: true,
         self_contact: false,
+        self_thickness: 0.0,
         friction,
     }
 }

@@ -12,11 +12,11 @@ use rapier3d::dynamics::{RigidBodyHandle, RigidBodySet};
 mod immerse;
 
 use super::context::Ledger;
-use super::{Diagnostics, Effect, EffectTiming, RapierView, Stage, StepContext, StepTimings};
-use crate::collision::ColliderView;
-use crate::coupling::{
-    resolve_surface_contacts, SurfaceContactParameters, SurfaceContactStats, SurfaceMut,
+use super::{
+    Diagnostics, Effect, EffectTiming, FrameSlice, RapierView, Stage, StepContext, StepTimings,
 };
+use crate::collision::ColliderView;
+use crate::coupling::{SurfaceContactParameters, SurfaceContactStats};
 use crate::error::{PliantError, Result};
 use crate::math::{Pose, Real, Rotation, Vector};
 
@@ -62,9 +62,9 @@ pub struct EffectId {
     generation: u32,
 }
 
-struct Slot {
+pub(super) struct Slot {
     generation: u32,
-    effect: Option<Box<dyn Effect>>,
+    pub(super) effect: Option<Box<dyn Effect>>,
     /// What the effect pushed in the running stage, merged into the set's ledger after it.
     ledger: Ledger,
 }
@@ -73,7 +73,7 @@ struct Slot {
 /// An empty set costs nothing per step: [`World::step`](super::World::step) then runs rapier alone.
 #[derive(Default)]
 pub struct EffectSet {
-    slots: Vec<Slot>,
+    pub(super) slots: Vec<Slot>,
     live: usize,
     ledger: Ledger,
     /// The user's own force and torque on each body the ledger added forces to before the last
@@ -84,8 +84,11 @@ pub struct EffectSet {
     pub(super) rapier_stepped: bool,
     pub(super) timings: StepTimings,
     /// The knobs of the contact pass between published surfaces.
-    surface_params: SurfaceContactParameters,
-    surface_stats: SurfaceContactStats,
+    pub(super) surface_params: SurfaceContactParameters,
+    pub(super) surface_stats: SurfaceContactStats,
+    /// Per slot: the published surface's positions at the start of the running slice of
+    /// stage 3.
+    pub(super) previous: Vec<Vec<Vector>>,
 }
 
 pub(super) fn check_dt(dt: Real) -> Result<bool> {
@@ -231,7 +234,7 @@ impl EffectSet {
             // rapier's broad phase is filled by its first step.
             view.scan = true;
         }
-        self.run_stage(Stage::BeforeRigid, &view);
+        self.run_stage(Stage::BeforeRigid, &view, FrameSlice::WHOLE);
         self.apply_ledger(view.bodies, Stage::BeforeRigid);
         self.timings.before_rigid = start.elapsed();
         Ok(())
@@ -257,56 +260,22 @@ impl EffectSet {
         }
         self.rapier_stepped = true;
         let start = Instant::now();
-        self.run_stage(Stage::AfterRigid, &view);
-        self.meet();
+        let (count, meets) = self.plan_slices(view.dt, view.gravity);
+        self.surface_stats = SurfaceContactStats::default();
+        for index in 0..count {
+            let slice = FrameSlice { index, count };
+            if meets {
+                self.save_previous();
+            }
+            self.run_stage(Stage::AfterRigid, &view, slice);
+            if meets {
+                self.meet(count > 1);
+            }
+        }
         self.immerse(view.dt, view.gravity);
         self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();
         Ok(())
-    }
-
-    /// The contact pass between the surfaces effects publish ([`Effect::surface`]), after
-    /// every effect's stage 3. Nothing runs unless two effects publish a surface or one asks
-    /// for self-contact.
-    fn meet(&mut self) {
-        let mut published = Vec::new();
-        let mut surfaces: Vec<SurfaceMut<'_>> = Vec::new();
-        for (i, slot) in self.slots.iter_mut().enumerate() {
-            if let Some(s) = slot.effect.as_deref_mut().and_then(|e| e.surface()) {
-                published.push(i);
-                surfaces.push(s);
-            }
-        }
-        let mut touched = Vec::new();
-        self.surface_stats =
-            resolve_surface_contacts(&mut surfaces, &self.surface_params, &mut touched);
-        drop(surfaces);
-        for (i, _) in published.into_iter().zip(touched).filter(|(_, t)| *t) {
-            if let Some(e) = self.slots[i].effect.as_deref_mut() {
-                e.surface_moved();
-            }
-        }
-    }
-
-    /// The knobs of the contact pass between effects' surfaces (see
-    /// [`resolve_surface_contacts`]).
-    pub fn surface_contact_parameters(&self) -> &SurfaceContactParameters {
-        &self.surface_params
-    }
-
-    /// Sets the knobs of the contact pass between effects' surfaces.
-    ///
-    /// # Errors
-    /// [`PliantError::BadParameter`] naming a knob out of range (nothing is changed).
-    pub fn set_surface_contact_parameters(&mut self, p: SurfaceContactParameters) -> Result<()> {
-        p.validate()?;
-        self.surface_params = p;
-        Ok(())
-    }
-
-    /// What the last contact pass between effects' surfaces did.
-    pub fn surface_contacts(&self) -> &SurfaceContactStats {
-        &self.surface_stats
     }
 
     /// Runs one stage of every effect. Each effect writes its own ledger and sees rapier's
@@ -314,7 +283,7 @@ impl EffectSet {
     /// within a stage: with feature `parallel` they run side by side on rayon's pool, and their
     /// ledgers are merged in insertion order afterwards, so the result is bitwise the same for
     /// any thread count.
-    fn run_stage(&mut self, stage: Stage, view: &RapierView<'_>) {
+    fn run_stage(&mut self, stage: Stage, view: &RapierView<'_>, slice: FrameSlice) {
         let mut colliders = ColliderView::new(
             view.bodies,
             view.colliders,
@@ -359,11 +328,16 @@ impl EffectSet {
                     t.discarded = 0;
                 }
                 Stage::AfterRigid => {
-                    effect.after_rigid(&mut ctx);
-                    t.after_rigid = start.elapsed();
+                    if slice.is_first() {
+                        t.after_rigid = Default::default();
+                    }
+                    effect.after_rigid_slice(&mut ctx, slice);
+                    t.after_rigid += start.elapsed();
                 }
             }
-            t.rejected += slot.ledger.rejected;
+            if slice.is_last() {
+                t.rejected += slot.ledger.rejected;
+            }
             if was_active && !effect.is_active() {
                 // The frame in which an effect stops is the one that went wrong: none of what it
                 // pushed reaches rapier (its bodies move as if the effect had not been there).
@@ -387,8 +361,10 @@ impl EffectSet {
                 .enumerate()
                 .for_each(run);
         }
-        for slot in &mut self.slots {
-            self.ledger.merge(&mut slot.ledger);
+        if slice.is_last() {
+            for slot in &mut self.slots {
+                self.ledger.merge(&mut slot.ledger);
+            }
         }
     }
 

@@ -147,6 +147,7 @@ impl ShapeMatchBuilder {
         let state = ParticleState::new(world, velocities);
         Ok(ShapeMatchBody {
             rest,
+            inv_masses: masses.iter().map(|&m| 1.0 / m).collect(),
             masses,
             total_mass,
             size,
@@ -159,7 +160,6 @@ impl ShapeMatchBuilder {
             candidates: Vec::new(),
             contacts: Default::default(),
             scratch: Scratch::default(),
-            inverse_masses: Vec::new(),
         })
     }
 }

@@ -4,7 +4,7 @@
 use rapier3d::geometry::ColliderHandle;
 
 use super::{damping_factor, RigidReport, SubstepClock};
-use crate::coupling::particle_candidates;
+use crate::coupling::{particle_candidates, SurfaceMut};
 use crate::math::{outer, polar_rotation, Matrix, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::world::{Diagnostics, Effect, Health, Lifecycle, ParticleState, Rollback, StepContext};
@@ -18,6 +18,10 @@ pub use params::ShapeMatchParameters;
 
 use crate::coupling::rigid::RigidContacts;
 use contacts::Scratch;
+
+/// Half the distance (m) a shape-matching body keeps from other effects' surfaces (see
+/// [`Effect::surface`]).
+pub(crate) const SURFACE_THICKNESS: Real = 0.005;
 
 /// A body of particles held to a shape by shape matching, colliding particle by particle with
 /// every rapier collider.
@@ -42,6 +46,8 @@ use contacts::Scratch;
 pub struct ShapeMatchBody {
     rest: Vec<Vector>,
     masses: Vec<Real>,
+    /// `1 / m` per particle, for the contact pass between effects' surfaces.
+    inv_masses: Vec<Real>,
     total_mass: Real,
     /// The body's size (m, bounding-box diagonal of the rest shape), which caps the slop.
     size: Real,
@@ -56,8 +62,6 @@ pub struct ShapeMatchBody {
     candidates: Vec<ColliderHandle>,
     contacts: RigidContacts,
     scratch: Scratch,
-    /// `1 / m` per particle, for its published surface.
-    inverse_masses: Vec<Real>,
 }
 
 pub(super) fn centroid(x: &[Vector], m: &[Real], total: Real) -> Vector {
@@ -240,25 +244,6 @@ impl Effect for ShapeMatchBody {
         "ShapeMatchBody"
     }
 
-    /// The particles and the mesh's triangles (closed when built from a closed mesh), for
-    /// other effects (a water's buoyancy); the next step's matching takes their changes in.
-    fn surface(&mut self) -> Option<crate::coupling::SurfaceMut<'_>> {
-        if !self.life.is_active() || self.triangles.is_empty() {
-            return None;
-        }
-        if self.inverse_masses.len() != self.masses.len() {
-            self.inverse_masses = self.masses.iter().map(|&m| 1.0 / m).collect();
-        }
-        Some(crate::rigid::closed_surface(
-            &mut self.state.positions,
-            &mut self.state.velocities,
-            &self.life.saved().positions,
-            &self.inverse_masses,
-            &self.triangles,
-            self.params.material.friction,
-        ))
-    }
-
     fn is_active(&self) -> bool {
         self.life.is_active()
     }
@@ -267,6 +252,26 @@ impl Effect for ShapeMatchBody {
         if self.life.is_active() {
             self.contacts.push_support(ctx);
         }
+    }
+
+    /// The particles and, when built from a mesh, its triangles (a closed, outward surface),
+    /// for contacts with other effects' surfaces (cloth, FEM bodies), kept 5 mm thick, and for
+    /// a water's buoyancy; shape matching then carries what the contacts did to the particles
+    /// to the whole body.
+    fn surface(&mut self) -> Option<SurfaceMut<'_>> {
+        if !self.life.is_active() {
+            return None;
+        }
+        let mut s = SurfaceMut::of_particles(
+            &mut self.state,
+            self.life.saved(),
+            &self.inv_masses,
+            &self.triangles,
+            SURFACE_THICKNESS,
+            self.params.material.friction,
+        );
+        s.closed = !self.triangles.is_empty();
+        Some(s)
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
