@@ -136,6 +136,23 @@ pub enum PliantError {
         /// The writer's message.
         reason: String,
     },
+    /// A snapshot could not be taken: an effect of the set cannot be copied (see
+    /// [`EffectClone`](crate::world::EffectClone)) or, for a serialized snapshot, does not
+    /// say how to save itself ([`Effect::to_saved`](crate::world::Effect)).
+    #[error("cannot snapshot effect {effect}: {what}")]
+    NotSnapshottable {
+        /// The effect's name ([`Effect::name`](crate::world::Effect::name)).
+        effect: &'static str,
+        /// What it lacks.
+        what: &'static str,
+    },
+    /// A serialized snapshot could not be read or written: the codec's message, or a user
+    /// effect's tag with no loader registered.
+    #[error("snapshot: {reason}")]
+    Snapshot {
+        /// What went wrong.
+        reason: String,
+    },
 }
 
 /// `Result` with [`PliantError`].

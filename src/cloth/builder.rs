@@ -16,6 +16,7 @@ use crate::world::Lifecycle;
 
 /// Where a pinned vertex is held.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum PinTarget {
     /// Fixed at a world position (m).
     Fixed(Vector),
@@ -32,6 +33,7 @@ pub enum PinTarget {
 
 /// A pinned vertex.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Pin {
     /// The vertex index.
     pub vertex: u32,

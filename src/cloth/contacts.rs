@@ -262,6 +262,7 @@ pub(super) fn share_injected_momentum(
 
 /// A vertex held on a collider's tangent plane during one substep's solve.
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Clamp {
     pub(super) vertex: usize,
     pub(super) normal: Vector,

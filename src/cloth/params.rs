@@ -10,6 +10,7 @@ use crate::math::Real;
 /// The diagonal approximation `D` of the objective's Hessian used by the implicit solver's
 /// Newton (Jacobi) steps `x <- x - D^-1 g`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum DiagonalHessian {
     /// The classic exercise's `D_i = m_i/h^2 + 4 k`, the same for every vertex of equal mass
     /// (bend springs are not counted). Converges fastest on a regular grid, where interior
@@ -25,6 +26,7 @@ pub enum DiagonalHessian {
 
 /// How the Chebyshev semi-iteration gets the spectral radius `rho` of the plain iteration.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum SpectralRadius {
     /// A fixed `rho` in `(0, 1)`. The classic scene uses `0.995`; on the classic cloth `0.98` to
     /// `0.99` converges faster (see the crate's accuracy report). Too high diverges (the
@@ -59,6 +61,7 @@ pub enum SpectralRadius {
 
 /// Chebyshev semi-iterative acceleration of the implicit solver (Wang 2015).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Chebyshev {
     /// The spectral radius estimate. Default `Fixed(0.98)`.
     pub rho: SpectralRadius,
@@ -81,6 +84,7 @@ impl Default for Chebyshev {
 /// `[1 - compress, 1 + stretch]` are projected to the nearest limit; edges inside are left alone.
 /// `0, 0` (the default) projects every edge to its exact rest length (`sigma = 1`).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StrainLimits {
     /// Allowed compression `s_min` (dimensionless, `[0, 1)`). Default `0`.
     pub compress: Real,
@@ -90,6 +94,7 @@ pub struct StrainLimits {
 
 /// The cloth solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum ClothSolver {
     /// Implicit Euler on the mass-spring energy: each substep minimises
     /// `F(x) = 1/(2h^2) |x - x~|_M^2 + E(x) - x.Mg` by Jacobi-Newton steps with a diagonal
@@ -167,6 +172,7 @@ impl Default for ClothSolver {
 /// Which colliders a cloth's triangles (not only its vertices) collide with (see
 /// [`ClothParameters::triangle_contacts`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum TriangleContacts {
     /// Vertices only (the classic behaviour, [`ClothParameters::classic`]: a collider may pass
     /// between vertices or cut into a triangle's face).
@@ -193,6 +199,7 @@ impl TriangleContacts {
 
 /// The knobs of a [`Cloth`](super::Cloth). May be changed between steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ClothParameters {
     /// The solver and its iterations. Default [`ClothSolver::implicit`].
     pub solver: ClothSolver,

@@ -14,6 +14,7 @@ pub const DEGENERATE_SPRING_RATIO: Real = 1.0e-6;
 
 /// Which family a spring belongs to, and so which stiffness it uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum SpringKind {
     /// A mesh edge: resists stretching and compression in the surface
     /// ([`ClothParameters::stiffness`](super::ClothParameters::stiffness)).
@@ -25,6 +26,7 @@ pub enum SpringKind {
 
 /// One spring between vertices `a < b`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Spring {
     /// First vertex (the smaller index).
     pub a: u32,
@@ -43,6 +45,7 @@ pub struct Spring {
 /// spring's family. The gather loops read them in order, so a vertex's sum is always taken in the
 /// same order whatever the thread count.
 #[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ClothRest {
     pub(super) rest_positions: Vec<Vector>,
     pub(super) triangles: Vec<[u32; 3]>,

@@ -21,6 +21,7 @@ use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, ParticleStat
 
 /// What the last step of a [`Cloth`] measured (also in [`Effect::diagnostics`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ClothReport {
     /// Implicit solver: residual `|g|` (N) of the objective's gradient after the last substep's
     /// iterations, over the free vertices; `0` for PBD.
@@ -57,6 +58,7 @@ pub struct ClothReport {
 
 /// A mass-spring cloth coupled two-way with rapier (see the [module docs](super)).
 #[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Cloth {
     pub(super) rest: ClothRest,
     /// The knobs; may be changed between steps (checked at the start of each step: a bad value
@@ -317,6 +319,11 @@ impl Cloth {
 }
 
 impl Effect for Cloth {
+    #[cfg(feature = "serde")]
+    fn to_saved(&self) -> Option<crate::world::SavedEffect> {
+        Some(crate::world::SavedEffect::Cloth(Box::new(self.clone())))
+    }
+
     fn name(&self) -> &'static str {
         "Cloth"
     }

@@ -6,6 +6,7 @@ use rapier3d::glamx::Vec3A;
 
 /// One incidence slot, packed for the gather: the spring, and `+1` or `-1` for the end.
 #[derive(Clone, Copy, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Slot {
     pub spring: u32,
     pub sign: Real,
@@ -13,6 +14,7 @@ pub(super) struct Slot {
 
 /// One spring, packed for the force pass.
 #[derive(Clone, Copy, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct SpringData {
     pub a: u32,
     pub b: u32,
@@ -22,6 +24,7 @@ pub(super) struct SpringData {
 
 /// Scratch buffers of the solvers, reused across steps.
 #[derive(Default, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Workspace {
     pub x_tilde: Vec<Vector>,
     pub delta: Vec<Vector>,
@@ -90,6 +93,7 @@ impl Workspace {
 
 /// The state of an estimated or adaptive Chebyshev `rho`, kept across steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct RhoState {
     pub rho: Real,
     /// Adaptive: step in `ln(1 - rho)`, its direction, and the last mean reduction factor.

@@ -16,6 +16,7 @@ use crate::math::{cross_matrix, Matrix, Real, Vector};
 /// the effect's material and the collider's, so a scene tuned for rapier behaves the same with
 /// pliant bodies in it.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ContactMaterial {
     /// Restitution `mu_N` (dimensionless, 0 = no bounce, 1 = elastic). Default `0.0`.
     pub restitution: Real,

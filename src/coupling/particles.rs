@@ -24,6 +24,7 @@ use crate::world::StepContext;
 
 /// How particles touch colliders.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ContactParameters {
     /// Restitution and friction, combined with each collider's by rapier's rules.
     pub material: ContactMaterial,

@@ -47,6 +47,8 @@ pub(crate) trait Responder {
 }
 
 /// One contact of a substep.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Contact {
     /// Index of the body point (vertex or particle).
     pub index: usize,
@@ -74,6 +76,8 @@ pub(crate) struct Contact {
 }
 
 /// A dynamic rapier body touched in this substep, with its velocity change so far.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct BodyDelta {
     handle: RigidBodyHandle,
     com: Vector,
@@ -108,6 +112,7 @@ fn key(index: usize, collider: ColliderHandle) -> Key {
 
 /// A solved contact kept for warm starting.
 #[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Cached {
     key: Key,
     handle: Option<RigidBodyHandle>,
@@ -117,6 +122,7 @@ struct Cached {
 
 /// A stage-1 support force.
 #[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Prepaid {
     key: Key,
     handle: RigidBodyHandle,
@@ -159,7 +165,8 @@ const CONVERGED: Real = 1.0e-4;
 const POSITION_CONVERGED: Real = 1.0e-6;
 
 /// Persistent contacts of one pliant body.
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct RigidContacts {
     cache: Vec<Cached>,
     next: Vec<Cached>,

@@ -57,6 +57,7 @@ pub struct SurfaceMut<'a> {
 
 /// The accuracy knobs of the surface contact pass.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SurfaceContactParameters {
     /// Gauss-Seidel passes over the contacts (default `4`). Cost: linear; more passes settle
     /// stacks of contacts (a vertex touching two triangles) more exactly. At least 1, at most

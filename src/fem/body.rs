@@ -16,6 +16,7 @@ pub(super) type FemState = ParticleState;
 
 /// What the last step of a [`FemBody`] measured (also in [`Effect::diagnostics`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FemReport {
     /// Vertices in contact with a collider: the most over the frame's substeps.
     pub contacts: usize,
@@ -40,6 +41,8 @@ pub struct FemReport {
 /// A tetrahedral finite-element soft body, integrated explicitly (symplectic Euler) with
 /// substeps, colliding with every rapier collider. See the [module docs](super) for the method,
 /// the materials and the coupling with rapier bodies.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FemBody {
     pub(super) rest: FemRest,
     /// The knobs; may be changed between steps (the material too). Validated at the start of
@@ -227,6 +230,11 @@ impl FemBody {
 }
 
 impl Effect for FemBody {
+    #[cfg(feature = "serde")]
+    fn to_saved(&self) -> Option<crate::world::SavedEffect> {
+        Some(crate::world::SavedEffect::Fem(Box::new(self.clone())))
+    }
+
     fn name(&self) -> &'static str {
         "FemBody"
     }

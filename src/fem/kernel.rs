@@ -17,6 +17,7 @@ use crate::math::{Matrix, Real, Vector};
 
 /// Rest data of one tetrahedron.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TetRest {
     /// `D_m⁻¹`, the inverse of the rest edge matrix (1/m).
     pub dm_inv: Matrix,

@@ -44,6 +44,7 @@ use crate::math::{
 
 /// A constitutive model (see the [module docs](self) for the formulas).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Model {
     /// Saint Venant–Kirchhoff in the Green-strain form, `P = F (2 mu G + lambda tr(G) I)`: the
     /// classic exercise. No SVD, no inversion handling.
@@ -93,6 +94,7 @@ pub const DEFAULT_INVERSION_THRESHOLD: Real = 0.3;
 
 /// An isotropic elastic material: Lamé parameters, a model and the inversion clamp.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Material {
     /// First Lamé parameter `lambda` (Pa). Classic house: `20000`.
     pub lambda: Real,

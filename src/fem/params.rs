@@ -20,6 +20,7 @@ use crate::math::Real;
 /// of smoothing per second does not depend on the number of substeps and results converge as
 /// the substep shrinks. It keeps uniform translation exactly; it damps rotation and deformation.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Smoothing {
     /// Fraction of its own velocity a vertex keeps per `interval` (dimensionless, `[0, 1]`).
     /// Default `0.9` (the classic scene). `1.0` switches smoothing off.
@@ -63,6 +64,7 @@ impl Default for Smoothing {
 /// house" scene's settings (StVK, 10 fixed substeps, absolute velocity drag), kept for the
 /// classic scenes and the benchmarks so their numbers stay.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FemParameters {
     /// The elastic material. Default: `lambda = 20000`, `mu = 5000` Pa (E = 14000 Pa,
     /// nu = 0.4), [`super::Model::NeoHookean`] (it resists compression to any depth, so a heavy

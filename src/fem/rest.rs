@@ -10,6 +10,7 @@ use crate::mesh::Mass;
 
 /// Rest data: topology, `D_m⁻¹`, volumes, masses and the incidence lists of the gather loops.
 #[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct FemRest {
     pub tets: Vec<[u32; 4]>,
     pub rest: Vec<TetRest>,

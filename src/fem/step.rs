@@ -15,7 +15,8 @@ use crate::par::{self, Grain};
 use crate::world::{Rollback, StepContext};
 
 /// Scratch buffers reused across substeps.
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Scratch {
     /// Per tet: corner forces, energy and the sum of its corner velocities.
     pub tets: Vec<TetOut>,
@@ -59,6 +60,7 @@ pub(super) struct Substep {
 
 /// What the pass over the tets leaves for the vertex pass.
 #[derive(Clone, Copy, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct TetOut {
     pub forces: [Vector; 4],
     pub energy: Real,

@@ -50,6 +50,7 @@ use crate::world::StepContext;
 
 /// How the soft surface pushes on dynamic rapier bodies (see the [module docs](self)).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SurfaceCoupling {
     /// Whether triangle contacts with dynamic bodies are solved. Default `true`. Off, rapier
     /// bodies only feel the soft vertices inside them (through the shared particle routine).
@@ -114,6 +115,8 @@ impl SurfaceCoupling {
     }
 }
 
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Contact {
     tri: [u32; 3],
     depth: Real,
@@ -129,6 +132,8 @@ struct Contact {
     jt: Vector,
 }
 
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Body {
     handle: RigidBodyHandle,
     linvel: Vector,
@@ -144,6 +149,8 @@ struct Body {
 
 /// A dynamic body's motion within the frame beyond rapier's path: the velocity change the
 /// contacts gave it so far and the displacement and rotation that change caused since.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Shadow {
     handle: RigidBodyHandle,
     dv: Vector,
@@ -153,7 +160,8 @@ struct Shadow {
 }
 
 /// Scratch of the surface contact solve.
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct SurfaceContacts {
     contacts: Vec<Contact>,
     bodies: Vec<Body>,

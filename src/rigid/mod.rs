@@ -53,6 +53,7 @@ impl SubstepClock {
 /// What a rigid body's last step measured ([`ImpulseBody::report`],
 /// `ShapeMatchBody::report`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RigidReport {
     /// Contacts handled in the last frame, summed over its substeps (an impulse body counts one
     /// per collider and substep, a shape-matching body one per particle and substep).

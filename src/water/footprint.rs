@@ -15,6 +15,8 @@ use crate::par::{self, Grain};
 
 /// One collider's shadow on the grid: the height of its bottom and top above each column of
 /// the rectangle under its bounding box.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Footprint {
     pub(super) body: Option<RigidBodyHandle>,
     pub(super) reactive: bool,
@@ -37,6 +39,7 @@ pub(super) struct Footprint {
 /// column (weight 1), or one of the `s x s` sub-rays of a column at the collider's edge
 /// (weight `1 / s^2`).
 #[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Sample {
     pub(super) x: Real,
     pub(super) z: Real,

@@ -8,6 +8,8 @@ use crate::math::{Real, Vector};
 use crate::world::StepContext;
 
 /// A force on a body from one submerged column, before the drag's implicit factor.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct ColumnForce {
     body: RigidBodyHandle,
     point: Vector,

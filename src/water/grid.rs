@@ -9,6 +9,7 @@ use crate::math::{is_finite, Real, Vector};
 ///
 /// Columns are stored row by row along x: column `(i, j)` is at index `j nx + i`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct HeightGrid {
     nx: usize,
     nz: usize,
@@ -160,6 +161,7 @@ impl HeightGrid {
 
 /// An axis-aligned block of columns, bounds inclusive.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Rect {
     /// First column along x.
     pub i0: usize,

@@ -114,6 +114,7 @@ fn wave_row(
 /// outside the mask (a mask covering the entire grid is singular: the pure Neumann Laplacian).
 /// Unknowns are numbered in the rectangle's row order.
 #[derive(Clone, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct MaskedLaplacian {
     /// Storage index (in the grid) of each unknown.
     pub cells: Vec<usize>,
@@ -195,6 +196,7 @@ impl MaskedLaplacian {
 
 /// What one conjugate-gradient solve did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CgReport {
     /// Iterations taken.
     pub iterations: u32,
@@ -206,6 +208,7 @@ pub struct CgReport {
 
 /// Work vectors of [`conjugate_gradient`], reused across solves.
 #[derive(Clone, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CgScratch {
     r: Vec<f64>,
     p: Vec<f64>,

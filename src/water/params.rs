@@ -7,6 +7,7 @@ use crate::math::Real;
 
 /// Conjugate-gradient settings of the virtual-height and surface-level solves.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CgParameters {
     /// Stop when the residual is below this fraction of the right-hand side, `|b - A x| <=
     /// tolerance |b|` (dimensionless; for the surface level, `b` holds the surface's deviation
@@ -41,6 +42,7 @@ impl Default for CgParameters {
 /// (see [`ShallowWater`](super::ShallowWater)), so even a very light body cannot be thrown
 /// backwards by it.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct WaterDrag {
     /// Drag rate on vertical motion (1/s). Default `3.0`. A floating body's heave is then
     /// damped with ratio `rate / (2 omega)`, `omega = sqrt(g / draft)` its heave frequency:
@@ -70,6 +72,7 @@ impl Default for WaterDrag {
 /// how its scenes reproduce it bit for bit. Then the waves' speed scales with `dx / dt`, their
 /// damping time with `dt` (see the [module docs](super#units)).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct WaveCoefficients {
     /// The lumped wave rate `c^2 dt_w^2 / dx^2` (dimensionless), `dt_w` the wave step: the
     /// square of the Courant number. Classic `0.005`: with spacing 0.1 m and 8 wave steps at
@@ -190,6 +193,7 @@ pub const MAX_COURANT: Real = std::f32::consts::FRAC_1_SQRT_2;
 /// [`ShallowWaterParameters::classic`] is the classic exercise, stated per wave step
 /// ([`ShallowWaterParameters::per_step`]) as the exercise does.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ShallowWaterParameters {
     /// Speed of the waves, `c` (m/s), the same for every wave length (the linear wave
     /// equation). Default `3.0`. Shallow-water theory gives `sqrt(g depth)`

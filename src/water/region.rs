@@ -8,7 +8,8 @@ use crate::par::{self, Grain};
 
 /// A block of columns under one or more colliders whose (grown) footprints touch, solved as one
 /// system.
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Region {
     /// The members' rectangles grown by one column: every masked column's neighbours are inside.
     pub(super) rect: Rect,

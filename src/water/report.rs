@@ -4,6 +4,7 @@ use crate::world::Measure;
 
 /// Wall-clock time of each stage of the last frame (s), in the order they run.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StageTimes {
     /// Finding the colliders that reach the water, their footprints and regions
     /// (`ms_bodies`).
@@ -25,6 +26,7 @@ pub struct StageTimes {
 /// the stage times. [`Effect::diagnostics`](crate::world::Effect::diagnostics) reports the same
 /// values as measures (named in each field's doc).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct WaterReport {
     /// Sum of the heights (m), in `f64`: what the wave step and the disturbances conserve.
     pub height_sum: f64,

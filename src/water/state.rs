@@ -23,6 +23,7 @@ use crate::world::{Diagnostics, Effect, Health, Lifecycle, Rollback, StepContext
 /// amplified about `1 / (1 - damping) = 250` times, and an `f32` state loses `1e-3` of its
 /// volume over `10^4` wave steps (measured); in `f64` the loss is about `3e-14`.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct WaterState {
     /// Heights after the last wave step (m above the floor).
     pub heights: Vec<f64>,
@@ -62,7 +63,8 @@ fn all_finite(v: &[f64]) -> bool {
 }
 
 /// Reused buffers.
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Scratch {
     pub(super) next: Vec<f64>,
     pub(super) candidates: Vec<ColliderHandle>,
@@ -107,6 +109,8 @@ pub(super) struct Scratch {
 /// The effect stops (through its [`Lifecycle`]) when a height is set to a non-finite value, a
 /// parameter is set out of range between frames, or a solve turns non-finite; the heights then
 /// go back to where the frame began (the last finite ones), at rest, and stay there.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ShallowWater {
     pub(super) grid: HeightGrid,
     pub(super) rest_depth: Real,
@@ -366,6 +370,11 @@ impl ShallowWater {
 const WATER_COLOR: [u8; 3] = [60, 130, 200];
 
 impl Effect for ShallowWater {
+    #[cfg(feature = "serde")]
+    fn to_saved(&self) -> Option<crate::world::SavedEffect> {
+        Some(crate::world::SavedEffect::Water(Box::new(self.clone())))
+    }
+
     fn name(&self) -> &'static str {
         "ShallowWater"
     }

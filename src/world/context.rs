@@ -150,7 +150,8 @@ impl StepContext<'_> {
 pub const MAX_VELOCITY_CHANGE: Real = 1.0e4;
 
 /// The write-only record of what effects do to rapier's bodies during one stage.
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Ledger {
     /// `(body, linear impulse, angular impulse about the centre of mass)`, in push order.
     pub(super) impulses: Vec<(RigidBodyHandle, Vector, Vector)>,

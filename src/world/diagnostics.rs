@@ -7,6 +7,7 @@ use super::EffectId;
 
 /// Whether an effect is still being simulated.
 #[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Health {
     /// Stepping normally.
     #[default]

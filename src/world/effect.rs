@@ -3,6 +3,8 @@
 use std::any::Any;
 
 use super::{Diagnostics, StepContext};
+#[cfg(feature = "serde")]
+use super::snapshot::SavedEffect;
 use crate::mesh::FrameMesh;
 
 /// A solver stepped beside rapier: cloth, a soft body, water, a force field of your own.
@@ -15,6 +17,7 @@ use crate::mesh::FrameMesh;
 /// use pliant::prelude::*;
 ///
 /// /// A constant wind that pushes every dynamic body with a force proportional to its mass.
+/// #[derive(Clone)]
 /// struct Wind { accel: Vector }
 ///
 /// impl Effect for Wind {
@@ -45,7 +48,18 @@ use crate::mesh::FrameMesh;
 /// let v = world.physics.bodies[body].linvel();
 /// assert!((v.x - 1.0).abs() < 1e-3);
 /// ```
-pub trait Effect: Any + Send + Sync {
+///
+/// # Snapshots
+///
+/// [`EffectSet`](super::EffectSet) and [`World`](super::World) clone (a snapshot in memory,
+/// restored by assigning it back) through [`EffectClone`], a supertrait every effect that is
+/// `Clone` gets for free: derive `Clone` on your effect and it is part of snapshots, with all the
+/// state it keeps (warm starts included, so a restored scene replays bitwise). An effect that
+/// cannot be cloned implements [`EffectClone`] itself and returns `None`; cloning a set holding
+/// it then fails with [`PliantError::NotSnapshottable`](crate::PliantError::NotSnapshottable)
+/// naming it ([`EffectSet::try_clone`](super::EffectSet::try_clone)). For snapshots as bytes
+/// (feature `serde`) see [`Effect::to_saved`].
+pub trait Effect: Any + Send + Sync + EffectClone {
     /// A short name for timings and diagnostics. Default: the type's name.
     fn name(&self) -> &'static str {
         std::any::type_name::<Self>()
@@ -92,5 +106,34 @@ pub trait Effect: Any + Send + Sync {
     /// (`pliant::export::Frame::of`, feature `export`). Default: nothing to draw.
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
         let _ = out;
+    }
+
+    /// This effect as a serializable value, for [`EffectSet`](super::EffectSet)'s and
+    /// [`World`](super::World)'s serde snapshots (feature `serde`). pliant's effects return
+    /// their own variant of [`SavedEffect`]; a user effect returns
+    /// [`SavedEffect::User`] with a tag and its bytes (in any format it likes), and is rebuilt
+    /// on load by the function registered under that tag in an
+    /// [`EffectRegistry`](super::EffectRegistry). Default: `None`, which makes serializing a
+    /// set holding this effect fail with
+    /// [`PliantError::NotSnapshottable`](crate::PliantError::NotSnapshottable).
+    #[cfg(feature = "serde")]
+    fn to_saved(&self) -> Option<SavedEffect> {
+        None
+    }
+}
+
+/// How a boxed effect clones itself: implemented for free for every [`Effect`] that is `Clone`.
+///
+/// Implement it by hand (returning `None`) only for an effect that cannot be cloned; snapshots
+/// of a set holding such an effect then fail with
+/// [`PliantError::NotSnapshottable`](crate::PliantError::NotSnapshottable).
+pub trait EffectClone {
+    /// A boxed copy of this effect, or `None` if it cannot be copied.
+    fn clone_effect(&self) -> Option<Box<dyn Effect>>;
+}
+
+impl<T: Effect + Clone> EffectClone for T {
+    fn clone_effect(&self) -> Option<Box<dyn Effect>> {
+        Some(Box::new(self.clone()))
     }
 }

@@ -56,6 +56,7 @@ pub trait Rollback {
 ///
 /// Cost: one copy of the rollback state per frame (see [`Rollback::copy_into`]).
 #[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Lifecycle<S> {
     health: Health,
     steps: u64,
@@ -146,6 +147,7 @@ impl<S: Rollback> Lifecycle<S> {
 /// Positions (m) and velocities (m/s) of a set of particles: the rollback state of the effects
 /// made of vertices (cloth, FEM bodies, shape-matching bodies).
 #[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ParticleState {
     /// Positions, world frame (m).
     pub positions: Vec<Vector>,

@@ -26,14 +26,17 @@ mod effect;
 mod host;
 mod lifecycle;
 mod set;
+mod snapshot;
 mod view;
 
 pub use context::{Stage, StepContext, MAX_VELOCITY_CHANGE};
 pub use diagnostics::{Diagnostics, EffectTiming, Health, Measure, StepTimings};
-pub use effect::Effect;
+pub use effect::{Effect, EffectClone};
 pub use lifecycle::{Lifecycle, ParticleState, Rollback};
 pub use set::{EffectHandle, EffectId, EffectSet};
 pub use view::RapierView;
+#[cfg(feature = "serde")]
+pub use snapshot::{EffectRegistry, SavedEffect, SavedEffectSet, SavedWorld};
 
 use std::time::Instant;
 

@@ -60,30 +60,30 @@ pub struct EffectId {
     generation: u32,
 }
 
-struct Slot {
-    generation: u32,
-    effect: Option<Box<dyn Effect>>,
+pub(super) struct Slot {
+    pub(super) generation: u32,
+    pub(super) effect: Option<Box<dyn Effect>>,
     /// What the effect pushed in the running stage, merged into the set's ledger after it.
-    ledger: Ledger,
+    pub(super) ledger: Ledger,
 }
 /// The effects of a scene, stepped in insertion order.
 ///
 /// An empty set costs nothing per step: [`World::step`](super::World::step) then runs rapier alone.
 #[derive(Default)]
 pub struct EffectSet {
-    slots: Vec<Slot>,
-    live: usize,
-    ledger: Ledger,
+    pub(super) slots: Vec<Slot>,
+    pub(super) live: usize,
+    pub(super) ledger: Ledger,
     /// The user's own force and torque on each body the ledger added forces to before the last
     /// rapier step, restored exactly after it.
-    saved_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    pub(super) saved_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
     /// Whether a stage 3 has followed a rapier step: until then rapier's broad phase is empty
     /// and stage 1 scans every collider.
     pub(super) rapier_stepped: bool,
     pub(super) timings: StepTimings,
     /// The knobs of the contact pass between published surfaces.
-    surface_params: SurfaceContactParameters,
-    surface_stats: SurfaceContactStats,
+    pub(super) surface_params: SurfaceContactParameters,
+    pub(super) surface_stats: SurfaceContactStats,
 }
 
 pub(super) fn check_dt(dt: Real) -> Result<bool> {

@@ -21,6 +21,7 @@ use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, St
 
 /// Position, orientation and velocities of a rigid body.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RigidState {
     /// World position of the centre of mass (m).
     pub center_of_mass: Vector,
@@ -64,6 +65,8 @@ impl Rollback for RigidState {
 /// reactions on dynamic rapier bodies as forces (see
 /// [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)), so a
 /// body resting on a rapier box is carried by rapier's own contacts under that box.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ImpulseBody {
     /// Vertex offsets from the centre of mass, mesh axes.
     pub(super) offsets: Vec<Vector>,
@@ -285,6 +288,11 @@ impl Responder for Response {
 }
 
 impl Effect for ImpulseBody {
+    #[cfg(feature = "serde")]
+    fn to_saved(&self) -> Option<crate::world::SavedEffect> {
+        Some(crate::world::SavedEffect::Impulse(Box::new(self.clone())))
+    }
+
     fn name(&self) -> &'static str {
         "ImpulseBody"
     }

@@ -41,6 +41,7 @@ impl Default for MassModel {
 
 /// The accuracy and contact knobs of an [`ImpulseBody`](super::ImpulseBody).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ImpulseParameters {
     /// Restitution and friction, combined with each collider's by rapier's rules.
     /// Default: rapier's collider defaults (restitution `0.0`, friction `0.5`, both `Average`),

@@ -7,7 +7,8 @@ use crate::coupling::rigid::{Contact, Responder, SolveParams};
 use crate::math::{cross_matrix, Matrix, Real, Vector};
 use crate::world::StepContext;
 
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Scratch {
     dv_local: Vec<Vector>,
     pub(super) dx_local: Vec<Vector>,

@@ -39,6 +39,8 @@ use contacts::Scratch;
 /// 4. Shape matching: `c = sum m x / M`, `A_pq = sum m (x - c) r^T`, `R` its proper rotation
 ///    (`det R = +1`, also when `det A_pq < 0`), goal `g_i = c + (beta A + (1 - beta) R) r_i`,
 ///    `v_i += alpha (g_i - x_i) / dt`, `x_i += alpha (g_i - x_i)`.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ShapeMatchBody {
     rest: Vec<Vector>,
     masses: Vec<Real>,
@@ -232,6 +234,11 @@ pub(super) fn inertia_inverse_about(x: &[Vector], m: &[Real], c: Vector) -> Matr
 }
 
 impl Effect for ShapeMatchBody {
+    #[cfg(feature = "serde")]
+    fn to_saved(&self) -> Option<crate::world::SavedEffect> {
+        Some(crate::world::SavedEffect::ShapeMatch(Box::new(self.clone())))
+    }
+
     fn name(&self) -> &'static str {
         "ShapeMatchBody"
     }

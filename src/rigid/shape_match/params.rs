@@ -8,6 +8,7 @@ use crate::math::Real;
 
 /// The knobs of a [`ShapeMatchBody`](super::ShapeMatchBody).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ShapeMatchParameters {
     /// Deformation blend `beta` in `[0, 1]`: the goal shape is `beta A + (1 - beta) R`, with `A`
     /// the best linear fit scaled to unit determinant (volume preserving) and `R` its rotation.
