@@ -6,6 +6,7 @@ use pliant::prelude::*;
 use pliant::rigid::{ImpulseBody, ImpulseParameters};
 use rapier3d::prelude::{Group, InteractionTestMode, SoftBodyBuilder};
 
+#[derive(Clone)]
 struct Probe {
     groups: InteractionGroups,
     seen: Vec<ColliderHandle>,

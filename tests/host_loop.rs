@@ -146,6 +146,7 @@ fn one_call_step_matches_world_step() {
 }
 
 /// An effect that pushes a constant 10 N force on one body in stage 1.
+#[derive(Clone)]
 struct Push(RigidBodyHandle);
 
 impl Effect for Push {

@@ -6,6 +6,7 @@ use pliant::coupling::{particle_candidates, resolve_particle_contacts, ContactPa
 use pliant::prelude::*;
 
 /// Free particles under gravity, colliding through the shared routine.
+#[derive(Clone)]
 struct Dust {
     x: Vec<Vector>,
     v: Vec<Vector>,

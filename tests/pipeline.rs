@@ -133,6 +133,7 @@ fn bad_dt_is_a_typed_error() {
 }
 
 /// An effect that pushes once with a force, and once with a non-finite impulse.
+#[derive(Clone)]
 struct Pusher {
     body: RigidBodyHandle,
     frames: u32,
@@ -349,6 +350,7 @@ fn replays_bitwise_and_across_thread_counts() {
 /// step whatever the user does between frames.
 #[test]
 fn ledger_forces_leave_the_user_force_bitwise_unchanged() {
+    #[derive(Clone)]
     struct Many {
         body: RigidBodyHandle,
     }
@@ -387,6 +389,7 @@ fn ledger_forces_leave_the_user_force_bitwise_unchanged() {
         RigidBodyBuilder::dynamic(),
         ColliderBuilder::ball(0.5).mass(2.0),
     );
+    #[derive(Clone)]
     struct Late {
         body: RigidBodyHandle,
         frames: u32,
@@ -421,6 +424,7 @@ fn ledger_forces_leave_the_user_force_bitwise_unchanged() {
 /// effect querying in that stage must already see the colliders.
 #[test]
 fn first_frame_queries_see_colliders_and_bodies_move() {
+    #[derive(Clone)]
     struct Probe {
         seen: Vec<usize>,
     }
@@ -490,6 +494,7 @@ fn two_worlds_step_concurrently_without_deadlock() {
 
 /// An effect that pushes an impulse and a force in a stage and then stops in it (a blow-up
 /// detected at the end of its frame).
+#[derive(Clone)]
 struct Exploding {
     body: RigidBodyHandle,
     stopped: bool,
@@ -551,6 +556,7 @@ fn ledger_of_a_stopping_frame_is_discarded() {
 
 /// An effect that pushes a finite but absurd impulse and force (a blow-up that has not turned
 /// non-finite yet).
+#[derive(Clone)]
 struct Absurd(RigidBodyHandle);
 
 impl Effect for Absurd {

@@ -137,7 +137,7 @@ fn rapier_game() -> World {
 /// each body's pose, as bits.
 fn record(world: &World) -> Vec<u64> {
     let mut out = Vec::new();
-    let mut push_v = |v: Vector, out: &mut Vec<u64>| {
+    let push_v = |v: Vector, out: &mut Vec<u64>| {
         out.extend([v.x, v.y, v.z].map(|a| a.to_bits() as u64));
     };
     for (_, e) in world.effects.iter() {

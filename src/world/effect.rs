@@ -2,9 +2,9 @@
 
 use std::any::Any;
 
-use super::{Diagnostics, StepContext};
 #[cfg(feature = "serde")]
 use super::snapshot::SavedEffect;
+use super::{Diagnostics, StepContext};
 use crate::mesh::FrameMesh;
 
 /// A solver stepped beside rapier: cloth, a soft body, water, a force field of your own.
@@ -58,7 +58,10 @@ use crate::mesh::FrameMesh;
 /// cannot be cloned implements [`EffectClone`] itself and returns `None`; cloning a set holding
 /// it then fails with [`PliantError::NotSnapshottable`](crate::PliantError::NotSnapshottable)
 /// naming it ([`EffectSet::try_clone`](super::EffectSet::try_clone)). For snapshots as bytes
-/// (feature `serde`) see [`Effect::to_saved`].
+/// (feature `serde`) an effect also says how to save itself: `Effect::to_saved`, which pliant's
+/// effects implement and a user effect implements by returning `SavedEffect::User` with a tag
+/// and its bytes, rebuilt on load by the loader registered under that tag in an
+/// `EffectRegistry`.
 pub trait Effect: Any + Send + Sync + EffectClone {
     /// A short name for timings and diagnostics. Default: the type's name.
     fn name(&self) -> &'static str {

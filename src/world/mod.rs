@@ -34,9 +34,9 @@ pub use diagnostics::{Diagnostics, EffectTiming, Health, Measure, StepTimings};
 pub use effect::{Effect, EffectClone};
 pub use lifecycle::{Lifecycle, ParticleState, Rollback};
 pub use set::{EffectHandle, EffectId, EffectSet};
-pub use view::RapierView;
 #[cfg(feature = "serde")]
 pub use snapshot::{EffectRegistry, SavedEffect, SavedEffectSet, SavedWorld};
+pub use view::RapierView;
 
 use std::time::Instant;
 

@@ -121,7 +121,8 @@ impl Clone for World {
     /// # Panics
     /// If an effect cannot be copied ([`World::try_clone`] returns the error instead).
     fn clone(&self) -> Self {
-        self.try_clone().unwrap_or_else(|e| panic!("World::clone: {e}"))
+        self.try_clone()
+            .unwrap_or_else(|e| panic!("World::clone: {e}"))
     }
 }
 

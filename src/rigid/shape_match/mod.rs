@@ -236,7 +236,9 @@ pub(super) fn inertia_inverse_about(x: &[Vector], m: &[Real], c: Vector) -> Matr
 impl Effect for ShapeMatchBody {
     #[cfg(feature = "serde")]
     fn to_saved(&self) -> Option<crate::world::SavedEffect> {
-        Some(crate::world::SavedEffect::ShapeMatch(Box::new(self.clone())))
+        Some(crate::world::SavedEffect::ShapeMatch(Box::new(
+            self.clone(),
+        )))
     }
 
     fn name(&self) -> &'static str {

@@ -109,9 +109,12 @@ impl EffectRegistry {
             #[cfg(feature = "shape-matching")]
             SavedEffect::ShapeMatch(e) => e,
             SavedEffect::User { tag, bytes } => {
-                let load = self.loaders.get(&tag).ok_or_else(|| PliantError::Snapshot {
-                    reason: format!("no loader registered for user effect tag {tag:?}"),
-                })?;
+                let load = self
+                    .loaders
+                    .get(&tag)
+                    .ok_or_else(|| PliantError::Snapshot {
+                        reason: format!("no loader registered for user effect tag {tag:?}"),
+                    })?;
                 load(&bytes)?
             }
         })
