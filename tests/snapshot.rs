@@ -10,7 +10,8 @@ use pliant::cloth::{ClothBuilder, ClothParameters};
 use pliant::fem::{FemBody, FemParameters, Material, TetMesh};
 use pliant::prelude::*;
 use pliant::water::ShallowWater;
-use pliant::world::EffectRegistry;
+use pliant::world::{Effect, EffectClone, EffectRegistry, SavedEffect};
+use pliant::PliantError;
 
 const PIT_X: Real = -1.0;
 const BALL_RADIUS: Real = 0.3;
@@ -136,11 +137,24 @@ fn rapier_game() -> World {
 /// Every number that says where things are: each effect's vertices (the water's heights) and
 /// each body's pose, as bits.
 fn record(world: &World) -> Vec<u64> {
+    let mut out = record_effects(&world.effects);
+    for (_, b) in world.physics.bodies.iter() {
+        push_v(b.translation(), &mut out);
+        let q = *b.rotation();
+        out.extend([q.x, q.y, q.z, q.w].map(|a| a.to_bits() as u64));
+        push_v(b.linvel(), &mut out);
+    }
+    out
+}
+
+fn push_v(v: Vector, out: &mut Vec<u64>) {
+    out.extend([v.x, v.y, v.z].map(|a| a.to_bits() as u64));
+}
+
+/// Each effect's vertices (the water's heights), as bits.
+fn record_effects(effects: &EffectSet) -> Vec<u64> {
     let mut out = Vec::new();
-    let push_v = |v: Vector, out: &mut Vec<u64>| {
-        out.extend([v.x, v.y, v.z].map(|a| a.to_bits() as u64));
-    };
-    for (_, e) in world.effects.iter() {
+    for (_, e) in effects.iter() {
         let any: &dyn std::any::Any = e;
         if let Some(c) = any.downcast_ref::<pliant::cloth::Cloth>() {
             c.positions().iter().for_each(|&p| push_v(p, &mut out));
@@ -151,12 +165,6 @@ fn record(world: &World) -> Vec<u64> {
         } else {
             panic!("unexpected effect {}", e.name());
         }
-    }
-    for (_, b) in world.physics.bodies.iter() {
-        push_v(b.translation(), &mut out);
-        let q = *b.rotation();
-        out.extend([q.x, q.y, q.z, q.w].map(|a| a.to_bits() as u64));
-        push_v(b.linvel(), &mut out);
     }
     out
 }
@@ -228,4 +236,69 @@ fn a_restored_rapier_game_replays_bitwise() {
     );
     // The scene moved in those frames (a replay of a still scene proves nothing).
     assert_ne!(reference[0], reference[119]);
+}
+
+/// A user effect that cannot be copied.
+struct Opaque(std::sync::Mutex<u32>);
+
+impl EffectClone for Opaque {
+    fn clone_effect(&self) -> Option<Box<dyn Effect>> {
+        None
+    }
+}
+
+impl Effect for Opaque {
+    fn name(&self) -> &'static str {
+        "Opaque"
+    }
+}
+
+#[test]
+fn an_effect_set_snapshots_alone_and_names_what_cannot_be_copied() {
+    let mut world = rapier_game();
+    run(&mut world, 60);
+    let before = record_effects(&world.effects);
+    let copy = world.effects.clone();
+    let bytes = postcard::to_allocvec(&world.effects.save().unwrap()).unwrap();
+    let loaded = EffectSet::load(
+        postcard::from_bytes(&bytes).unwrap(),
+        &EffectRegistry::new(),
+    )
+    .unwrap();
+    println!(
+        "effect set alone (banner, jelly, pool) after 60 frames: {} B as postcard bytes",
+        bytes.len()
+    );
+    assert_eq!(record_effects(&copy), before);
+    assert_eq!(record_effects(&loaded), before);
+
+    world.effects.insert(Opaque(std::sync::Mutex::new(0)));
+    match world.effects.try_clone() {
+        Err(PliantError::NotSnapshottable { effect, .. }) => assert_eq!(effect, "Opaque"),
+        other => panic!("expected NotSnapshottable, got {:?}", other.err()),
+    }
+    match world.effects.save() {
+        Err(PliantError::NotSnapshottable { effect, .. }) => assert_eq!(effect, "Opaque"),
+        other => panic!("expected NotSnapshottable, got {:?}", other.err()),
+    }
+    // A user tag with no loader is a typed error too.
+    let mut user = EffectSet::new();
+    user.insert(Tagged);
+    let saved = user.save().unwrap();
+    assert!(matches!(
+        EffectSet::load(saved, &EffectRegistry::new()),
+        Err(PliantError::Snapshot { .. })
+    ));
+}
+
+#[derive(Clone)]
+struct Tagged;
+
+impl Effect for Tagged {
+    fn to_saved(&self) -> Option<SavedEffect> {
+        Some(SavedEffect::User {
+            tag: "tagged".into(),
+            bytes: Vec::new(),
+        })
+    }
 }

@@ -19,6 +19,13 @@ fn world(gravity: Vector) -> World {
 /// Runs `f` inside the after-rigid stage of one world step.
 struct Probe<F: FnMut(&mut StepContext<'_>) + Send + 'static>(F);
 
+/// A closure is not copied: the probe is not part of snapshots.
+impl<F: FnMut(&mut StepContext<'_>) + Send + 'static> pliant::world::EffectClone for Probe<F> {
+    fn clone_effect(&self) -> Option<Box<dyn Effect>> {
+        None
+    }
+}
+
 impl<F: FnMut(&mut StepContext<'_>) + Send + Sync + 'static> Effect for Probe<F> {
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         (self.0)(ctx);

@@ -40,21 +40,19 @@ impl EffectSet {
     /// [`PliantError::NotSnapshottable`] naming the first effect that cannot be copied (see
     /// [`EffectClone`](super::EffectClone)).
     pub fn try_clone(&self) -> Result<EffectSet> {
-        let mut slots = Vec::with_capacity(self.slots.len());
-        for s in &self.slots {
-            let effect = match s.effect.as_deref() {
-                None => None,
-                Some(e) => Some(e.clone_effect().ok_or(PliantError::NotSnapshottable {
-                    effect: e.name(),
-                    what: "it is not Clone (EffectClone::clone_effect returned None)",
-                })?),
-            };
-            slots.push(Slot {
-                generation: s.generation,
+        let copies = self.map_effects(
+            |e| e.clone_effect(),
+            "it is not Clone (EffectClone::clone_effect returned None)",
+        )?;
+        let slots = copies
+            .into_iter()
+            .zip(&self.slots)
+            .map(|((generation, effect), s)| Slot {
+                generation,
                 effect,
                 ledger: s.ledger.clone(),
-            });
-        }
+            })
+            .collect();
         Ok(EffectSet {
             slots,
             live: self.live,
@@ -62,9 +60,31 @@ impl EffectSet {
             saved_forces: self.saved_forces.clone(),
             rapier_stepped: self.rapier_stepped,
             timings: self.timings.clone(),
-            surface_params: self.surface_params.clone(),
-            surface_stats: self.surface_stats.clone(),
+            surface_params: self.surface_params,
+            surface_stats: self.surface_stats,
         })
+    }
+
+    /// Each slot's generation and `f` of its effect (`None` for an empty slot); an effect for
+    /// which `f` gives `None` fails with [`PliantError::NotSnapshottable`] saying `what`.
+    pub(super) fn map_effects<T>(
+        &self,
+        f: impl Fn(&dyn super::Effect) -> Option<T>,
+        what: &'static str,
+    ) -> Result<Vec<(u32, Option<T>)>> {
+        self.slots
+            .iter()
+            .map(|s| {
+                let Some(e) = s.effect.as_deref() else {
+                    return Ok((s.generation, None));
+                };
+                let copy = f(e).ok_or(PliantError::NotSnapshottable {
+                    effect: e.name(),
+                    what,
+                })?;
+                Ok((s.generation, Some(copy)))
+            })
+            .collect()
     }
 }
 

@@ -140,24 +140,14 @@ impl EffectSet {
     /// # Errors
     /// [`PliantError::NotSnapshottable`] naming the first effect whose `to_saved` is `None`.
     pub fn save(&self) -> Result<SavedEffectSet> {
-        let mut slots = Vec::with_capacity(self.slots.len());
-        for s in &self.slots {
-            let effect = match s.effect.as_deref() {
-                None => None,
-                Some(e) => Some(e.to_saved().ok_or(PliantError::NotSnapshottable {
-                    effect: e.name(),
-                    what: "Effect::to_saved returned None",
-                })?),
-            };
-            slots.push((s.generation, effect));
-        }
+        let slots = self.map_effects(|e| e.to_saved(), "Effect::to_saved returned None")?;
         Ok(SavedEffectSet {
             slots,
             live: self.live,
             ledger: self.ledger.clone(),
             saved_forces: self.saved_forces.clone(),
             rapier_stepped: self.rapier_stepped,
-            surface_params: self.surface_params.clone(),
+            surface_params: self.surface_params,
         })
     }
 
