@@ -238,7 +238,7 @@ fn a_restored_rapier_game_replays_bitwise() {
     assert_ne!(reference[0], reference[119]);
 }
 
-/// A user effect that cannot be copied.
+/// A user effect that cannot be copied (a `Mutex` is not `Clone`): it counts its frames.
 struct Opaque(std::sync::Mutex<u32>);
 
 impl EffectClone for Opaque {
@@ -250,6 +250,10 @@ impl EffectClone for Opaque {
 impl Effect for Opaque {
     fn name(&self) -> &'static str {
         "Opaque"
+    }
+
+    fn after_rigid(&mut self, _: &mut StepContext<'_>) {
+        *self.0.get_mut().unwrap() += 1;
     }
 }
 
