@@ -176,6 +176,7 @@ fn non_finite_parameters_set_between_steps_stop_every_effect() {
 }
 
 /// An effect that displaces a body by 1000 km in one frame, and by 1 cm.
+#[derive(Clone)]
 struct Teleport(RigidBodyHandle);
 
 impl pliant::world::Effect for Teleport {

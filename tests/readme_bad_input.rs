@@ -111,6 +111,7 @@ impl HasHealth for ShallowWater {
 }
 
 /// An effect that pushes a thousand impulses of 5000 m/s each on one body in one stage.
+#[derive(Clone)]
 struct Flood(RigidBodyHandle);
 
 impl Effect for Flood {

@@ -487,6 +487,7 @@ fn fixed_targets(pinned: &[PinnedStep]) -> Vec<Vector> {
 /// What the substeps of a frame share: the substep `h` (s), the scaled gravity (m/s²) and the
 /// velocity damping factor `1 / (1 + h c)`.
 #[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Substep {
     h: Real,
     gravity: Vector,
@@ -495,6 +496,7 @@ struct Substep {
 
 /// What a frame's first slice leaves for the others (see [`Cloth::step_slice`]).
 #[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct ClothFrame {
     substeps: u32,
     sub: Substep,

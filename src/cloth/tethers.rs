@@ -24,6 +24,7 @@ const PER_VERTEX: usize = 4;
 
 /// The tethers of a cloth for one set of fixed pins.
 #[derive(Clone, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Tethers {
     /// The fixed pins' vertices they were built for.
     key: Vec<u32>,

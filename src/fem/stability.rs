@@ -17,6 +17,8 @@ use crate::collision::ColliderView;
 use crate::math::{Real, Vector};
 
 /// The allowances of one frame (J).
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct FrameBudget {
     /// `M |g| L + (lambda + 2 mu) V 1e-4 / 2`.
     base: f64,

@@ -16,7 +16,8 @@ use crate::par::{self, Grain};
 use crate::world::{FrameSlice, Rollback, StepContext};
 
 /// Scratch buffers reused across substeps.
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Scratch {
     /// Per tet: corner forces, energy and the sum of its corner velocities.
     pub tets: Vec<TetOut>,
@@ -61,6 +62,8 @@ pub(super) struct Substep {
 }
 
 /// What a frame's first slice leaves for the others (see [`FemBody::step_slice`]).
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct FemFrame {
     substeps: u32,
     dt: Real,
@@ -74,6 +77,7 @@ pub(super) struct FemFrame {
 
 /// What the pass over the tets leaves for the vertex pass.
 #[derive(Clone, Copy, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct TetOut {
     pub forces: [Vector; 4],
     pub energy: Real,

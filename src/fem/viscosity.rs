@@ -29,6 +29,7 @@ use crate::par::{self, Grain};
 
 /// One tet's viscous corner forces (N) and the corners' stiffness bounds `G` (N s/m).
 #[derive(Clone, Copy, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct ViscousOut {
     pub forces: [Vector; 4],
     pub bound: [Real; 4],

@@ -18,12 +18,14 @@ use super::grid::{HeightGrid, Rect};
 
 /// A corner of a clipped polygon: world position (f64, `y` above the floor).
 #[derive(Clone, Copy, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Corner {
     pub(super) p: [f64; 3],
 }
 
 /// A clipped polygon, at most 9 corners (a triangle cut by 4 column edges, then by 2 levels).
 #[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Poly {
     pub(super) n: usize,
     pub(super) c: [Corner; 9],
@@ -111,6 +113,7 @@ impl Poly {
 
 /// One triangle of a mesh clipped to one column's square.
 #[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Piece {
     /// Local index of the column in the footprint's rectangle.
     pub(super) column: u32,

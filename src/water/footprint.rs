@@ -17,7 +17,8 @@ use crate::par::{self, Grain};
 
 /// One body's shadow on the grid: the pieces of its boundary over each column of the
 /// rectangle under its bounding box, and what the mask reads from them.
-#[derive(Default)]
+#[derive(Default, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Footprint {
     /// The rapier body (`None` for a fixed collider without one, and for a published surface).
     pub(super) body: Option<RigidBodyHandle>,

@@ -10,6 +10,7 @@ use crate::world::{EffectId, StepContext};
 /// The water's hydrostatic push on one body in the last frame ([`ShallowWater::buoyancy`]):
 /// the sum of its columns' buoyancy (drag not included).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct BodyBuoyancy {
     /// The rapier body, or `None` for a pliant body's published surface.
     pub body: Option<RigidBodyHandle>,
@@ -36,6 +37,8 @@ impl BodyBuoyancy {
 }
 
 /// A force on a body from one submerged column, before the drag's implicit factor.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct ColumnForce {
     body: RigidBodyHandle,
     point: Vector,

@@ -21,7 +21,8 @@ use crate::math::{Real, Vector};
 use crate::world::PublishedSurface;
 
 /// The published surfaces' footprints, from the end of the last frame.
-#[derive(Default)]
+#[derive(Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Immersed {
     pub(super) footprints: Vec<Footprint>,
     vertices: Vec<[f64; 3]>,

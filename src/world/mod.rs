@@ -30,13 +30,16 @@ mod host;
 mod lifecycle;
 mod meet;
 mod set;
+mod snapshot;
 mod view;
 
 pub use context::{Stage, StepContext, MAX_VELOCITY_CHANGE};
 pub use diagnostics::{Diagnostics, EffectTiming, Health, Measure, StepTimings};
-pub use effect::{Effect, FrameSlice, PublishedSurface};
+pub use effect::{Effect, EffectClone, FrameSlice, PublishedSurface};
 pub use lifecycle::{Lifecycle, ParticleState, Rollback};
 pub use set::{EffectHandle, EffectId, EffectSet};
+#[cfg(feature = "serde")]
+pub use snapshot::{EffectRegistry, SavedEffect, SavedEffectSet, SavedWorld};
 pub use view::RapierView;
 
 use std::time::Instant;

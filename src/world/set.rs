@@ -57,16 +57,17 @@ impl<T> std::fmt::Debug for EffectHandle<T> {
 
 /// The untyped identity of an effect in an [`EffectSet`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct EffectId {
     index: u32,
     generation: u32,
 }
 
 pub(super) struct Slot {
-    generation: u32,
+    pub(super) generation: u32,
     pub(super) effect: Option<Box<dyn Effect>>,
     /// What the effect pushed in the running stage, merged into the set's ledger after it.
-    ledger: Ledger,
+    pub(super) ledger: Ledger,
 }
 /// The effects of a scene, stepped in insertion order.
 ///
@@ -74,11 +75,11 @@ pub(super) struct Slot {
 #[derive(Default)]
 pub struct EffectSet {
     pub(super) slots: Vec<Slot>,
-    live: usize,
-    ledger: Ledger,
+    pub(super) live: usize,
+    pub(super) ledger: Ledger,
     /// The user's own force and torque on each body the ledger added forces to before the last
     /// rapier step, restored exactly after it.
-    saved_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    pub(super) saved_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
     /// Whether a stage 3 has followed a rapier step: until then rapier's broad phase is empty
     /// and stage 1 scans every collider.
     pub(super) rapier_stepped: bool,

@@ -7,7 +7,8 @@ use crate::coupling::SurfaceMut;
 use crate::math::{Real, Vector};
 
 /// The vertex buffers the body publishes, refreshed from its state on each publication.
-#[derive(Default)]
+#[derive(Default, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Published {
     positions: Vec<Vector>,
     /// The positions at the last publication (the frame's start when published every frame).
