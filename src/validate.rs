@@ -21,8 +21,10 @@ use crate::math::{from_na64, is_finite, to_na64, Matrix, Pose, Real, Vector};
 /// automatic choice is capped at 200 by default).
 pub const MAX_SUBSTEPS: u32 = 1000;
 /// The most iterations of one solve (contact passes, cloth Jacobi or PBD iterations, water CG
-/// iterations): `10_000`. The defaults are 10 to 128.
-pub const MAX_ITERATIONS: u32 = 10_000;
+/// iterations): `100_000`, enough for a converged reference solve (the cloth accuracy study
+/// runs 20,000 Jacobi iterations on a 15 x 15 cloth) while `u32::MAX` is refused. The defaults
+/// are 10 to 128.
+pub const MAX_ITERATIONS: u32 = 100_000;
 /// The most wave steps of a water frame (`per_step.wave_steps`, `min_wave_steps`, and the count
 /// the Courant rule asks for): `1000`. The defaults run 1 to 8.
 pub const MAX_WAVE_STEPS: u32 = 1000;
@@ -75,7 +77,7 @@ pub(crate) fn check_iterations(name: &'static str, value: u32) -> Result<()> {
         value,
         1,
         MAX_ITERATIONS,
-        "in [1, 10000] (MAX_ITERATIONS)",
+        "in [1, 100000] (MAX_ITERATIONS)",
     )
 }
 

@@ -112,7 +112,7 @@ impl SurfaceCoupling {
             self.iterations,
             0,
             crate::validate::MAX_ITERATIONS,
-            "in [0, 10000] (MAX_ITERATIONS)",
+            "in [0, 100000] (MAX_ITERATIONS)",
         )?;
         check_param("surface.push_out", self.push_out, "in [0, 1]", |x| {
             (0.0..=1.0).contains(&x)
