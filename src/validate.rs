@@ -17,9 +17,10 @@ use crate::error::{PliantError, Result};
 use crate::math::{from_na64, is_finite, to_na64, Matrix, Pose, Real, Vector};
 
 /// The most substeps per frame any effect takes (`substeps` of every parameter type, FEM's
-/// `max_substeps`): `1000`, a 0.017 ms substep at 60 Hz. The defaults are 4 (10 classic; FEM's
-/// automatic choice is capped at 200 by default).
-pub const MAX_SUBSTEPS: u32 = 1000;
+/// `max_substeps`): `10_000`, a 1.7 µs substep at 60 Hz, enough for converged reference runs
+/// (the FEM comparison's reference takes 4000) while `u32::MAX` is refused. The defaults are 4
+/// (10 classic; FEM's automatic choice is capped at 200 by default).
+pub const MAX_SUBSTEPS: u32 = 10_000;
 /// The most iterations of one solve (contact passes, cloth Jacobi or PBD iterations, water CG
 /// iterations): `100_000`, enough for a converged reference solve (the cloth accuracy study
 /// runs 20,000 Jacobi iterations on a 15 x 15 cloth) while `u32::MAX` is refused. The defaults
@@ -46,7 +47,7 @@ pub const MAX_BODY_SIZE: Real = 1.0e6;
 pub const QUATERNION_TOLERANCE: Real = 1.0e-4;
 
 /// Checks a count against `1..=max`: [`PliantError::BadParameter`] with `expected` (which
-/// states the range, e.g. `"in [1, 1000] (MAX_SUBSTEPS)"`) when it is outside.
+/// states the range, e.g. `"in [1, 10000] (MAX_SUBSTEPS)"`) when it is outside.
 pub(crate) fn check_count(
     name: &'static str,
     value: u32,
@@ -67,7 +68,7 @@ pub(crate) fn check_count(
 
 /// Substeps per frame: `1..=`[`MAX_SUBSTEPS`].
 pub(crate) fn check_substeps(name: &'static str, value: u32) -> Result<()> {
-    check_count(name, value, 1, MAX_SUBSTEPS, "in [1, 1000] (MAX_SUBSTEPS)")
+    check_count(name, value, 1, MAX_SUBSTEPS, "in [1, 10000] (MAX_SUBSTEPS)")
 }
 
 /// Iterations of a solve: `1..=`[`MAX_ITERATIONS`].
