@@ -5,12 +5,12 @@
 use rapier3d::geometry::ColliderHandle;
 
 use super::body::{FemBody, FemReport};
-use super::kernel::{self, signed_volume};
+use super::kernel::{self, edge_matrix, signed_volume};
 use super::material::Material;
 use super::rest::FemRest;
 use super::stability::{check_energy, FrameBudget};
 use super::surface::SurfaceContacts;
-use super::viscosity::{viscous_pass, ViscousOut};
+use super::viscosity::{Viscosity, ViscousOut};
 use crate::math::{Matrix, Real, Vector};
 use crate::par::{self, Grain};
 use crate::world::{FrameSlice, Rollback, StepContext};
@@ -19,7 +19,8 @@ use crate::world::{FrameSlice, Rollback, StepContext};
 #[derive(Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Scratch {
-    /// Per tet: corner forces, energy and the sum of its corner velocities.
+    /// Per tet: corner forces, energy, the sum of its corner velocities and the strain-rate
+    /// damping's forces and bounds.
     pub tets: Vec<TetOut>,
     /// Each tet's last SVD factor `V`, to warm-start the next.
     pub tet_v: Vec<Matrix>,
@@ -29,8 +30,6 @@ pub(super) struct Scratch {
     pub surface: SurfaceContacts,
     /// The vertex that takes the momentum's rounding residual this substep.
     pub dither: usize,
-    /// Per tet: the strain-rate damping's forces and bounds.
-    pub viscous: Vec<ViscousOut>,
 }
 
 impl Scratch {
@@ -82,6 +81,8 @@ pub(super) struct TetOut {
     pub forces: [Vector; 4],
     pub energy: Real,
     pub vsum: Vector,
+    /// Zero without strain-rate damping.
+    pub viscous: ViscousOut,
 }
 
 impl FemBody {
@@ -226,14 +227,23 @@ impl FemBody {
         let rest = &self.rest;
         let sc = &mut self.scratch;
         let state = &mut self.state;
-        // Pass over the tets: forces, energies and (for the smoothing) velocity sums.
+        // Pass over the tets: forces, energies, (for the smoothing) velocity sums and (with
+        // the rigid frame) the strain-rate damping from the substep's starting velocities.
         let b = p.smoothing.blend(dt);
-        let smooth = (b < 1.0).then_some(&state.velocities[..]);
+        let viscosity = if p.rigid_frame {
+            Viscosity::new(&p.material, p.strain_damping)
+        } else {
+            None
+        };
         tet_pass(
             rest,
             &p.material,
             &state.positions,
-            smooth,
+            TetVelocities {
+                v: &state.velocities,
+                sums: b < 1.0,
+                viscosity,
+            },
             &mut sc.tets,
             &mut sc.tet_v,
         );
@@ -262,13 +272,13 @@ impl FemBody {
                 &mut state.velocities,
                 &mut state.positions,
                 |i, v, x| {
+                    let s = gather_tets(rest, out, i);
                     if b < 1.0 {
                         let count = (rest.start[i + 1] - rest.start[i]) as Real;
-                        let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
+                        let avg = s.vsum / (4.0 * count);
                         *v = *v * b + avg * (1.0 - b);
                     }
-                    let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
-                    *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
+                    *v = (*v + (s.force * inv_mass[i] + gravity) * dt) * damp;
                     *x += *v * dt;
                 },
             );
@@ -282,34 +292,13 @@ impl FemBody {
             let damp = 1.0 / (1.0 + dt * p.damping);
             let start = Momenta::of(&state.positions, &rest.masses, &state.velocities);
             let mean = start.mean_velocity();
-            let beta = p.strain_damping;
-            if beta > 0.0 {
-                sc.viscous.resize(rest.tets.len(), ViscousOut::default());
-                viscous_pass(
-                    rest,
-                    &p.material,
-                    beta,
-                    &state.positions,
-                    &state.velocities,
-                    &mut sc.viscous,
-                );
-            }
-            let visc = &sc.viscous;
             par::for_each_chunk(Grain::ELEMENT, &mut state.velocities, CHUNK, |c, chunk| {
                 for (k, v) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
-                    // Strain-rate damping from the substep's starting velocities, limited per
-                    // vertex (see `super::viscosity`).
-                    let dv_visc = if beta > 0.0 {
-                        let fv = gather(rest, i, |k| visc[k / 4].forces[k % 4]);
-                        let mut g = 0.0;
-                        for &k in
-                            &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize]
-                        {
-                            g += visc[k as usize / 4].bound[k as usize % 4];
-                        }
-                        fv * (dt / (rest.masses[i] + dt * g))
+                    let s = gather_tets(rest, out, i);
+                    // Strain-rate damping, limited per vertex (see `super::viscosity`).
+                    let dv_visc = if viscosity.is_some() {
+                        s.viscous * (dt / (rest.masses[i] + dt * s.bound))
                     } else {
                         Vector::ZERO
                     };
@@ -318,10 +307,10 @@ impl FemBody {
                     let mut u = *v - mean;
                     if b < 1.0 {
                         let count = (rest.start[i + 1] - rest.start[i]) as Real;
-                        let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
+                        let avg = s.vsum / (4.0 * count);
                         u += (avg - *v) * (1.0 - b);
                     }
-                    u = (u + f * (inv_mass[i] * dt)) * damp + dv_visc;
+                    u = (u + s.force * (inv_mass[i] * dt)) * damp + dv_visc;
                     *v = mean + gravity * dt + u;
                 }
             });
@@ -374,32 +363,83 @@ impl FemBody {
     }
 }
 
-/// Per-tet forces, energies and, when `velocities` is given, the sum of the four corner
-/// velocities (parallel over tets; each writes only its own entry).
+/// What the pass over the tets reads of the velocities.
+#[derive(Clone, Copy)]
+pub(super) struct TetVelocities<'a> {
+    /// The vertex velocities (m/s).
+    pub v: &'a [Vector],
+    /// Whether to sum the four corner velocities (for the smoothing).
+    pub sums: bool,
+    /// The strain-rate damping, if any.
+    pub viscosity: Option<Viscosity>,
+}
+
+/// Per-tet elastic forces and energies and, as `velocities` asks, the sum of the four corner
+/// velocities and the strain-rate damping's forces and bounds, in one pass that shares the
+/// corners' loads and the edge matrix `D_s` (parallel over tets; each writes only its own
+/// entry).
 pub(super) fn tet_pass(
     rest: &FemRest,
     material: &Material,
     x: &[Vector],
-    velocities: Option<&[Vector]>,
+    velocities: TetVelocities<'_>,
     out: &mut [TetOut],
     tet_v: &mut [Matrix],
 ) {
-    par::for_each2(Grain::ELEMENT, out, tet_v, |t, o, v| {
+    let TetVelocities { v, sums, viscosity } = velocities;
+    par::for_each2(Grain::ELEMENT, out, tet_v, |t, o, tv| {
         let tet = rest.tets[t];
-        let corners = tet.map(|i| x[i as usize]);
-        let (forces, energy) = kernel::tet_forces_warm(material, corners, &rest.rest[t], v);
-        let vsum = velocities.map_or(Vector::ZERO, |vel| {
-            vel[tet[0] as usize]
-                + vel[tet[1] as usize]
-                + vel[tet[2] as usize]
-                + vel[tet[3] as usize]
-        });
+        let r = &rest.rest[t];
+        let ds = edge_matrix(tet.map(|i| x[i as usize]));
+        let (forces, energy) = kernel::edge_forces_warm(material, ds, r, tv);
+        let (mut vsum, mut viscous) = (Vector::ZERO, ViscousOut::default());
+        if sums || viscosity.is_some() {
+            let u = tet.map(|i| v[i as usize]);
+            if sums {
+                vsum = u[0] + u[1] + u[2] + u[3];
+            }
+            if let Some(visc) = &viscosity {
+                viscous = visc.tet(ds, edge_matrix(u), r.volume);
+            }
+        }
         *o = TetOut {
             forces,
             energy,
             vsum,
+            viscous,
         };
     });
+}
+
+/// What the incident corners of one vertex sum to.
+struct Gathered {
+    /// Elastic force (N).
+    force: Vector,
+    /// Sum of the incident tets' corner-velocity sums (m/s).
+    vsum: Vector,
+    /// Strain-rate damping force (N) and its stiffness bound `G` (N s/m).
+    viscous: Vector,
+    bound: Real,
+}
+
+/// The sums of [`Gathered`] over the incident corners of vertex `i`, in incidence order, in
+/// one walk over them.
+#[inline(always)]
+fn gather_tets(rest: &FemRest, out: &[TetOut], i: usize) -> Gathered {
+    let mut s = Gathered {
+        force: Vector::ZERO,
+        vsum: Vector::ZERO,
+        viscous: Vector::ZERO,
+        bound: 0.0,
+    };
+    for &k in &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize] {
+        let (o, c) = (&out[k as usize / 4], k as usize % 4);
+        s.force += o.forces[c];
+        s.vsum += o.vsum;
+        s.viscous += o.viscous.forces[c];
+        s.bound += o.viscous.bound[c];
+    }
+    s
 }
 
 /// Sum of `value(4 tet + corner)` over the incident corners of vertex `i`, in incidence order.

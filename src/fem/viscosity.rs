@@ -21,11 +21,10 @@
 //! The per-vertex scaling breaks the exact momentum balance; the step restores the body's
 //! linear and angular momentum afterwards with the rest of what damping took.
 
-use super::kernel::edge_matrix;
+use rapier3d::glamx::{Mat3A, Vec3A};
+
 use super::material::Material;
-use super::rest::FemRest;
 use crate::math::{Matrix, Real, Vector};
-use crate::par::{self, Grain};
 
 /// One tet's viscous corner forces (N) and the corners' stiffness bounds `G` (N s/m).
 #[derive(Clone, Copy, Debug, Default)]
@@ -39,47 +38,65 @@ pub(super) struct ViscousOut {
 /// force (the elastic forces of its recovery do the work).
 const FLAT: Real = 0.05;
 
-/// The viscous forces and bounds of every tet (parallel over tets).
-pub(super) fn viscous_pass(
-    rest: &FemRest,
-    material: &Material,
-    beta: Real,
-    x: &[Vector],
-    v: &[Vector],
-    out: &mut [ViscousOut],
-) {
-    let (lambda, mu) = (beta * material.lambda, beta * material.mu);
-    let modulus = lambda + 2.0 * mu;
-    par::fill(Grain::ELEMENT, out, |t| {
-        let tet = rest.tets[t];
-        let ds = edge_matrix(tet.map(|i| x[i as usize]));
-        let det = ds.determinant();
-        let volume = det / 6.0;
-        if volume <= FLAT * rest.rest[t].volume {
+/// The viscous coefficients `beta lambda`, `beta mu` (Pa s) and `beta (lambda + 2 mu)`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Viscosity {
+    lambda: Real,
+    mu: Real,
+    modulus: Real,
+}
+
+impl Viscosity {
+    /// The damping of `beta` seconds on `material`, or `None` when `beta` is not positive.
+    pub fn new(material: &Material, beta: Real) -> Option<Viscosity> {
+        (beta > 0.0).then(|| {
+            let (lambda, mu) = (beta * material.lambda, beta * material.mu);
+            Viscosity {
+                lambda,
+                mu,
+                modulus: lambda + 2.0 * mu,
+            }
+        })
+    }
+
+    /// One tet's viscous forces and bounds from its current edge matrix `ds`, the same edges
+    /// of the velocities `vd` and its rest volume (m³). Called from the pass over the tets,
+    /// which has `ds` and the corner velocities at hand for the elastic forces.
+    ///
+    /// Evaluated through the cofactor matrix `C = cof(D_s) = det(D_s) D_s⁻ᵀ` (no inverse, one
+    /// division): `L = vd Cᵀ / det`, `v D_s⁻ᵀ = C / 6`, so `[f1 f2 f3] = -sigma C / 6`, and
+    /// `|grad N_i| = |c_i| / det` (`c_0 = -(c_1 + c_2 + c_3)`), so
+    /// `G_i = (lambda + 2 mu) beta (sum_j |c_j|) |c_i| / (6 det)`; in SIMD columns.
+    #[inline]
+    pub fn tet(&self, ds: Matrix, vd: Matrix, rest_volume: Real) -> ViscousOut {
+        let (a, b, c) = (
+            Vec3A::from(ds.x_axis),
+            Vec3A::from(ds.y_axis),
+            Vec3A::from(ds.z_axis),
+        );
+        let cof = Mat3A::from_cols(b.cross(c), c.cross(a), a.cross(b));
+        let det = a.dot(cof.x_axis);
+        if det <= 6.0 * FLAT * rest_volume {
             return ViscousOut::default();
         }
-        let inv = ds.inverse();
-        let vd = edge_matrix(tet.map(|i| v[i as usize]));
-        let l = vd * inv;
+        let l = Mat3A::from(vd) * cof.transpose() * (1.0 / det);
         let d = (l + l.transpose()) * 0.5;
         let tr = d.x_axis.x + d.y_axis.y + d.z_axis.z;
-        let sigma = Matrix::from_diagonal(Vector::splat(lambda * tr)) + d * (2.0 * mu);
-        let h = sigma * inv.transpose() * (-volume);
+        let sigma = Mat3A::from_diagonal(Vector::splat(self.lambda * tr)) + d * (2.0 * self.mu);
+        let h = sigma * cof * (-1.0 / 6.0);
         let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
-        // Shape-function gradients: the rows of D_s⁻¹ for corners 1..3, minus their sum for 0.
-        let it = inv.transpose();
         let g = [
-            -(it.x_axis + it.y_axis + it.z_axis),
-            it.x_axis,
-            it.y_axis,
-            it.z_axis,
+            -(cof.x_axis + cof.y_axis + cof.z_axis),
+            cof.x_axis,
+            cof.y_axis,
+            cof.z_axis,
         ]
         .map(|g| g.length());
         let sum: Real = g.iter().sum();
-        let k = volume * modulus * sum;
+        let k = self.modulus * sum / (6.0 * det);
         ViscousOut {
-            forces: [-(f1 + f2 + f3), f1, f2, f3],
+            forces: [-(f1 + f2 + f3), f1, f2, f3].map(Vector::from),
             bound: g.map(|gi| k * gi),
         }
-    });
+    }
 }
