@@ -4,7 +4,7 @@
 use super::kernel::TetRest;
 use super::params::FemParameters;
 use super::rest::FemRest;
-use super::step::{gather, kinetic, tet_pass, Scratch, TetOut, TetVelocities};
+use super::step::{gather, kinetic, tet_pass, Scratch, TetOut};
 use crate::coupling::SurfaceMut;
 use crate::math::{Matrix, Real, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
@@ -189,11 +189,7 @@ impl FemBody {
             &self.rest,
             &self.params.material,
             &self.state.positions,
-            TetVelocities {
-                v: &self.state.velocities,
-                sums: false,
-                viscosity: None,
-            },
+            None,
             &mut out,
             &mut tv,
         );

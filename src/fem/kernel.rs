@@ -74,18 +74,7 @@ pub fn tet_forces_warm(
     rest: &TetRest,
     v: &mut Matrix,
 ) -> ([Vector; 4], Real) {
-    edge_forces_warm(material, edge_matrix(x), rest, v)
-}
-
-/// [`tet_forces_warm`] from the tet's current edge matrix `D_s` ([`edge_matrix`]).
-#[inline]
-pub(crate) fn edge_forces_warm(
-    material: &Material,
-    ds: Matrix,
-    rest: &TetRest,
-    v: &mut Matrix,
-) -> ([Vector; 4], Real) {
-    let f = ds * rest.dm_inv;
+    let f = deformation_gradient(x, rest);
     let (p, psi) = material.stress_and_energy_warm(f, v);
     let h = p * rest.dm_inv.transpose() * (-rest.volume);
     let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);

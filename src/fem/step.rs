@@ -5,7 +5,7 @@
 use rapier3d::geometry::ColliderHandle;
 
 use super::body::{FemBody, FemReport};
-use super::kernel::{self, edge_matrix, signed_volume};
+use super::kernel::{self, signed_volume};
 use super::material::Material;
 use super::rest::FemRest;
 use super::stability::{check_energy, FrameBudget};
@@ -19,8 +19,7 @@ use crate::world::{FrameSlice, Rollback, StepContext};
 #[derive(Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct Scratch {
-    /// Per tet: corner forces, energy, the sum of its corner velocities and the strain-rate
-    /// damping's forces and bounds.
+    /// Per tet: corner forces, energy and the sum of its corner velocities.
     pub tets: Vec<TetOut>,
     /// Each tet's last SVD factor `V`, to warm-start the next.
     pub tet_v: Vec<Matrix>,
@@ -30,6 +29,8 @@ pub(super) struct Scratch {
     pub surface: SurfaceContacts,
     /// The vertex that takes the momentum's rounding residual this substep.
     pub dither: usize,
+    /// Per tet: the strain-rate damping's forces and bounds.
+    pub viscous: Vec<ViscousOut>,
 }
 
 impl Scratch {
@@ -81,8 +82,6 @@ pub(super) struct TetOut {
     pub forces: [Vector; 4],
     pub energy: Real,
     pub vsum: Vector,
-    /// Zero without strain-rate damping.
-    pub viscous: ViscousOut,
 }
 
 impl FemBody {
@@ -227,23 +226,14 @@ impl FemBody {
         let rest = &self.rest;
         let sc = &mut self.scratch;
         let state = &mut self.state;
-        // Pass over the tets: forces, energies, (for the smoothing) velocity sums and (with
-        // the rigid frame) the strain-rate damping from the substep's starting velocities.
+        // Pass over the tets: forces, energies and (for the smoothing) velocity sums.
         let b = p.smoothing.blend(dt);
-        let viscosity = if p.rigid_frame {
-            Viscosity::new(&p.material, p.strain_damping)
-        } else {
-            None
-        };
+        let smooth = (b < 1.0).then_some(&state.velocities[..]);
         tet_pass(
             rest,
             &p.material,
             &state.positions,
-            TetVelocities {
-                v: &state.velocities,
-                sums: b < 1.0,
-                viscosity,
-            },
+            smooth,
             &mut sc.tets,
             &mut sc.tet_v,
         );
@@ -272,7 +262,7 @@ impl FemBody {
                 &mut state.velocities,
                 &mut state.positions,
                 |i, v, x| {
-                    let s = gather_tets(rest, out, i);
+                    let s = gather_tets(rest, out, &[], i);
                     if b < 1.0 {
                         let count = (rest.start[i + 1] - rest.start[i]) as Real;
                         let avg = s.vsum / (4.0 * count);
@@ -292,10 +282,21 @@ impl FemBody {
             let damp = 1.0 / (1.0 + dt * p.damping);
             let start = Momenta::of(&state.positions, &rest.masses, &state.velocities);
             let mean = start.mean_velocity();
+            // Strain-rate damping from the substep's starting velocities.
+            let viscosity = Viscosity::new(&p.material, p.strain_damping);
+            if let Some(visc) = &viscosity {
+                sc.viscous.resize(rest.tets.len(), ViscousOut::default());
+                visc.pass(rest, &state.positions, &state.velocities, &mut sc.viscous);
+            }
+            let visc: &[ViscousOut] = if viscosity.is_some() {
+                &sc.viscous
+            } else {
+                &[]
+            };
             par::for_each_chunk(Grain::ELEMENT, &mut state.velocities, CHUNK, |c, chunk| {
                 for (k, v) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    let s = gather_tets(rest, out, i);
+                    let s = gather_tets(rest, out, visc, i);
                     // Strain-rate damping, limited per vertex (see `super::viscosity`).
                     let dv_visc = if viscosity.is_some() {
                         s.viscous * (dt / (rest.masses[i] + dt * s.bound))
@@ -363,50 +364,30 @@ impl FemBody {
     }
 }
 
-/// What the pass over the tets reads of the velocities.
-#[derive(Clone, Copy)]
-pub(super) struct TetVelocities<'a> {
-    /// The vertex velocities (m/s).
-    pub v: &'a [Vector],
-    /// Whether to sum the four corner velocities (for the smoothing).
-    pub sums: bool,
-    /// The strain-rate damping, if any.
-    pub viscosity: Option<Viscosity>,
-}
-
-/// Per-tet elastic forces and energies and, as `velocities` asks, the sum of the four corner
-/// velocities and the strain-rate damping's forces and bounds, in one pass that shares the
-/// corners' loads and the edge matrix `D_s` (parallel over tets; each writes only its own
-/// entry).
+/// Per-tet forces, energies and, when `velocities` is given, the sum of the four corner
+/// velocities (parallel over tets; each writes only its own entry).
 pub(super) fn tet_pass(
     rest: &FemRest,
     material: &Material,
     x: &[Vector],
-    velocities: TetVelocities<'_>,
+    velocities: Option<&[Vector]>,
     out: &mut [TetOut],
     tet_v: &mut [Matrix],
 ) {
-    let TetVelocities { v, sums, viscosity } = velocities;
-    par::for_each2(Grain::ELEMENT, out, tet_v, |t, o, tv| {
+    par::for_each2(Grain::ELEMENT, out, tet_v, |t, o, v| {
         let tet = rest.tets[t];
-        let r = &rest.rest[t];
-        let ds = edge_matrix(tet.map(|i| x[i as usize]));
-        let (forces, energy) = kernel::edge_forces_warm(material, ds, r, tv);
-        let (mut vsum, mut viscous) = (Vector::ZERO, ViscousOut::default());
-        if sums || viscosity.is_some() {
-            let u = tet.map(|i| v[i as usize]);
-            if sums {
-                vsum = u[0] + u[1] + u[2] + u[3];
-            }
-            if let Some(visc) = &viscosity {
-                viscous = visc.tet(ds, edge_matrix(u), r.volume);
-            }
-        }
+        let corners = tet.map(|i| x[i as usize]);
+        let (forces, energy) = kernel::tet_forces_warm(material, corners, &rest.rest[t], v);
+        let vsum = velocities.map_or(Vector::ZERO, |vel| {
+            vel[tet[0] as usize]
+                + vel[tet[1] as usize]
+                + vel[tet[2] as usize]
+                + vel[tet[3] as usize]
+        });
         *o = TetOut {
             forces,
             energy,
             vsum,
-            viscous,
         };
     });
 }
@@ -423,9 +404,9 @@ struct Gathered {
 }
 
 /// The sums of [`Gathered`] over the incident corners of vertex `i`, in incidence order, in
-/// one walk over them.
+/// one walk over them (`visc` empty: no strain-rate damping).
 #[inline(always)]
-fn gather_tets(rest: &FemRest, out: &[TetOut], i: usize) -> Gathered {
+fn gather_tets(rest: &FemRest, out: &[TetOut], visc: &[ViscousOut], i: usize) -> Gathered {
     let mut s = Gathered {
         force: Vector::ZERO,
         vsum: Vector::ZERO,
@@ -433,11 +414,13 @@ fn gather_tets(rest: &FemRest, out: &[TetOut], i: usize) -> Gathered {
         bound: 0.0,
     };
     for &k in &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize] {
-        let (o, c) = (&out[k as usize / 4], k as usize % 4);
-        s.force += o.forces[c];
-        s.vsum += o.vsum;
-        s.viscous += o.viscous.forces[c];
-        s.bound += o.viscous.bound[c];
+        let (t, c) = (k as usize / 4, k as usize % 4);
+        s.force += out[t].forces[c];
+        s.vsum += out[t].vsum;
+        if let Some(w) = visc.get(t) {
+            s.viscous += w.forces[c];
+            s.bound += w.bound[c];
+        }
     }
     s
 }

@@ -21,10 +21,11 @@
 //! The per-vertex scaling breaks the exact momentum balance; the step restores the body's
 //! linear and angular momentum afterwards with the rest of what damping took.
 
-use rapier3d::glamx::{Mat3A, Vec3A};
-
+use super::kernel::edge_matrix;
 use super::material::Material;
+use super::rest::FemRest;
 use crate::math::{Matrix, Real, Vector};
+use crate::par::{self, Grain};
 
 /// One tet's viscous corner forces (N) and the corners' stiffness bounds `G` (N s/m).
 #[derive(Clone, Copy, Debug, Default)]
@@ -59,43 +60,46 @@ impl Viscosity {
         })
     }
 
+    /// The viscous forces and bounds of every tet at positions `x` and velocities `v`
+    /// (parallel over tets).
+    pub fn pass(&self, rest: &FemRest, x: &[Vector], v: &[Vector], out: &mut [ViscousOut]) {
+        par::fill(Grain::ELEMENT, out, |t| {
+            let tet = rest.tets[t];
+            let ds = edge_matrix(tet.map(|i| x[i as usize]));
+            let vd = edge_matrix(tet.map(|i| v[i as usize]));
+            self.tet(ds, vd, rest.rest[t].volume)
+        });
+    }
+
     /// One tet's viscous forces and bounds from its current edge matrix `ds`, the same edges
-    /// of the velocities `vd` and its rest volume (m³). Called from the pass over the tets,
-    /// which has `ds` and the corner velocities at hand for the elastic forces.
-    ///
-    /// Evaluated through the cofactor matrix `C = cof(D_s) = det(D_s) D_s⁻ᵀ` (no inverse, one
-    /// division): `L = vd Cᵀ / det`, `v D_s⁻ᵀ = C / 6`, so `[f1 f2 f3] = -sigma C / 6`, and
-    /// `|grad N_i| = |c_i| / det` (`c_0 = -(c_1 + c_2 + c_3)`), so
-    /// `G_i = (lambda + 2 mu) beta (sum_j |c_j|) |c_i| / (6 det)`; in SIMD columns.
+    /// of the velocities `vd` and its rest volume (m³).
     #[inline]
     pub fn tet(&self, ds: Matrix, vd: Matrix, rest_volume: Real) -> ViscousOut {
-        let (a, b, c) = (
-            Vec3A::from(ds.x_axis),
-            Vec3A::from(ds.y_axis),
-            Vec3A::from(ds.z_axis),
-        );
-        let cof = Mat3A::from_cols(b.cross(c), c.cross(a), a.cross(b));
-        let det = a.dot(cof.x_axis);
-        if det <= 6.0 * FLAT * rest_volume {
+        let det = ds.determinant();
+        let volume = det / 6.0;
+        if volume <= FLAT * rest_volume {
             return ViscousOut::default();
         }
-        let l = Mat3A::from(vd) * cof.transpose() * (1.0 / det);
+        let inv = ds.inverse();
+        let l = vd * inv;
         let d = (l + l.transpose()) * 0.5;
         let tr = d.x_axis.x + d.y_axis.y + d.z_axis.z;
-        let sigma = Mat3A::from_diagonal(Vector::splat(self.lambda * tr)) + d * (2.0 * self.mu);
-        let h = sigma * cof * (-1.0 / 6.0);
+        let sigma = Matrix::from_diagonal(Vector::splat(self.lambda * tr)) + d * (2.0 * self.mu);
+        // Shape-function gradients: the rows of D_s⁻¹ for corners 1..3, minus their sum for 0.
+        let it = inv.transpose();
+        let h = sigma * it * (-volume);
         let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
         let g = [
-            -(cof.x_axis + cof.y_axis + cof.z_axis),
-            cof.x_axis,
-            cof.y_axis,
-            cof.z_axis,
+            -(it.x_axis + it.y_axis + it.z_axis),
+            it.x_axis,
+            it.y_axis,
+            it.z_axis,
         ]
         .map(|g| g.length());
         let sum: Real = g.iter().sum();
-        let k = self.modulus * sum / (6.0 * det);
+        let k = volume * self.modulus * sum;
         ViscousOut {
-            forces: [-(f1 + f2 + f3), f1, f2, f3].map(Vector::from),
+            forces: [-(f1 + f2 + f3), f1, f2, f3],
             bound: g.map(|gi| k * gi),
         }
     }
