@@ -68,6 +68,7 @@ mod builder;
 mod contacts;
 mod generators;
 mod io;
+mod momenta;
 mod params;
 mod rest;
 mod skin;
