@@ -7,10 +7,11 @@ use rapier3d::geometry::ColliderHandle;
 use super::body::{FemBody, FemReport};
 use super::kernel::{self, signed_volume};
 use super::material::Material;
+use super::momenta::Momenta;
 use super::rest::FemRest;
 use super::stability::{check_energy, FrameBudget};
 use super::surface::SurfaceContacts;
-use super::viscosity::{viscous_pass, ViscousOut};
+use super::viscosity::{Viscosity, ViscousOut};
 use crate::math::{Matrix, Real, Vector};
 use crate::par::{self, Grain};
 use crate::world::{FrameSlice, Rollback, StepContext};
@@ -262,13 +263,13 @@ impl FemBody {
                 &mut state.velocities,
                 &mut state.positions,
                 |i, v, x| {
+                    let s = gather_tets(rest, out, &[], i);
                     if b < 1.0 {
                         let count = (rest.start[i + 1] - rest.start[i]) as Real;
-                        let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
+                        let avg = s.vsum / (4.0 * count);
                         *v = *v * b + avg * (1.0 - b);
                     }
-                    let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
-                    *v = (*v + (f * inv_mass[i] + gravity) * dt) * damp;
+                    *v = (*v + (s.force * inv_mass[i] + gravity) * dt) * damp;
                     *x += *v * dt;
                 },
             );
@@ -282,34 +283,24 @@ impl FemBody {
             let damp = 1.0 / (1.0 + dt * p.damping);
             let start = Momenta::of(&state.positions, &rest.masses, &state.velocities);
             let mean = start.mean_velocity();
-            let beta = p.strain_damping;
-            if beta > 0.0 {
+            // Strain-rate damping from the substep's starting velocities.
+            let viscosity = Viscosity::new(&p.material, p.strain_damping);
+            if let Some(visc) = &viscosity {
                 sc.viscous.resize(rest.tets.len(), ViscousOut::default());
-                viscous_pass(
-                    rest,
-                    &p.material,
-                    beta,
-                    &state.positions,
-                    &state.velocities,
-                    &mut sc.viscous,
-                );
+                visc.pass(rest, &state.positions, &state.velocities, &mut sc.viscous);
             }
-            let visc = &sc.viscous;
+            let visc: &[ViscousOut] = if viscosity.is_some() {
+                &sc.viscous
+            } else {
+                &[]
+            };
             par::for_each_chunk(Grain::ELEMENT, &mut state.velocities, CHUNK, |c, chunk| {
                 for (k, v) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    let f = gather(rest, i, |k| out[k / 4].forces[k % 4]);
-                    // Strain-rate damping from the substep's starting velocities, limited per
-                    // vertex (see `super::viscosity`).
-                    let dv_visc = if beta > 0.0 {
-                        let fv = gather(rest, i, |k| visc[k / 4].forces[k % 4]);
-                        let mut g = 0.0;
-                        for &k in
-                            &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize]
-                        {
-                            g += visc[k as usize / 4].bound[k as usize % 4];
-                        }
-                        fv * (dt / (rest.masses[i] + dt * g))
+                    let s = gather_tets(rest, out, visc, i);
+                    // Strain-rate damping, limited per vertex (see `super::viscosity`).
+                    let dv_visc = if viscosity.is_some() {
+                        s.viscous * (dt / (rest.masses[i] + dt * s.bound))
                     } else {
                         Vector::ZERO
                     };
@@ -318,10 +309,10 @@ impl FemBody {
                     let mut u = *v - mean;
                     if b < 1.0 {
                         let count = (rest.start[i + 1] - rest.start[i]) as Real;
-                        let avg = gather(rest, i, |k| out[k / 4].vsum) / (4.0 * count);
+                        let avg = s.vsum / (4.0 * count);
                         u += (avg - *v) * (1.0 - b);
                     }
-                    u = (u + f * (inv_mass[i] * dt)) * damp + dv_visc;
+                    u = (u + s.force * (inv_mass[i] * dt)) * damp + dv_visc;
                     *v = mean + gravity * dt + u;
                 }
             });
@@ -402,6 +393,39 @@ pub(super) fn tet_pass(
     });
 }
 
+/// What the incident corners of one vertex sum to.
+struct Gathered {
+    /// Elastic force (N).
+    force: Vector,
+    /// Sum of the incident tets' corner-velocity sums (m/s).
+    vsum: Vector,
+    /// Strain-rate damping force (N) and its stiffness bound `G` (N s/m).
+    viscous: Vector,
+    bound: Real,
+}
+
+/// The sums of [`Gathered`] over the incident corners of vertex `i`, in incidence order, in
+/// one walk over them (`visc` empty: no strain-rate damping).
+#[inline(always)]
+fn gather_tets(rest: &FemRest, out: &[TetOut], visc: &[ViscousOut], i: usize) -> Gathered {
+    let mut s = Gathered {
+        force: Vector::ZERO,
+        vsum: Vector::ZERO,
+        viscous: Vector::ZERO,
+        bound: 0.0,
+    };
+    for &k in &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize] {
+        let (t, c) = (k as usize / 4, k as usize % 4);
+        s.force += out[t].forces[c];
+        s.vsum += out[t].vsum;
+        if let Some(w) = visc.get(t) {
+            s.viscous += w.forces[c];
+            s.bound += w.bound[c];
+        }
+    }
+    s
+}
+
 /// Sum of `value(4 tet + corner)` over the incident corners of vertex `i`, in incidence order.
 #[inline]
 pub(super) fn gather(rest: &FemRest, i: usize, value: impl Fn(usize) -> Vector) -> Vector {
@@ -422,108 +446,3 @@ pub(super) fn kinetic(v: &[Vector], m: &[Real]) -> f64 {
 
 /// Vertices per chunk of the parallel vertex pass.
 const CHUNK: usize = 256;
-
-/// A body's mass moments and momenta, summed in `f64` relative to its first vertex `o`: mass
-/// `M`, first moment `sum m r`, second moment `sum m r rᵀ`, linear momentum `P = sum m v` and
-/// angular momentum `L = sum m r x v` (`r = x - o`).
-pub(super) struct Momenta {
-    o: Vector,
-    mass: f64,
-    first: Vector3<f64>,
-    second: Matrix3<f64>,
-    p: Vector3<f64>,
-    l: Vector3<f64>,
-}
-
-use rapier3d::na::{Matrix3, Vector3};
-
-fn to64(v: Vector) -> Vector3<f64> {
-    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
-}
-
-fn to32(v: Vector3<f64>) -> Vector {
-    Vector::new(v.x as Real, v.y as Real, v.z as Real)
-}
-
-impl Momenta {
-    /// Gives vertex `k` the linear momentum that velocities `v` lack (or have too much of)
-    /// against `P + M gdt`, summed in f64.
-    pub(super) fn settle(&self, m: &[Real], v: &mut [Vector], gdt: Vector, k: usize) {
-        if k >= v.len() || m[k] <= 0.0 {
-            return;
-        }
-        let mut p_now = Vector3::<f64>::zeros();
-        for (vi, &mi) in v.iter().zip(m) {
-            p_now += to64(*vi) * mi as f64;
-        }
-        let r = self.p + to64(gdt) * self.mass - p_now;
-        v[k] = to32(to64(v[k]) + r / m[k] as f64);
-    }
-
-    /// The mean velocity `P / M` (m/s).
-    pub(super) fn mean_velocity(&self) -> Vector {
-        if self.mass > 0.0 {
-            to32(self.p / self.mass)
-        } else {
-            Vector::ZERO
-        }
-    }
-
-    /// The moments and momenta of positions `x`, masses `m` and velocities `v`.
-    pub(super) fn of(x: &[Vector], m: &[Real], v: &[Vector]) -> Momenta {
-        let o = x.first().copied().unwrap_or(Vector::ZERO);
-        let mut s = Momenta {
-            o,
-            mass: 0.0,
-            first: Vector3::zeros(),
-            second: Matrix3::zeros(),
-            p: Vector3::zeros(),
-            l: Vector3::zeros(),
-        };
-        for ((xi, &mi), vi) in x.iter().zip(m).zip(v) {
-            let r = to64(*xi - o);
-            let u = to64(*vi);
-            let mi = mi as f64;
-            s.mass += mi;
-            s.first += r * mi;
-            s.second += r * r.transpose() * mi;
-            s.p += u * mi;
-            s.l += r.cross(&u) * mi;
-        }
-        s
-    }
-
-    /// The rigid velocity field `dv + dw x (x - c)` (`c` the centre of mass) that brings the
-    /// momenta of velocities `v` at the same positions `x` and masses `m` to these momenta plus what a uniform
-    /// velocity change `gdt` (gravity over the substep) adds: `P + M gdt`, `L + (sum m r) x gdt`.
-    /// Returns `(c, dv, dw)`.
-    pub(super) fn correction(
-        &self,
-        x: &[Vector],
-        m: &[Real],
-        v: &[Vector],
-        gdt: Vector,
-    ) -> (Vector, Vector, Vector) {
-        if self.mass <= 0.0 {
-            return (Vector::ZERO, Vector::ZERO, Vector::ZERO);
-        }
-        let (mut p_now, mut l_now) = (Vector3::<f64>::zeros(), Vector3::<f64>::zeros());
-        for ((xi, &mi), vi) in x.iter().zip(m).zip(v) {
-            let r = to64(*xi - self.o);
-            let u = to64(*vi);
-            p_now += u * mi as f64;
-            l_now += r.cross(&u) * mi as f64;
-        }
-        let g = to64(gdt);
-        let p = self.p + g * self.mass - p_now;
-        let l = self.l + self.first.cross(&g) - l_now;
-        let c = self.first / self.mass;
-        let s = self.second - c * c.transpose() * self.mass;
-        let inertia = Matrix3::identity() * s.trace() - s;
-        let l_c = l - c.cross(&p);
-        let dw = inertia
-            .try_inverse()
-            .map_or(Vector3::zeros(), |inv| inv * l_c);
-        (self.o + to32(c), to32(p / self.mass), to32(dw))
-    }
-}

@@ -39,35 +39,56 @@ pub(super) struct ViscousOut {
 /// force (the elastic forces of its recovery do the work).
 const FLAT: Real = 0.05;
 
-/// The viscous forces and bounds of every tet (parallel over tets).
-pub(super) fn viscous_pass(
-    rest: &FemRest,
-    material: &Material,
-    beta: Real,
-    x: &[Vector],
-    v: &[Vector],
-    out: &mut [ViscousOut],
-) {
-    let (lambda, mu) = (beta * material.lambda, beta * material.mu);
-    let modulus = lambda + 2.0 * mu;
-    par::fill(Grain::ELEMENT, out, |t| {
-        let tet = rest.tets[t];
-        let ds = edge_matrix(tet.map(|i| x[i as usize]));
+/// The viscous coefficients `beta lambda`, `beta mu` (Pa s) and `beta (lambda + 2 mu)`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Viscosity {
+    lambda: Real,
+    mu: Real,
+    modulus: Real,
+}
+
+impl Viscosity {
+    /// The damping of `beta` seconds on `material`, or `None` when `beta` is not positive.
+    pub fn new(material: &Material, beta: Real) -> Option<Viscosity> {
+        (beta > 0.0).then(|| {
+            let (lambda, mu) = (beta * material.lambda, beta * material.mu);
+            Viscosity {
+                lambda,
+                mu,
+                modulus: lambda + 2.0 * mu,
+            }
+        })
+    }
+
+    /// The viscous forces and bounds of every tet at positions `x` and velocities `v`
+    /// (parallel over tets).
+    pub fn pass(&self, rest: &FemRest, x: &[Vector], v: &[Vector], out: &mut [ViscousOut]) {
+        par::fill(Grain::ELEMENT, out, |t| {
+            let tet = rest.tets[t];
+            let ds = edge_matrix(tet.map(|i| x[i as usize]));
+            let vd = edge_matrix(tet.map(|i| v[i as usize]));
+            self.tet(ds, vd, rest.rest[t].volume)
+        });
+    }
+
+    /// One tet's viscous forces and bounds from its current edge matrix `ds`, the same edges
+    /// of the velocities `vd` and its rest volume (m³).
+    #[inline]
+    pub fn tet(&self, ds: Matrix, vd: Matrix, rest_volume: Real) -> ViscousOut {
         let det = ds.determinant();
         let volume = det / 6.0;
-        if volume <= FLAT * rest.rest[t].volume {
+        if volume <= FLAT * rest_volume {
             return ViscousOut::default();
         }
         let inv = ds.inverse();
-        let vd = edge_matrix(tet.map(|i| v[i as usize]));
         let l = vd * inv;
         let d = (l + l.transpose()) * 0.5;
         let tr = d.x_axis.x + d.y_axis.y + d.z_axis.z;
-        let sigma = Matrix::from_diagonal(Vector::splat(lambda * tr)) + d * (2.0 * mu);
-        let h = sigma * inv.transpose() * (-volume);
-        let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
+        let sigma = Matrix::from_diagonal(Vector::splat(self.lambda * tr)) + d * (2.0 * self.mu);
         // Shape-function gradients: the rows of D_s⁻¹ for corners 1..3, minus their sum for 0.
         let it = inv.transpose();
+        let h = sigma * it * (-volume);
+        let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
         let g = [
             -(it.x_axis + it.y_axis + it.z_axis),
             it.x_axis,
@@ -76,10 +97,10 @@ pub(super) fn viscous_pass(
         ]
         .map(|g| g.length());
         let sum: Real = g.iter().sum();
-        let k = volume * modulus * sum;
+        let k = volume * self.modulus * sum;
         ViscousOut {
             forces: [-(f1 + f2 + f3), f1, f2, f3],
             bound: g.map(|gi| k * gi),
         }
-    });
+    }
 }
