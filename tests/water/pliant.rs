@@ -63,18 +63,23 @@ fn fem_cube_floats_at_its_draft() {
     assert!(rel < 1e-12, "{rel:e}");
 }
 
-/// An impulse-body box of density 250 (the flat box, stable upright) floats at its draft
-/// (a quarter of its height, measured from the surface around it) within 1 %.
-#[test]
-fn impulse_box_floats_at_its_draft() {
-    let (mut w, h) = pool(ShallowWaterParameters::classic());
-    let body = w.effects.insert(
+/// The flat impulse-body box of density 250 (stable upright), let go at the surface.
+fn floating_impulse_box(w: &mut World) -> EffectHandle<ImpulseBody> {
+    w.effects.insert(
         ImpulseBody::builder(TriMesh::cuboid(FLAT).unwrap())
             .density(250.0)
             .pose(Pose::from_translation(Vector::new(0.3, 0.2, -0.4)))
             .build()
             .unwrap(),
-    );
+    )
+}
+
+/// An impulse-body box of density 250 (the flat box, stable upright) floats at its draft
+/// (a quarter of its height, measured from the surface around it) within 1 %.
+#[test]
+fn impulse_box_floats_at_its_draft() {
+    let (mut w, h) = pool(ShallowWaterParameters::classic());
+    let body = floating_impulse_box(&mut w);
     let s0 = w.effects[h].height_sum();
     let drift = settle(&mut w, |w| w.effects[body].center_of_mass());
     let b = &w.effects[body];
@@ -106,13 +111,7 @@ fn impulse_box_floats_at_its_draft() {
             second of 10 s, 0.00 mm of 15 s and 4.57 mm of 20 s (draft within 0.06 % throughout)"]
 fn impulse_box_comes_to_rest_on_the_water() {
     let (mut w, _) = pool(ShallowWaterParameters::classic());
-    let body = w.effects.insert(
-        ImpulseBody::builder(TriMesh::cuboid(FLAT).unwrap())
-            .density(250.0)
-            .pose(Pose::from_translation(Vector::new(0.3, 0.2, -0.4)))
-            .build()
-            .unwrap(),
-    );
+    let body = floating_impulse_box(&mut w);
     let drift = settle(&mut w, |w| w.effects[body].center_of_mass());
     println!("impulse box on the water: moved {drift:.5} m in the last second of 10 s");
     assert!(drift < 2e-3, "moved {drift} m in the last second");
