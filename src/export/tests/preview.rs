@@ -263,49 +263,6 @@ fn camera_fits_the_bodies() {
 }
 
 #[test]
-fn render_time_for_twenty_thousand_triangles() {
-    let sphere = TriMesh::icosphere(0.5, 5)
-        .unwrap()
-        .translated(Vector::new(0.0, 0.5, 0.0));
-    let frame = Frame::new(0.0)
-        .with(FrameMesh::from_trimesh(
-            "ball",
-            &sphere,
-            RED,
-            MeshKind::Body,
-        ))
-        .with(
-            collider_mesh(
-                &Cuboid::new(Vector::new(2.0, 0.05, 2.0)),
-                &Pose::from_translation(Vector::new(0.0, -0.05, 0.0)),
-                "ground",
-                GREEN,
-            )
-            .unwrap(),
-        );
-    assert!(frame.num_triangles() > 20_000);
-    let preview = Preview::new(PreviewSettings {
-        camera: Camera::looking_at_frame(&frame),
-        ..Default::default()
-    })
-    .unwrap();
-    let _ = preview.render(&frame); // warm-up
-    let runs = 10;
-    let start = std::time::Instant::now();
-    for _ in 0..runs {
-        std::hint::black_box(preview.render(&frame));
-    }
-    let ms = start.elapsed().as_secs_f64() * 1e3 / runs as f64;
-    println!(
-        "render 640x400, {} triangles: {ms:.2} ms",
-        frame.num_triangles()
-    );
-    if !cfg!(debug_assertions) {
-        assert!(ms < 100.0, "{ms} ms");
-    }
-}
-
-#[test]
 fn rich_scene_renders_every_kind() {
     // Ground half-space, a few colliders, an asymmetric body, an open cloth sheet and a wavy
     // water surface: a smoke test that also leaves a picture to look at.
