@@ -47,21 +47,44 @@ fn scene() -> World {
     w
 }
 
-fn frame_time(threads: usize, frames: usize) -> f64 {
+/// Medians over the frames, in ms: the whole frame, rapier's step, stage 3, and the sum of the
+/// effects' own stage-3 times (what runs side by side).
+#[derive(Clone, Copy, Default)]
+struct Split {
+    frame: f64,
+    rigid: f64,
+    after: f64,
+    effects: f64,
+}
+
+fn frame_time(threads: usize, frames: usize) -> Split {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .expect("pool");
     pool.install(|| {
         let mut w = scene();
-        let mut t = Vec::<Duration>::with_capacity(frames);
+        let mut parts: [Vec<f64>; 4] = Default::default();
         for _ in 0..frames {
             let s = Instant::now();
             w.step();
-            t.push(s.elapsed());
+            let frame = s.elapsed();
+            let t = w.timings();
+            let own: Duration = t.effects.iter().map(|e| e.after_rigid).sum();
+            for (v, d) in parts.iter_mut().zip([frame, t.rigid, t.after_rigid, own]) {
+                v.push(d.as_secs_f64() * 1e3);
+            }
         }
-        t.sort();
-        t[t.len() / 2].as_secs_f64() * 1e3
+        let [frame, rigid, after, effects] = parts.map(|mut v| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        });
+        Split {
+            frame,
+            rigid,
+            after,
+            effects,
+        }
     })
 }
 
@@ -101,16 +124,23 @@ fn main() {
         one.push(frame_time(1, frames));
         two.push(frame_time(2, frames));
     }
-    one.sort_by(f64::total_cmp);
-    two.sort_by(f64::total_cmp);
-    let (t1, t2) = (one[1], two[1]);
+    let mid = |v: &mut Vec<Split>| {
+        v.sort_by(|a, b| a.frame.total_cmp(&b.frame));
+        v[1]
+    };
+    let (t1, t2) = (mid(&mut one), mid(&mut two));
     println!("four 32 x 32 cloths and two 1080-tet FEM bodies, {frames} frames, median ms/frame");
-    println!("| threads | ms/frame |");
-    println!("|---|---|");
-    println!("| 1 | {t1:.2} |");
-    println!("| 2 | {t2:.2} |");
+    println!("| threads | frame | rapier's step | stage 3 | effects' own stage 3 (sum) |");
+    println!("|---|---|---|---|---|");
+    for (n, t) in [(1, t1), (2, t2)] {
+        println!(
+            "| {n} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            t.frame, t.rigid, t.after, t.effects
+        );
+    }
     println!(
-        "speedup 1 -> 2 threads {:.2}x (target >= 1.7x on a quiet machine); this machine's own two-thread speedup on pure arithmetic {machine:.2}x",
-        t1 / t2
+        "speedup 1 -> 2 threads {:.2}x (target >= 1.7x on a quiet machine; stage 3 alone {:.2}x); this machine's own two-thread speedup on pure arithmetic {machine:.2}x",
+        t1.frame / t2.frame,
+        t1.after / t2.after
     );
 }

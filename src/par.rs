@@ -33,15 +33,9 @@ impl Grain {
 
     /// Whether a loop over `n` elements is split (always `false` without `parallel`).
     pub(crate) fn splits(self, n: usize) -> bool {
-        cfg!(feature = "parallel") && n >= self.serial_below
+        cfg!(feature = "parallel") && split(n >= self.serial_below)
     }
 
-    /// Whole effects of one stage (an effect's step is milliseconds of work): side by side
-    /// from two on, one per task.
-    pub(crate) const EFFECTS: Grain = Grain {
-        serial_below: 2,
-        min_len: 1,
-    };
     /// Per-vertex and per-tet work of a few hundred flops (FEM forces and updates, surface
     /// contact pairs).
     pub(crate) const ELEMENT: Grain = Grain {
@@ -79,6 +73,104 @@ impl Grain {
     }
 }
 
+#[cfg(feature = "parallel")]
+thread_local! {
+    /// Set while this thread runs one of several effects side by side ([`side_by_side`]): the
+    /// effect's own loops then stay on this thread.
+    static SERIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether a loop the grain would split is split on this thread.
+#[cfg_attr(not(feature = "parallel"), allow(dead_code))]
+fn split(by_grain: bool) -> bool {
+    #[cfg(feature = "parallel")]
+    {
+        by_grain && !SERIAL.with(|s| s.get())
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        by_grain
+    }
+}
+
+/// Runs `f` with every loop of this module kept on the calling thread.
+#[cfg(feature = "parallel")]
+fn serially<R>(f: impl FnOnce() -> R) -> R {
+    let was = SERIAL.with(|s| s.replace(true));
+    let r = f();
+    SERIAL.with(|s| s.set(was));
+    r
+}
+
+/// `f(i, &mut a[i], &mut b[i])` for every `i`, for whole units of work of milliseconds each
+/// (effects of one stage). `weight(i, ..)` is the unit's expected cost (its last time), `None`
+/// for an empty unit.
+///
+/// With several non-empty units, at least two threads in rayon's current pool and no unit
+/// heavier than an even share of the total, the units run side by side heaviest first: each
+/// thread takes the next unit off one shared queue, and runs it with its own loops serial.
+/// Splitting the units' loops as well made them slower, not faster: a thread waiting for its
+/// stolen half of a loop steals a whole other unit meanwhile, so the first unit's loop waits
+/// for the second unit (a 32 x 32 cloth beside a FEM body took 3 to 5 ms instead of 1 to 1.7).
+/// Otherwise (one unit, or one that dominates) the units run one after another, each with its
+/// loops split as usual. Either way each unit writes only its own elements, so results are
+/// bitwise the same.
+pub(crate) fn side_by_side<A: Send, B: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    weight: impl Fn(usize, &A, &B) -> Option<f64>,
+    f: impl Fn(usize, &mut A, &mut B) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    {
+        let threads = rayon::current_num_threads();
+        let weights: Vec<Option<f64>> = a
+            .iter()
+            .zip(b.iter())
+            .enumerate()
+            .map(|(i, (x, y))| weight(i, x, y).map(|w| w.max(1e-9)))
+            .collect();
+        let units = weights.iter().flatten().count();
+        let total: f64 = weights.iter().flatten().sum();
+        let heaviest = weights.iter().flatten().fold(0.0f64, |m, &w| m.max(w));
+        if threads >= 2 && units >= 2 && heaviest * threads as f64 <= total * (1.0 + 1e-6) {
+            use std::sync::atomic::{AtomicUsize, Ordering};
+            use std::sync::Mutex;
+            let mut order: Vec<(usize, &mut A, &mut B)> = a
+                .iter_mut()
+                .zip(b.iter_mut())
+                .enumerate()
+                .map(|(i, (x, y))| (i, x, y))
+                .collect();
+            // Heaviest first, empty units last; ties in index order.
+            order.sort_by(|(i, ..), (j, ..)| {
+                let (wi, wj) = (weights[*i].unwrap_or(-1.0), weights[*j].unwrap_or(-1.0));
+                wj.total_cmp(&wi).then(i.cmp(j))
+            });
+            let queue: Vec<Mutex<Option<(usize, &mut A, &mut B)>>> =
+                order.into_iter().map(|u| Mutex::new(Some(u))).collect();
+            let next = AtomicUsize::new(0);
+            rayon::scope(|s| {
+                for _ in 0..threads.min(units) {
+                    s.spawn(|_| loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(cell) = queue.get(k) else { break };
+                        let unit = cell.lock().map(|mut g| g.take()).unwrap_or(None);
+                        if let Some((i, x, y)) = unit {
+                            serially(|| f(i, x, y));
+                        }
+                    });
+                }
+            });
+            return;
+        }
+    }
+    let _ = weight;
+    for (i, (x, y)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
+        f(i, x, y);
+    }
+}
+
 /// Runs `f` on a worker of rayon's current pool (feature `parallel`), or here.
 ///
 /// Effects run many short parallel loops. Started from a thread outside the pool, each one hands
@@ -100,7 +192,7 @@ pub(crate) fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 /// `out[i] = f(i)` for every `i`.
 pub(crate) fn fill<T: Send>(grain: Grain, out: &mut [T], f: impl Fn(usize) -> T + Sync + Send) {
     #[cfg(feature = "parallel")]
-    if out.len() >= grain.serial_below {
+    if split(out.len() >= grain.serial_below) {
         use rayon::prelude::*;
         out.par_iter_mut()
             .with_min_len(grain.min_len)
@@ -122,7 +214,7 @@ pub(crate) fn for_each2<A: Send, B: Send>(
     f: impl Fn(usize, &mut A, &mut B) + Sync + Send,
 ) {
     #[cfg(feature = "parallel")]
-    if a.len() >= grain.serial_below {
+    if split(a.len() >= grain.serial_below) {
         use rayon::prelude::*;
         a.par_iter_mut()
             .zip(b.par_iter_mut())
@@ -146,7 +238,7 @@ pub(crate) fn for_each_weighted<T: Send>(
     f: impl Fn(&mut T) + Sync + Send,
 ) {
     #[cfg(feature = "parallel")]
-    if out.len() > 1 && work >= grain.serial_below {
+    if split(out.len() > 1 && work >= grain.serial_below) {
         use rayon::prelude::*;
         out.par_iter_mut().with_min_len(grain.min_len).for_each(f);
         return;
@@ -162,7 +254,7 @@ pub(crate) fn filter_map<T: Send>(
     f: impl Fn(usize) -> Option<T> + Sync + Send,
 ) -> Vec<T> {
     #[cfg(feature = "parallel")]
-    if n >= grain.serial_below {
+    if split(n >= grain.serial_below) {
         use rayon::prelude::*;
         return (0..n)
             .into_par_iter()
@@ -182,7 +274,7 @@ pub(crate) fn for_each_chunk<T: Send>(
     f: impl Fn(usize, &mut [T]) + Sync + Send,
 ) {
     #[cfg(feature = "parallel")]
-    if out.len().div_ceil(chunk) >= grain.serial_below {
+    if split(out.len().div_ceil(chunk) >= grain.serial_below) {
         use rayon::prelude::*;
         out.par_chunks_mut(chunk)
             .with_min_len(grain.min_len)
@@ -206,7 +298,7 @@ pub(crate) fn map_chunks<T: Send>(
     f: impl Fn(usize, &mut [T]) -> f64 + Sync + Send,
 ) -> f64 {
     #[cfg(feature = "parallel")]
-    if out.len().div_ceil(chunk) >= grain.serial_below {
+    if split(out.len().div_ceil(chunk) >= grain.serial_below) {
         use rayon::prelude::*;
         out.par_chunks_mut(chunk)
             .enumerate()
@@ -235,7 +327,7 @@ pub(crate) fn map_chunks2<A: Send, B: Send>(
     f: impl Fn(usize, &mut [A], &mut [B]) -> f64 + Sync + Send,
 ) -> f64 {
     #[cfg(feature = "parallel")]
-    if a.len().div_ceil(chunk) >= grain.serial_below {
+    if split(a.len().div_ceil(chunk) >= grain.serial_below) {
         use rayon::prelude::*;
         a.par_chunks_mut(chunk)
             .zip(b.par_chunks_mut(chunk))
@@ -268,7 +360,7 @@ pub(crate) fn sum_chunks(
     let chunks = n.div_ceil(chunk);
     let range = |c: usize| c * chunk..((c + 1) * chunk).min(n);
     #[cfg(feature = "parallel")]
-    if chunks >= grain.serial_below {
+    if split(chunks >= grain.serial_below) {
         use rayon::prelude::*;
         (0..chunks)
             .into_par_iter()

@@ -118,7 +118,9 @@ impl World {
     ///   effect's contact margin per frame) should be handled with the effect's substeps.
     /// - Within a stage, effects are independent: each sees rapier's bodies as the stage found
     ///   them plus the impulses it queued itself ([`StepContext::body_velocity_at`]), so with
-    ///   feature `parallel` they run side by side on rayon's pool. Their ledgers are applied in
+    ///   feature `parallel` they run side by side on rayon's pool, heaviest first (by their
+    ///   last time), each with its own loops on one thread; a single effect, or one heavier than
+    ///   an even share of the threads, runs alone with its loops split. Their ledgers are applied in
     ///   insertion order, each in the order it was pushed, so a scene replays bitwise
     ///   identically, whatever the thread count.
     /// - Nothing non-finite reaches rapier: an effect whose state turns non-finite stops

@@ -281,9 +281,10 @@ impl EffectSet {
 
     /// Runs one stage of every effect. Each effect writes its own ledger and sees rapier's
     /// bodies as the stage found them plus its own queued impulses, so effects are independent
-    /// within a stage: with feature `parallel` they run side by side on rayon's pool, and their
-    /// ledgers are merged in insertion order afterwards, so the result is bitwise the same for
-    /// any thread count.
+    /// within a stage: with feature `parallel` they run side by side on rayon's pool
+    /// ([`crate::par::side_by_side`]: heaviest first, each on one thread), and their ledgers are
+    /// merged in insertion order afterwards, so the result is bitwise the same for any thread
+    /// count.
     fn run_stage(&mut self, stage: Stage, view: &RapierView<'_>, slice: FrameSlice) {
         let mut colliders = ColliderView::new(
             view.bodies,
@@ -345,23 +346,19 @@ impl EffectSet {
                 t.discarded += slot.ledger.clear();
             }
         };
-        if crate::par::Grain::EFFECTS.splits(self.live) {
-            #[cfg(feature = "parallel")]
-            {
-                use rayon::prelude::*;
-                self.slots
-                    .par_iter_mut()
-                    .zip(timings.par_iter_mut())
-                    .enumerate()
-                    .for_each(run);
-            }
-        } else {
-            self.slots
-                .iter_mut()
-                .zip(timings.iter_mut())
-                .enumerate()
-                .for_each(run);
-        }
+        // The cost of each effect's last run of this stage, to start the heaviest first.
+        let weight = |_: usize, slot: &Slot, t: &EffectTiming| {
+            slot.effect.as_ref().map(|_| {
+                match stage {
+                    Stage::BeforeRigid => t.before_rigid,
+                    Stage::AfterRigid => t.after_rigid,
+                }
+                .as_secs_f64()
+            })
+        };
+        crate::par::side_by_side(&mut self.slots, timings, weight, |i, slot, t| {
+            run((i, (slot, t)))
+        });
         if slice.is_last() {
             for slot in &mut self.slots {
                 self.ledger.merge(&mut slot.ledger);
