@@ -284,10 +284,23 @@ pub(super) fn wet(pieces: &[Piece], level: f64) -> (f64, [f64; 3]) {
     };
     let level = level.max(0.0);
     for p in pieces {
-        let below = p.poly.clip(1, level, 1.0).clip(1, 0.0, -1.0);
-        add(&below, &|c: &Corner| c.p[1]);
-        let above = p.poly.clip(1, level, -1.0);
-        add(&above, &|_: &Corner| level);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for c in p.poly.corners() {
+            lo = lo.min(c.p[1]);
+            hi = hi.max(c.p[1]);
+        }
+        // Most pieces lie wholly on one side of the level (a body's bottom below, its top
+        // above): the clips would return the piece itself and an empty polygon.
+        if lo > 0.0 && hi < level {
+            add(&p.poly, &|c: &Corner| c.p[1]);
+        } else if lo > level {
+            add(&p.poly, &|_: &Corner| level);
+        } else {
+            let below = p.poly.clip(1, level, 1.0).clip(1, 0.0, -1.0);
+            add(&below, &|c: &Corner| c.p[1]);
+            let above = p.poly.clip(1, level, -1.0);
+            add(&above, &|_: &Corner| level);
+        }
     }
     (v, m)
 }
