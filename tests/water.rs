@@ -996,8 +996,11 @@ fn box_wave(spacing: Real, hz: Real, r: Real) -> FirstWave {
 /// computes at the start of each frame: at 30 Hz the box plunges 6.7 cm deeper than at 120 Hz,
 /// fully under for a few frames), which the 0.4 m probe sees as at most 3.2 %.
 #[test]
-#[ignore = "fails: with exact footprints the first peak at 0.1 m, 30 Hz is -6.3 % off the 60 Hz \
-            run (27.77 mm at 60 Hz, 26.01 mm at 30 Hz; was 28.70 / 28.85 with ray sampling)"]
+#[ignore = "fails: the first peak at 0.1 m is 26.14 / 27.76 / 28.69 mm at 30 / 60 / 120 Hz \
+            (-5.8 % / +3.4 %) and 29.44 mm on 0.05 m columns at 60 Hz (+6.1 %): the box's plunge \
+            depends on the frame rate (centre down to -0.297 / -0.250 / -0.227 m at 30 / 60 / \
+            120 Hz), because rapier integrates the buoyancy pliant computes at the start of the \
+            frame (explicit); with ray sampling the peaks happened to agree (28.70 / 28.85 mm)"]
 fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
     let runs = [
         (0.1, 60.0),

@@ -39,10 +39,11 @@ pub(super) struct Region {
     pub(super) offset: Vec<f64>,
 }
 
-/// Gain of the displacement's integral correction, per frame: small enough that the water
-/// under a body settles without overshoot (the coupling itself relaxes by about 3 % a frame
-/// at the classic `gamma`), large enough to settle in a few seconds.
-const DISPLACEMENT_GAIN: f64 = 0.02;
+/// Rate of the displacement's integral correction (1/s; 0.02 per frame at 60 Hz): slow enough
+/// that the water under a body settles without overshoot (the coupling itself relaxes by about
+/// 3 % a frame at the classic `gamma`), fast enough to settle in a few seconds. A rate, not a
+/// gain per frame, so the water under a body fills the same way at any frame rate.
+const DISPLACEMENT_RATE: f64 = 1.2;
 
 impl ShallowWater {
     /// Groups footprints whose rectangles (grown by one column) touch into regions.
@@ -135,10 +136,11 @@ impl ShallowWater {
     /// classic `gamma`, the wave step brings back from the neighbours about as much as the
     /// virtual heights push out), so the pool rose by only about 73 % of the displaced volume.
     /// Each frame, every masked column's excess over its target `level - V / dx^2` (`V` the
-    /// members' submerged volume over it) is added, times a small gain, to the push; in the
+    /// members' submerged volume over it) is added, times `DISPLACEMENT_RATE dt`, to the push; in the
     /// steady state the water under a floating body holds exactly its displaced volume. The
     /// correction conserves the water's volume like every push (it only changes `vh`).
-    pub(super) fn correct_displacement(&mut self) {
+    pub(super) fn correct_displacement(&mut self, dt: f64) {
+        let gain = (DISPLACEMENT_RATE * dt).min(1.0);
         let g = self.grid;
         let s = &mut self.scratch;
         let h = &self.state.heights;
@@ -153,8 +155,8 @@ impl ShallowWater {
                 let target = s.level[c] - depth;
                 // Bounded by four times the column's displaced depth: a transient (a body
                 // thrown in) cannot wind it up.
-                s.offset[c] = (r.offset[k] + DISPLACEMENT_GAIN * (h[c] - target))
-                    .clamp(-4.0 * depth, 4.0 * depth);
+                s.offset[c] =
+                    (r.offset[k] + gain * (h[c] - target)).clamp(-4.0 * depth, 4.0 * depth);
             }
         }
     }

@@ -68,7 +68,7 @@ impl ShallowWater {
             self.push_forces(ctx);
         }
         let t3 = Instant::now();
-        if !self.wave_steps(waves) {
+        if !self.wave_steps(waves, ctx.dt as f64) {
             self.stop("a virtual-height solve turned non-finite");
             return;
         }
@@ -131,7 +131,7 @@ impl ShallowWater {
 
     /// Step 4: the wave steps with the body-to-water coupling. Returns `false` if a solve
     /// produced a non-finite value (which is then not applied).
-    fn wave_steps(&mut self, waves: FrameWaves) -> bool {
+    fn wave_steps(&mut self, waves: FrameWaves, dt: f64) -> bool {
         let g = self.grid;
         let p = self.params;
         let (rate, damping) = (waves.rate, waves.damping);
@@ -189,7 +189,7 @@ impl ShallowWater {
             }
         }
         if couple {
-            self.correct_displacement();
+            self.correct_displacement(dt);
         }
         let st = &mut self.report;
         st.times.wave_kernel = kernel.as_secs_f64();
