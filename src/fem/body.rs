@@ -250,6 +250,15 @@ impl Effect for FemBody {
         self.life.is_active()
     }
 
+    /// Stage 1: the support of the co-integrated surface contacts (see
+    /// [`super::SurfaceCoupling::support`]).
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() {
+            let params = self.params.surface;
+            self.scratch.surface.push_support(ctx, &params);
+        }
+    }
+
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         self.step(ctx);
     }

@@ -38,6 +38,9 @@ impl FemBody {
         let p = &self.params;
         let sc = &mut self.scratch;
         let inv_mass = &self.rest.inv_mass;
+        if p.surface.enabled && p.surface.co_integrate {
+            sc.surface.begin_substep(dt);
+        }
         if sc.candidates.is_empty() {
             return;
         }
@@ -76,7 +79,6 @@ impl FemBody {
                 &p.surface,
                 frame_dt,
                 lag,
-                dt,
             );
             self.report.surface_contacts = self.report.surface_contacts.max(n);
         }

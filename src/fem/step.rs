@@ -121,7 +121,7 @@ impl FemBody {
             if let Some((_, allowance)) = &mut self.budget {
                 *allowance += budget.gain;
             }
-            self.scratch.surface.begin_frame();
+            self.scratch.surface.begin_frame(ctx, dt);
             self.frame = Some(FemFrame {
                 substeps,
                 dt,

@@ -80,6 +80,14 @@ pub struct SurfaceCoupling {
     /// soft bodies. With it on, dynamic bodies touch only the surface triangles (no vertex
     /// tests against them). Cost: nil.
     pub co_integrate: bool,
+    /// Co-integrated: whether each dynamic body resting on the surface gets, before rapier's
+    /// step (stage 1), the mean force and torque the contacts gave it over the last frame, and
+    /// gives that support's share back at every substep (so it gets exactly what the contacts
+    /// give it, and the support may fall as well as rise within the frame). rapier's own
+    /// contacts between that body and the bodies stacked on it then see the support in the same
+    /// step. Default `true`. Off, a stack of boxes resting on the soft body rocks and topples.
+    /// Cost: nil.
+    pub support: bool,
 }
 
 impl Default for SurfaceCoupling {
@@ -90,6 +98,7 @@ impl Default for SurfaceCoupling {
             push_out: 0.1,
             max_push_speed: 1.0,
             co_integrate: true,
+            support: true,
         }
     }
 }
@@ -103,6 +112,7 @@ impl SurfaceCoupling {
             push_out: 0.05,
             max_push_speed: 1.0,
             co_integrate: false,
+            support: false,
         }
     }
 
@@ -169,9 +179,50 @@ struct Shadow {
     disp: Vector,
     rot: Vector,
     /// The frame's impulse and angular impulse about the centre of mass on the body so far,
-    /// summed in f64 and queued once at the end of the frame.
+    /// summed in f64 and queued once at the end of the frame (net of the support refunds).
     lin: [f64; 3],
     ang: [f64; 3],
+    /// The contacts' own impulse and angular impulse over the frame (the next frame's
+    /// support is their mean force).
+    contact_lin: [f64; 3],
+    contact_ang: [f64; 3],
+    /// The stage-1 support's share of one substep (impulse, angular impulse), taken back from
+    /// the body at every substep: what the contacts give it replaces it.
+    refund: Vector,
+    refund_ang: Vector,
+    inv_mass: Vector,
+    inv_inertia: Matrix,
+}
+
+impl Shadow {
+    fn new(handle: RigidBodyHandle, rb: &rapier3d::dynamics::RigidBody) -> Shadow {
+        let mp = rb.mass_properties();
+        Shadow {
+            handle,
+            dv: Vector::ZERO,
+            dw: Vector::ZERO,
+            disp: Vector::ZERO,
+            rot: Vector::ZERO,
+            lin: [0.0; 3],
+            ang: [0.0; 3],
+            contact_lin: [0.0; 3],
+            contact_ang: [0.0; 3],
+            refund: Vector::ZERO,
+            refund_ang: Vector::ZERO,
+            inv_mass: mp.effective_inv_mass,
+            inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
+        }
+    }
+}
+
+/// A stage-1 support force on a dynamic body: the mean force and torque (about the centre of
+/// mass) the co-integrated contacts gave it over the last frame.
+#[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct Support {
+    handle: RigidBodyHandle,
+    force: Vector,
+    torque: Vector,
 }
 
 /// Scratch of the surface contact solve.
@@ -182,6 +233,10 @@ pub(crate) struct SurfaceContacts {
     bodies: Vec<Body>,
     colliders: Vec<(ColliderHandle, usize, Aabb, Pose)>,
     shadows: Vec<Shadow>,
+    /// The last frame's contact forces per body (the next stage 1's supports).
+    last: Vec<Support>,
+    /// The supports pushed in this frame's stage 1.
+    support: Vec<Support>,
     moves: Vec<(u32, Vector)>,
     /// Per vertex: the velocity change of this substep's solve, added once at its end (so the
     /// f32 rounding of the many small changes is not taken on the whole velocity each time).
@@ -201,22 +256,87 @@ fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
     [1.0 - v - w, v, w]
 }
 
+const fn v64(s: [f64; 3]) -> Vector {
+    Vector::new(s[0] as Real, s[1] as Real, s[2] as Real)
+}
+
 impl SurfaceContacts {
-    /// Starts a frame: no body has moved off rapier's path yet.
-    pub(crate) fn begin_frame(&mut self) {
+    /// Stage 1 (co-integrated): pushes on each dynamic body the mean force and torque the
+    /// contacts gave it over the last frame, so rapier's step (its contacts between that body
+    /// and the bodies resting on it) sees the support in the same step.
+    pub(crate) fn push_support(&mut self, ctx: &mut StepContext<'_>, params: &SurfaceCoupling) {
+        self.support.clear();
+        if !(params.enabled && params.co_integrate && params.support) || ctx.dt <= 0.0 {
+            self.last.clear();
+            return;
+        }
+        for s in self.last.drain(..) {
+            if !ctx.colliders.is_reactive(Some(s.handle)) {
+                continue;
+            }
+            let (force, torque) = (s.force / ctx.dt, s.torque / ctx.dt);
+            if !(crate::math::is_finite(force) && crate::math::is_finite(torque)) {
+                continue;
+            }
+            ctx.add_force(s.handle, force);
+            ctx.add_torque(s.handle, torque);
+            self.support.push(Support {
+                handle: s.handle,
+                force,
+                torque,
+            });
+        }
+    }
+
+    /// Starts a frame of substeps of `dt` (s): no body has moved off rapier's path yet; each
+    /// body supported in stage 1 gets its shadow, with the support's share per substep.
+    pub(crate) fn begin_frame(&mut self, ctx: &StepContext<'_>, dt: Real) {
         self.shadows.clear();
+        for s in self.support.drain(..) {
+            if !ctx.colliders.is_reactive(Some(s.handle)) {
+                continue;
+            }
+            let mut sh = Shadow::new(s.handle, &ctx.colliders.bodies()[s.handle]);
+            sh.refund = s.force * dt;
+            sh.refund_ang = s.torque * dt;
+            self.shadows.push(sh);
+        }
+    }
+
+    /// Starts a substep of `dt` (s), co-integrated: the shadows move on with the velocity the
+    /// earlier substeps gave them, and give back the support's share of this substep.
+    pub(crate) fn begin_substep(&mut self, dt: Real) {
+        for s in &mut self.shadows {
+            s.disp += s.dv * dt;
+            s.rot += s.dw * dt;
+            if s.refund != Vector::ZERO || s.refund_ang != Vector::ZERO {
+                s.dv -= s.inv_mass * s.refund;
+                s.dw -= s.inv_inertia * s.refund_ang;
+                for a in 0..3 {
+                    s.lin[a] -= s.refund[a] as f64;
+                    s.ang[a] -= s.refund_ang[a] as f64;
+                }
+            }
+        }
     }
 
     /// Ends a frame: queues the impulse each co-integrated body received over the frame's
     /// substeps and the displacement it has beyond rapier's path.
     pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>) {
-        let f = |s: [f64; 3]| Vector::new(s[0] as Real, s[1] as Real, s[2] as Real);
+        self.last.clear();
         for s in &self.shadows {
             if s.lin != [0.0; 3] {
-                ctx.apply_impulse(s.handle, f(s.lin));
+                ctx.apply_impulse(s.handle, v64(s.lin));
             }
             if s.ang != [0.0; 3] {
-                ctx.apply_torque_impulse(s.handle, f(s.ang));
+                ctx.apply_torque_impulse(s.handle, v64(s.ang));
+            }
+            if s.contact_lin != [0.0; 3] {
+                self.last.push(Support {
+                    handle: s.handle,
+                    force: v64(s.contact_lin),
+                    torque: v64(s.contact_ang),
+                });
             }
         }
         for s in &self.shadows {
@@ -241,7 +361,6 @@ impl SurfaceContacts {
         params: &SurfaceCoupling,
         frame_dt: Real,
         lag: Real,
-        dt: Real,
     ) -> usize {
         let view = ctx.colliders;
         self.contacts.clear();
@@ -249,13 +368,6 @@ impl SurfaceContacts {
         self.colliders.clear();
         let thickness = contact.thickness;
         let coint = params.co_integrate;
-        if coint {
-            // The shadows move on with the velocity the earlier substeps gave them.
-            for s in &mut self.shadows {
-                s.disp += s.dv * dt;
-                s.rot += s.dw * dt;
-            }
-        }
         for &h in candidates {
             let co = &view.colliders()[h];
             if !view.is_reactive(co.parent()) {
@@ -289,15 +401,8 @@ impl SurfaceContacts {
                 let k = match self.shadows.iter().position(|s| s.handle == handle) {
                     Some(k) => k,
                     None => {
-                        self.shadows.push(Shadow {
-                            handle,
-                            dv: Vector::ZERO,
-                            dw: Vector::ZERO,
-                            disp: Vector::ZERO,
-                            rot: Vector::ZERO,
-                            lin: [0.0; 3],
-                            ang: [0.0; 3],
-                        });
+                        self.shadows
+                            .push(Shadow::new(handle, &view.bodies()[handle]));
                         self.shadows.len() - 1
                     }
                 };
@@ -511,12 +616,13 @@ impl SurfaceContacts {
                     for a in 0..3 {
                         s.lin[a] += lin[a];
                         s.ang[a] += ang[a];
+                        s.contact_lin[a] += lin[a];
+                        s.contact_ang[a] += ang[a];
                     }
                 }
                 None => {
-                    let f = |s: [f64; 3]| Vector::new(s[0] as Real, s[1] as Real, s[2] as Real);
-                    ctx.apply_impulse(b.handle, f(lin));
-                    ctx.apply_torque_impulse(b.handle, f(ang));
+                    ctx.apply_impulse(b.handle, v64(lin));
+                    ctx.apply_torque_impulse(b.handle, v64(ang));
                 }
             }
         }

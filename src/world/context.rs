@@ -169,6 +169,10 @@ pub(super) struct Ledger {
     pub(super) pending: HashMap<RigidBodyHandle, (Vector, Vector)>,
     /// Entries refused because they were not finite.
     pub(super) rejected: usize,
+    /// The forces this effect pushed in the last stage 1 (taken back off the bodies' velocities
+    /// if it stops in the stage 3 that follows).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub(super) stage1: Vec<(RigidBodyHandle, Vector, Vector)>,
 }
 
 impl Ledger {

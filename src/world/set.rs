@@ -324,6 +324,7 @@ impl EffectSet {
             match stage {
                 Stage::BeforeRigid => {
                     effect.before_rigid(&mut ctx);
+                    slot.ledger.stage1.clone_from(&slot.ledger.forces);
                     t.before_rigid = start.elapsed();
                     t.rejected = 0;
                     t.discarded = 0;
@@ -342,7 +343,15 @@ impl EffectSet {
             if was_active && !effect.is_active() {
                 // The frame in which an effect stops is the one that went wrong: none of what it
                 // pushed reaches rapier (its bodies move as if the effect had not been there).
+                let stage1 = std::mem::take(&mut slot.ledger.stage1);
                 t.discarded += slot.ledger.clear();
+                if stage == Stage::AfterRigid {
+                    // The velocity its stage-1 forces gave the bodies in rapier's step comes back
+                    // off.
+                    for (h, f, torque) in stage1 {
+                        slot.ledger.impulses.push((h, -f * view.dt, -torque * view.dt));
+                    }
+                }
             }
         };
         if crate::par::Grain::EFFECTS.splits(self.live) {
