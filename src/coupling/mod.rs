@@ -46,8 +46,23 @@
 //!   `0.1`). The bounce of a heavy body on the block (the body-on-block spring) is damped by the
 //!   strain-rate damping ([`FemParameters::strain_damping`](crate::fem::FemParameters)), which
 //!   acts on the block's rate of deformation and so on that spring. Measured (tests/coupling,
-//!   jitter over the last second of 5 s): box : block 0.1, 0.5, 1, 2 and 5 : 1 on 500 kPa and
-//!   0.1 and 1 : 1 on 50 kPa below 0.5 mm; 10 : 1 on 500 kPa 3.9 mm.
+//!   jitter over the last second of 5 s): box : block 0.1, 0.5, 1, 2 and 5 : 1 on 500 kPa
+//!   below 0.1 mm, 0.1 and 1 : 1 on 50 kPa below 1.5 mm; 10 : 1 on 500 kPa 1.45 mm (3.9 mm
+//!   without the support below).
+//! - **Support before rapier's step** ([`SurfaceCoupling::support`](crate::fem::SurfaceCoupling),
+//!   default on). In stage 1 each dynamic body the contacts touched gets the mean force and
+//!   torque (about its centre of mass) they gave it, the weaker of the last two frames'; at
+//!   every substep of stage 3 its shadow gives that support's share of the substep back
+//!   (`F dt_sub`, `T dt_sub`, in velocity and in the summed impulse), so over the frame the body
+//!   receives exactly the contacts' impulses and the support may fall to nothing (a body that
+//!   leaves the surface gets it all back) as well as rise. rapier's own contacts between that
+//!   body and bodies stacked on it then see the support in the same step: two 25.6 kg boxes on
+//!   a 500 kPa block rest (0.1 mm jitter; without the support the top one walked 128 mm), three
+//!   stand (2.2 mm jitter; toppled before). A load shared evenly over the substeps also stops
+//!   the once-per-frame blow of a body caught at the first substep. The weaker of two frames
+//!   keeps it stable: a support pushed too strong lets the body leave the surface in the
+//!   frame's first substeps, the contacts then give less and the next support is too weak
+//!   (a two-frame swing a light box sliding to rest on a thin slab showed at 0.06 m/s).
 //! - **Why it adds no energy and keeps momentum.** Every impulse is applied equal and opposite
 //!   to the triangle's vertices and the body; the position pass and the displacement exchange
 //!   no momentum and only remove penetration. Damping acts on deformation only: the body's

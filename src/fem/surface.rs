@@ -34,6 +34,11 @@
 //!    inverse masses (Jacobi mean per vertex and per body); the body's shadow moves on with its
 //!    new velocity in the later substeps, and its displacement beyond rapier's path is queued
 //!    at the end of the frame ([`StepContext::displace_body`]).
+//! 6. co-integrated, with [`SurfaceCoupling::support`]: in stage 1 each body gets the mean
+//!    force and torque the contacts gave it (the weaker of the last two frames), and every
+//!    substep its shadow gives that support's share back, so it receives exactly the contacts'
+//!    impulses while rapier's own contacts (a stack on the body) see the support in the same
+//!    step.
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
@@ -182,14 +187,19 @@ struct Shadow {
     /// summed in f64 and queued once at the end of the frame (net of the support refunds).
     lin: [f64; 3],
     ang: [f64; 3],
-    /// The contacts' own impulse and angular impulse over the frame (the next frame's
-    /// support is their mean force).
+    /// The contacts' impulse and angular impulse over the frame (the next frame's support is
+    /// their mean force).
     contact_lin: [f64; 3],
     contact_ang: [f64; 3],
     /// The stage-1 support's share of one substep (impulse, angular impulse), taken back from
     /// the body at every substep: what the contacts give it replaces it.
     refund: Vector,
     refund_ang: Vector,
+    /// The support given back whole at the first substep (impulse, angular impulse).
+    first: Vector,
+    first_ang: Vector,
+    /// The contacts' normal impulses alone over the frame: the support's direction.
+    normal_lin: [f64; 3],
     inv_mass: Vector,
     inv_inertia: Matrix,
 }
@@ -209,6 +219,9 @@ impl Shadow {
             contact_ang: [0.0; 3],
             refund: Vector::ZERO,
             refund_ang: Vector::ZERO,
+            first: Vector::ZERO,
+            first_ang: Vector::ZERO,
+            normal_lin: [0.0; 3],
             inv_mass: mp.effective_inv_mass,
             inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
         }
@@ -223,6 +236,8 @@ struct Support {
     handle: RigidBodyHandle,
     force: Vector,
     torque: Vector,
+    /// The direction of the sum of the contacts' normal impulses (unit, or zero).
+    normal: Vector,
 }
 
 /// Scratch of the surface contact solve.
@@ -235,6 +250,8 @@ pub(crate) struct SurfaceContacts {
     shadows: Vec<Shadow>,
     /// The last frame's contact forces per body (the next stage 1's supports).
     last: Vec<Support>,
+    /// The contact impulses of the last frame, per body.
+    prev: Vec<Support>,
     /// The supports pushed in this frame's stage 1.
     support: Vec<Support>,
     moves: Vec<(u32, Vector)>,
@@ -284,6 +301,7 @@ impl SurfaceContacts {
                 handle: s.handle,
                 force,
                 torque,
+                normal: s.normal,
             });
         }
     }
@@ -309,12 +327,14 @@ impl SurfaceContacts {
         for s in &mut self.shadows {
             s.disp += s.dv * dt;
             s.rot += s.dw * dt;
-            if s.refund != Vector::ZERO || s.refund_ang != Vector::ZERO {
-                s.dv -= s.inv_mass * s.refund;
-                s.dw -= s.inv_inertia * s.refund_ang;
+            let (j, l) = (s.refund + s.first, s.refund_ang + s.first_ang);
+            (s.first, s.first_ang) = (Vector::ZERO, Vector::ZERO);
+            if j != Vector::ZERO || l != Vector::ZERO {
+                s.dv -= s.inv_mass * j;
+                s.dw -= s.inv_inertia * l;
                 for a in 0..3 {
-                    s.lin[a] -= s.refund[a] as f64;
-                    s.ang[a] -= s.refund_ang[a] as f64;
+                    s.lin[a] -= j[a] as f64;
+                    s.ang[a] -= l[a] as f64;
                 }
             }
         }
@@ -324,6 +344,7 @@ impl SurfaceContacts {
     /// substeps and the displacement it has beyond rapier's path.
     pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>) {
         self.last.clear();
+        let mut raw = Vec::with_capacity(self.shadows.len());
         for s in &self.shadows {
             if s.lin != [0.0; 3] {
                 ctx.apply_impulse(s.handle, v64(s.lin));
@@ -332,13 +353,27 @@ impl SurfaceContacts {
                 ctx.apply_torque_impulse(s.handle, v64(s.ang));
             }
             if s.contact_lin != [0.0; 3] {
-                self.last.push(Support {
+                raw.push(Support {
                     handle: s.handle,
                     force: v64(s.contact_lin),
                     torque: v64(s.contact_ang),
+                    normal: v64(s.normal_lin).normalize_or_zero(),
                 });
             }
         }
+        // The weaker of this frame's and the last one's: a support pushed too strong lets the
+        // body leave the surface in the frame's first substeps and take less from it, and the
+        // next frame's support is then too weak (a two-frame swing); the weaker of two frames
+        // damps that and equals both when the body rests.
+        for r in &raw {
+            let pick = match self.prev.iter().find(|p| p.handle == r.handle) {
+                Some(p) if p.force.length_squared() < r.force.length_squared() => *p,
+                Some(_) => *r,
+                None => continue,
+            };
+            self.last.push(pick);
+        }
+        self.prev = raw;
         for s in &self.shadows {
             if s.disp != Vector::ZERO || s.rot != Vector::ZERO {
                 ctx.displace_body(s.handle, s.disp, s.rot);
@@ -593,12 +628,15 @@ impl SurfaceContacts {
         // One impulse per body: the contacts' impulses and moments summed in f64, queued now or
         // (co-integrated) at the end of the frame.
         for (k, b) in self.bodies.iter().enumerate() {
-            let (mut lin, mut ang) = ([0.0f64; 3], [0.0f64; 3]);
+            let (mut lin, mut ang, mut nlin) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
+
             let mut any = false;
             for c in self.contacts.iter().filter(|c| c.body == k) {
-                let j = c.normal * c.jn + c.jt;
+                let jn = c.normal * c.jn;
+                let j = jn + c.jt;
                 let m = (c.point - b.com).cross(j);
                 for a in 0..3 {
+                    nlin[a] += jn[a] as f64;
                     lin[a] += j[a] as f64;
                     ang[a] += m[a] as f64;
                 }
@@ -618,6 +656,7 @@ impl SurfaceContacts {
                         s.ang[a] += ang[a];
                         s.contact_lin[a] += lin[a];
                         s.contact_ang[a] += ang[a];
+                        s.normal_lin[a] += nlin[a];
                     }
                 }
                 None => {

@@ -92,7 +92,10 @@ impl World {
     ///   left them at the end of the previous frame, and *write forces* (buoyancy, force fields,
     ///   and the support of pliant bodies resting on rapier bodies: pliant's rigid bodies push
     ///   the reaction of their last substep's contacts, see
-    ///   [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)).
+    ///   [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody);
+    ///   and the support of rapier bodies resting on FEM bodies, taken back in stage 3 as the
+    ///   substeps' contacts replace it, see
+    ///   [co-integration](crate::coupling#fem-soft-bodies-and-rapier-bodies-co-integration)).
     ///   The forces are added to the dynamic bodies' user forces for this one step and taken back
     ///   out right after it, so forces you set on a body yourself are kept.
     /// - **Stage 2, rapier's step.** rapier integrates its bodies, with those forces, and solves
@@ -125,7 +128,8 @@ impl World {
     ///   ([`Health::Stopped`]) and the ledger refuses non-finite entries. Whatever an effect
     ///   pushed in the stage in which it stopped (the frame that went wrong: a blow-up, an
     ///   energy-budget breach) is discarded, so rapier's bodies move as if the effect had not
-    ///   been there that frame ([`EffectTiming::discarded`] counts it).
+    ///   been there that frame ([`EffectTiming::discarded`] counts it); the velocity its stage-1
+    ///   forces gave the bodies in rapier's step is taken back off them.
     /// - A zero `dt` is a no-op (nothing moves, rapier is not stepped).
     /// - **Hosts with their own loop** ([`EffectSet::step`], or [`EffectSet::before_rigid`] and
     ///   [`EffectSet::after_rigid`] around their own `PhysicsPipeline::step`): the forces of

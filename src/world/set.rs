@@ -349,7 +349,9 @@ impl EffectSet {
                     // The velocity its stage-1 forces gave the bodies in rapier's step comes back
                     // off.
                     for (h, f, torque) in stage1 {
-                        slot.ledger.impulses.push((h, -f * view.dt, -torque * view.dt));
+                        slot.ledger
+                            .impulses
+                            .push((h, -f * view.dt, -torque * view.dt));
                     }
                 }
             }

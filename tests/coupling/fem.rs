@@ -177,7 +177,6 @@ fn ratio_case(e: Real, ratio: Real) -> BoxRun {
 }
 
 #[test]
-#[ignore = "fails: jitter 3.9 mm (target 2 mm): the box-on-block bounce (about 2 Hz) decays at about 0.6 /s with the default strain-rate damping, whose per-vertex limit caps it (raising strain_damping to 0.1 s gives 3.6 mm); stays on top, no lift-off (max gap 0.0 mm), offset 5.7 mm, tilt 0.002 rad, sinks 84 mm, block healthy"]
 fn box_on_block_500k_10_to_1() {
     ratio_case(5.0e5, 10.0).assert_rests("500 kPa 10 : 1");
 }
@@ -193,7 +192,7 @@ fn box_on_block_500k_01_to_1() {
 }
 
 #[test]
-#[ignore = "fails: 100 kPa under the box on a 50 kPa block (2 E): the tets under the box's corners collapse, the box passes through the surface (final gap -510 mm, sink 412 mm) and rests on the floor; the block stays healthy (before: stopped by its energy check)"]
+#[ignore = "fails: 100 kPa under the box on a 50 kPa block (2 E): the tets under the box's corners collapse, the box passes through the surface (final gap -510 mm, sink 413 mm) and rests on the floor; the block stays healthy"]
 fn box_on_block_50k_10_to_1() {
     ratio_case(5.0e4, 10.0).assert_rests("50 kPa 10 : 1");
 }
@@ -413,7 +412,7 @@ fn collision_keeps_momentum() {
 
 /// Variants: three boxes stacked on the block; a box sliding across it; a ball rolling on it.
 #[test]
-#[ignore = "fails: the stack topples within 5 s (top box ends 0.98 m off the axis); rapier's contacts between the boxes see the lowest box's support one frame late (the co-integration moves only the lowest box)"]
+#[ignore = "fails: jitter 2.20 mm over the last second (target 2 mm); the stack stands (top box 2.7 mm off the axis, was 0.98 m without the stage-1 support)"]
 fn stack_of_three_boxes_rests() {
     stack_on_block(3);
 }
@@ -555,14 +554,13 @@ fn other_mass_ratios_rest_on_the_block() {
 }
 
 #[test]
-#[ignore = "fails: 200 kPa under the box (0.4 E): the tets under the box's corners collapse, the box passes through the surface to the floor (final gap -311 mm) and the block stops on its energy check"]
+#[ignore = "fails: 200 kPa under the box (0.4 E): the tets under the box's corners collapse, the box passes through the surface to the floor (final gap -170 mm, sink 410 mm) and the block stops on its energy check"]
 fn box_on_block_500k_20_to_1() {
     ratio_case(5.0e5, 20.0).assert_rests("500 kPa 20 : 1");
 }
 
 /// Variant: a stack of two 25.6 kg boxes on the 500 kPa block.
 #[test]
-#[ignore = "fails: the top box rocks and walks (ends 128 mm off the axis, jitter 43 mm over the last second): rapier's contact between the two boxes sees the lower box's support one frame late, as in stack_of_three_boxes_rests"]
 fn stack_of_two_boxes_rests() {
     stack_on_block(2);
 }
