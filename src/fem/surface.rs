@@ -195,11 +195,6 @@ struct Shadow {
     /// the body at every substep: what the contacts give it replaces it.
     refund: Vector,
     refund_ang: Vector,
-    /// The support given back whole at the first substep (impulse, angular impulse).
-    first: Vector,
-    first_ang: Vector,
-    /// The contacts' normal impulses alone over the frame: the support's direction.
-    normal_lin: [f64; 3],
     inv_mass: Vector,
     inv_inertia: Matrix,
 }
@@ -219,9 +214,6 @@ impl Shadow {
             contact_ang: [0.0; 3],
             refund: Vector::ZERO,
             refund_ang: Vector::ZERO,
-            first: Vector::ZERO,
-            first_ang: Vector::ZERO,
-            normal_lin: [0.0; 3],
             inv_mass: mp.effective_inv_mass,
             inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
         }
@@ -236,8 +228,6 @@ struct Support {
     handle: RigidBodyHandle,
     force: Vector,
     torque: Vector,
-    /// The direction of the sum of the contacts' normal impulses (unit, or zero).
-    normal: Vector,
 }
 
 /// Scratch of the surface contact solve.
@@ -301,7 +291,6 @@ impl SurfaceContacts {
                 handle: s.handle,
                 force,
                 torque,
-                normal: s.normal,
             });
         }
     }
@@ -327,8 +316,7 @@ impl SurfaceContacts {
         for s in &mut self.shadows {
             s.disp += s.dv * dt;
             s.rot += s.dw * dt;
-            let (j, l) = (s.refund + s.first, s.refund_ang + s.first_ang);
-            (s.first, s.first_ang) = (Vector::ZERO, Vector::ZERO);
+            let (j, l) = (s.refund, s.refund_ang);
             if j != Vector::ZERO || l != Vector::ZERO {
                 s.dv -= s.inv_mass * j;
                 s.dw -= s.inv_inertia * l;
@@ -357,7 +345,6 @@ impl SurfaceContacts {
                     handle: s.handle,
                     force: v64(s.contact_lin),
                     torque: v64(s.contact_ang),
-                    normal: v64(s.normal_lin).normalize_or_zero(),
                 });
             }
         }
@@ -628,15 +615,12 @@ impl SurfaceContacts {
         // One impulse per body: the contacts' impulses and moments summed in f64, queued now or
         // (co-integrated) at the end of the frame.
         for (k, b) in self.bodies.iter().enumerate() {
-            let (mut lin, mut ang, mut nlin) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
-
+            let (mut lin, mut ang) = ([0.0f64; 3], [0.0f64; 3]);
             let mut any = false;
             for c in self.contacts.iter().filter(|c| c.body == k) {
-                let jn = c.normal * c.jn;
-                let j = jn + c.jt;
+                let j = c.normal * c.jn + c.jt;
                 let m = (c.point - b.com).cross(j);
                 for a in 0..3 {
-                    nlin[a] += jn[a] as f64;
                     lin[a] += j[a] as f64;
                     ang[a] += m[a] as f64;
                 }
@@ -656,7 +640,6 @@ impl SurfaceContacts {
                         s.ang[a] += ang[a];
                         s.contact_lin[a] += lin[a];
                         s.contact_ang[a] += ang[a];
-                        s.normal_lin[a] += nlin[a];
                     }
                 }
                 None => {
