@@ -86,12 +86,14 @@ pub struct SurfaceCoupling {
     /// tests against them). Cost: nil.
     pub co_integrate: bool,
     /// Co-integrated: whether each dynamic body resting on the surface gets, before rapier's
-    /// step (stage 1), the mean force and torque the contacts gave it over the last frame, and
+    /// step (stage 1), the mean force and torque the contacts gave it over a frame (the weaker
+    /// of the last two frames', which keeps a too strong support from swinging), and
     /// gives that support's share back at every substep (so it gets exactly what the contacts
     /// give it, and the support may fall as well as rise within the frame). rapier's own
     /// contacts between that body and the bodies stacked on it then see the support in the same
-    /// step. Default `true`. Off, a stack of boxes resting on the soft body rocks and topples.
-    /// Cost: nil.
+    /// step. Default `true` (classic: `false`). Off, a stack of two boxes resting on a 500 kPa
+    /// block walks 128 mm and one of three topples in 5 s, and a box ten times the block's mass
+    /// bounces 3.9 mm (1.45 mm on). Cost: nil.
     pub support: bool,
 }
 
