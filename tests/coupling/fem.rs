@@ -564,3 +564,51 @@ fn box_on_block_500k_20_to_1() {
 fn stack_of_two_boxes_rests() {
     stack_on_block(2);
 }
+
+/// Variant: a 1 : 1 box dropped from 1 m above the 500 kPa block (a catch, then rest).
+#[test]
+#[ignore = "fails: the block throws the box back up once after the catch (max gap 88 mm; 144 mm with SurfaceCoupling::support off), then it rests (jitter 0.04 mm, final gap 9.0 mm, 82 mm off the axis)"]
+fn box_dropped_from_1_m_rests() {
+    let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
+    let run = box_on_block(&mut world, h, 0.5, BLOCK_MASS, 1.0, 300);
+    run.print("E 500 kPa, box 1 : 1 dropped 1 m");
+    run.assert_rests("dropped 1 m");
+}
+
+/// Variant: a 100 kg ball (r 0.2) resting on the 500 kPa block: it stays over the block's axis
+/// and still (jitter below 2 mm over the last second of 5 s).
+#[test]
+#[ignore = "fails: jitter 3.18 mm (target 2 mm; 2.58 mm with SurfaceCoupling::support off), the ball rolls 37 mm off the axis; final gap 9.4 mm, block healthy"]
+fn ball_rests_on_block() {
+    let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
+    let top = top_near(&world.effects[h], 0.0, 0.0, 10.0);
+    let r = 0.2;
+    let (bh, _) = world.physics.insert(
+        RigidBodyBuilder::dynamic().translation(Vector::new(0.0, top + 0.01 + r + 0.01, 0.0)),
+        ColliderBuilder::ball(r).density(100.0 / (4.0 / 3.0 * std::f32::consts::PI * r * r * r)),
+    );
+    let mut ys = Vec::new();
+    let mut offset: Real = 0.0;
+    for _ in 0..300 {
+        world.step();
+        let c = world.physics.bodies[bh].translation();
+        ys.push(c.y);
+        offset = offset.max(Vector::new(c.x, 0.0, c.z).length());
+    }
+    let last = &ys[240..];
+    let jitter = last.iter().cloned().fold(Real::MIN, Real::max)
+        - last.iter().cloned().fold(Real::MAX, Real::min);
+    let c = world.physics.bodies[bh].translation();
+    let gap = c.y - r - top_near(&world.effects[h], c.x, c.z, 0.05);
+    println!(
+        "100 kg ball on a 500 kPa block: jitter {:.2} mm, offset {:.1} mm, final gap {:.1} mm, healthy {}",
+        1e3 * jitter,
+        1e3 * offset,
+        1e3 * gap,
+        world.effects[h].health().is_active()
+    );
+    assert!(world.effects[h].health().is_active());
+    assert!(offset < 0.1, "the ball rolled off the axis: {offset}");
+    assert!(gap > -0.02, "the ball sank in: {gap}");
+    assert!(jitter < 0.002, "jitter {jitter}");
+}
