@@ -34,6 +34,11 @@
 //!    inverse masses (Jacobi mean per vertex and per body); the body's shadow moves on with its
 //!    new velocity in the later substeps, and its displacement beyond rapier's path is queued
 //!    at the end of the frame ([`StepContext::displace_body`]).
+//! 6. co-integrated, with [`SurfaceCoupling::support`]: in stage 1 each body gets the mean
+//!    force and torque the contacts gave it (the weaker of the last two frames), and every
+//!    substep its shadow gives that support's share back, so it receives exactly the contacts'
+//!    impulses while rapier's own contacts (a stack on the body) see the support in the same
+//!    step.
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
@@ -80,6 +85,16 @@ pub struct SurfaceCoupling {
     /// soft bodies. With it on, dynamic bodies touch only the surface triangles (no vertex
     /// tests against them). Cost: nil.
     pub co_integrate: bool,
+    /// Co-integrated: whether each dynamic body resting on the surface gets, before rapier's
+    /// step (stage 1), the mean force and torque the contacts gave it over a frame (the weaker
+    /// of the last two frames', which keeps a too strong support from swinging), and
+    /// gives that support's share back at every substep (so it gets exactly what the contacts
+    /// give it, and the support may fall as well as rise within the frame). rapier's own
+    /// contacts between that body and the bodies stacked on it then see the support in the same
+    /// step. Default `true` (classic: `false`). Off, a stack of two boxes resting on a 500 kPa
+    /// block walks 128 mm and one of three topples in 5 s, and a box ten times the block's mass
+    /// bounces 3.9 mm (1.45 mm on). Cost: nil.
+    pub support: bool,
 }
 
 impl Default for SurfaceCoupling {
@@ -90,6 +105,7 @@ impl Default for SurfaceCoupling {
             push_out: 0.1,
             max_push_speed: 1.0,
             co_integrate: true,
+            support: true,
         }
     }
 }
@@ -103,6 +119,7 @@ impl SurfaceCoupling {
             push_out: 0.05,
             max_push_speed: 1.0,
             co_integrate: false,
+            support: false,
         }
     }
 
@@ -169,9 +186,50 @@ struct Shadow {
     disp: Vector,
     rot: Vector,
     /// The frame's impulse and angular impulse about the centre of mass on the body so far,
-    /// summed in f64 and queued once at the end of the frame.
+    /// summed in f64 and queued once at the end of the frame (net of the support refunds).
     lin: [f64; 3],
     ang: [f64; 3],
+    /// The contacts' impulse and angular impulse over the frame (the next frame's support is
+    /// their mean force).
+    contact_lin: [f64; 3],
+    contact_ang: [f64; 3],
+    /// The stage-1 support's share of one substep (impulse, angular impulse), taken back from
+    /// the body at every substep: what the contacts give it replaces it.
+    refund: Vector,
+    refund_ang: Vector,
+    inv_mass: Vector,
+    inv_inertia: Matrix,
+}
+
+impl Shadow {
+    fn new(handle: RigidBodyHandle, rb: &rapier3d::dynamics::RigidBody) -> Shadow {
+        let mp = rb.mass_properties();
+        Shadow {
+            handle,
+            dv: Vector::ZERO,
+            dw: Vector::ZERO,
+            disp: Vector::ZERO,
+            rot: Vector::ZERO,
+            lin: [0.0; 3],
+            ang: [0.0; 3],
+            contact_lin: [0.0; 3],
+            contact_ang: [0.0; 3],
+            refund: Vector::ZERO,
+            refund_ang: Vector::ZERO,
+            inv_mass: mp.effective_inv_mass,
+            inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
+        }
+    }
+}
+
+/// A stage-1 support force on a dynamic body: the mean force and torque (about the centre of
+/// mass) the co-integrated contacts gave it over the last frame.
+#[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct Support {
+    handle: RigidBodyHandle,
+    force: Vector,
+    torque: Vector,
 }
 
 /// Scratch of the surface contact solve.
@@ -182,6 +240,12 @@ pub(crate) struct SurfaceContacts {
     bodies: Vec<Body>,
     colliders: Vec<(ColliderHandle, usize, Aabb, Pose)>,
     shadows: Vec<Shadow>,
+    /// The last frame's contact forces per body (the next stage 1's supports).
+    last: Vec<Support>,
+    /// The contact impulses of the last frame, per body.
+    prev: Vec<Support>,
+    /// The supports pushed in this frame's stage 1.
+    support: Vec<Support>,
     moves: Vec<(u32, Vector)>,
     /// Per vertex: the velocity change of this substep's solve, added once at its end (so the
     /// f32 rounding of the many small changes is not taken on the whole velocity each time).
@@ -201,24 +265,104 @@ fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
     [1.0 - v - w, v, w]
 }
 
+const fn v64(s: [f64; 3]) -> Vector {
+    Vector::new(s[0] as Real, s[1] as Real, s[2] as Real)
+}
+
 impl SurfaceContacts {
-    /// Starts a frame: no body has moved off rapier's path yet.
-    pub(crate) fn begin_frame(&mut self) {
+    /// Stage 1 (co-integrated): pushes on each dynamic body the mean force and torque the
+    /// contacts gave it over the last frame, so rapier's step (its contacts between that body
+    /// and the bodies resting on it) sees the support in the same step.
+    pub(crate) fn push_support(&mut self, ctx: &mut StepContext<'_>, params: &SurfaceCoupling) {
+        self.support.clear();
+        if !(params.enabled && params.co_integrate && params.support) || ctx.dt <= 0.0 {
+            self.last.clear();
+            return;
+        }
+        for s in self.last.drain(..) {
+            if !ctx.colliders.is_reactive(Some(s.handle)) {
+                continue;
+            }
+            let (force, torque) = (s.force / ctx.dt, s.torque / ctx.dt);
+            if !(crate::math::is_finite(force) && crate::math::is_finite(torque)) {
+                continue;
+            }
+            ctx.add_force(s.handle, force);
+            ctx.add_torque(s.handle, torque);
+            self.support.push(Support {
+                handle: s.handle,
+                force,
+                torque,
+            });
+        }
+    }
+
+    /// Starts a frame of substeps of `dt` (s): no body has moved off rapier's path yet; each
+    /// body supported in stage 1 gets its shadow, with the support's share per substep.
+    pub(crate) fn begin_frame(&mut self, ctx: &StepContext<'_>, dt: Real) {
         self.shadows.clear();
+        for s in self.support.drain(..) {
+            if !ctx.colliders.is_reactive(Some(s.handle)) {
+                continue;
+            }
+            let mut sh = Shadow::new(s.handle, &ctx.colliders.bodies()[s.handle]);
+            sh.refund = s.force * dt;
+            sh.refund_ang = s.torque * dt;
+            self.shadows.push(sh);
+        }
+    }
+
+    /// Starts a substep of `dt` (s), co-integrated: the shadows move on with the velocity the
+    /// earlier substeps gave them, and give back the support's share of this substep.
+    pub(crate) fn begin_substep(&mut self, dt: Real) {
+        for s in &mut self.shadows {
+            s.disp += s.dv * dt;
+            s.rot += s.dw * dt;
+            let (j, l) = (s.refund, s.refund_ang);
+            if j != Vector::ZERO || l != Vector::ZERO {
+                s.dv -= s.inv_mass * j;
+                s.dw -= s.inv_inertia * l;
+                for a in 0..3 {
+                    s.lin[a] -= j[a] as f64;
+                    s.ang[a] -= l[a] as f64;
+                }
+            }
+        }
     }
 
     /// Ends a frame: queues the impulse each co-integrated body received over the frame's
     /// substeps and the displacement it has beyond rapier's path.
     pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>) {
-        let f = |s: [f64; 3]| Vector::new(s[0] as Real, s[1] as Real, s[2] as Real);
+        self.last.clear();
+        let mut raw = Vec::with_capacity(self.shadows.len());
         for s in &self.shadows {
             if s.lin != [0.0; 3] {
-                ctx.apply_impulse(s.handle, f(s.lin));
+                ctx.apply_impulse(s.handle, v64(s.lin));
             }
             if s.ang != [0.0; 3] {
-                ctx.apply_torque_impulse(s.handle, f(s.ang));
+                ctx.apply_torque_impulse(s.handle, v64(s.ang));
+            }
+            if s.contact_lin != [0.0; 3] {
+                raw.push(Support {
+                    handle: s.handle,
+                    force: v64(s.contact_lin),
+                    torque: v64(s.contact_ang),
+                });
             }
         }
+        // The weaker of this frame's and the last one's: a support pushed too strong lets the
+        // body leave the surface in the frame's first substeps and take less from it, and the
+        // next frame's support is then too weak (a two-frame swing); the weaker of two frames
+        // damps that and equals both when the body rests.
+        for r in &raw {
+            let pick = match self.prev.iter().find(|p| p.handle == r.handle) {
+                Some(p) if p.force.length_squared() < r.force.length_squared() => *p,
+                Some(_) => *r,
+                None => continue,
+            };
+            self.last.push(pick);
+        }
+        self.prev = raw;
         for s in &self.shadows {
             if s.disp != Vector::ZERO || s.rot != Vector::ZERO {
                 ctx.displace_body(s.handle, s.disp, s.rot);
@@ -241,7 +385,6 @@ impl SurfaceContacts {
         params: &SurfaceCoupling,
         frame_dt: Real,
         lag: Real,
-        dt: Real,
     ) -> usize {
         let view = ctx.colliders;
         self.contacts.clear();
@@ -249,13 +392,6 @@ impl SurfaceContacts {
         self.colliders.clear();
         let thickness = contact.thickness;
         let coint = params.co_integrate;
-        if coint {
-            // The shadows move on with the velocity the earlier substeps gave them.
-            for s in &mut self.shadows {
-                s.disp += s.dv * dt;
-                s.rot += s.dw * dt;
-            }
-        }
         for &h in candidates {
             let co = &view.colliders()[h];
             if !view.is_reactive(co.parent()) {
@@ -289,15 +425,8 @@ impl SurfaceContacts {
                 let k = match self.shadows.iter().position(|s| s.handle == handle) {
                     Some(k) => k,
                     None => {
-                        self.shadows.push(Shadow {
-                            handle,
-                            dv: Vector::ZERO,
-                            dw: Vector::ZERO,
-                            disp: Vector::ZERO,
-                            rot: Vector::ZERO,
-                            lin: [0.0; 3],
-                            ang: [0.0; 3],
-                        });
+                        self.shadows
+                            .push(Shadow::new(handle, &view.bodies()[handle]));
                         self.shadows.len() - 1
                     }
                 };
@@ -511,12 +640,13 @@ impl SurfaceContacts {
                     for a in 0..3 {
                         s.lin[a] += lin[a];
                         s.ang[a] += ang[a];
+                        s.contact_lin[a] += lin[a];
+                        s.contact_ang[a] += ang[a];
                     }
                 }
                 None => {
-                    let f = |s: [f64; 3]| Vector::new(s[0] as Real, s[1] as Real, s[2] as Real);
-                    ctx.apply_impulse(b.handle, f(lin));
-                    ctx.apply_torque_impulse(b.handle, f(ang));
+                    ctx.apply_impulse(b.handle, v64(lin));
+                    ctx.apply_torque_impulse(b.handle, v64(ang));
                 }
             }
         }
