@@ -48,100 +48,15 @@ use rapier3d::parry::shape::Triangle;
 
 use crate::collision::body_inverse_mass_matrix;
 use crate::coupling::ContactParameters;
-use crate::error::{check_param, Result};
 use crate::math::{Matrix, Pose, Real, Rotation, Vector};
 use crate::par::{self, Grain};
 use crate::world::StepContext;
 
-/// How the soft surface pushes on dynamic rapier bodies (see the [module docs](self)).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct SurfaceCoupling {
-    /// Whether triangle contacts with dynamic bodies are solved. Default `true`. Off, rapier
-    /// bodies only feel the soft vertices inside them (through the shared particle routine).
-    pub enabled: bool,
-    /// Gauss–Seidel passes over the surface contacts per substep. Default `8`. Cost: linear in
-    /// contacts; fewer passes under-resolve a body resting on many triangles (it sinks into
-    /// the thickness layer and rocks). At most
-    /// [`MAX_ITERATIONS`](crate::validate::MAX_ITERATIONS).
-    pub iterations: u32,
-    /// Co-integrated: the fraction of the penetration below the contact thickness the position
-    /// pass removes per substep (dimensionless, `[0, 1]`); default `0.1`. Resting: lower lets
-    /// bodies sink into the thickness layer; higher moves the soft vertices more without a
-    /// force, which makes a heavy resting body walk (at `0.5` a box ten times the block's mass
-    /// walks 100 mm and tips 0.06 rad in 5 s; at `0.1`, 2 to 6 mm). Catching is done by the
-    /// velocity pass, not by this. Classic: the fraction turned into
-    /// separating velocity per frame (`0.05`; above about `0.2` the bias feeds a bouncing of
-    /// bodies resting on soft surfaces).
-    pub push_out: Real,
-    /// Classic only: cap on that separating velocity (m/s). Default `1.0`.
-    pub max_push_speed: Real,
-    /// Whether the rapier body's motion is integrated inside the soft body's substeps (see the
-    /// [module docs](self)): an impulse given at one substep moves the body in the later ones,
-    /// and the displacement it implies by the end of the frame is applied to the body with the
-    /// impulses ([`StepContext::displace_body`]). Default `true`. Off (the classic scenes), the
-    /// body follows rapier's path through the frame whatever it is given and feels the
-    /// reaction only from rapier's next step: heavy bodies sink and bounce on stiff or light
-    /// soft bodies. With it on, dynamic bodies touch only the surface triangles (no vertex
-    /// tests against them). Cost: nil.
-    pub co_integrate: bool,
-    /// Co-integrated: whether each dynamic body resting on the surface gets, before rapier's
-    /// step (stage 1), the mean force and torque the contacts gave it over a frame (the weaker
-    /// of the last two frames', which keeps a too strong support from swinging), and
-    /// gives that support's share back at every substep (so it gets exactly what the contacts
-    /// give it, and the support may fall as well as rise within the frame). rapier's own
-    /// contacts between that body and the bodies stacked on it then see the support in the same
-    /// step. Default `true` (classic: `false`). Off, a stack of two boxes resting on a 500 kPa
-    /// block walks 128 mm and one of three topples in 5 s, and a box ten times the block's mass
-    /// bounces 3.9 mm (1.45 mm on). Cost: nil.
-    pub support: bool,
-}
+mod params;
+mod support;
 
-impl Default for SurfaceCoupling {
-    fn default() -> Self {
-        SurfaceCoupling {
-            enabled: true,
-            iterations: 8,
-            push_out: 0.1,
-            max_push_speed: 1.0,
-            co_integrate: true,
-            support: true,
-        }
-    }
-}
-
-impl SurfaceCoupling {
-    /// The classic scenes' surface coupling (the defaults before the coupling work).
-    pub fn classic() -> Self {
-        SurfaceCoupling {
-            enabled: true,
-            iterations: 8,
-            push_out: 0.05,
-            max_push_speed: 1.0,
-            co_integrate: false,
-            support: false,
-        }
-    }
-
-    pub(crate) fn validate(&self) -> Result<()> {
-        crate::validate::check_count(
-            "surface.iterations",
-            self.iterations,
-            0,
-            crate::validate::MAX_ITERATIONS,
-            "in [0, 100000] (MAX_ITERATIONS)",
-        )?;
-        check_param("surface.push_out", self.push_out, "in [0, 1]", |x| {
-            (0.0..=1.0).contains(&x)
-        })?;
-        check_param(
-            "surface.max_push_speed",
-            self.max_push_speed,
-            ">= 0 (m/s)",
-            |x| x >= 0.0,
-        )
-    }
-}
+pub use params::SurfaceCoupling;
+use support::Support;
 
 #[derive(Clone)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -222,16 +137,6 @@ impl Shadow {
     }
 }
 
-/// A stage-1 support force on a dynamic body: the mean force and torque (about the centre of
-/// mass) the co-integrated contacts gave it over the last frame.
-#[derive(Clone, Copy)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-struct Support {
-    handle: RigidBodyHandle,
-    force: Vector,
-    torque: Vector,
-}
-
 /// Scratch of the surface contact solve.
 #[derive(Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -270,107 +175,6 @@ const fn v64(s: [f64; 3]) -> Vector {
 }
 
 impl SurfaceContacts {
-    /// Stage 1 (co-integrated): pushes on each dynamic body the mean force and torque the
-    /// contacts gave it over the last frame, so rapier's step (its contacts between that body
-    /// and the bodies resting on it) sees the support in the same step.
-    pub(crate) fn push_support(&mut self, ctx: &mut StepContext<'_>, params: &SurfaceCoupling) {
-        self.support.clear();
-        if !(params.enabled && params.co_integrate && params.support) || ctx.dt <= 0.0 {
-            self.last.clear();
-            return;
-        }
-        for s in self.last.drain(..) {
-            if !ctx.colliders.is_reactive(Some(s.handle)) {
-                continue;
-            }
-            let (force, torque) = (s.force / ctx.dt, s.torque / ctx.dt);
-            if !(crate::math::is_finite(force) && crate::math::is_finite(torque)) {
-                continue;
-            }
-            ctx.add_force(s.handle, force);
-            ctx.add_torque(s.handle, torque);
-            self.support.push(Support {
-                handle: s.handle,
-                force,
-                torque,
-            });
-        }
-    }
-
-    /// Starts a frame of substeps of `dt` (s): no body has moved off rapier's path yet; each
-    /// body supported in stage 1 gets its shadow, with the support's share per substep.
-    pub(crate) fn begin_frame(&mut self, ctx: &StepContext<'_>, dt: Real) {
-        self.shadows.clear();
-        for s in self.support.drain(..) {
-            if !ctx.colliders.is_reactive(Some(s.handle)) {
-                continue;
-            }
-            let mut sh = Shadow::new(s.handle, &ctx.colliders.bodies()[s.handle]);
-            sh.refund = s.force * dt;
-            sh.refund_ang = s.torque * dt;
-            self.shadows.push(sh);
-        }
-    }
-
-    /// Starts a substep of `dt` (s), co-integrated: the shadows move on with the velocity the
-    /// earlier substeps gave them, and give back the support's share of this substep.
-    pub(crate) fn begin_substep(&mut self, dt: Real) {
-        for s in &mut self.shadows {
-            s.disp += s.dv * dt;
-            s.rot += s.dw * dt;
-            let (j, l) = (s.refund, s.refund_ang);
-            if j != Vector::ZERO || l != Vector::ZERO {
-                s.dv -= s.inv_mass * j;
-                s.dw -= s.inv_inertia * l;
-                for a in 0..3 {
-                    s.lin[a] -= j[a] as f64;
-                    s.ang[a] -= l[a] as f64;
-                }
-            }
-        }
-    }
-
-    /// Ends a frame: queues the impulse each co-integrated body received over the frame's
-    /// substeps and the displacement it has beyond rapier's path.
-    pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>) {
-        self.last.clear();
-        let mut raw = Vec::with_capacity(self.shadows.len());
-        for s in &self.shadows {
-            if s.lin != [0.0; 3] {
-                ctx.apply_impulse(s.handle, v64(s.lin));
-            }
-            if s.ang != [0.0; 3] {
-                ctx.apply_torque_impulse(s.handle, v64(s.ang));
-            }
-            if s.contact_lin != [0.0; 3] {
-                raw.push(Support {
-                    handle: s.handle,
-                    force: v64(s.contact_lin),
-                    torque: v64(s.contact_ang),
-                });
-            }
-        }
-        // The weaker of this frame's and the last one's: a support pushed too strong lets the
-        // body leave the surface in the frame's first substeps and take less from it, and the
-        // next frame's support is then too weak (a two-frame swing); the weaker of two frames
-        // damps that and equals both when the body rests.
-        for r in &raw {
-            let pick = match self.prev.iter().find(|p| p.handle == r.handle) {
-                Some(p) if p.force.length_squared() < r.force.length_squared() => *p,
-                Some(_) => *r,
-                None => continue,
-            };
-            self.last.push(pick);
-        }
-        self.prev = raw;
-        for s in &self.shadows {
-            if s.disp != Vector::ZERO || s.rot != Vector::ZERO {
-                ctx.displace_body(s.handle, s.disp, s.rot);
-            }
-        }
-        self.shadows.clear();
-    }
-
     /// Finds and solves this substep's surface contacts; returns how many there were.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve(
