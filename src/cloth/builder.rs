@@ -349,6 +349,7 @@ impl ClothBuilder {
             clamps: Vec::new(),
             tethers: Default::default(),
             frame: None,
+            sleep: crate::world::SleepState::default(),
             color: [200, 70, 60],
         })
     }

@@ -15,20 +15,53 @@ use crate::coupling::{
 };
 use crate::math::{Real, Vector};
 use crate::par::{self, Grain};
+use crate::world::sleep::{displacement_rate, fastest};
 use crate::world::StepContext;
 
 impl Cloth {
+    /// The box in which a moving rapier body wakes the sleeping cloth (the candidates' box at
+    /// rest).
+    fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
+        let p = &self.params;
+        let fall = (ctx.gravity * p.gravity_scale).length() * ctx.dt * ctx.dt;
+        points_aabb(&self.state.positions, fall + p.contact.thickness + 1.0e-3)
+    }
+
+    /// Start of a frame: `true` if the cloth stays asleep (see [`crate::world::Sleep`]); a pin
+    /// whose target moved since the last frame (or whose body is gone) wakes it.
+    pub(super) fn stays_asleep(&mut self, ctx: &mut StepContext<'_>) -> bool {
+        if !self.sleep.is_asleep() {
+            return self
+                .sleep
+                .stays_asleep(ctx, &self.params, None, self.params.groups, false);
+        }
+        let moved = (0..self.pins.len()).any(|k| self.pin_target(ctx, k) != Some(self.pin_last[k]));
+        let bounds = self.sleep_bounds(ctx);
+        let groups = self.params.groups;
+        self.sleep
+            .stays_asleep(ctx, &self.params, bounds, groups, moved)
+    }
+
+    /// End of an awake frame: counts the still time; falling asleep zeroes the velocities.
+    pub(super) fn observe_sleep(&mut self, ctx: &mut StepContext<'_>) {
+        if !self.params.sleep.enabled || !self.life.is_active() {
+            return;
+        }
+        let start = &self.life.saved().positions;
+        let speed = displacement_rate(&self.state.positions, start, ctx.dt);
+        let bounds = self.sleep_bounds(ctx);
+        let p = self.params;
+        if self.sleep.observe(ctx, &p.sleep, &p, speed, bounds, p.groups) {
+            self.state.velocities.fill(Vector::ZERO);
+        }
+    }
+
     /// The candidate colliders of the frame, once per frame: those near the cloth's bounds
     /// grown by its own motion (and, with swept contacts, those whose motion over the frame
     /// reaches them).
     pub(super) fn find_candidates(&mut self, ctx: &StepContext<'_>, gravity: Vector) {
         let p = &self.params;
-        let vmax = self
-            .state
-            .velocities
-            .iter()
-            .map(|v| v.length())
-            .fold(0.0, Real::max);
+        let vmax = fastest(&self.state.velocities);
         let margin = (vmax + gravity.length() * ctx.dt) * ctx.dt + p.contact.thickness + 1.0e-3;
         if !p.swept_contacts {
             particle_candidates(

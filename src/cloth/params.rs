@@ -5,6 +5,7 @@ use rapier3d::geometry::InteractionGroups;
 use crate::collision::ContactMaterial;
 use crate::coupling::ContactParameters;
 use crate::error::{check_param, Result};
+use crate::world::Sleep;
 use crate::math::Real;
 use crate::validate::{check_iterations, check_substeps};
 
@@ -342,6 +343,12 @@ pub struct ClothParameters {
     /// [`ClothParameters::classic`] `false`. Cost: one pass over the vertices per substep in
     /// flight; nothing to catching or resting (it is off while anything touches the cloth).
     pub exact_free_flight: bool,
+    /// When the cloth falls asleep (no substeps, no contact search: one query of rapier's
+    /// broad phase and a look at its pins' targets per frame; see [`crate::world::Sleep`]):
+    /// its fastest vertex and the dynamic bodies touching it slower than `0.05` m/s for `0.5`
+    /// s. It wakes when a pin's target moves. Default [`Sleep::ON`];
+    /// [`ClothParameters::classic`] has [`Sleep::OFF`].
+    pub sleep: Sleep,
 }
 
 impl Default for ClothParameters {
@@ -371,6 +378,7 @@ impl Default for ClothParameters {
             record_residuals: false,
             stretch_limit: Some(0.1),
             exact_free_flight: true,
+            sleep: Sleep::ON,
         }
     }
 }
@@ -388,6 +396,7 @@ impl ClothParameters {
             spring_damping: 0.0,
             stretch_limit: None,
             exact_free_flight: false,
+            sleep: Sleep::OFF,
             ..Self::default()
         }
     }
@@ -459,6 +468,7 @@ impl ClothParameters {
             check_param("stretch_limit", s, ">= 0", |x| x >= 0.0)?;
         }
         self.contact.validate()?;
+        self.sleep.validate()?;
         check_param("sweep_reach", self.sweep_reach, ">= 0 (m)", |x| x >= 0.0)?;
         if let Some(t) = self.self_collision {
             check_param("self_collision", t, "finite and > 0 (m)", |x| {

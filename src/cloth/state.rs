@@ -84,6 +84,8 @@ pub struct Cloth {
     pub(super) tethers: super::tethers::Tethers,
     /// The frame in progress when stage 3 is cut into slices.
     pub(super) frame: Option<super::step::ClothFrame>,
+    /// Asleep or awake, and for how long it has been still.
+    pub(super) sleep: crate::world::SleepState<ClothParameters>,
     /// Display colour (sRGB) for [`Effect::frame_meshes`]. Default a warm red.
     pub color: [u8; 3],
 }
@@ -118,12 +120,14 @@ impl Cloth {
     /// Vertex positions, mutably and unvalidated (scripted moves, fault injection). A
     /// non-finite value stops the cloth at the next step.
     pub fn positions_mut(&mut self) -> &mut [Vector] {
+        self.sleep.wake();
         &mut self.state.positions
     }
 
     /// Vertex velocities, mutably and unvalidated. A non-finite value stops the cloth at the
     /// next step.
     pub fn velocities_mut(&mut self) -> &mut [Vector] {
+        self.sleep.wake();
         &mut self.state.velocities
     }
 
@@ -176,6 +180,7 @@ impl Cloth {
         match self.pins.iter().position(|p| p.vertex == vertex) {
             Some(k) => self.pins[k].target = target,
             None => {
+                self.sleep.wake();
                 self.pins.push(Pin { vertex, target });
                 self.pin_last.push(self.state.positions[vertex as usize]);
                 self.inv_mass[vertex as usize] = 0.0;
@@ -205,10 +210,24 @@ impl Cloth {
         let Some(k) = self.pins.iter().position(|p| p.vertex == vertex) else {
             return false;
         };
+        self.sleep.wake();
         self.pins.remove(k);
         self.pin_last.remove(k);
         self.inv_mass[vertex as usize] = 1.0 / self.rest.masses[vertex as usize];
         true
+    }
+
+    /// Whether the cloth is asleep ([`ClothParameters::sleep`]): its frames then cost one
+    /// query of rapier's broad phase and a look at its pins.
+    pub fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    /// Wakes the cloth (and, at its next frame, the rapier bodies that fell asleep with it).
+    /// Changing [`Cloth::params`], a pin ([`Cloth::set_pin`], [`Cloth::release_pin`], a pin's
+    /// target moving), [`Cloth::positions_mut`] and [`Cloth::velocities_mut`] wake it too.
+    pub fn wake(&mut self) {
+        self.sleep.wake();
     }
 
     /// Health: active, or stopped (after a non-finite state, a diverged solve or bad
@@ -359,6 +378,18 @@ impl Effect for Cloth {
     fn substeps(&self, dt: Real) -> u32 {
         let _ = dt;
         self.params.substeps.max(1)
+    }
+
+    fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    fn wake(&mut self) {
+        self.sleep.wake();
+    }
+
+    fn surface_moved(&mut self) {
+        self.sleep.wake();
     }
 
     fn after_rigid_slice(&mut self, ctx: &mut StepContext<'_>, slice: FrameSlice) {

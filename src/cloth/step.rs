@@ -25,7 +25,7 @@ const STRAIN_PASSES: u32 = 4;
 
 impl Cloth {
     /// World position of pin `k`'s target now, or `None` for a body that no longer exists.
-    fn pin_target(&self, ctx: &StepContext<'_>, k: usize) -> Option<Vector> {
+    pub(super) fn pin_target(&self, ctx: &StepContext<'_>, k: usize) -> Option<Vector> {
         match self.pins[k].target {
             PinTarget::Fixed(p) => Some(p),
             PinTarget::Body { body, local } => ctx
@@ -101,6 +101,9 @@ impl Cloth {
         let start = Instant::now();
         if slice.is_first() {
             self.frame = None;
+            if ctx.dt > 0.0 && self.life.is_active() && self.stays_asleep(ctx) {
+                return;
+            }
             if ctx.dt <= 0.0
                 || !self
                     .life
@@ -148,6 +151,7 @@ impl Cloth {
             self.life.end();
             report.time += start.elapsed();
             self.report = report;
+            self.observe_sleep(ctx);
         }
     }
 

@@ -10,7 +10,8 @@ use crate::math::{Matrix, Real, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::par::{self, Grain};
 use crate::world::{
-    Diagnostics, Effect, FrameSlice, Health, Lifecycle, Measure, ParticleState, StepContext,
+    Diagnostics, Effect, FrameSlice, Health, Lifecycle, Measure, ParticleState, SleepState,
+    StepContext,
 };
 
 /// The state a stop rolls back: vertex positions (m) and velocities (m/s).
@@ -59,6 +60,8 @@ pub struct FemBody {
     pub(super) budget: Option<(f64, f64)>,
     /// The frame in progress when stage 3 is cut into slices.
     pub(super) frame: Option<super::step::FemFrame>,
+    /// Asleep or awake, and for how long it has been still.
+    pub(super) sleep: SleepState<FemParameters>,
 }
 
 impl FemBody {
@@ -74,6 +77,7 @@ impl FemBody {
             scratch: Scratch::new(nt),
             budget: None,
             frame: None,
+            sleep: SleepState::default(),
         }
     }
 
@@ -86,6 +90,7 @@ impl FemBody {
     /// non-finite value stops the body at the next step.
     pub fn positions_mut(&mut self) -> &mut [Vector] {
         self.budget = None;
+        self.sleep.wake();
         &mut self.state.positions
     }
 
@@ -98,7 +103,21 @@ impl FemBody {
     /// next step.
     pub fn velocities_mut(&mut self) -> &mut [Vector] {
         self.budget = None;
+        self.sleep.wake();
         &mut self.state.velocities
+    }
+
+    /// Whether the body is asleep ([`FemParameters::sleep`]): its frames then cost one query
+    /// of rapier's broad phase.
+    pub fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    /// Wakes the body (and, at its next frame, the rapier bodies that fell asleep with it).
+    /// Changing [`FemBody::params`], [`FemBody::positions_mut`] and [`FemBody::velocities_mut`]
+    /// wake it too.
+    pub fn wake(&mut self) {
+        self.sleep.wake();
     }
 
     /// Restarts the energy budget of the instability check from the current state at the next
@@ -262,7 +281,16 @@ impl Effect for FemBody {
         self.step_slice(ctx, slice);
     }
 
+    fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    fn wake(&mut self) {
+        self.sleep.wake();
+    }
+
     fn surface_moved(&mut self) {
+        self.sleep.wake();
         self.reset_energy_budget();
         if let Some(frame) = &mut self.frame {
             // Mid-frame: the within-frame limit restarts from the next substep's energy.

@@ -6,20 +6,24 @@
 use super::body::FemBody;
 use super::step::Substep;
 use crate::coupling::{particle_candidates, resolve_particle_contacts_at};
+use crate::collision::points_aabb;
 use crate::math::{Real, Vector};
+use crate::world::sleep::{displacement_rate, fastest};
 use crate::world::StepContext;
+use rapier3d::parry::bounding_volume::Aabb;
 
 impl FemBody {
+    /// The margin (m) of the candidate box around the vertices for a frame of `dt` seconds at
+    /// the fastest vertex speed `vmax` (m/s) and gravity `gravity`.
+    fn candidate_margin(&self, vmax: Real, gravity: Vector, dt: Real) -> Real {
+        let sweep = (vmax + gravity.length() * dt) * dt;
+        sweep + self.params.contact.thickness + 0.05 * self.rest.size.min(1.0)
+    }
+
     /// Candidate colliders for the whole frame: the body's box grown by how far it can move.
     pub(super) fn find_candidates(&mut self, ctx: &StepContext<'_>, gravity: Vector) {
-        let vmax = self
-            .state
-            .velocities
-            .iter()
-            .map(|v| v.length())
-            .fold(0.0, Real::max);
-        let sweep = (vmax + gravity.length() * ctx.dt) * ctx.dt;
-        let margin = sweep + self.params.contact.thickness + 0.05 * self.rest.size.min(1.0);
+        let vmax = fastest(&self.state.velocities);
+        let margin = self.candidate_margin(vmax, gravity, ctx.dt);
         particle_candidates(
             &ctx.colliders,
             &self.state.positions,
@@ -27,6 +31,35 @@ impl FemBody {
             self.params.groups,
             &mut self.scratch.candidates,
         );
+    }
+
+    /// The box in which a moving rapier body wakes the sleeping body (the candidates' box at
+    /// rest).
+    fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
+        let g = ctx.gravity * self.params.gravity_scale;
+        points_aabb(&self.state.positions, self.candidate_margin(0.0, g, ctx.dt))
+    }
+
+    /// Start of a frame: `true` if the body stays asleep (see [`crate::world::Sleep`]).
+    pub(super) fn stays_asleep(&mut self, ctx: &mut StepContext<'_>) -> bool {
+        let bounds = self.sleep_bounds(ctx);
+        let groups = self.params.groups;
+        self.sleep
+            .stays_asleep(ctx, &self.params, bounds, groups, false)
+    }
+
+    /// End of an awake frame: counts the still time; falling asleep zeroes the velocities.
+    pub(super) fn observe_sleep(&mut self, ctx: &mut StepContext<'_>) {
+        if !self.params.sleep.enabled {
+            return;
+        }
+        let start = &self.life.saved().positions;
+        let speed = displacement_rate(&self.state.positions, start, ctx.dt);
+        let bounds = self.sleep_bounds(ctx);
+        let p = self.params;
+        if self.sleep.observe(ctx, &p.sleep, &p, speed, bounds, p.groups) {
+            self.state.velocities.fill(Vector::ZERO);
+        }
     }
 
     /// The contacts of one substep: vertices against every candidate collider, then the

@@ -11,6 +11,7 @@ use crate::coupling::ContactParameters;
 use crate::error::{check_param, PliantError, Result};
 use crate::math::Real;
 use crate::validate::check_substeps;
+use crate::world::Sleep;
 
 /// Laplacian velocity smoothing: each substep every vertex's velocity is blended with the mean
 /// velocity of its tets' corners, `v_i <- b v_i + (1 - b) (sum over incident tets of the sum of
@@ -155,6 +156,11 @@ pub struct FemParameters {
     /// the body). Whatever the body pushed on rapier's bodies in the frame it stops is
     /// discarded. Cost: sums over tets and vertices per substep.
     pub instability_ratio: Real,
+    /// When the body falls asleep (no substeps, no contact search: one query of rapier's
+    /// broad phase per frame; see [`crate::world::Sleep`]): its fastest vertex and the dynamic
+    /// bodies touching it slower than `0.05` m/s for `0.5` s. Default [`Sleep::ON`];
+    /// [`FemParameters::classic`] has [`Sleep::OFF`].
+    pub sleep: Sleep,
 }
 
 impl Default for FemParameters {
@@ -184,6 +190,7 @@ impl Default for FemParameters {
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
             instability_ratio: 10.0,
+            sleep: Sleep::ON,
         }
     }
 }
@@ -206,6 +213,7 @@ impl FemParameters {
             air_drag: 0.0,
             rigid_frame: false,
             surface: SurfaceCoupling::classic(),
+            sleep: Sleep::OFF,
             ..FemParameters::default()
         };
         p.contact.material.restitution = 0.5;
@@ -243,6 +251,7 @@ impl FemParameters {
         )?;
         self.contact.validate()?;
         self.surface.validate()?;
+        self.sleep.validate()?;
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)?;
         if self.instability_ratio.is_nan() || self.instability_ratio <= 1.0 {
             return Err(PliantError::BadParameter {

@@ -97,6 +97,9 @@ impl FemBody {
     pub(super) fn step_slice(&mut self, ctx: &mut StepContext<'_>, slice: FrameSlice) {
         if slice.is_first() {
             self.frame = None;
+            if self.life.is_active() && self.stays_asleep(ctx) {
+                return;
+            }
             if !self
                 .life
                 .begin_checked(&mut self.state, self.params.validate())
@@ -183,6 +186,9 @@ impl FemBody {
         }
         self.update_measures();
         self.life.end();
+        if self.life.is_active() {
+            self.observe_sleep(ctx);
+        }
     }
 
     /// The substeps of a frame of `frame_dt` seconds (see [`super::FemParameters::substeps`]

@@ -125,6 +125,23 @@ impl StepContext<'_> {
         self.ledger.moves.push((body, translation, rotation));
     }
 
+    /// Queue putting `body` to sleep in rapier (`RigidBody::sleep`: its velocities are zeroed
+    /// and rapier stops simulating it until something wakes it), applied after this stage's
+    /// impulses and displacements: a sleeping effect holds the bodies resting on it this way.
+    pub fn sleep_body(&mut self, body: RigidBodyHandle) {
+        if self.reactive(body).is_some() {
+            self.ledger.rests.push((body, true));
+        }
+    }
+
+    /// Queue waking `body` in rapier (`RigidBody::wake_up`), applied after this stage's
+    /// impulses and displacements.
+    pub fn wake_body(&mut self, body: RigidBodyHandle) {
+        if self.reactive(body).is_some() {
+            self.ledger.rests.push((body, false));
+        }
+    }
+
     /// Velocity of `body`'s material at world point `p`, including the impulses this effect
     /// queued so far in this stage (so its several contacts on one body see each other's
     /// effect; other effects' impulses of the same stage are not seen: effects are independent
@@ -165,6 +182,9 @@ pub(super) struct Ledger {
     pub(super) forces: Vec<(RigidBodyHandle, Vector, Vector)>,
     /// `(body, translation of the centre of mass, rotation vector about it)`, in push order.
     pub(super) moves: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// `(body, sleep)`: put to sleep (`true`) or woken (`false`), in push order.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub(super) rests: Vec<(RigidBodyHandle, bool)>,
     /// Velocity change `(dv, dw)` the queued impulses will cause, per body.
     pub(super) pending: HashMap<RigidBodyHandle, (Vector, Vector)>,
     /// Entries refused because they were not finite.
@@ -174,7 +194,8 @@ pub(super) struct Ledger {
 impl Ledger {
     /// Empties the ledger; returns how many impulses, forces and moves it held.
     pub(super) fn clear(&mut self) -> usize {
-        let n = self.impulses.len() + self.forces.len() + self.moves.len();
+        let n = self.impulses.len() + self.forces.len() + self.moves.len() + self.rests.len();
+        self.rests.clear();
         self.impulses.clear();
         self.forces.clear();
         self.moves.clear();
@@ -189,6 +210,7 @@ impl Ledger {
         self.impulses.append(&mut other.impulses);
         self.forces.append(&mut other.forces);
         self.moves.append(&mut other.moves);
+        self.rests.append(&mut other.rests);
         other.pending.clear();
         other.rejected = 0;
     }

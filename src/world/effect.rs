@@ -190,6 +190,16 @@ pub trait Effect: Any + Send + Sync + EffectClone {
         let _ = out;
     }
 
+    /// Whether the effect is asleep (see [`Sleep`](super::Sleep)): its stage calls then do
+    /// only the cheap check that wakes it. Default `false` (an effect that never sleeps).
+    fn is_asleep(&self) -> bool {
+        false
+    }
+
+    /// Wakes the effect if it is asleep; it is stepped again from the next frame, and the rapier
+    /// bodies that fell asleep with it are woken then. Default: nothing.
+    fn wake(&mut self) {}
+
     /// This effect as a serializable value, for [`EffectSet`](super::EffectSet)'s and
     /// [`World`](super::World)'s serde snapshots (feature `serde`). pliant's effects return
     /// their own variant of [`SavedEffect`]; a user effect returns

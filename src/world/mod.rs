@@ -30,6 +30,7 @@ mod host;
 mod lifecycle;
 mod meet;
 mod set;
+pub(crate) mod sleep;
 mod snapshot;
 mod view;
 
@@ -38,6 +39,7 @@ pub use diagnostics::{Diagnostics, EffectTiming, Health, Measure, StepTimings};
 pub use effect::{Effect, EffectClone, FrameSlice, PublishedSurface};
 pub use lifecycle::{Lifecycle, ParticleState, Rollback};
 pub use set::{EffectHandle, EffectId, EffectSet};
+pub use sleep::{Sleep, SleepState};
 #[cfg(feature = "serde")]
 pub use snapshot::{EffectRegistry, SavedEffect, SavedEffectSet, SavedWorld};
 pub use view::RapierView;

@@ -387,6 +387,25 @@ impl EffectSet {
         ledger.impulses.clear();
         ledger.pending.clear();
         ledger.rejected = 0;
+        // Bodies falling asleep with an effect (see `Sleep`): the moves and forces queued on them
+        // would wake them again (rapier), so they are dropped with them.
+        let mut slept = HashSet::new();
+        for &(h, sleep) in &ledger.rests {
+            if let Some(b) = bodies.get_mut(h) {
+                if sleep {
+                    b.sleep();
+                    slept.insert(h);
+                } else {
+                    b.wake_up(true);
+                    slept.remove(&h);
+                }
+            }
+        }
+        ledger.rests.clear();
+        if !slept.is_empty() {
+            ledger.forces.retain(|(h, _, _)| !slept.contains(h));
+            ledger.moves.retain(|(h, _, _)| !slept.contains(h));
+        }
         for &(h, dx, rot) in &ledger.moves {
             if let Some(b) = bodies.get_mut(h) {
                 let com = b.mass_properties().world_com;
