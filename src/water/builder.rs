@@ -77,6 +77,7 @@ impl ShallowWaterBuilder {
             buoyancy: Vec::new(),
             report: WaterReport::default(),
             scratch,
+            sleep: Default::default(),
         };
         water.summarise();
         Ok(water)

@@ -4,6 +4,7 @@ use rapier3d::geometry::InteractionGroups;
 
 use crate::error::{check_param, Result};
 use crate::math::Real;
+use crate::world::Sleep;
 use crate::validate::{check_count, check_iterations, MAX_FOOTPRINT_SAMPLES, MAX_WAVE_STEPS};
 
 /// Conjugate-gradient settings of the virtual-height and surface-level solves.
@@ -268,6 +269,14 @@ pub struct ShallowWaterParameters {
     pub drag: WaterDrag,
     /// Which colliders the water interacts with, as rapier's collision groups. Default: all.
     pub groups: InteractionGroups,
+    /// When the water falls asleep (no wave step, no footprint or level solve: one query of
+    /// rapier's broad phase over the pool per frame; see [`crate::world::Sleep`]): its surface
+    /// rises or falls nowhere faster than `0.05` m/s, and the dynamic bodies in it move slower
+    /// than that, for `0.5` s; the bodies at rest in it sleep with it (their buoyancy is not
+    /// needed while nothing moves). It stays awake while a pliant body floats in it, and a
+    /// rapier body moving in or into it wakes it. Default [`Sleep::ON`];
+    /// [`ShallowWaterParameters::classic`] has [`Sleep::OFF`].
+    pub sleep: Sleep,
 }
 
 impl Default for ShallowWaterParameters {
@@ -284,6 +293,7 @@ impl Default for ShallowWaterParameters {
             density: 1000.0,
             drag: WaterDrag::default(),
             groups: InteractionGroups::all(),
+            sleep: Sleep::ON,
         }
     }
 }
@@ -304,6 +314,7 @@ impl ShallowWaterParameters {
             damping: (-(c.damping as f64).ln() / dtw) as Real,
             push_rate: ((c.gamma as f64).sqrt() / dtw) as Real,
             per_step: Some(c),
+            sleep: Sleep::OFF,
             ..Self::default()
         }
     }
@@ -411,6 +422,7 @@ impl ShallowWaterParameters {
         check_param("drag.vertical", self.drag.vertical, ">= 0", |d| d >= 0.0)?;
         check_param("drag.horizontal", self.drag.horizontal, ">= 0", |d| {
             d >= 0.0
-        })
+        })?;
+        self.sleep.validate()
     }
 }

@@ -13,6 +13,7 @@ use super::report::WaterReport;
 use crate::error::{check_param, PliantError, Result};
 use crate::math::{Real, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
+use crate::world::SleepState;
 use crate::world::{
     Diagnostics, Effect, Health, Lifecycle, PublishedSurface, Rollback, StepContext,
 };
@@ -132,6 +133,8 @@ pub struct ShallowWater {
     pub(super) buoyancy: Vec<BodyBuoyancy>,
     pub(super) report: WaterReport,
     pub(super) scratch: Scratch,
+    /// Asleep or awake, and for how long it has been still.
+    pub(super) sleep: SleepState<ShallowWaterParameters>,
 }
 
 impl ShallowWater {
@@ -145,6 +148,18 @@ impl ShallowWater {
     /// The hydrostatic push on a rapier body in the last frame, if it was in the water.
     pub fn buoyancy_of(&self, body: rapier3d::dynamics::RigidBodyHandle) -> Option<&BodyBuoyancy> {
         self.buoyancy.iter().find(|b| b.body == Some(body))
+    }
+
+    /// Whether the water is asleep ([`ShallowWaterParameters::sleep`]): its frames then cost
+    /// one query of rapier's broad phase.
+    pub fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    /// Wakes the water (and, at its next frame, the rapier bodies that fell asleep with it).
+    /// Changing [`ShallowWater::params`] or [`ShallowWater::state_mut`] wakes it too.
+    pub fn wake(&mut self) {
+        self.sleep.wake();
     }
 
     /// Where the columns stand.
@@ -172,6 +187,7 @@ impl ShallowWater {
     /// [`ShallowWater::volume`]; the drift measure stays relative to the built volume.
     pub fn state_mut(&mut self) -> &mut WaterState {
         self.dirty = true;
+        self.sleep.wake();
         &mut self.state
     }
 
@@ -410,6 +426,14 @@ impl Effect for ShallowWater {
 
     fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
         self.step(ctx);
+    }
+
+    fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    fn wake(&mut self) {
+        self.sleep.wake();
     }
 
     /// The water holds up the pliant bodies in it (see the [module docs](super)).

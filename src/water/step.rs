@@ -7,12 +7,24 @@ use super::kernels::{add_laplacian, wave_step};
 use super::params::FrameWaves;
 use super::region::{for_each_region, Region};
 use super::ShallowWater;
+use crate::math::{Real, Vector};
 use crate::world::StepContext;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
 impl ShallowWater {
     /// The frame (see [`ShallowWater`] for the stages), run from
     /// [`Effect::before_rigid`](crate::world::Effect::before_rigid).
     pub(super) fn step(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() && ctx.dt > 0.0 {
+            // A pliant body floating in it keeps the water awake; edits and pushes wake it.
+            let floating = !self.scratch.immersed.footprints.is_empty();
+            let stirred = floating || self.dirty || !self.scratch.pushes.is_empty();
+            let bounds = self.sleep_bounds(ctx);
+            let groups = self.params.groups;
+            if self.sleep.stays_asleep(ctx, &self.params, bounds, groups, stirred) {
+                return;
+            }
+        }
         if !self.life.begin(&mut self.state) {
             if self.dirty {
                 // Stopped by a non-finite edit and rolled back: the summary follows.
@@ -84,6 +96,47 @@ impl ShallowWater {
         // The wave kernel's and the coupling's times are split inside `wave_steps`.
         times.summary = t4.elapsed().as_secs_f64();
         self.life.end();
+        self.observe_sleep(ctx, steps);
+    }
+
+    /// The box in which a moving rapier body wakes the sleeping water: the pool from its floor
+    /// to its highest column, grown by a frame of gravity's fall and 5 cm.
+    fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
+        let g = self.grid;
+        let far = g.point(g.nx() - 1, g.nz() - 1, 0.0);
+        let top = g.floor() + self.report.max_height as Real;
+        let margin = ctx.gravity.length() * ctx.dt * ctx.dt + 0.05;
+        let lo = Vector::new(g.origin().x, g.floor(), g.origin().z);
+        let hi = Vector::new(far.x, top.max(g.floor()), far.z);
+        Some(Aabb::new(lo, hi).loosened(margin))
+    }
+
+    /// End of an awake frame of `steps` wave steps: counts the still time (the fastest rise or
+    /// fall of a column over the last wave step, and the bodies in the pool); falling asleep
+    /// leaves the surface where it is, at rest.
+    fn observe_sleep(&mut self, ctx: &mut StepContext<'_>, steps: u32) {
+        if !self.params.sleep.enabled {
+            return;
+        }
+        let rate = if steps > 0 && self.scratch.immersed.footprints.is_empty() {
+            let dh = self
+                .state
+                .heights
+                .iter()
+                .zip(&self.state.previous)
+                .map(|(h, p)| (h - p).abs())
+                .fold(0.0, f64::max);
+            (dh * steps as f64 / ctx.dt as f64) as Real
+        } else if steps > 0 {
+            Real::INFINITY // a pliant body floats in it
+        } else {
+            0.0
+        };
+        let bounds = self.sleep_bounds(ctx);
+        let p = self.params;
+        if self.sleep.observe(ctx, &p.sleep, &p, rate, bounds, p.groups) {
+            self.state.previous.clone_from(&self.state.heights);
+        }
     }
 
     /// Stops the water: the heights go back to the last finite ones, at rest, and the summary

@@ -22,7 +22,9 @@ use rapier3d::parry::bounding_volume::Aabb;
 
 use super::StepContext;
 use crate::error::{PliantError, Result};
-use crate::math::{Real, Vector};
+use crate::math::Real;
+#[cfg(any(feature = "cloth", feature = "fem", feature = "shape-matching"))]
+use crate::math::Vector;
 
 /// When an effect falls asleep (see the [module docs](self)).
 ///
@@ -232,6 +234,7 @@ impl<P: Clone + PartialEq> SleepState<P> {
 /// are at `now`: the largest displacement over the frame divided by `dt` (rapier measures its
 /// bodies' motion the same way, by their displacement over the step: contact corrections that
 /// keep a resting vertex's velocity jittering while it stays put do not count as motion).
+#[cfg(any(feature = "cloth", feature = "fem", feature = "shape-matching"))]
 pub(crate) fn displacement_rate(now: &[Vector], start: &[Vector], dt: Real) -> Real {
     let d2 = now
         .iter()
@@ -246,6 +249,7 @@ pub(crate) fn displacement_rate(now: &[Vector], start: &[Vector], dt: Real) -> R
 }
 
 /// The fastest of `velocities` (m/s); `0` for none.
+#[cfg(any(feature = "cloth", feature = "fem", feature = "shape-matching"))]
 pub(crate) fn fastest(velocities: &[Vector]) -> Real {
     velocities.iter().map(|v| v.length()).fold(0.0, Real::max)
 }

@@ -127,6 +127,7 @@ impl ImpulseBodyBuilder {
             candidates: Vec::new(),
             rotated: Vec::with_capacity(n),
             published: Default::default(),
+            sleep: Default::default(),
         })
     }
 }

@@ -17,7 +17,22 @@ use crate::coupling::rigid::{Contact, Responder, RigidContacts, SolveParams};
 use crate::math::{cross_matrix, is_finite, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::validate::scaled_slop;
-use crate::world::{Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, StepContext};
+use crate::collision::points_aabb;
+use crate::world::{
+    Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, SleepState, StepContext,
+};
+use rapier3d::parry::bounding_volume::Aabb;
+
+/// How fast (m/s) the farthest point, `radius` (m) from the centre of mass, moved over a frame
+/// of `dt` seconds from state `a` to state `b`: `(|dx| + angle r) / dt` (rapier's measure of
+/// its bodies' motion, by displacement).
+fn rigid_displacement_rate(a: &RigidState, b: &RigidState, radius: Real, dt: Real) -> Real {
+    if dt <= 0.0 {
+        return 0.0;
+    }
+    let moved = (b.center_of_mass - a.center_of_mass).length();
+    (moved + a.rotation.angle_between(b.rotation) * radius) / dt
+}
 
 /// Position, orientation and velocities of a rigid body.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,6 +105,8 @@ pub struct ImpulseBody {
     pub(super) rotated: Vec<Vector>,
     /// The vertex buffers of its published surface.
     pub(super) published: surface::Published,
+    /// Asleep or awake, and for how long it has been still.
+    pub(super) sleep: SleepState<ImpulseParameters>,
 }
 
 impl ImpulseBody {
@@ -101,7 +118,27 @@ impl ImpulseBody {
     /// The state, mutably and unvalidated (teleports, scripted motion, fault injection). A
     /// non-finite value stops the body at the next step.
     pub fn state_mut(&mut self) -> &mut RigidState {
+        self.sleep.wake();
         &mut self.state
+    }
+
+    /// Whether the body is asleep ([`ImpulseParameters::sleep`]): its frames then cost one
+    /// query of rapier's broad phase.
+    pub fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    /// Wakes the body (and, at its next frame, the rapier bodies that fell asleep with it).
+    /// Changing [`ImpulseBody::params`] or [`ImpulseBody::state_mut`] wakes it too.
+    pub fn wake(&mut self) {
+        self.sleep.wake();
+    }
+
+    /// The box in which a moving rapier body wakes the sleeping body: its vertices' box grown
+    /// by a frame of gravity's fall and 1 mm (the candidates' box at rest).
+    fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
+        let fall = (ctx.gravity * self.params.gravity_scale).length() * ctx.dt * ctx.dt;
+        points_aabb(&self.world_vertices(), fall + 1.0e-3)
     }
 
     /// World pose of the mesh's coordinate frame.
@@ -306,12 +343,27 @@ impl Effect for ImpulseBody {
     }
 
     fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
-        if self.life.is_active() {
+        if self.life.is_active() && !self.sleep.is_asleep() {
             self.contacts.push_support(ctx);
         }
     }
 
+    fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    fn wake(&mut self) {
+        self.sleep.wake();
+    }
+
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() && ctx.dt > 0.0 {
+            let bounds = self.sleep_bounds(ctx);
+            let groups = self.params.groups;
+            if self.sleep.stays_asleep(ctx, &self.params, bounds, groups, false) {
+                return;
+            }
+        }
         if !self
             .life
             .begin_checked(&mut self.state, self.params.validate())
@@ -359,6 +411,16 @@ impl Effect for ImpulseBody {
             }
         }
         self.life.end();
+        if self.params.sleep.enabled {
+            let radius = self.offsets.iter().map(|r| r.length()).fold(0.0, Real::max);
+            let speed = rigid_displacement_rate(self.life.saved(), &self.state, radius, ctx.dt);
+            let bounds = self.sleep_bounds(ctx);
+            let p = self.params;
+            if self.sleep.observe(ctx, &p.sleep, &p, speed, bounds, p.groups) {
+                self.state.linvel = Vector::ZERO;
+                self.state.angvel = Vector::ZERO;
+            }
+        }
     }
 
     /// The mesh's vertices moving with the body (closed), for other effects (a water's
@@ -368,6 +430,7 @@ impl Effect for ImpulseBody {
     }
 
     fn surface_moved(&mut self) {
+        self.sleep.wake();
         self.take_back();
     }
 

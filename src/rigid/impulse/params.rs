@@ -7,6 +7,7 @@ use crate::collision::ContactMaterial;
 use crate::error::{check_param, Result};
 use crate::math::{Matrix, Real, Vector};
 use crate::validate::{check_iterations, check_substeps};
+use crate::world::Sleep;
 
 /// Where an [`ImpulseBody`](super::ImpulseBody)'s mass and inertia come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,6 +88,11 @@ pub struct ImpulseParameters {
     pub gravity_scale: Real,
     /// Which colliders this body collides with, as rapier's collision groups. Default: all.
     pub groups: InteractionGroups,
+    /// When the body falls asleep (no substeps, no contact search: one query of rapier's
+    /// broad phase per frame; see [`crate::world::Sleep`]): its farthest point and the dynamic
+    /// bodies touching it slower than `0.05` m/s for `0.5` s. Default [`Sleep::ON`];
+    /// [`ImpulseParameters::classic`] has [`Sleep::OFF`].
+    pub sleep: Sleep,
 }
 
 impl Default for ImpulseParameters {
@@ -102,6 +108,7 @@ impl Default for ImpulseParameters {
             penetration_slop: 1.0e-3,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
+            sleep: Sleep::ON,
         }
     }
 }
@@ -119,6 +126,7 @@ impl ImpulseParameters {
             },
             linear_damping: 0.0667,
             angular_damping: 1.36,
+            sleep: Sleep::OFF,
             ..Self::default()
         }
     }
@@ -148,6 +156,7 @@ impl ImpulseParameters {
         check_param("penetration_slop", self.penetration_slop, ">= 0", |x| {
             x >= 0.0
         })?;
-        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
+        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)?;
+        self.sleep.validate()
     }
 }

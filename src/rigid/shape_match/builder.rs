@@ -160,6 +160,7 @@ impl ShapeMatchBuilder {
             candidates: Vec::new(),
             contacts: Default::default(),
             scratch: Scratch::default(),
+            sleep: Default::default(),
         })
     }
 }

@@ -7,7 +7,12 @@ use super::{damping_factor, RigidReport, SubstepClock};
 use crate::coupling::{particle_candidates, SurfaceMut};
 use crate::math::{outer, polar_rotation, Matrix, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
-use crate::world::{Diagnostics, Effect, Health, Lifecycle, ParticleState, Rollback, StepContext};
+use crate::collision::points_aabb;
+use crate::world::sleep::{displacement_rate, fastest};
+use crate::world::{
+    Diagnostics, Effect, Health, Lifecycle, ParticleState, Rollback, SleepState, StepContext,
+};
+use rapier3d::parry::bounding_volume::Aabb;
 
 mod builder;
 mod contacts;
@@ -64,6 +69,8 @@ pub struct ShapeMatchBody {
     candidates: Vec<ColliderHandle>,
     contacts: RigidContacts,
     scratch: Scratch,
+    /// Asleep or awake, and for how long it has been still.
+    sleep: SleepState<ShapeMatchParameters>,
 }
 
 pub(super) fn centroid(x: &[Vector], m: &[Real], total: Real) -> Vector {
@@ -100,7 +107,27 @@ impl ShapeMatchBody {
     /// Particle velocities, mutably and unvalidated (fault injection, scripted pushes). A
     /// non-finite value stops the body at the next step.
     pub fn velocities_mut(&mut self) -> &mut [Vector] {
+        self.sleep.wake();
         &mut self.state.velocities
+    }
+
+    /// Whether the body is asleep ([`ShapeMatchParameters::sleep`]): its frames then cost one
+    /// query of rapier's broad phase.
+    pub fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    /// Wakes the body (and, at its next frame, the rapier bodies that fell asleep with it).
+    /// Changing [`ShapeMatchBody::params`] or the particles' state wakes it too.
+    pub fn wake(&mut self) {
+        self.sleep.wake();
+    }
+
+    /// The box in which a moving rapier body wakes the sleeping body: its particles' box grown
+    /// by a frame of gravity's fall and 1 mm (the candidates' box at rest).
+    fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
+        let fall = (ctx.gravity * self.params.gravity_scale).length() * ctx.dt * ctx.dt;
+        points_aabb(&self.state.positions, fall + 1.0e-3)
     }
 
     /// Triangles for display (empty when built from bare particles).
@@ -258,9 +285,21 @@ impl Effect for ShapeMatchBody {
     }
 
     fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
-        if self.life.is_active() {
+        if self.life.is_active() && !self.sleep.is_asleep() {
             self.contacts.push_support(ctx);
         }
+    }
+
+    fn is_asleep(&self) -> bool {
+        self.sleep.is_asleep()
+    }
+
+    fn wake(&mut self) {
+        self.sleep.wake();
+    }
+
+    fn surface_moved(&mut self) {
+        self.sleep.wake();
     }
 
     /// The particles and, when built from a mesh, its triangles (a closed, outward surface),
@@ -284,6 +323,13 @@ impl Effect for ShapeMatchBody {
     }
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() && ctx.dt > 0.0 {
+            let bounds = self.sleep_bounds(ctx);
+            let groups = self.params.groups;
+            if self.sleep.stays_asleep(ctx, &self.params, bounds, groups, false) {
+                return;
+            }
+        }
         if !self
             .life
             .begin_checked(&mut self.state, self.params.validate())
@@ -303,12 +349,7 @@ impl Effect for ShapeMatchBody {
             self.params.gravity_scale,
             self.params.resting_speed,
         );
-        let vmax = self
-            .state
-            .velocities
-            .iter()
-            .map(|v| v.length())
-            .fold(0.0, Real::max);
+        let vmax = fastest(&self.state.velocities);
         let sweep = (vmax + gravity.length() * ctx.dt) * ctx.dt;
         particle_candidates(
             &ctx.colliders,
@@ -329,6 +370,15 @@ impl Effect for ShapeMatchBody {
             }
         }
         self.life.end();
+        if self.params.sleep.enabled {
+            let start = &self.life.saved().positions;
+            let speed = displacement_rate(&self.state.positions, start, ctx.dt);
+            let bounds = self.sleep_bounds(ctx);
+            let p = self.params;
+            if self.sleep.observe(ctx, &p.sleep, &p, speed, bounds, p.groups) {
+                self.state.velocities.fill(Vector::ZERO);
+            }
+        }
     }
 
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {

@@ -6,6 +6,7 @@ use crate::collision::ContactMaterial;
 use crate::error::{check_param, Result};
 use crate::math::Real;
 use crate::validate::{check_iterations, check_substeps};
+use crate::world::Sleep;
 
 /// The knobs of a [`ShapeMatchBody`](super::ShapeMatchBody).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,6 +50,11 @@ pub struct ShapeMatchParameters {
     pub gravity_scale: Real,
     /// Which colliders this body collides with, as rapier's collision groups. Default: all.
     pub groups: InteractionGroups,
+    /// When the body falls asleep (no substeps, no contact search: one query of rapier's
+    /// broad phase per frame; see [`crate::world::Sleep`]): its farthest point and the dynamic
+    /// bodies touching it slower than `0.05` m/s for `0.5` s. Default [`Sleep::ON`];
+    /// [`ShapeMatchParameters::classic`] has [`Sleep::OFF`].
+    pub sleep: Sleep,
 }
 
 impl Default for ShapeMatchParameters {
@@ -64,6 +70,7 @@ impl Default for ShapeMatchParameters {
             penetration_slop: 1.0e-3,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
+            sleep: Sleep::ON,
         }
     }
 }
@@ -79,6 +86,7 @@ impl ShapeMatchParameters {
                 ..ContactMaterial::default()
             },
             linear_damping: 0.0667,
+            sleep: Sleep::OFF,
             ..Self::default()
         }
     }
@@ -103,6 +111,7 @@ impl ShapeMatchParameters {
         check_param("penetration_slop", self.penetration_slop, ">= 0", |x| {
             x >= 0.0
         })?;
-        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)
+        check_param("gravity_scale", self.gravity_scale, "finite", |_| true)?;
+        self.sleep.validate()
     }
 }
