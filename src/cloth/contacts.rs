@@ -51,7 +51,10 @@ impl Cloth {
         let speed = displacement_rate(&self.state.positions, start, ctx.dt);
         let bounds = self.sleep_bounds(ctx);
         let p = self.params;
-        if self.sleep.observe(ctx, &p.sleep, &p, speed, bounds, p.groups) {
+        if self
+            .sleep
+            .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
+        {
             self.state.velocities.fill(Vector::ZERO);
         }
     }

@@ -5,9 +5,9 @@ use rapier3d::geometry::InteractionGroups;
 use crate::collision::ContactMaterial;
 use crate::coupling::ContactParameters;
 use crate::error::{check_param, Result};
-use crate::world::Sleep;
 use crate::math::Real;
 use crate::validate::{check_iterations, check_substeps};
+use crate::world::Sleep;
 
 /// The diagonal approximation `D` of the objective's Hessian used by the implicit solver's
 /// Newton (Jacobi) steps `x <- x - D^-1 g`.

@@ -5,8 +5,8 @@
 
 use super::body::FemBody;
 use super::step::Substep;
-use crate::coupling::{particle_candidates, resolve_particle_contacts_at};
 use crate::collision::points_aabb;
+use crate::coupling::{particle_candidates, resolve_particle_contacts_at};
 use crate::math::{Real, Vector};
 use crate::world::sleep::{displacement_rate, fastest};
 use crate::world::StepContext;
@@ -57,7 +57,10 @@ impl FemBody {
         let speed = displacement_rate(&self.state.positions, start, ctx.dt);
         let bounds = self.sleep_bounds(ctx);
         let p = self.params;
-        if self.sleep.observe(ctx, &p.sleep, &p, speed, bounds, p.groups) {
+        if self
+            .sleep
+            .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
+        {
             self.state.velocities.fill(Vector::ZERO);
         }
     }

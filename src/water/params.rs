@@ -4,8 +4,8 @@ use rapier3d::geometry::InteractionGroups;
 
 use crate::error::{check_param, Result};
 use crate::math::Real;
-use crate::world::Sleep;
 use crate::validate::{check_count, check_iterations, MAX_FOOTPRINT_SAMPLES, MAX_WAVE_STEPS};
+use crate::world::Sleep;
 
 /// Conjugate-gradient settings of the virtual-height and surface-level solves.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -21,7 +21,10 @@ impl ShallowWater {
             let stirred = floating || self.dirty || !self.scratch.pushes.is_empty();
             let bounds = self.sleep_bounds(ctx);
             let groups = self.params.groups;
-            if self.sleep.stays_asleep(ctx, &self.params, bounds, groups, stirred) {
+            if self
+                .sleep
+                .stays_asleep(ctx, &self.params, bounds, groups, stirred)
+            {
                 return;
             }
         }
@@ -134,7 +137,10 @@ impl ShallowWater {
         };
         let bounds = self.sleep_bounds(ctx);
         let p = self.params;
-        if self.sleep.observe(ctx, &p.sleep, &p, rate, bounds, p.groups) {
+        if self
+            .sleep
+            .observe(ctx, &p.sleep, &p, rate, bounds, p.groups)
+        {
             self.state.previous.clone_from(&self.state.heights);
         }
     }

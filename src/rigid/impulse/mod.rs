@@ -12,12 +12,12 @@ pub use params::{ImpulseParameters, MassModel};
 use rapier3d::geometry::ColliderHandle;
 
 use super::{damping_factor, integrate_rotation, RigidReport, SubstepClock};
+use crate::collision::points_aabb;
 use crate::coupling::particle_candidates;
 use crate::coupling::rigid::{Contact, Responder, RigidContacts, SolveParams};
 use crate::math::{cross_matrix, is_finite, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::validate::scaled_slop;
-use crate::collision::points_aabb;
 use crate::world::{
     Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, SleepState, StepContext,
 };
@@ -360,7 +360,10 @@ impl Effect for ImpulseBody {
         if self.life.is_active() && ctx.dt > 0.0 {
             let bounds = self.sleep_bounds(ctx);
             let groups = self.params.groups;
-            if self.sleep.stays_asleep(ctx, &self.params, bounds, groups, false) {
+            if self
+                .sleep
+                .stays_asleep(ctx, &self.params, bounds, groups, false)
+            {
                 return;
             }
         }
@@ -416,7 +419,10 @@ impl Effect for ImpulseBody {
             let speed = rigid_displacement_rate(self.life.saved(), &self.state, radius, ctx.dt);
             let bounds = self.sleep_bounds(ctx);
             let p = self.params;
-            if self.sleep.observe(ctx, &p.sleep, &p, speed, bounds, p.groups) {
+            if self
+                .sleep
+                .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
+            {
                 self.state.linvel = Vector::ZERO;
                 self.state.angvel = Vector::ZERO;
             }

@@ -4,10 +4,10 @@
 use rapier3d::geometry::ColliderHandle;
 
 use super::{damping_factor, RigidReport, SubstepClock};
+use crate::collision::points_aabb;
 use crate::coupling::{particle_candidates, SurfaceMut};
 use crate::math::{outer, polar_rotation, Matrix, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
-use crate::collision::points_aabb;
 use crate::world::sleep::{displacement_rate, fastest};
 use crate::world::{
     Diagnostics, Effect, Health, Lifecycle, ParticleState, Rollback, SleepState, StepContext,
@@ -326,7 +326,10 @@ impl Effect for ShapeMatchBody {
         if self.life.is_active() && ctx.dt > 0.0 {
             let bounds = self.sleep_bounds(ctx);
             let groups = self.params.groups;
-            if self.sleep.stays_asleep(ctx, &self.params, bounds, groups, false) {
+            if self
+                .sleep
+                .stays_asleep(ctx, &self.params, bounds, groups, false)
+            {
                 return;
             }
         }
@@ -375,7 +378,10 @@ impl Effect for ShapeMatchBody {
             let speed = displacement_rate(&self.state.positions, start, ctx.dt);
             let bounds = self.sleep_bounds(ctx);
             let p = self.params;
-            if self.sleep.observe(ctx, &p.sleep, &p, speed, bounds, p.groups) {
+            if self
+                .sleep
+                .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
+            {
                 self.state.velocities.fill(Vector::ZERO);
             }
         }
