@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 use pliant::cloth::{ClothBuilder, ClothParameters};
 use pliant::fem::{FemBody, FemParameters, Material, TetMesh};
 use pliant::prelude::*;
+use pliant::world::Sleep;
 use rapier3d::prelude::{
     PhysicsWorld, SoftBodyBuilder, SoftBodyCellModel, SoftBodyHandle, SoftBodyMaterial,
 };
@@ -116,6 +117,10 @@ pub struct Knobs {
     pub cloth: fn(&mut ClothParameters),
     pub fem: fn(&mut FemParameters),
     pub rapier_substeps: usize,
+    /// Whether the deformables may sleep (pliant's `Sleep`, rapier's `can_sleep`). Default
+    /// `false`: rapier's soft bodies are built with `can_sleep(false)`, and pliant's effects
+    /// with `Sleep::OFF` alike.
+    pub sleep: bool,
 }
 
 impl Default for Knobs {
@@ -124,6 +129,7 @@ impl Default for Knobs {
             cloth: |_| {},
             fem: |_| {},
             rapier_substeps: 4,
+            sleep: false,
         }
     }
 }
@@ -139,10 +145,13 @@ pub fn trampoline(drop: Drop, rapier: bool, knobs: Knobs) -> Run {
         let b = SoftBodyBuilder::cloth(origin, du, dv, N as usize, N as usize)
             .mass(CLOTH_MASS)
             .pinned_particles(corners())
-            .can_sleep(false);
+            .can_sleep(knobs.sleep);
         Deformable::Rapier(world.physics.insert_soft_body(b))
     } else {
-        let mut params = ClothParameters::default();
+        let mut params = ClothParameters {
+            sleep: if knobs.sleep { Sleep::ON } else { Sleep::OFF },
+            ..ClothParameters::default()
+        };
         (knobs.cloth)(&mut params);
         let mut b = ClothBuilder::grid(origin, du, dv, N, N)
             .total_mass(CLOTH_MASS)
@@ -175,7 +184,7 @@ pub fn box_on_block(drop: Drop, rapier: bool, knobs: Knobs) -> Run {
                 ..SoftBodyMaterial::default()
             })
             .mass(BLOCK_MASS)
-            .can_sleep(false);
+            .can_sleep(knobs.sleep);
         Deformable::Rapier(world.physics.insert_soft_body(b))
     } else {
         let mesh = TetMesh::cuboid(BLOCK_HALF, [8, 4, 8])
@@ -184,6 +193,7 @@ pub fn box_on_block(drop: Drop, rapier: bool, knobs: Knobs) -> Run {
             .expect("block");
         let mut params = FemParameters {
             material: Material::from_young_poisson(5.0e5, 0.4).expect("material"),
+            sleep: if knobs.sleep { Sleep::ON } else { Sleep::OFF },
             ..FemParameters::default()
         };
         (knobs.fem)(&mut params);
