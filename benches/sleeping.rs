@@ -71,10 +71,18 @@ fn main() {
         for _ in 0..settle {
             awake.world.step();
         }
-        let name = if rapier { "rapier soft body" } else { "pliant FemBody" };
+        let name = if rapier {
+            "rapier soft body"
+        } else {
+            "pliant FemBody"
+        };
         println!(
             "{name}: {} after {settle} frames ({:.2} s)",
-            if asleep(&sleeping) { "asleep" } else { "NOT asleep" },
+            if asleep(&sleeping) {
+                "asleep"
+            } else {
+                "NOT asleep"
+            },
             settle as f64 / 60.0
         );
         runs.push((name, "asleep", sleeping, Vec::new(), Vec::new()));

@@ -157,6 +157,17 @@ fn jelly_sleeps_wakes_on_a_dropped_box_and_sleeps_again() {
         "the dropped box is not resting on the block: y {y}"
     );
     assert!(world.physics.bodies[drop].is_sleeping());
+    // A parameter change wakes it, and so does `wake()`.
+    world.effects[jelly].params.damping = 3.0;
+    world.step();
+    let woke_by_params = !world.effects[jelly].is_asleep();
+    step_until(&mut world, 900, |w| w.effects[jelly].is_asleep());
+    world.effects[jelly].wake();
+    let woke_by_call = !world.effects[jelly].is_asleep();
+    world.step();
+    let bodies_woken = !world.physics.bodies[drop].is_sleeping();
+    println!("woken by a parameter change {woke_by_params}, by wake() {woke_by_call}, its bodies woken with it {bodies_woken}");
+    assert!(woke_by_params && woke_by_call && bodies_woken);
 }
 
 /// A 1 x 1 m banner of 16 x 16 vertices hanging from a kinematic rod by its two top corners.

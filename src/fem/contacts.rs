@@ -62,6 +62,9 @@ impl FemBody {
             .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
         {
             self.state.velocities.fill(Vector::ZERO);
+            // The frame-start state becomes the resting one, so the published surface's
+            // motion over the frame (positions against it) is nil while asleep.
+            self.life.begin(&mut self.state);
         }
     }
 

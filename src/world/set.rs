@@ -198,6 +198,18 @@ impl EffectSet {
         })
     }
 
+    /// Wakes every sleeping effect ([`Effect::wake`]); each wakes the rapier bodies that slept
+    /// with it at its next frame.
+    pub fn wake_all(&mut self) {
+        for effect in self
+            .slots
+            .iter_mut()
+            .filter_map(|s| s.effect.as_deref_mut())
+        {
+            effect.wake();
+        }
+    }
+
     /// Every effect's diagnostics, in stepping order.
     pub fn diagnostics(&self) -> Vec<(EffectId, &'static str, Diagnostics)> {
         self.iter()

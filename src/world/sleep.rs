@@ -15,6 +15,19 @@
 //! one) is in them, when a body it is attached to moves, when its parameters change, when
 //! another effect's contact moves its surface, or on `wake()`. Waking, it wakes the rapier
 //! bodies that fell asleep with it.
+//!
+//! Falling asleep, an effect drops what it queued this frame on the bodies that sleep with it
+//! besides impulses (forces for the next step, and the displacements of
+//! [`StepContext::displace_body`]): rapier wakes a body that is moved while asleep (its
+//! contacts are recomputed). Such a body therefore stays where rapier's last step put it, at
+//! most one frame of gravity's fall, `|g| dt²` (2.7 mm at 1/60 s), below where the
+//! displacement would have put it (2.3 mm measured on the `jelly` scene's boxes), and stays
+//! there while asleep.
+//!
+//! Costs: awake with sleeping on, one query of rapier's broad phase and a pass over the
+//! vertices per frame; asleep, one query (and the cloth's look at its pins). Sleeping off
+//! ([`Sleep::OFF`]) costs nothing, and an effect that has not fallen asleep steps bitwise as
+//! with sleeping off.
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::InteractionGroups;

@@ -425,6 +425,8 @@ impl Effect for ImpulseBody {
             {
                 self.state.linvel = Vector::ZERO;
                 self.state.angvel = Vector::ZERO;
+                // The frame-start state becomes the resting one (see the FEM body's).
+                self.life.begin(&mut self.state);
             }
         }
     }

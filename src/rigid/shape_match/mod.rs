@@ -383,6 +383,8 @@ impl Effect for ShapeMatchBody {
                 .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
             {
                 self.state.velocities.fill(Vector::ZERO);
+                // The frame-start state becomes the resting one (see the FEM body's).
+                self.life.begin(&mut self.state);
             }
         }
     }
