@@ -133,7 +133,8 @@ pub mod prelude {
     #[cfg(feature = "water")]
     pub use crate::water::{ShallowWater, ShallowWaterParameters};
     pub use crate::world::{
-        Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, StepContext, World,
+        Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, Sleep, StepContext,
+        World,
     };
     pub use rapier3d::math::{Pose, Real, Rotation, Vector};
     pub use rapier3d::prelude::{

@@ -268,12 +268,20 @@ fn blow_up_frame_gives_the_box_nothing() {
     for f in 0..120 {
         let v0 = world.physics.bodies[bh].linvel();
         let y0 = world.physics.bodies[bh].translation().y;
+        // Block and box may have fallen asleep together in the first second (sleeping is on
+        // by default): the parameter change wakes them, the box at the end of that frame,
+        // so rapier's step of that frame does not move it.
+        let gravity = if world.physics.bodies[bh].is_sleeping() {
+            Vector::ZERO
+        } else {
+            world.physics.gravity / 60.0
+        };
         world.step();
         let v1 = world.physics.bodies[bh].linvel();
         if stopped.is_none() && !world.effects[h].health().is_active() {
             stopped = Some(f);
             // rapier's gravity only (the box is not touching anything else).
-            let kick = (v1 - v0 - world.physics.gravity / 60.0).length();
+            let kick = (v1 - v0 - gravity).length();
             assert!(kick < 1e-3, "the box got {kick} m/s from the blow-up frame");
             // Nor was it moved: no displacement of the co-integrated contact reached it.
             let y = world.physics.bodies[bh].translation().y;

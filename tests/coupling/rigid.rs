@@ -704,6 +704,9 @@ fn collision_with_a_free_box_balances_momentum_and_loses_energy() {
                     let mut p = ImpulseParameters::default();
                     p.material.restitution = e;
                     p.material.friction = 0.5;
+                    // Momentum to 1e-6: a body left at rest would fall asleep and have its
+                    // last micro-velocity zeroed, as rapier's bodies do.
+                    p.sleep = Sleep::OFF;
                     let volume = 0.125;
                     Body::Impulse(
                         w.effects.insert(
@@ -722,6 +725,7 @@ fn collision_with_a_free_box_balances_momentum_and_loses_energy() {
                     let mut p = ShapeMatchParameters::default();
                     p.material.restitution = e;
                     p.material.friction = 0.5;
+                    p.sleep = Sleep::OFF;
                     Body::ShapeMatch(
                         w.effects.insert(
                             ShapeMatchBody::builder(spec.mesh)
