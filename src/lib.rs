@@ -133,8 +133,7 @@ pub mod prelude {
     #[cfg(feature = "water")]
     pub use crate::water::{ShallowWater, ShallowWaterParameters};
     pub use crate::world::{
-        Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, Sleep, StepContext,
-        World,
+        Diagnostics, Effect, EffectHandle, EffectSet, Health, RapierView, Sleep, StepContext, World,
     };
     pub use rapier3d::math::{Pose, Real, Rotation, Vector};
     pub use rapier3d::prelude::{

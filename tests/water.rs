@@ -1057,7 +1057,12 @@ fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
 /// 0.9 % short at 60 Hz on 0.1 m columns).
 #[test]
 fn standing_wave_has_the_wave_speed_and_damping_at_any_frame_rate_and_spacing() {
-    let p = ShallowWaterParameters::default();
+    // The decay is followed down to a few millimetres a second, where a default pool would
+    // fall asleep (`Sleep`, 0.05 m/s): sleeping off.
+    let p = ShallowWaterParameters {
+        sleep: Sleep::OFF,
+        ..ShallowWaterParameters::default()
+    };
     for (dx, hz) in [
         (0.1, 60.0),
         (0.1, 30.0),
