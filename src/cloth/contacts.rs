@@ -15,7 +15,7 @@ use crate::coupling::{
 };
 use crate::math::{Real, Vector};
 use crate::par::{self, Grain};
-use crate::world::sleep::{displacement_rate, fastest};
+use crate::world::sleep::{fastest, resting_bounds};
 use crate::world::StepContext;
 
 impl Cloth {
@@ -23,8 +23,12 @@ impl Cloth {
     /// rest).
     fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
         let p = &self.params;
-        let fall = (ctx.gravity * p.gravity_scale).length() * ctx.dt * ctx.dt;
-        points_aabb(&self.state.positions, fall + p.contact.thickness + 1.0e-3)
+        resting_bounds(
+            &self.state.positions,
+            ctx,
+            p.gravity_scale,
+            p.contact.thickness + 1.0e-3,
+        )
     }
 
     /// Start of a frame: `true` if the cloth stays asleep (see [`crate::world::Sleep`]); a pin
@@ -42,24 +46,13 @@ impl Cloth {
             .stays_asleep(ctx, &self.params, bounds, groups, moved)
     }
 
-    /// End of an awake frame: counts the still time; falling asleep zeroes the velocities.
+    /// End of an awake frame: counts the still time (see [`crate::world::Sleep`]).
     pub(super) fn observe_sleep(&mut self, ctx: &mut StepContext<'_>) {
-        if !self.params.sleep.enabled || !self.life.is_active() {
-            return;
-        }
-        let start = &self.life.saved().positions;
-        let speed = displacement_rate(&self.state.positions, start, ctx.dt);
         let bounds = self.sleep_bounds(ctx);
         let p = self.params;
-        if self
-            .sleep
-            .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
-        {
-            self.state.velocities.fill(Vector::ZERO);
-            // The frame-start state becomes the resting one, so the published surface's
-            // motion over the frame (positions against it) is nil while asleep.
-            self.life.begin(&mut self.state);
-        }
+        let (state, life) = (&mut self.state, &mut self.life);
+        self.sleep
+            .observe_particles(ctx, &p.sleep, &p, p.groups, bounds, state, life);
     }
 
     /// The candidate colliders of the frame, once per frame: those near the cloth's bounds

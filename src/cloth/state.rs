@@ -380,13 +380,7 @@ impl Effect for Cloth {
         self.params.substeps.max(1)
     }
 
-    fn is_asleep(&self) -> bool {
-        self.sleep.is_asleep()
-    }
-
-    fn wake(&mut self) {
-        self.sleep.wake();
-    }
+    crate::world::sleep::sleep_methods!();
 
     fn surface_moved(&mut self) {
         self.sleep.wake();

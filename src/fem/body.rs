@@ -281,13 +281,7 @@ impl Effect for FemBody {
         self.step_slice(ctx, slice);
     }
 
-    fn is_asleep(&self) -> bool {
-        self.sleep.is_asleep()
-    }
-
-    fn wake(&mut self) {
-        self.sleep.wake();
-    }
+    crate::world::sleep::sleep_methods!();
 
     fn surface_moved(&mut self) {
         self.sleep.wake();

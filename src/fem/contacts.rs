@@ -5,10 +5,9 @@
 
 use super::body::FemBody;
 use super::step::Substep;
-use crate::collision::points_aabb;
 use crate::coupling::{particle_candidates, resolve_particle_contacts_at};
 use crate::math::{Real, Vector};
-use crate::world::sleep::{displacement_rate, fastest};
+use crate::world::sleep::{fastest, resting_bounds};
 use crate::world::StepContext;
 use rapier3d::parry::bounding_volume::Aabb;
 
@@ -36,8 +35,13 @@ impl FemBody {
     /// The box in which a moving rapier body wakes the sleeping body (the candidates' box at
     /// rest).
     fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
-        let g = ctx.gravity * self.params.gravity_scale;
-        points_aabb(&self.state.positions, self.candidate_margin(0.0, g, ctx.dt))
+        let margin = self.params.contact.thickness + 0.05 * self.rest.size.min(1.0);
+        resting_bounds(
+            &self.state.positions,
+            ctx,
+            self.params.gravity_scale,
+            margin,
+        )
     }
 
     /// Start of a frame: `true` if the body stays asleep (see [`crate::world::Sleep`]).
@@ -48,24 +52,13 @@ impl FemBody {
             .stays_asleep(ctx, &self.params, bounds, groups, false)
     }
 
-    /// End of an awake frame: counts the still time; falling asleep zeroes the velocities.
+    /// End of an awake frame: counts the still time (see [`crate::world::Sleep`]).
     pub(super) fn observe_sleep(&mut self, ctx: &mut StepContext<'_>) {
-        if !self.params.sleep.enabled {
-            return;
-        }
-        let start = &self.life.saved().positions;
-        let speed = displacement_rate(&self.state.positions, start, ctx.dt);
         let bounds = self.sleep_bounds(ctx);
         let p = self.params;
-        if self
-            .sleep
-            .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
-        {
-            self.state.velocities.fill(Vector::ZERO);
-            // The frame-start state becomes the resting one, so the published surface's
-            // motion over the frame (positions against it) is nil while asleep.
-            self.life.begin(&mut self.state);
-        }
+        let (state, life) = (&mut self.state, &mut self.life);
+        self.sleep
+            .observe_particles(ctx, &p.sleep, &p, p.groups, bounds, state, life);
     }
 
     /// The contacts of one substep: vertices against every candidate collider, then the

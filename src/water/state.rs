@@ -428,13 +428,7 @@ impl Effect for ShallowWater {
         self.step(ctx);
     }
 
-    fn is_asleep(&self) -> bool {
-        self.sleep.is_asleep()
-    }
-
-    fn wake(&mut self) {
-        self.sleep.wake();
-    }
+    crate::world::sleep::sleep_methods!();
 
     /// The water holds up the pliant bodies in it (see the [module docs](super)).
     fn acts_on_surfaces(&self) -> bool {

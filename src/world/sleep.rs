@@ -34,10 +34,11 @@ use rapier3d::geometry::InteractionGroups;
 use rapier3d::parry::bounding_volume::Aabb;
 
 use super::StepContext;
-use crate::error::{PliantError, Result};
-use crate::math::Real;
 #[cfg(any(feature = "cloth", feature = "fem", feature = "shape-matching"))]
-use crate::math::Vector;
+use super::{Lifecycle, ParticleState};
+use crate::collision::points_aabb;
+use crate::error::{PliantError, Result};
+use crate::math::{Real, Vector};
 
 /// When an effect falls asleep (see the [module docs](self)).
 ///
@@ -223,7 +224,8 @@ impl<P: Clone + PartialEq> SleepState<P> {
                 held.push(h);
             }
         }
-        if !(fastest < sleep.threshold) {
+        // A NaN speed counts as motion.
+        if fastest.is_nan() || fastest >= sleep.threshold {
             self.still = 0.0;
             return false;
         }
@@ -266,6 +268,62 @@ pub(crate) fn displacement_rate(now: &[Vector], start: &[Vector], dt: Real) -> R
 pub(crate) fn fastest(velocities: &[Vector]) -> Real {
     velocities.iter().map(|v| v.length()).fold(0.0, Real::max)
 }
+
+/// The box in which a moving rapier body wakes a sleeping effect made of `points`: their
+/// bounds grown by one frame of the effect's fall, `|g gravity_scale| dt²`, and `margin` (m).
+pub(crate) fn resting_bounds(
+    points: &[Vector],
+    ctx: &StepContext<'_>,
+    gravity_scale: Real,
+    margin: Real,
+) -> Option<Aabb> {
+    let fall = (ctx.gravity * gravity_scale).length() * ctx.dt * ctx.dt;
+    points_aabb(points, fall + margin)
+}
+
+#[cfg(any(feature = "cloth", feature = "fem", feature = "shape-matching"))]
+impl<P: Clone + PartialEq> SleepState<P> {
+    /// [`SleepState::observe`] for an effect made of particles (cloth, FEM body,
+    /// shape-matching body), its motion the largest displacement over the frame (from the
+    /// frame-start state its `life` saved). Falling asleep zeroes the velocities and makes the
+    /// resting state the frame-start one, so the published surface's motion over the frame
+    /// (positions against it) is nil while asleep.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn observe_particles(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        sleep: &Sleep,
+        params: &P,
+        groups: InteractionGroups,
+        bounds: Option<Aabb>,
+        state: &mut ParticleState,
+        life: &mut Lifecycle<ParticleState>,
+    ) {
+        if !sleep.enabled || !life.is_active() {
+            return;
+        }
+        let speed = displacement_rate(&state.positions, &life.saved().positions, ctx.dt);
+        if self.observe(ctx, sleep, params, speed, bounds, groups) {
+            state.velocities.fill(Vector::ZERO);
+            life.begin(state);
+        }
+    }
+}
+
+/// `fn is_asleep` and `fn wake` of an [`Effect`](super::Effect) impl, for an effect whose
+/// [`SleepState`] is its field `sleep`.
+macro_rules! sleep_methods {
+    () => {
+        fn is_asleep(&self) -> bool {
+            self.sleep.is_asleep()
+        }
+
+        fn wake(&mut self) {
+            self.sleep.wake();
+        }
+    };
+}
+pub(crate) use sleep_methods;
 
 /// Whether an awake dynamic body or a moving kinematic one has a collider in `bounds`.
 fn moving_body_in(ctx: &StepContext<'_>, bounds: &Aabb, groups: InteractionGroups) -> bool {

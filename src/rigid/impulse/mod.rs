@@ -12,12 +12,12 @@ pub use params::{ImpulseParameters, MassModel};
 use rapier3d::geometry::ColliderHandle;
 
 use super::{damping_factor, integrate_rotation, RigidReport, SubstepClock};
-use crate::collision::points_aabb;
 use crate::coupling::particle_candidates;
 use crate::coupling::rigid::{Contact, Responder, RigidContacts, SolveParams};
 use crate::math::{cross_matrix, is_finite, Matrix, Pose, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
 use crate::validate::scaled_slop;
+use crate::world::sleep::{resting_bounds, sleep_methods};
 use crate::world::{
     Diagnostics, Effect, Health, Lifecycle, Measure, Rollback, SleepState, StepContext,
 };
@@ -137,8 +137,12 @@ impl ImpulseBody {
     /// The box in which a moving rapier body wakes the sleeping body: its vertices' box grown
     /// by a frame of gravity's fall and 1 mm (the candidates' box at rest).
     fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
-        let fall = (ctx.gravity * self.params.gravity_scale).length() * ctx.dt * ctx.dt;
-        points_aabb(&self.world_vertices(), fall + 1.0e-3)
+        resting_bounds(
+            &self.world_vertices(),
+            ctx,
+            self.params.gravity_scale,
+            1.0e-3,
+        )
     }
 
     /// World pose of the mesh's coordinate frame.
@@ -348,13 +352,7 @@ impl Effect for ImpulseBody {
         }
     }
 
-    fn is_asleep(&self) -> bool {
-        self.sleep.is_asleep()
-    }
-
-    fn wake(&mut self) {
-        self.sleep.wake();
-    }
+    sleep_methods!();
 
     fn after_rigid(&mut self, ctx: &mut StepContext<'_>) {
         if self.life.is_active() && ctx.dt > 0.0 {

@@ -4,11 +4,10 @@
 use rapier3d::geometry::ColliderHandle;
 
 use super::{damping_factor, RigidReport, SubstepClock};
-use crate::collision::points_aabb;
 use crate::coupling::{particle_candidates, SurfaceMut};
 use crate::math::{outer, polar_rotation, Matrix, Real, Rotation, Vector};
 use crate::mesh::{FrameMesh, MeshKind};
-use crate::world::sleep::{displacement_rate, fastest};
+use crate::world::sleep::{fastest, resting_bounds, sleep_methods};
 use crate::world::{
     Diagnostics, Effect, Health, Lifecycle, ParticleState, Rollback, SleepState, StepContext,
 };
@@ -126,8 +125,12 @@ impl ShapeMatchBody {
     /// The box in which a moving rapier body wakes the sleeping body: its particles' box grown
     /// by a frame of gravity's fall and 1 mm (the candidates' box at rest).
     fn sleep_bounds(&self, ctx: &StepContext<'_>) -> Option<Aabb> {
-        let fall = (ctx.gravity * self.params.gravity_scale).length() * ctx.dt * ctx.dt;
-        points_aabb(&self.state.positions, fall + 1.0e-3)
+        resting_bounds(
+            &self.state.positions,
+            ctx,
+            self.params.gravity_scale,
+            1.0e-3,
+        )
     }
 
     /// Triangles for display (empty when built from bare particles).
@@ -290,13 +293,7 @@ impl Effect for ShapeMatchBody {
         }
     }
 
-    fn is_asleep(&self) -> bool {
-        self.sleep.is_asleep()
-    }
-
-    fn wake(&mut self) {
-        self.sleep.wake();
-    }
+    sleep_methods!();
 
     fn surface_moved(&mut self) {
         self.sleep.wake();
@@ -373,20 +370,11 @@ impl Effect for ShapeMatchBody {
             }
         }
         self.life.end();
-        if self.params.sleep.enabled {
-            let start = &self.life.saved().positions;
-            let speed = displacement_rate(&self.state.positions, start, ctx.dt);
-            let bounds = self.sleep_bounds(ctx);
-            let p = self.params;
-            if self
-                .sleep
-                .observe(ctx, &p.sleep, &p, speed, bounds, p.groups)
-            {
-                self.state.velocities.fill(Vector::ZERO);
-                // The frame-start state becomes the resting one (see the FEM body's).
-                self.life.begin(&mut self.state);
-            }
-        }
+        let bounds = self.sleep_bounds(ctx);
+        let p = self.params;
+        let (state, life) = (&mut self.state, &mut self.life);
+        self.sleep
+            .observe_particles(ctx, &p.sleep, &p, p.groups, bounds, state, life);
     }
 
     fn frame_meshes(&self, out: &mut Vec<FrameMesh>) {
