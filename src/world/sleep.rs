@@ -1,33 +1,5 @@
 //! Sleeping effects: the [`Sleep`] parameters every effect carries and the [`SleepState`]
-//! machine they share.
-//!
-//! The rule follows rapier's (`RigidBodyActivation` and its island manager): an effect whose
-//! motion stays below [`Sleep::threshold`] for [`Sleep::time_until_sleep`] falls asleep, and
-//! the rapier bodies touching it fall asleep with it, as the bodies of one rapier island sleep
-//! together. "Touching" is measured cheaply and conservatively: a dynamic body with a collider
-//! whose bounds overlap the effect's bounds grown by a margin. The effect may sleep only when
-//! each of those bodies moves slower than the threshold too (its farthest point, `|v| + |w| r`,
-//! `r` the half-diagonal of its collider's bounds); a box resting on a jelly then sleeps in
-//! rapier with the jelly and does not sink, since neither moves.
-//!
-//! Asleep, an effect's step is one query of rapier's broad phase over its bounds (no solver
-//! iteration, no contact search): it wakes when an awake dynamic body (or a moving kinematic
-//! one) is in them, when a body it is attached to moves, when its parameters change, when
-//! another effect's contact moves its surface, or on `wake()`. Waking, it wakes the rapier
-//! bodies that fell asleep with it.
-//!
-//! Falling asleep, an effect drops what it queued this frame on the bodies that sleep with it
-//! besides impulses (forces for the next step, and the displacements of
-//! [`StepContext::displace_body`]): rapier wakes a body that is moved while asleep (its
-//! contacts are recomputed). Such a body therefore stays where rapier's last step put it, at
-//! most one frame of gravity's fall, `|g| dt²` (2.7 mm at 1/60 s), below where the
-//! displacement would have put it (2.3 mm measured on the `jelly` scene's boxes), and stays
-//! there while asleep.
-//!
-//! Costs: awake with sleeping on, one query of rapier's broad phase and a pass over the
-//! vertices per frame; asleep, one query (and the cloth's look at its pins). Sleeping off
-//! ([`Sleep::OFF`]) costs nothing, and an effect that has not fallen asleep steps bitwise as
-//! with sleeping off.
+//! machine they share (the rule is in [`Sleep`]'s docs).
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::InteractionGroups;
@@ -40,9 +12,41 @@ use crate::collision::points_aabb;
 use crate::error::{PliantError, Result};
 use crate::math::{Real, Vector};
 
-/// When an effect falls asleep (see the [module docs](self)).
+/// When an effect falls asleep, and what wakes it.
 ///
 /// Defaults are rapier's for its rigid bodies (`RigidBodyActivation`): 0.05 m/s for 0.5 s.
+///
+/// The rule follows rapier's (`RigidBodyActivation` and its island manager): an effect whose
+/// motion stays below [`Sleep::threshold`] for [`Sleep::time_until_sleep`] falls asleep, and
+/// the rapier bodies touching it fall asleep with it, as the bodies of one rapier island sleep
+/// together. "Touching" is measured cheaply and conservatively: a dynamic body with a collider
+/// whose bounds overlap the effect's bounds grown by a margin. The effect's motion is measured
+/// as rapier measures its bodies', by displacement: the largest distance a vertex (or a rigid
+/// body's farthest point, or a water column's surface) moved over the frame, divided by the
+/// frame's `dt` (contact corrections that keep a resting vertex's velocity jittering while it
+/// stays put do not count). The effect may sleep only when each of those bodies moves slower
+/// than the threshold too (the fastest corner of its collider's bounds, at the velocity the
+/// effect's queued impulses leave it); a box resting on a jelly then sleeps in rapier with the
+/// jelly and does not sink, since neither moves.
+///
+/// Asleep, an effect's step is one query of rapier's broad phase over its bounds (no solver
+/// iteration, no contact search): it wakes when an awake dynamic body (or a moving kinematic
+/// one) is in them, when a body it is attached to moves, when its parameters change, when
+/// another effect's contact moves its surface, or on `wake()`. Waking, it wakes the rapier
+/// bodies that fell asleep with it.
+///
+/// Falling asleep, an effect drops what it queued this frame on the bodies that sleep with it
+/// besides impulses (forces for the next step, and the displacements of
+/// [`StepContext::displace_body`]): rapier wakes a body that is moved while asleep (its
+/// contacts are recomputed). Such a body therefore stays where rapier's last step put it, at
+/// most one frame of gravity's fall, `|g| dt²` (2.7 mm at 1/60 s), below where the
+/// displacement would have put it (2.3 mm measured on the `jelly` scene's boxes), and stays
+/// there while asleep.
+///
+/// Costs: awake with sleeping on, one query of rapier's broad phase and a pass over the
+/// vertices per frame; asleep, one query (and the cloth's look at its pins). Sleeping off
+/// ([`Sleep::OFF`]) costs nothing, and an effect that has not fallen asleep steps bitwise as
+/// with sleeping off.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Sleep {
