@@ -198,6 +198,18 @@ impl EffectSet {
         })
     }
 
+    /// Wakes every sleeping effect ([`Effect::wake`]); each wakes the rapier bodies that slept
+    /// with it at its next frame.
+    pub fn wake_all(&mut self) {
+        for effect in self
+            .slots
+            .iter_mut()
+            .filter_map(|s| s.effect.as_deref_mut())
+        {
+            effect.wake();
+        }
+    }
+
     /// Every effect's diagnostics, in stepping order.
     pub fn diagnostics(&self) -> Vec<(EffectId, &'static str, Diagnostics)> {
         self.iter()
@@ -395,6 +407,25 @@ impl EffectSet {
         ledger.impulses.clear();
         ledger.pending.clear();
         ledger.rejected = 0;
+        // Bodies falling asleep with an effect (see `Sleep`): the moves and forces queued on them
+        // would wake them again (rapier), so they are dropped with them.
+        let mut slept = HashSet::new();
+        for &(h, sleep) in &ledger.rests {
+            if let Some(b) = bodies.get_mut(h) {
+                if sleep {
+                    b.sleep();
+                    slept.insert(h);
+                } else {
+                    b.wake_up(true);
+                    slept.remove(&h);
+                }
+            }
+        }
+        ledger.rests.clear();
+        if !slept.is_empty() {
+            ledger.forces.retain(|(h, _, _)| !slept.contains(h));
+            ledger.moves.retain(|(h, _, _)| !slept.contains(h));
+        }
         for &(h, dx, rot) in &ledger.moves {
             if let Some(b) = bodies.get_mut(h) {
                 let com = b.mass_properties().world_com;
