@@ -273,8 +273,14 @@ impl Effect for FemBody {
     /// [`super::SurfaceCoupling::support`]).
     fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
         if self.life.is_active() {
-            let params = self.params.surface;
-            self.scratch.surface.push_support(ctx, &params);
+            if self.sleep.is_asleep() {
+                // Asleep, the bodies resting on it sleep in rapier too: a support force would
+                // wake them, and after the nap it would be stale.
+                self.scratch.surface.forget_support();
+            } else {
+                let params = self.params.surface;
+                self.scratch.surface.push_support(ctx, &params);
+            }
         }
     }
 

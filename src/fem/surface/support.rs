@@ -46,6 +46,13 @@ impl SurfaceContacts {
         }
     }
 
+    /// Drops the supports (the body is asleep): the next awake frame starts without one.
+    pub(crate) fn forget_support(&mut self) {
+        self.last.clear();
+        self.prev.clear();
+        self.support.clear();
+    }
+
     /// Starts a frame of substeps of `dt` (s): no body has moved off rapier's path yet; each
     /// body supported in stage 1 gets its shadow, with the support's share per substep.
     pub(crate) fn begin_frame(&mut self, ctx: &StepContext<'_>, dt: Real) {
