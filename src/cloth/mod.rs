@@ -133,7 +133,7 @@ mod tests;
 pub use builder::{ClothBuilder, Pin, PinTarget};
 pub use params::{
     Chebyshev, ClothParameters, ClothSolver, DiagonalHessian, SpectralRadius, StrainLimits,
-    TriangleContacts,
+    TriangleContacts, AUTO_SUBSTEPS_MAX,
 };
 pub use rest::{ClothRest, Spring, SpringKind, DEGENERATE_SPRING_RATIO};
 pub use solve::ImplicitReport;

@@ -342,6 +342,75 @@ pub struct ClothParameters {
     /// [`ClothParameters::classic`] `false`. Cost: one pass over the vertices per substep in
     /// flight; nothing to catching or resting (it is off while anything touches the cloth).
     pub exact_free_flight: bool,
+    /// Automatic solver steps: `Some(r)` splits each substep into as many solver steps as
+    /// make the *stiffness ratio* of a solver step `h`, `4 k h^2 / m + 4 c h` (`k` the
+    /// [`ClothParameters::stiffness`], `m` the mean mass of the free vertices, `c` the
+    /// [`ClothParameters::spring_damping`] rate), at most `r` (up to [`AUTO_SUBSTEPS_MAX`] in
+    /// all). Each solver step runs the solve (with its clamps), the velocities and the pins'
+    /// and clamps' reactions; the vertex and triangle contacts run once per substep, after
+    /// the last of its solver steps. The ratio is how much stiffer a vertex's springs are
+    /// than its inertia on the implicit solver's diagonal: the fixed iterations converge only
+    /// while it is small (`8.9` for the classic 1 kg per vertex at 1/60 s; about `740` for a
+    /// fabric-weight cloth of 0.3 kg/m² on a 0.2 m grid at `k = 8000`, where 32 iterations
+    /// leave half the residual and the cloth sags 0.6–0.9 m under its own weight). Default
+    /// `None` (off: the substeps as given), and [`ClothParameters::classic`] `None`.
+    ///
+    /// Not yet a default because the coupling does not hold with it: at `Some(20)` the
+    /// fabric-weight trampoline of the coupling suite (7 solver steps per frame) holds its
+    /// shape and catches the bodies, but the lagged contact reactions, summed over the
+    /// solver steps against a body that rapier moves only once per frame, throw a 1 kg ball
+    /// off at 40–80 m/s, and the PBD cloth lets a 10 kg box corner-first through. Cost:
+    /// linear in the solver steps it adds.
+    pub max_stiffness_ratio: Option<Real>,
+    /// Implicit solver: start each substep's iterations from the prediction with gravity,
+    /// `x + h v + h^2 g`, rather than `x + h v`, so that iterations that stop short of
+    /// convergence still apply gravity in full (the springs' correction is what is left
+    /// unconverged). Without it a cloth whose solve does not converge within its iterations
+    /// falls and swings down slowly (a cloth hung by one edge at the old default of 1 kg per
+    /// vertex: 0.535 m after 1 s). Default `true`; [`ClothParameters::classic`] `false`. Cost:
+    /// none.
+    pub predict_gravity: bool,
+    /// PBD: weight each edge's correction by `1 / (alpha + max(n_a, n_b))` at both its ends
+    /// (`n` the vertices' edge counts), so that the two ends of every edge move by equal and
+    /// opposite momenta and every iteration conserves the cloth's linear momentum exactly
+    /// (the classic Jacobi blend divides by each vertex's own count, so an edge between a
+    /// boundary and an interior vertex pushes its ends unequally: a free cloth hit by a ball
+    /// gains momentum, 1.2e-1 of the ball's in the coupling suite's collision). Default `true`;
+    /// [`ClothParameters::classic`] `false`. Cost: none.
+    pub pbd_balanced: bool,
+    /// Velocities after each solver step from the step's displacement beyond the prediction
+    /// (`v + delta / h`) rather than from the difference of the positions (`(x - x0) / h`): the
+    /// same in exact arithmetic, but the difference of two f32 positions far from the origin
+    /// loses the small per-step change (a cloth falling at 50 m with 7 solver steps of 1/420 s
+    /// was 10 % short of `g`). Default `true`; [`ClothParameters::classic`] `false`. Cost: none.
+    pub displacement_velocities: bool,
+}
+
+/// The most substeps [`ClothParameters::max_stiffness_ratio`] adds to a frame.
+pub const AUTO_SUBSTEPS_MAX: u32 = 64;
+
+impl ClothParameters {
+    /// The substeps of a frame of `dt` (s) for a cloth whose free vertices weigh `mean_mass`
+    /// (kg) on average: [`ClothParameters::substeps`], raised by
+    /// [`ClothParameters::max_stiffness_ratio`].
+    pub fn frame_substeps(&self, dt: Real, mean_mass: Real) -> u32 {
+        let given = self.substeps.max(1);
+        let Some(r) = self.max_stiffness_ratio else {
+            return given;
+        };
+        if !(mean_mass > 0.0) || !(dt > 0.0) {
+            return given;
+        }
+        let ratio = |n: u32| {
+            let h = dt / n as Real;
+            4.0 * self.stiffness * h * h / mean_mass + 4.0 * self.spring_damping * h
+        };
+        let mut n = given;
+        while n < AUTO_SUBSTEPS_MAX.max(given) && ratio(n) > r {
+            n += 1;
+        }
+        n
+    }
 }
 
 impl Default for ClothParameters {
@@ -371,6 +440,10 @@ impl Default for ClothParameters {
             record_residuals: false,
             stretch_limit: Some(0.1),
             exact_free_flight: true,
+            max_stiffness_ratio: None,
+            predict_gravity: true,
+            pbd_balanced: true,
+            displacement_velocities: true,
         }
     }
 }
@@ -388,6 +461,10 @@ impl ClothParameters {
             spring_damping: 0.0,
             stretch_limit: None,
             exact_free_flight: false,
+            max_stiffness_ratio: None,
+            predict_gravity: false,
+            pbd_balanced: false,
+            displacement_velocities: false,
             ..Self::default()
         }
     }
@@ -457,6 +534,11 @@ impl ClothParameters {
         check_substeps("substeps", self.substeps)?;
         if let Some(s) = self.stretch_limit {
             check_param("stretch_limit", s, ">= 0", |x| x >= 0.0)?;
+        }
+        if let Some(r) = self.max_stiffness_ratio {
+            check_param("max_stiffness_ratio", r, "finite and > 0", |x| {
+                x.is_finite() && x > 0.0
+            })?;
         }
         self.contact.validate()?;
         check_param("sweep_reach", self.sweep_reach, ">= 0 (m)", |x| x >= 0.0)?;

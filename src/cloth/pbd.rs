@@ -13,7 +13,10 @@ use crate::par::{self, Grain};
 
 /// One Jacobi PBD iteration over all free vertices, from `x` into `next`, projecting clamped
 /// vertices onto their contact planes (and adding that push to `ws.clamp_push`); returns the
-/// `f64` norm of the correction (m).
+/// `f64` norm of the correction (m). Each vertex moves to the blend
+/// `(alpha x_i + sum of its active edges' targets) / (alpha + their count)`, or with `balanced`
+/// by `sum (t_ij - x_i) / (alpha + max(n_i, n_j))` (`n` the vertices' edge counts): the same
+/// weight at both ends of an edge, so the edge's two moves carry equal and opposite momenta.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pbd_iteration(
     rest: &ClothRest,
@@ -23,6 +26,7 @@ pub(super) fn pbd_iteration(
     ws: &mut Workspace,
     alpha: Real,
     limits: StrainLimits,
+    balanced: bool,
 ) -> f64 {
     let Workspace {
         partials,
@@ -52,6 +56,8 @@ pub(super) fn pbd_iteration(
                 }
                 let mut sum = xi * alpha;
                 let mut count = alpha;
+                let mut moved = Vector::ZERO;
+                let ni = rest.slots(i).len();
                 for s in rest.slots(i) {
                     let j = rest.inc_other[s] as usize;
                     let xj = x[j];
@@ -61,10 +67,15 @@ pub(super) fn pbd_iteration(
                     else {
                         continue;
                     };
-                    sum += pbd_edge_target(xi, xj, wi, inv_mass[j], target);
-                    count += 1.0;
+                    let t = pbd_edge_target(xi, xj, wi, inv_mass[j], target);
+                    if balanced {
+                        moved += (t - xi) / (alpha + ni.max(rest.slots(j).len()) as Real);
+                    } else {
+                        sum += t;
+                        count += 1.0;
+                    }
                 }
-                let mut new = sum / count;
+                let mut new = if balanced { xi + moved } else { sum / count };
                 if any_clamp {
                     let n = clamp_n[i];
                     if n != Vector::ZERO {
@@ -90,7 +101,8 @@ pub(super) fn pbd_iteration(
 /// The impulse-times-`h` (kg m) that the edges of pinned vertex `p` give its free neighbours in
 /// one Jacobi PBD iteration from `x`: each neighbour `j` moves by
 /// `(t_pj - x_j) / (alpha + n_j)` because of that edge, `t_pj` the edge's target for `j` and
-/// `n_j` the number of `j`'s active edges. Summed over the iterations and divided by `h`, it is
+/// `n_j` the number of `j`'s active edges (with `balanced`, `max(n_j, n_p)` of the edge counts:
+/// see [`pbd_iteration`]). Summed over the iterations and divided by `h`, it is
 /// the momentum the pin injects into the cloth.
 pub(super) fn pbd_pin_impulse(
     rest: &ClothRest,
@@ -99,6 +111,7 @@ pub(super) fn pbd_pin_impulse(
     p: usize,
     alpha: Real,
     limits: StrainLimits,
+    balanced: bool,
 ) -> Vector {
     let mut total = Vector::ZERO;
     for s in rest.slots(p) {
@@ -117,12 +130,17 @@ pub(super) fn pbd_pin_impulse(
             continue;
         };
         let mut count = alpha;
-        for t in rest.slots(j) {
-            let o = rest.inc_other[t] as usize;
-            let len = (xj - x[o]).length();
-            if strain_limit_target(len, rest.inc_rest[t], limits.compress, limits.stretch).is_some()
-            {
-                count += 1.0;
+        if balanced {
+            count += rest.slots(j).len().max(rest.slots(p).len()) as Real;
+        } else {
+            for t in rest.slots(j) {
+                let o = rest.inc_other[t] as usize;
+                let len = (xj - x[o]).length();
+                if strain_limit_target(len, rest.inc_rest[t], limits.compress, limits.stretch)
+                    .is_some()
+                {
+                    count += 1.0;
+                }
             }
         }
         let moved = (pbd_edge_target(xj, x[p], wj, inv_mass[p], target) - xj) / count;

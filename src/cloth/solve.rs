@@ -332,9 +332,33 @@ pub(super) fn solve_implicit(
     chebyshev: Option<Chebyshev>,
     rho_state: &mut RhoState,
     mut history: Option<&mut Vec<f64>>,
+    predict_gravity: bool,
 ) -> ImplicitReport {
     let inv_h2 = 1.0 / (h * h);
-    ws.delta.fill(Vector::ZERO);
+    // The start: `x~` itself, or `x~ + h^2 g` for the free vertices (gravity applied in full
+    // before the springs are corrected).
+    let start = if predict_gravity {
+        gravity * (h * h)
+    } else {
+        Vector::ZERO
+    };
+    for (d, w) in ws.delta.iter_mut().zip(&ws.inv_diag) {
+        *d = if *w > 0.0 { start } else { Vector::ZERO };
+    }
+    // The scale a diverged solve is judged against: the residual at the start, and with the
+    // gravity start at least the weight `|M g|` of the free vertices (a cloth at rest starts
+    // nearly converged there, and the f32 floor must not read as growth).
+    let weight = if predict_gravity {
+        let mut w2 = 0.0f64;
+        for (m, w) in rest.masses.iter().zip(&ws.inv_diag) {
+            if *w > 0.0 {
+                w2 += (gravity * *m).as_dvec3().length_squared();
+            }
+        }
+        w2.sqrt()
+    } else {
+        0.0
+    };
     if ws.any_clamp {
         for i in 0..ws.delta.len() {
             let n = ws.clamp_n[i];
@@ -432,7 +456,7 @@ pub(super) fn solve_implicit(
             h.push(r);
         }
         if it == 0 {
-            report.initial_residual = r;
+            report.initial_residual = r.max(weight);
         }
         if reached.is_none() && it > 0 && r <= 1e-3 * report.initial_residual {
             reached = Some((r, it));
@@ -458,7 +482,7 @@ pub(super) fn solve_implicit(
         h.push(report.residual);
     }
     if iterations == 0 {
-        report.initial_residual = report.residual;
+        report.initial_residual = report.residual.max(weight);
     }
     // Spectral-radius estimate from the plain phase's last residual ratio.
     if let Some(Chebyshev {

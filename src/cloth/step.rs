@@ -24,6 +24,23 @@ const DIVERGED: f64 = 4.0;
 const STRAIN_PASSES: u32 = 4;
 
 impl Cloth {
+    /// The substeps of a frame of `dt` (s), by
+    /// [`ClothParameters::frame_substeps`](super::ClothParameters::frame_substeps) with the
+    /// mean mass of the free vertices.
+    pub(super) fn frame_substeps(&self, dt: Real) -> u32 {
+        let (mut sum, mut n) = (0.0f64, 0u32);
+        if self.params.max_stiffness_ratio.is_some() {
+            for (m, w) in self.rest.masses.iter().zip(&self.inv_mass) {
+                if *w > 0.0 {
+                    sum += *m as f64;
+                    n += 1;
+                }
+            }
+        }
+        let mean = if n > 0 { (sum / n as f64) as Real } else { 0.0 };
+        self.params.frame_substeps(dt, mean)
+    }
+
     /// World position of pin `k`'s target now, or `None` for a body that no longer exists.
     fn pin_target(&self, ctx: &StepContext<'_>, k: usize) -> Option<Vector> {
         match self.pins[k].target {
@@ -111,7 +128,10 @@ impl Cloth {
             self.history.clear();
             let p = self.params;
             let substeps = p.substeps.max(slice.count).max(1);
-            let h = ctx.dt / substeps as Real;
+            // Solver steps inside each contact substep, so that the total reaches what
+            // `max_stiffness_ratio` asks for.
+            let inner = self.frame_substeps(ctx.dt).div_ceil(substeps).max(1);
+            let h = ctx.dt / (substeps * inner) as Real;
             let gravity = ctx.gravity * p.gravity_scale;
             let pin_end = self.frame_pin_targets(ctx);
             self.find_candidates(ctx, gravity);
@@ -127,6 +147,7 @@ impl Cloth {
             let damp = 1.0 / (1.0 + h * p.linear_damping);
             self.frame = Some(ClothFrame {
                 substeps,
+                inner,
                 sub: Substep { h, gravity, damp },
                 pin_end,
                 report: ClothReport::default(),
@@ -159,11 +180,46 @@ impl Cloth {
         slice: FrameSlice,
     ) -> bool {
         let p = self.params;
-        let (substeps, sub) = (frame.substeps, frame.sub);
-        let (h, gravity) = (sub.h, sub.gravity);
+        let (substeps, inner, sub) = (frame.substeps, frame.inner, frame.sub);
+        let h = sub.h * inner as Real;
         let pin_end = &frame.pin_end;
         let report = &mut frame.report;
+        let steps = substeps * inner;
         for s in slice.range(substeps) {
+            let lag = (substeps - 1 - s) as Real * h;
+            for r in 0..inner {
+                let k = s * inner + r;
+                if !self.solver_step(ctx, report, pin_end, (k, steps), sub) {
+                    return false;
+                }
+            }
+            let stats = self.vertex_contacts(ctx, h, lag);
+            report.contacts += stats.contacts;
+            report.max_depth = report.max_depth.max(stats.max_depth);
+            if p.triangle_contacts != super::TriangleContacts::Off {
+                let tri = self.triangle_contacts(ctx, h, lag);
+                report.triangle_contacts += tri.contacts;
+                report.max_overlap = report.max_overlap.max(tri.max_overlap);
+            }
+        }
+        true
+    }
+
+    /// One solver step `k` of the frame's `steps` (of `sub.h` each): clamps, the solve, the
+    /// velocities, the pins' and clamps' reactions; `false` if the cloth stopped.
+    fn solver_step(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        report: &mut ClothReport,
+        pin_end: &[Vector],
+        (k, steps): (u32, u32),
+        sub: Substep,
+    ) -> bool {
+        let p = self.params;
+        let (h, gravity) = (sub.h, sub.gravity);
+        {
+            let s = k;
+            let substeps = steps;
             let f = (s + 1) as Real / substeps as Real;
             self.x_start.clone_from(&self.state.positions);
             let mut pinned_v = self.pinned_for_substep(pin_end, f, h);
@@ -202,14 +258,18 @@ impl Cloth {
                 }
             }
             // Velocities from the positions; pinned vertices move with their targets.
-            for ((v, x), x0) in self
-                .state
-                .velocities
-                .iter_mut()
-                .zip(&self.state.positions)
-                .zip(&self.x_start)
-            {
-                *v = (*x - *x0) / h;
+            if p.displacement_velocities {
+                self.displacement_velocities(h);
+            } else {
+                for ((v, x), x0) in self
+                    .state
+                    .velocities
+                    .iter_mut()
+                    .zip(&self.state.positions)
+                    .zip(&self.x_start)
+                {
+                    *v = (*x - *x0) / h;
+                }
             }
             if let ClothSolver::Pbd { .. } = p.solver {
                 pbd::damp_springs(
@@ -228,16 +288,30 @@ impl Cloth {
             }
             self.pin_reactions(ctx, h, gravity, &pinned_v);
             report.contacts += self.clamp_reactions(ctx, lag);
-            let stats = self.vertex_contacts(ctx, h, lag);
-            report.contacts += stats.contacts;
-            report.max_depth = report.max_depth.max(stats.max_depth);
-            if p.triangle_contacts != super::TriangleContacts::Off {
-                let tri = self.triangle_contacts(ctx, h, lag);
-                report.triangle_contacts += tri.contacts;
-                report.max_overlap = report.max_overlap.max(tri.max_overlap);
-            }
         }
         true
+    }
+
+    /// The velocities after a solver step of `h`, from the step's displacement beyond the
+    /// prediction rather than from the difference of two positions: the free vertices' `v`
+    /// (the predicted velocity, which the prediction `x~ = x0 + h v` used) plus the correction
+    /// over `h` (implicit: `delta / h`; PBD: `(x - x~) / h`), so that f32 rounding of a
+    /// position far from the origin does not enter the velocity (at 50 m and 1/420 s it gave
+    /// 10 % of `g`). Pinned vertices move with their targets.
+    fn displacement_velocities(&mut self, h: Real) {
+        let implicit = matches!(self.params.solver, ClothSolver::Implicit { .. });
+        let inv_h = 1.0 / h;
+        for i in 0..self.state.velocities.len() {
+            let (x, x0) = (self.state.positions[i], self.x_start[i]);
+            let v = &mut self.state.velocities[i];
+            if self.inv_mass[i] <= 0.0 {
+                *v = (x - x0) / h;
+            } else if implicit {
+                *v += self.ws.delta[i] * inv_h;
+            } else {
+                *v += (x - (x0 + *v * h)) * inv_h;
+            }
+        }
     }
 
     fn implicit_substep(
@@ -389,6 +463,7 @@ impl Cloth {
             chebyshev,
             &mut self.rho_state,
             history,
+            p.predict_gravity,
         )
     }
 
@@ -420,6 +495,7 @@ impl Cloth {
             self.ws.clamp_push.fill(0.0);
         }
         let held = pinned.iter().any(|p| p.body.is_some());
+        let balanced = self.params.pbd_balanced;
         let free_momentum = |x: &[Vector], inv_mass: &[Real], masses: &[Real]| {
             let mut p = rapier3d::glamx::DVec3::ZERO;
             for ((x, &w), &m) in x.iter().zip(inv_mass).zip(masses) {
@@ -445,6 +521,7 @@ impl Cloth {
                     pin.vertex,
                     alpha,
                     limits,
+                    balanced,
                 ) / h;
             }
             correction = pbd::pbd_iteration(
@@ -455,6 +532,7 @@ impl Cloth {
                 &mut self.ws,
                 alpha,
                 limits,
+                balanced,
             );
             std::mem::swap(&mut self.state.positions, &mut self.pbd_next);
         }
@@ -499,6 +577,8 @@ struct Substep {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct ClothFrame {
     substeps: u32,
+    /// Solver steps per substep ([`ClothParameters::max_stiffness_ratio`](super::ClothParameters::max_stiffness_ratio)).
+    inner: u32,
     sub: Substep,
     /// The pinned vertices' targets at the end of the frame.
     pin_end: Vec<Vector>,

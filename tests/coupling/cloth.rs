@@ -544,6 +544,18 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
         for _ in 0..60 {
             world.step();
             e_max = e_max.max(energy(&world));
+            if std::env::var("EDBG").is_ok() {
+                let b = &world.physics.bodies[ball];
+                println!(
+                    "  ke {:.3} el {:.3} ball {:.3} vy {:.3} y {:.3} tri {}",
+                    world.effects[cloth].kinetic_energy(),
+                    world.effects[cloth].elastic_energy(),
+                    0.5 * (b.mass() * b.linvel().length_squared()),
+                    b.linvel().y,
+                    b.translation().y,
+                    world.effects[cloth].report().triangle_contacts
+                );
+            }
             tri += world.effects[cloth].report().triangle_contacts;
         }
         let p1 = momentum(&world);
