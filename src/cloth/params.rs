@@ -361,29 +361,38 @@ pub struct ClothParameters {
     /// solver steps against a body that rapier moves only once per frame, throw a 1 kg ball
     /// off at 40–80 m/s, and the PBD cloth lets a 10 kg box corner-first through. Cost:
     /// linear in the solver steps it adds.
+    ///
+    /// With it on, the velocities after each solver step are taken from the step's
+    /// displacement beyond the prediction (`v + delta / h`; PBD: `v + (x - x~) / h`) rather
+    /// than from the difference of two positions (`(x - x0) / h`): the same in exact
+    /// arithmetic, but the difference of two f32 positions far from the origin loses the
+    /// small change of a short step (a cloth falling at 50 m with 14 solver steps of 1/840 s
+    /// was 10 % short of `g`; from the displacement, 5e-6 m/s after 1 s).
     pub max_stiffness_ratio: Option<Real>,
     /// Implicit solver: start each substep's iterations from the prediction with gravity,
     /// `x + h v + h^2 g`, rather than `x + h v`, so that iterations that stop short of
-    /// convergence still apply gravity in full (the springs' correction is what is left
-    /// unconverged). Without it a cloth whose solve does not converge within its iterations
-    /// falls and swings down slowly (a cloth hung by one edge at the old default of 1 kg per
-    /// vertex: 0.535 m after 1 s). Default `true`; [`ClothParameters::classic`] `false`. Cost:
-    /// none.
+    /// convergence still apply gravity in full (what is left unconverged is then the springs'
+    /// correction). An unconverged solve from `x + h v` under-applies gravity: a cloth falls
+    /// and swings down more slowly than it should; from the gravity start it under-applies the
+    /// springs instead: a cloth stretches more. Default `false`, and
+    /// [`ClothParameters::classic`] `false`: measured at 1 kg per vertex, the gravity start
+    /// stretches a cloth draped over a box to 0.85 (from 0.75) and a `k = 1e6` cloth at
+    /// 1/30 s up to its 10 % strain limit. Neither is a substitute for a solve that
+    /// converges (see [`ClothParameters::max_stiffness_ratio`]). Cost: none.
     pub predict_gravity: bool,
     /// PBD: weight each edge's correction by `1 / (alpha + max(n_a, n_b))` at both its ends
     /// (`n` the vertices' edge counts), so that the two ends of every edge move by equal and
     /// opposite momenta and every iteration conserves the cloth's linear momentum exactly
     /// (the classic Jacobi blend divides by each vertex's own count, so an edge between a
     /// boundary and an interior vertex pushes its ends unequally: a free cloth hit by a ball
-    /// gains momentum, 1.2e-1 of the ball's in the coupling suite's collision). Default `true`;
-    /// [`ClothParameters::classic`] `false`. Cost: none.
+    /// gains momentum, 1.2e-1 of the ball's in the coupling suite's collision; balanced,
+    /// 7.6e-6). A clamp's impulse on a dynamic body is then its first iteration's push (which
+    /// stops the vertex's approach) plus the mean of its later pushes (which hold the vertex
+    /// against the springs that pull it back each iteration), not their sum, which grows with
+    /// the iteration count: summed, a 1 kg ball rolling across the coupling suite's PBD
+    /// trampoline was thrown off at 81 m/s (now 0.41 m/s in the last second of 10 s).
+    /// Default `true`; [`ClothParameters::classic`] `false`. Cost: none.
     pub pbd_balanced: bool,
-    /// Velocities after each solver step from the step's displacement beyond the prediction
-    /// (`v + delta / h`) rather than from the difference of the positions (`(x - x0) / h`): the
-    /// same in exact arithmetic, but the difference of two f32 positions far from the origin
-    /// loses the small per-step change (a cloth falling at 50 m with 7 solver steps of 1/420 s
-    /// was 10 % short of `g`). Default `true`; [`ClothParameters::classic`] `false`. Cost: none.
-    pub displacement_velocities: bool,
 }
 
 /// The most substeps [`ClothParameters::max_stiffness_ratio`] adds to a frame.
@@ -441,9 +450,8 @@ impl Default for ClothParameters {
             stretch_limit: Some(0.1),
             exact_free_flight: true,
             max_stiffness_ratio: None,
-            predict_gravity: true,
+            predict_gravity: false,
             pbd_balanced: true,
-            displacement_velocities: true,
         }
     }
 }
@@ -451,7 +459,8 @@ impl Default for ClothParameters {
 impl ClothParameters {
     /// The classic scenes' settings: vertex contacts only ([`TriangleContacts::Off`]), air drag
     /// `linear_damping = 0.303` /s, no spring damping, no strain limit, no free-flight
-    /// correction; everything else as
+    /// correction, the classic PBD blend (not [`ClothParameters::pbd_balanced`]); everything
+    /// else as
     /// [`ClothParameters::default`]. The classic examples, the `cloth_vs_rapier` benchmark and
     /// the accuracy report use it, so their numbers stay.
     pub fn classic() -> Self {
@@ -464,7 +473,6 @@ impl ClothParameters {
             max_stiffness_ratio: None,
             predict_gravity: false,
             pbd_balanced: false,
-            displacement_velocities: false,
             ..Self::default()
         }
     }

@@ -258,7 +258,7 @@ impl Cloth {
                 }
             }
             // Velocities from the positions; pinned vertices move with their targets.
-            if p.displacement_velocities {
+            if p.max_stiffness_ratio.is_some() {
                 self.displacement_velocities(h);
             } else {
                 for ((v, x), x0) in self
@@ -511,7 +511,16 @@ impl Cloth {
             rapier3d::glamx::DVec3::ZERO
         };
         let mut correction = 0.0;
-        for _ in 0..iterations {
+        // The clamps' pushes of the first iteration (balanced: see below).
+        let mut first_push: Vec<(usize, Real)> = Vec::new();
+        for it in 0..iterations {
+            if balanced && it == 1 && self.ws.any_clamp {
+                first_push.extend(
+                    self.clamps
+                        .iter()
+                        .map(|c| (c.vertex, self.ws.clamp_push[c.vertex])),
+                );
+            }
             // What the pins' edges deliver to the free neighbours in this iteration.
             for pin in pinned.iter_mut().filter(|_| held) {
                 pin.pull -= pbd::pbd_pin_impulse(
@@ -541,9 +550,21 @@ impl Cloth {
             self.tethers
                 .apply(&anchors, stretch, None, &mut self.state.positions);
         }
-        for c in &mut self.clamps {
+        // A clamp's impulse: the sum of its pushes over the iterations (classic), or (balanced)
+        // its first push (which stops the vertex's approach) plus the mean of the others
+        // (which hold it against the springs that pull it back each iteration): their sum
+        // grows with the iteration count, and a light body caught in a pocket of clamped
+        // vertices was thrown off (a 1 kg ball rolling across the trampoline, at 81 m/s).
+        for (k, c) in self.clamps.iter_mut().enumerate() {
             let m = self.rest.masses[c.vertex];
-            c.impulse = c.normal * (m * self.ws.clamp_push[c.vertex] / h);
+            let total = self.ws.clamp_push[c.vertex];
+            let push = match first_push.get(k) {
+                Some(&(v, first)) if v == c.vertex && iterations > 1 => {
+                    first + (total - first) / (iterations - 1) as Real
+                }
+                _ => total,
+            };
+            c.impulse = c.normal * (m * push / h);
         }
         if held || self.clamps.iter().any(|c| c.reactive) {
             let end = free_momentum(&self.state.positions, &self.inv_mass, &self.rest.masses);

@@ -490,6 +490,53 @@ fn default_damping_leaves_free_flight_alone() {
     }
 }
 
+/// Item 4 for a held cloth (`bevy_pliant`'s `a_cloth_attached_to_an_entity_swings_down`
+/// without the pole): a 1 x 1 m cloth (11 x 11, default parameters and masses) held level by the
+/// two ends of one edge swings down: within 1 s its far corner goes below 0.5 m (it starts at
+/// 1 m; a pendulum of its length passes the bottom in about 0.5 s and, undamped in its
+/// motion, swings back up). Damping must not hold it up.
+#[test]
+fn a_cloth_held_by_one_edge_swings_down() {
+    for (name, solver) in solvers() {
+        let mut world = World::new();
+        let cloth = world.effects.insert(
+            ClothBuilder::grid(
+                Vector::new(-0.5, 1.0, -0.5),
+                Vector::new(0.1, 0.0, 0.0),
+                Vector::new(0.0, 0.0, 0.1),
+                11,
+                11,
+            )
+            .pin(0)
+            .pin(10)
+            .parameters(ClothParameters {
+                solver,
+                ..Default::default()
+            })
+            .build()
+            .unwrap(),
+        );
+        let mut at = Vec::new();
+        let mut lowest = Real::MAX;
+        for f in 1..=60 {
+            world.step();
+            let y = world.effects[cloth].positions()[120].y;
+            lowest = lowest.min(y);
+            if f % 15 == 0 {
+                at.push(y);
+            }
+        }
+        println!(
+            "cloth held by one edge [{name}]: far corner at {at:?} m (every 0.25 s), lowest \
+             {lowest:.3} m"
+        );
+        assert!(
+            lowest < 0.5,
+            "{name}: far corner never below {lowest} m in 1 s"
+        );
+    }
+}
+
 /// Design rule: gravity off, a 1 kg ball thrown at 5 m/s into a free cloth with triangle
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
@@ -544,18 +591,6 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
         for _ in 0..60 {
             world.step();
             e_max = e_max.max(energy(&world));
-            if std::env::var("EDBG").is_ok() {
-                let b = &world.physics.bodies[ball];
-                println!(
-                    "  ke {:.3} el {:.3} ball {:.3} vy {:.3} y {:.3} tri {}",
-                    world.effects[cloth].kinetic_energy(),
-                    world.effects[cloth].elastic_energy(),
-                    0.5 * (b.mass() * b.linvel().length_squared()),
-                    b.linvel().y,
-                    b.translation().y,
-                    world.effects[cloth].report().triangle_contacts
-                );
-            }
             tri += world.effects[cloth].report().triangle_contacts;
         }
         let p1 = momentum(&world);
@@ -804,4 +839,66 @@ fn flag(density: Option<Real>) {
     );
     assert!(rise <= 1e-3 * e0.abs().max(1.0), "energy rose by {rise} J");
     assert!(spin < 1.0, "the pole spins at {spin} rad/s");
+}
+
+#[test]
+#[ignore = "scratch"]
+fn scratch_light_trampoline() {
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<Real>().ok());
+    for (sname, solver) in solvers() {
+        let mut world = World::new();
+        world.physics.insert(
+            RigidBodyBuilder::fixed(),
+            ColliderBuilder::cuboid(5.0, 0.1, 5.0).translation(Vector::new(0.0, -0.1, 0.0)),
+        );
+        let n = 21;
+        let s = 0.2;
+        let mut b = ClothBuilder::grid(
+            Vector::new(-2.0, 1.5, -2.0),
+            Vector::new(s, 0.0, 0.0),
+            Vector::new(0.0, 0.0, s),
+            n,
+            n,
+        )
+        .density(env("DENS").unwrap_or(0.3));
+        for c in [0, n - 1, n * (n - 1), n * n - 1] {
+            b = b.pin(c);
+        }
+        let params = ClothParameters {
+            solver,
+            max_stiffness_ratio: env("AUTO"),
+            triangle_contacts: if env("TRI") == Some(0.0) {
+                TriangleContacts::Static
+            } else {
+                TriangleContacts::All
+            },
+            stretch_limit: env("SL")
+                .map(|x| if x > 0.0 { Some(x) } else { None })
+                .unwrap_or(Some(0.1)),
+            ..Default::default()
+        };
+        let cloth = world.effects.insert(b.parameters(params).build().unwrap());
+        let d = if env("BOX").is_some() {
+            cube(10.0, 0.15)
+        } else {
+            ball()
+        };
+        let (body, co) = world.physics.insert(
+            RigidBodyBuilder::dynamic().translation(d.at + Vector::new(0.0, 2.5 - d.lowest, 0.0)),
+            d.shape.collider().mass(d.mass),
+        );
+        for f in 0..240 {
+            world.step();
+            if f % 10 == 0 {
+                let c = &world.effects[cloth];
+                let b = &world.physics.bodies[body];
+                let (cut, _) = cut_into(&world, c, co);
+                let mid = c.positions()[220].y;
+                println!(
+                    "[{sname}] {f}: body y {:.3} vy {:.3} cloth mid {:.3} cut {:.4} strain {:.3} contacts {} tri {}",
+                    b.translation().y, b.linvel().y, mid, cut, c.report().max_strain, c.report().contacts, c.report().triangle_contacts
+                );
+            }
+        }
+    }
 }
