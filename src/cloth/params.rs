@@ -386,11 +386,11 @@ pub struct ClothParameters {
     /// (the classic Jacobi blend divides by each vertex's own count, so an edge between a
     /// boundary and an interior vertex pushes its ends unequally: a free cloth hit by a ball
     /// gains momentum, 1.2e-1 of the ball's in the coupling suite's collision; balanced,
-    /// 7.6e-6). A clamp's impulse on a dynamic body is then its first iteration's push (which
-    /// stops the vertex's approach) plus the mean of its later pushes (which hold the vertex
-    /// against the springs that pull it back each iteration), not their sum, which grows with
-    /// the iteration count: summed, a 1 kg ball rolling across the coupling suite's PBD
-    /// trampoline was thrown off at 81 m/s (now 0.41 m/s in the last second of 10 s).
+    /// 3.3e-6). The clamps' impulses on a dynamic body (the sums of their pushes over the
+    /// iterations, which grow with the iteration count) are then bounded per body by what
+    /// stops the body's approach to the clamped vertices and carries its weight for the
+    /// substep: unbounded, a 1 kg ball rolling across the coupling suite's PBD trampoline was
+    /// thrown off at 81 m/s.
     /// Default `true`; [`ClothParameters::classic`] `false`. Cost: none.
     pub pbd_balanced: bool,
 }

@@ -253,8 +253,31 @@ impl Cloth {
                     alpha,
                     strain_limits,
                 } => {
-                    report.pbd_correction =
-                        self.pbd_substep(sub, &mut pinned_v, iterations, alpha, strain_limits);
+                    // The clamped dynamic bodies' masses and velocities (with what this
+                    // frame queued so far), for the balanced clamp impulses' bound.
+                    let bodies: Vec<(RigidBodyHandle, Real, Vector)> = if p.pbd_balanced {
+                        let mut out: Vec<(RigidBodyHandle, Real, Vector)> = Vec::new();
+                        for c in self.clamps.iter().filter(|c| c.reactive) {
+                            let Some(b) = c.body else { continue };
+                            if out.iter().any(|o| o.0 == b) {
+                                continue;
+                            }
+                            let Some(rb) = ctx.colliders.bodies().get(b) else {
+                                continue;
+                            };
+                            let com = rb.mass_properties().world_com;
+                            out.push((b, rb.mass(), ctx.body_velocity_at(Some(b), com)));
+                        }
+                        out
+                    } else {
+                        Vec::new()
+                    };
+                    report.pbd_correction = self.pbd_substep(
+                        sub,
+                        &mut pinned_v,
+                        (iterations, alpha, strain_limits),
+                        &bodies,
+                    );
                 }
             }
             // Velocities from the positions; pinned vertices move with their targets.
@@ -471,9 +494,8 @@ impl Cloth {
         &mut self,
         sub: Substep,
         pinned: &mut [PinnedStep],
-        iterations: u32,
-        alpha: Real,
-        limits: StrainLimits,
+        (iterations, alpha, limits): (u32, Real, StrainLimits),
+        bodies: &[(RigidBodyHandle, Real, Vector)],
     ) -> f64 {
         let Substep { h, gravity, damp } = sub;
         for (i, (x, v)) in self
@@ -511,16 +533,7 @@ impl Cloth {
             rapier3d::glamx::DVec3::ZERO
         };
         let mut correction = 0.0;
-        // The clamps' pushes of the first iteration (balanced: see below).
-        let mut first_push: Vec<(usize, Real)> = Vec::new();
-        for it in 0..iterations {
-            if balanced && it == 1 && self.ws.any_clamp {
-                first_push.extend(
-                    self.clamps
-                        .iter()
-                        .map(|c| (c.vertex, self.ws.clamp_push[c.vertex])),
-                );
-            }
+        for _ in 0..iterations {
             // What the pins' edges deliver to the free neighbours in this iteration.
             for pin in pinned.iter_mut().filter(|_| held) {
                 pin.pull -= pbd::pbd_pin_impulse(
@@ -550,21 +563,37 @@ impl Cloth {
             self.tethers
                 .apply(&anchors, stretch, None, &mut self.state.positions);
         }
-        // A clamp's impulse: the sum of its pushes over the iterations (classic), or (balanced)
-        // its first push (which stops the vertex's approach) plus the mean of the others
-        // (which hold it against the springs that pull it back each iteration): their sum
-        // grows with the iteration count, and a light body caught in a pocket of clamped
-        // vertices was thrown off (a 1 kg ball rolling across the trampoline, at 81 m/s).
-        for (k, c) in self.clamps.iter_mut().enumerate() {
+        for c in &mut self.clamps {
             let m = self.rest.masses[c.vertex];
-            let total = self.ws.clamp_push[c.vertex];
-            let push = match first_push.get(k) {
-                Some(&(v, first)) if v == c.vertex && iterations > 1 => {
-                    first + (total - first) / (iterations - 1) as Real
+            c.impulse = c.normal * (m * self.ws.clamp_push[c.vertex] / h);
+        }
+        // Balanced: the clamps' impulses on a dynamic body are the sum of their pushes over the
+        // iterations, which grows with the iteration count (the springs pull a clamped vertex
+        // back each iteration). Bound them, per body, by what stops the body's approach to the
+        // clamped vertices and carries its weight for the substep (an inelastic contact):
+        // without the bound a 1 kg ball rolling across the coupling suite's PBD trampoline was
+        // thrown off at 81 m/s.
+        for &(body, mass, v_body) in bodies {
+            let mine = |c: &super::contacts::Clamp| c.reactive && c.body == Some(body);
+            let (mut total, mut v_cloth, mut n) = (Vector::ZERO, Vector::ZERO, 0.0);
+            for c in self.clamps.iter().filter(|c| mine(c)) {
+                total += c.impulse;
+                v_cloth += (self.state.positions[c.vertex] - self.x_start[c.vertex]) / h;
+                n += 1.0;
+            }
+            let size = total.length();
+            if size <= 0.0 || n == 0.0 {
+                continue;
+            }
+            let dir = total / size;
+            let approach = (v_body - v_cloth / n).dot(dir).max(0.0);
+            let bound = mass * (approach + gravity.dot(dir).max(0.0) * h);
+            if size > bound {
+                let scale = bound / size;
+                for c in self.clamps.iter_mut().filter(|c| mine(c)) {
+                    c.impulse *= scale;
                 }
-                _ => total,
-            };
-            c.impulse = c.normal * (m * push / h);
+            }
         }
         if held || self.clamps.iter().any(|c| c.reactive) {
             let end = free_momentum(&self.state.positions, &self.inv_mass, &self.rest.masses);

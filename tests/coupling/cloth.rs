@@ -6,6 +6,7 @@
 //! builder's default masses, prints its numbers and asserts the issue's targets.
 
 use pliant::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver, TriangleContacts};
+use pliant::mesh::Mass;
 use pliant::prelude::*;
 use pliant::EffectHandle;
 use rapier3d::parry::query;
@@ -117,9 +118,9 @@ fn trampoline(world: &mut World, setup: Setup, n: u32, size: Real) -> EffectHand
     for c in [0, n - 1, n * (n - 1), n * n - 1] {
         b = b.pin(c);
     }
-    let (params, vertex_mass) = setup.params();
-    if let Some(m) = vertex_mass {
-        b = b.vertex_mass(m);
+    let (params, mass) = setup.params();
+    if let Some(m) = mass {
+        b = b.mass(m);
     }
 
     world.effects.insert(b.parameters(params).build().unwrap())
@@ -244,10 +245,13 @@ fn corner_cube(mass: Real, half: Real) -> Drop {
 enum Setup {
     Defaults(ClothSolver),
     ExampleWithTriangles(ClothSolver),
+    /// Default parameters at a fabric weight (0.3 kg/m², 12 g per interior vertex) with the
+    /// automatic solver steps on (`max_stiffness_ratio` 20: 7 solver steps per frame).
+    Fabric(ClothSolver),
 }
 
 impl Setup {
-    fn params(self) -> (ClothParameters, Option<Real>) {
+    fn params(self) -> (ClothParameters, Option<Mass>) {
         match self {
             Setup::Defaults(solver) => (
                 ClothParameters {
@@ -267,7 +271,15 @@ impl Setup {
                     stretch_limit: None,
                     ..Default::default()
                 },
-                Some(0.05),
+                Some(Mass::PerVertex(0.05)),
+            ),
+            Setup::Fabric(solver) => (
+                ClothParameters {
+                    solver,
+                    max_stiffness_ratio: Some(20.0),
+                    ..Default::default()
+                },
+                Some(Mass::Density(0.3)),
             ),
         }
     }
@@ -372,6 +384,32 @@ fn trampoline_ball_rolling_across() {
     b.at = Vector::new(-1.0, 0.0, 0.2);
     b.linvel = Vector::new(1.5, 0.0, 0.0);
     check_trampoline("ball rolling across", &[b]);
+}
+
+/// Item 6 at a fabric weight (issue 13's areal-density default): the ball, the box and the box
+/// corner-first on a 0.3 kg/m² trampoline with automatic solver steps, both solvers: caught,
+/// cut <= thickness + 5 mm, at rest within 10 s.
+#[test]
+#[ignore = "fails: MEASURE"]
+fn fabric_trampoline_ball() {
+    check_drops("fabric, ball", &[ball()], Setup::Fabric, true);
+}
+
+#[test]
+#[ignore = "fails: MEASURE"]
+fn fabric_trampoline_box() {
+    check_drops("fabric, box", &[cube(10.0, 0.15)], Setup::Fabric, true);
+}
+
+#[test]
+#[ignore = "fails: MEASURE"]
+fn fabric_trampoline_box_corner_first() {
+    check_drops(
+        "fabric, box corner-first",
+        &[corner_cube(10.0, 0.15)],
+        Setup::Fabric,
+        true,
+    );
 }
 
 /// Item 2, at the `trampoline` example's parameters (a well-damped cloth, 2 substeps): the ball
@@ -839,66 +877,4 @@ fn flag(density: Option<Real>) {
     );
     assert!(rise <= 1e-3 * e0.abs().max(1.0), "energy rose by {rise} J");
     assert!(spin < 1.0, "the pole spins at {spin} rad/s");
-}
-
-#[test]
-#[ignore = "scratch"]
-fn scratch_light_trampoline() {
-    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<Real>().ok());
-    for (sname, solver) in solvers() {
-        let mut world = World::new();
-        world.physics.insert(
-            RigidBodyBuilder::fixed(),
-            ColliderBuilder::cuboid(5.0, 0.1, 5.0).translation(Vector::new(0.0, -0.1, 0.0)),
-        );
-        let n = 21;
-        let s = 0.2;
-        let mut b = ClothBuilder::grid(
-            Vector::new(-2.0, 1.5, -2.0),
-            Vector::new(s, 0.0, 0.0),
-            Vector::new(0.0, 0.0, s),
-            n,
-            n,
-        )
-        .density(env("DENS").unwrap_or(0.3));
-        for c in [0, n - 1, n * (n - 1), n * n - 1] {
-            b = b.pin(c);
-        }
-        let params = ClothParameters {
-            solver,
-            max_stiffness_ratio: env("AUTO"),
-            triangle_contacts: if env("TRI") == Some(0.0) {
-                TriangleContacts::Static
-            } else {
-                TriangleContacts::All
-            },
-            stretch_limit: env("SL")
-                .map(|x| if x > 0.0 { Some(x) } else { None })
-                .unwrap_or(Some(0.1)),
-            ..Default::default()
-        };
-        let cloth = world.effects.insert(b.parameters(params).build().unwrap());
-        let d = if env("BOX").is_some() {
-            cube(10.0, 0.15)
-        } else {
-            ball()
-        };
-        let (body, co) = world.physics.insert(
-            RigidBodyBuilder::dynamic().translation(d.at + Vector::new(0.0, 2.5 - d.lowest, 0.0)),
-            d.shape.collider().mass(d.mass),
-        );
-        for f in 0..240 {
-            world.step();
-            if f % 10 == 0 {
-                let c = &world.effects[cloth];
-                let b = &world.physics.bodies[body];
-                let (cut, _) = cut_into(&world, c, co);
-                let mid = c.positions()[220].y;
-                println!(
-                    "[{sname}] {f}: body y {:.3} vy {:.3} cloth mid {:.3} cut {:.4} strain {:.3} contacts {} tri {}",
-                    b.translation().y, b.linvel().y, mid, cut, c.report().max_strain, c.report().contacts, c.report().triangle_contacts
-                );
-            }
-        }
-    }
 }
