@@ -110,6 +110,9 @@ fn run(args: &Args) -> Result<(), pliant::PliantError> {
         // This light, well-damped cloth catches without tethers (with them, PBD cuts 0.028 m
         // into the box).
         stretch_limit: None,
+        // The classic PBD blend, so this classic scene's numbers stay (the balanced default
+        // conserves momentum exactly; see `ClothParameters::pbd_balanced`).
+        pbd_balanced: false,
         ..Default::default()
     };
     let cloth = world.effects.insert(builder.parameters(params).build()?);

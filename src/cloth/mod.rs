@@ -22,7 +22,13 @@
 //!    - **Pbd**: `v += h g`, air drag, `x += h v`, then `iterations` Jacobi passes that move
 //!      every free vertex to `(alpha x_i + sum of its edges' targets) / (alpha + n_i)`, each
 //!      edge outside its strain limits asking for the nearest limit length (mass-weighted, so a
-//!      pinned end does not move).
+//!      pinned end does not move); by default ([`ClothParameters::pbd_balanced`]) each edge's
+//!      correction is weighted `1 / (alpha + max(n_i, n_j))` at both ends instead, so every
+//!      pass conserves linear momentum.
+//!    - With [`ClothParameters::max_stiffness_ratio`] (opt-in) the substep is split into
+//!      solver steps (this item, 1 and the reactions of 3 each time) until the stiffness
+//!      ratio `4 k h^2 / m` of a step is small enough for the iterations to converge; the
+//!      vertex and triangle contacts run once per substep.
 //!    - Then, for both, the strain limit ([`ClothParameters::stretch_limit`], default 10 %):
 //!      tethers hold every free vertex within `1 + s` of its rest distance to its nearest fixed
 //!      pins, and (implicit) Gauss–Seidel passes shorten springs stretched beyond `1 + s`. An

@@ -164,9 +164,15 @@
 //! ball keeps rolling in its pocket (0.18–0.87 m/s). Known limits: a light cloth (areal
 //! density, grams per vertex) at the default stiffness does not converge in the implicit
 //! solver's iterations and lets a heavy body tear through (see
-//! [`ClothBuilder::mass`](crate::cloth::ClothBuilder::mass)); a ball thrown across a PBD
-//! trampoline can be thrown off (energy gain through the lagged reactions); gravity off, a
-//! ball thrown into a free cloth transiently raises the total energy (12.5 J to about 110 J).
+//! [`ClothBuilder::mass`](crate::cloth::ClothBuilder::mass); the opt-in
+//! [`ClothParameters::max_stiffness_ratio`](crate::cloth::ClothParameters::max_stiffness_ratio)
+//! makes such a cloth converge and hold its shape, but its solver steps against a body that
+//! rapier moves once per frame let a 10 kg box through); gravity off, a ball thrown into a free
+//! cloth of 0.05 kg per vertex transiently raises the total energy (12.5 J to 76.5 J implicit,
+//! 98 J PBD: springs left stretched by the unconverged solve). A PBD cloth's clamps bound
+//! their impulses on a body by what stops its approach and carries its weight
+//! ([`ClothParameters::pbd_balanced`](crate::cloth::ClothParameters::pbd_balanced)); without
+//! the bound a ball rolling across a PBD trampoline was thrown off at 81 m/s.
 //!
 //! # Effects against effects
 //!

@@ -335,7 +335,7 @@ fn trampoline_ball() {
 }
 
 #[test]
-#[ignore = "fails: caught and at rest (0.011 / 0.030 m/s), but cut 0.0301 / 0.0315 m (limit 0.025), implicit / PBD"]
+#[ignore = "fails: caught and at rest (0.011 / 0.032 m/s), but cut 0.0301 / 0.0316 m (limit 0.025), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
@@ -359,7 +359,7 @@ fn trampoline_all_together() {
 
 /// Variant: a 50 kg box (five times the issue's), dropped 1 m.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.014 m, 0.051 m/s in the last second; PBD cut 0.0301 m, 0.23 m/s"]
+#[ignore = "fails: caught; implicit cut 0.0136 m, 0.051 m/s in the last second; PBD cut 0.0301 m, 0.091 m/s"]
 fn trampoline_heavy_box() {
     check_trampoline("50 kg box", &[cube(50.0, 0.15)]);
 }
@@ -378,7 +378,7 @@ fn trampoline_ball_and_box() {
 /// Variant: the ball thrown sideways (1.5 m/s along x from x = -1 m) as it drops, so it lands
 /// off-centre and rolls across the cloth into the middle.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.031 m, 0.48 m/s at 10 s; PBD cut 0.036 m and the ball is thrown off at 82 m/s (energy gain)"]
+#[ignore = "fails: caught; implicit cut 0.031 m, 0.48 m/s in the last second; PBD cut 0.024 m, 0.81 m/s (no longer thrown off: it was at 82 m/s before the PBD clamp bound)"]
 fn trampoline_ball_rolling_across() {
     let mut b = ball();
     b.at = Vector::new(-1.0, 0.0, 0.2);
@@ -390,19 +390,19 @@ fn trampoline_ball_rolling_across() {
 /// corner-first on a 0.3 kg/m² trampoline with automatic solver steps, both solvers: caught,
 /// cut <= thickness + 5 mm, at rest within 10 s.
 #[test]
-#[ignore = "fails: MEASURE"]
+#[ignore = "fails: implicit caught (0.164 m above, no cut) but bouncing at 1.61 m/s in the last second; PBD falls through (-2.06 m)"]
 fn fabric_trampoline_ball() {
     check_drops("fabric, ball", &[ball()], Setup::Fabric, true);
 }
 
 #[test]
-#[ignore = "fails: MEASURE"]
+#[ignore = "fails: the box goes through, implicit and PBD (-1.26 / -1.76 m below the cloth; cuts 0.030 / 0.023 m before)"]
 fn fabric_trampoline_box() {
     check_drops("fabric, box", &[cube(10.0, 0.15)], Setup::Fabric, true);
 }
 
 #[test]
-#[ignore = "fails: MEASURE"]
+#[ignore = "fails: implicit caught and at rest (0.218 m above) but cuts 0.0356 m; PBD goes through (-2.05 m)"]
 fn fabric_trampoline_box_corner_first() {
     check_drops(
         "fabric, box corner-first",
@@ -579,7 +579,7 @@ fn a_cloth_held_by_one_edge_swings_down() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: implicit: momentum 6.9e-7 relative (passes), energy peaks at 76.5 J from 12.5 J; PBD: momentum 1.2e-1 relative, 98 J"]
+#[ignore = "fails: momentum passes (6.9e-7 implicit, PBD 8.6e-6 relative: 1.2e-1 before the balanced PBD weights), but energy peaks at 76.5 J (implicit) / 98.4 J (PBD) from 12.5 J: the unconverged solve of the 0.05 kg-per-vertex cloth leaves its springs stretched"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
