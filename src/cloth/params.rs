@@ -407,7 +407,7 @@ impl ClothParameters {
         let Some(r) = self.max_stiffness_ratio else {
             return given;
         };
-        if !(mean_mass > 0.0) || !(dt > 0.0) {
+        if mean_mass.is_nan() || mean_mass <= 0.0 || dt.is_nan() || dt <= 0.0 {
             return given;
         }
         let ratio = |n: u32| {
