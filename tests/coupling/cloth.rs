@@ -329,7 +329,7 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.137 / 0.150 m above the cloth), cut 0.014 / 0.019 m, not at rest: 0.25 / 0.87 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket)"]
+#[ignore = "fails: caught (0.137 / 0.136 m above the cloth), cut 0.014 / 0.019 m, not at rest: 0.25 / 0.24 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
@@ -346,7 +346,7 @@ fn trampoline_box_corner_first() {
 }
 
 #[test]
-#[ignore = "fails: all caught, cuts 0.009-0.025 m, boxes at rest implicit (0.032 / 0.033 m/s) but not PBD (0.058 / 0.051), the ball not (0.20 / 0.47 m/s)"]
+#[ignore = "fails: all caught, cuts 0.002-0.020 m, boxes at rest (implicit 0.032 / 0.033 m/s, PBD 0.046 / 0.038), the ball not (0.20 / 0.17 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -366,7 +366,7 @@ fn trampoline_heavy_box() {
 
 /// Variant: the ball and the 10 kg box at once, 1.2 m apart.
 #[test]
-#[ignore = "fails: box at rest (0.036 / 0.034 m/s), ball not (0.51 / 0.069 m/s), implicit ball cut 0.0266 m"]
+#[ignore = "fails: implicit: box at rest (0.036 m/s), ball not (0.51 m/s), ball cut 0.0266 m; PBD: box 0.052 m/s, ball 0.30 m/s"]
 fn trampoline_ball_and_box() {
     let mut b = ball();
     b.at = Vector::new(-0.6, 0.0, 0.0);
