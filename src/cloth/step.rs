@@ -24,6 +24,23 @@ const DIVERGED: f64 = 4.0;
 const STRAIN_PASSES: u32 = 4;
 
 impl Cloth {
+    /// The substeps of a frame of `dt` (s), by
+    /// [`ClothParameters::frame_substeps`](super::ClothParameters::frame_substeps) with the
+    /// mean mass of the free vertices.
+    pub(super) fn frame_substeps(&self, dt: Real) -> u32 {
+        let (mut sum, mut n) = (0.0f64, 0u32);
+        if self.params.max_stiffness_ratio.is_some() {
+            for (m, w) in self.rest.masses.iter().zip(&self.inv_mass) {
+                if *w > 0.0 {
+                    sum += *m as f64;
+                    n += 1;
+                }
+            }
+        }
+        let mean = if n > 0 { (sum / n as f64) as Real } else { 0.0 };
+        self.params.frame_substeps(dt, mean)
+    }
+
     /// World position of pin `k`'s target now, or `None` for a body that no longer exists.
     pub(super) fn pin_target(&self, ctx: &StepContext<'_>, k: usize) -> Option<Vector> {
         match self.pins[k].target {
@@ -114,7 +131,10 @@ impl Cloth {
             self.history.clear();
             let p = self.params;
             let substeps = p.substeps.max(slice.count).max(1);
-            let h = ctx.dt / substeps as Real;
+            // Solver steps inside each contact substep, so that the total reaches what
+            // `max_stiffness_ratio` asks for.
+            let inner = self.frame_substeps(ctx.dt).div_ceil(substeps).max(1);
+            let h = ctx.dt / (substeps * inner) as Real;
             let gravity = ctx.gravity * p.gravity_scale;
             let pin_end = self.frame_pin_targets(ctx);
             self.find_candidates(ctx, gravity);
@@ -130,6 +150,7 @@ impl Cloth {
             let damp = 1.0 / (1.0 + h * p.linear_damping);
             self.frame = Some(ClothFrame {
                 substeps,
+                inner,
                 sub: Substep { h, gravity, damp },
                 pin_end,
                 report: ClothReport::default(),
@@ -163,11 +184,46 @@ impl Cloth {
         slice: FrameSlice,
     ) -> bool {
         let p = self.params;
-        let (substeps, sub) = (frame.substeps, frame.sub);
-        let (h, gravity) = (sub.h, sub.gravity);
+        let (substeps, inner, sub) = (frame.substeps, frame.inner, frame.sub);
+        let h = sub.h * inner as Real;
         let pin_end = &frame.pin_end;
         let report = &mut frame.report;
+        let steps = substeps * inner;
         for s in slice.range(substeps) {
+            let lag = (substeps - 1 - s) as Real * h;
+            for r in 0..inner {
+                let k = s * inner + r;
+                if !self.solver_step(ctx, report, pin_end, (k, steps), sub) {
+                    return false;
+                }
+            }
+            let stats = self.vertex_contacts(ctx, h, lag);
+            report.contacts += stats.contacts;
+            report.max_depth = report.max_depth.max(stats.max_depth);
+            if p.triangle_contacts != super::TriangleContacts::Off {
+                let tri = self.triangle_contacts(ctx, h, lag);
+                report.triangle_contacts += tri.contacts;
+                report.max_overlap = report.max_overlap.max(tri.max_overlap);
+            }
+        }
+        true
+    }
+
+    /// One solver step `k` of the frame's `steps` (of `sub.h` each): clamps, the solve, the
+    /// velocities, the pins' and clamps' reactions; `false` if the cloth stopped.
+    fn solver_step(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        report: &mut ClothReport,
+        pin_end: &[Vector],
+        (k, steps): (u32, u32),
+        sub: Substep,
+    ) -> bool {
+        let p = self.params;
+        let (h, gravity) = (sub.h, sub.gravity);
+        {
+            let s = k;
+            let substeps = steps;
             let f = (s + 1) as Real / substeps as Real;
             self.x_start.clone_from(&self.state.positions);
             let mut pinned_v = self.pinned_for_substep(pin_end, f, h);
@@ -201,19 +257,46 @@ impl Cloth {
                     alpha,
                     strain_limits,
                 } => {
-                    report.pbd_correction =
-                        self.pbd_substep(sub, &mut pinned_v, iterations, alpha, strain_limits);
+                    // The clamped dynamic bodies' masses and velocities (with what this
+                    // frame queued so far), for the balanced clamp impulses' bound.
+                    let bodies: Vec<(RigidBodyHandle, Real, Vector)> = if p.pbd_balanced {
+                        let mut out: Vec<(RigidBodyHandle, Real, Vector)> = Vec::new();
+                        for c in self.clamps.iter().filter(|c| c.reactive) {
+                            let Some(b) = c.body else { continue };
+                            if out.iter().any(|o| o.0 == b) {
+                                continue;
+                            }
+                            let Some(rb) = ctx.colliders.bodies().get(b) else {
+                                continue;
+                            };
+                            let com = rb.mass_properties().world_com;
+                            out.push((b, rb.mass(), ctx.body_velocity_at(Some(b), com)));
+                        }
+                        out
+                    } else {
+                        Vec::new()
+                    };
+                    report.pbd_correction = self.pbd_substep(
+                        sub,
+                        &mut pinned_v,
+                        (iterations, alpha, strain_limits),
+                        &bodies,
+                    );
                 }
             }
             // Velocities from the positions; pinned vertices move with their targets.
-            for ((v, x), x0) in self
-                .state
-                .velocities
-                .iter_mut()
-                .zip(&self.state.positions)
-                .zip(&self.x_start)
-            {
-                *v = (*x - *x0) / h;
+            if p.max_stiffness_ratio.is_some() {
+                self.displacement_velocities(h);
+            } else {
+                for ((v, x), x0) in self
+                    .state
+                    .velocities
+                    .iter_mut()
+                    .zip(&self.state.positions)
+                    .zip(&self.x_start)
+                {
+                    *v = (*x - *x0) / h;
+                }
             }
             if let ClothSolver::Pbd { .. } = p.solver {
                 pbd::damp_springs(
@@ -232,16 +315,30 @@ impl Cloth {
             }
             self.pin_reactions(ctx, h, gravity, &pinned_v);
             report.contacts += self.clamp_reactions(ctx, lag);
-            let stats = self.vertex_contacts(ctx, h, lag);
-            report.contacts += stats.contacts;
-            report.max_depth = report.max_depth.max(stats.max_depth);
-            if p.triangle_contacts != super::TriangleContacts::Off {
-                let tri = self.triangle_contacts(ctx, h, lag);
-                report.triangle_contacts += tri.contacts;
-                report.max_overlap = report.max_overlap.max(tri.max_overlap);
-            }
         }
         true
+    }
+
+    /// The velocities after a solver step of `h`, from the step's displacement beyond the
+    /// prediction rather than from the difference of two positions: the free vertices' `v`
+    /// (the predicted velocity, which the prediction `x~ = x0 + h v` used) plus the correction
+    /// over `h` (implicit: `delta / h`; PBD: `(x - x~) / h`), so that f32 rounding of a
+    /// position far from the origin does not enter the velocity (at 50 m and 1/420 s it gave
+    /// 10 % of `g`). Pinned vertices move with their targets.
+    fn displacement_velocities(&mut self, h: Real) {
+        let implicit = matches!(self.params.solver, ClothSolver::Implicit { .. });
+        let inv_h = 1.0 / h;
+        for i in 0..self.state.velocities.len() {
+            let (x, x0) = (self.state.positions[i], self.x_start[i]);
+            let v = &mut self.state.velocities[i];
+            if self.inv_mass[i] <= 0.0 {
+                *v = (x - x0) / h;
+            } else if implicit {
+                *v += self.ws.delta[i] * inv_h;
+            } else {
+                *v += (x - (x0 + *v * h)) * inv_h;
+            }
+        }
     }
 
     fn implicit_substep(
@@ -393,6 +490,7 @@ impl Cloth {
             chebyshev,
             &mut self.rho_state,
             history,
+            p.predict_gravity,
         )
     }
 
@@ -400,9 +498,8 @@ impl Cloth {
         &mut self,
         sub: Substep,
         pinned: &mut [PinnedStep],
-        iterations: u32,
-        alpha: Real,
-        limits: StrainLimits,
+        (iterations, alpha, limits): (u32, Real, StrainLimits),
+        bodies: &[(RigidBodyHandle, Real, Vector)],
     ) -> f64 {
         let Substep { h, gravity, damp } = sub;
         for (i, (x, v)) in self
@@ -424,6 +521,7 @@ impl Cloth {
             self.ws.clamp_push.fill(0.0);
         }
         let held = pinned.iter().any(|p| p.body.is_some());
+        let balanced = self.params.pbd_balanced;
         let free_momentum = |x: &[Vector], inv_mass: &[Real], masses: &[Real]| {
             let mut p = rapier3d::glamx::DVec3::ZERO;
             for ((x, &w), &m) in x.iter().zip(inv_mass).zip(masses) {
@@ -449,6 +547,7 @@ impl Cloth {
                     pin.vertex,
                     alpha,
                     limits,
+                    balanced,
                 ) / h;
             }
             correction = pbd::pbd_iteration(
@@ -459,6 +558,7 @@ impl Cloth {
                 &mut self.ws,
                 alpha,
                 limits,
+                balanced,
             );
             std::mem::swap(&mut self.state.positions, &mut self.pbd_next);
         }
@@ -470,6 +570,34 @@ impl Cloth {
         for c in &mut self.clamps {
             let m = self.rest.masses[c.vertex];
             c.impulse = c.normal * (m * self.ws.clamp_push[c.vertex] / h);
+        }
+        // Balanced: the clamps' impulses on a dynamic body are the sum of their pushes over the
+        // iterations, which grows with the iteration count (the springs pull a clamped vertex
+        // back each iteration). Bound them, per body, by what stops the body's approach to the
+        // clamped vertices and carries its weight for the substep (an inelastic contact):
+        // without the bound a 1 kg ball rolling across the coupling suite's PBD trampoline was
+        // thrown off at 81 m/s.
+        for &(body, mass, v_body) in bodies {
+            let mine = |c: &super::contacts::Clamp| c.reactive && c.body == Some(body);
+            let (mut total, mut v_cloth, mut n) = (Vector::ZERO, Vector::ZERO, 0.0);
+            for c in self.clamps.iter().filter(|c| mine(c)) {
+                total += c.impulse;
+                v_cloth += (self.state.positions[c.vertex] - self.x_start[c.vertex]) / h;
+                n += 1.0;
+            }
+            let size = total.length();
+            if size <= 0.0 || n == 0.0 {
+                continue;
+            }
+            let dir = total / size;
+            let approach = (v_body - v_cloth / n).dot(dir).max(0.0);
+            let bound = mass * (approach + gravity.dot(dir).max(0.0) * h);
+            if size > bound {
+                let scale = bound / size;
+                for c in self.clamps.iter_mut().filter(|c| mine(c)) {
+                    c.impulse *= scale;
+                }
+            }
         }
         if held || self.clamps.iter().any(|c| c.reactive) {
             let end = free_momentum(&self.state.positions, &self.inv_mass, &self.rest.masses);
@@ -503,6 +631,8 @@ struct Substep {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(super) struct ClothFrame {
     substeps: u32,
+    /// Solver steps per substep ([`ClothParameters::max_stiffness_ratio`](super::ClothParameters::max_stiffness_ratio)).
+    inner: u32,
     sub: Substep,
     /// The pinned vertices' targets at the end of the frame.
     pin_end: Vec<Vector>,

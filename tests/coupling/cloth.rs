@@ -6,6 +6,7 @@
 //! builder's default masses, prints its numbers and asserts the issue's targets.
 
 use pliant::cloth::{Cloth, ClothBuilder, ClothParameters, ClothSolver, TriangleContacts};
+use pliant::mesh::Mass;
 use pliant::prelude::*;
 use pliant::EffectHandle;
 use rapier3d::parry::query;
@@ -117,9 +118,9 @@ fn trampoline(world: &mut World, setup: Setup, n: u32, size: Real) -> EffectHand
     for c in [0, n - 1, n * (n - 1), n * n - 1] {
         b = b.pin(c);
     }
-    let (params, vertex_mass) = setup.params();
-    if let Some(m) = vertex_mass {
-        b = b.vertex_mass(m);
+    let (params, mass) = setup.params();
+    if let Some(m) = mass {
+        b = b.mass(m);
     }
 
     world.effects.insert(b.parameters(params).build().unwrap())
@@ -244,10 +245,13 @@ fn corner_cube(mass: Real, half: Real) -> Drop {
 enum Setup {
     Defaults(ClothSolver),
     ExampleWithTriangles(ClothSolver),
+    /// Default parameters at a fabric weight (0.3 kg/m², 12 g per interior vertex) with the
+    /// automatic solver steps on (`max_stiffness_ratio` 20: 7 solver steps per frame).
+    Fabric(ClothSolver),
 }
 
 impl Setup {
-    fn params(self) -> (ClothParameters, Option<Real>) {
+    fn params(self) -> (ClothParameters, Option<Mass>) {
         match self {
             Setup::Defaults(solver) => (
                 ClothParameters {
@@ -267,7 +271,15 @@ impl Setup {
                     stretch_limit: None,
                     ..Default::default()
                 },
-                Some(0.05),
+                Some(Mass::PerVertex(0.05)),
+            ),
+            Setup::Fabric(solver) => (
+                ClothParameters {
+                    solver,
+                    max_stiffness_ratio: Some(20.0),
+                    ..Default::default()
+                },
+                Some(Mass::Density(0.3)),
             ),
         }
     }
@@ -317,13 +329,13 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.137 / 0.150 m above the cloth), cut 0.014 / 0.019 m, not at rest: 0.25 / 0.87 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket)"]
+#[ignore = "fails: caught (0.137 / 0.136 m above the cloth), cut 0.014 / 0.019 m, not at rest: 0.25 / 0.24 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 #[test]
-#[ignore = "fails: caught and at rest (0.011 / 0.030 m/s), but cut 0.0301 / 0.0315 m (limit 0.025), implicit / PBD"]
+#[ignore = "fails: caught and at rest (0.011 / 0.032 m/s), but cut 0.0301 / 0.0316 m (limit 0.025), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
@@ -334,7 +346,7 @@ fn trampoline_box_corner_first() {
 }
 
 #[test]
-#[ignore = "fails: all caught, cuts 0.009-0.025 m, boxes at rest implicit (0.032 / 0.033 m/s) but not PBD (0.058 / 0.051), the ball not (0.20 / 0.47 m/s)"]
+#[ignore = "fails: all caught, cuts 0.002-0.020 m, boxes at rest (implicit 0.032 / 0.033 m/s, PBD 0.046 / 0.038), the ball not (0.20 / 0.17 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -347,14 +359,14 @@ fn trampoline_all_together() {
 
 /// Variant: a 50 kg box (five times the issue's), dropped 1 m.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.014 m, 0.051 m/s in the last second; PBD cut 0.0301 m, 0.23 m/s"]
+#[ignore = "fails: caught; implicit cut 0.0136 m, 0.051 m/s in the last second; PBD cut 0.0301 m, 0.091 m/s"]
 fn trampoline_heavy_box() {
     check_trampoline("50 kg box", &[cube(50.0, 0.15)]);
 }
 
 /// Variant: the ball and the 10 kg box at once, 1.2 m apart.
 #[test]
-#[ignore = "fails: box at rest (0.036 / 0.034 m/s), ball not (0.51 / 0.069 m/s), implicit ball cut 0.0266 m"]
+#[ignore = "fails: implicit: box at rest (0.036 m/s), ball not (0.51 m/s), ball cut 0.0266 m; PBD: box 0.052 m/s, ball 0.30 m/s"]
 fn trampoline_ball_and_box() {
     let mut b = ball();
     b.at = Vector::new(-0.6, 0.0, 0.0);
@@ -366,12 +378,38 @@ fn trampoline_ball_and_box() {
 /// Variant: the ball thrown sideways (1.5 m/s along x from x = -1 m) as it drops, so it lands
 /// off-centre and rolls across the cloth into the middle.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.031 m, 0.48 m/s at 10 s; PBD cut 0.036 m and the ball is thrown off at 82 m/s (energy gain)"]
+#[ignore = "fails: caught; implicit cut 0.031 m, 0.48 m/s in the last second; PBD cut 0.024 m, 0.81 m/s (no longer thrown off: it was at 82 m/s before the PBD clamp bound)"]
 fn trampoline_ball_rolling_across() {
     let mut b = ball();
     b.at = Vector::new(-1.0, 0.0, 0.2);
     b.linvel = Vector::new(1.5, 0.0, 0.0);
     check_trampoline("ball rolling across", &[b]);
+}
+
+/// Item 6 at a fabric weight (issue 13's areal-density default): the ball, the box and the box
+/// corner-first on a 0.3 kg/m² trampoline with automatic solver steps, both solvers: caught,
+/// cut <= thickness + 5 mm, at rest within 10 s.
+#[test]
+#[ignore = "fails: implicit caught (0.164 m above, no cut) but bouncing at 1.61 m/s in the last second; PBD falls through (-2.06 m)"]
+fn fabric_trampoline_ball() {
+    check_drops("fabric, ball", &[ball()], Setup::Fabric, true);
+}
+
+#[test]
+#[ignore = "fails: the box goes through, implicit and PBD (-1.26 / -1.76 m below the cloth; cuts 0.030 / 0.023 m before)"]
+fn fabric_trampoline_box() {
+    check_drops("fabric, box", &[cube(10.0, 0.15)], Setup::Fabric, true);
+}
+
+#[test]
+#[ignore = "fails: implicit caught and at rest (0.218 m above) but cuts 0.0356 m; PBD goes through (-2.05 m)"]
+fn fabric_trampoline_box_corner_first() {
+    check_drops(
+        "fabric, box corner-first",
+        &[corner_cube(10.0, 0.15)],
+        Setup::Fabric,
+        true,
+    );
 }
 
 /// Item 2, at the `trampoline` example's parameters (a well-damped cloth, 2 substeps): the ball
@@ -490,11 +528,58 @@ fn default_damping_leaves_free_flight_alone() {
     }
 }
 
+/// Item 4 for a held cloth (`bevy_pliant`'s `a_cloth_attached_to_an_entity_swings_down`
+/// without the pole): a 1 x 1 m cloth (11 x 11, default parameters and masses) held level by the
+/// two ends of one edge swings down: within 1 s its far corner goes below 0.5 m (it starts at
+/// 1 m; a pendulum of its length passes the bottom in about 0.5 s and, undamped in its
+/// motion, swings back up). Damping must not hold it up.
+#[test]
+fn a_cloth_held_by_one_edge_swings_down() {
+    for (name, solver) in solvers() {
+        let mut world = World::new();
+        let cloth = world.effects.insert(
+            ClothBuilder::grid(
+                Vector::new(-0.5, 1.0, -0.5),
+                Vector::new(0.1, 0.0, 0.0),
+                Vector::new(0.0, 0.0, 0.1),
+                11,
+                11,
+            )
+            .pin(0)
+            .pin(10)
+            .parameters(ClothParameters {
+                solver,
+                ..Default::default()
+            })
+            .build()
+            .unwrap(),
+        );
+        let mut at = Vec::new();
+        let mut lowest = Real::MAX;
+        for f in 1..=60 {
+            world.step();
+            let y = world.effects[cloth].positions()[120].y;
+            lowest = lowest.min(y);
+            if f % 15 == 0 {
+                at.push(y);
+            }
+        }
+        println!(
+            "cloth held by one edge [{name}]: far corner at {at:?} m (every 0.25 s), lowest \
+             {lowest:.3} m"
+        );
+        assert!(
+            lowest < 0.5,
+            "{name}: far corner never below {lowest} m in 1 s"
+        );
+    }
+}
+
 /// Design rule: gravity off, a 1 kg ball thrown at 5 m/s into a free cloth with triangle
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: implicit: momentum 6.9e-7 relative (passes), energy peaks at 76.5 J from 12.5 J; PBD: momentum 1.2e-1 relative, 98 J"]
+#[ignore = "fails: momentum passes (6.9e-7 implicit, PBD 8.6e-6 relative: 1.2e-1 before the balanced PBD weights), but energy peaks at 76.5 J (implicit) / 98.4 J (PBD) from 12.5 J: the unconverged solve of the 0.05 kg-per-vertex cloth leaves its springs stretched"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
