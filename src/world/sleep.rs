@@ -3,7 +3,7 @@
 
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::InteractionGroups;
-use rapier3d::parry::bounding_volume::Aabb;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
 use super::StepContext;
 #[cfg(any(feature = "cloth", feature = "fem", feature = "shape-matching"))]
@@ -209,23 +209,54 @@ impl<P: Clone + PartialEq> SleepState<P> {
         let bodies = ctx.colliders.bodies();
         let colliders = ctx.colliders.colliders();
         let mut fastest = speed;
-        let mut held = Vec::new();
-        for co in near.iter().filter_map(|&h| colliders.get(h)) {
-            let Some(body) = co.parent().and_then(|h| bodies.get(h).map(|b| (h, b))) else {
+        let mut held: Vec<RigidBodyHandle> = Vec::new();
+        // The bodies touching the effect, and transitively the bodies touching those (bounds
+        // grown by `ISLAND_MARGIN`): one rapier island, which sleeps whole or not at all (a
+        // box left awake on top of one put to sleep would wake it in rapier while the effect
+        // slept under it).
+        let mut frontier = near;
+        let mut more = Vec::new();
+        let mut k = 0;
+        while k < frontier.len() {
+            let Some(co) = colliders.get(frontier[k]) else {
+                k += 1;
                 continue;
             };
-            let (h, b) = body;
+            k += 1;
+            let Some((h, b)) = co.parent().and_then(|h| bodies.get(h).map(|b| (h, b))) else {
+                continue;
+            };
             if b.is_kinematic() && (b.linvel().length() > 0.0 || b.angvel().length() > 0.0) {
                 fastest = Real::INFINITY;
-            } else if b.is_dynamic() && !b.is_soft_frame() && !b.is_sleeping() {
-                // The corners of its bounds, at the velocity it will have once this effect's
-                // queued impulses are applied.
-                let aabb = co.compute_aabb();
-                for corner in aabb.vertices() {
-                    let v = ctx.body_velocity_at(Some(h), corner);
-                    fastest = fastest.max(v.length());
+                break;
+            }
+            if !b.is_dynamic() || b.is_soft_frame() || held.contains(&h) {
+                continue;
+            }
+            if held.len() >= MAX_ISLAND_BODIES {
+                // Too large an island to check each frame: stay awake.
+                fastest = Real::INFINITY;
+                break;
+            }
+            // The corners of its bounds, at the velocity it will have once this effect's
+            // queued impulses are applied.
+            let aabb = co.compute_aabb();
+            for corner in aabb.vertices() {
+                let v = ctx.body_velocity_at(Some(h), corner);
+                fastest = fastest.max(v.length());
+            }
+            held.push(h);
+            for &c in b.colliders() {
+                if let Some(c) = colliders.get(c) {
+                    let grown = c.compute_aabb().loosened(ISLAND_MARGIN);
+                    ctx.colliders
+                        .candidates(&grown, InteractionGroups::all(), &mut more);
+                    for &m in &more {
+                        if !frontier.contains(&m) {
+                            frontier.push(m);
+                        }
+                    }
                 }
-                held.push(h);
             }
         }
         // A NaN speed counts as motion.
@@ -329,6 +360,12 @@ macro_rules! sleep_methods {
 }
 pub(crate) use sleep_methods;
 
+/// Bounds margin (m) within which two bodies count as touching for sleeping together.
+const ISLAND_MARGIN: Real = 0.01;
+
+/// The most rapier bodies an effect falls asleep with; a larger island keeps it awake.
+const MAX_ISLAND_BODIES: usize = 256;
+
 /// Whether an awake dynamic body or a moving kinematic one has a collider in `bounds`.
 fn moving_body_in(ctx: &StepContext<'_>, bounds: &Aabb, groups: InteractionGroups) -> bool {
     let mut near = Vec::new();
@@ -339,7 +376,10 @@ fn moving_body_in(ctx: &StepContext<'_>, bounds: &Aabb, groups: InteractionGroup
         .filter_map(|&h| colliders.get(h)?.parent())
         .filter_map(|h| bodies.get(h))
         .any(|b| {
-            (b.is_dynamic() && !b.is_soft_frame() && !b.is_sleeping())
-                || (b.is_kinematic() && (b.linvel().length() > 0.0 || b.angvel().length() > 0.0))
+            let moving = b.linvel().length() > 0.0 || b.angvel().length() > 0.0;
+            // A body rapier flags asleep has zero velocities (`RigidBody::sleep`): one that
+            // moves all the same is simulated (its island is awake), so it counts as awake.
+            (b.is_dynamic() && !b.is_soft_frame() && (!b.is_sleeping() || moving))
+                || (b.is_kinematic() && moving)
         })
 }
