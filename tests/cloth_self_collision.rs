@@ -27,7 +27,7 @@ fn segment_crosses(p: [f64; 3], q: [f64; 3], t: [[f64; 3]; 3]) -> bool {
 }
 
 /// Pairs of triangles sharing no vertex that intersect (an edge of one crosses the other).
-fn intersecting_pairs(x: &[Vector], tris: &[[u32; 3]]) -> usize {
+pub fn intersecting_pairs(x: &[Vector], tris: &[[u32; 3]]) -> usize {
     let p = |i: u32| {
         let v = x[i as usize];
         [v.x as f64, v.y as f64, v.z as f64]
@@ -110,7 +110,7 @@ fn cloth_dropped_vertically_folds_without_passing_through_itself() {
     let pairs0 = intersecting_pairs(c0.positions(), c0.triangles());
     println!(
         "self-collision: {pairs} intersecting triangle pairs, max strain {strain:.4}, pile top {top:.3} m, {:?}; without: {pairs0} pairs, max strain {strain0:.4}",
-        w.effects.surface_contacts()
+        c.report().self_collision
     );
     assert!(c.health().is_active());
     assert_eq!(pairs, 0);

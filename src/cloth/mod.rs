@@ -120,6 +120,7 @@ mod params;
 mod pbd;
 pub mod reference;
 mod rest;
+mod self_contact;
 pub mod solve;
 mod state;
 mod step;
@@ -136,5 +137,6 @@ pub use params::{
     TriangleContacts,
 };
 pub use rest::{ClothRest, Spring, SpringKind, DEGENERATE_SPRING_RATIO};
+pub use self_contact::SelfCollisionReport;
 pub use solve::ImplicitReport;
 pub use state::{Cloth, ClothReport};

@@ -1,0 +1,278 @@
+//! Cloth self-collision ([`ClothParameters::self_collision`](super::ClothParameters)): after
+//! each substep's solve and collider contacts, the motion of every vertex from the substep's
+//! start `x0` (free of self-intersection) to its end `x1` is made free of self-intersection,
+//! following Bridson, Fedkiw and Anderson 2002 ("Robust treatment of collisions, contact and
+//! friction for cloth animation"):
+//!
+//! 1. **Broad phase** ([`grid`]): vertex–triangle and edge–edge pairs whose motion boxes,
+//!    grown by the thickness, meet (pairs sharing a vertex skipped).
+//! 2. **Proximity** at `x0`: every pair closer than the thickness `t` whose relative normal
+//!    motion over the substep would not open the gap by a tenth of its overlap gets an
+//!    inelastic impulse that does, with Coulomb friction bounded by it (equal and opposite,
+//!    weighted by the closest points' barycentric weights and the vertices' inverse masses),
+//!    in one Gauss–Seidel pass in the pairs' fixed order. This keeps layers of a fold apart
+//!    and lets them rest and slide on each other with friction.
+//! 3. **Continuous collisions** ([`ccd`]): every pair whose linear motion from `x0` to `x1`
+//!    comes within a tolerance of touching (vertex–face and edge–edge time of impact, the
+//!    cubic's roots in `f64`) gets an impulse that makes it separate, with friction; detection
+//!    and impulses repeat up to [`CCD_PASSES`] times.
+//! 4. **Rigid impact zones** ([`zones`]): the vertices of pairs that still collide are merged
+//!    into zones that move rigidly, until no pair collides.
+//!
+//! The impulses change positions and velocities together (`x1 += h dv`, `v += dv`), so what
+//! the pass does is a velocity change the next substep carries on, not a position fix the
+//! springs would undo: the strain the solve and the strain limit left is disturbed only by
+//! the impulses themselves. Everything runs in a fixed order (the narrow phases in parallel,
+//! collected in pair order; the impulses serial), so results are bitwise the same for any
+//! thread count.
+
+mod ccd;
+mod grid;
+mod zones;
+
+use std::time::{Duration, Instant};
+
+use ccd::{proximity, time_of_impact, Pair, Touch};
+use grid::{Candidates, Ownership};
+use zones::Zones;
+
+use crate::math::{Real, Vector};
+use crate::par::{self, Grain};
+
+/// Detection and impulse passes before impact zones take over.
+pub(super) const CCD_PASSES: u32 = 4;
+/// Rounds of collision impulses followed by the strain limit.
+const RELAX_ROUNDS: u32 = 3;
+/// Zone passes before the fail-safe of last resort (every free vertex stays at `x0`).
+const ZONE_PASSES: u32 = 64;
+/// The share of a proximity's overlap the impulse opens per substep.
+const PUSH: Real = 0.1;
+/// The relative normal motion over the substep (in thicknesses) a collision's impulse gives.
+const SEPARATE: Real = 0.1;
+/// How far each vertex's motion box is grown, in thicknesses: pairs up to twice that apart are
+/// candidates (at least one thickness, for the proximities), and impulses may move a vertex by
+/// the excess before the broad phase runs again.
+const GROW: Real = 0.75;
+/// The collision tolerance, in thicknesses.
+const TOLERANCE: Real = 0.01;
+
+/// What the self-collision pass did in the last frame (summed over the substeps).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SelfCollisionReport {
+    /// Candidate pairs from the broad phase.
+    pub candidates: usize,
+    /// Pairs closer than the thickness at a substep's start (proximity impulses).
+    pub proximities: usize,
+    /// Continuous collisions answered with an impulse.
+    pub impacts: usize,
+    /// Vertices moved as rigid impact zones.
+    pub zone_vertices: usize,
+    /// Substeps in which the zones did not converge and the free vertices were held at their
+    /// start positions (the fail-safe of last resort).
+    pub held: u32,
+    /// Wall time of the pass.
+    pub time: Duration,
+}
+
+/// The cloth's self-collision state: which features each triangle owns, built on first use.
+#[derive(Clone, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(super) struct SelfContact {
+    #[cfg_attr(feature = "serde", serde(skip))]
+    own: Ownership,
+}
+
+/// What one substep's pass reads.
+pub(super) struct Motion<'a> {
+    pub x0: &'a [Vector],
+    pub inv_mass: &'a [Real],
+    pub masses: &'a [Real],
+    pub triangles: &'a [[u32; 3]],
+    /// The distance (m) two parts of the cloth keep.
+    pub thickness: Real,
+    pub friction: Real,
+    pub h: Real,
+}
+
+/// Moves the pair's vertices in `x` by an impulse so that its relative normal motion from
+/// `x0` is at least `target` (m), with Coulomb friction; `false` if nothing changed.
+fn apply(m: &Motion<'_>, x: &mut [Vector], pair: &Pair, touch: &Touch, target: Real) -> bool {
+    let idx = pair.v.map(|i| i as usize);
+    let im = idx.map(|i| m.inv_mass[i]);
+    let w = touch.w;
+    let denom: Real = (0..4).map(|k| w[k] * w[k] * im[k]).sum();
+    if denom <= 0.0 {
+        return false;
+    }
+    let u: Vector = (0..4).map(|k| (x[idx[k]] - m.x0[idx[k]]) * w[k]).sum();
+    let n = touch.normal;
+    let un = u.dot(n);
+    if un >= target {
+        return false;
+    }
+    let j = (target - un) / denom;
+    let ut = u - n * un;
+    let tl = ut.length();
+    let mut imp = n * j;
+    if tl > 1e-12 {
+        imp -= ut * ((tl / denom).min(m.friction * j) / tl);
+    }
+    for k in 0..4 {
+        x[idx[k]] += imp * (w[k] * im[k]);
+    }
+    true
+}
+
+impl SelfContact {
+    /// Makes the motion from `m.x0` to `x` free of self-intersection (see the
+    /// [module docs](self)), changing `v` by the same velocity changes. `relax` runs once
+    /// after the first impulses, if there were any (the cloth's strain limit, so that the
+    /// impulses on single vertices do not leave their springs stretched); the collisions are
+    /// then resolved again from there, with impact zones as the fail-safe.
+    pub(super) fn resolve(
+        &mut self,
+        m: &Motion<'_>,
+        x: &mut [Vector],
+        v: &mut [Vector],
+        report: &mut SelfCollisionReport,
+        mut relax: impl FnMut(&mut [Vector]),
+    ) {
+        let start = Instant::now();
+        if self.own.is_empty() {
+            self.own = Ownership::new(m.triangles, x.len());
+        }
+        let x_in = x.to_vec();
+        let t = m.thickness;
+        let eps = TOLERANCE * t;
+        let grow = GROW * t;
+        let mut search = Search {
+            cand: Candidates::default(),
+            dirty: vec![false; x.len()],
+            all: true,
+        };
+        search
+            .cand
+            .find(m.x0, x, m.inv_mass, m.triangles, &self.own, grow);
+        report.candidates += search.cand.pairs.len();
+        // Proximity at the start positions.
+        let cand = &search.cand;
+        let near: Vec<(usize, Touch)> = par::filter_map(Grain::ELEMENT, cand.pairs.len(), |k| {
+            let p = &cand.pairs[k];
+            let (a, b) = ends(m, x, p);
+            proximity(p.kind, a, b, t).map(|c| (k, c))
+        });
+        report.proximities += near.len();
+        let mut moved = false;
+        for (k, c) in &near {
+            moved |= apply(m, x, &search.cand.pairs[*k], c, PUSH * (t - c.distance));
+        }
+        // Continuous collisions: rounds of impulses and the strain limit, then impulses again
+        // and zones.
+        for _ in 0..RELAX_ROUNDS {
+            for _ in 0..CCD_PASSES {
+                let hits = search.detect(m, x, None, eps, grow, &self.own);
+                if hits.is_empty() {
+                    break;
+                }
+                for (k, c) in &hits {
+                    let hit = apply(m, x, &search.cand.pairs[*k], c, SEPARATE * t);
+                    report.impacts += hit as usize;
+                    moved |= hit;
+                }
+            }
+            if !moved {
+                break;
+            }
+            relax(x);
+            search.all = true;
+            moved = false;
+        }
+        let mut zones: Option<Zones> = None;
+        let mut converged = false;
+        for pass in 0..CCD_PASSES + ZONE_PASSES {
+            let hits = search.detect(m, x, zones.as_ref(), eps, grow, &self.own);
+            if hits.is_empty() {
+                converged = true;
+                break;
+            }
+            if pass < CCD_PASSES {
+                for (k, c) in &hits {
+                    report.impacts += apply(m, x, &search.cand.pairs[*k], c, SEPARATE * t) as usize;
+                }
+            } else {
+                let z = zones.get_or_insert_with(|| Zones::new(x.len()));
+                for (k, _) in &hits {
+                    z.merge(search.cand.pairs[*k].v);
+                }
+                report.zone_vertices += z.rigidify(m.x0, x, m.inv_mass, m.masses);
+                search.all = true;
+            }
+        }
+        if !converged {
+            for ((x, x0), &w) in x.iter_mut().zip(m.x0).zip(m.inv_mass) {
+                if w > 0.0 {
+                    *x = *x0;
+                }
+            }
+            report.held += 1;
+        }
+        for ((v, x), xi) in v.iter_mut().zip(x.iter()).zip(&x_in) {
+            *v += (*x - *xi) / m.h;
+        }
+        report.time += start.elapsed();
+    }
+}
+
+/// The pair's vertices at the substep's start and at `x`.
+fn ends(m: &Motion<'_>, x: &[Vector], p: &Pair) -> ([Vector; 4], [Vector; 4]) {
+    (p.v.map(|i| m.x0[i as usize]), p.v.map(|i| x[i as usize]))
+}
+
+/// The candidate pairs and which vertices moved since the last detection.
+struct Search {
+    cand: Candidates,
+    dirty: Vec<bool>,
+    /// Whether every pair is to be tested (after a new broad phase or a zone pass).
+    all: bool,
+}
+
+impl Search {
+    /// The pairs that collide on the way from `m.x0` to `x` (in pair order), skipping pairs
+    /// inside one zone and, unless `all`, pairs none of whose vertices moved since the last
+    /// call; runs the broad phase again first when the ends left its boxes.
+    fn detect(
+        &mut self,
+        m: &Motion<'_>,
+        x: &[Vector],
+        zones: Option<&Zones>,
+        eps: Real,
+        grow: Real,
+        own: &Ownership,
+    ) -> Vec<(usize, Touch)> {
+        if !self.cand.holds(x, eps) {
+            self.cand.find(m.x0, x, m.inv_mass, m.triangles, own, grow);
+            self.all = true;
+        }
+        let (cand, dirty, all) = (&self.cand, &self.dirty, self.all);
+        let hits: Vec<(usize, Touch)> = par::filter_map(Grain::ELEMENT, cand.pairs.len(), |k| {
+            let p = &cand.pairs[k];
+            if !all && !p.v.iter().any(|&i| dirty[i as usize]) {
+                return None;
+            }
+            if zones.is_some_and(|z| z.same(p.v)) {
+                return None;
+            }
+            let (a, b) = ends(m, x, p);
+            time_of_impact(p.kind, a, b, eps).map(|c| (k, c))
+        });
+        self.dirty.fill(false);
+        self.all = false;
+        for (k, _) in &hits {
+            for i in self.cand.pairs[*k].v {
+                self.dirty[i as usize] = true;
+            }
+        }
+        hits
+    }
+}
