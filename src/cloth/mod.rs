@@ -54,6 +54,11 @@
 //!      `thickness` from the collider's shape (parry's triangle–shape contact), by barycentric
 //!      weights, with the opposite impulse on a dynamic body.
 //!
+//!    - *self-collision* ([`ClothParameters::self_collision`], off by default): last in the
+//!      substep, the motion from the substep's start to its end is made free of
+//!      self-intersection (proximity impulses, continuous collisions, rigid impact zones; see
+//!      the parameter's docs).
+//!
 //!    Colliders are met where they were at the end of each substep (rewound from rapier's
 //!    end-of-frame pose by their velocity). Momentum: without fixed pins, the impulses of the
 //!    clamps and body pins are made to add up exactly to the momentum the solve gave the cloth,

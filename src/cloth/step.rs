@@ -21,7 +21,7 @@ const DIVERGED: f64 = 4.0;
 
 /// Gauss–Seidel passes of [`ClothParameters::stretch_limit`](super::ClothParameters::stretch_limit)
 /// per implicit substep.
-const STRAIN_PASSES: u32 = 4;
+pub(super) const STRAIN_PASSES: u32 = 4;
 
 impl Cloth {
     /// World position of pin `k`'s target now, or `None` for a body that no longer exists.
@@ -236,47 +236,8 @@ impl Cloth {
                 report.triangle_contacts += tri.contacts;
                 report.max_overlap = report.max_overlap.max(tri.max_overlap);
             }
-            if let Some(thickness) = p.self_collision {
-                let m = super::self_contact::Motion {
-                    x0: &self.x_start,
-                    inv_mass: &self.inv_mass,
-                    masses: &self.rest.masses,
-                    triangles: &self.rest.triangles,
-                    thickness,
-                    friction: p.contact.material.friction,
-                    h,
-                };
-                let (rest, ws, inv_mass) = (&self.rest, &mut self.ws, &self.inv_mass);
-                let stretch = p.stretch_limit;
-                // After the impulses: the strain limit, both ways (a vertex stopped by a
-                // collision pushes its neighbours back rather than compressing its springs),
-                // on `x = x~ + delta`.
-                let relax = |x: &mut [Vector]| {
-                    if let Some(s) = stretch {
-                        for ((d, xt), x) in ws.delta.iter_mut().zip(&ws.x_tilde).zip(x.iter()) {
-                            *d = *x - *xt;
-                        }
-                        super::limit::limit_strain(
-                            rest,
-                            ws,
-                            inv_mass,
-                            s,
-                            Some(s),
-                            STRAIN_PASSES,
-                            h,
-                        );
-                        for ((x, xt), d) in x.iter_mut().zip(&ws.x_tilde).zip(&ws.delta) {
-                            *x = *xt + *d;
-                        }
-                    }
-                };
-                self.self_contact.resolve(
-                    &m,
-                    &mut self.state.positions,
-                    &mut self.state.velocities,
-                    &mut report.self_collision,
-                    relax,
-                );
+            if p.self_collision.is_some() {
+                self.resolve_self_collision(h, &mut report.self_collision);
             }
         }
         true

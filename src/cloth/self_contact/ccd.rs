@@ -16,12 +16,17 @@
 //! cross (the test that rejects almost every pair). Otherwise the cubic's roots (between its
 //! critical points, by bisection, in `f64`) are the candidate times, and the pair collides at
 //! the first one where its distance is below the tolerance. A pair too far apart at the start
-//! for its relative motion to close the gap is rejected before the roots.
+//! for its relative motion to close the gap is rejected before the roots. A pair that stays
+//! coplanar all along (its cubic within rounding of zero) is tested at evenly spaced times
+//! instead: a heuristic for that degenerate case, which exact predicates would settle.
 
 use rapier3d::glamx::DVec3;
 
 use crate::coupling::closest_on_triangle;
 use crate::math::{Real, Vector};
+
+/// Times at which a pair that stays coplanar over the substep is tested.
+const COPLANAR_SAMPLES: u32 = 8;
 
 /// Which features a pair joins.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -182,6 +187,22 @@ pub(super) fn time_of_impact(
         return None;
     }
     let motion = [0, 1, 2, 3].map(|i| b[i] - a[i]);
+    let at = |t: f64| {
+        let p = [0, 1, 2, 3].map(|i| a64[i] + (b64[i] - a64[i]) * t);
+        p.map(|x| (x - p[0]).as_vec3())
+    };
+    // Coplanar all along (a flat sheet moving in its plane, parallel edges): the cubic's roots
+    // are rounding noise, so the distance is sampled over the substep instead.
+    let size = [a1, a2, a3, a1 + d1, a2 + d2, a3 + d3]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.length()));
+    if bern.iter().all(|x| x.abs() <= 1e-9 * size * size * size) {
+        return (0..=COPLANAR_SAMPLES).find_map(|k| {
+            let t = k as f64 / COPLANAR_SAMPLES as f64;
+            let touch = touch_at(kind, at(t), motion, 1e-3 * eps);
+            (touch.distance < eps).then_some(touch)
+        });
+    }
     let f = |t: f64| ((c3 * t + c2) * t + c1) * t + c0;
     // Interval ends: 0, the critical points inside, 1.
     let mut ends = [0.0f64, 1.0, 1.0, 1.0];
@@ -208,10 +229,6 @@ pub(super) fn time_of_impact(
         }
     }
     ends[n] = 1.0;
-    let at = |t: f64| {
-        let p = [0, 1, 2, 3].map(|i| a64[i] + (b64[i] - a64[i]) * t);
-        p.map(|x| (x - p[0]).as_vec3())
-    };
     for k in 0..n {
         let (mut lo, mut hi) = (ends[k], ends[k + 1]);
         let (flo, fhi) = (f(lo), f(hi));
@@ -237,4 +254,93 @@ pub(super) fn time_of_impact(
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (xorshift), values in `[-1, 1)`.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> Real {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            ((self.0 >> 40) as Real / (1u64 << 24) as Real) * 2.0 - 1.0
+        }
+        fn vec(&mut self, s: Real) -> Vector {
+            Vector::new(self.next(), self.next(), self.next()) * s
+        }
+    }
+
+    fn orient(a: Vector, b: Vector, c: Vector, d: Vector) -> f64 {
+        let [a, b, c, d] = [a, b, c, d].map(|v| v.as_dvec3());
+        (b - a).dot((c - a).cross(d - a))
+    }
+
+    /// Whether the segment `p q` properly crosses the triangle `t`.
+    fn crosses(p: Vector, q: Vector, t: [Vector; 3]) -> bool {
+        let (sp, sq) = (orient(t[0], t[1], t[2], p), orient(t[0], t[1], t[2], q));
+        if sp * sq >= 0.0 {
+            return false;
+        }
+        let a = orient(p, q, t[0], t[1]);
+        let b = orient(p, q, t[1], t[2]);
+        let c = orient(p, q, t[2], t[0]);
+        (a > 0.0 && b > 0.0 && c > 0.0) || (a < 0.0 && b < 0.0 && c < 0.0)
+    }
+
+    #[test]
+    fn vertex_through_a_triangle_is_found() {
+        let t = [Vector::ZERO, Vector::X, Vector::Y];
+        let a = [Vector::new(0.2, 0.2, 0.5), t[0], t[1], t[2]];
+        let b = [Vector::new(0.2, 0.2, -0.5), t[0], t[1], t[2]];
+        let hit = time_of_impact(Kind::VertexFace, a, b, 1e-5).expect("crossing");
+        assert!(hit.normal.z > 0.99, "{:?}", hit.normal);
+        // Passing beside it: nothing.
+        let a = [Vector::new(1.2, 1.2, 0.5), t[0], t[1], t[2]];
+        let b = [Vector::new(1.2, 1.2, -0.5), t[0], t[1], t[2]];
+        assert!(time_of_impact(Kind::VertexFace, a, b, 1e-5).is_none());
+    }
+
+    /// Random motions: every vertex path that crosses a still triangle, and every edge whose
+    /// translation sweeps across a still edge, is found.
+    #[test]
+    fn random_crossings_are_all_found() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let (mut vf, mut ee) = (0, 0);
+        for _ in 0..20_000 {
+            let t = [rng.vec(0.05), rng.vec(0.05), rng.vec(0.05)];
+            let (p, q) = (rng.vec(0.05), rng.vec(0.05));
+            if crosses(p, q, t) {
+                vf += 1;
+                let hit = time_of_impact(
+                    Kind::VertexFace,
+                    [p, t[0], t[1], t[2]],
+                    [q, t[0], t[1], t[2]],
+                    1e-6,
+                );
+                assert!(hit.is_some(), "missed {p:?} -> {q:?} through {t:?}");
+            }
+            let (e0, e1, f0, f1) = (rng.vec(0.05), rng.vec(0.05), rng.vec(0.05), rng.vec(0.05));
+            let d = rng.vec(0.05);
+            let swept = crosses(f0, f1, [e0, e1, e1 + d]) || crosses(f0, f1, [e0, e1 + d, e0 + d]);
+            if swept {
+                ee += 1;
+                let hit = time_of_impact(
+                    Kind::EdgeEdge,
+                    [e0, e1, f0, f1],
+                    [e0 + d, e1 + d, f0, f1],
+                    1e-6,
+                );
+                assert!(
+                    hit.is_some(),
+                    "missed edge {e0:?} {e1:?} by {d:?} across {f0:?} {f1:?}"
+                );
+            }
+        }
+        println!("{vf} vertex-face and {ee} edge-edge crossings found");
+        assert!(vf > 100 && ee > 100);
+    }
 }

@@ -15,14 +15,20 @@
 //! 3. **Continuous collisions** ([`ccd`]): every pair whose linear motion from `x0` to `x1`
 //!    comes within a tolerance of touching (vertex–face and edge–edge time of impact, the
 //!    cubic's roots in `f64`) gets an impulse that makes it separate, with friction; detection
-//!    and impulses repeat up to [`CCD_PASSES`] times.
-//! 4. **Rigid impact zones** ([`zones`]): the vertices of pairs that still collide are merged
-//!    into zones that move rigidly, until no pair collides.
+//!    and impulses repeat up to [`CCD_PASSES`] times, then the cloth's strain limit runs
+//!    (the caller's `relax`: stretch and compression limited, so that a vertex stopped by a
+//!    collision pushes its neighbours back rather than crushing its springs), for up to
+//!    [`RELAX_ROUNDS`] rounds.
+//! 4. **Collisions again, then rigid impact zones** ([`zones`]): impulses for what the strain
+//!    limit made collide, then the vertices of pairs that still collide are merged into
+//!    zones that move rigidly, until no pair collides (pairs inside one zone cannot, and are
+//!    checked once at the end). If the zones do not converge, or that last check finds a
+//!    collision, every free vertex stays at `x0` for the substep (the fail-safe of last
+//!    resort, counted in [`SelfCollisionReport::held`]).
 //!
 //! The impulses change positions and velocities together (`x1 += h dv`, `v += dv`), so what
 //! the pass does is a velocity change the next substep carries on, not a position fix the
-//! springs would undo: the strain the solve and the strain limit left is disturbed only by
-//! the impulses themselves. Everything runs in a fixed order (the narrow phases in parallel,
+//! springs would undo. Everything runs in a fixed order (the narrow phases in parallel,
 //! collected in pair order; the impulses serial), so results are bitwise the same for any
 //! thread count.
 
@@ -40,7 +46,7 @@ use crate::math::{Real, Vector};
 use crate::par::{self, Grain};
 
 /// Detection and impulse passes before impact zones take over.
-pub(super) const CCD_PASSES: u32 = 4;
+const CCD_PASSES: u32 = 4;
 /// Rounds of collision impulses followed by the strain limit.
 const RELAX_ROUNDS: u32 = 3;
 /// Zone passes before the fail-safe of last resort (every free vertex stays at `x0`).
@@ -95,9 +101,19 @@ pub(super) struct Motion<'a> {
     pub h: Real,
 }
 
-/// Moves the pair's vertices in `x` by an impulse so that its relative normal motion from
-/// `x0` is at least `target` (m), with Coulomb friction; `false` if nothing changed.
-fn apply(m: &Motion<'_>, x: &mut [Vector], pair: &Pair, touch: &Touch, target: Real) -> bool {
+/// What an impulse asks of a pair, along its normal.
+#[derive(Clone, Copy)]
+enum Target {
+    /// A relative normal motion over the substep of at least this (m): a proximity opens.
+    Opening(Real),
+    /// A gap of at least this (m) at the end of the substep (with the touch's weights): a
+    /// collision ends clear of the tolerance, not touching.
+    EndGap(Real),
+}
+
+/// Moves the pair's vertices in `x` by an impulse so that it meets `target`, with Coulomb
+/// friction; `false` if nothing changed.
+fn apply(m: &Motion<'_>, x: &mut [Vector], pair: &Pair, touch: &Touch, target: Target) -> bool {
     let idx = pair.v.map(|i| i as usize);
     let im = idx.map(|i| m.inv_mass[i]);
     let w = touch.w;
@@ -108,6 +124,13 @@ fn apply(m: &Motion<'_>, x: &mut [Vector], pair: &Pair, touch: &Touch, target: R
     let u: Vector = (0..4).map(|k| (x[idx[k]] - m.x0[idx[k]]) * w[k]).sum();
     let n = touch.normal;
     let un = u.dot(n);
+    let target = match target {
+        Target::Opening(t) => t,
+        Target::EndGap(g) => {
+            let d0: Vector = (0..4).map(|k| m.x0[idx[k]] * w[k]).sum();
+            g - d0.dot(n)
+        }
+    };
     if un >= target {
         return false;
     }
@@ -165,7 +188,13 @@ impl SelfContact {
         report.proximities += near.len();
         let mut moved = false;
         for (k, c) in &near {
-            moved |= apply(m, x, &search.cand.pairs[*k], c, PUSH * (t - c.distance));
+            moved |= apply(
+                m,
+                x,
+                &search.cand.pairs[*k],
+                c,
+                Target::Opening(PUSH * (t - c.distance)),
+            );
         }
         // Continuous collisions: rounds of impulses and the strain limit, then impulses again
         // and zones.
@@ -176,7 +205,13 @@ impl SelfContact {
                     break;
                 }
                 for (k, c) in &hits {
-                    let hit = apply(m, x, &search.cand.pairs[*k], c, SEPARATE * t);
+                    let hit = apply(
+                        m,
+                        x,
+                        &search.cand.pairs[*k],
+                        c,
+                        Target::EndGap(SEPARATE * t),
+                    );
                     report.impacts += hit as usize;
                     moved |= hit;
                 }
@@ -193,12 +228,23 @@ impl SelfContact {
         for pass in 0..CCD_PASSES + ZONE_PASSES {
             let hits = search.detect(m, x, zones.as_ref(), eps, grow, &self.own);
             if hits.is_empty() {
-                converged = true;
+                // Pairs inside one zone were skipped: check them once (they should not
+                // collide, but rounding of the zones' motion can make them).
+                converged = zones.is_none() || {
+                    search.all = true;
+                    search.detect(m, x, None, eps, grow, &self.own).is_empty()
+                };
                 break;
             }
             if pass < CCD_PASSES {
                 for (k, c) in &hits {
-                    report.impacts += apply(m, x, &search.cand.pairs[*k], c, SEPARATE * t) as usize;
+                    report.impacts += apply(
+                        m,
+                        x,
+                        &search.cand.pairs[*k],
+                        c,
+                        Target::EndGap(SEPARATE * t),
+                    ) as usize;
                 }
             } else {
                 let z = zones.get_or_insert_with(|| Zones::new(x.len()));
@@ -274,5 +320,47 @@ impl Search {
             }
         }
         hits
+    }
+}
+
+impl super::Cloth {
+    /// The self-collision pass of a substep of `h` (s), last in it, when
+    /// [`ClothParameters::self_collision`](super::ClothParameters::self_collision) is on.
+    pub(super) fn resolve_self_collision(&mut self, h: Real, report: &mut SelfCollisionReport) {
+        let p = self.params;
+        let Some(thickness) = p.self_collision else {
+            return;
+        };
+        let m = Motion {
+            x0: &self.x_start,
+            inv_mass: &self.inv_mass,
+            masses: &self.rest.masses,
+            triangles: &self.rest.triangles,
+            thickness,
+            friction: p.contact.material.friction,
+            h,
+        };
+        let (rest, ws, inv_mass) = (&self.rest, &mut self.ws, &self.inv_mass);
+        // After the impulses: the strain limit, both ways (a vertex stopped by a collision
+        // pushes its neighbours back rather than crushing its springs), on `x = x~ + delta`.
+        let relax = |x: &mut [Vector]| {
+            if let Some(s) = p.stretch_limit {
+                for ((d, xt), x) in ws.delta.iter_mut().zip(&ws.x_tilde).zip(x.iter()) {
+                    *d = *x - *xt;
+                }
+                let passes = super::step::STRAIN_PASSES;
+                super::limit::limit_strain(rest, ws, inv_mass, s, Some(s), passes, h);
+                for ((x, xt), d) in x.iter_mut().zip(&ws.x_tilde).zip(&ws.delta) {
+                    *x = *xt + *d;
+                }
+            }
+        };
+        self.self_contact.resolve(
+            &m,
+            &mut self.state.positions,
+            &mut self.state.velocities,
+            report,
+            relax,
+        );
     }
 }
