@@ -191,6 +191,7 @@ mod surface_grid;
 mod surfaces;
 
 pub(crate) use mass_split::MassSplit;
+#[cfg(feature = "cloth")]
 pub(crate) use surface_grid::closest_on_triangle;
 
 pub use particles::{

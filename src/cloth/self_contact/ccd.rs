@@ -274,21 +274,19 @@ mod tests {
         }
     }
 
-    fn orient(a: Vector, b: Vector, c: Vector, d: Vector) -> f64 {
-        let [a, b, c, d] = [a, b, c, d].map(|v| v.as_dvec3());
-        (b - a).dot((c - a).cross(d - a))
-    }
-
-    /// Whether the segment `p q` properly crosses the triangle `t`.
+    /// Whether the segment `p q` crosses the inside of the triangle `t`: the point where it
+    /// meets the plane, in `f64`, with all three barycentric weights positive.
     fn crosses(p: Vector, q: Vector, t: [Vector; 3]) -> bool {
-        let (sp, sq) = (orient(t[0], t[1], t[2], p), orient(t[0], t[1], t[2], q));
-        if sp * sq >= 0.0 {
+        let [a, b, c] = t.map(|v| v.as_dvec3());
+        let (p, q) = (p.as_dvec3(), q.as_dvec3());
+        let n = (b - a).cross(c - a);
+        let (hp, hq) = ((p - a).dot(n), (q - a).dot(n));
+        if hp * hq >= 0.0 {
             return false;
         }
-        let a = orient(p, q, t[0], t[1]);
-        let b = orient(p, q, t[1], t[2]);
-        let c = orient(p, q, t[2], t[0]);
-        (a > 0.0 && b > 0.0 && c > 0.0) || (a < 0.0 && b < 0.0 && c < 0.0)
+        let x = p + (q - p) * (hp / (hp - hq));
+        let area = |u: DVec3, v: DVec3| (u - x).cross(v - x).dot(n);
+        area(a, b) > 0.0 && area(b, c) > 0.0 && area(c, a) > 0.0
     }
 
     #[test]

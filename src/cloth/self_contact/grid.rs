@@ -238,8 +238,7 @@ impl Candidates {
                         (ta, tb, own.owns[a], boxes[b]),
                         (tb, ta, own.owns[b], boxes[a]),
                     ] {
-                        for k in 0..3 {
-                            let v = s[k];
+                        for (k, &v) in s.iter().enumerate() {
                             if bits & (1 << k) == 0 || f.contains(&v) {
                                 continue;
                             }
