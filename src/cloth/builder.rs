@@ -348,7 +348,6 @@ impl ClothBuilder {
             candidates: Vec::new(),
             clamps: Vec::new(),
             tethers: Default::default(),
-            self_contact: Default::default(),
             frame: None,
             sleep: crate::world::SleepState::default(),
             color: [200, 70, 60],

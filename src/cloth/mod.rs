@@ -60,11 +60,6 @@
 //!      `thickness` from the collider's shape (parry's triangle–shape contact), by barycentric
 //!      weights, with the opposite impulse on a dynamic body.
 //!
-//!    - *self-collision* ([`ClothParameters::self_collision`], off by default): last in the
-//!      substep, the motion from the substep's start to its end is made free of
-//!      self-intersection (proximity impulses, continuous collisions, rigid impact zones; see
-//!      the parameter's docs).
-//!
 //!    Colliders are met where they were at the end of each substep (rewound from rapier's
 //!    end-of-frame pose by their velocity). Momentum: without fixed pins, the impulses of the
 //!    clamps and body pins are made to add up exactly to the momentum the solve gave the cloth,
@@ -131,7 +126,6 @@ mod params;
 mod pbd;
 pub mod reference;
 mod rest;
-mod self_contact;
 pub mod solve;
 mod state;
 mod step;
@@ -148,6 +142,5 @@ pub use params::{
     TriangleContacts, AUTO_SUBSTEPS_MAX,
 };
 pub use rest::{ClothRest, Spring, SpringKind, DEGENERATE_SPRING_RATIO};
-pub use self_contact::SelfCollisionReport;
 pub use solve::ImplicitReport;
 pub use state::{Cloth, ClothReport};

@@ -54,9 +54,6 @@ pub struct ClothReport {
     /// Deepest triangle overlap found before correction, `thickness - distance` (m): how far
     /// a collider's surface had come into a triangle's contact skin.
     pub max_overlap: Real,
-    /// What self-collision ([`ClothParameters::self_collision`]) did in the frame; all zero
-    /// when it is off.
-    pub self_collision: super::SelfCollisionReport,
     /// Wall time of the frame in [`Effect::after_rigid`].
     pub time: Duration,
 }
@@ -85,7 +82,6 @@ pub struct Cloth {
     pub(super) candidates: Vec<ColliderHandle>,
     pub(super) clamps: Vec<Clamp>,
     pub(super) tethers: super::tethers::Tethers,
-    pub(super) self_contact: super::self_contact::SelfContact,
     /// The frame in progress when stage 3 is cut into slices.
     pub(super) frame: Option<super::step::ClothFrame>,
     /// Asleep or awake, and for how long it has been still.
@@ -366,7 +362,7 @@ impl Effect for Cloth {
         if !self.life.is_active() {
             return None;
         }
-        let s = SurfaceMut::of_particles(
+        let mut s = SurfaceMut::of_particles(
             &mut self.state,
             self.life.saved(),
             &self.inv_mass,
@@ -374,6 +370,8 @@ impl Effect for Cloth {
             self.params.contact.thickness,
             self.params.contact.material.friction,
         );
+        s.self_contact = self.params.self_collision.is_some();
+        s.self_thickness = self.params.self_collision.unwrap_or(0.0);
         Some(s)
     }
 

@@ -21,7 +21,7 @@ const DIVERGED: f64 = 4.0;
 
 /// Gauss–Seidel passes of [`ClothParameters::stretch_limit`](super::ClothParameters::stretch_limit)
 /// per implicit substep.
-pub(super) const STRAIN_PASSES: u32 = 4;
+const STRAIN_PASSES: u32 = 4;
 
 impl Cloth {
     /// The substeps of a frame of `dt` (s), by
@@ -196,11 +196,6 @@ impl Cloth {
                 if !self.solver_step(ctx, report, pin_end, (k, steps), sub) {
                     return false;
                 }
-                // Self-collision on each solver step's motion; on the last one, after the
-                // collider contacts, so the substep ends free of self-intersections.
-                if r + 1 < inner && p.self_collision.is_some() {
-                    self.resolve_self_collision(sub.h, &mut report.self_collision);
-                }
             }
             let stats = self.vertex_contacts(ctx, h, lag);
             report.contacts += stats.contacts;
@@ -209,9 +204,6 @@ impl Cloth {
                 let tri = self.triangle_contacts(ctx, h, lag);
                 report.triangle_contacts += tri.contacts;
                 report.max_overlap = report.max_overlap.max(tri.max_overlap);
-            }
-            if p.self_collision.is_some() {
-                self.resolve_self_collision(sub.h, &mut report.self_collision);
             }
         }
         true
@@ -405,7 +397,6 @@ impl Cloth {
                 &mut self.ws,
                 &self.inv_mass,
                 stretch,
-                None,
                 STRAIN_PASSES,
                 h,
             );
