@@ -136,7 +136,8 @@ pub(crate) fn side_by_side<A: Send, B: Send>(
         if threads >= 2 && units >= 2 && heaviest * threads as f64 <= total * (1.0 + 1e-6) {
             use std::sync::atomic::{AtomicUsize, Ordering};
             use std::sync::Mutex;
-            let mut order: Vec<(usize, &mut A, &mut B)> = a
+            type Unit<'u, A, B> = (usize, &'u mut A, &'u mut B);
+            let mut order: Vec<Unit<A, B>> = a
                 .iter_mut()
                 .zip(b.iter_mut())
                 .enumerate()
@@ -147,7 +148,7 @@ pub(crate) fn side_by_side<A: Send, B: Send>(
                 let (wi, wj) = (weights[*i].unwrap_or(-1.0), weights[*j].unwrap_or(-1.0));
                 wj.total_cmp(&wi).then(i.cmp(j))
             });
-            let queue: Vec<Mutex<Option<(usize, &mut A, &mut B)>>> =
+            let queue: Vec<Mutex<Option<Unit<A, B>>>> =
                 order.into_iter().map(|u| Mutex::new(Some(u))).collect();
             let next = AtomicUsize::new(0);
             rayon::scope(|s| {
