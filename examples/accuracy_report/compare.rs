@@ -12,8 +12,11 @@ mod coupling;
 mod fem;
 #[path = "../../benches/compare/matched.rs"]
 mod matched;
+#[path = "../../benches/compare/side_by_side.rs"]
+mod side_by_side;
 
 use pliant::fem::{Model, TetMesh};
+use pliant::prelude::*;
 use rapier3d::prelude::{SoftBodyCellModel, SoftBodySolver};
 
 use crate::report::{Progress, Row, Sweep};
@@ -24,8 +27,28 @@ const CLOTH_STEPS: usize = 120;
 /// Frames of each coupling run (5 s: jitter over the last second, as the coupling suite).
 const COUPLING_FRAMES: usize = 300;
 
+/// Frames of each sleeping run (10 s).
+const SLEEP_FRAMES: usize = 600;
+/// The sleeping sweep's settings: (variant, threshold m/s, time until sleep s); `None` is the
+/// reference, sleeping off.
+const SLEEP_SETTINGS: [(&str, Option<(Real, Real)>); 11] = [
+    ("reference", None),
+    ("threshold", Some((0.002, 0.5))),
+    ("threshold", Some((0.005, 0.5))),
+    ("threshold", Some((0.01, 0.5))),
+    ("threshold", Some((0.02, 0.5))),
+    ("threshold", Some((0.05, 0.5))),
+    ("threshold", Some((0.1, 0.5))),
+    ("threshold", Some((0.2, 0.5))),
+    ("time until sleep", Some((0.05, 0.25))),
+    ("time until sleep", Some((0.05, 1.0))),
+    ("time until sleep", Some((0.05, 2.0))),
+];
+/// Frames of each concurrency run.
+const THREAD_FRAMES: usize = 120;
+
 /// Progress steps announced.
-pub const STEPS: usize = FEM_FRAMES / 30 + CLOTH_STEPS / 10 + 2;
+pub const STEPS: usize = FEM_FRAMES / 30 + CLOTH_STEPS / 10 + 2 + SLEEP_SETTINGS.len() + 2;
 
 fn rows_of(curves: &[(matched::Curve, Vec<String>)]) -> Vec<Row> {
     let mut rows = Vec::new();
@@ -228,4 +251,175 @@ pub fn coupling_sweeps(progress: &mut Progress) -> Vec<Sweep> {
         });
     }
     out
+}
+
+/// Sleeping's accuracy and cost (issue 14): the `coupling_vs_rapier` box on the block (a 256 kg
+/// box on a 256 kg, 500 kPa block, dropped from 1 cm) for 10 s at 1/60 s, once with sleeping off
+/// (the reference) and once per setting of `Sleep`'s threshold and time until sleep. Error: how
+/// far the box ends from where it ends with sleeping off (what sleeping froze); cost: mean ms per
+/// frame of the whole world over the 10 s (a sleeping frame costs a broad-phase query).
+pub fn sleep_sweep(progress: &mut Progress) -> Sweep {
+    let mut reference = Vector::ZERO;
+    let mut rows = Vec::new();
+    let mut awake_ms = 0.0;
+    for (variant, setting) in SLEEP_SETTINGS {
+        let label = match setting {
+            None => "sleeping off".to_string(),
+            Some((v, t)) => format!("{v} m/s for {t} s"),
+        };
+        progress.step(&format!("sleeping, box on block: {label}"));
+        let mut run = coupling::box_on_block(
+            coupling::Drop::BoxOnBlock(coupling::BLOCK_MASS),
+            false,
+            coupling::Knobs {
+                sleep: setting.is_some(),
+                ..coupling::Knobs::default()
+            },
+        );
+        let coupling::Deformable::PliantFem(h) = run.soft else {
+            unreachable!("box_on_block builds a FEM block for pliant")
+        };
+        if let Some((threshold, time_until_sleep)) = setting {
+            run.world.effects[h].params.sleep = Sleep {
+                enabled: true,
+                threshold,
+                time_until_sleep,
+            };
+        }
+        let (mut total, mut asleep, mut first) = (0.0f64, 0usize, None);
+        for f in 0..SLEEP_FRAMES {
+            let t = std::time::Instant::now();
+            run.world.step();
+            total += t.elapsed().as_secs_f64() * 1e3;
+            if run.world.effects[h].is_asleep() {
+                asleep += 1;
+                first.get_or_insert(f + 1);
+            }
+        }
+        let ms = total / SLEEP_FRAMES as f64;
+        let end = run.world.physics.bodies[run.body].translation();
+        let Some(_) = setting else {
+            reference = end;
+            awake_ms = ms;
+            continue;
+        };
+        rows.push(Row {
+            variant: variant.into(),
+            knob: format!(
+                "{label}{}",
+                if setting == Some((0.05, 0.5)) {
+                    " (default)"
+                } else {
+                    ""
+                }
+            ),
+            ms,
+            // Log axes: a zero is drawn at 1e-7 m.
+            error: ((end - reference).length() as f64).max(1e-7),
+            extra: vec![
+                (
+                    "asleep from (s)".into(),
+                    first.map_or("never".into(), |f| format!("{:.2}", f as f64 / 60.0)),
+                ),
+                (
+                    "frames asleep".into(),
+                    format!("{:.0} %", 1e2 * asleep as f64 / SLEEP_FRAMES as f64),
+                ),
+            ],
+        });
+    }
+    Sweep {
+        id: "sleeping",
+        title: "Sleeping: what it freezes against what it saves (box on a soft block)".into(),
+        setup: format!(
+            "The `coupling_vs_rapier` box on a block (256 kg box on a 256 kg block, E 500 kPa, \
+             default `FemParameters`) at 1/60 s for {:.0} s, one run per setting of `Sleep` \
+             (each knob varied alone from the default 0.05 m/s for 0.5 s). Error: distance \
+             between the box's position at 10 s and its position with sleeping off. Cost: mean \
+             ms per frame of the whole world over the run (sleeping off: {awake_ms:.3} ms).",
+            SLEEP_FRAMES as f64 / 60.0
+        ),
+        knob: "setting".into(),
+        cost_unit: "frame".into(),
+        error_name: "box position against sleeping off (m)".into(),
+        rows,
+        notes: vec![
+            "An effect asleep costs one broad-phase query per frame (`cargo bench --bench \
+             sleeping`: asleep below 2 % of awake); what it costs in accuracy is the motion \
+             below the threshold it stops simulating: the box's creep into the block and the \
+             block's last settling."
+                .into(),
+            "With sleeping off the box keeps creeping into the block, about 2 mm over the \
+             9 s after it would have slept: every threshold that sleeps within the first \
+             seconds freezes about that much, and only thresholds below the creep's own \
+             frame-to-frame motion (a few mm/s) trade it against time. A run that never \
+             slept equals the reference bitwise (drawn at 1e-7 m)."
+                .into(),
+        ],
+    }
+}
+
+/// Effects side by side (issue 14): the `side_by_side` benchmark's scene stepped with rayon
+/// pools of 1 and 2 threads; the median ms per frame and whether the two runs end bitwise
+/// equal (every vertex of every effect and every body). Markdown (a table: the error of a
+/// concurrent run is exactly zero, which a log-log plot cannot show).
+pub fn concurrency_section(progress: &mut Progress) -> String {
+    let run = |threads: usize| -> (f64, Vec<u32>) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let mut w = side_by_side::scene();
+            let mut ms = Vec::with_capacity(THREAD_FRAMES);
+            for _ in 0..THREAD_FRAMES {
+                let t = std::time::Instant::now();
+                w.step();
+                ms.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            ms.sort_by(f64::total_cmp);
+            let mut bits = Vec::new();
+            for (_, b) in w.physics.bodies.iter() {
+                let p = b.translation();
+                bits.extend([p.x, p.y, p.z].map(f32::to_bits));
+            }
+            let mut meshes = Vec::new();
+            for (_, effect) in w.effects.iter() {
+                effect.frame_meshes(&mut meshes);
+            }
+            for m in &meshes {
+                bits.extend(
+                    m.positions
+                        .iter()
+                        .flat_map(|p| [p.x, p.y, p.z].map(f32::to_bits)),
+                );
+            }
+            (ms[ms.len() / 2], bits)
+        })
+    };
+    progress.step("side by side: 1 thread");
+    let (one, bits1) = run(1);
+    progress.step("side by side: 2 threads");
+    let (two, bits2) = run(2);
+    let machine = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!(
+        "## Effects side by side: threads\n\n\
+         The `side_by_side` benchmark's scene (four 32 x 32 cloths and two 1080-tet FEM blocks, \
+         none touching another, sleeping off), {THREAD_FRAMES} frames at 1/60 s in a rayon pool \
+         of 1 and of 2 threads (this machine has {machine}): independent effects of a stage \
+         run side by side, each on one thread. Accuracy is unaffected by construction, and \
+         checked: the two runs end bitwise equal.\n\n\
+         | threads | median ms per frame | speedup | end state against 1 thread |\n\
+         |---:|---:|---:|---|\n\
+         | 1 | {one:.3} | 1.00x | |\n\
+         | 2 | {two:.3} | {:.2}x | {} |\n\n\
+         `cargo bench --bench side_by_side` measures the speedup with the machine's own \
+         two-thread speedup on the same work beside it.\n\n",
+        one / two,
+        if bits1 == bits2 {
+            "bitwise equal"
+        } else {
+            "DIFFERENT"
+        }
+    )
 }

@@ -2,7 +2,9 @@
 //! setting's cost (ms) and error against a converged reference, as a Markdown report with a
 //! table per solver and log-log plots of error against time; then the comparison benchmarks'
 //! curves (pliant against rapier's soft bodies and rapier-cloth-core, each against its own
-//! converged reference) and the coupling scenes' contact knobs against penetration and jitter.
+//! converged reference), the coupling scenes' contact knobs against penetration and jitter,
+//! sleeping's thresholds against what they freeze, and the effects side by side on 1 and 2
+//! threads.
 //!
 //! ```text
 //! cargo run --release --example accuracy_report -- [--out out/report]
@@ -64,6 +66,7 @@ fn run(out: &std::path::Path) -> Result<(), String> {
     sweeps.push(compare::fem_sweep(&mut progress));
     sweeps.push(compare::cloth_sweep(&mut progress));
     sweeps.extend(compare::coupling_sweeps(&mut progress));
+    sweeps.push(compare::sleep_sweep(&mut progress));
     let mut md = String::from(
         "# pliant: what accuracy costs\n\nEach solver's accuracy knobs, swept on a fixed scene: \
          the cost of a setting against its error, measured against a converged reference run \
@@ -84,6 +87,7 @@ fn run(out: &std::path::Path) -> Result<(), String> {
             .unwrap_or("plot.png");
         md.push_str(&markdown(s, name));
     }
+    md.push_str(&compare::concurrency_section(&mut progress));
     md.push_str(&format!(
         "\n_Generated in {:.1} s._\n",
         start.elapsed().as_secs_f64()
