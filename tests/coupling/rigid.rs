@@ -86,6 +86,9 @@ struct Spec {
     linvel: Vector,
     angvel: Vector,
     friction: Option<Real>,
+    /// Sleeping off: the body is stepped every frame (resting and creeping tests measure the
+    /// coupling's own motion, which a sleeping body would hide).
+    awake: bool,
 }
 
 impl Spec {
@@ -97,7 +100,13 @@ impl Spec {
             linvel: Vector::ZERO,
             angvel: Vector::ZERO,
             friction: None,
+            awake: false,
         }
+    }
+
+    fn awake(mut self) -> Self {
+        self.awake = true;
+        self
     }
 
     fn friction(mut self, mu: Real) -> Self {
@@ -120,6 +129,9 @@ fn add(w: &mut World, kind: Kind, spec: Spec) -> Body {
     match kind {
         Kind::Impulse => {
             let mut p = ImpulseParameters::default();
+            if spec.awake {
+                p.sleep = Sleep::OFF;
+            }
             if let Some(mu) = spec.friction {
                 p.material.friction = mu;
             }
@@ -139,6 +151,9 @@ fn add(w: &mut World, kind: Kind, spec: Spec) -> Body {
         }
         Kind::ShapeMatch => {
             let mut p = ShapeMatchParameters::default();
+            if spec.awake {
+                p.sleep = Sleep::OFF;
+            }
             if let Some(mu) = spec.friction {
                 p.material.friction = mu;
             }
@@ -210,7 +225,8 @@ struct Resting {
 }
 
 /// A pliant cube of half size `half` and `ratio` times a box's mass resting on `boxes` stacked
-/// rapier boxes of half extents `box_half` (density 1000 kg/m³), for 5 s.
+/// rapier boxes of half extents `box_half` (density 1000 kg/m³), for 5 s, the pliant body awake
+/// throughout (`Sleep::OFF`; asleep, its jitter would read 0 whatever the coupling does).
 fn resting_on_boxes(
     kind: Kind,
     ratio: Real,
@@ -239,7 +255,8 @@ fn resting_on_boxes(
             cube(half),
             ratio * box_mass,
             Pose::from_translation(Vector::new(0.0, y0, 0.0)),
-        ),
+        )
+        .awake(),
     );
     let frames = (5.0 / DT) as usize;
     let last = (1.0 / DT) as usize;
@@ -321,7 +338,10 @@ fn shape_match_1_to_1_on_a_stack() {
 }
 
 #[test]
-#[ignore = "fails: walks 248 mm off the axis in 5 s, jitter 48.9 mm, top box 30.8 mm: the body's tilt inertia (particles at the corners, 3x a solid cube's) is invisible to rapier's step and the light top box's tilt is excited through the one-frame-old support; ImpulseBody with the same inertia (MassModel::Vertices) fails the same way (358 mm)"]
+#[ignore = "fails, awake (Sleep::OFF; with sleeping on it sleeps at rest, 9.1 mm off the axis): a kick at 1.0 s \
+            (top box angular velocity 0.002 -> 0.09 rad/s in one frame, with a corner contact flickering in and out and its \
+            stage-1 support of up to 39 N s per substep refunded) starts a tilt that walks it off (1006 mm, jitter 907 mm); \
+            earlier: walks 248 mm off the axis in 5 s, jitter 48.9 mm, top box 30.8 mm: the body's tilt inertia (particles at the corners, 3x a solid cube's) is invisible to rapier's step and the light top box's tilt is excited through the one-frame-old support; ImpulseBody with the same inertia (MassModel::Vertices) fails the same way (358 mm)"]
 fn shape_match_5_to_1_on_a_stack() {
     rest_case(Kind::ShapeMatch, 5.0, 2);
 }
@@ -388,7 +408,9 @@ fn on_ramp(who: RampBody, deg: Real, mu: Real, half: Real, mass: Real) -> OnRamp
             let b = add(
                 &mut w,
                 kind,
-                Spec::new(cube(half), mass, Pose::from_parts(start, rot)).friction(mu),
+                Spec::new(cube(half), mass, Pose::from_parts(start, rot))
+                    .friction(mu)
+                    .awake(),
             );
             Box::new(move |w: &World| (b.com(w), b.linvel(w)))
         }
@@ -488,7 +510,7 @@ fn pct(a: Real, b: Real) -> Real {
 
 /// Variant: a 0.8 m shape-matching cube of twice the mass on a stack of two.
 #[test]
-#[ignore = "fails: falls off the stack (offset 933 mm, jitter 851 mm), the tilt mode of shape_match_5_to_1_on_a_stack"]
+#[ignore = "fails, awake (Sleep::OFF): falls off the stack (offset 1013 mm, jitter 853 mm), the tilt mode of shape_match_5_to_1_on_a_stack"]
 fn shape_match_large_heavy_cube_on_a_stack() {
     let r = resting_on_boxes(Kind::ShapeMatch, 2.0, 2, 0.4, Vector::new(0.5, 0.25, 0.5));
     assert!(check_resting("ShapeMatch half 0.4 m, 2:1 on 2 box(es)", &r));
