@@ -18,6 +18,14 @@
 //! as raise it, and momentum balances exactly: the pliant body gets `sum lambda`, the rapier body
 //! `-sum lambda`.
 //!
+//! **Speculative contacts.** A body point within the body's contact margin of a collider, not
+//! yet touching it, has a contact too: its target normal velocity lets it close the gap within
+//! the substep and no more (one approaching fast enough to bounce is left to meet the surface
+//! first), and the position pass leaves it alone. A point hovering at the surface keeps its
+//! contact, its warm-started impulse and its stage-1 support from substep to substep rather
+//! than flickering in and out of contact, each drop refunding its support to the rapier body at
+//! once.
+//!
 //! **Static friction.** Friction is solved per contact on the accumulated impulse, together
 //! with the normal impulses of every other contact, so a body at rest has its tangential
 //! velocity brought to zero at every contact (not at one averaged point), and the warm start
@@ -73,6 +81,24 @@ pub(crate) struct Contact {
     prepaid: Vector,
     /// Accumulated position impulse along the normal.
     lambda_p: Real,
+}
+
+impl Contact {
+    /// The normal velocity the solve asks of the point relative to the collider, in a substep
+    /// of `dt`: the bounce or rest target of a touching contact; for a speculative one (`depth
+    /// < 0`, a gap of `-depth`), an approach that closes the gap within the substep and no more.
+    /// `None` for a speculative contact approaching fast enough to bounce: it binds nothing, and
+    /// the impact is met once the point touches, with its bounce from the surface (a bounce from
+    /// the gap's height would raise the apex by the gap).
+    fn target_in(&self, dt: Real) -> Option<Real> {
+        if self.depth >= 0.0 {
+            Some(self.target)
+        } else if self.target > 0.0 {
+            None
+        } else {
+            Some(self.depth / dt)
+        }
+    }
 }
 
 /// A dynamic rapier body touched in this substep, with its velocity change so far.
@@ -228,8 +254,9 @@ impl RigidContacts {
     }
 
     /// Adds the contact of body point `index` (offset `offset` from the centre of mass, velocity
-    /// `v`) found at `c` (penetrating: `c.distance < 0`), with restitution `e`, friction `mu` and
-    /// resting threshold `resting` (m/s).
+    /// `v`) found at `c` (penetrating: `c.distance < 0`; speculative, within the body's contact
+    /// margin: `c.distance >= 0`), with restitution `e`, friction `mu` and resting threshold
+    /// `resting` (m/s).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn add(
         &mut self,
@@ -351,7 +378,10 @@ impl RigidContacts {
                     continue;
                 }
                 let ln_old = c.lambda.dot(c.normal);
-                let ln = (ln_old + (c.target - u.dot(c.normal)) / kn).max(0.0);
+                let ln = match c.target_in(sp.dt) {
+                    Some(target) => (ln_old + (target - u.dot(c.normal)) / kn).max(0.0),
+                    None => 0.0,
+                };
                 let dj = c.normal * (ln - ln_old);
                 c.lambda += dj;
                 body.apply(c, dj);

@@ -337,31 +337,60 @@ fn shape_match_1_to_1_on_a_stack() {
     rest_case(Kind::ShapeMatch, 1.0, 2);
 }
 
+/// The case that was walked off the stack: the body's corners hovering at the top box's face
+/// dropped in and out of contact, and each drop refunded the corner's stage-1 support as a
+/// kick (the top box's angular velocity went from 0.002 to 0.09 rad/s in one frame at 1.0 s and
+/// the tilt grew until the body fell, 1006 mm off the axis); with the contact margin
+/// (speculative contacts within 2 mm) it stays (measured: 10.9 mm off the axis, jitter 0.38 mm).
 #[test]
-#[ignore = "fails, awake (Sleep::OFF; with sleeping on it sleeps at rest, 9.1 mm off the axis): a kick at 1.0 s \
-            (top box angular velocity 0.002 -> 0.09 rad/s in one frame, with a corner contact flickering in and out and its \
-            stage-1 support of up to 39 N s per substep refunded) starts a tilt that walks it off (1006 mm, jitter 907 mm); \
-            earlier: walks 248 mm off the axis in 5 s, jitter 48.9 mm, top box 30.8 mm: the body's tilt inertia (particles at the corners, 3x a solid cube's) is invisible to rapier's step and the light top box's tilt is excited through the one-frame-old support; ImpulseBody with the same inertia (MassModel::Vertices) fails the same way (358 mm)"]
 fn shape_match_5_to_1_on_a_stack() {
     rest_case(Kind::ShapeMatch, 5.0, 2);
 }
 
-/// Variants: a small light cube and a large heavy one on a box and on a stack.
+/// Variants: a small light cube and a large heavy one on a box, on a stack of two and on a stack
+/// of three, and a cube ten times a box's mass on one box.
 #[test]
 fn other_sizes_and_masses_rest_on_boxes() {
     let mut ok = true;
     for kind in KINDS {
-        for (half, ratio) in [(0.05, 0.1), (0.1, 0.5), (0.4, 2.0)] {
-            if kind == Kind::ShapeMatch && half == 0.4 {
-                continue; // below, ignored
-            }
-            for boxes in [1, 2] {
+        for (half, ratio, stacks) in [
+            (0.05, 0.1, &[1, 2, 3][..]),
+            (0.1, 0.5, &[1, 2, 3]),
+            (0.4, 2.0, &[1, 2, 3]),
+            (0.25, 10.0, &[1]),
+        ] {
+            for &boxes in stacks {
                 let r = resting_on_boxes(kind, ratio, boxes, half, Vector::new(0.5, 0.25, 0.5));
                 ok &= check_resting(
                     &format!("{kind:?} half {half} m, {ratio}:1 on {boxes} box(es)"),
                     &r,
                 );
             }
+        }
+    }
+    assert!(ok, "a body did not stay (see the numbers above)");
+}
+
+/// Variant: a cube ten times a box's mass on stacks of two and three boxes. rapier's own 0.5 m
+/// box of that mass on the same stacks (measured): 1.4 / 3.0 mm off the axis, jitter 0.001 mm,
+/// and it sinks 11.8 / 21.5 mm as the stack's own contacts give (so here the sink is held to
+/// rapier's plus 2 mm rather than to 10 mm).
+#[test]
+#[ignore = "fails: Impulse 66.1 / 80.7 mm off the axis, jitter 1.75 / 1.35 mm, sink 10.7 / 20.5 mm on 2 / 3 boxes; \
+            ShapeMatch 73.7 / 121.2 mm, jitter 7.7 / 15.7 mm, sink 10.2 / 20.7 mm"]
+fn ten_to_one_on_stacks() {
+    let mut ok = true;
+    for kind in KINDS {
+        for (boxes, rapier_sink) in [(2, 0.0118), (3, 0.0215)] {
+            let r = resting_on_boxes(kind, 10.0, boxes, 0.25, Vector::new(0.5, 0.25, 0.5));
+            let name = format!("{kind:?} 10:1 on {boxes} box(es)");
+            let sink_ok = r.drop < rapier_sink + 0.002;
+            println!(
+                "  {name}: sink {:.2} mm (rapier's {:.1} mm + 2 mm allowed; the line below omits it)",
+                r.drop * 1e3,
+                rapier_sink * 1e3
+            );
+            ok &= check_resting(&name, &Resting { drop: 0.0, ..r }) && sink_ok;
         }
     }
     assert!(ok, "a body did not stay (see the numbers above)");
@@ -508,9 +537,9 @@ fn pct(a: Real, b: Real) -> Real {
     100.0 * (a - b) / b
 }
 
-/// Variant: a 0.8 m shape-matching cube of twice the mass on a stack of two.
+/// Variant: a 0.8 m shape-matching cube of twice the mass on a stack of two (fell off, 1013 mm,
+/// before the contact margin; 5.1 mm off the axis with it).
 #[test]
-#[ignore = "fails, awake (Sleep::OFF): falls off the stack (offset 1013 mm, jitter 853 mm), the tilt mode of shape_match_5_to_1_on_a_stack"]
 fn shape_match_large_heavy_cube_on_a_stack() {
     let r = resting_on_boxes(Kind::ShapeMatch, 2.0, 2, 0.4, Vector::new(0.5, 0.25, 0.5));
     assert!(check_resting("ShapeMatch half 0.4 m, 2:1 on 2 box(es)", &r));

@@ -297,6 +297,7 @@ impl<S: Source> Input<S> {
             substeps: self.count(),
             position_correction: self.unit(),
             penetration_slop: self.unit(),
+            contact_margin: self.unit(),
             gravity_scale: self.or_real(&[1.0, 0.0]),
             ..ImpulseParameters::default()
         }
@@ -312,6 +313,7 @@ impl<S: Source> Input<S> {
             substeps: self.count(),
             contact_iterations: self.count(),
             penetration_slop: self.unit(),
+            contact_margin: self.unit(),
             gravity_scale: self.unit(),
             ..ShapeMatchParameters::default()
         }

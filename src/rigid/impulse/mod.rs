@@ -254,10 +254,11 @@ impl ImpulseBody {
             let (e, mu) = p.material.combined_with(collider);
             for (i, &r) in self.rotated.iter().enumerate() {
                 let x = s.center_of_mass + r;
-                let Some(c) = view.contact_at(ch, x, 0.0, lag) else {
+                let Some(c) = view.contact_at(ch, x, p.contact_margin, lag) else {
                     continue;
                 };
-                if c.distance >= 0.0 {
+                // Penetrating, or within the margin (speculative).
+                if c.distance >= p.contact_margin {
                     continue;
                 }
                 let v = s.linvel + s.angvel.cross(r);
@@ -395,7 +396,7 @@ impl Effect for ImpulseBody {
         particle_candidates(
             &ctx.colliders,
             &world,
-            sweep + 1.0e-3,
+            sweep + Real::max(1.0e-3, 2.0 * self.params.contact_margin),
             self.params.groups,
             &mut self.candidates,
         );

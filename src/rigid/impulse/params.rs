@@ -84,6 +84,16 @@ pub struct ImpulseParameters {
     /// [`SLOP_FRACTION`](crate::validate::SLOP_FRACTION) (1 %) of the body's size (its
     /// bounding-box diagonal), so a 1 mm body rests on the ground, not inside it.
     pub penetration_slop: Real,
+    /// Distance (m) within which a body point not yet touching a collider already has a
+    /// contact (a speculative one): the solve lets the point approach by the gap within the
+    /// substep and no more, with no push-out and no friction unless it pushes. A point hovering
+    /// at the surface (a corner of a body tilted by a hair on a box) then keeps its contact and
+    /// its warm-started impulse from substep to substep, instead of dropping in and out of
+    /// contact and having the stage-1 support it was given refunded at once, a kick to the body
+    /// it rests on (a shape-matching cube five times the mass of the two boxes it rests on was
+    /// walked off them that way). Default `0.002`; `0.0` finds only penetrating points, as the
+    /// classic presets do. Cost: the points within it are solved as contacts.
+    pub contact_margin: Real,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
     /// Which colliders this body collides with, as rapier's collision groups. Default: all.
@@ -106,6 +116,7 @@ impl Default for ImpulseParameters {
             substeps: 4,
             position_correction: 1.0,
             penetration_slop: 1.0e-3,
+            contact_margin: 2.0e-3,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
             sleep: Sleep::ON,
@@ -127,6 +138,7 @@ impl ImpulseParameters {
             linear_damping: 0.0667,
             angular_damping: 1.36,
             sleep: Sleep::OFF,
+            contact_margin: 0.0,
             ..Self::default()
         }
     }
@@ -156,6 +168,7 @@ impl ImpulseParameters {
         check_param("penetration_slop", self.penetration_slop, ">= 0", |x| {
             x >= 0.0
         })?;
+        check_param("contact_margin", self.contact_margin, ">= 0", |x| x >= 0.0)?;
         check_param("gravity_scale", self.gravity_scale, "finite", |_| true)?;
         self.sleep.validate()
     }

@@ -73,10 +73,12 @@ impl ShapeMatchBody {
         let c = centroid(&self.state.positions, &self.masses, self.total_mass);
         if !self.candidates.is_empty() {
             for (i, &x) in self.state.positions.iter().enumerate() {
-                let Some(pc) = view.deepest_contact_at(&self.candidates, x, 0.0, lag) else {
+                let margin = self.params.contact_margin;
+                let Some(pc) = view.deepest_contact_at(&self.candidates, x, margin, lag) else {
                     continue;
                 };
-                if pc.distance >= 0.0 {
+                // Penetrating, or within the margin (speculative).
+                if pc.distance >= margin {
                     continue;
                 }
                 let collider = &view.colliders()[pc.collider];

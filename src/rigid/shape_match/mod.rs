@@ -354,7 +354,7 @@ impl Effect for ShapeMatchBody {
         particle_candidates(
             &ctx.colliders,
             &self.state.positions,
-            sweep + 1.0e-3,
+            sweep + Real::max(1.0e-3, 2.0 * self.params.contact_margin),
             self.params.groups,
             &mut self.candidates,
         );
