@@ -935,6 +935,8 @@ struct FirstWave {
     peak_time: f64,
     /// The deviation at that peak (m, the parabola's top).
     peak: f64,
+    /// The lowest the box's centre went (m, world y; the still surface at 0).
+    plunge: f64,
 }
 
 /// Arrival threshold of the first wave at the probe (m above the still surface; about 7 % of
@@ -949,8 +951,13 @@ const ARRIVAL: f64 = 2.0e-3;
 /// arrival higher than both its neighbours, refined by the parabola through the three
 /// (time and height).
 fn box_wave(spacing: Real, hz: Real, r: Real) -> FirstWave {
-    let (mut w, h) = pool_at(spacing, hz, ShallowWaterParameters::default());
-    add_box(
+    box_wave_with(spacing, hz, r, ShallowWaterParameters::default())
+}
+
+/// [`box_wave`] with the given parameters.
+fn box_wave_with(spacing: Real, hz: Real, r: Real, params: ShallowWaterParameters) -> FirstWave {
+    let (mut w, h) = pool_at(spacing, hz, params);
+    let body = add_box(
         &mut w,
         Vector::new(0.75, 0.25, 0.75),
         800.0,
@@ -959,8 +966,10 @@ fn box_wave(spacing: Real, hz: Real, r: Real) -> FirstWave {
     );
     let frames = (2.0 * hz).round() as usize;
     let mut series = vec![(0.0, 0.0)];
+    let mut plunge = f64::INFINITY;
     for f in 0..frames {
         w.step();
+        plunge = plunge.min(w.physics.bodies[body].translation().y as f64);
         let y = probe(&w.effects[h], 1.5, 0.0, r);
         series.push(((f + 1) as f64 / hz as f64, y));
     }
@@ -980,6 +989,7 @@ fn box_wave(spacing: Real, hz: Real, r: Real) -> FirstWave {
         arrival,
         peak_time: series[m].0 + s / hz as f64,
         peak: yb - 0.25 * (ya - yc) * s,
+        plunge,
     }
 }
 
@@ -991,16 +1001,18 @@ fn box_wave(spacing: Real, hz: Real, r: Real) -> FirstWave {
 /// The probe is the mean surface over a disc of 0.4 m radius (a small buoy; sampled every
 /// 2.5 cm, the same on both grids): the box's edges also send waves a few columns long, which
 /// the two grids resolve differently and which are not what is compared. A point probe is
-/// printed beside it and held to 15 %: there the 0.05 m grid's crests are 5 to 12 % higher,
-/// and the box itself depends on the frame rate (rapier integrates the buoyancy that pliant
-/// computes at the start of each frame: at 30 Hz the box plunges 6.7 cm deeper than at 120 Hz,
-/// fully under for a few frames), which the 0.4 m probe sees as at most 3.2 %.
+/// printed beside it and held to 15 %.
+///
+/// Measured (0.4 m probe, first peak): 27.34 / 27.89 / 28.68 mm at 30 / 60 / 120 Hz on 0.1 m
+/// columns, 28.91 / 28.57 / 28.33 mm on 0.05 m (at most 3.7 % off; the point probe 3.3 %), the
+/// box's centre down to -0.242 / -0.228 / -0.218 m on 0.1 m. With
+/// [`FrameCoupling::Held`](pliant::water::FrameCoupling::Held) (the classic coupling) the first
+/// peaks are 26.14 / 27.76 / 28.69 mm and 29.44 mm on 0.05 m at 60 Hz (-5.8 %, +6.1 %), the box
+/// down to -0.297 / -0.250 / -0.227 m. The spacing part is the waves': the box's path of the
+/// 0.1 m, 60 Hz run replayed by a kinematic box makes a wave 10 % higher on 0.05 m columns
+/// (30.9 against 28.1 mm, highest probe reading in the first 1.33 s; 7.8 % with `Held`), and the
+/// dynamic box on 0.05 m plunges 2.6 cm less (-0.202 m), which makes up most of it.
 #[test]
-#[ignore = "fails: the first peak at 0.1 m is 26.14 / 27.76 / 28.69 mm at 30 / 60 / 120 Hz \
-            (-5.8 % / +3.4 %) and 29.44 mm on 0.05 m columns at 60 Hz (+6.1 %): the box's plunge \
-            depends on the frame rate (centre down to -0.297 / -0.250 / -0.227 m at 30 / 60 / \
-            120 Hz), because rapier integrates the buoyancy pliant computes at the start of the \
-            frame (explicit); with ray sampling the peaks happened to agree (28.70 / 28.85 mm)"]
 fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
     let runs = [
         (0.1, 60.0),
@@ -1010,6 +1022,7 @@ fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
         (0.05, 30.0),
         (0.05, 120.0),
     ];
+    let mut failures = Vec::new();
     for (r, tolerance) in [(0.4, 0.05), (0.0, 0.15)] {
         let reference = box_wave(0.1, 60.0, r);
         println!(
@@ -1027,26 +1040,31 @@ fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
                 rel(fw.peak, reference.peak),
             );
             println!(
-                "  {dx:.2} m {hz:>5} Hz: {:.4} ({:+.1} %), {:.4} ({:+.1} %), {:.2} ({:+.1} %)",
+                "  {dx:.2} m {hz:>5} Hz: {:.4} ({:+.1} %), {:.4} ({:+.1} %), {:.2} ({:+.1} %); \
+                 box centre down to {:.3} m",
                 fw.arrival,
                 ea * 1e2,
                 fw.peak_time,
                 et * 1e2,
                 fw.peak * 1e3,
-                ep * 1e2
+                ep * 1e2,
+                fw.plunge
             );
             assert!(fw.peak > 10.0 * ARRIVAL, "{fw:?}");
             for (what, e) in [("arrival", ea), ("peak time", et), ("peak", ep)] {
-                assert!(
-                    e.abs() <= tolerance,
-                    "{what} at {dx} m, {hz} Hz (probe radius {r}): {:+.1} %",
-                    e * 1e2
-                );
+                if e.abs() > tolerance {
+                    failures.push(format!(
+                        "{what} at {dx} m, {hz} Hz (probe radius {r}): {:+.1} %",
+                        e * 1e2
+                    ));
+                }
                 worst = worst.max(e.abs());
             }
         }
         println!("  largest difference {:.1} %", worst * 1e2);
     }
+    // Every run printed first, then held to its tolerance.
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 /// The wave speed (m/s) and the damping (1/s) are what the water does, at any frame rate and

@@ -3,7 +3,7 @@
 
 use rapier3d::dynamics::RigidBodyHandle;
 
-use super::ShallowWater;
+use super::{FrameCoupling, ShallowWater, ShallowWaterParameters};
 use crate::math::{Real, Vector};
 use crate::world::{EffectId, StepContext};
 
@@ -53,9 +53,7 @@ impl ShallowWater {
     pub(super) fn push_forces(&mut self, ctx: &mut StepContext<'_>) {
         self.column_forces(ctx);
         let p = self.params;
-        let k = p.density as f64 * (p.drag.vertical as f64).max(p.drag.horizontal as f64);
         let forces = &self.scratch.forces;
-        let factors = drag_factors(forces, ctx, k);
         let mut lift = 0.0;
         self.buoyancy.retain(|b| b.effect.is_some());
         let bodies = ctx.colliders.bodies();
@@ -75,13 +73,45 @@ impl ShallowWater {
             };
             self.buoyancy[b].add(f.point, f.buoyancy, f.volume);
         }
-        for f in forces {
-            let factor = factors
-                .iter()
-                .find(|(b, _)| *b == f.body)
-                .map_or(1.0, |&(_, s)| s);
-            lift += f.buoyancy.y as f64;
-            ctx.add_force_at_point(f.body, f.buoyancy + f.drag * factor as Real, f.point);
+        if p.frame_coupling == FrameCoupling::Predicted {
+            for f in forces {
+                lift += f.buoyancy.y as f64;
+                ctx.add_force_at_point(f.body, f.buoyancy, f.point);
+            }
+            // The drag as a force and a torque per body, then what rapier's step will give each
+            // body, for the bottoms' motion over the wave steps (`predict_bottoms`).
+            let kicks = exact_drag(forces, ctx, &p);
+            for &(body, force, torque, _) in &kicks {
+                ctx.add_force(body, force);
+                ctx.add_torque(body, torque);
+            }
+            let bodies = ctx.colliders.bodies();
+            self.scratch.kicks.clear();
+            for (body, force, torque, fb) in kicks {
+                let Some(rb) = bodies.get(body) else { continue };
+                let mp = rb.mass_properties();
+                let dt = ctx.dt;
+                let im = mp.effective_inv_mass;
+                let free = Vector::new(
+                    (im.x > 0.0) as u8 as Real,
+                    (im.y > 0.0) as u8 as Real,
+                    (im.z > 0.0) as u8 as Real,
+                );
+                let dv = (im * (force + fb.0) + ctx.gravity * rb.gravity_scale() * free) * dt;
+                let dw = (mp.effective_world_inv_inertia * (torque + fb.1)) * dt;
+                self.scratch.kicks.push((body, dv, dw, mp.world_com));
+            }
+        } else {
+            let k = p.density as f64 * (p.drag.vertical as f64).max(p.drag.horizontal as f64);
+            let factors = drag_factors(forces, ctx, k);
+            for f in forces {
+                let factor = factors
+                    .iter()
+                    .find(|(b, _)| *b == f.body)
+                    .map_or(1.0, |&(_, s)| s);
+                lift += f.buoyancy.y as f64;
+                ctx.add_force_at_point(f.body, f.buoyancy + f.drag * factor as Real, f.point);
+            }
         }
         self.report.buoyancy = lift;
     }
@@ -166,7 +196,7 @@ impl ShallowWater {
     }
 }
 
-/// The drag's implicit factor, per body: `1 / (1 + dt c)`, with `c` an upper bound of the rate
+/// [`FrameCoupling::Held`]: the drag's implicit factor, per body: `1 / (1 + dt c)`, with `c` an upper bound of the rate
 /// at which the drag slows the body (linear and angular); `k` is `rho_w` times the larger drag
 /// rate.
 fn drag_factors(
@@ -202,4 +232,87 @@ fn drag_factors(
         start += 1;
     }
     factors
+}
+
+/// `phi(x) = (1 - exp(-x)) / x` and `1 - phi(x)`, accurate for small `x >= 0`.
+fn phi(x: f64) -> (f64, f64) {
+    if x < 1e-4 {
+        (1.0 - x / 2.0 + x * x / 6.0, x / 2.0 - x * x / 6.0)
+    } else {
+        let p = -(-x).exp_m1() / x;
+        (p, (x + (-x).exp_m1()) / x)
+    }
+}
+
+/// [`FrameCoupling::Predicted`]: per body, the drag as a force through its centre of mass and a
+/// torque, such that rapier's step gives the velocity that the drag, integrated exactly over
+/// the frame together with the frame's constant buoyancy and gravity, would give. Per axis
+/// `v' = a0 - c v` (`a0` the acceleration of gravity and buoyancy, `c = rho_w k V / m` the
+/// drag's rate) ends the frame at `v0 + (a0 - c v0) dt phi(c dt)`, `phi(x) = (1 - e^-x) / x`;
+/// rapier adds `dt (a0 + D / m)`, so `D = F_drag phi - m a0 (1 - phi)` with `F_drag = -m c v0`
+/// the drag at the start of the frame (its rotational part too, at the columns' points). The
+/// same for the torque about the centre of mass, with `c` the bound of the angular rate of
+/// [`drag_factors`] and the buoyancy's torque for `I alpha0`. The drag never reverses a
+/// velocity, and a body at rest at its draft (no net force) gets none.
+fn exact_drag(
+    forces: &[ColumnForce],
+    ctx: &StepContext<'_>,
+    p: &ShallowWaterParameters,
+) -> Vec<(RigidBodyHandle, Vector, Vector, (Vector, Vector))> {
+    let rho = p.density as f64;
+    let (kv, kh) = (p.drag.vertical as f64, p.drag.horizontal as f64);
+    let dt = ctx.dt as f64;
+    let bodies = ctx.colliders.bodies();
+    let mut out = Vec::new();
+    let mut seen: Vec<RigidBodyHandle> = Vec::new();
+    for (start, first) in forces.iter().enumerate() {
+        let body = first.body;
+        if seen.contains(&body) {
+            continue;
+        }
+        seen.push(body);
+        let Some(rb) = bodies.get(body) else {
+            continue;
+        };
+        let mp = rb.mass_properties();
+        let com = mp.world_com;
+        let (mut fb, mut tb, mut fd, mut td) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
+        let (mut volume, mut ang) = (0.0f64, 0.0f64);
+        for f in forces[start..].iter().filter(|f| f.body == body) {
+            let r = f.point - com;
+            let (tbf, tdf) = (r.cross(f.buoyancy), r.cross(f.drag));
+            for a in 0..3 {
+                fb[a] += f.buoyancy[a] as f64;
+                fd[a] += f.drag[a] as f64;
+                tb[a] += tbf[a] as f64;
+                td[a] += tdf[a] as f64;
+            }
+            volume += f.volume;
+            ang += f.volume * r.length_squared() as f64;
+        }
+        let inv_m = mp.effective_inv_mass;
+        let g = ctx.gravity * rb.gravity_scale();
+        let mut force = Vector::ZERO;
+        for (a, k) in [kh, kv, kh].into_iter().enumerate() {
+            let im = inv_m[a] as f64;
+            if im <= 0.0 || !im.is_finite() {
+                continue;
+            }
+            let (ph, rest) = phi(dt * rho * k * volume * im);
+            force[a] = (fd[a] * ph - rest * (fb[a] + g[a] as f64 / im)) as Real;
+        }
+        let i = &mp.effective_world_inv_inertia;
+        let inv_i = (i.m11.abs() + i.m12.abs() + i.m13.abs())
+            .max(i.m12.abs() + i.m22.abs() + i.m23.abs())
+            .max(i.m13.abs() + i.m23.abs() + i.m33.abs()) as f64;
+        let (ph, rest) = phi(dt * rho * kv.max(kh) * ang * inv_i);
+        let torque = Vector::new(
+            (td[0] * ph - rest * tb[0]) as Real,
+            (td[1] * ph - rest * tb[1]) as Real,
+            (td[2] * ph - rest * tb[2]) as Real,
+        );
+        let to = |v: [f64; 3]| Vector::new(v[0] as Real, v[1] as Real, v[2] as Real);
+        out.push((body, force, torque, (to(fb), to(tb))));
+    }
+    out
 }

@@ -83,7 +83,9 @@
 //! around the body (below). After each wave step, `A vh = (cover (new_h - low) + o) / rate` is
 //! solved on the mask by conjugate gradient, `A` the negative Laplacian restricted to the mask
 //! (zero outside it, closed at the grid edge), warm-started from the last solution, on the
-//! rectangle of columns under the body only (bodies whose rectangles touch share one system). Then
+//! rectangle of columns under the body only (bodies whose rectangles touch share one system;
+//! on frames of several wave steps the bottoms move with the bodies from one wave step to the
+//! next, [`FrameCoupling::Predicted`]). Then
 //! `new_h += rate sum_nb (gamma vh_nb - gamma vh)`: with `gamma = 1` this would bring the
 //! masked columns to the body's bottom in one step, the water going to their neighbours; the
 //! classic `gamma = 0.004` does a small part of it each step, which keeps the waves gentle. The
@@ -141,9 +143,10 @@
 //! A linear drag, `-rho_w V (k_h v_x, k_v v_y, k_h v_z)` per column with `v` the body's velocity
 //! at the column point ([`WaterDrag`]), lets bodies settle. The forces are computed once per
 //! frame from the poses at its start and held through rapier's step (explicit coupling); the
-//! drag is scaled by `1 / (1 + dt c)`, `c` an upper bound of the rate at which it slows the
-//! body, which is implicit Euler for a body moving straight and keeps very light bodies from
-//! being thrown back.
+//! drag is integrated exactly over the frame with them ([`FrameCoupling::Predicted`], the
+//! default: the same damping at any frame rate, and never a reversed velocity), or scaled by
+//! `1 / (1 + dt c)`, `c` an upper bound of the rate at which it slows the body
+//! ([`FrameCoupling::Held`], the classic).
 //!
 //! # Units
 //!
@@ -230,6 +233,8 @@ mod tests;
 pub use builder::ShallowWaterBuilder;
 pub use forces::BodyBuoyancy;
 pub use grid::{HeightGrid, Rect};
-pub use params::{CgParameters, ShallowWaterParameters, WaterDrag, WaveCoefficients, MAX_COURANT};
+pub use params::{
+    CgParameters, FrameCoupling, ShallowWaterParameters, WaterDrag, WaveCoefficients, MAX_COURANT,
+};
 pub use report::{StageTimes, WaterReport};
 pub use state::{ShallowWater, WaterState};

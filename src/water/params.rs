@@ -198,8 +198,8 @@ pub const MAX_COURANT: Real = std::f32::consts::FRAC_1_SQRT_2;
 /// damping on long frames reaches), so the same water behaves the
 /// same at any frame rate and any spacing: tested on the pool scene, a dropped box's first wave
 /// reaches a probe at the same time and with the same height at 30, 60 and 120 Hz and with
-/// 0.1 m and 0.05 m columns, within 5 % (except the first peak at 30 Hz on 0.1 m columns,
-/// 6.3 % lower since the footprints became exact; the test is marked as failing).
+/// 0.1 m and 0.05 m columns, within 5 % (3.7 % at most, the first peak on 0.05 m columns at
+/// 30 Hz; with [`FrameCoupling::Predicted`], the default).
 ///
 /// The defaults are a game's: waves of 3 m/s (shallow water about 0.9 m deep) decaying by `e`
 /// in 0.5 s, 1 wave step per frame at 60 Hz on 0.1 m columns (the classic runs 8).
@@ -277,6 +277,58 @@ pub struct ShallowWaterParameters {
     /// rapier body moving in or into it wakes it. Default [`Sleep::ON`];
     /// [`ShallowWaterParameters::classic`] has [`Sleep::OFF`].
     pub sleep: Sleep,
+    /// How the forces on rapier bodies and the bodies' push on the water follow the body
+    /// through the frame. Default [`FrameCoupling::Predicted`];
+    /// [`ShallowWaterParameters::classic`] has [`FrameCoupling::Held`] (the classic scenes bit
+    /// for bit).
+    pub frame_coupling: FrameCoupling,
+}
+
+/// How the water follows a rapier body through a frame (see the
+/// [module docs](super#water-to-body)): the buoyancy is always computed once, from the poses
+/// and the surface at the start of the frame, and held through rapier's step.
+///
+/// A 1.5 x 0.5 x 1.5 m box of density 800 dropped from 5 cm above the surface of the default
+/// water on 0.1 m columns plunges to -0.297 / -0.250 / -0.227 m (its centre) at 30 / 60 /
+/// 120 Hz with `Held`, -0.242 / -0.228 / -0.218 m with `Predicted`, and the first wave it
+/// sends to a probe 4 m away is 26.14 / 27.76 / 28.69 mm high with `Held`, 27.34 / 27.89 /
+/// 28.68 mm with `Predicted`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum FrameCoupling {
+    /// The classic coupling. The drag is the one at the start of the frame, scaled by
+    /// `1 / (1 + dt c)` with `c` one bound of the linear and angular rates at which it slows
+    /// the body (backward Euler for a body moving straight), so the damping felt depends on the
+    /// frame rate: the bound holds the angular rate too, and for the box above it is about
+    /// 8.8 /s against the 3 /s of its heave, so its heave is damped 23 % less than the drag
+    /// asks at 30 Hz, 7 % less at 120 Hz. The bodies' bottoms are held where the frame found
+    /// them through all its wave steps.
+    Held,
+    /// The drag integrated exactly over the frame with the frame's buoyancy and gravity, and
+    /// the bottoms moving with the bodies through the wave steps.
+    ///
+    /// Drag: per body, a force through the centre of mass and a torque such that rapier's
+    /// step ends the frame with the velocity of `v' = a0 - c v` integrated exactly (per axis,
+    /// `a0` the acceleration of the buoyancy and gravity, `c = rho_w k V / m` the drag's own
+    /// rate on that axis): `D = F_drag phi(c dt) - m a0 (1 - phi(c dt))`,
+    /// `phi(x) = (1 - e^-x) / x`, `F_drag` the drag at the start of the frame (its rotational
+    /// part too); the same for the torque, with the angular rate's bound of `Held` and the
+    /// buoyancy's torque. So the damping is the same at any frame rate, never reverses a
+    /// velocity, and a body at rest at its draft (no net force) feels none. A body resting on
+    /// the floor, partly out of the water, is pushed up by `(1 - phi)` of its net weight
+    /// (`c dt / 2`, a few per cent at 60 Hz: its contact with the floor holds less).
+    ///
+    /// Bottoms: on frames of several wave steps, each wave step pushes the water to the
+    /// bottoms where the body is when that wave step starts (moved by the body's velocity over
+    /// the coming step, its velocity now plus what the water's forces and gravity add, at each
+    /// column's centre; contacts and the user's forces are not foreseen), as if the footprints
+    /// were found again each wave step. A frame of one wave step is the same as `Held`.
+    ///
+    /// Cost: one pass over each body's columns per frame for the drag (as `Held`), and on
+    /// frames of several wave steps one over the region's columns for the bottoms' velocities
+    /// and one multiply-add per masked column and wave step.
+    #[default]
+    Predicted,
 }
 
 impl Default for ShallowWaterParameters {
@@ -294,6 +346,7 @@ impl Default for ShallowWaterParameters {
             drag: WaterDrag::default(),
             groups: InteractionGroups::all(),
             sleep: Sleep::ON,
+            frame_coupling: FrameCoupling::Predicted,
         }
     }
 }
@@ -315,6 +368,7 @@ impl ShallowWaterParameters {
             push_rate: ((c.gamma as f64).sqrt() / dtw) as Real,
             per_step: Some(c),
             sleep: Sleep::OFF,
+            frame_coupling: FrameCoupling::Held,
             ..Self::default()
         }
     }

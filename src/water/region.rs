@@ -5,7 +5,9 @@ use super::footprint::Footprint;
 use super::grid::{HeightGrid, Rect};
 use super::kernels::{conjugate_gradient, CgReport, CgScratch, MaskedLaplacian};
 use super::ShallowWater;
+use crate::math::Real;
 use crate::par::{self, Grain};
+use crate::world::StepContext;
 
 /// A block of columns under one or more colliders whose (grown) footprints touch, solved as one
 /// system.
@@ -22,6 +24,9 @@ pub(super) struct Region {
     pub(super) top: Vec<f64>,
     pub(super) cover: Vec<f64>,
     pub(super) hit: Vec<bool>,
+    /// Vertical velocity of the lowest bottom over each column over the coming frame (m/s),
+    /// [`ShallowWater::predict_bottoms`]; zero when the bottoms are held.
+    pub(super) sink: Vec<f64>,
     pub(super) mask: MaskedLaplacian,
     pub(super) b: Vec<f64>,
     pub(super) x: Vec<f64>,
@@ -72,6 +77,7 @@ impl ShallowWater {
                 top: vec![f64::NEG_INFINITY; n],
                 cover: vec![0.0; n],
                 hit: vec![false; n],
+                sink: vec![0.0; n],
                 ..Default::default()
             };
             for &m in &members {
@@ -162,6 +168,37 @@ impl ShallowWater {
     }
 }
 
+impl ShallowWater {
+    /// [`FrameCoupling::Predicted`](super::FrameCoupling::Predicted): the vertical velocity of
+    /// each region column's lowest bottom over the coming frame, `region.sink`: the body's
+    /// velocity at the column's centre and bottom, plus the change rapier's step gives a dynamic
+    /// body from the water's forces and gravity (`scratch.kicks`; contacts and the user's own
+    /// forces are not foreseen).
+    pub(super) fn predict_bottoms(&mut self, ctx: &StepContext<'_>) {
+        let g = self.grid;
+        let s = &mut self.scratch;
+        for r in &mut s.regions {
+            let rect = r.rect;
+            for &m in &r.members {
+                let fp = &s.footprints[m];
+                for (l, (i, j)) in fp.rect.cells().enumerate() {
+                    let low = fp.low[l];
+                    let q = rect.local(i, j);
+                    if fp.cover[l] <= 0.0 || low <= 0.0 || low > r.low[q] {
+                        continue;
+                    }
+                    let p = g.point(i, j, low as Real);
+                    let mut v = ctx.body_velocity_at(fp.body, p).y;
+                    if let Some(&(_, dv, dw, com)) = s.kicks.iter().find(|k| Some(k.0) == fp.body) {
+                        v += dv.y + dw.cross(p - com).y;
+                    }
+                    r.sink[q] = v as f64;
+                }
+            }
+        }
+    }
+}
+
 impl Region {
     /// Builds the mask for this frame: the columns under a member whose bottom is below, and
     /// whose top above, the surface level around it (the body pierces the surface there).
@@ -206,15 +243,28 @@ impl Region {
     }
 
     /// Solves for the virtual heights after a wave step, with the right-hand side
-    /// `cover (new_h - low) / rate`: a column at the body's edge, partly covered, is pushed by
+    /// `cover (new_h - low) / rate`, `low` moved by `sink elapsed`, `elapsed` (s) the time from
+    /// the start of the frame to the start of this wave step: a column at the body's edge, partly covered, is pushed by
     /// its covered fraction, so the coupling changes smoothly as an edge crosses columns; where
     /// the water has fallen below the body's bottom it is negative and pulls the water back up.
-    pub(super) fn solve_virtual_heights(&mut self, next: &[f64], rate: f64, tol: f64, cap: u32) {
+    pub(super) fn solve_virtual_heights(
+        &mut self,
+        next: &[f64],
+        rate: f64,
+        elapsed: f64,
+        tol: f64,
+        cap: u32,
+    ) {
         let rect = self.rect;
         for (k, &c) in self.mask.cells.iter().enumerate() {
             let (i, j) = self.mask.coords[k];
             let l = rect.local(i as usize, j as usize);
-            self.b[k] = (self.cover[l] * (next[c] - self.low[l]) + self.offset[k]) / rate;
+            let low = if elapsed > 0.0 {
+                (self.low[l] + self.sink[l] * elapsed).max(0.0)
+            } else {
+                self.low[l]
+            };
+            self.b[k] = (self.cover[l] * (next[c] - low) + self.offset[k]) / rate;
         }
         // Warm start: the last frame's solution at the first wave step, then the linear
         // extrapolation of the last two (the solution drifts smoothly within a frame; about 30 %

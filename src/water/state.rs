@@ -1,6 +1,7 @@
 //! The [`ShallowWater`] effect's state: the heights ([`WaterState`], what a stop rolls back),
 //! the accessors and disturbances, and the [`Effect`] impl.
 
+use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
 
 use super::footprint::Footprint;
@@ -82,6 +83,9 @@ pub(super) struct Scratch {
     /// mask and the buoyancy read, and the next frame's warm start.
     pub(super) level: Vec<f64>,
     pub(super) forces: Vec<ColumnForce>,
+    /// Per dynamic body with buoyancy, the velocity change (linear, angular) and the centre of
+    /// mass rapier's coming step gives it from the water's forces and gravity.
+    pub(super) kicks: Vec<(RigidBodyHandle, Vector, Vector, Vector)>,
     pub(super) pushes: Vec<(Vec<(usize, f64)>, f64)>,
     /// The published surfaces' footprints, from the end of the last frame.
     pub(super) immersed: super::immerse::Immersed,

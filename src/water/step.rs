@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use super::kernels::{add_laplacian, wave_step};
 use super::params::FrameWaves;
 use super::region::{for_each_region, Region};
-use super::ShallowWater;
+use super::{FrameCoupling, ShallowWater};
 use crate::math::{Real, Vector};
 use crate::world::StepContext;
 use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
@@ -79,8 +79,12 @@ impl ShallowWater {
         }
         self.wet_columns();
         let t2 = Instant::now();
+        self.scratch.kicks.clear();
         if self.params.density > 0.0 {
             self.push_forces(ctx);
+        }
+        if self.params.frame_coupling == FrameCoupling::Predicted && waves.steps > 1 {
+            self.predict_bottoms(ctx);
         }
         let t3 = Instant::now();
         if !self.wave_steps(waves, ctx.dt as f64) {
@@ -207,7 +211,11 @@ impl ShallowWater {
         st.masked_columns = s.regions.iter().map(|r| r.mask.len()).sum();
         let state = &mut self.state;
         let (mut kernel, mut coupling) = (Duration::ZERO, Duration::ZERO);
-        for _ in 0..waves.steps {
+        let dt_w = dt / waves.steps.max(1) as f64;
+        for step in 0..waves.steps {
+            // The bottoms this wave step starts with (`FrameCoupling::Predicted`; the frame's
+            // start, and so the bottoms as found, at the first).
+            let elapsed = step as f64 * dt_w;
             let t0 = Instant::now();
             wave_step(
                 &g,
@@ -221,7 +229,7 @@ impl ShallowWater {
             kernel += t1 - t0;
             if couple {
                 let next = &s.next;
-                let solve = |r: &mut Region| r.solve_virtual_heights(next, rate, tol, cap);
+                let solve = |r: &mut Region| r.solve_virtual_heights(next, rate, elapsed, tol, cap);
                 for_each_region(&mut s.regions, solve);
                 for r in s.regions.iter().filter(|r| !r.mask.is_empty()) {
                     if !r.x.iter().all(|v| v.is_finite()) {
