@@ -1067,6 +1067,60 @@ fn first_wave_is_the_same_at_any_frame_rate_and_spacing() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
+/// The drag is the same at any frame rate ([`FrameCoupling::Predicted`], the default): a
+/// 0.4 m cube as dense as the water, fully under (its buoyancy is its weight), launched at
+/// 1 m/s along x and 0.5 m/s down, slows like `exp(-k t)` with the drag's rates (`k` 1 /s
+/// horizontal, 3 /s vertical, default) at 30, 60 and 120 Hz: both velocities after 0.5 s
+/// within 0.1 % of it (measured 0.00 %). With `Held` the same cube keeps 2.2 / 4.2 / 7.9 % more
+/// of its horizontal speed, and 5.4 / 10.6 / 20.8 % more of its vertical one, at 120 / 60 /
+/// 30 Hz than the drag asks (printed, not asserted).
+///
+/// [`FrameCoupling::Predicted`]: pliant::water::FrameCoupling::Predicted
+#[test]
+fn drag_slows_a_body_the_same_at_any_frame_rate() {
+    use pliant::water::FrameCoupling;
+    for coupling in [FrameCoupling::Predicted, FrameCoupling::Held] {
+        for hz in [30.0, 60.0, 120.0] {
+            let p = ShallowWaterParameters {
+                frame_coupling: coupling,
+                sleep: Sleep::OFF,
+                ..ShallowWaterParameters::default()
+            };
+            let (mut w, _) = pool_at(0.1, hz, p);
+            let body = add_box(
+                &mut w,
+                Vector::new(0.2, 0.2, 0.2),
+                1000.0,
+                Vector::new(-1.0, -0.4, 0.0),
+                Rotation::IDENTITY,
+            );
+            w.physics.bodies[body].set_linvel(Vector::new(1.0, -0.5, 0.0), true);
+            let frames = (0.5 * hz).round() as usize;
+            for _ in 0..frames {
+                w.step();
+            }
+            let v = w.physics.bodies[body].linvel();
+            let t = frames as f64 / hz as f64;
+            let (ex, ey) = ((-t).exp(), -0.5 * (-3.0 * t).exp());
+            let (rx, ry) = (v.x as f64 / ex - 1.0, v.y as f64 / ey - 1.0);
+            println!(
+                "{coupling:?} {hz} Hz: v after {t} s ({:.4}, {:.4}) m/s, exp(-k t) gives \
+                 ({ex:.4}, {ey:.4}): {:+.2} %, {:+.2} %",
+                v.x,
+                v.y,
+                rx * 1e2,
+                ry * 1e2
+            );
+            if coupling == FrameCoupling::Predicted {
+                assert!(
+                    rx.abs() < 1e-3 && ry.abs() < 1e-3,
+                    "{hz} Hz: {rx:e}, {ry:e}"
+                );
+            }
+        }
+    }
+}
+
 /// The wave speed (m/s) and the damping (1/s) are what the water does, at any frame rate and
 /// spacing: a standing wave (the pool's fourth mode along x, 2.5 m from crest to trough) let go
 /// at rest swings with the period `2 L / (4 c)` for the default 3 m/s, `L = nx dx` the pool's

@@ -314,9 +314,13 @@ pub enum FrameCoupling {
     /// `phi(x) = (1 - e^-x) / x`, `F_drag` the drag at the start of the frame (its rotational
     /// part too); the same for the torque, with the angular rate's bound of `Held` and the
     /// buoyancy's torque. So the damping is the same at any frame rate, never reverses a
-    /// velocity, and a body at rest at its draft (no net force) feels none. A body resting on
-    /// the floor, partly out of the water, is pushed up by `(1 - phi)` of its net weight
-    /// (`c dt / 2`, a few per cent at 60 Hz: its contact with the floor holds less).
+    /// velocity (a cube as dense as the water, launched under the surface, slows like
+    /// `exp(-k t)` to 0.01 % at 30, 60 and 120 Hz; with `Held` it keeps 7.9 / 4.2 / 2.2 % more
+    /// of its horizontal speed after 0.5 s), and a body at rest at its draft (no net force)
+    /// feels none. A body resting on the floor, partly out of the water, is pushed up by
+    /// `1 - phi(c dt)`, about `c dt / 2`, of its weight less its buoyancy: its contact with
+    /// the floor holds that much less (0.6 % at 60 Hz for a body twice as dense as the water,
+    /// half out of it).
     ///
     /// Bottoms: on frames of several wave steps, each wave step pushes the water to the
     /// bottoms where the body is when that wave step starts (moved by the body's velocity over
