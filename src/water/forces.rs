@@ -81,14 +81,16 @@ impl ShallowWater {
             // The drag as a force and a torque per body, then what rapier's step will give each
             // body, for the bottoms' motion over the wave steps (`predict_bottoms`).
             let kicks = exact_drag(forces, ctx, &p);
-            for &(body, force, torque, _) in &kicks {
-                ctx.add_force(body, force);
-                ctx.add_torque(body, torque);
+            for d in &kicks {
+                ctx.add_force(d.body, d.force);
+                ctx.add_torque(d.body, d.torque);
             }
             let bodies = ctx.colliders.bodies();
             self.scratch.kicks.clear();
-            for (body, force, torque, fb) in kicks {
-                let Some(rb) = bodies.get(body) else { continue };
+            for d in kicks {
+                let Some(rb) = bodies.get(d.body) else {
+                    continue;
+                };
                 let mp = rb.mass_properties();
                 let dt = ctx.dt;
                 let im = mp.effective_inv_mass;
@@ -97,9 +99,10 @@ impl ShallowWater {
                     (im.y > 0.0) as u8 as Real,
                     (im.z > 0.0) as u8 as Real,
                 );
-                let dv = (im * (force + fb.0) + ctx.gravity * rb.gravity_scale() * free) * dt;
-                let dw = (mp.effective_world_inv_inertia * (torque + fb.1)) * dt;
-                self.scratch.kicks.push((body, dv, dw, mp.world_com));
+                let dv =
+                    (im * (d.force + d.buoyancy.0) + ctx.gravity * rb.gravity_scale() * free) * dt;
+                let dw = (mp.effective_world_inv_inertia * (d.torque + d.buoyancy.1)) * dt;
+                self.scratch.kicks.push((d.body, dv, dw, mp.world_com));
             }
         } else {
             let k = p.density as f64 * (p.drag.vertical as f64).max(p.drag.horizontal as f64);
@@ -196,9 +199,9 @@ impl ShallowWater {
     }
 }
 
-/// [`FrameCoupling::Held`]: the drag's implicit factor, per body: `1 / (1 + dt c)`, with `c` an upper bound of the rate
-/// at which the drag slows the body (linear and angular); `k` is `rho_w` times the larger drag
-/// rate.
+/// [`FrameCoupling::Held`]: the drag's implicit factor, per body: `1 / (1 + dt c)`, with `c`
+/// an upper bound of the rate at which the drag slows the body (linear and angular); `k` is
+/// `rho_w` times the larger drag rate.
 fn drag_factors(
     forces: &[ColumnForce],
     ctx: &StepContext<'_>,
@@ -234,6 +237,17 @@ fn drag_factors(
     factors
 }
 
+/// One body's drag for [`FrameCoupling::Predicted`] ([`exact_drag`]).
+struct BodyDrag {
+    body: RigidBodyHandle,
+    /// Through the centre of mass (N).
+    force: Vector,
+    /// About the centre of mass (N m).
+    torque: Vector,
+    /// The buoyancy's total force and torque about the centre of mass.
+    buoyancy: (Vector, Vector),
+}
+
 /// `phi(x) = (1 - exp(-x)) / x` and `1 - phi(x)`, accurate for small `x >= 0`.
 fn phi(x: f64) -> (f64, f64) {
     if x < 1e-4 {
@@ -258,7 +272,7 @@ fn exact_drag(
     forces: &[ColumnForce],
     ctx: &StepContext<'_>,
     p: &ShallowWaterParameters,
-) -> Vec<(RigidBodyHandle, Vector, Vector, (Vector, Vector))> {
+) -> Vec<BodyDrag> {
     let rho = p.density as f64;
     let (kv, kh) = (p.drag.vertical as f64, p.drag.horizontal as f64);
     let dt = ctx.dt as f64;
@@ -312,7 +326,12 @@ fn exact_drag(
             (td[2] * ph - rest * tb[2]) as Real,
         );
         let to = |v: [f64; 3]| Vector::new(v[0] as Real, v[1] as Real, v[2] as Real);
-        out.push((body, force, torque, (to(fb), to(tb))));
+        out.push(BodyDrag {
+            body,
+            force,
+            torque,
+            buoyancy: (to(fb), to(tb)),
+        });
     }
     out
 }
