@@ -212,7 +212,12 @@
 //!   top is within 1 mm of the floor is not touching the water.
 //! - The buoyancy is explicit in the frame: a body whose heave frequency `sqrt(g rho_w /
 //!   (rho_b h))` exceeds about `2 / dt` would oscillate unstably (for a 1 m body at 60 Hz,
-//!   densities below about 1 kg/m³).
+//!   densities below about 1 kg/m³). Light bodies also gain energy where they cross the
+//!   surface (the force of the frame's start is held while they enter or leave): dropped from
+//!   5 cm above the default water at 60 Hz, a 1 x 0.2 x 1 m box of density 100 still bobs
+//!   between 0.03 and 0.26 m (its centre) 2.5 to 3 s later, a 1 x 0.01 x 1 m plank of density
+//!   50 between -0.02 and 0.39 m (with [`FrameCoupling::Held`]: 0.08 to 0.57 m, and 1.1 to
+//!   1.6 m).
 
 mod builder;
 mod clip;
