@@ -103,8 +103,10 @@ pub(super) struct Scratch {
 ///    of pliant bodies, kept from the end of the last frame);
 /// 2. the surface level around and under them, by conjugate gradient, and the mask: the
 ///    columns where a body pierces the surface;
-/// 3. buoyancy and drag from each submerged column, pushed as forces at the column points for
-///    rapier's coming step ([`StepContext::add_force_at_point`]);
+/// 3. buoyancy from each submerged column, pushed as forces at the column points for rapier's
+///    coming step ([`StepContext::add_force_at_point`]), and the drag: with
+///    [`FrameCoupling::Predicted`](super::FrameCoupling::Predicted) (the default) one force and
+///    one torque per body, integrated exactly over the frame; with `Held` at the column points;
 /// 4. the frame's wave steps ([`ShallowWaterParameters::coefficients`]: from the Courant rule,
 ///    or the classic 8), each a wave step, then the virtual heights on the mask by conjugate
 ///    gradient, diminished by `gamma`, and the volume-preserving update of the heights.
