@@ -1,6 +1,7 @@
 //! The [`ShallowWater`] effect's state: the heights ([`WaterState`], what a stop rolls back),
 //! the accessors and disturbances, and the [`Effect`] impl.
 
+use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
 
 use super::footprint::Footprint;
@@ -82,6 +83,9 @@ pub(super) struct Scratch {
     /// mask and the buoyancy read, and the next frame's warm start.
     pub(super) level: Vec<f64>,
     pub(super) forces: Vec<ColumnForce>,
+    /// Per dynamic body with buoyancy, the velocity change (linear, angular) and the centre of
+    /// mass rapier's coming step gives it from the water's forces and gravity.
+    pub(super) kicks: Vec<(RigidBodyHandle, Vector, Vector, Vector)>,
     pub(super) pushes: Vec<(Vec<(usize, f64)>, f64)>,
     /// The published surfaces' footprints, from the end of the last frame.
     pub(super) immersed: super::immerse::Immersed,
@@ -99,8 +103,10 @@ pub(super) struct Scratch {
 ///    of pliant bodies, kept from the end of the last frame);
 /// 2. the surface level around and under them, by conjugate gradient, and the mask: the
 ///    columns where a body pierces the surface;
-/// 3. buoyancy and drag from each submerged column, pushed as forces at the column points for
-///    rapier's coming step ([`StepContext::add_force_at_point`]);
+/// 3. buoyancy from each submerged column, pushed as forces at the column points for rapier's
+///    coming step ([`StepContext::add_force_at_point`]), and the drag: with
+///    [`FrameCoupling::Predicted`](super::FrameCoupling::Predicted) (the default) one force and
+///    one torque per body, integrated exactly over the frame; with `Held` at the column points;
 /// 4. the frame's wave steps ([`ShallowWaterParameters::coefficients`]: from the Courant rule,
 ///    or the classic 8), each a wave step, then the virtual heights on the mask by conjugate
 ///    gradient, diminished by `gamma`, and the volume-preserving update of the heights.
