@@ -351,6 +351,8 @@ impl ClothBuilder {
             frame: None,
             sleep: crate::world::SleepState::default(),
             color: [200, 70, 60],
+            shadows: Default::default(),
+            shifts: Vec::new(),
         })
     }
 }

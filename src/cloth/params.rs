@@ -400,6 +400,26 @@ pub struct ClothParameters {
     /// thrown off at 81 m/s.
     /// Default `true`; [`ClothParameters::classic`] `false`. Cost: none.
     pub pbd_balanced: bool,
+    /// Co-integrate the dynamic rapier bodies the cloth touches inside its solver steps: each
+    /// such body moves with the contacts' impulses within the frame (its velocity includes
+    /// every impulse the cloth queued on it so far, and its colliders are met where that
+    /// velocity has carried it beyond rapier's path, rotation included); at the end of the frame
+    /// the displacement beyond rapier's path is queued with
+    /// [`StepContext::displace_body`](crate::world::StepContext::displace_body). And in stage
+    /// 1 each such body gets the mean force and torque the cloth's contacts gave it over the
+    /// last frame (the weaker of the last two frames), given back a solver step's share at a
+    /// time, so rapier does not first integrate gravity into a body resting on the cloth. The
+    /// shared machinery is the FEM's (its surface coupling's `co_integrate`).
+    ///
+    /// Without it the bodies follow rapier's path through the frame whatever the cloth does
+    /// to them, and the contacts of the frame's later solver steps meet a body that has not
+    /// moved out of the way: on a light cloth with several solver steps per frame (see
+    /// [`ClothParameters::max_stiffness_ratio`]) their summed reactions throw a ball off or let
+    /// a box through. Default `true`; [`ClothParameters::classic`] `false`. Cost: per solver
+    /// step and touching body, a few vector operations; the contact queries of such a body
+    /// transform the query point once more.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub co_integrate: bool,
 }
 
 /// The most substeps [`ClothParameters::max_stiffness_ratio`] adds to a frame.
@@ -460,6 +480,7 @@ impl Default for ClothParameters {
             max_stiffness_ratio: None,
             predict_gravity: false,
             pbd_balanced: true,
+            co_integrate: true,
         }
     }
 }
@@ -482,6 +503,7 @@ impl ClothParameters {
             max_stiffness_ratio: None,
             predict_gravity: false,
             pbd_balanced: false,
+            co_integrate: false,
             ..Self::default()
         }
     }

@@ -88,6 +88,13 @@ pub struct Cloth {
     pub(super) sleep: crate::world::SleepState<ClothParameters>,
     /// Display colour (sRGB) for [`Effect::frame_meshes`]. Default a warm red.
     pub color: [u8; 3],
+    /// The co-integrated bodies of the frame and their stage-1 supports
+    /// ([`ClothParameters::co_integrate`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub(super) shadows: crate::coupling::shadow::BodyShadows,
+    /// Scratch: the shadows' shifts for the collider view of a solver step.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub(super) shifts: Vec<crate::collision::BodyShift>,
 }
 
 /// The part of a cloth's state that can turn non-finite: what its [`Lifecycle`] saves at the
@@ -354,6 +361,20 @@ impl Effect for Cloth {
 
     fn is_active(&self) -> bool {
         self.life.is_active()
+    }
+
+    /// Stage 1: the support of the co-integrated bodies (see
+    /// [`ClothParameters::co_integrate`]).
+    fn before_rigid(&mut self, ctx: &mut StepContext<'_>) {
+        if self.life.is_active() {
+            if self.sleep.is_asleep() {
+                // Asleep, the bodies resting on it sleep in rapier too: a support would wake
+                // them, and after the nap it would be stale.
+                self.shadows.forget_support();
+            } else {
+                self.shadows.push_support(ctx, self.params.co_integrate);
+            }
+        }
     }
 
     /// The cloth's triangles (a two-sided sheet), for contacts with other effects' surfaces;

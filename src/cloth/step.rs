@@ -148,6 +148,9 @@ impl Cloth {
                 self.tethers.update(&self.rest, &self.inv_mass, &fixed);
             }
             let damp = 1.0 / (1.0 + h * p.linear_damping);
+            if p.co_integrate {
+                self.begin_co_integration(ctx, h);
+            }
             self.frame = Some(ClothFrame {
                 substeps,
                 inner,
@@ -166,6 +169,10 @@ impl Cloth {
             frame.report.time += start.elapsed();
             self.frame = Some(frame);
         } else {
+            if self.params.co_integrate {
+                self.shadows.collect_ledger(ctx);
+                self.shadows.end_frame(ctx);
+            }
             self.pin_last = frame.pin_end;
             let mut report = frame.report;
             (report.max_strain, report.mean_strain) = self.edge_strain();
@@ -189,14 +196,22 @@ impl Cloth {
         let pin_end = &frame.pin_end;
         let report = &mut frame.report;
         let steps = substeps * inner;
+        let mut shifts = std::mem::take(&mut self.shifts);
         for s in slice.range(substeps) {
             let lag = (substeps - 1 - s) as Real * h;
             for r in 0..inner {
                 let k = s * inner + r;
-                if !self.solver_step(ctx, report, pin_end, (k, steps), sub) {
+                if p.co_integrate {
+                    self.shadows.begin_substep_ledger(ctx, sub.h);
+                }
+                self.shadows.shifts(&mut shifts);
+                let mut ctx = ctx.with_shifts(&shifts);
+                if !self.solver_step(&mut ctx, report, pin_end, (k, steps), sub) {
                     return false;
                 }
             }
+            let mut ctx = ctx.with_shifts(&shifts);
+            let ctx = &mut ctx;
             let stats = self.vertex_contacts(ctx, h, lag);
             report.contacts += stats.contacts;
             report.max_depth = report.max_depth.max(stats.max_depth);
@@ -206,6 +221,7 @@ impl Cloth {
                 report.max_overlap = report.max_overlap.max(tri.max_overlap);
             }
         }
+        self.shifts = shifts;
         true
     }
 
@@ -317,6 +333,21 @@ impl Cloth {
             report.contacts += self.clamp_reactions(ctx, lag);
         }
         true
+    }
+
+    /// Starts co-integrating the frame's bodies (solver steps of `h`, s): the bodies supported
+    /// in stage 1 and every other dynamic body among the candidates get a shadow.
+    fn begin_co_integration(&mut self, ctx: &StepContext<'_>, h: Real) {
+        self.shadows.begin_frame(ctx, h);
+        let view = ctx.colliders;
+        for &c in &self.candidates {
+            let Some(body) = view.colliders().get(c).and_then(|co| co.parent()) else {
+                continue;
+            };
+            if view.is_reactive(Some(body)) {
+                self.shadows.ensure(body, &view.bodies()[body]);
+            }
+        }
     }
 
     /// The velocities after a solver step of `h`, from the step's displacement beyond the

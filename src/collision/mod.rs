@@ -84,6 +84,24 @@ pub struct ColliderView<'a> {
     broad_phase: &'a BroadPhaseBvh,
     narrow_phase: &'a NarrowPhase,
     scan: bool,
+    /// Bodies that an effect moves within the frame beyond rapier's path (see
+    /// [`BodyShift`]); empty outside such an effect.
+    shifts: &'a [BodyShift],
+}
+
+/// A dynamic body's motion within the frame beyond rapier's path, as an effect that
+/// co-integrates the body inside its substeps has it so far: the body's centre of mass is
+/// `disp` (m) further and the body turned by the rotation vector `rot` (rad) about it. The
+/// view's poses and contacts of that body's colliders include it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(crate) struct BodyShift {
+    /// The body.
+    pub(crate) body: RigidBodyHandle,
+    /// Displacement of the centre of mass (m).
+    pub(crate) disp: Vector,
+    /// Rotation vector about the centre of mass (rad).
+    pub(crate) rot: Vector,
 }
 
 impl<'a> ColliderView<'a> {
@@ -100,7 +118,30 @@ impl<'a> ColliderView<'a> {
             broad_phase,
             narrow_phase,
             scan: false,
+            shifts: &[],
         }
+    }
+
+    /// This view with `shifts`: the colliders of those bodies are met where the shifts put
+    /// them (see [`BodyShift`]).
+    pub(crate) fn with_shifts<'b>(&self, shifts: &'b [BodyShift]) -> ColliderView<'b>
+    where
+        'a: 'b,
+    {
+        ColliderView {
+            bodies: self.bodies,
+            colliders: self.colliders,
+            broad_phase: self.broad_phase,
+            narrow_phase: self.narrow_phase,
+            scan: self.scan,
+            shifts,
+        }
+    }
+
+    /// The shift of `body` in this view, if any.
+    pub(crate) fn shift_of(&self, body: Option<RigidBodyHandle>) -> Option<&BodyShift> {
+        let b = body?;
+        self.shifts.iter().find(|s| s.body == b)
     }
 
     /// This view, finding [candidates](ColliderView::candidates) by testing every collider's
@@ -212,18 +253,36 @@ impl<'a> ColliderView<'a> {
     ) -> Option<PointContact> {
         let co = self.colliders.get(collider)?;
         let body = co.parent();
+        // A shifted body: the point is taken back into the body's frame on rapier's path, and
+        // the answer forward again.
+        let moved = self.shift_of(body).and_then(|s| {
+            let b = self.bodies.get(s.body)?;
+            let com = b.mass_properties().world_com - b.linvel() * lag;
+            Some((com, s.disp, Rotation::from_scaled_axis(s.rot)))
+        });
+        let q = match moved {
+            Some((com, disp, turn)) => com + turn.inverse() * (p - disp - com),
+            None => p,
+        };
         let shift = if lag > 0.0 {
-            self.velocity_at(body, p) * lag
+            self.velocity_at(body, q) * lag
         } else {
             Vector::ZERO
         };
-        let sp = signed_distance(co.shape(), co.position(), p + shift, max_dist)?;
+        let sp = signed_distance(co.shape(), co.position(), q + shift, max_dist)?;
+        let (point, normal) = match moved {
+            Some((com, disp, turn)) => (
+                com + disp + turn * (sp.point - shift - com),
+                turn * sp.normal,
+            ),
+            None => (sp.point - shift, sp.normal),
+        };
         Some(PointContact {
             collider,
             body,
             distance: sp.distance,
-            normal: sp.normal,
-            point: sp.point - shift,
+            normal,
+            point,
             velocity: self.velocity_at(body, sp.point),
         })
     }
@@ -239,18 +298,27 @@ impl<'a> ColliderView<'a> {
         let Some(b) = co.parent().and_then(|h| self.bodies.get(h)) else {
             return Some(pose);
         };
-        if dt == 0.0 || b.is_fixed() || b.is_sleeping() {
+        let moved = self.shift_of(co.parent());
+        if moved.is_none() && (dt == 0.0 || b.is_fixed() || b.is_sleeping()) {
             return Some(pose);
         }
-        let (v, w) = (b.linvel(), b.angvel());
-        if v == Vector::ZERO && w == Vector::ZERO {
+        let (v, w) = if dt == 0.0 || b.is_fixed() || b.is_sleeping() {
+            (Vector::ZERO, Vector::ZERO)
+        } else {
+            (b.linvel(), b.angvel())
+        };
+        if moved.is_none() && v == Vector::ZERO && w == Vector::ZERO {
             return Some(pose);
         }
-        // Rotate about the body's centre of mass by -w dt and move it back by v dt.
+        // Rotate about the body's centre of mass by -w dt and move it back by v dt (then, for
+        // a shifted body, on by its shift).
         let com = b.mass_properties().world_com;
-        let back = Rotation::from_scaled_axis(-w * dt);
+        let (disp, turn) = moved.map_or((Vector::ZERO, Rotation::IDENTITY), |s| {
+            (s.disp, Rotation::from_scaled_axis(s.rot))
+        });
+        let back = turn * Rotation::from_scaled_axis(-w * dt);
         let rotation = (back * pose.rotation).normalize();
-        let translation = com - v * dt + back * (pose.translation - com);
+        let translation = com - v * dt + disp + back * (pose.translation - com);
         Some(Pose::from_parts(translation, rotation))
     }
 
@@ -401,7 +469,12 @@ impl<'a> ColliderView<'a> {
                 out.push(Aabb::new_invalid());
                 continue;
             };
-            let mut b = co.compute_aabb();
+            let mut b = match self.shift_of(co.parent()) {
+                Some(_) => self
+                    .previous_pose(h, 0.0)
+                    .map_or_else(|| co.compute_aabb(), |p| co.shape().compute_aabb(&p)),
+                None => co.compute_aabb(),
+            };
             if back > 0.0 {
                 if let Some(old) = self.previous_pose(h, back) {
                     b.merge(&co.shape().compute_aabb(&old));

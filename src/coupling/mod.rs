@@ -208,6 +208,7 @@
 mod mass_split;
 mod particles;
 pub(crate) mod rigid;
+pub(crate) mod shadow;
 mod surface_grid;
 mod surfaces;
 

@@ -158,6 +158,46 @@ impl StepContext<'_> {
         v
     }
 
+    /// The velocity change `(dv, dw)` (m/s, rad/s) the impulses this effect queued on `body`
+    /// so far in this stage will cause.
+    pub(crate) fn pending_velocity(&self, body: RigidBodyHandle) -> (Vector, Vector) {
+        self.ledger
+            .pending
+            .get(&body)
+            .copied()
+            .unwrap_or((Vector::ZERO, Vector::ZERO))
+    }
+
+    /// The sum of the impulses and angular impulses (about the centre of mass) this effect
+    /// queued on `body` so far in this stage, in f64.
+    pub(crate) fn queued_impulse(&self, body: RigidBodyHandle) -> ([f64; 3], [f64; 3]) {
+        let (mut lin, mut ang) = ([0.0f64; 3], [0.0f64; 3]);
+        for (b, l, a) in &self.ledger.impulses {
+            if *b == body {
+                for k in 0..3 {
+                    lin[k] += l[k] as f64;
+                    ang[k] += a[k] as f64;
+                }
+            }
+        }
+        (lin, ang)
+    }
+
+    /// This context with the colliders of the bodies in `shifts` met where the shifts put
+    /// them (see [`BodyShift`](crate::collision::BodyShift)); same ledger.
+    pub(crate) fn with_shifts<'b>(
+        &'b mut self,
+        shifts: &'b [crate::collision::BodyShift],
+    ) -> StepContext<'b> {
+        StepContext {
+            dt: self.dt,
+            gravity: self.gravity,
+            colliders: self.colliders.with_shifts(shifts),
+            ledger: &mut *self.ledger,
+            stage: self.stage,
+        }
+    }
+
     fn reactive(&self, body: RigidBodyHandle) -> Option<&rapier3d::dynamics::RigidBody> {
         self.colliders
             .bodies()

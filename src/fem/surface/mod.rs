@@ -47,6 +47,7 @@ use rapier3d::parry::query;
 use rapier3d::parry::shape::Triangle;
 
 use crate::collision::body_inverse_mass_matrix;
+use crate::coupling::shadow::{v64, BodyShadows};
 use crate::coupling::ContactParameters;
 use crate::math::{Matrix, Pose, Real, Rotation, Vector};
 use crate::par::{self, Grain};
@@ -56,7 +57,6 @@ mod params;
 mod support;
 
 pub use params::SurfaceCoupling;
-use support::Support;
 
 #[derive(Clone)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -90,53 +90,6 @@ struct Body {
     dw: Vector,
 }
 
-/// A dynamic body's motion within the frame beyond rapier's path: the velocity change the
-/// contacts gave it so far and the displacement and rotation that change caused since.
-#[derive(Clone)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-struct Shadow {
-    handle: RigidBodyHandle,
-    dv: Vector,
-    dw: Vector,
-    disp: Vector,
-    rot: Vector,
-    /// The frame's impulse and angular impulse about the centre of mass on the body so far,
-    /// summed in f64 and queued once at the end of the frame (net of the support refunds).
-    lin: [f64; 3],
-    ang: [f64; 3],
-    /// The contacts' impulse and angular impulse over the frame (the next frame's support is
-    /// their mean force).
-    contact_lin: [f64; 3],
-    contact_ang: [f64; 3],
-    /// The stage-1 support's share of one substep (impulse, angular impulse), taken back from
-    /// the body at every substep: what the contacts give it replaces it.
-    refund: Vector,
-    refund_ang: Vector,
-    inv_mass: Vector,
-    inv_inertia: Matrix,
-}
-
-impl Shadow {
-    fn new(handle: RigidBodyHandle, rb: &rapier3d::dynamics::RigidBody) -> Shadow {
-        let mp = rb.mass_properties();
-        Shadow {
-            handle,
-            dv: Vector::ZERO,
-            dw: Vector::ZERO,
-            disp: Vector::ZERO,
-            rot: Vector::ZERO,
-            lin: [0.0; 3],
-            ang: [0.0; 3],
-            contact_lin: [0.0; 3],
-            contact_ang: [0.0; 3],
-            refund: Vector::ZERO,
-            refund_ang: Vector::ZERO,
-            inv_mass: mp.effective_inv_mass,
-            inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
-        }
-    }
-}
-
 /// Scratch of the surface contact solve.
 #[derive(Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -144,13 +97,7 @@ pub(crate) struct SurfaceContacts {
     contacts: Vec<Contact>,
     bodies: Vec<Body>,
     colliders: Vec<(ColliderHandle, usize, Aabb, Pose)>,
-    shadows: Vec<Shadow>,
-    /// The last frame's contact forces per body (the next stage 1's supports).
-    last: Vec<Support>,
-    /// The contact impulses of the last frame, per body.
-    prev: Vec<Support>,
-    /// The supports pushed in this frame's stage 1.
-    support: Vec<Support>,
+    shadows: BodyShadows,
     moves: Vec<(u32, Vector)>,
     /// Per vertex: the velocity change of this substep's solve, added once at its end (so the
     /// f32 rounding of the many small changes is not taken on the whole velocity each time).
@@ -168,10 +115,6 @@ fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
     let v = ((d11 * d20 - d01 * d21) / den).clamp(0.0, 1.0);
     let w = ((d00 * d21 - d01 * d20) / den).clamp(0.0, 1.0 - v);
     [1.0 - v - w, v, w]
-}
-
-const fn v64(s: [f64; 3]) -> Vector {
-    Vector::new(s[0] as Real, s[1] as Real, s[2] as Real)
 }
 
 impl SurfaceContacts {
@@ -226,15 +169,8 @@ impl SurfaceContacts {
             // moved on by what this frame's contacts gave the body).
             let b = &self.bodies[body];
             let (shift, turn) = if coint {
-                let k = match self.shadows.iter().position(|s| s.handle == handle) {
-                    Some(k) => k,
-                    None => {
-                        self.shadows
-                            .push(Shadow::new(handle, &view.bodies()[handle]));
-                        self.shadows.len() - 1
-                    }
-                };
-                let s = &self.shadows[k];
+                let k = self.shadows.ensure(handle, &view.bodies()[handle]);
+                let s = &self.shadows.list[k];
                 (s.disp, Rotation::from_scaled_axis(s.rot))
             } else {
                 (Vector::ZERO, Rotation::IDENTITY)
@@ -345,7 +281,7 @@ impl SurfaceContacts {
         // Base body velocities at the contact points: rapier's (with what is already in the
         // ledger), and, co-integrated, what the earlier substeps of this frame gave the body
         // (its shadow; those impulses are queued at the end of the frame).
-        let shadows = &self.shadows;
+        let shadows = &self.shadows.list;
         let bodies = &self.bodies;
         let base: Vec<Vector> = self
             .contacts
@@ -437,6 +373,7 @@ impl SurfaceContacts {
             }
             match self
                 .shadows
+                .list
                 .iter_mut()
                 .find(|s| coint && s.handle == b.handle)
             {
@@ -457,7 +394,7 @@ impl SurfaceContacts {
         if coint {
             self.project(x, inv_mass, params.push_out);
             for b in &self.bodies {
-                if let Some(s) = self.shadows.iter_mut().find(|s| s.handle == b.handle) {
+                if let Some(s) = self.shadows.list.iter_mut().find(|s| s.handle == b.handle) {
                     s.dv += b.dv;
                     s.dw += b.dw;
                 }
@@ -512,7 +449,7 @@ impl SurfaceContacts {
             if count == 0 {
                 continue;
             }
-            if let Some(s) = self.shadows.iter_mut().find(|s| s.handle == b.handle) {
+            if let Some(s) = self.shadows.list.iter_mut().find(|s| s.handle == b.handle) {
                 s.disp += dx / count as Real;
                 s.rot += dr / count as Real;
             }
