@@ -61,7 +61,9 @@
 //!      weights, with the opposite impulse on a dynamic body.
 //!
 //!    Colliders are met where they were at the end of each substep (rewound from rapier's
-//!    end-of-frame pose by their velocity). Momentum: without fixed pins, the impulses of the
+//!    end-of-frame pose by their velocity; with
+//!    [`ClothParameters::co_integrate`] a dynamic body's colliders also moved on by what the
+//!    cloth's impulses of the frame did to it). Momentum: without fixed pins, the impulses of the
 //!    clamps and body pins are made to add up exactly to the momentum the solve gave the cloth,
 //!    so cloth plus rapier bodies conserve linear momentum (tested to `1e-7`).
 //!

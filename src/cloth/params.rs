@@ -355,19 +355,20 @@ pub struct ClothParameters {
     /// [`ClothParameters::spring_damping`] rate), at most `r` (up to [`AUTO_SUBSTEPS_MAX`] in
     /// all). Each solver step runs the solve (with its clamps), the velocities and the pins'
     /// and clamps' reactions; the vertex and triangle contacts run once per substep, after
-    /// the last of its solver steps. The ratio is how much stiffer a vertex's springs are
+    /// the last of its solver steps (after every solver step with
+    /// [`ClothParameters::co_integrate`]). The ratio is how much stiffer a vertex's springs are
     /// than its inertia on the implicit solver's diagonal: the fixed iterations converge only
     /// while it is small (`8.9` for the classic 1 kg per vertex at 1/60 s; about `740` for a
     /// fabric-weight cloth of 0.3 kg/m² on a 0.2 m grid at `k = 8000`, where 32 iterations
     /// leave half the residual and the cloth sags 0.6–0.9 m under its own weight). Default
     /// `None` (off: the substeps as given), and [`ClothParameters::classic`] `None`.
     ///
-    /// Not yet a default because the coupling does not hold with it: at `Some(20)` the
+    /// Not yet a default because the coupling does not hold with it alone: at `Some(20)` the
     /// fabric-weight trampoline of the coupling suite (7 solver steps per frame) holds its
-    /// shape and catches the bodies, but the lagged contact reactions, summed over the
-    /// solver steps against a body that rapier moves only once per frame, throw a 1 kg ball
-    /// off at 40–80 m/s, and the PBD cloth lets a 10 kg box corner-first through. Cost:
-    /// linear in the solver steps it adds.
+    /// shape, but the lagged contact reactions, summed over the solver steps against a body
+    /// that rapier moves only once per frame, leave a 1 kg ball bouncing at 1.6 m/s and let a
+    /// 10 kg box through (both solvers). With [`ClothParameters::co_integrate`] all are
+    /// caught, but not yet at rest. Cost: linear in the solver steps it adds.
     ///
     /// With it on, the velocities after each solver step are taken from the step's
     /// displacement beyond the prediction (`v + delta / h`; PBD: `v + (x - x~) / h`) rather
@@ -411,13 +412,28 @@ pub struct ClothParameters {
     /// time, so rapier does not first integrate gravity into a body resting on the cloth. The
     /// shared machinery is the FEM's (its surface coupling's `co_integrate`).
     ///
+    /// With it on, the vertex and triangle contacts also run after every solver step (not
+    /// once per substep, after its last one; the same when there is one solver step per
+    /// substep): the bodies move between the solver steps.
+    ///
     /// Without it the bodies follow rapier's path through the frame whatever the cloth does
     /// to them, and the contacts of the frame's later solver steps meet a body that has not
-    /// moved out of the way: on a light cloth with several solver steps per frame (see
-    /// [`ClothParameters::max_stiffness_ratio`]) their summed reactions throw a ball off or let
-    /// a box through. Default `true`; [`ClothParameters::classic`] `false`. Cost: per solver
-    /// step and touching body, a few vector operations; the contact queries of such a body
-    /// transform the query point once more.
+    /// moved out of the way. Measured on the coupling suite's fabric trampoline (0.3 kg/m²,
+    /// `max_stiffness_ratio` `Some(20)`: 7 solver steps per frame; a 1 kg ball, a 10 kg box
+    /// and the box corner-first dropped 1 m, 10 s at 1/60 s): without it the box goes through
+    /// with both solvers, the corner-first box and the ball through with PBD; with it all
+    /// three are caught by both solvers and no triangle is cut (0.0000 m), but they are not at
+    /// rest (0.46–1.34 m/s in the last second: the heavy body on the light cloth bounces,
+    /// and the cloth's [`ClothParameters::spring_damping`], scaled by the vertices' masses,
+    /// barely damps that). Not the default because on the default 1 kg-per-vertex cloth (one
+    /// solver step per frame) it rests worse: the ball 0.50 / 1.12 m/s in the last second
+    /// (0.25 / 0.24 without), a 50 kg box 1.96 m/s (0.051) with the implicit solver.
+    /// Default `false`, and [`ClothParameters::classic`] `false`. Cost: per solver step and
+    /// touching body, a few vector operations, and the contact queries of such a body
+    /// transform the query point once more; with several solver steps per substep, the
+    /// vertex and triangle contacts run that many times more often (only while a collider is
+    /// near; the fabric trampoline with a body on it: 3.0–3.6 ms per frame, against 3.2–3.4
+    /// ms without co-integration, on the 2-core test machine).
     #[cfg_attr(feature = "serde", serde(default))]
     pub co_integrate: bool,
 }
@@ -480,7 +496,7 @@ impl Default for ClothParameters {
             max_stiffness_ratio: None,
             predict_gravity: false,
             pbd_balanced: true,
-            co_integrate: true,
+            co_integrate: false,
         }
     }
 }

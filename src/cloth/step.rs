@@ -209,20 +209,41 @@ impl Cloth {
                 if !self.solver_step(&mut ctx, report, pin_end, (k, steps), sub) {
                     return false;
                 }
+                // Co-integrated, the contacts follow every solver step (the bodies move
+                // between them).
+                // Co-integrated, the contacts follow every solver step: the bodies move between
+                // them, and a light cloth's solver steps would otherwise carry it into a body
+                // (a 10 kg box tore through the fabric trampoline).
+                if p.co_integrate {
+                    let lag = (steps - 1 - k) as Real * sub.h;
+                    self.contacts(&mut ctx, report, sub.h, lag);
+                }
             }
-            let mut ctx = ctx.with_shifts(&shifts);
-            let ctx = &mut ctx;
-            let stats = self.vertex_contacts(ctx, h, lag);
-            report.contacts += stats.contacts;
-            report.max_depth = report.max_depth.max(stats.max_depth);
-            if p.triangle_contacts != super::TriangleContacts::Off {
-                let tri = self.triangle_contacts(ctx, h, lag);
-                report.triangle_contacts += tri.contacts;
-                report.max_overlap = report.max_overlap.max(tri.max_overlap);
+            if !p.co_integrate {
+                self.contacts(ctx, report, h, lag);
             }
         }
         self.shifts = shifts;
         true
+    }
+
+    /// The vertex and triangle contacts after a (sub)step of `h` (s) that ends `lag` (s)
+    /// before rapier's end of frame.
+    fn contacts(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        report: &mut ClothReport,
+        h: Real,
+        lag: Real,
+    ) {
+        let stats = self.vertex_contacts(ctx, h, lag);
+        report.contacts += stats.contacts;
+        report.max_depth = report.max_depth.max(stats.max_depth);
+        if self.params.triangle_contacts != super::TriangleContacts::Off {
+            let tri = self.triangle_contacts(ctx, h, lag);
+            report.triangle_contacts += tri.contacts;
+            report.max_overlap = report.max_overlap.max(tri.max_overlap);
+        }
     }
 
     /// One solver step `k` of the frame's `steps` (of `sub.h` each): clamps, the solve, the

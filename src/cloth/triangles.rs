@@ -232,8 +232,12 @@ fn resolve_triangle(
     let p_now: Vector = (0..3).map(|q| positions[tri[q]] * bary[q]).sum();
     let mut overlap = overlap - n.dot(p_now - c.point1);
     if let (true, Some(b)) = (target.reactive, target.body) {
-        let queued = ctx.body_velocity_at(Some(b), point)
-            - ctx.colliders.bodies()[b].velocity_at_point(point);
+        let rb = &ctx.colliders.bodies()[b];
+        let mut queued = ctx.body_velocity_at(Some(b), point) - rb.velocity_at_point(point);
+        // Co-integrated, what the body's shift already carried does not move it again.
+        if let Some(s) = ctx.colliders.shift_of(Some(b)) {
+            queued -= s.seen.0 + s.seen.1.cross(point - rb.mass_properties().world_com);
+        }
         overlap += n.dot(queued) * h;
     }
     if overlap <= 0.0 {

@@ -102,6 +102,9 @@ pub(crate) struct BodyShift {
     pub(crate) disp: Vector,
     /// Rotation vector about the centre of mass (rad).
     pub(crate) rot: Vector,
+    /// The velocity change (m/s, rad/s) already carried into `disp` and `rot`: the part of
+    /// the impulses queued on the body that no longer has to move it.
+    pub(crate) seen: (Vector, Vector),
 }
 
 impl<'a> ColliderView<'a> {

@@ -159,6 +159,22 @@
 //! Every reaction reaches rapier through the ledger after rapier's step, so a body feels the
 //! cloth one frame late (the lag of [`World::step`](crate::World::step)'s contract, unchanged).
 //!
+//! **Co-integration** (opt-in,
+//! [`ClothParameters::co_integrate`](crate::cloth::ClothParameters::co_integrate)): the FEM's
+//! shadows and stage-1 support (module `shadow`, shared by both) for the bodies the cloth
+//! touches. The cloth queues its reactions on the ledger as it goes, so a body's velocity
+//! within the frame is rapier's plus what the cloth queued so far
+//! ([`StepContext::body_velocity_at`](crate::StepContext::body_velocity_at)); at the start of
+//! every solver step each shadow moves on with that velocity change and gives back its share
+//! of the stage-1 support, and the cloth's contact queries (clamps, vertex and triangle
+//! contacts, which then run after every solver step) meet the body's colliders at rapier's
+//! pose rewound to that time *plus* the shadow's displacement and rotation. At the end of the
+//! frame the displacement is queued ([`StepContext::displace_body`](crate::StepContext::displace_body))
+//! and the contacts' mean force becomes the next stage 1's support (the weaker of the last two
+//! frames). On the fabric trampoline (0.3 kg/m², 7 solver steps per frame) it catches the
+//! ball, the 10 kg box and the box corner-first with both solvers and no cut (without it the
+//! box goes through), but they keep bouncing (0.46–1.34 m/s after 10 s).
+//!
 //! **Damping and resting.** How long a cloth keeps bouncing under a body is set by
 //! [`ClothParameters::spring_damping`](crate::cloth::ClothParameters::spring_damping) (a rate,
 //! default 100 /s, both solvers): it damps the springs' stretching rate only, with
@@ -182,7 +198,8 @@
 //! [`ClothBuilder::mass`](crate::cloth::ClothBuilder::mass); the opt-in
 //! [`ClothParameters::max_stiffness_ratio`](crate::cloth::ClothParameters::max_stiffness_ratio)
 //! makes such a cloth converge and hold its shape, but its solver steps against a body that
-//! rapier moves once per frame let a 10 kg box through); gravity off, a ball thrown into a free
+//! rapier moves once per frame let a 10 kg box through, unless the bodies are co-integrated,
+//! above); gravity off, a ball thrown into a free
 //! cloth of 0.05 kg per vertex transiently raises the total energy (12.5 J to 76.5 J implicit,
 //! 98 J PBD: springs left stretched by the unconverged solve). A PBD cloth's clamps bound
 //! their impulses on a body by what stops its approach and carries its weight

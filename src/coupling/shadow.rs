@@ -125,6 +125,7 @@ impl BodyShadows {
             body: s.handle,
             disp: s.disp,
             rot: s.rot,
+            seen: (s.dv, s.dw),
         }));
     }
 

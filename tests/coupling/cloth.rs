@@ -246,7 +246,8 @@ enum Setup {
     Defaults(ClothSolver),
     ExampleWithTriangles(ClothSolver),
     /// Default parameters at a fabric weight (0.3 kg/m², 12 g per interior vertex) with the
-    /// automatic solver steps on (`max_stiffness_ratio` 20: 7 solver steps per frame).
+    /// automatic solver steps on (`max_stiffness_ratio` 20: 7 solver steps per frame) and the
+    /// bodies co-integrated (`co_integrate`).
     Fabric(ClothSolver),
 }
 
@@ -277,6 +278,7 @@ impl Setup {
                 ClothParameters {
                     solver,
                     max_stiffness_ratio: Some(20.0),
+                    co_integrate: true,
                     ..Default::default()
                 },
                 Some(Mass::Density(0.3)),
@@ -390,19 +392,19 @@ fn trampoline_ball_rolling_across() {
 /// corner-first on a 0.3 kg/m² trampoline with automatic solver steps, both solvers: caught,
 /// cut <= thickness + 5 mm, at rest within 10 s.
 #[test]
-#[ignore = "fails: implicit caught (0.164 m above, no cut) but bouncing at 1.61 m/s in the last second; PBD falls through (-2.06 m)"]
+#[ignore = "fails: caught (0.170 / 0.170 m above), no cut (0.0000 / 0.0000 m), but bouncing: 0.50 / 0.46 m/s in the last second (implicit / PBD; without co_integrate implicit 1.61 m/s, PBD through)"]
 fn fabric_trampoline_ball() {
     check_drops("fabric, ball", &[ball()], Setup::Fabric, true);
 }
 
 #[test]
-#[ignore = "fails: the box goes through, implicit and PBD (-1.26 / -1.76 m below the cloth; cuts 0.030 / 0.023 m before)"]
+#[ignore = "fails: caught (0.173 / 0.171 m above), no cut (0.0000 m), but bouncing: 1.14 / 1.17 m/s in the last second (implicit / PBD; without co_integrate it goes through with both)"]
 fn fabric_trampoline_box() {
     check_drops("fabric, box", &[cube(10.0, 0.15)], Setup::Fabric, true);
 }
 
 #[test]
-#[ignore = "fails: implicit caught and at rest (0.218 m above) but cuts 0.0356 m; PBD goes through (-2.05 m)"]
+#[ignore = "fails: caught (0.174 / 0.175 m above), no cut (0.0000 m), but bouncing: 1.26 / 1.34 m/s in the last second (implicit / PBD; without co_integrate the implicit cloth cut 0.0356 m and PBD let it through)"]
 fn fabric_trampoline_box_corner_first() {
     check_drops(
         "fabric, box corner-first",
