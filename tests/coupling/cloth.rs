@@ -414,6 +414,22 @@ fn fabric_trampoline_box_corner_first() {
     );
 }
 
+/// The part of item 6 the co-integrated fabric trampoline meets: the ball, the box and the box
+/// corner-first are caught by both solvers and cut no triangle deeper than the thickness + 5 mm
+/// (measured: never below the cloth, 0.170–0.175 m above it, no cut at all). Resting is not
+/// asserted here (the `fabric_trampoline_*` cases above). Without `co_integrate` the box goes
+/// through with both solvers.
+#[test]
+fn fabric_trampoline_catches_co_integrated_bodies() {
+    for (name, drop) in [
+        ("ball", ball()),
+        ("box", cube(10.0, 0.15)),
+        ("box corner-first", corner_cube(10.0, 0.15)),
+    ] {
+        check_drops(&format!("fabric, {name}"), &[drop], Setup::Fabric, false);
+    }
+}
+
 /// Item 2, at the `trampoline` example's parameters (a well-damped cloth, 2 substeps): the ball
 /// smaller than a cell (r 0.15 m, cells 0.2 m), the box face-down and the box corner-first are
 /// caught and no triangle is cut deeper than the thickness + 5 mm (resting is not asserted
