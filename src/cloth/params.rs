@@ -423,9 +423,13 @@ pub struct ClothParameters {
     /// and the box corner-first dropped 1 m, 10 s at 1/60 s): without it the box goes through
     /// with both solvers, the corner-first box and the ball through with PBD; with it all
     /// three are caught by both solvers and no triangle is cut (0.0000 m), but they are not at
-    /// rest (0.46–1.34 m/s in the last second: the heavy body on the light cloth bounces,
-    /// and the cloth's [`ClothParameters::spring_damping`], scaled by the vertices' masses,
-    /// barely damps that). Not the default because on the default 1 kg-per-vertex cloth (one
+    /// rest (0.46–1.34 m/s in the last second). No energy is gained (the box's scene: 331 J
+    /// at the drop, 188 J after 10 s, about 180 J at rest), but the bounce of the heavy body
+    /// on the light cloth decays slowly: the triangle contacts carry the box, the clamps that
+    /// would put its mass into the solve find the vertices under its face already out of it,
+    /// so the cloth's [`ClothParameters::spring_damping`] (a rate on the vertices' own
+    /// masses) reaches the box only through the light vertices' momentum (at 1000 /s instead
+    /// of 100 the box still moves at 1.27 m/s). Not the default because on the default 1 kg-per-vertex cloth (one
     /// solver step per frame) it rests worse: the ball 0.50 / 1.12 m/s in the last second
     /// (0.25 / 0.24 without), a 50 kg box 1.96 m/s (0.051) with the implicit solver.
     /// Default `false`, and [`ClothParameters::classic`] `false`. Cost: per solver step and

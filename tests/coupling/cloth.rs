@@ -398,7 +398,7 @@ fn fabric_trampoline_ball() {
 }
 
 #[test]
-#[ignore = "fails: caught (0.173 / 0.171 m above), no cut (0.0000 m), but bouncing: 1.14 / 1.17 m/s in the last second (implicit / PBD; without co_integrate it goes through with both)"]
+#[ignore = "fails: caught (0.173 / 0.171 m above), no cut (0.0000 m), but bouncing: 1.14 / 1.17 m/s in the last second (implicit / PBD; energy decays, 331 J to 188 J, but slowly: spring_damping 1000 still leaves 1.27 m/s; without co_integrate it goes through with both)"]
 fn fabric_trampoline_box() {
     check_drops("fabric, box", &[cube(10.0, 0.15)], Setup::Fabric, true);
 }
