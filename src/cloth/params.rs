@@ -424,7 +424,7 @@ pub struct ClothParameters {
     /// with both solvers, the corner-first box and the ball through with PBD; with it all
     /// three are caught by both solvers and no triangle is cut (0.0000 m), but they are not at
     /// rest (0.46–1.34 m/s in the last second). No energy is gained (the box's scene: 331 J
-    /// at the drop, 188 J after 10 s, about 180 J at rest), but the bounce of the heavy body
+    /// at the drop, 188 J after 10 s, falling by about 1 J/s at the end), but the bounce of the heavy body
     /// on the light cloth decays slowly: the triangle contacts carry the box, the clamps that
     /// would put its mass into the solve find the vertices under its face already out of it,
     /// so the cloth's [`ClothParameters::spring_damping`] (a rate on the vertices' own
