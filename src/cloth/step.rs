@@ -148,6 +148,9 @@ impl Cloth {
                 self.tethers.update(&self.rest, &self.inv_mass, &fixed);
             }
             let damp = 1.0 / (1.0 + h * p.linear_damping);
+            if p.co_integrate {
+                self.begin_co_integration(ctx, h);
+            }
             self.frame = Some(ClothFrame {
                 substeps,
                 inner,
@@ -166,6 +169,10 @@ impl Cloth {
             frame.report.time += start.elapsed();
             self.frame = Some(frame);
         } else {
+            if self.params.co_integrate {
+                self.shadows.collect_ledger(ctx);
+                self.shadows.end_frame(ctx);
+            }
             self.pin_last = frame.pin_end;
             let mut report = frame.report;
             (report.max_strain, report.mean_strain) = self.edge_strain();
@@ -189,24 +196,54 @@ impl Cloth {
         let pin_end = &frame.pin_end;
         let report = &mut frame.report;
         let steps = substeps * inner;
+        let mut shifts = std::mem::take(&mut self.shifts);
         for s in slice.range(substeps) {
             let lag = (substeps - 1 - s) as Real * h;
             for r in 0..inner {
                 let k = s * inner + r;
-                if !self.solver_step(ctx, report, pin_end, (k, steps), sub) {
+                if p.co_integrate {
+                    self.shadows.begin_substep_ledger(ctx, sub.h);
+                }
+                self.shadows.shifts(&mut shifts);
+                let mut ctx = ctx.with_shifts(&shifts);
+                if !self.solver_step(&mut ctx, report, pin_end, (k, steps), sub) {
                     return false;
                 }
+                // Co-integrated, the contacts follow every solver step (the bodies move
+                // between them).
+                // Co-integrated, the contacts follow every solver step: the bodies move between
+                // them, and a light cloth's solver steps would otherwise carry it into a body
+                // (a 10 kg box tore through the fabric trampoline).
+                if p.co_integrate {
+                    let lag = (steps - 1 - k) as Real * sub.h;
+                    self.contacts(&mut ctx, report, sub.h, lag);
+                }
             }
-            let stats = self.vertex_contacts(ctx, h, lag);
-            report.contacts += stats.contacts;
-            report.max_depth = report.max_depth.max(stats.max_depth);
-            if p.triangle_contacts != super::TriangleContacts::Off {
-                let tri = self.triangle_contacts(ctx, h, lag);
-                report.triangle_contacts += tri.contacts;
-                report.max_overlap = report.max_overlap.max(tri.max_overlap);
+            if !p.co_integrate {
+                self.contacts(ctx, report, h, lag);
             }
         }
+        self.shifts = shifts;
         true
+    }
+
+    /// The vertex and triangle contacts after a (sub)step of `h` (s) that ends `lag` (s)
+    /// before rapier's end of frame.
+    fn contacts(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        report: &mut ClothReport,
+        h: Real,
+        lag: Real,
+    ) {
+        let stats = self.vertex_contacts(ctx, h, lag);
+        report.contacts += stats.contacts;
+        report.max_depth = report.max_depth.max(stats.max_depth);
+        if self.params.triangle_contacts != super::TriangleContacts::Off {
+            let tri = self.triangle_contacts(ctx, h, lag);
+            report.triangle_contacts += tri.contacts;
+            report.max_overlap = report.max_overlap.max(tri.max_overlap);
+        }
     }
 
     /// One solver step `k` of the frame's `steps` (of `sub.h` each): clamps, the solve, the
@@ -317,6 +354,21 @@ impl Cloth {
             report.contacts += self.clamp_reactions(ctx, lag);
         }
         true
+    }
+
+    /// Starts co-integrating the frame's bodies (solver steps of `h`, s): the bodies supported
+    /// in stage 1 and every other dynamic body among the candidates get a shadow.
+    fn begin_co_integration(&mut self, ctx: &StepContext<'_>, h: Real) {
+        self.shadows.begin_frame(ctx, h);
+        let view = ctx.colliders;
+        for &c in &self.candidates {
+            let Some(body) = view.colliders().get(c).and_then(|co| co.parent()) else {
+                continue;
+            };
+            if view.is_reactive(Some(body)) {
+                self.shadows.ensure(body, &view.bodies()[body]);
+            }
+        }
     }
 
     /// The velocities after a solver step of `h`, from the step's displacement beyond the
