@@ -119,7 +119,7 @@ impl Material {
         let m = Material {
             lambda,
             mu,
-            model: Model::StVkGreen,
+            model: Model::NeoHookean,
             inversion_threshold: DEFAULT_INVERSION_THRESHOLD,
         };
         m.validate()?;
@@ -186,8 +186,7 @@ impl Material {
             Model::StVkGreen => unreachable!("Green StVK always has a closed form"),
             _ => {
                 let sigma = rotation_svd_jacobi(f).sigma;
-                let s = self.clamped(sigma);
-                self.energy_principal(s) + self.stress_principal(s).dot(sigma - s)
+                self.extended(sigma).1
             }
         }
     }
@@ -270,14 +269,52 @@ impl Material {
     /// `(P, psi)` of a principal-stretch model from a decomposition of `F` with the contract of
     /// [`crate::math::rotation_svd`] (the clamp is applied here).
     pub fn stress_and_energy_of_svd(&self, svd: &RotationSvd) -> (Matrix, Real) {
-        let s = self.clamped(svd.sigma);
-        let p_hat = self.stress_principal(s);
-        // Below the clamp, the energy's first-order extension along the clamped stretches.
-        let psi = self.energy_principal(s) + p_hat.dot(svd.sigma - s);
+        let (p_hat, psi) = self.extended(svd.sigma);
         (
             svd.u * Matrix::from_diagonal(p_hat) * svd.v.transpose(),
             psi,
         )
+    }
+
+    /// `(dpsi/ds, psi)` at the singular values `sigma` (with the sign of `det F` on the
+    /// smallest): the model's own above the clamp; below it, the energy's second-order
+    /// extension along the clamped stretches (the stress at the clamp plus the clamp's own
+    /// stiffness `d²psi/ds_k²` times the distance below it), so the restoring stress keeps
+    /// rising, with a bounded stiffness, however far an element is flattened or inverted.
+    #[inline]
+    pub fn extended(&self, sigma: Vector) -> (Vector, Real) {
+        let s = self.clamped(sigma);
+        let p_hat = self.stress_principal(s);
+        let d = sigma - s;
+        if d == Vector::ZERO {
+            return (p_hat, self.energy_principal(s));
+        }
+        let h = self.stiffness_principal(s).max(Vector::ZERO);
+        let p = p_hat + h * d;
+        let psi = self.energy_principal(s) + p_hat.dot(d) + 0.5 * (h * d).dot(d);
+        (p, psi)
+    }
+
+    /// The diagonal `d²psi/ds_k²` of a principal-stretch model (Pa), at stretches `s` as given.
+    pub fn stiffness_principal(&self, s: Vector) -> Vector {
+        let (mu, lambda) = (self.mu, self.lambda);
+        match self.model {
+            Model::StVkGreen | Model::StVk => {
+                let sum = s.length_squared() - 3.0;
+                mu * (3.0 * s * s - Vector::ONE)
+                    + Vector::splat(0.5 * lambda * sum)
+                    + lambda * s * s
+            }
+            Model::NeoHookean => {
+                let j = s.x * s.y * s.z;
+                let inv2 = Vector::ONE / (s * s);
+                mu * (Vector::ONE + inv2) + lambda * (1.0 - j.ln()) * inv2
+            }
+            Model::Corotated => {
+                let others = Vector::new(s.y * s.z, s.x * s.z, s.x * s.y);
+                Vector::splat(2.0 * mu) + lambda * others * others
+            }
+        }
     }
 
     /// The singular values the principal-stretch stress is evaluated at (the Irving clamp).

@@ -205,7 +205,9 @@ impl FemParameters {
     /// heavy bodies resting on the body.
     pub fn classic() -> Self {
         let mut p = FemParameters {
-            material: Material::from_lame(20000.0, 5000.0).expect("valid"),
+            material: Material::from_lame(20000.0, 5000.0)
+                .expect("valid")
+                .with_model(super::Model::StVkGreen),
             substeps: 10,
             auto_substeps: None,
             damping: 0.3337,
