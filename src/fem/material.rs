@@ -28,14 +28,23 @@
 //! `R` the polar rotation by Newton's iteration), which equals the principal-stretch form
 //! (tested to `1e-5`) and needs no SVD; see [`Material::closed_form`].
 //!
-//! **Inversion handling** (Irving, Teran and Fedkiw 2004, "Invertible finite elements"): for the
-//! StVK and Neo-Hookean principal-stretch models, singular values below
-//! [`Material::inversion_threshold`] `c` are clamped to `c` before the stress is evaluated. The
-//! stress of a flattened or inverted element is then that of an element compressed to `c` along
-//! the same axis, with `U`, `V` proper rotations so it points back towards positive volume. Below
-//! `c` the force is no longer the gradient of an energy (the reported energy is evaluated at the
-//! clamped stretches too). The corotated model is defined and restoring for any sign of `J` and
-//! needs no clamp.
+//! **Inversion handling** (after Irving, Teran and Fedkiw 2004, "Invertible finite elements"):
+//! for the StVK and Neo-Hookean principal-stretch models, below [`Material::inversion_threshold`]
+//! `c` the energy is continued by its second-order expansion along each clamped stretch,
+//! `psi(ŝ) + psi'(ŝ) (s - ŝ) + psi''(ŝ) (s - ŝ)² / 2` with `ŝ = max(s, c)` and `psi''` the
+//! diagonal `d²psi/ds_k²` at `ŝ` (floored at zero; [`Material::principal_below_clamp`]). The
+//! Neo-Hookean stress of a flattened or inverted element thus keeps rising the further it is
+//! squeezed (StVK's stiffness at the clamp is negative under strong one-axis compression, since
+//! it softens: floored at zero, its stress stays the clamp's there)
+//! (`U`, `V` proper rotations, so it points back towards positive volume) with the stiffness it
+//! had at `c`: bounded, so the stable explicit substep is that of an element compressed to `c`.
+//! A stress that stopped rising at `c` (Irving's clamp alone, a first-order continuation) lets a
+//! heavy enough load crush the elements under it: a rapier box of 2560 kg on a 256 kg, 50 kPa
+//! block (100 kPa under it) flattened and inverted the tets under its edges and sank through
+//! the block to the floor; continued to second order the block holds it. Below `c` the force is
+//! the gradient of the continued energy along each stretch, but not exactly across stretches
+//! (`ŝ` depends on the unclamped ones). The corotated model is defined and restoring for any
+//! sign of `J` and needs no clamp.
 
 use crate::error::{check_param, Result};
 use crate::math::{
@@ -100,18 +109,27 @@ pub struct Material {
     pub lambda: Real,
     /// Shear modulus, the second Lamé parameter `mu` (Pa). Classic house: `5000`.
     pub mu: Real,
-    /// The constitutive model. Default [`Model::StVkGreen`].
+    /// The constitutive model. Default [`Model::NeoHookean`] (it stiffens under compression and,
+    /// with the continuation below the clamp, holds heavy loads); the classic scenes set
+    /// [`Model::StVkGreen`] (see [`super::FemParameters::classic`]), which softens under
+    /// compression: a 0.5 m box at 200 kPa on a 500 kPa StVK block crushes it and sinks to the
+    /// floor.
     pub model: Model,
-    /// Irving clamp `c` (dimensionless): singular values below it are evaluated at `c` by
-    /// [`Model::StVk`] and [`Model::NeoHookean`] (ignored by the others). Default `0.3`. Larger
-    /// values recover flattened elements more gently (the largest stiffness, reached at `c`,
-    /// scales like `1/c²` for Neo-Hookean, which bounds the stable explicit step); `0.0` switches
-    /// the clamp off (Neo-Hookean then fails on a flat element: `ln 0`).
+    /// Inversion clamp `c` (dimensionless): below it [`Model::StVk`] and [`Model::NeoHookean`]
+    /// continue their energy to second order from `c` along each stretch (see the
+    /// [module docs](self); ignored by the others). Default `0.3`. Larger values recover
+    /// flattened elements more gently but hold less (the continuation is softer than the model:
+    /// at `0.5` the 2560 kg box on the 50 kPa block of the module docs sinks through it again);
+    /// the largest stiffness, reached at `c` and kept below it, scales like `1/c²` for
+    /// Neo-Hookean, which bounds the stable explicit step. `0.0` switches the clamp off
+    /// (Neo-Hookean then fails on a flat element: `ln 0`).
     pub inversion_threshold: Real,
 }
 
 impl Material {
-    /// A material from the Lamé parameters `lambda` and `mu` (Pa), with [`Model::StVkGreen`].
+    /// A material from the Lamé parameters `lambda` and `mu` (Pa), with [`Model::NeoHookean`]
+    /// (the model of the default [`super::FemParameters`]; [`Material::with_model`] picks
+    /// another).
     ///
     /// # Errors
     /// [`crate::PliantError::BadParameter`] when `mu <= 0`, `lambda < 0` or either is not finite.
@@ -126,7 +144,8 @@ impl Material {
         Ok(m)
     }
 
-    /// A material from Young's modulus `e` (Pa) and Poisson's ratio `nu`:
+    /// A material from Young's modulus `e` (Pa) and Poisson's ratio `nu`, with
+    /// [`Model::NeoHookean`] (as [`Material::from_lame`]):
     /// `lambda = E nu / ((1 + nu)(1 - 2 nu))`, `mu = E / (2 (1 + nu))`.
     ///
     /// # Errors
@@ -186,7 +205,7 @@ impl Material {
             Model::StVkGreen => unreachable!("Green StVK always has a closed form"),
             _ => {
                 let sigma = rotation_svd_jacobi(f).sigma;
-                self.extended(sigma).1
+                self.principal_below_clamp(sigma).1
             }
         }
     }
@@ -269,20 +288,21 @@ impl Material {
     /// `(P, psi)` of a principal-stretch model from a decomposition of `F` with the contract of
     /// [`crate::math::rotation_svd`] (the clamp is applied here).
     pub fn stress_and_energy_of_svd(&self, svd: &RotationSvd) -> (Matrix, Real) {
-        let (p_hat, psi) = self.extended(svd.sigma);
+        let (p_hat, psi) = self.principal_below_clamp(svd.sigma);
         (
             svd.u * Matrix::from_diagonal(p_hat) * svd.v.transpose(),
             psi,
         )
     }
 
-    /// `(dpsi/ds, psi)` at the singular values `sigma` (with the sign of `det F` on the
-    /// smallest): the model's own above the clamp; below it, the energy's second-order
-    /// extension along the clamped stretches (the stress at the clamp plus the clamp's own
-    /// stiffness `d²psi/ds_k²` times the distance below it), so the restoring stress keeps
-    /// rising, with a bounded stiffness, however far an element is flattened or inverted.
+    /// `(dpsi/ds, psi)` (Pa, J/m³) at the singular values `sigma` (the sign of `det F` on the
+    /// smallest): the model's own where every stretch is above the clamp; below it, the
+    /// energy's second-order continuation along the clamped stretches (the stress at the clamp
+    /// plus the stiffness there, [`Material::stiffness_principal`] floored at zero, times the
+    /// distance below it), so the restoring stress keeps rising, with a bounded stiffness,
+    /// however far an element is flattened or inverted. See the [module docs](self).
     #[inline]
-    pub fn extended(&self, sigma: Vector) -> (Vector, Real) {
+    pub fn principal_below_clamp(&self, sigma: Vector) -> (Vector, Real) {
         let s = self.clamped(sigma);
         let p_hat = self.stress_principal(s);
         let d = sigma - s;
@@ -295,7 +315,10 @@ impl Material {
         (p, psi)
     }
 
-    /// The diagonal `d²psi/ds_k²` of a principal-stretch model (Pa), at stretches `s` as given.
+    /// The diagonal `d²psi/ds_k²` of a principal-stretch model (Pa), at stretches `s` as given
+    /// (no clamp). Neo-Hookean: `mu (1 + 1/s_k²) + lambda (1 - ln J) / s_k²`; StVK:
+    /// `mu (3 s_k² - 1) + lambda/2 (sum s² - 3) + lambda s_k²`; corotated:
+    /// `2 mu + lambda (prod_{j!=k} s_j)²`.
     pub fn stiffness_principal(&self, s: Vector) -> Vector {
         let (mu, lambda) = (self.mu, self.lambda);
         match self.model {

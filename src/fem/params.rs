@@ -70,7 +70,8 @@ impl Default for Smoothing {
 pub struct FemParameters {
     /// The elastic material. Default: `lambda = 20000`, `mu = 5000` Pa (E = 14000 Pa,
     /// nu = 0.4), [`super::Model::NeoHookean`] (it resists compression to any depth, so a heavy
-    /// body resting on a soft block is held instead of crushing it flat).
+    /// body resting on a soft block is held instead of crushing it flat), which
+    /// [`Material::from_young_poisson`] and [`Material::from_lame`] also give.
     pub material: Material,
     /// The fewest explicit substeps per frame: the substep is `dt / n` with `n` this or what
     /// [`FemParameters::auto_substeps`] asks for, whichever is more. Default `4`. Cost: linear
@@ -197,7 +198,9 @@ impl Default for FemParameters {
 
 impl FemParameters {
     /// The classic "bouncy house" scene's settings, used by the classic scenes
-    /// (`bouncy_house`, `fem_vs_rapier`, the accuracy report): StVK in the Green-strain form,
+    /// (`bouncy_house`, `fem_vs_rapier`, the accuracy report): StVK in the Green-strain form
+    /// ([`super::Model::StVkGreen`], set explicitly: the material constructors give
+    /// Neo-Hookean),
     /// 10 fixed substeps (0.003 s at a 0.03 s frame), velocity drag `0.3337` /s on absolute
     /// velocities (the classic factor 0.999 per substep), smoothing on absolute velocities,
     /// restitution `0.5`, and the surface coupling of before (see

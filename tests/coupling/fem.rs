@@ -192,7 +192,7 @@ fn box_on_block_500k_01_to_1() {
 }
 
 #[test]
-#[ignore = "fails: 100 kPa under the box on a 50 kPa block (2 E): the tets under the box's corners collapse, the box passes through the surface (final gap -510 mm, sink 413 mm) and rests on the floor; the block stays healthy"]
+#[ignore = "fails: jitter 25.9 mm (target 2 mm): 100 kPa under the box on a 50 kPa block (2 E) holds it (sink 337 mm, final gap -9.8 mm, no longer through to the floor) but the box still bounces on it after 5 s (speed 0.041 m/s, tilt 0.092 rad, 67 mm off the axis)"]
 fn box_on_block_50k_10_to_1() {
     ratio_case(5.0e4, 10.0).assert_rests("50 kPa 10 : 1");
 }
@@ -420,7 +420,6 @@ fn collision_keeps_momentum() {
 
 /// Variants: three boxes stacked on the block; a box sliding across it; a ball rolling on it.
 #[test]
-#[ignore = "fails: jitter 2.20 mm over the last second (target 2 mm); the stack stands (top box 2.7 mm off the axis, was 0.98 m without the stage-1 support)"]
 fn stack_of_three_boxes_rests() {
     stack_on_block(3);
 }
@@ -562,7 +561,7 @@ fn other_mass_ratios_rest_on_the_block() {
 }
 
 #[test]
-#[ignore = "fails: 200 kPa under the box (0.4 E): the tets under the box's corners collapse, the box passes through the surface to the floor (final gap -170 mm, sink 410 mm) and the block stops on its energy check"]
+#[ignore = "fails: jitter 2.27 mm (target 2 mm): 200 kPa under the box (0.4 E) holds it (sink 120 mm, final gap -17.4 mm, no longer through to the floor; block healthy) but the box walks 177 mm off the axis, tilted 0.114 rad"]
 fn box_on_block_500k_20_to_1() {
     ratio_case(5.0e5, 20.0).assert_rests("500 kPa 20 : 1");
 }
@@ -575,7 +574,7 @@ fn stack_of_two_boxes_rests() {
 
 /// Variant: a 1 : 1 box dropped from 1 m above the 500 kPa block (a catch, then rest).
 #[test]
-#[ignore = "fails: the block throws the box back up once after the catch (max gap 88 mm; 144 mm with SurfaceCoupling::support off), then it rests (jitter 0.04 mm, final gap 9.0 mm, 82 mm off the axis)"]
+#[ignore = "fails: the block throws the box back up once after the catch (max gap 68 mm), then it rests (jitter 0.00 mm, final gap 9.7 mm, 43 mm off the axis)"]
 fn box_dropped_from_1_m_rests() {
     let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let run = box_on_block(&mut world, h, 0.5, BLOCK_MASS, 1.0, 300);
@@ -586,7 +585,6 @@ fn box_dropped_from_1_m_rests() {
 /// Variant: a 100 kg ball (r 0.2) resting on the 500 kPa block: it stays over the block's axis
 /// and still (jitter below 2 mm over the last second of 5 s).
 #[test]
-#[ignore = "fails: jitter 3.18 mm (target 2 mm; 2.58 mm with SurfaceCoupling::support off), the ball rolls 37 mm off the axis; final gap 9.4 mm, block healthy"]
 fn ball_rests_on_block() {
     let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let top = top_near(&world.effects[h], 0.0, 0.0, 10.0);

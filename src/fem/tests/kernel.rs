@@ -310,3 +310,52 @@ fn inverted_element_is_pushed_back_by_the_svd_models_but_not_by_green_stvk() {
         assert!(f[3].z > 0.0, "{model:?}: {:?}", f[3]);
     }
 }
+
+/// Below the inversion clamp the Neo-Hookean stress keeps rising (the second-order
+/// continuation): the unit tet squeezed along z to `c`, `c / 3`, flat and inverted pushes its
+/// apex back harder each time, and along that one stretch the force is the continued energy's
+/// gradient (central differences). StVK, whose stiffness at the clamp is negative there (it
+/// softens), keeps the clamp's push (the stiffness is floored at zero).
+#[test]
+fn squeezed_below_the_clamp_the_stress_keeps_rising() {
+    let rest = TetRest::new(unit_tet()).unwrap();
+    let apex = |z: Real| [Vector::ZERO, Vector::X, Vector::Y, Vector::new(0.0, 0.0, z)];
+    let stvk = classic(Model::StVk);
+    let c = stvk.inversion_threshold;
+    let at_c = tet_forces(&stvk, apex(c), &rest).0[3].z;
+    for z in [c / 3.0, 0.0, -c] {
+        let f = tet_forces(&stvk, apex(z), &rest).0[3].z;
+        assert!(
+            at_c > 0.0 && f >= at_c,
+            "StVk: {f} at z {z}, {at_c} at the clamp"
+        );
+    }
+    for model in [Model::NeoHookean] {
+        let m = classic(model);
+        let c = m.inversion_threshold;
+        let mut last = 0.0;
+        for z in [c, c / 3.0, 0.0, -c] {
+            let (f, e) = tet_forces(&m, apex(z), &rest);
+            assert!(f[3].is_finite() && e.is_finite(), "{model:?} at {z}");
+            assert!(f[3].z > last, "{model:?}: {} at z {z} after {last}", f[3].z);
+            last = f[3].z;
+        }
+        // At c / 3 the push is well above the clamp's own (a first-order continuation keeps it).
+        let at_c = tet_forces(&m, apex(c), &rest).0[3].z;
+        let below = tet_forces(&m, apex(c / 3.0), &rest).0[3].z;
+        assert!(
+            below > 1.5 * at_c,
+            "{model:?}: {below} vs {at_c} at the clamp"
+        );
+        // Along the squeezed stretch the force is minus the energy's derivative.
+        let (h, z) = (1.0e-3, 0.05);
+        let de =
+            (tet_energy(&m, apex(z + h), &rest) - tet_energy(&m, apex(z - h), &rest)) / (2.0 * h);
+        let fz = tet_forces(&m, apex(z), &rest).0[3].z;
+        assert!(
+            (fz + de).abs() <= 2e-3 * fz.abs(),
+            "{model:?}: force {fz} vs -dE/dz {}",
+            -de
+        );
+    }
+}
