@@ -34,10 +34,10 @@
 //! `psi(ŝ) + psi'(ŝ) (s - ŝ) + psi''(ŝ) (s - ŝ)² / 2` with `ŝ = max(s, c)` and `psi''` the
 //! diagonal `d²psi/ds_k²` at `ŝ` (floored at zero; [`Material::principal_below_clamp`]). The
 //! Neo-Hookean stress of a flattened or inverted element thus keeps rising the further it is
-//! squeezed (StVK's stiffness at the clamp is negative under strong one-axis compression, since
-//! it softens: floored at zero, its stress stays the clamp's there)
-//! (`U`, `V` proper rotations, so it points back towards positive volume) with the stiffness it
-//! had at `c`: bounded, so the stable explicit substep is that of an element compressed to `c`.
+//! squeezed (`U`, `V` proper rotations, so it points back towards positive volume) with the
+//! stiffness it had at `c`: bounded, so the stable explicit substep is that of an element
+//! compressed to `c`. (StVK softens: its stiffness at the clamp is negative under strong
+//! one-axis compression, floored at zero, so its stress stays the clamp's there.)
 //! A stress that stopped rising at `c` (Irving's clamp alone, a first-order continuation) lets a
 //! heavy enough load crush the elements under it: a rapier box of 2560 kg on a 256 kg, 50 kPa
 //! block (100 kPa under it) flattened and inverted the tets under its edges and sank through
