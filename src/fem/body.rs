@@ -25,6 +25,11 @@ pub struct FemReport {
     pub contacts: usize,
     /// Boundary-triangle contacts with dynamic bodies: the most over the frame's substeps.
     pub surface_contacts: usize,
+    /// Largest normal pressure of a boundary-triangle contact with a dynamic body over the
+    /// frame's substeps: its normal impulse over the substep and the triangle's area (Pa). At
+    /// or above the material's Young's modulus the next frame takes more substeps (see
+    /// [`FemParameters::auto_substeps`](super::FemParameters::auto_substeps)).
+    pub max_surface_pressure: Real,
     /// Deepest vertex penetration below the contact thickness, before projection (m).
     pub max_penetration: Real,
     /// Kinetic energy at the start of the last substep (J).
@@ -360,6 +365,7 @@ impl Effect for FemBody {
                 Measure::new("inverted_tets", r.inverted_tets as f64, ""),
                 Measure::new("max_penetration", r.max_penetration as f64, "m"),
                 Measure::new("surface_contacts", r.surface_contacts as f64, ""),
+                Measure::new("max_surface_pressure", r.max_surface_pressure as f64, "Pa"),
                 Measure::new("substep_dt", r.substep_dt as f64, "s"),
                 Measure::new("stable_dt_estimate", self.rest.stable_dt as f64, "s"),
             ],

@@ -200,13 +200,19 @@ impl FemBody {
             // Compressed elements are stiffer and shorter: the CFL estimate shrinks about as
             // J^1.5 / sqrt(1 - ln J) for the most compressed tet of the last frame.
             let j = self.report.min_volume_ratio;
-            let squeeze = if j > 0.0 && j < 1.0 {
+            let mut squeeze = if j > 0.0 && j < 1.0 {
                 j.powf(1.5) / (1.0 - j.ln()).sqrt()
             } else if j <= 0.0 && self.steps() > 0 {
                 0.1
             } else {
                 1.0
             };
+            // A rapier body pressing on the surface at the material's Young's modulus or more
+            // squeezes the tets under it to the clamp (or would, within the frame, at a
+            // coarser substep): the most compressed tets' substep from the start.
+            if self.report.max_surface_pressure >= p.material.young_modulus() {
+                squeeze = squeeze.min(0.1);
+            }
             let stable = self.stable_dt_estimate() * squeeze.max(0.1);
             if stable > 0.0 && stable.is_finite() {
                 let want = (frame_dt / (f * stable)).ceil();

@@ -192,7 +192,6 @@ fn box_on_block_500k_01_to_1() {
 }
 
 #[test]
-#[ignore = "fails: jitter 25.9 mm (target 2 mm): 100 kPa under the box on a 50 kPa block (2 E) holds it (sink 337 mm, final gap -9.8 mm, no longer through to the floor) but the box still bounces on it after 5 s (speed 0.041 m/s, tilt 0.092 rad, 67 mm off the axis)"]
 fn box_on_block_50k_10_to_1() {
     ratio_case(5.0e4, 10.0).assert_rests("50 kPa 10 : 1");
 }
@@ -561,7 +560,6 @@ fn other_mass_ratios_rest_on_the_block() {
 }
 
 #[test]
-#[ignore = "fails: jitter 2.27 mm (target 2 mm): 200 kPa under the box (0.4 E) holds it (sink 120 mm, final gap -17.4 mm, no longer through to the floor; block healthy) but the box walks 177 mm off the axis, tilted 0.114 rad"]
 fn box_on_block_500k_20_to_1() {
     ratio_case(5.0e5, 20.0).assert_rests("500 kPa 20 : 1");
 }
@@ -574,7 +572,7 @@ fn stack_of_two_boxes_rests() {
 
 /// Variant: a 1 : 1 box dropped from 1 m above the 500 kPa block (a catch, then rest).
 #[test]
-#[ignore = "fails: the block throws the box back up once after the catch (max gap 68 mm), then it rests (jitter 0.00 mm, final gap 9.7 mm, 43 mm off the axis)"]
+#[ignore = "fails: the block throws the box back up once after the catch (max gap 56 mm), then it rests (jitter 0.00 mm, final gap 9.5 mm, 43 mm off the axis)"]
 fn box_dropped_from_1_m_rests() {
     let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let run = box_on_block(&mut world, h, 0.5, BLOCK_MASS, 1.0, 300);

@@ -466,6 +466,26 @@ impl SurfaceContacts {
         self.contacts.len()
     }
 
+    /// The largest normal pressure (Pa) of this substep's contacts, of duration `dt` (s): a
+    /// contact's normal impulse over `dt` and its triangle's area at `x`.
+    pub(crate) fn max_pressure(&self, x: &[Vector], dt: Real) -> Real {
+        if dt <= 0.0 {
+            return 0.0;
+        }
+        let mut max: Real = 0.0;
+        for c in &self.contacts {
+            let [a, b, cc] = c.tri.map(|i| x[i as usize]);
+            let area = 0.5 * (b - a).cross(cc - a).length();
+            if area > 0.0 {
+                let p = c.jn / (dt * area);
+                if p.is_finite() {
+                    max = max.max(p);
+                }
+            }
+        }
+        max
+    }
+
     /// The position pass of co-integrated contacts: each contact's depth below the thickness,
     /// times `fraction`, is removed by moving the triangle's vertices and the body's shadow
     /// apart along the normal in proportion to their inverse masses (no velocity changes, so no
