@@ -25,9 +25,9 @@ pub struct FemReport {
     pub contacts: usize,
     /// Boundary-triangle contacts with dynamic bodies: the most over the frame's substeps.
     pub surface_contacts: usize,
-    /// Largest normal pressure of a boundary-triangle contact with a dynamic body over the
-    /// frame's substeps: its normal impulse over the substep and the triangle's area (Pa). At
-    /// or above the material's Young's modulus the next frame takes more substeps (see
+    /// Largest mean normal pressure dynamic bodies put on a boundary triangle over the frame:
+    /// the normal impulse of its contacts over the frame time and its area (Pa). At or above
+    /// the material's Young's modulus the next frame takes more substeps (see
     /// [`FemParameters::auto_substeps`](super::FemParameters::auto_substeps)).
     pub max_surface_pressure: Real,
     /// Deepest vertex penetration below the contact thickness, before projection (m).

@@ -113,8 +113,6 @@ impl FemBody {
                 lag,
             );
             self.report.surface_contacts = self.report.surface_contacts.max(n);
-            let pressure = sc.surface.max_pressure(&self.state.positions, dt);
-            self.report.max_surface_pressure = self.report.max_surface_pressure.max(pressure);
         }
     }
 }

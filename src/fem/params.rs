@@ -86,12 +86,13 @@ pub struct FemParameters {
     /// exceeded and the integration may blow up (the body then stops, see
     /// [`FemParameters::instability_ratio`]). The estimate shrinks for the most compressed tet
     /// of the last frame (as `J^1.5 / sqrt(1 - ln J)`, at most tenfold), and tenfold as well
-    /// when a rapier body pressed on a surface triangle at the material's Young's modulus or
-    /// more in the last frame ([`super::FemReport::max_surface_pressure`]): such a body
+    /// when rapier bodies pressed on a surface triangle at the material's Young's modulus or
+    /// more, on average over the last frame ([`super::FemReport::max_surface_pressure`]; the
+    /// frame's mean, so the short peak of a catch does not count): such a body
     /// squeezes the tets under it to the inversion clamp, and at a coarser substep their
     /// collapse under its edges tilts it and keeps it bouncing (a 2560 kg box on a 256 kg,
     /// 50 kPa block: jitter 25.9 mm after 5 s at the few substeps the compression alone asked
-    /// for, 0.85 mm with the rule). Resting and catching: a body stepped beyond its stable
+    /// for, 0.70 mm with the rule). Resting and catching: a body stepped beyond its stable
     /// substep throws whatever rests on it; this keeps the default safe.
     pub auto_substeps: Option<Real>,
     /// Cap on the substeps [`FemParameters::auto_substeps`] may choose. Default `200`. A body

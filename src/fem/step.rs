@@ -180,6 +180,11 @@ impl FemBody {
             return;
         }
         self.scratch.surface.end_frame(ctx);
+        self.report.max_surface_pressure = self.scratch.surface.take_frame_pressure(
+            &self.state.positions,
+            &self.rest.boundary,
+            ctx.dt,
+        );
         if !self.state.is_finite() {
             self.life
                 .stop(&mut self.state, "state turned non-finite during a step");

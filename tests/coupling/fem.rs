@@ -572,7 +572,7 @@ fn stack_of_two_boxes_rests() {
 
 /// Variant: a 1 : 1 box dropped from 1 m above the 500 kPa block (a catch, then rest).
 #[test]
-#[ignore = "fails: the block throws the box back up once after the catch (max gap 56 mm), then it rests (jitter 0.00 mm, final gap 9.5 mm, 43 mm off the axis)"]
+#[ignore = "fails: the block throws the box back up once after the catch (max gap 68 mm), then it rests (jitter 0.00 mm, final gap 9.7 mm, 43 mm off the axis)"]
 fn box_dropped_from_1_m_rests() {
     let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let run = box_on_block(&mut world, h, 0.5, BLOCK_MASS, 1.0, 300);

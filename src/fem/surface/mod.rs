@@ -62,6 +62,8 @@ use support::Support;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Contact {
     tri: [u32; 3],
+    /// The boundary triangle's index.
+    face: u32,
     depth: Real,
     bary: [Real; 3],
     body: usize,
@@ -152,6 +154,10 @@ pub(crate) struct SurfaceContacts {
     /// The supports pushed in this frame's stage 1.
     support: Vec<Support>,
     moves: Vec<(u32, Vector)>,
+    /// Per boundary triangle: the normal impulse its contacts gave over the frame so far (N s;
+    /// empty until the first contact).
+    #[cfg_attr(feature = "serde", serde(default))]
+    frame_jn: Vec<Real>,
     /// Per vertex: the velocity change of this substep's solve, added once at its end (so the
     /// f32 rounding of the many small changes is not taken on the whole velocity each time).
     delta: Vec<Vector>,
@@ -326,6 +332,7 @@ impl SurfaceContacts {
             };
             self.contacts.push(Contact {
                 tri,
+                face: t as u32,
                 depth,
                 bary,
                 body,
@@ -411,12 +418,14 @@ impl SurfaceContacts {
                 }
             }
         }
+        self.frame_jn.resize(boundary.len(), 0.0);
         for c in &self.contacts {
             for &i in &c.tri {
                 let i = i as usize;
                 v[i] += delta[i];
                 delta[i] = Vector::ZERO;
             }
+            self.frame_jn[c.face as usize] += c.jn;
         }
         // One impulse per body: the contacts' impulses and moments summed in f64, queued now or
         // (co-integrated) at the end of the frame.
@@ -466,21 +475,27 @@ impl SurfaceContacts {
         self.contacts.len()
     }
 
-    /// The largest normal pressure (Pa) of this substep's contacts, of duration `dt` (s): a
-    /// contact's normal impulse over `dt` and its triangle's area at `x`.
-    pub(crate) fn max_pressure(&self, x: &[Vector], dt: Real) -> Real {
-        if dt <= 0.0 {
-            return 0.0;
-        }
+    /// The largest mean normal pressure (Pa) on a boundary triangle over a frame of `frame_dt`
+    /// seconds: the normal impulse its contacts gave over the frame, over `frame_dt` and the
+    /// triangle's area at `x`; and starts the next frame's sums.
+    pub(crate) fn take_frame_pressure(
+        &mut self,
+        x: &[Vector],
+        boundary: &[[u32; 3]],
+        frame_dt: Real,
+    ) -> Real {
         let mut max: Real = 0.0;
-        for c in &self.contacts {
-            let [a, b, cc] = c.tri.map(|i| x[i as usize]);
-            let area = 0.5 * (b - a).cross(cc - a).length();
-            if area > 0.0 {
-                let p = c.jn / (dt * area);
-                if p.is_finite() {
-                    max = max.max(p);
+        if frame_dt > 0.0 {
+            for (t, jn) in self.frame_jn.iter_mut().enumerate() {
+                if *jn > 0.0 {
+                    let [a, b, c] = boundary[t].map(|i| x[i as usize]);
+                    let area = 0.5 * (b - a).cross(c - a).length();
+                    let p = *jn / (frame_dt * area);
+                    if area > 0.0 && p.is_finite() {
+                        max = max.max(p);
+                    }
                 }
+                *jn = 0.0;
             }
         }
         max
