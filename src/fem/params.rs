@@ -70,7 +70,8 @@ impl Default for Smoothing {
 pub struct FemParameters {
     /// The elastic material. Default: `lambda = 20000`, `mu = 5000` Pa (E = 14000 Pa,
     /// nu = 0.4), [`super::Model::NeoHookean`] (it resists compression to any depth, so a heavy
-    /// body resting on a soft block is held instead of crushing it flat).
+    /// body resting on a soft block is held instead of crushing it flat), which
+    /// [`Material::from_young_poisson`] and [`Material::from_lame`] also give.
     pub material: Material,
     /// The fewest explicit substeps per frame: the substep is `dt / n` with `n` this or what
     /// [`FemParameters::auto_substeps`] asks for, whichever is more. Default `4`. Cost: linear
@@ -83,8 +84,16 @@ pub struct FemParameters {
     /// stiffness, and at most [`FemParameters::max_substeps`]. Default `Some(0.25)`. `None`:
     /// exactly [`FemParameters::substeps`] (the classic scenes). Above `1.0` the estimate is
     /// exceeded and the integration may blow up (the body then stops, see
-    /// [`FemParameters::instability_ratio`]). Resting and catching: a body stepped beyond its
-    /// stable substep throws whatever rests on it; this keeps the default safe.
+    /// [`FemParameters::instability_ratio`]). The estimate shrinks for the most compressed tet
+    /// of the last frame (as `J^1.5 / sqrt(1 - ln J)`, at most tenfold), and tenfold as well
+    /// when rapier bodies pressed on a surface triangle at the material's Young's modulus or
+    /// more, on average over the last frame ([`super::FemReport::max_surface_pressure`]; the
+    /// frame's mean, so the short peak of a catch does not count): such a body
+    /// squeezes the tets under it to the inversion clamp, and at a coarser substep their
+    /// collapse under its edges tilts it and keeps it bouncing (a 2560 kg box on a 256 kg,
+    /// 50 kPa block: jitter 25.9 mm after 5 s at the few substeps the compression alone asked
+    /// for, 0.70 mm with the rule). Resting and catching: a body stepped beyond its stable
+    /// substep throws whatever rests on it; this keeps the default safe.
     pub auto_substeps: Option<Real>,
     /// Cap on the substeps [`FemParameters::auto_substeps`] may choose. Default `200`. A body
     /// stiffer than the cap allows (a 1 GPa block at a 1/60 s frame) runs at the cap, is found
@@ -197,7 +206,9 @@ impl Default for FemParameters {
 
 impl FemParameters {
     /// The classic "bouncy house" scene's settings, used by the classic scenes
-    /// (`bouncy_house`, `fem_vs_rapier`, the accuracy report): StVK in the Green-strain form,
+    /// (`bouncy_house`, `fem_vs_rapier`, the accuracy report): StVK in the Green-strain form
+    /// ([`super::Model::StVkGreen`], set explicitly: the material constructors give
+    /// Neo-Hookean),
     /// 10 fixed substeps (0.003 s at a 0.03 s frame), velocity drag `0.3337` /s on absolute
     /// velocities (the classic factor 0.999 per substep), smoothing on absolute velocities,
     /// restitution `0.5`, and the surface coupling of before (see
@@ -205,7 +216,9 @@ impl FemParameters {
     /// heavy bodies resting on the body.
     pub fn classic() -> Self {
         let mut p = FemParameters {
-            material: Material::from_lame(20000.0, 5000.0).expect("valid"),
+            material: Material::from_lame(20000.0, 5000.0)
+                .expect("valid")
+                .with_model(super::Model::StVkGreen),
             substeps: 10,
             auto_substeps: None,
             damping: 0.3337,
