@@ -118,11 +118,13 @@ fn trampoline(world: &mut World, setup: Setup, n: u32, size: Real) -> EffectHand
     for c in [0, n - 1, n * (n - 1), n * n - 1] {
         b = b.pin(c);
     }
-    let (params, mass) = setup.params();
+    let (mut params, mass) = setup.params();
     if let Some(m) = mass {
         b = b.mass(m);
     }
-
+    // Awake throughout: asleep, a body's speed in the last second would read 0 whatever the
+    // coupling does.
+    params.sleep = pliant::world::Sleep::OFF;
     world.effects.insert(b.parameters(params).build().unwrap())
 }
 
