@@ -39,7 +39,10 @@ fn inside_any_tet(body: &FemBody, p: Vector, margin: Real) -> bool {
 /// A 0.3 m FEM cube dropped from 0.5 m onto a 2 x 2 m cloth pinned at its corners is caught:
 /// it ends above the cloth, at rest, with no cloth vertex inside it.
 #[test]
-#[ignore = "fails: the cube is caught now (bottom 0.57 m after 4 s, no cloth vertex inside) but keeps bouncing on the undamped cloth (speed 0.75 m/s after 4 s) and the cloth wraps its sides (lowest gap -0.050 m by this measure)"]
+#[ignore = "fails: caught (no cloth vertex inside, bottom 0.61 m after 4 s) but bouncing on the light cloth (fastest vertex 1.83 m/s after 4 s, \
+            0.90 m/s after 10 s; a rapier box of the cube's 5.4 kg on the same 1 kg cloth also still moves at 0.66 m/s after 10 s: \
+            the light-cloth rest problem of the fabric trampoline tests in tests/coupling/cloth.rs), and the cloth wraps its sides \
+            (lowest gap -0.044 m by this measure)"]
 fn fem_cube_is_caught_by_a_pinned_cloth() {
     let mut w = World::new();
     ground(&mut w);
