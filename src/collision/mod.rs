@@ -127,6 +127,7 @@ impl<'a> ColliderView<'a> {
 
     /// This view with `shifts`: the colliders of those bodies are met where the shifts put
     /// them (see [`BodyShift`]).
+    #[cfg_attr(not(all(feature = "cloth", feature = "fem")), allow(dead_code))]
     pub(crate) fn with_shifts<'b>(&self, shifts: &'b [BodyShift]) -> ColliderView<'b>
     where
         'a: 'b,

@@ -14,6 +14,9 @@
 //! the FEM), or the effect queues them on the ledger as it goes and the shadow reads its
 //! velocity change from there ([`BodyShadows::begin_substep_ledger`], the cloth).
 
+// Used by the cloth and the FEM body; which parts a build uses depends on its features.
+#![cfg_attr(not(all(feature = "cloth", feature = "fem")), allow(dead_code))]
+
 use rapier3d::dynamics::{RigidBody, RigidBodyHandle};
 
 use crate::collision::BodyShift;

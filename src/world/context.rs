@@ -160,6 +160,7 @@ impl StepContext<'_> {
 
     /// The velocity change `(dv, dw)` (m/s, rad/s) the impulses this effect queued on `body`
     /// so far in this stage will cause.
+    #[cfg_attr(not(all(feature = "cloth", feature = "fem")), allow(dead_code))]
     pub(crate) fn pending_velocity(&self, body: RigidBodyHandle) -> (Vector, Vector) {
         self.ledger
             .pending
@@ -170,6 +171,7 @@ impl StepContext<'_> {
 
     /// The sum of the impulses and angular impulses (about the centre of mass) this effect
     /// queued on `body` so far in this stage, in f64.
+    #[cfg_attr(not(all(feature = "cloth", feature = "fem")), allow(dead_code))]
     pub(crate) fn queued_impulse(&self, body: RigidBodyHandle) -> ([f64; 3], [f64; 3]) {
         let (mut lin, mut ang) = ([0.0f64; 3], [0.0f64; 3]);
         for (b, l, a) in &self.ledger.impulses {
@@ -185,6 +187,7 @@ impl StepContext<'_> {
 
     /// This context with the colliders of the bodies in `shifts` met where the shifts put
     /// them (see [`BodyShift`](crate::collision::BodyShift)); same ledger.
+    #[cfg_attr(not(all(feature = "cloth", feature = "fem")), allow(dead_code))]
     pub(crate) fn with_shifts<'b>(
         &'b mut self,
         shifts: &'b [crate::collision::BodyShift],
