@@ -12,6 +12,7 @@ mod coupling;
 mod fem;
 #[path = "../../benches/compare/matched.rs"]
 mod matched;
+#[cfg(feature = "parallel")]
 #[path = "../../benches/compare/side_by_side.rs"]
 mod side_by_side;
 
@@ -45,6 +46,7 @@ const SLEEP_SETTINGS: [(&str, Option<(Real, Real)>); 11] = [
     ("time until sleep", Some((0.05, 2.0))),
 ];
 /// Frames of each concurrency run.
+#[cfg(feature = "parallel")]
 const THREAD_FRAMES: usize = 120;
 
 /// Progress steps announced.
@@ -362,7 +364,17 @@ pub fn sleep_sweep(progress: &mut Progress) -> Sweep {
 /// Effects side by side (issue 14): the `side_by_side` benchmark's scene stepped with rayon
 /// pools of 1 and 2 threads; the median ms per frame and whether the two runs end bitwise
 /// equal (every vertex of every effect and every body). Markdown (a table: the error of a
-/// concurrent run is exactly zero, which a log-log plot cannot show).
+/// concurrent run is exactly zero, which a log-log plot cannot show). Without feature
+/// `parallel` there is nothing to run side by side.
+#[cfg(not(feature = "parallel"))]
+pub fn concurrency_section(_: &mut Progress) -> String {
+    "## Effects side by side: threads\n\nBuilt without feature `parallel`: effects run one \
+     after another.\n\n"
+        .into()
+}
+
+/// With feature `parallel`: both runs, timed, and their end states compared.
+#[cfg(feature = "parallel")]
 pub fn concurrency_section(progress: &mut Progress) -> String {
     let run = |threads: usize| -> (f64, Vec<u32>) {
         let pool = rayon::ThreadPoolBuilder::new()
