@@ -599,7 +599,7 @@ fn a_cloth_held_by_one_edge_swings_down() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: momentum passes (6.9e-7 implicit, PBD 8.6e-6 relative: 1.2e-1 before the balanced PBD weights), but energy peaks at 76.5 J (implicit) / 98.4 J (PBD) from 12.5 J: the unconverged solve of the 0.05 kg-per-vertex cloth leaves its springs stretched"]
+#[ignore = "fails: momentum 6.89e-7 relative implicit (passes the 1e-6), 8.60e-6 PBD (fails it; 1.2e-1 before the balanced PBD weights), and energy peaks at 76.5 J (implicit) / 98.4 J (PBD) from 12.5 J: the unconverged solve of the 0.05 kg-per-vertex cloth leaves its springs stretched"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let mut failures: Vec<String> = Vec::new();
     for (name, solver) in solvers() {
