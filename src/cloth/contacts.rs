@@ -172,7 +172,8 @@ impl Cloth {
             self.ws.clamp_c[i] = c.normal.dot(c.point) + t;
             let (k, share) = match (c.reactive, c.body) {
                 (true, Some(b)) => {
-                    let w_body = split.inverse_mass(&view, b, c.point, c.normal);
+                    let at = view.point_at_frame_end(Some(b), c.point, lag);
+                    let w_body = split.inverse_mass(&view, b, at, c.normal);
                     let m = self.rest.masses[i];
                     if w_body > 0.0 {
                         let mass = 1.0 / w_body;
@@ -202,8 +203,10 @@ impl Cloth {
             count += 1;
             let i = c.vertex;
             let m = self.rest.masses[i];
-            // The body's material point here, `lag` later, moves like this one does now.
-            let v_body = ctx.body_velocity_at(c.body, c.point + ctx_velocity_shift(ctx, c, lag));
+            // The contact point where that material point of the body is at the end of the
+            // frame (the collider was met `lag` earlier): its velocity and lever arm.
+            let at = ctx.colliders.point_at_frame_end(c.body, c.point, lag);
+            let v_body = ctx.body_velocity_at(c.body, at);
             let v_rel = self.state.velocities[i] - v_body;
             let vt = v_rel - c.normal * v_rel.dot(c.normal);
             let vt_len = vt.length();
@@ -215,7 +218,7 @@ impl Cloth {
             }
             if c.reactive {
                 let body = c.body.expect("reactive implies a body");
-                ctx.apply_impulse_at_point(body, -(c.impulse + friction * m), c.point);
+                ctx.apply_impulse_at_point(body, -(c.impulse + friction * m), at);
             }
         }
         count
@@ -230,20 +233,20 @@ impl Cloth {
         h: Real,
         gravity: Vector,
         pinned: &[PinnedStep],
+        lag: Real,
     ) {
         for pin in pinned {
             let Some(body) = pin.body else { continue };
             let m = self.rest.masses[pin.vertex];
             let onto_body = pin.pull + gravity * (m * h) - (pin.v_new - pin.v_old) * m;
-            ctx.apply_impulse_at_point(body, onto_body, self.state.positions[pin.vertex]);
+            // The pin's point as of the end of the frame (its target follows the body through
+            // the frame, `lag` behind rapier's pose): the pull's lever arm it had then.
+            let at =
+                ctx.colliders
+                    .point_at_frame_end(Some(body), self.state.positions[pin.vertex], lag);
+            ctx.apply_impulse_at_point(body, onto_body, at);
         }
     }
-}
-
-/// How far a body's material point moves in `lag` seconds (to query its velocity where the
-/// rewound contact point will be at the end of the frame).
-fn ctx_velocity_shift(ctx: &StepContext<'_>, c: &Clamp, lag: Real) -> Vector {
-    ctx.colliders.velocity_at(c.body, c.point) * lag
 }
 
 /// Makes the impulses of the pins and clamps add up to `injected` (N s), the momentum the solve

@@ -423,7 +423,7 @@ pub struct ClothParameters {
     /// and the box corner-first dropped 1 m, 10 s at 1/60 s): without it the box goes through
     /// with both solvers, the corner-first box and the ball through with PBD; with it all
     /// three are caught by both solvers and no triangle is cut (0.0000 m), but they are not at
-    /// rest (0.46–1.34 m/s in the last second). No energy is gained (the box's scene: 331 J
+    /// rest (0.25–1.40 m/s in the last second). No energy is gained (the box's scene: 331 J
     /// at the drop, 188 J after 10 s, falling by about 1 J/s at the end), but the bounce of the heavy body
     /// on the light cloth decays slowly: the triangle contacts carry the box, the clamps that
     /// would put its mass into the solve find the vertices under its face already out of it,

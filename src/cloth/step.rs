@@ -350,7 +350,7 @@ impl Cloth {
                     .stop(&mut self.state, "state turned non-finite during a step");
                 return false;
             }
-            self.pin_reactions(ctx, h, gravity, &pinned_v);
+            self.pin_reactions(ctx, h, gravity, &pinned_v, lag);
             report.contacts += self.clamp_reactions(ctx, lag);
         }
         true

@@ -218,7 +218,9 @@ fn resolve_triangle(
             return;
         }
     }
-    let point = c.point2;
+    // The contact point on the body, where that material point is in rapier's current pose
+    // (the collider was met `lag` earlier): its lever arm and velocity are the contact's.
+    let point = ctx.colliders.point_at_frame_end(target.body, c.point2, lag);
     let k_body = match (target.reactive, target.body) {
         (true, Some(b)) => body_inverse_mass_matrix(&ctx.colliders.bodies()[b], point),
         _ => crate::math::Matrix::ZERO,
@@ -267,8 +269,7 @@ fn resolve_triangle(
     }
     // Velocity: an inelastic impulse on the approaching part, with Coulomb friction.
     let v_tri: Vector = (0..3).map(|q| velocities[tri[q]] * bary[q]).sum();
-    let shift = ctx.colliders.velocity_at(target.body, point) * lag;
-    let v_body = ctx.body_velocity_at(target.body, point + shift) - k_body * impulse;
+    let v_body = ctx.body_velocity_at(target.body, point) - k_body * impulse;
     let v_rel = v_tri - v_body;
     let vn = v_rel.dot(n);
     let jn = (-vn / w_n).max(0.0);

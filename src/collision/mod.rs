@@ -326,6 +326,30 @@ impl<'a> ColliderView<'a> {
         Some(Pose::from_parts(translation, rotation))
     }
 
+    /// A contact point `p` found against `body`'s collider in the pose of
+    /// [`ColliderView::previous_pose`]`(_, lag)`, moved by the body's centre of mass's motion
+    /// from that pose to rapier's current (end-of-frame) one: its lever arm about the current
+    /// centre of mass, and the body's velocity there, are then the ones the contact had when
+    /// it happened. (The lever arm is not turned with the body: the angular impulse `r x J`
+    /// about the centre of mass does not depend on when it is booked.) The rewound point taken
+    /// as it is would be off by the body's motion over `lag` (a ball rolling at 1 m/s: 17 mm at
+    /// 1/60 s), and the torque of its support would spin the ball up. `p` itself for no body,
+    /// a stale handle, and a fixed or sleeping body that was not shifted.
+    pub fn point_at_frame_end(
+        &self,
+        body: Option<RigidBodyHandle>,
+        p: Vector,
+        lag: Real,
+    ) -> Vector {
+        let Some(b) = body.and_then(|h| self.bodies.get(h)) else {
+            return p;
+        };
+        let moved = self.shift_of(body).map_or(Vector::ZERO, |s| s.disp);
+        let still = lag == 0.0 || b.is_fixed() || b.is_sleeping();
+        let v = if still { Vector::ZERO } else { b.linvel() };
+        p + v * lag - moved
+    }
+
     /// Continuous contact of a point that moved from `p0` to `p1` during `dt` seconds against
     /// `collider`, which moved meanwhile from [`ColliderView::previous_pose`]`(lag + dt)` to
     /// `previous_pose(lag)` (`lag = 0`: to its current pose; a substepping effect passes the

@@ -247,7 +247,10 @@ fn resolve(
         positions[i] = h.target;
         let collider = &view.colliders()[h.collider];
         let (e, mu) = params.material.combined_with(collider);
-        let v_col = ctx.body_velocity_at(h.body, h.point);
+        // The contact point where that material point of the body is at the end of the frame
+        // (the collider was met `lag` earlier): its velocity and lever arm.
+        let at = view.point_at_frame_end(h.body, h.point, lag);
+        let v_col = ctx.body_velocity_at(h.body, at);
         let v_rel = velocities[i] - v_col;
         if v_rel.dot(h.normal) >= 0.0 {
             continue;
@@ -256,7 +259,7 @@ fn resolve(
         let m = 1.0 / inv_mass[i];
         let share = if h.reactive {
             let b = h.body.expect("reactive implies a body");
-            let w_body = split.inverse_mass(&view, b, h.point, h.normal);
+            let w_body = split.inverse_mass(&view, b, at, h.normal);
             // Particle velocity change = share * (v_new - v_rel).
             inv_mass[i] / (inv_mass[i] + w_body)
         } else {
@@ -266,7 +269,7 @@ fn resolve(
         velocities[i] += dv;
         if h.reactive {
             let b = h.body.expect("reactive implies a body");
-            ctx.apply_impulse_at_point(b, -dv * m, h.point);
+            ctx.apply_impulse_at_point(b, -dv * m, at);
         }
     }
     stats

@@ -394,19 +394,19 @@ fn trampoline_ball_rolling_across() {
 /// corner-first on a 0.3 kg/m² trampoline with automatic solver steps, both solvers: caught,
 /// cut <= thickness + 5 mm, at rest within 10 s.
 #[test]
-#[ignore = "fails: caught (0.170 / 0.170 m above), no cut (0.0000 / 0.0000 m), but bouncing: 0.50 / 0.46 m/s in the last second (implicit / PBD; without co_integrate implicit 1.61 m/s, PBD through)"]
+#[ignore = "fails: caught (0.170 / 0.170 m above), no cut (0.0000 / 0.0000 m), but rolling: 0.25 / 0.30 m/s in the last second (implicit / PBD; 0.50 / 0.46 before contacts took their lever arm at the rewound centre of mass; without co_integrate implicit 1.61 m/s, PBD through)"]
 fn fabric_trampoline_ball() {
     check_drops("fabric, ball", &[ball()], Setup::Fabric, true);
 }
 
 #[test]
-#[ignore = "fails: caught (0.173 / 0.171 m above), no cut (0.0000 m), but bouncing: 1.14 / 1.17 m/s in the last second (implicit / PBD; energy decays, 331 J to 188 J, but slowly: spring_damping 1000 still leaves 1.27 m/s; without co_integrate it goes through with both)"]
+#[ignore = "fails: caught (0.174 / 0.171 m above), no cut (0.0000 m), but bouncing: 1.23 / 1.17 m/s in the last second (implicit / PBD; energy decays, 331 J to 188 J, but slowly: spring_damping 1000 still leaves 1.27 m/s; without co_integrate it goes through with both); measured this round: velocity-level dashpots after each solver step (beta k, up to 2400 N s/m per spring, held vertices counting with the box's mass share) leave it at 0.90-1.20 m/s, since the springs of the light vertices restore at once what the dashpots take; in-solve damping at 1e5 /s brings it to rest (0.0008 m/s) but its stiffness ratio asks for 64 solver steps: 34 ms per frame against 4.7"]
 fn fabric_trampoline_box() {
     check_drops("fabric, box", &[cube(10.0, 0.15)], Setup::Fabric, true);
 }
 
 #[test]
-#[ignore = "fails: caught (0.174 / 0.175 m above), no cut (0.0000 m), but bouncing: 1.26 / 1.34 m/s in the last second (implicit / PBD; without co_integrate the implicit cloth cut 0.0356 m and PBD let it through)"]
+#[ignore = "fails: caught (0.173 / 0.173 m above), no cut (0.0000 m), but bouncing: 1.17 / 1.40 m/s in the last second (implicit / PBD; without co_integrate the implicit cloth cut 0.0356 m and PBD let it through)"]
 fn fabric_trampoline_box_corner_first() {
     check_drops(
         "fabric, box corner-first",
@@ -897,4 +897,56 @@ fn flag(density: Option<Real>) {
     );
     assert!(rise <= 1e-3 * e0.abs().max(1.0), "energy rose by {rise} J");
     assert!(spin < 1.0, "the pole spins at {spin} rad/s");
+}
+
+/// Design rule: a contact found against a collider met earlier in the frame (a substep's or
+/// solver step's rewound pose) acts on the body with the lever arm it had then. Gravity off, a
+/// frictionless ball flying sideways (3 m/s) and down (2 m/s) into a taut cloth pinned at its
+/// four corners, with 4 substeps and automatic solver steps: every contact normal on a ball
+/// passes through its centre, so the ball must not spin. Measured: 0.0000 rad/s (it spun up to
+/// 7.08 rad/s with the implicit solver when the impulses were booked at the rewound point about the current centre of
+/// mass: a lever arm off by the ball's motion over the lag).
+#[test]
+fn contacts_on_a_moving_ball_give_it_no_spin() {
+    for (name, solver) in solvers() {
+        let mut world = World::new();
+        world.physics.gravity = Vector::ZERO;
+        let n = 11;
+        let mut b = ClothBuilder::grid(
+            Vector::new(-1.0, 0.0, -1.0),
+            Vector::new(0.2, 0.0, 0.0),
+            Vector::new(0.0, 0.0, 0.2),
+            n,
+            n,
+        )
+        .density(0.3);
+        for c in [0, n - 1, n * (n - 1), n * n - 1] {
+            b = b.pin(c);
+        }
+        let mut params = ClothParameters {
+            solver,
+            substeps: 4,
+            max_stiffness_ratio: Some(20.0),
+            co_integrate: true,
+            ..Default::default()
+        };
+        params.contact.material.friction = 0.0;
+        params.sleep = pliant::world::Sleep::OFF;
+        let cloth = world.effects.insert(b.parameters(params).build().unwrap());
+        let (ball, _) = world.physics.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(-0.5, 0.4, 0.05))
+                .linvel(Vector::new(3.0, -2.0, 0.0)),
+            ColliderBuilder::ball(0.15).mass(1.0).friction(0.0),
+        );
+        let (mut spin, mut tri): (Real, usize) = (0.0, 0);
+        for _ in 0..40 {
+            world.step();
+            spin = spin.max(world.physics.bodies[ball].angvel().length());
+            tri += world.effects[cloth].report().triangle_contacts;
+        }
+        println!("moving ball [{name}]: largest spin {spin:.4} rad/s, triangle contacts {tri}");
+        assert!(tri > 0, "{name}: the ball never touched the cloth");
+        assert!(spin < 1e-3, "{name}: the ball spins at {spin} rad/s");
+    }
 }
