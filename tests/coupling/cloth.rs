@@ -599,10 +599,68 @@ fn a_cloth_held_by_one_edge_swings_down() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: momentum 6.89e-7 relative implicit (passes the 1e-6), 8.60e-6 PBD (fails it; 1.2e-1 before the balanced PBD weights), and energy peaks at 76.5 J (implicit) / 98.4 J (PBD) from 12.5 J: the unconverged solve of the 0.05 kg-per-vertex cloth leaves its springs stretched"]
+#[ignore = "fails: momentum 6.89e-7 relative implicit (passes the 1e-6), 8.60e-6 PBD (fails it; 1.2e-1 before the balanced PBD weights), and energy peaks at 76.5 J (implicit) / 98.4 J (PBD) from 12.5 J: the unconverged solve of the 0.05 kg-per-vertex cloth (stiffness ratio 178 at one solver step per frame) leaves its springs stretched (54.1 J without triangle contacts, TRI=0); with automatic solver steps and co-integration the energy holds (co_integrated_light_cloth_collision_adds_no_energy)"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
+    let failures: Vec<String> = solvers()
+        .into_iter()
+        .flat_map(|(name, solver)| {
+            gravity_off_collision(
+                name,
+                ClothParameters {
+                    solver,
+                    ..Default::default()
+                },
+                5.0,
+            )
+        })
+        .collect();
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// The same design rule where the light cloth's solve converges: with automatic solver steps
+/// (`max_stiffness_ratio` 20) and the ball co-integrated, the implicit solver, the ball at 5
+/// and 10 m/s. Measured: the energy never rises above its start (12.500 / 50.000 J), momentum
+/// 9.4e-9 / 1.0e-7 relative.
+#[test]
+fn co_integrated_light_cloth_collision_adds_no_energy() {
+    co_integrated_collisions(ClothSolver::implicit());
+}
+
+/// The same with PBD.
+#[test]
+#[ignore = "fails: energy never rises (12.500 / 50.000 J at 5 / 10 m/s), but momentum drifts 2.41e-4 / 2.99e-5 relative (target 1e-6)"]
+fn co_integrated_light_cloth_collision_adds_no_energy_pbd() {
+    co_integrated_collisions(ClothSolver::pbd());
+}
+
+fn co_integrated_collisions(solver: ClothSolver) {
+    let name = if matches!(solver, ClothSolver::Pbd { .. }) {
+        "pbd"
+    } else {
+        "implicit"
+    };
+    let mut failures = Vec::new();
+    for speed in [5.0, 10.0] {
+        failures.extend(gravity_off_collision(
+            name,
+            ClothParameters {
+                solver,
+                max_stiffness_ratio: Some(20.0),
+                co_integrate: true,
+                ..Default::default()
+            },
+            speed,
+        ));
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// Gravity off, a 1 kg ball (r 0.15 m) thrown at `speed` (m/s) into a free 11 x 11 cloth of
+/// 0.05 kg per vertex with `params` (no air drag; triangle contacts unless `TRI=0`), 1 s:
+/// what broke the design rule (momentum 1e-6 relative, energy never above its start).
+fn gravity_off_collision(name: &str, params: ClothParameters, speed: Real) -> Vec<String> {
     let mut failures: Vec<String> = Vec::new();
-    for (name, solver) in solvers() {
+    {
         let mut world = World::new();
         world.physics.gravity = Vector::ZERO;
         let cloth = world.effects.insert(
@@ -615,14 +673,13 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
             )
             .vertex_mass(0.05)
             .parameters(ClothParameters {
-                solver,
                 triangle_contacts: if std::env::var("TRI").is_ok_and(|v| v == "0") {
                     TriangleContacts::Off
                 } else {
                     TriangleContacts::All
                 },
                 linear_damping: 0.0,
-                ..Default::default()
+                ..params
             })
             .build()
             .unwrap(),
@@ -630,7 +687,7 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
         let (ball, _) = world.physics.insert(
             RigidBodyBuilder::dynamic()
                 .translation(Vector::new(0.1, 0.5, 0.1))
-                .linvel(Vector::new(0.0, -5.0, 0.0)),
+                .linvel(Vector::new(0.0, -speed, 0.0)),
             ColliderBuilder::ball(0.15).mass(1.0),
         );
         let momentum = |w: &World| {
@@ -654,7 +711,7 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
         let p1 = momentum(&world);
         let rel = (p1 - p0).length() / p0.length();
         println!(
-            "gravity off [{name}]: momentum {p0:?} -> {p1:?} (relative {rel:.2e}), energy {e0:.3} J, \
+            "gravity off [{name}, {speed} m/s]: momentum {p0:?} -> {p1:?} (relative {rel:.2e}), energy {e0:.3} J, \
              max {e_max:.3} J, triangle contacts {tri}"
         );
         if tri == 0 {
@@ -669,7 +726,7 @@ fn triangle_contacts_balance_momentum_and_add_no_energy() {
             ));
         }
     }
-    assert!(failures.is_empty(), "{failures:?}");
+    failures
 }
 
 /// A 2 x 2 m cloth (21 x 21, default parameters and masses, `triangles` switching triangle
