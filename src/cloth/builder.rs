@@ -136,7 +136,11 @@ impl ClothBuilder {
     /// and a 10 kg box tears through (strain 2.1–2.3), with more substeps or iterations too, and
     /// the contacts after the solve let the box drag the light vertices along. Pass
     /// [`ClothBuilder::density`] where a light cloth is wanted (with a lower
-    /// [`ClothParameters::stiffness`] or more substeps), for example a flag or a cape.
+    /// [`ClothParameters::stiffness`] or more substeps), for example a flag or a cape. With
+    /// [`ClothParameters::max_stiffness_ratio`] and [`ClothParameters::co_integrate`] such a
+    /// cloth converges and catches heavy bodies without a cut, but its solver steps grow as
+    /// its cells shrink (7 per frame on a 0.2 m grid, 39 on a 64 x 64 grid over 2 m) and a heavy
+    /// body keeps bouncing on it: that is why the default is not yet a fabric weight.
     ///
     /// - [`Mass::Density`]: an areal density (kg/m²); each triangle gives a third of its area
     ///   times the density to each corner (lumped mass).
