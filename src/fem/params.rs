@@ -121,8 +121,10 @@ pub struct FemParameters {
     /// block (the block-and-body spring, 1.5–3 Hz for a box ten times the block's mass, is
     /// damped at about `beta w² / 2` per second); at `0.0` a 2560 kg box on a 256 kg, 500 kPa
     /// block still rocks ±4 cm a second after landing. Cost: one more parallel pass over the
-    /// tets and a wider gather per substep; measured on a 1280-tet block under a box, the
-    /// body's step takes about twice as long as with `0.0` (2 cores, loaded machine).
+    /// tets per substep and one per frame (the damping's geometry, taken at the frame's first
+    /// substep), and a wider gather; measured on the 1404-tet house of `fem_vs_rapier` at 15
+    /// substeps, the body's step takes about 1.4 times as long as with `0.0` (1.38-1.52 against
+    /// 1.0-1.2 ms per frame; 2 cores, loaded machine).
     pub strain_damping: Real,
     /// Air drag (1/s) on the absolute vertex velocities, `v *= 1 / (1 + dt_sub a)` every
     /// substep: it slows free flight and takes momentum out of the world. Default `0.0` (off).

@@ -11,7 +11,7 @@ use super::momenta::Momenta;
 use super::rest::FemRest;
 use super::stability::{check_energy, FrameBudget};
 use super::surface::SurfaceContacts;
-use super::viscosity::{Viscosity, ViscousOut};
+use super::viscosity::{Viscosity, ViscousGeometry};
 use crate::math::{Matrix, Real, Vector};
 use crate::par::{self, Grain};
 use crate::world::{FrameSlice, Rollback, StepContext};
@@ -30,8 +30,16 @@ pub(super) struct Scratch {
     pub surface: SurfaceContacts,
     /// The vertex that takes the momentum's rounding residual this substep.
     pub dither: usize,
-    /// Per tet: the strain-rate damping's forces and bounds.
-    pub viscous: Vec<ViscousOut>,
+    /// Per tet: the strain-rate damping's forces.
+    pub viscous: Vec<[Vector; 4]>,
+    /// Per tet: the strain-rate damping's geometry over the frame; per vertex, its bound.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub viscous_geometry: Vec<ViscousGeometry>,
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub viscous_bound: Vec<Real>,
+    /// The next substep takes the strain-rate damping's geometry anew (a frame's first).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub viscous_stale: bool,
 }
 
 impl Scratch {
@@ -125,6 +133,7 @@ impl FemBody {
                 *allowance += budget.gain;
             }
             self.scratch.surface.begin_frame(ctx, dt);
+            self.scratch.viscous_stale = true;
             self.frame = Some(FemFrame {
                 substeps,
                 dt,
@@ -303,21 +312,39 @@ impl FemBody {
             // Strain-rate damping from the substep's starting velocities.
             let viscosity = Viscosity::new(&p.material, p.strain_damping);
             if let Some(visc) = &viscosity {
-                sc.viscous.resize(rest.tets.len(), ViscousOut::default());
-                visc.pass(rest, &state.positions, &state.velocities, &mut sc.viscous);
+                let (nt, nv) = (rest.tets.len(), state.positions.len());
+                if sc.viscous_stale || sc.viscous_geometry.len() != nt {
+                    sc.viscous_geometry.resize(nt, ViscousGeometry::default());
+                    sc.viscous_bound.resize(nv, 0.0);
+                    visc.geometry(
+                        rest,
+                        &state.positions,
+                        &mut sc.viscous_geometry,
+                        &mut sc.viscous_bound,
+                    );
+                    sc.viscous_stale = false;
+                }
+                sc.viscous.resize(nt, [Vector::ZERO; 4]);
+                visc.pass(
+                    rest,
+                    &sc.viscous_geometry,
+                    &state.velocities,
+                    &mut sc.viscous,
+                );
             }
-            let visc: &[ViscousOut] = if viscosity.is_some() {
+            let visc: &[[Vector; 4]] = if viscosity.is_some() {
                 &sc.viscous
             } else {
                 &[]
             };
+            let visc_bound: &[Real] = &sc.viscous_bound;
             par::for_each_chunk(Grain::ELEMENT, &mut state.velocities, CHUNK, |c, chunk| {
                 for (k, v) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
                     let s = gather_tets(rest, out, visc, i);
                     // Strain-rate damping, limited per vertex (see `super::viscosity`).
                     let dv_visc = if viscosity.is_some() {
-                        s.viscous * (dt / (rest.masses[i] + dt * s.bound))
+                        s.viscous * (dt / (rest.masses[i] + dt * visc_bound[i]))
                     } else {
                         Vector::ZERO
                     };
@@ -416,28 +443,25 @@ struct Gathered {
     force: Vector,
     /// Sum of the incident tets' corner-velocity sums (m/s).
     vsum: Vector,
-    /// Strain-rate damping force (N) and its stiffness bound `G` (N s/m).
+    /// Strain-rate damping force (N).
     viscous: Vector,
-    bound: Real,
 }
 
 /// The sums of [`Gathered`] over the incident corners of vertex `i`, in incidence order, in
 /// one walk over them (`visc` empty: no strain-rate damping).
 #[inline(always)]
-fn gather_tets(rest: &FemRest, out: &[TetOut], visc: &[ViscousOut], i: usize) -> Gathered {
+fn gather_tets(rest: &FemRest, out: &[TetOut], visc: &[[Vector; 4]], i: usize) -> Gathered {
     let mut s = Gathered {
         force: Vector::ZERO,
         vsum: Vector::ZERO,
         viscous: Vector::ZERO,
-        bound: 0.0,
     };
     for &k in &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize] {
         let (t, c) = (k as usize / 4, k as usize % 4);
         s.force += out[t].forces[c];
         s.vsum += out[t].vsum;
         if let Some(w) = visc.get(t) {
-            s.viscous += w.forces[c];
-            s.bound += w.bound[c];
+            s.viscous += w[c];
         }
     }
     s

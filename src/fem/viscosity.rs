@@ -20,6 +20,15 @@
 //! viscosity is weak and to a relaxation toward the neighbours' velocities where it is strong.
 //! The per-vertex scaling breaks the exact momentum balance; the step restores the body's
 //! linear and angular momentum afterwards with the rest of what damping took.
+//!
+//! The geometry (`D_s⁻¹`, the volume `v` and the bounds `G`) is taken once per frame, at its
+//! first substep, and the substeps apply the damping matrix of that shape to their own
+//! velocities: the force stays linear in the velocities with one symmetric, positive
+//! semi-definite matrix and its own Gershgorin bound, so it still only removes energy and stays
+//! stable at any substep, at less than half the cost per substep (the per-tet determinant,
+//! inverse and bounds once per frame instead of every substep; the `fem_vs_rapier` house,
+//! 1404 tets at 15 substeps: 1.70-1.82 -> 1.38-1.52 ms per frame, medians of five interleaved
+//! runs on the loaded 2-core machine, against 1.0-1.2 ms without strain-rate damping).
 
 use super::kernel::edge_matrix;
 use super::material::Material;
@@ -27,11 +36,14 @@ use super::rest::FemRest;
 use crate::math::{Matrix, Real, Vector};
 use crate::par::{self, Grain};
 
-/// One tet's viscous corner forces (N) and the corners' stiffness bounds `G` (N s/m).
+/// One tet's geometry for the viscous stress, fixed over a frame: `D_s⁻¹` at the frame's start,
+/// its current volume (0 for a tet too flat to damp) and its corners' stiffness bounds `G`
+/// (N s/m).
 #[derive(Clone, Copy, Debug, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub(super) struct ViscousOut {
-    pub forces: [Vector; 4],
+pub(super) struct ViscousGeometry {
+    inv: Matrix,
+    volume: Real,
     pub bound: [Real; 4],
 }
 
@@ -60,35 +72,56 @@ impl Viscosity {
         })
     }
 
-    /// The viscous forces and bounds of every tet at positions `x` and velocities `v`
-    /// (parallel over tets).
-    pub fn pass(&self, rest: &FemRest, x: &[Vector], v: &[Vector], out: &mut [ViscousOut]) {
-        par::fill(Grain::ELEMENT, out, |t| {
+    /// Every tet's [`ViscousGeometry`] at positions `x` (parallel over tets), and each
+    /// vertex's bound: the sum of its corners' (in incidence order).
+    pub fn geometry(
+        &self,
+        rest: &FemRest,
+        x: &[Vector],
+        geom: &mut [ViscousGeometry],
+        vertex_bound: &mut [Real],
+    ) {
+        par::fill(Grain::ELEMENT, geom, |t| {
             let tet = rest.tets[t];
-            let ds = edge_matrix(tet.map(|i| x[i as usize]));
-            let vd = edge_matrix(tet.map(|i| v[i as usize]));
-            self.tet(ds, vd, rest.rest[t].volume)
+            self.tet_geometry(edge_matrix(tet.map(|i| x[i as usize])), rest.rest[t].volume)
+        });
+        let g: &[ViscousGeometry] = geom;
+        par::fill(Grain::ELEMENT, vertex_bound, |i| {
+            let mut b = 0.0;
+            for &k in &rest.incidence[rest.start[i] as usize..rest.start[i + 1] as usize] {
+                b += g[k as usize / 4].bound[k as usize % 4];
+            }
+            b
         });
     }
 
-    /// One tet's viscous forces and bounds from its current edge matrix `ds`, the same edges
-    /// of the velocities `vd` and its rest volume (m³).
+    /// The viscous forces of every tet at velocities `v` on the frame's geometry `geom`
+    /// (parallel over tets).
+    pub fn pass(
+        &self,
+        rest: &FemRest,
+        geom: &[ViscousGeometry],
+        v: &[Vector],
+        out: &mut [[Vector; 4]],
+    ) {
+        par::fill(Grain::ELEMENT, out, |t| {
+            let tet = rest.tets[t];
+            let vd = edge_matrix(tet.map(|i| v[i as usize]));
+            self.tet_forces(&geom[t], vd)
+        });
+    }
+
+    /// One tet's geometry from its edge matrix `ds` and its rest volume (m³).
     #[inline]
-    pub fn tet(&self, ds: Matrix, vd: Matrix, rest_volume: Real) -> ViscousOut {
+    pub fn tet_geometry(&self, ds: Matrix, rest_volume: Real) -> ViscousGeometry {
         let det = ds.determinant();
         let volume = det / 6.0;
         if volume <= FLAT * rest_volume {
-            return ViscousOut::default();
+            return ViscousGeometry::default();
         }
         let inv = ds.inverse();
-        let l = vd * inv;
-        let d = (l + l.transpose()) * 0.5;
-        let tr = d.x_axis.x + d.y_axis.y + d.z_axis.z;
-        let sigma = Matrix::from_diagonal(Vector::splat(self.lambda * tr)) + d * (2.0 * self.mu);
-        // Shape-function gradients: the rows of D_s⁻¹ for corners 1..3, minus their sum for 0.
         let it = inv.transpose();
-        let h = sigma * it * (-volume);
-        let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
+        // Shape-function gradients: the rows of D_s⁻¹ for corners 1..3, minus their sum for 0.
         let g = [
             -(it.x_axis + it.y_axis + it.z_axis),
             it.x_axis,
@@ -98,9 +131,26 @@ impl Viscosity {
         .map(|g| g.length());
         let sum: Real = g.iter().sum();
         let k = volume * self.modulus * sum;
-        ViscousOut {
-            forces: [-(f1 + f2 + f3), f1, f2, f3],
+        ViscousGeometry {
+            inv,
+            volume,
             bound: g.map(|gi| k * gi),
         }
+    }
+
+    /// One tet's viscous corner forces (N) on its geometry `geom` from the edges of the
+    /// velocities `vd`.
+    #[inline]
+    pub fn tet_forces(&self, geom: &ViscousGeometry, vd: Matrix) -> [Vector; 4] {
+        if geom.volume <= 0.0 {
+            return [Vector::ZERO; 4];
+        }
+        let l = vd * geom.inv;
+        let d = (l + l.transpose()) * 0.5;
+        let tr = d.x_axis.x + d.y_axis.y + d.z_axis.z;
+        let sigma = Matrix::from_diagonal(Vector::splat(self.lambda * tr)) + d * (2.0 * self.mu);
+        let h = sigma * geom.inv.transpose() * (-geom.volume);
+        let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
+        [-(f1 + f2 + f3), f1, f2, f3]
     }
 }
