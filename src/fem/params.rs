@@ -120,9 +120,12 @@ pub struct FemParameters {
     /// scenes). Resting and catching: this is what stops a heavy rapier body bouncing on the
     /// block (the block-and-body spring, 1.5–3 Hz for a box ten times the block's mass, is
     /// damped at about `beta w² / 2` per second); at `0.0` a 2560 kg box on a 256 kg, 500 kPa
-    /// block still rocks ±4 cm a second after landing. Cost: one more parallel pass over the
-    /// tets per substep and one per frame (the damping's geometry, taken at the frame's first
-    /// substep), and a wider gather; measured on the 1404-tet house of `fem_vs_rapier` at 15
+    /// block still rocks ±4 cm a second after landing. Above about `0.02` s it does little more
+    /// for a body much heavier than the vertices under it: each vertex's viscous velocity change
+    /// is limited by the vertex's own mass (a 256 kg box dropped 1 m at 4.25 m/s on a 256 kg,
+    /// 500 kPa block rebounds at 2.56 m/s at `0.0`, at 2.31 m/s at `0.02` and at `0.1`). Cost:
+    /// one more parallel pass over the tets per substep and one per frame (the damping's
+    /// geometry, taken at the frame's first substep), and a wider gather; measured on the 1404-tet house of `fem_vs_rapier` at 15
     /// substeps, the body's step takes about 1.4 times as long as with `0.0` (1.38-1.52 against
     /// 1.0-1.2 ms per frame; 2 cores, loaded machine).
     pub strain_damping: Real,
