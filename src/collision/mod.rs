@@ -89,6 +89,23 @@ pub struct ColliderView<'a> {
     shifts: &'a [BodyShift],
 }
 
+/// One contact point rapier's solver saw at its last step (see
+/// [`ColliderView::solver_contacts_of`]).
+#[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(crate) struct SolverContactPoint {
+    /// World point (m).
+    pub(crate) point: Vector,
+    /// World normal (unit), from the other body into this one.
+    pub(crate) normal: Vector,
+    /// The manifold's combined friction coefficient.
+    pub(crate) friction: Real,
+    /// Speed (m/s) of the body relative to the other along the surface there.
+    pub(crate) slip: Real,
+    /// The other body (`None`: a collider without one).
+    pub(crate) other: Option<RigidBodyHandle>,
+}
+
 /// A dynamic body's motion within the frame beyond rapier's path, as an effect that
 /// co-integrates the body inside its substeps has it so far: the body's centre of mass is
 /// `disp` (m) further and the body turned by the rotation vector `rot` (rad) about it. The
@@ -523,6 +540,87 @@ impl<'a> ColliderView<'a> {
     pub fn velocity_at(&self, body: Option<RigidBodyHandle>, p: Vector) -> Vector {
         body.and_then(|b| self.bodies.get(b))
             .map_or(Vector::ZERO, |b| b.velocity_at_point(p))
+    }
+
+    /// The contacts rapier's solver saw at its last step between `body`'s colliders and other
+    /// bodies' (the solver contacts of its manifolds touching or within `max_gap` m), into
+    /// `out` (cleared first): world point, world normal (from the other body into this one), the manifold's friction, and the
+    /// speed of `body`'s material there relative to the other body's, along the surface.
+    pub(crate) fn solver_contacts_of(
+        &self,
+        body: RigidBodyHandle,
+        max_gap: Real,
+        out: &mut Vec<SolverContactPoint>,
+    ) {
+        out.clear();
+        let Some(b) = self.bodies.get(body) else {
+            return;
+        };
+        for &ch in b.colliders() {
+            for pair in self.narrow_phase.contact_pairs_with(ch) {
+                let other = if pair.collider1 == ch {
+                    pair.collider2
+                } else {
+                    pair.collider1
+                };
+                let Some(oc) = self.colliders.get(other) else {
+                    continue;
+                };
+                if oc.parent() == Some(body) || oc.is_sensor() {
+                    continue;
+                }
+                // The manifold's normal points from collider 1 into collider 2: turned to point
+                // from the other body into this one.
+                let sign = if pair.collider2 == ch { 1.0 } else { -1.0 };
+                for m in pair.solver_manifolds() {
+                    let n = m.data.normal * sign;
+                    for sc in &m.data.solver_contacts {
+                        if sc.dist > max_gap {
+                            continue;
+                        }
+                        let (p1, p2) = m.data.solver_contact_world_points(sc, self.bodies);
+                        let point = (p1 + p2) * 0.5;
+                        let rel = self.velocity_at(Some(body), point)
+                            - self.velocity_at(oc.parent(), point);
+                        out.push(SolverContactPoint {
+                            point,
+                            normal: n,
+                            friction: m.data.friction,
+                            slip: (rel - n * rel.dot(n)).length(),
+                            other: oc.parent(),
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether `body` rests, through rapier's solver contacts of its last step (surfaces at
+    /// most `max_gap` m apart), on a body that is not dynamic (or a collider without a body),
+    /// directly or through at most `hops` dynamic bodies, `from` left out of the chain.
+    pub(crate) fn rests_on_fixed(
+        &self,
+        body: RigidBodyHandle,
+        from: RigidBodyHandle,
+        max_gap: Real,
+        hops: usize,
+    ) -> bool {
+        let Some(b) = self.bodies.get(body) else {
+            return false;
+        };
+        if !b.is_dynamic() {
+            return true;
+        }
+        if hops == 0 {
+            return false;
+        }
+        let mut points = Vec::new();
+        self.solver_contacts_of(body, max_gap, &mut points);
+        points.iter().any(|c| match c.other {
+            None => true,
+            Some(o) if o == from || o == body => false,
+            Some(o) => self.rests_on_fixed(o, body, max_gap, hops - 1),
+        })
     }
 
     /// Whether `body` reacts to impulses (dynamic, and not a rapier soft-body frame).

@@ -35,9 +35,19 @@
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
 
-use crate::collision::PointContact;
+use crate::collision::{PointContact, SolverContactPoint};
 use crate::math::{cross_matrix, is_finite, Matrix, Real, Vector};
 use crate::world::StepContext;
+
+fn hold_tangent() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var_os("PLIANT_HOLD_T").is_some())
+}
+
+fn trace_on() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var_os("PLIANT_TRACE").is_some())
+}
 
 /// How a pliant body responds to a contact impulse.
 pub(crate) trait Responder {
@@ -109,14 +119,22 @@ struct BodyDelta {
     com: Vector,
     inv_mass: Vector,
     inv_inertia: Matrix,
+    /// The body's held directions (see [`Held`]).
+    held: Held,
     dv: Vector,
     dw: Vector,
 }
 
 impl BodyDelta {
     fn k(&self, p: Vector) -> Matrix {
-        let rx = cross_matrix(p - self.com);
-        Matrix::from_diagonal(self.inv_mass) - rx * self.inv_inertia * rx
+        let r = p - self.com;
+        let rx = cross_matrix(r);
+        let mut k = Matrix::from_diagonal(self.inv_mass) - rx * self.inv_inertia * rx;
+        for &(ul, ua) in self.held.basis() {
+            let w = ul + ua.cross(r);
+            k -= outer(w, w);
+        }
+        k
     }
 
     fn velocity(&self, p: Vector) -> Vector {
@@ -125,9 +143,115 @@ impl BodyDelta {
 
     /// Applies `j` (the impulse on the rapier body) at `p`.
     fn apply(&mut self, j: Vector, p: Vector) {
+        let a = (p - self.com).cross(j);
         self.dv += self.inv_mass * j;
-        self.dw += self.inv_inertia * (p - self.com).cross(j);
+        self.dw += self.inv_inertia * a;
+        for &(ul, ua) in self.held.basis() {
+            let c = ul.dot(j) + ua.dot(a);
+            self.dv -= ul * c;
+            self.dw -= ua * c;
+        }
     }
+}
+
+fn outer(a: Vector, b: Vector) -> Matrix {
+    Matrix::from_cols(a * b.x, a * b.y, a * b.z)
+}
+
+/// The directions in which a dynamic rapier body is held by its own contacts (rapier's solver
+/// contacts of its last step with other bodies, each taken as holding the body along its
+/// normal, and along the surface too where it has friction and does not slide): as seen by a
+/// solve of pliant's, an impulse `f = (j, r x j)` on the body changes its velocity by
+/// `K_held f = A f - sum_k u_k (u_k . f)`, `A` its inverse mass and inertia, `u_k = A b_k`
+/// with `b_k` an `A`-orthonormal basis of the held rows: the body moves only in the
+/// directions its contacts leave free (a box resting flat on the ground not at all), as rapier's
+/// solver will have it at its next step. The impulses themselves go to rapier in full.
+#[derive(Clone, Copy, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct Held {
+    /// `u_k = A b_k`.
+    u: [(Vector, Vector); 6],
+    /// `b_k`.
+    b: [(Vector, Vector); 6],
+    n: usize,
+}
+
+impl Held {
+    fn basis(&self) -> &[(Vector, Vector)] {
+        &self.u[..self.n]
+    }
+
+    /// The held directions of a body of inverse mass `inv_mass` and inverse inertia
+    /// `inv_inertia` about `com`, from its solver contacts `contacts`; a contact sliding faster
+    /// than `slip` (m/s) holds only along its normal.
+    fn new<'a>(
+        com: Vector,
+        inv_mass: Vector,
+        inv_inertia: Matrix,
+        contacts: impl Iterator<Item = &'a SolverContactPoint>,
+        slip: Real,
+    ) -> Self {
+        let mut held = Held::default();
+        let a = |(l, w): (Vector, Vector)| (inv_mass * l, inv_inertia * w);
+        let dot = |(l1, w1): (Vector, Vector), (l2, w2): (Vector, Vector)| l1.dot(l2) + w1.dot(w2);
+        for c in contacts {
+            let r = c.point - com;
+            let (t1, t2) = c.normal.any_orthonormal_pair();
+            let dirs = [c.normal, t1, t2];
+            let rows = if hold_tangent() && c.friction > 0.0 && c.slip < slip {
+                3
+            } else {
+                1
+            };
+            for &d in &dirs[..rows] {
+                if held.n == 6 {
+                    return held;
+                }
+                let mut j = (d, r.cross(d));
+                let norm0 = dot(j, a(j));
+                if norm0 <= 0.0 || !norm0.is_finite() {
+                    continue;
+                }
+                // Modified Gram-Schmidt in the A inner product: <j, b_k>_A = j . u_k.
+                for k in 0..held.n {
+                    let c = dot(j, held.u[k]);
+                    j = (j.0 - held.b[k].0 * c, j.1 - held.b[k].1 * c);
+                }
+                let norm = dot(j, a(j));
+                if norm > 1.0e-4 * norm0 && norm.is_finite() {
+                    let s = 1.0 / norm.sqrt();
+                    let (ul, ua) = a(j);
+                    held.b[held.n] = (j.0 * s, j.1 * s);
+                    held.u[held.n] = (ul * s, ua * s);
+                    held.n += 1;
+                }
+            }
+        }
+        held
+    }
+
+    /// Impulse `f = (linear, angular about the centre of mass)` less its held part
+    /// `sum_k b_k (u_k . f)`, the share the body's contacts carry on to what it rests on: what
+    /// is left moves the body as `K_held f` does.
+    fn free_part(&self, f: (Vector, Vector)) -> (Vector, Vector) {
+        let (mut l, mut w) = f;
+        for k in 0..self.n {
+            let (ul, ua) = self.u[k];
+            let c = ul.dot(f.0) + ua.dot(f.1);
+            l -= self.b[k].0 * c;
+            w -= self.b[k].1 * c;
+        }
+        (l, w)
+    }
+}
+
+/// A rapier body this body's contacts touched in the current frame.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct FrameBody {
+    handle: RigidBodyHandle,
+    /// Its solver contacts of rapier's last step with what rests on a fixed body.
+    points: Vec<SolverContactPoint>,
 }
 
 type Key = (u32, (u32, u32));
@@ -144,6 +268,9 @@ struct Cached {
     handle: Option<RigidBodyHandle>,
     point: Vector,
     lambda: Vector,
+    /// The sum of the contact's impulses over the substeps of the frame so far (N s).
+    #[cfg_attr(feature = "serde", serde(default))]
+    frame_sum: Vector,
 }
 
 /// A stage-1 support force.
@@ -183,6 +310,64 @@ impl SolveParams {
     }
 }
 
+/// A solver contact of rapier's last step holds a body (see [`Held`]) when its two surfaces are
+/// at most this far apart (m).
+const HELD_GAP: Real = 1.0e-3;
+
+/// A dynamic body a rapier body rests on holds it when it rests on a fixed body itself through
+/// at most this many further dynamic bodies (a stack of five).
+const HELD_HOPS: usize = 4;
+
+/// The held directions of rapier body `h` (centre of mass, inverse mass, inverse world
+/// inertia `mp`) for this substep: from its solver contacts of rapier's last step with what
+/// rests on a fixed body (read once per frame into `frames`), those not separating (a contact
+/// opening faster than [`HELD_SEPARATING`] holds nothing: a box rebounding from its support is
+/// stopped by the body on it as a free body); `resting` (m/s): a contact sliding faster holds
+/// along its normal only.
+fn held_now(
+    ctx: &StepContext<'_>,
+    frames: &mut Vec<FrameBody>,
+    h: RigidBodyHandle,
+    mp: (Vector, Vector, Matrix),
+    resting: Real,
+) -> Held {
+    let view = ctx.colliders;
+    let k = match frames.iter().position(|f| f.handle == h) {
+        Some(k) => k,
+        None => {
+            let mut points = Vec::new();
+            view.solver_contacts_of(h, HELD_GAP, &mut points);
+            points.retain(|p| match p.other {
+                None => true,
+                Some(o) => view.rests_on_fixed(o, h, HELD_GAP, HELD_HOPS),
+            });
+            frames.push(FrameBody { handle: h, points });
+            frames.len() - 1
+        }
+    };
+    let mut active = [false; MAX_HELD_POINTS];
+    let points = &frames[k].points;
+    for (a, p) in active.iter_mut().zip(points) {
+        let opening = (ctx.body_velocity_at(Some(h), p.point) - view.velocity_at(p.other, p.point))
+            .dot(p.normal);
+        *a = opening <= HELD_SEPARATING;
+    }
+    let (com, inv_mass, inv_inertia) = mp;
+    Held::new(
+        com,
+        inv_mass,
+        inv_inertia,
+        points.iter().zip(active).filter(|(_, a)| *a).map(|(p, _)| p),
+        resting,
+    )
+}
+
+/// Solver contacts considered per held body.
+const MAX_HELD_POINTS: usize = 16;
+
+/// A solver contact opening faster than this (m/s) holds nothing.
+const HELD_SEPARATING: Real = 1.0e-3;
+
 /// A velocity pass changing no impulse by more than this fraction of the largest one ends the
 /// solve.
 const CONVERGED: Real = 1.0e-4;
@@ -201,6 +386,19 @@ pub(crate) struct RigidContacts {
     cache_dt: Real,
     pub(crate) contacts: Vec<Contact>,
     bodies: Vec<BodyDelta>,
+    /// Whether the dynamic rapier bodies touched are held by their own contacts in the solve
+    /// (see [`Held`]); set by [`RigidContacts::begin_frame`].
+    #[cfg_attr(feature = "serde", serde(default))]
+    hold: bool,
+    /// The rapier bodies touched in this frame with their held directions.
+    #[cfg_attr(feature = "serde", serde(default))]
+    frame_bodies: Vec<FrameBody>,
+    /// Substeps solved in this frame.
+    #[cfg_attr(feature = "serde", serde(default))]
+    frame_substeps: u32,
+    /// The resting speed of the last contact added (m/s).
+    #[cfg_attr(feature = "serde", serde(default))]
+    resting: Real,
     // scratch
     kmats: Vec<Matrix>,
     kn_self: Vec<Real>,
@@ -220,11 +418,37 @@ impl RigidContacts {
             if !view.is_reactive(Some(h)) || c.lambda == Vector::ZERO {
                 continue;
             }
-            let force = -c.lambda / self.cache_dt;
+            // Held bodies: the smaller of the last substep's impulse and the frame's mean (an
+            // impact in the last substep went on to what the body rests on, and is not support
+            // for the next frame).
+            let lambda = if self.hold && self.frame_substeps > 0 {
+                let mean = c.frame_sum / self.frame_substeps as Real;
+                if mean.length() < c.lambda.length() {
+                    mean
+                } else {
+                    c.lambda
+                }
+            } else {
+                c.lambda
+            };
+            if lambda == Vector::ZERO {
+                continue;
+            }
+            let force = -lambda / self.cache_dt;
             if !is_finite(force) {
                 continue;
             }
             ctx.add_force_at_point(h, force, c.point);
+            if trace_on() {
+                let com = ctx.colliders.bodies()[h].mass_properties().world_com;
+                eprintln!(
+                    "TR push idx {} pt {:.4?} f {:.2?} tq {:.3?}",
+                    c.key.0,
+                    c.point - com,
+                    force,
+                    (c.point - com).cross(force)
+                );
+            }
             self.prepaid.push(Prepaid {
                 key: c.key,
                 handle: h,
@@ -238,9 +462,18 @@ impl RigidContacts {
 
     /// Stage 3, before the first substep: the prepaid share of each substep of `dt_sub` out of a
     /// frame of `dt`.
-    pub(crate) fn begin_frame(&mut self, dt_sub: Real) {
+    ///
+    /// `hold`: whether the dynamic rapier bodies touched in this frame are held by their own
+    /// contacts of rapier's last step (see [`Held`]).
+    pub(crate) fn begin_frame(&mut self, dt_sub: Real, hold: bool) {
         for p in &mut self.prepaid {
             p.per_substep = -p.force * dt_sub;
+        }
+        self.hold = hold;
+        self.frame_bodies.clear();
+        self.frame_substeps = 0;
+        for c in &mut self.cache {
+            c.frame_sum = Vector::ZERO;
         }
     }
 
@@ -276,11 +509,25 @@ impl RigidContacts {
                 Some(k) => k,
                 None => {
                     let mp = view.bodies()[h].mass_properties();
+                    let (com, inv_mass) = (mp.world_com, mp.effective_inv_mass);
+                    let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
+                    let held = if self.hold {
+                        held_now(
+                            ctx,
+                            &mut self.frame_bodies,
+                            h,
+                            (com, inv_mass, inv_inertia),
+                            resting,
+                        )
+                    } else {
+                        Held::default()
+                    };
                     self.bodies.push(BodyDelta {
                         handle: h,
-                        com: mp.world_com,
-                        inv_mass: mp.effective_inv_mass,
-                        inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
+                        com,
+                        inv_mass,
+                        inv_inertia,
+                        held,
                         dv: Vector::ZERO,
                         dw: Vector::ZERO,
                     });
@@ -290,6 +537,7 @@ impl RigidContacts {
         } else {
             None
         };
+        self.resting = resting;
         let v0 = v - ctx.body_velocity_at(c.body, c.point);
         let vn0 = v0.dot(c.normal);
         let target = if -vn0 >= resting { -e * vn0 } else { 0.0 };
@@ -450,22 +698,78 @@ impl RigidContacts {
                 sums[b].0 += j;
                 sums[b].1 += (c.point - self.bodies[b].com).cross(j);
             }
+            let k = key(c.index, c.collider);
+            let before = match self.cache.binary_search_by_key(&k, |x| x.key) {
+                Ok(i) => self.cache[i].frame_sum,
+                Err(_) => Vector::ZERO,
+            };
             self.next.push(Cached {
-                key: key(c.index, c.collider),
+                key: k,
                 handle: c.handle,
                 point: c.point,
                 lambda: c.lambda,
+                frame_sum: before + c.lambda,
             });
         }
+        if trace_on() {
+            for c in &self.contacts {
+                eprintln!(
+                    "TR sub idx {} d {:+.5} v0 {:+.5?} tgt {:?} lam {:+.4?} pre {:+.4?}",
+                    c.index,
+                    c.depth,
+                    c.v0,
+                    c.target_in(sp.dt),
+                    c.lambda,
+                    c.prepaid
+                );
+            }
+            for (bd, (lin, ang)) in self.bodies.iter().zip(&sums) {
+                eprintln!(
+                    "TR net lin {:+.4?} ang {:+.4?} dv {:+.5?} dw {:+.5?}",
+                    lin, ang, bd.dv, bd.dw
+                );
+            }
+        }
         for (bd, (lin, ang)) in self.bodies.iter().zip(sums) {
+            let (lin, ang) = if bd.held.n > 0 {
+                bd.held.free_part((lin, ang))
+            } else {
+                (lin, ang)
+            };
             ctx.apply_impulse(bd.handle, lin);
             ctx.apply_torque_impulse(bd.handle, ang);
         }
         for p in &self.prepaid {
             if !p.claimed {
-                ctx.apply_impulse_at_point(p.handle, p.per_substep, p.point);
+                let held = match self.bodies.iter().find(|b| b.handle == p.handle) {
+                    Some(b) => Some((b.com, b.held)),
+                    None if self.hold && ctx.colliders.is_reactive(Some(p.handle)) => {
+                        let mp = ctx.colliders.bodies()[p.handle].mass_properties();
+                        let com = mp.world_com;
+                        let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
+                        let held = held_now(
+                            ctx,
+                            &mut self.frame_bodies,
+                            p.handle,
+                            (com, mp.effective_inv_mass, inv_inertia),
+                            self.resting,
+                        );
+                        Some((com, held))
+                    }
+                    None => None,
+                };
+                match held {
+                    Some((com, held)) if held.n > 0 => {
+                        let ang = (p.point - com).cross(p.per_substep);
+                        let (lin, ang) = held.free_part((p.per_substep, ang));
+                        ctx.apply_impulse(p.handle, lin);
+                        ctx.apply_torque_impulse(p.handle, ang);
+                    }
+                    _ => ctx.apply_impulse_at_point(p.handle, p.per_substep, p.point),
+                }
             }
         }
+        self.frame_substeps += 1;
         self.next.sort_unstable_by_key(|c| c.key);
         std::mem::swap(&mut self.cache, &mut self.next);
         self.cache_dt = sp.dt;

@@ -817,3 +817,70 @@ fn collision_with_a_free_box_balances_momentum_and_loses_energy() {
     }
     assert!(ok, "see the numbers above");
 }
+
+/// Trace (temporary): per frame, the body against the top box of a stack.
+#[test]
+#[ignore = "trace"]
+fn trace_stack() {
+    let env = |k: &str, d: &str| std::env::var(k).unwrap_or_else(|_| d.to_string());
+    let kind = if env("TK", "i") == "s" {
+        Kind::ShapeMatch
+    } else {
+        Kind::Impulse
+    };
+    let ratio: Real = env("TR", "10").parse().unwrap();
+    let boxes: usize = env("TB", "2").parse().unwrap();
+    let frames: usize = env("TF", "300").parse().unwrap();
+    let half = 0.25;
+    let box_half = Vector::new(0.5, 0.25, 0.5);
+    let mut w = World::new();
+    ground(&mut w.physics);
+    let box_mass = 1000.0 * 8.0 * box_half.x * box_half.y * box_half.z;
+    let mut hs = vec![];
+    for i in 0..boxes {
+        hs.push(rapier_box(
+            &mut w.physics,
+            box_half,
+            box_mass,
+            i as Real * 2.0 * box_half.y,
+        ));
+    }
+    let top = *hs.last().unwrap();
+    let y0 = boxes as Real * 2.0 * box_half.y + half;
+    let body = add(
+        &mut w,
+        kind,
+        Spec::new(
+            cube(half),
+            ratio * box_mass,
+            Pose::from_translation(Vector::new(0.0, y0, 0.0)),
+        )
+        .awake(),
+    );
+    for f in 0..frames {
+        eprintln!("TR frame {f}");
+        w.step();
+        let c = body.com(&w);
+        let b = &w.physics.bodies[top];
+        let bt = b.translation();
+        let mut line = format!(
+            "FR {f} off {:+.5} {:+.5} y {:+.5} bv {:+.5?} | top v {:+.5?} w {:+.5?} rot {:+.5?}",
+            c.x - bt.x,
+            c.z - bt.z,
+            y0 - c.y,
+            body.linvel(&w),
+            b.linvel(),
+            b.angvel(),
+            b.rotation().to_scaled_axis()
+        );
+        for h in &hs {
+            let b = &w.physics.bodies[*h];
+            line += &format!(
+                " | box x {:+.5?} w {:+.5?}",
+                b.translation(),
+                b.angvel()
+            );
+        }
+        eprintln!("{line}");
+    }
+}

@@ -401,7 +401,7 @@ impl Effect for ImpulseBody {
             &mut self.candidates,
         );
 
-        self.contacts.begin_frame(dt);
+        self.contacts.begin_frame(dt, self.params.held_supports);
         for k in 0..substeps {
             // Substep k meets moving colliders where they were at its time.
             let lag = (substeps - 1 - k) as Real * dt;

@@ -94,6 +94,19 @@ pub struct ImpulseParameters {
     /// walked off them that way). Default `0.002`; `0.0` finds only penetrating points, as the
     /// classic presets do. Cost: the points within it are solved as contacts.
     pub contact_margin: Real,
+    /// Whether a dynamic rapier body this body touches is held, in this body's contact solve,
+    /// by its own contacts of rapier's last step (each solver contact holding it along its
+    /// normal, and along the surface where it has friction and does not slide faster than the
+    /// resting speed): a box resting on a stack then gives way, in the solve, only where its
+    /// contacts let it, as rapier's solver will have it, rather than as a free body of its own
+    /// small mass. The reactions still go to the rapier body in full (rapier's contacts carry
+    /// them down at its next step). Without it a body many times heavier than the box it
+    /// rests on shares its slip with the light box every frame, and rapier then stops the box
+    /// and not the body: a cube ten times a box's mass on a stack of two was walked 66 mm off
+    /// the axis. Default `true`; the classic presets have `false` (the rapier body free, as
+    /// before). Cost: per touched rapier body and frame, a read of its solver contacts and a
+    /// basis of at most six directions.
+    pub held_supports: bool,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
     /// Which colliders this body collides with, as rapier's collision groups. Default: all.
@@ -117,6 +130,7 @@ impl Default for ImpulseParameters {
             position_correction: 1.0,
             penetration_slop: 1.0e-3,
             contact_margin: 2.0e-3,
+            held_supports: true,
             gravity_scale: 1.0,
             groups: InteractionGroups::all(),
             sleep: Sleep::ON,
@@ -139,6 +153,7 @@ impl ImpulseParameters {
             angular_damping: 1.36,
             sleep: Sleep::OFF,
             contact_margin: 0.0,
+            held_supports: false,
             ..Self::default()
         }
     }
