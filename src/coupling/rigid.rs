@@ -121,6 +121,9 @@ struct BodyDelta {
     inv_inertia: Matrix,
     /// The body's held directions (see [`Held`]).
     held: Held,
+    /// The part of the body's velocity (linear, angular) its holds take off: the motion into
+    /// what holds it that rapier's next step stops.
+    held_fix: (Vector, Vector),
     dv: Vector,
     dw: Vector,
 }
@@ -230,6 +233,19 @@ impl Held {
         held
     }
 
+    /// The held part `sum_k u_k (b_k . V)` of velocity `V = (linear, angular)`: what the holds
+    /// stop of it.
+    fn held_velocity(&self, v: (Vector, Vector)) -> (Vector, Vector) {
+        let (mut l, mut w) = (Vector::ZERO, Vector::ZERO);
+        for k in 0..self.n {
+            let (bl, ba) = self.b[k];
+            let c = bl.dot(v.0) + ba.dot(v.1);
+            l += self.u[k].0 * c;
+            w += self.u[k].1 * c;
+        }
+        (l, w)
+    }
+
     /// Impulse `f = (linear, angular about the centre of mass)` less its held part
     /// `sum_k b_k (u_k . f)`, the share the body's contacts carry on to what it rests on: what
     /// is left moves the body as `K_held f` does.
@@ -337,9 +353,15 @@ fn held_now(
         None => {
             let mut points = Vec::new();
             view.solver_contacts_of(h, HELD_GAP, &mut points);
+            // A kinematic body moves what rests on it: only fixed ones, and dynamic ones
+            // resting on fixed ones, hold.
             points.retain(|p| match p.other {
                 None => true,
-                Some(o) => view.rests_on_fixed(o, h, HELD_GAP, HELD_HOPS),
+                Some(o) => match view.bodies().get(o) {
+                    Some(b) if b.is_dynamic() => view.rests_on_fixed(o, h, HELD_GAP, HELD_HOPS),
+                    Some(b) => b.is_fixed(),
+                    None => true,
+                },
             });
             frames.push(FrameBody { handle: h, points });
             frames.len() - 1
@@ -522,12 +544,20 @@ impl RigidContacts {
                     } else {
                         Held::default()
                     };
+                    let held_fix = if held.n > 0 {
+                        let b = &view.bodies()[h];
+                        let (dv, dw) = ctx.pending_velocity(h);
+                        held.held_velocity((b.linvel() + dv, b.angvel() + dw))
+                    } else {
+                        (Vector::ZERO, Vector::ZERO)
+                    };
                     self.bodies.push(BodyDelta {
                         handle: h,
                         com,
                         inv_mass,
                         inv_inertia,
                         held,
+                        held_fix,
                         dv: Vector::ZERO,
                         dw: Vector::ZERO,
                     });
@@ -538,7 +568,13 @@ impl RigidContacts {
             None
         };
         self.resting = resting;
-        let v0 = v - ctx.body_velocity_at(c.body, c.point);
+        let mut v0 = v - ctx.body_velocity_at(c.body, c.point);
+        if let Some(b) = body {
+            let b = &self.bodies[b];
+            if b.held.n > 0 {
+                v0 += b.held_fix.0 + b.held_fix.1.cross(c.point - b.com);
+            }
+        }
         let vn0 = v0.dot(c.normal);
         let target = if -vn0 >= resting { -e * vn0 } else { 0.0 };
         let k = key(index, c.collider);
