@@ -289,6 +289,17 @@ struct Cached {
     frame_sum: Vector,
 }
 
+/// The blended load on a held rapier body (see [`RigidContacts::blend_loads`]).
+#[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct Load {
+    handle: RigidBodyHandle,
+    /// Force (N).
+    force: Vector,
+    /// Torque about the centre of mass (N m).
+    torque: Vector,
+}
+
 /// A stage-1 support force.
 #[derive(Clone, Copy)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -339,14 +350,14 @@ const HELD_HOPS: usize = 4;
 /// rests on a fixed body (read once per frame into `frames`), those not separating (a contact
 /// opening faster than [`HELD_SEPARATING`] holds nothing: a box rebounding from its support is
 /// stopped by the body on it as a free body); `resting` (m/s): a contact sliding faster holds
-/// along its normal only.
+/// along its normal only. With the mean normal of the holding contacts.
 fn held_now(
     ctx: &StepContext<'_>,
     frames: &mut Vec<FrameBody>,
     h: RigidBodyHandle,
     mp: (Vector, Vector, Matrix),
     resting: Real,
-) -> Held {
+) -> (Held, Vector) {
     let view = ctx.colliders;
     let k = match frames.iter().position(|f| f.handle == h) {
         Some(k) => k,
@@ -375,14 +386,23 @@ fn held_now(
         *a = opening <= HELD_SEPARATING;
     }
     let (com, inv_mass, inv_inertia) = mp;
-    Held::new(
-        com,
-        inv_mass,
-        inv_inertia,
-        points.iter().zip(active).filter(|(_, a)| *a).map(|(p, _)| p),
-        resting,
+    let holding = || points.iter().zip(active).filter(|(_, a)| *a).map(|(p, _)| p);
+    let normal = holding()
+        .map(|p| p.normal)
+        .sum::<Vector>()
+        .normalize_or_zero();
+    (
+        Held::new(com, inv_mass, inv_inertia, holding(), resting),
+        normal,
     )
 }
+
+/// The share of the change of a held body's support load taken per frame (see
+/// [`RigidContacts::blend_loads`]).
+const LOAD_BLEND: Real = 0.5;
+
+/// A blended load is forgotten once it is this small, as a fraction of the body's weight.
+const LOAD_FLOOR: Real = 1.0e-3;
 
 /// Solver contacts considered per held body.
 const MAX_HELD_POINTS: usize = 16;
@@ -415,6 +435,9 @@ pub(crate) struct RigidContacts {
     /// The rapier bodies touched in this frame with their held directions.
     #[cfg_attr(feature = "serde", serde(default))]
     frame_bodies: Vec<FrameBody>,
+    /// The blended loads on held rapier bodies.
+    #[cfg_attr(feature = "serde", serde(default))]
+    loads: Vec<Load>,
     /// Substeps solved in this frame.
     #[cfg_attr(feature = "serde", serde(default))]
     frame_substeps: u32,
@@ -480,6 +503,91 @@ impl RigidContacts {
                 claimed: false,
             });
         }
+        if self.hold {
+            self.blend_loads(ctx);
+        }
+    }
+
+    /// Stage 1, for held bodies (see [`Held`]): the load on each body blended from frame to
+    /// frame, `M += LOAD_BLEND (E - M)` with `E` this frame's support forces (force, torque
+    /// about the centre of mass); the difference `M - E` is pushed in the directions the body
+    /// is held in only (it goes on to what holds it, and is never refunded). A body resting on
+    /// a compliant stack (rapier's stack of three sinks 21 mm under a load ten times a box) then
+    /// does not see its load switched on and off from frame to frame as its support comes and
+    /// goes, which has the stack breathe and the body lose its contacts every other frame.
+    fn blend_loads(&mut self, ctx: &mut StepContext<'_>) {
+        let view = ctx.colliders;
+        let mut est: Vec<Load> = Vec::new();
+        for p in &self.prepaid {
+            let com = view.bodies()[p.handle].mass_properties().world_com;
+            let torque = (p.point - com).cross(p.force);
+            match est.iter_mut().find(|l| l.handle == p.handle) {
+                Some(l) => {
+                    l.force += p.force;
+                    l.torque += torque;
+                }
+                None => est.push(Load {
+                    handle: p.handle,
+                    force: p.force,
+                    torque,
+                }),
+            }
+        }
+        for l in &self.loads {
+            if !est.iter().any(|e| e.handle == l.handle) {
+                est.push(Load {
+                    handle: l.handle,
+                    force: Vector::ZERO,
+                    torque: Vector::ZERO,
+                });
+            }
+        }
+        let mut next = Vec::with_capacity(est.len());
+        for e in est {
+            if !view.is_reactive(Some(e.handle)) {
+                continue;
+            }
+            let m = self
+                .loads
+                .iter()
+                .find(|l| l.handle == e.handle)
+                .map_or((Vector::ZERO, Vector::ZERO), |l| (l.force, l.torque));
+            let blended = (
+                m.0 + (e.force - m.0) * LOAD_BLEND,
+                m.1 + (e.torque - m.1) * LOAD_BLEND,
+            );
+            let extra = (blended.0 - e.force, blended.1 - e.torque);
+            let Some(f) = self.frame_bodies.iter().find(|f| f.handle == e.handle) else {
+                continue;
+            };
+            let mp = view.bodies()[e.handle].mass_properties();
+            let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
+            let held = Held::new(
+                mp.world_com,
+                mp.effective_inv_mass,
+                inv_inertia,
+                f.points.iter(),
+                self.resting,
+            );
+            if held.n == 0 {
+                continue;
+            }
+            let free = held.free_part(extra);
+            let (hf, ht) = (extra.0 - free.0, extra.1 - free.1);
+            if is_finite(hf) && is_finite(ht) {
+                ctx.add_force(e.handle, hf);
+                ctx.add_torque(e.handle, ht);
+            }
+            let weight = ctx.gravity.length() / mp.effective_inv_mass.max_element().max(1.0e-12);
+            if blended.0.length() > LOAD_FLOOR * weight {
+                next.push(Load {
+                    handle: e.handle,
+                    force: blended.0,
+                    torque: blended.1,
+                });
+            }
+        }
+        self.loads = next;
     }
 
     /// Stage 3, before the first substep: the prepaid share of each substep of `dt_sub` out of a
@@ -533,7 +641,7 @@ impl RigidContacts {
                     let mp = view.bodies()[h].mass_properties();
                     let (com, inv_mass) = (mp.world_com, mp.effective_inv_mass);
                     let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
-                    let held = if self.hold {
+                    let (held, _) = if self.hold {
                         held_now(
                             ctx,
                             &mut self.frame_bodies,
@@ -542,7 +650,7 @@ impl RigidContacts {
                             resting,
                         )
                     } else {
-                        Held::default()
+                        (Held::default(), Vector::ZERO)
                     };
                     let held_fix = if held.n > 0 {
                         let b = &view.bodies()[h];
@@ -783,7 +891,7 @@ impl RigidContacts {
                         let mp = ctx.colliders.bodies()[p.handle].mass_properties();
                         let com = mp.world_com;
                         let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
-                        let held = held_now(
+                        let (held, _) = held_now(
                             ctx,
                             &mut self.frame_bodies,
                             p.handle,
@@ -795,6 +903,7 @@ impl RigidContacts {
                     None => None,
                 };
                 match held {
+                    // The stage-1 force went on to what holds the body: so does its refund.
                     Some((com, held)) if held.n > 0 => {
                         let ang = (p.point - com).cross(p.per_substep);
                         let (lin, ang) = held.free_part((p.per_substep, ang));
