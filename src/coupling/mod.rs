@@ -120,11 +120,25 @@
 //!   collision (gravity off) loses energy as a two-body collision with that restitution does;
 //!   the support force is the last substep's impulse, which is small right after an impact (the
 //!   impact is taken in its first substep).
+//! - **Held rapier bodies** (`held_supports`, on by default, off in the classic presets). In
+//!   the solve a dynamic rapier body is not taken as free when rapier's last step had it resting
+//!   on something: the normals of its solver contacts with fixed bodies (or with dynamic bodies
+//!   resting on fixed ones), those not opening, hold it. The body then gives way in the solve
+//!   only in the directions those contacts leave free (sideways, about the vertical), its
+//!   velocity into what holds it is not seen (rapier's next step stops it), and the held part of
+//!   the impulses it is sent, which rapier's contacts would carry on down to the fixed bodies,
+//!   is not sent: the free part is. Momentum still balances where nothing holds (a collision
+//!   in the air, gravity off), and the held share goes to the fixed bodies, as in rapier. For a
+//!   held body the stage-1 support is the smaller of the last substep's impulse and the frame's
+//!   mean (an impact in the last substep is not support), and its load is blended from frame
+//!   to frame (`M += (E - M) / 2`, the difference pushed along the held directions only), so a
+//!   compliant stack does not see its load switched on and off as the contacts come and go.
+//!   Without holds, a light box under a heavy body shares the body's slip and tilt every frame
+//!   and rapier then stops the box and not the body: a cube ten times a box's mass on a stack
+//!   of two or three walked 66 to 121 mm off the axis in 5 s; held, 1.5 to 6 mm, with jitter
+//!   under 0.04 mm.
 //! - **Known limit.** The pliant body's inertia is invisible to rapier's step: its support is
-//!   one frame old. A heavy body of large tilt inertia on a light rapier box that itself rests on
-//!   another light box can excite the top box's tilt and walk off (the shape-matching cube, its
-//!   mass at the corners, at 5 : 1 on a stack of two; an impulse body with the same inertia too).
-//!   A solid impulse-body cube holds there (11 mm of drift in 5 s).
+//!   one frame old, and rapier's stack sees it as an external force.
 //!
 //! # Cloth
 //!

@@ -18,6 +18,13 @@
 //! as raise it, and momentum balances exactly: the pliant body gets `sum lambda`, the rapier body
 //! `-sum lambda`.
 //!
+//! **Held rapier bodies.** With `hold` (the bodies' `held_supports`), a dynamic rapier body
+//! resting on something is held in the solve by the normals of its own solver contacts of
+//! rapier's last step (see [`Held`]): the held part of the impulses it is sent goes on to what
+//! it rests on, not into its velocity, so the momentum balance above holds for what is free;
+//! its stage-1 support is the smaller of the last substep's impulse and the frame's mean, and
+//! its load is blended from frame to frame ([`RigidContacts::blend_loads`]).
+//!
 //! **Speculative contacts.** A body point within the body's contact margin of a collider, not
 //! yet touching it, has a contact too: its target normal velocity lets it close the gap within
 //! the substep and no more (one approaching fast enough to bounce is left to meet the surface
@@ -38,16 +45,6 @@ use rapier3d::geometry::ColliderHandle;
 use crate::collision::{PointContact, SolverContactPoint};
 use crate::math::{cross_matrix, is_finite, Matrix, Real, Vector};
 use crate::world::StepContext;
-
-fn hold_tangent() -> bool {
-    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *ON.get_or_init(|| std::env::var_os("PLIANT_HOLD_T").is_some())
-}
-
-fn trace_on() -> bool {
-    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *ON.get_or_init(|| std::env::var_os("PLIANT_TRACE").is_some())
-}
 
 /// How a pliant body responds to a contact impulse.
 pub(crate) trait Responder {
@@ -161,14 +158,18 @@ fn outer(a: Vector, b: Vector) -> Matrix {
     Matrix::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
-/// The directions in which a dynamic rapier body is held by its own contacts (rapier's solver
-/// contacts of its last step with other bodies, each taken as holding the body along its
-/// normal, and along the surface too where it has friction and does not slide): as seen by a
-/// solve of pliant's, an impulse `f = (j, r x j)` on the body changes its velocity by
-/// `K_held f = A f - sum_k u_k (u_k . f)`, `A` its inverse mass and inertia, `u_k = A b_k`
-/// with `b_k` an `A`-orthonormal basis of the held rows: the body moves only in the
-/// directions its contacts leave free (a box resting flat on the ground not at all), as rapier's
-/// solver will have it at its next step. The impulses themselves go to rapier in full.
+/// The directions in which a dynamic rapier body is held by its own contacts: the solver
+/// contacts of rapier's last step with fixed bodies, or with dynamic ones resting on fixed ones
+/// (through at most [`HELD_HOPS`] others), each not opening, holding the body along its normal.
+/// As a solve of pliant's sees it, an impulse `f = (j, r x j)` on the body changes its velocity
+/// by `K_held f = A f - sum_k u_k (u_k . f)`, `A` its inverse mass and inertia, `u_k = A b_k`
+/// with `b_k` an `A`-orthonormal basis of the holding rows; the part of the body's velocity
+/// into what holds it (`sum_k u_k (b_k . V)`, which rapier's next step stops) is not seen; and
+/// of the impulses the solve sends the body, only the free part `f - sum_k b_k (u_k . f)`
+/// reaches it: the held part is what rapier's contacts carry on to what the body rests on
+/// (down to the fixed bodies, which take it). A box resting flat on a stack is then, to a body
+/// on it, as heavy as the stack under it in the directions the stack holds it (down, and
+/// tipping), and as light as itself sideways and about the vertical, as in rapier's own solve.
 #[derive(Clone, Copy, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Held {
@@ -185,49 +186,38 @@ impl Held {
     }
 
     /// The held directions of a body of inverse mass `inv_mass` and inverse inertia
-    /// `inv_inertia` about `com`, from its solver contacts `contacts`; a contact sliding faster
-    /// than `slip` (m/s) holds only along its normal.
+    /// `inv_inertia` about `com`, from the normals of its holding contacts `contacts` (at most
+    /// six independent ones).
     fn new<'a>(
         com: Vector,
         inv_mass: Vector,
         inv_inertia: Matrix,
         contacts: impl Iterator<Item = &'a SolverContactPoint>,
-        slip: Real,
     ) -> Self {
         let mut held = Held::default();
         let a = |(l, w): (Vector, Vector)| (inv_mass * l, inv_inertia * w);
         let dot = |(l1, w1): (Vector, Vector), (l2, w2): (Vector, Vector)| l1.dot(l2) + w1.dot(w2);
         for c in contacts {
-            let r = c.point - com;
-            let (t1, t2) = c.normal.any_orthonormal_pair();
-            let dirs = [c.normal, t1, t2];
-            let rows = if hold_tangent() && c.friction > 0.0 && c.slip < slip {
-                3
-            } else {
-                1
-            };
-            for &d in &dirs[..rows] {
-                if held.n == 6 {
-                    return held;
-                }
-                let mut j = (d, r.cross(d));
-                let norm0 = dot(j, a(j));
-                if norm0 <= 0.0 || !norm0.is_finite() {
-                    continue;
-                }
-                // Modified Gram-Schmidt in the A inner product: <j, b_k>_A = j . u_k.
-                for k in 0..held.n {
-                    let c = dot(j, held.u[k]);
-                    j = (j.0 - held.b[k].0 * c, j.1 - held.b[k].1 * c);
-                }
-                let norm = dot(j, a(j));
-                if norm > 1.0e-4 * norm0 && norm.is_finite() {
-                    let s = 1.0 / norm.sqrt();
-                    let (ul, ua) = a(j);
-                    held.b[held.n] = (j.0 * s, j.1 * s);
-                    held.u[held.n] = (ul * s, ua * s);
-                    held.n += 1;
-                }
+            if held.n == 6 {
+                break;
+            }
+            let mut j = (c.normal, (c.point - com).cross(c.normal));
+            let norm0 = dot(j, a(j));
+            if norm0 <= 0.0 || !norm0.is_finite() {
+                continue;
+            }
+            // Modified Gram-Schmidt in the A inner product: <j, b_k>_A = j . u_k.
+            for k in 0..held.n {
+                let c = dot(j, held.u[k]);
+                j = (j.0 - held.b[k].0 * c, j.1 - held.b[k].1 * c);
+            }
+            let norm = dot(j, a(j));
+            if norm > HELD_INDEPENDENT * norm0 && norm.is_finite() {
+                let s = 1.0 / norm.sqrt();
+                let (ul, ua) = a(j);
+                held.b[held.n] = (j.0 * s, j.1 * s);
+                held.u[held.n] = (ul * s, ua * s);
+                held.n += 1;
             }
         }
         held
@@ -349,14 +339,12 @@ const HELD_HOPS: usize = 4;
 /// inertia `mp`) for this substep: from its solver contacts of rapier's last step with what
 /// rests on a fixed body (read once per frame into `frames`), those not separating (a contact
 /// opening faster than [`HELD_SEPARATING`] holds nothing: a box rebounding from its support is
-/// stopped by the body on it as a free body); `resting` (m/s): a contact sliding faster holds
-/// along its normal only. With the mean normal of the holding contacts.
+/// stopped by the body on it as a free body). With the mean normal of the holding contacts.
 fn held_now(
     ctx: &StepContext<'_>,
     frames: &mut Vec<FrameBody>,
     h: RigidBodyHandle,
     mp: (Vector, Vector, Matrix),
-    resting: Real,
 ) -> (Held, Vector) {
     let view = ctx.colliders;
     let k = match frames.iter().position(|f| f.handle == h) {
@@ -392,7 +380,7 @@ fn held_now(
         .sum::<Vector>()
         .normalize_or_zero();
     (
-        Held::new(com, inv_mass, inv_inertia, holding(), resting),
+        Held::new(com, inv_mass, inv_inertia, holding()),
         normal,
     )
 }
@@ -403,6 +391,10 @@ const LOAD_BLEND: Real = 0.5;
 
 /// A blended load is forgotten once it is this small, as a fraction of the body's weight.
 const LOAD_FLOOR: Real = 1.0e-3;
+
+/// A holding contact's row adds a held direction when at least this fraction of it (in the
+/// body's inverse-mass norm) is independent of those before.
+const HELD_INDEPENDENT: Real = 1.0e-4;
 
 /// Solver contacts considered per held body.
 const MAX_HELD_POINTS: usize = 16;
@@ -441,9 +433,6 @@ pub(crate) struct RigidContacts {
     /// Substeps solved in this frame.
     #[cfg_attr(feature = "serde", serde(default))]
     frame_substeps: u32,
-    /// The resting speed of the last contact added (m/s).
-    #[cfg_attr(feature = "serde", serde(default))]
-    resting: Real,
     // scratch
     kmats: Vec<Matrix>,
     kn_self: Vec<Real>,
@@ -484,16 +473,6 @@ impl RigidContacts {
                 continue;
             }
             ctx.add_force_at_point(h, force, c.point);
-            if trace_on() {
-                let com = ctx.colliders.bodies()[h].mass_properties().world_com;
-                eprintln!(
-                    "TR push idx {} pt {:.4?} f {:.2?} tq {:.3?}",
-                    c.key.0,
-                    c.point - com,
-                    force,
-                    (c.point - com).cross(force)
-                );
-            }
             self.prepaid.push(Prepaid {
                 key: c.key,
                 handle: h,
@@ -567,7 +546,6 @@ impl RigidContacts {
                 mp.effective_inv_mass,
                 inv_inertia,
                 f.points.iter(),
-                self.resting,
             );
             if held.n == 0 {
                 continue;
@@ -647,7 +625,6 @@ impl RigidContacts {
                             &mut self.frame_bodies,
                             h,
                             (com, inv_mass, inv_inertia),
-                            resting,
                         )
                     } else {
                         (Held::default(), Vector::ZERO)
@@ -675,7 +652,6 @@ impl RigidContacts {
         } else {
             None
         };
-        self.resting = resting;
         let mut v0 = v - ctx.body_velocity_at(c.body, c.point);
         if let Some(b) = body {
             let b = &self.bodies[b];
@@ -855,25 +831,6 @@ impl RigidContacts {
                 frame_sum: before + c.lambda,
             });
         }
-        if trace_on() {
-            for c in &self.contacts {
-                eprintln!(
-                    "TR sub idx {} d {:+.5} v0 {:+.5?} tgt {:?} lam {:+.4?} pre {:+.4?}",
-                    c.index,
-                    c.depth,
-                    c.v0,
-                    c.target_in(sp.dt),
-                    c.lambda,
-                    c.prepaid
-                );
-            }
-            for (bd, (lin, ang)) in self.bodies.iter().zip(&sums) {
-                eprintln!(
-                    "TR net lin {:+.4?} ang {:+.4?} dv {:+.5?} dw {:+.5?}",
-                    lin, ang, bd.dv, bd.dw
-                );
-            }
-        }
         for (bd, (lin, ang)) in self.bodies.iter().zip(sums) {
             let (lin, ang) = if bd.held.n > 0 {
                 bd.held.free_part((lin, ang))
@@ -896,7 +853,6 @@ impl RigidContacts {
                             &mut self.frame_bodies,
                             p.handle,
                             (com, mp.effective_inv_mass, inv_inertia),
-                            self.resting,
                         );
                         Some((com, held))
                     }

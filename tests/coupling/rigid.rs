@@ -126,9 +126,11 @@ impl Spec {
 }
 
 fn add(w: &mut World, kind: Kind, spec: Spec) -> Body {
+    let free = std::env::var_os("TEST_FREE").is_some();
     match kind {
         Kind::Impulse => {
             let mut p = ImpulseParameters::default();
+            p.held_supports = !free;
             if spec.awake {
                 p.sleep = Sleep::OFF;
             }
@@ -151,6 +153,7 @@ fn add(w: &mut World, kind: Kind, spec: Spec) -> Body {
         }
         Kind::ShapeMatch => {
             let mut p = ShapeMatchParameters::default();
+            p.held_supports = !free;
             if spec.awake {
                 p.sleep = Sleep::OFF;
             }
@@ -374,10 +377,11 @@ fn other_sizes_and_masses_rest_on_boxes() {
 /// Variant: a cube ten times a box's mass on stacks of two and three boxes. rapier's own 0.5 m
 /// box of that mass on the same stacks (measured): 1.4 / 3.0 mm off the axis, jitter 0.001 mm,
 /// and it sinks 11.8 / 21.5 mm as the stack's own contacts give (so here the sink is held to
-/// rapier's plus 2 mm rather than to 10 mm).
+/// rapier's plus 2 mm rather than to 10 mm). With the rapier box free in pliant's solve (the
+/// classic `held_supports: false`) the cube walked off the axis: Impulse 66.1 / 80.7 mm,
+/// ShapeMatch 73.7 / 121.2 mm (jitter up to 15.7 mm); held (default), measured: Impulse 1.5 /
+/// 5.5 mm, ShapeMatch 6.0 / 4.1 mm, jitter <= 0.04 mm, sink 10.0 / 19.7 mm.
 #[test]
-#[ignore = "fails: Impulse 66.1 / 80.7 mm off the axis, jitter 1.75 / 1.35 mm, sink 10.7 / 20.5 mm on 2 / 3 boxes; \
-            ShapeMatch 73.7 / 121.2 mm, jitter 7.7 / 15.7 mm, sink 10.2 / 20.7 mm"]
 fn ten_to_one_on_stacks() {
     let mut ok = true;
     for kind in KINDS {
@@ -818,69 +822,201 @@ fn collision_with_a_free_box_balances_momentum_and_loses_energy() {
     assert!(ok, "see the numbers above");
 }
 
-/// Trace (temporary): per frame, the body against the top box of a stack.
-#[test]
-#[ignore = "trace"]
-fn trace_stack() {
-    let env = |k: &str, d: &str| std::env::var(k).unwrap_or_else(|_| d.to_string());
-    let kind = if env("TK", "i") == "s" {
-        Kind::ShapeMatch
-    } else {
-        Kind::Impulse
-    };
-    let ratio: Real = env("TR", "10").parse().unwrap();
-    let boxes: usize = env("TB", "2").parse().unwrap();
-    let frames: usize = env("TF", "300").parse().unwrap();
-    let half = 0.25;
-    let box_half = Vector::new(0.5, 0.25, 0.5);
+
+/// rapier's own cube of half size `half` and `ratio` times a box's mass on `boxes` stacked boxes,
+/// as [`resting_on_boxes`] measures a pliant one.
+fn rapier_on_boxes(ratio: Real, boxes: usize, half: Real, box_half: Vector) -> Resting {
     let mut w = World::new();
     ground(&mut w.physics);
     let box_mass = 1000.0 * 8.0 * box_half.x * box_half.y * box_half.z;
-    let mut hs = vec![];
+    let mut top = None;
     for i in 0..boxes {
-        hs.push(rapier_box(
+        top = Some(rapier_box(
             &mut w.physics,
             box_half,
             box_mass,
             i as Real * 2.0 * box_half.y,
         ));
     }
-    let top = *hs.last().unwrap();
+    let top = top.expect("at least one box");
     let y0 = boxes as Real * 2.0 * box_half.y + half;
-    let body = add(
-        &mut w,
-        kind,
-        Spec::new(
-            cube(half),
-            ratio * box_mass,
-            Pose::from_translation(Vector::new(0.0, y0, 0.0)),
-        )
-        .awake(),
+    let (h, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y0, 0.0)),
+        ColliderBuilder::cuboid(half, half, half).mass(ratio * box_mass),
     );
+    let frames = (5.0 / DT) as usize;
+    let last = (1.0 / DT) as usize;
+    let (mut r, mut rb) = (Range::default(), Range::default());
     for f in 0..frames {
-        eprintln!("TR frame {f}");
         w.step();
-        let c = body.com(&w);
-        let b = &w.physics.bodies[top];
-        let bt = b.translation();
-        let mut line = format!(
-            "FR {f} off {:+.5} {:+.5} y {:+.5} bv {:+.5?} | top v {:+.5?} w {:+.5?} rot {:+.5?}",
-            c.x - bt.x,
-            c.z - bt.z,
-            y0 - c.y,
-            body.linvel(&w),
-            b.linvel(),
-            b.angvel(),
-            b.rotation().to_scaled_axis()
-        );
-        for h in &hs {
-            let b = &w.physics.bodies[*h];
-            line += &format!(
-                " | box x {:+.5?} w {:+.5?}",
-                b.translation(),
-                b.angvel()
-            );
+        if f >= frames - last {
+            r.add(w.physics.bodies[h].translation());
+            rb.add(w.physics.bodies[top].translation());
         }
-        eprintln!("{line}");
     }
+    let c = w.physics.bodies[h].translation();
+    let b = w.physics.bodies[top].translation();
+    Resting {
+        offset: Vector::new(c.x - b.x, 0.0, c.z - b.z).length(),
+        jitter: r.extent(),
+        box_jitter: rb.extent(),
+        drop: y0 - c.y,
+    }
+}
+
+/// A cube twenty times a box's mass on `boxes` stacked boxes, with rapier's own box of that
+/// mass: whether each kind stays (the thresholds of [`check_resting`], the sink held to
+/// rapier's own box on the same stack plus 2 mm).
+fn twenty_to_one(boxes: usize) -> bool {
+    let box_half = Vector::new(0.5, 0.25, 0.5);
+    let rapier = rapier_on_boxes(20.0, boxes, 0.25, box_half);
+    check_resting(&format!("rapier box 20:1 on {boxes} box(es)"), &rapier);
+    let mut ok = true;
+    for kind in KINDS {
+        let r = resting_on_boxes(kind, 20.0, boxes, 0.25, box_half);
+        let name = format!("{kind:?} 20:1 on {boxes} box(es)");
+        let sink_ok = r.drop < rapier.drop.max(0.0) + 0.002;
+        ok &= check_resting(&name, &Resting { drop: 0.0, ..r }) && sink_ok;
+        println!(
+            "    sink {:.2} mm (rapier's {:.2} mm + 2 mm allowed)",
+            r.drop * 1e3,
+            rapier.drop * 1e3
+        );
+    }
+    ok
+}
+
+/// Variant: a cube twenty times a box's mass on one box and on a stack of two stays (measured:
+/// Impulse 1.8 / 5.8 mm off the axis, ShapeMatch 9.2 / 4.8 mm, jitter <= 0.04 mm; rapier's own
+/// box 0.4 / 1.4 mm; with the box free in pliant's solve, `held_supports: false`: 55 / 49 mm on
+/// one box, and both fell off the stack).
+#[test]
+fn twenty_to_one_on_a_box_and_a_stack() {
+    let ok = twenty_to_one(1) & twenty_to_one(2);
+    assert!(ok, "a body did not stay (see the numbers above)");
+}
+
+/// Variant: a cube twenty times a box's mass on a stack of three (rapier's own box: 0.7 mm off
+/// the axis, sinks 38.6 mm).
+#[test]
+#[ignore = "fails: Impulse 114.9 mm off the axis, jitter 21.2 mm; ShapeMatch 129.2 mm, jitter 22.6 mm \
+            (the top box's jitter 3.7 / 3.8 mm); both fell off with the box free in the solve"]
+fn twenty_to_one_on_a_stack_of_three() {
+    assert!(
+        twenty_to_one(3),
+        "a body did not stay (see the numbers above)"
+    );
+}
+
+/// What a cube sliding on a stack did.
+struct SlidOn {
+    /// How far it slid relative to the top box (m).
+    slid: Real,
+    /// Its speed at the end (m/s).
+    speed: Real,
+    /// Its centre's height above the top box's top face at the end, less its half size (m).
+    height: Real,
+    /// How far the top box moved (m).
+    box_moved: Real,
+}
+
+/// A cube of half size 0.25 m and ten times a box's mass set down on the top box of a stack of
+/// two 1 x 0.5 x 1 m boxes 0.3 m off its axis, sliding at `v0` m/s towards the axis (mu 0.5
+/// everywhere); 3 s. `None`: rapier's own box of that mass.
+fn slide_on_stack(kind: Option<Kind>, v0: Real) -> SlidOn {
+    let mut w = World::new();
+    ground(&mut w.physics);
+    let box_half = Vector::new(0.5, 0.25, 0.5);
+    let box_mass = 1000.0 * 8.0 * box_half.x * box_half.y * box_half.z;
+    let mut top = None;
+    for i in 0..2 {
+        top = Some(rapier_box(
+            &mut w.physics,
+            box_half,
+            box_mass,
+            i as Real * 2.0 * box_half.y,
+        ));
+    }
+    let top = top.expect("two boxes");
+    let start = Vector::new(-0.3, 1.0 + 0.25, 0.0);
+    let mass = 10.0 * box_mass;
+    let read: Reader = match kind {
+        Some(kind) => {
+            let b = add(
+                &mut w,
+                kind,
+                Spec::new(cube(0.25), mass, Pose::from_translation(start))
+                    .friction(0.5)
+                    .linvel(Vector::new(v0, 0.0, 0.0)),
+            );
+            Box::new(move |w: &World| (b.com(w), b.linvel(w)))
+        }
+        None => {
+            let (h, _) = w.physics.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(start)
+                    .linvel(Vector::new(v0, 0.0, 0.0)),
+                ColliderBuilder::cuboid(0.25, 0.25, 0.25)
+                    .mass(mass)
+                    .friction(0.5),
+            );
+            Box::new(move |w: &World| {
+                let b = &w.physics.bodies[h];
+                (b.center_of_mass(), b.linvel())
+            })
+        }
+    };
+    let b0 = w.physics.bodies[top].translation();
+    for _ in 0..(3.0 / DT) as usize {
+        w.step();
+    }
+    let (c, v) = read(&w);
+    let b = w.physics.bodies[top].translation();
+    SlidOn {
+        slid: (c.x - b.x) - (start.x - b0.x),
+        speed: v.length(),
+        height: c.y - (b.y + box_half.y) - 0.25,
+        box_moved: (b - b0).length(),
+    }
+}
+
+/// Variant: a cube ten times a box's mass sliding at 1 m/s across the top box of a stack of two
+/// (mu 0.5: Coulomb's distance 102 mm; its drag, 0.5 of its weight, is 10/11 of what the
+/// friction under the top box can hold): it stops on the top box (speed < 0.01 m/s, within 10
+/// mm of its face) after Coulomb's distance within 10 %, and the top box moves no more than
+/// under rapier's own box of that mass plus 5 mm.
+#[test]
+#[ignore = "fails: both slide on with the top box and fall off the stack (Impulse: the top box moved 107.5 mm, \
+            ShapeMatch 174.1 mm; rapier's own box slides 93.0 mm and the top box moves 10.3 mm); the same \
+            with the box free in the solve: the rapier box is held along its contact normals only, so the \
+            light top box shares the heavy body's slide in the solve"]
+fn ten_to_one_slides_on_a_stack() {
+    let v0: Real = 1.0;
+    let ideal = v0 * v0 / (2.0 * 0.5 * G);
+    let rapier = slide_on_stack(None, v0);
+    let show = |name: &str, r: &SlidOn| {
+        println!(
+            "  {name:<12} slid {:.1} mm ({:+.1} %), speed {:.4} m/s, height {:+.2} mm, top box moved {:.2} mm",
+            r.slid * 1e3,
+            pct(r.slid, ideal),
+            r.speed,
+            r.height * 1e3,
+            r.box_moved * 1e3
+        )
+    };
+    println!(
+        "10:1 cube sliding at {v0} m/s on a stack of two boxes (ideal {:.1} mm):",
+        ideal * 1e3
+    );
+    show("rapier box", &rapier);
+    let mut ok = true;
+    for kind in KINDS {
+        let r = slide_on_stack(Some(kind), v0);
+        show(&format!("{kind:?}"), &r);
+        ok &= r.speed < 0.01
+            && r.height.abs() < 0.01
+            && pct(r.slid, ideal).abs() < 10.0
+            && r.box_moved < rapier.box_moved + 0.005;
+    }
+    assert!(ok, "see the numbers above");
 }
