@@ -98,6 +98,10 @@ pub(crate) struct SolverContactPoint {
     pub(crate) point: Vector,
     /// World normal (unit), from the other body into this one.
     pub(crate) normal: Vector,
+    /// The manifold's combined friction coefficient.
+    pub(crate) friction: Real,
+    /// Speed (m/s) of the body relative to the other along the surface there.
+    pub(crate) slip: Real,
     /// The other body (`None`: a collider without one).
     pub(crate) other: Option<RigidBodyHandle>,
 }
@@ -541,7 +545,8 @@ impl<'a> ColliderView<'a> {
     /// The contacts rapier's solver saw at its last step between `body`'s colliders and other
     /// bodies' colliders (sensors left out): the solver contacts of their manifolds whose
     /// surfaces are at most `max_gap` m apart, into `out` (cleared first), each with its world
-    /// point, its normal (from the other body into `body`) and the other body.
+    /// point, its normal (from the other body into `body`), its friction, the speed at which it
+    /// slides and the other body.
     pub(crate) fn solver_contacts_of(
         &self,
         body: RigidBodyHandle,
@@ -575,9 +580,14 @@ impl<'a> ColliderView<'a> {
                             continue;
                         }
                         let (p1, p2) = m.data.solver_contact_world_points(sc, self.bodies);
+                        let point = (p1 + p2) * 0.5;
+                        let rel = self.velocity_at(Some(body), point)
+                            - self.velocity_at(oc.parent(), point);
                         out.push(SolverContactPoint {
-                            point: (p1 + p2) * 0.5,
+                            point,
                             normal: n,
+                            friction: m.data.friction,
+                            slip: (rel - n * rel.dot(n)).length(),
                             other: oc.parent(),
                         });
                     }

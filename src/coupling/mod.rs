@@ -122,21 +122,23 @@
 //!   impact is taken in its first substep).
 //! - **Held rapier bodies** (`held_supports`, on by default, off in the classic presets). In
 //!   the solve a dynamic rapier body is not taken as free when rapier's last step had it resting
-//!   on something: the normals of its solver contacts with fixed bodies (or with dynamic bodies
-//!   resting on fixed ones), those not opening, hold it. The body then gives way in the solve
-//!   only in the directions those contacts leave free (sideways, about the vertical), its
-//!   velocity into what holds it is not seen (rapier's next step stops it), and the held part of
-//!   the impulses it is sent, which rapier's contacts would carry on down to the fixed bodies,
-//!   is not sent: the free part is. Momentum still balances where nothing holds (a collision
-//!   in the air, gravity off), and the held share goes to the fixed bodies, as in rapier. For a
-//!   held body the stage-1 support is the smaller of the last substep's impulse and the frame's
-//!   mean (an impact in the last substep is not support), and its load is blended from frame
-//!   to frame (`M += (E - M) / 2`, the difference pushed along the held directions only), so a
-//!   compliant stack does not see its load switched on and off as the contacts come and go.
-//!   Without holds, a light box under a heavy body shares the body's slip and tilt every frame
-//!   and rapier then stops the box and not the body: a cube ten times a box's mass on a stack
-//!   of two or three walked 66 to 121 mm off the axis in 5 s; held, 1.5 to 6 mm, with jitter
-//!   under 0.04 mm.
+//!   on something: its solver contacts with fixed bodies (or with dynamic bodies resting on
+//!   fixed ones), those not opening, hold it along their normals and, where they stick (slide
+//!   slower than 1 cm/s), along the surface. The body then gives way in the solve only in the
+//!   directions those contacts leave free, its velocity into what holds it is not seen
+//!   (rapier's next step stops it), and the held part of the impulses it is sent, which rapier's
+//!   contacts would carry on down to the fixed bodies, is not sent: the free part is, and what
+//!   the holds take along the surface beyond what friction under the body can take (its mean
+//!   friction coefficient times its weight, its stage-1 load and the pressing part). Momentum
+//!   still balances where nothing holds (a collision in the air, gravity off), and the held
+//!   share goes to the fixed bodies, as in rapier. For a held body the stage-1 support is the
+//!   smaller of the last substep's impulse and the frame's mean (an impact in the last substep
+//!   is not support), and its load is blended from frame to frame (`M += (E - M) / 2`, the
+//!   difference pushed along the held directions only), so a compliant stack does not see its
+//!   load switched on and off as the contacts come and go. Without holds, a light box under a
+//!   heavy body shares the body's slip and tilt every frame and rapier then stops the box and
+//!   not the body: a cube ten times a box's mass on a stack of two or three walked 66 to 121 mm
+//!   off the axis in 5 s; held, 1.2 to 2.3 mm, with jitter under 0.2 mm.
 //! - **Known limit.** The pliant body's inertia is invisible to rapier's step: its support is
 //!   one frame old, and rapier's stack sees it as an external force.
 //!

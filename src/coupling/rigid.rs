@@ -19,9 +19,10 @@
 //! `-sum lambda`.
 //!
 //! **Held rapier bodies.** With `hold` (the bodies' `held_supports`), a dynamic rapier body
-//! resting on something is held in the solve by the normals of its own solver contacts of
-//! rapier's last step (see [`Held`]): the held part of the impulses it is sent goes on to what
-//! it rests on, not into its velocity, so the momentum balance above holds for what is free;
+//! resting on something is held in the solve by its own solver contacts of
+//! rapier's last step (see [`Held`]), along their normals and, where they stick, along the
+//! surface (up to what friction can take): the held part of the impulses it is sent goes on to
+//! what it rests on, not into its velocity, so the momentum balance above holds for what is free;
 //! its stage-1 support is the smaller of the last substep's impulse and the frame's mean, and
 //! its load is blended from frame to frame ([`RigidContacts::blend_loads`]).
 //!
@@ -45,6 +46,9 @@ use rapier3d::geometry::ColliderHandle;
 use crate::collision::{PointContact, SolverContactPoint};
 use crate::math::{cross_matrix, is_finite, Matrix, Real, Vector};
 use crate::world::StepContext;
+
+/// A holding contact sliding slower than this (m/s) holds along its surface too.
+const HELD_SLIP: Real = 1.0e-2;
 
 /// How a pliant body responds to a contact impulse.
 pub(crate) trait Responder {
@@ -121,6 +125,10 @@ struct BodyDelta {
     /// The part of the body's velocity (linear, angular) its holds take off: the motion into
     /// what holds it that rapier's next step stops.
     held_fix: (Vector, Vector),
+    /// The mean normal of its holding contacts (from what holds it into it; zero if none).
+    held_normal: Vector,
+    /// The mean friction coefficient of its holding contacts.
+    held_friction: Real,
     dv: Vector,
     dw: Vector,
 }
@@ -160,16 +168,17 @@ fn outer(a: Vector, b: Vector) -> Matrix {
 
 /// The directions in which a dynamic rapier body is held by its own contacts: the solver
 /// contacts of rapier's last step with fixed bodies, or with dynamic ones resting on fixed ones
-/// (through at most [`HELD_HOPS`] others), each not opening, holding the body along its normal.
-/// As a solve of pliant's sees it, an impulse `f = (j, r x j)` on the body changes its velocity
-/// by `K_held f = A f - sum_k u_k (u_k . f)`, `A` its inverse mass and inertia, `u_k = A b_k`
-/// with `b_k` an `A`-orthonormal basis of the holding rows; the part of the body's velocity
-/// into what holds it (`sum_k u_k (b_k . V)`, which rapier's next step stops) is not seen; and
-/// of the impulses the solve sends the body, only the free part `f - sum_k b_k (u_k . f)`
-/// reaches it: the held part is what rapier's contacts carry on to what the body rests on
-/// (down to the fixed bodies, which take it). A box resting flat on a stack is then, to a body
-/// on it, as heavy as the stack under it in the directions the stack holds it (down, and
-/// tipping), and as light as itself sideways and about the vertical, as in rapier's own solve.
+/// (through at most [`HELD_HOPS`] others), each not opening, holding the body along its normal,
+/// and along the surface too where it has friction and slides slower than [`HELD_SLIP`]. As a
+/// solve of pliant's sees it, an impulse `f = (j, r x j)` on the body changes its velocity by
+/// `K_held f = A f - sum_k u_k (u_k . f)`, `A` its inverse mass and inertia, `u_k = A b_k` with
+/// `b_k` an `A`-orthonormal basis of the holding rows (at most six); the part of the body's
+/// velocity into what holds it (`sum_k u_k (b_k . V)`, which rapier's next step stops) is not
+/// seen; and of the impulses the solve sends the body, only the free part
+/// `f - sum_k b_k (u_k . f)` reaches it, plus what the holds take along the surface beyond what
+/// friction under the body can take: the held part is what rapier's contacts carry on to what
+/// the body rests on (down to the fixed bodies, which take it). A box resting flat on a stack is
+/// then, to a body on it, as heavy as the stack under it, as in rapier's own solve.
 #[derive(Clone, Copy, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Held {
@@ -186,8 +195,8 @@ impl Held {
     }
 
     /// The held directions of a body of inverse mass `inv_mass` and inverse inertia
-    /// `inv_inertia` about `com`, from the normals of its holding contacts `contacts` (at most
-    /// six independent ones).
+    /// `inv_inertia` about `com`, from its holding contacts `contacts`: their normals first,
+    /// then the surface directions of those that stick (at most six independent rows).
     fn new<'a>(
         com: Vector,
         inv_mass: Vector,
@@ -197,14 +206,13 @@ impl Held {
         let mut held = Held::default();
         let a = |(l, w): (Vector, Vector)| (inv_mass * l, inv_inertia * w);
         let dot = |(l1, w1): (Vector, Vector), (l2, w2): (Vector, Vector)| l1.dot(l2) + w1.dot(w2);
-        for c in contacts {
+        let add = |held: &mut Held, mut j: (Vector, Vector)| {
             if held.n == 6 {
-                break;
+                return;
             }
-            let mut j = (c.normal, (c.point - com).cross(c.normal));
             let norm0 = dot(j, a(j));
             if norm0 <= 0.0 || !norm0.is_finite() {
-                continue;
+                return;
             }
             // Modified Gram-Schmidt in the A inner product: <j, b_k>_A = j . u_k.
             for k in 0..held.n {
@@ -218,6 +226,19 @@ impl Held {
                 held.b[held.n] = (j.0 * s, j.1 * s);
                 held.u[held.n] = (ul * s, ua * s);
                 held.n += 1;
+            }
+        };
+        // Normals first, then the surface directions of the contacts that stick.
+        let contacts: Vec<&SolverContactPoint> = contacts.collect();
+        for c in &contacts {
+            add(&mut held, (c.normal, (c.point - com).cross(c.normal)));
+        }
+        for c in &contacts {
+            if c.friction > 0.0 && c.slip < HELD_SLIP {
+                let (t1, t2) = c.normal.any_orthonormal_pair();
+                let r = c.point - com;
+                add(&mut held, (t1, r.cross(t1)));
+                add(&mut held, (t2, r.cross(t2)));
             }
         }
         held
@@ -345,7 +366,7 @@ fn held_now(
     frames: &mut Vec<FrameBody>,
     h: RigidBodyHandle,
     mp: (Vector, Vector, Matrix),
-) -> (Held, Vector) {
+) -> (Held, Vector, Real) {
     let view = ctx.colliders;
     let k = match frames.iter().position(|f| f.handle == h) {
         Some(k) => k,
@@ -379,9 +400,12 @@ fn held_now(
         .map(|p| p.normal)
         .sum::<Vector>()
         .normalize_or_zero();
+    let count = holding().count().max(1) as Real;
+    let friction = holding().map(|p| p.friction).sum::<Real>() / count;
     (
         Held::new(com, inv_mass, inv_inertia, holding()),
         normal,
+        friction,
     )
 }
 
@@ -619,7 +643,7 @@ impl RigidContacts {
                     let mp = view.bodies()[h].mass_properties();
                     let (com, inv_mass) = (mp.world_com, mp.effective_inv_mass);
                     let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
-                    let (held, _) = if self.hold {
+                    let (held, held_normal, held_friction) = if self.hold {
                         held_now(
                             ctx,
                             &mut self.frame_bodies,
@@ -627,7 +651,7 @@ impl RigidContacts {
                             (com, inv_mass, inv_inertia),
                         )
                     } else {
-                        (Held::default(), Vector::ZERO)
+                        (Held::default(), Vector::ZERO, 0.0)
                     };
                     let held_fix = if held.n > 0 {
                         let b = &view.bodies()[h];
@@ -643,6 +667,8 @@ impl RigidContacts {
                         inv_inertia,
                         held,
                         held_fix,
+                        held_normal,
+                        held_friction,
                         dv: Vector::ZERO,
                         dw: Vector::ZERO,
                     });
@@ -833,7 +859,28 @@ impl RigidContacts {
         }
         for (bd, (lin, ang)) in self.bodies.iter().zip(sums) {
             let (lin, ang) = if bd.held.n > 0 {
-                bd.held.free_part((lin, ang))
+                let (mut fl, fa) = bd.held.free_part((lin, ang));
+                // What the holds take along the surface, beyond what friction under the
+                // body can take (its weight, its stage-1 load and the pressing part of the
+                // held impulse), moves the body.
+                let n = bd.held_normal;
+                let r = lin - fl;
+                let rn = r.dot(n);
+                let rt = r - n * rn;
+                let load: Real = self
+                    .prepaid
+                    .iter()
+                    .filter(|p| p.handle == bd.handle)
+                    .map(|p| -p.force.dot(n))
+                    .sum();
+                let weight = ctx.gravity.length() / bd.inv_mass.max_element().max(1.0e-12);
+                let cap = bd.held_friction
+                    * ((weight + load.max(0.0)) * sp.dt + (-rn).max(0.0));
+                let len = rt.length();
+                if len > cap {
+                    fl += rt * (1.0 - cap / len);
+                }
+                (fl, fa)
             } else {
                 (lin, ang)
             };
@@ -848,7 +895,7 @@ impl RigidContacts {
                         let mp = ctx.colliders.bodies()[p.handle].mass_properties();
                         let com = mp.world_com;
                         let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
-                        let (held, _) = held_now(
+                        let (held, _, _) = held_now(
                             ctx,
                             &mut self.frame_bodies,
                             p.handle,

@@ -126,11 +126,9 @@ impl Spec {
 }
 
 fn add(w: &mut World, kind: Kind, spec: Spec) -> Body {
-    let free = std::env::var_os("TEST_FREE").is_some();
     match kind {
         Kind::Impulse => {
             let mut p = ImpulseParameters::default();
-            p.held_supports = !free;
             if spec.awake {
                 p.sleep = Sleep::OFF;
             }
@@ -153,7 +151,6 @@ fn add(w: &mut World, kind: Kind, spec: Spec) -> Body {
         }
         Kind::ShapeMatch => {
             let mut p = ShapeMatchParameters::default();
-            p.held_supports = !free;
             if spec.awake {
                 p.sleep = Sleep::OFF;
             }
@@ -379,8 +376,9 @@ fn other_sizes_and_masses_rest_on_boxes() {
 /// and it sinks 11.8 / 21.5 mm as the stack's own contacts give (so here the sink is held to
 /// rapier's plus 2 mm rather than to 10 mm). With the rapier box free in pliant's solve (the
 /// classic `held_supports: false`) the cube walked off the axis: Impulse 66.1 / 80.7 mm,
-/// ShapeMatch 73.7 / 121.2 mm (jitter up to 15.7 mm); held (default), measured: Impulse 1.5 /
-/// 5.5 mm, ShapeMatch 6.0 / 4.1 mm, jitter <= 0.04 mm, sink 10.0 / 19.7 mm.
+/// ShapeMatch 73.7 / 121.2 mm (jitter up to 15.7 mm); held (default), measured: Impulse 2.3 /
+/// 1.7 mm, ShapeMatch 2.0 / 1.2 mm, jitter <= 0.15 mm (the top box's <= 0.83 mm), sink 10.0 /
+/// 19.7 mm.
 #[test]
 fn ten_to_one_on_stacks() {
     let mut ok = true;
@@ -887,7 +885,7 @@ fn twenty_to_one(boxes: usize) -> bool {
 }
 
 /// Variant: a cube twenty times a box's mass on one box and on a stack of two stays (measured:
-/// Impulse 1.8 / 5.8 mm off the axis, ShapeMatch 9.2 / 4.8 mm, jitter <= 0.04 mm; rapier's own
+/// Impulse 0.2 / 15.0 mm off the axis, ShapeMatch 0.1 / 10.3 mm, jitter <= 0.03 mm; rapier's own
 /// box 0.4 / 1.4 mm; with the box free in pliant's solve, `held_supports: false`: 55 / 49 mm on
 /// one box, and both fell off the stack).
 #[test]
@@ -899,8 +897,8 @@ fn twenty_to_one_on_a_box_and_a_stack() {
 /// Variant: a cube twenty times a box's mass on a stack of three (rapier's own box: 0.7 mm off
 /// the axis, sinks 38.6 mm).
 #[test]
-#[ignore = "fails: Impulse 114.9 mm off the axis, jitter 21.2 mm; ShapeMatch 129.2 mm, jitter 22.6 mm \
-            (the top box's jitter 3.7 / 3.8 mm); both fell off with the box free in the solve"]
+#[ignore = "fails: Impulse 34.1 mm off the axis, jitter 6.8 mm; ShapeMatch 28.1 mm, jitter 14.4 mm \
+            (the top box's jitter 3.2 / 3.6 mm); both fell off with the box free in the solve"]
 fn twenty_to_one_on_a_stack_of_three() {
     assert!(
         twenty_to_one(3),
@@ -986,10 +984,9 @@ fn slide_on_stack(kind: Option<Kind>, v0: Real) -> SlidOn {
 /// mm of its face) after Coulomb's distance within 10 %, and the top box moves no more than
 /// under rapier's own box of that mass plus 5 mm.
 #[test]
-#[ignore = "fails: both slide on with the top box and fall off the stack (Impulse: the top box moved 107.5 mm, \
-            ShapeMatch 174.1 mm; rapier's own box slides 93.0 mm and the top box moves 10.3 mm); the same \
-            with the box free in the solve: the rapier box is held along its contact normals only, so the \
-            light top box shares the heavy body's slide in the solve"]
+#[ignore = "fails: both fall off the stack (the top box moved: Impulse 195.6 mm, ShapeMatch 34.1 mm; \
+            rapier's own box slides 93.0 mm and the top box moves 10.3 mm); they fell off with the box free \
+            in the solve too"]
 fn ten_to_one_slides_on_a_stack() {
     let v0: Real = 1.0;
     let ideal = v0 * v0 / (2.0 * 0.5 * G);

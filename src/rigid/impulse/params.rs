@@ -95,17 +95,18 @@ pub struct ImpulseParameters {
     /// classic presets do. Cost: the points within it are solved as contacts.
     pub contact_margin: Real,
     /// Whether a dynamic rapier body this body touches is held, in this body's contact solve,
-    /// by its own contacts of rapier's last step (the normals of its solver contacts with fixed
-    /// bodies, or with dynamic bodies resting on fixed ones, those not opening): a box resting
-    /// on a stack then gives way, in the solve, only where its contacts let it (sideways, about
-    /// the vertical), as rapier's solver will have it, rather than as a free body of its own
-    /// small mass; the share of the reactions its contacts carry on to what it rests on is not
-    /// sent to it (rapier would pass it down to the fixed bodies), and its stage-1 support load
-    /// is blended from frame to frame (see
+    /// by its own contacts of rapier's last step (its solver contacts with fixed bodies, or
+    /// with dynamic bodies resting on fixed ones, those not opening: along their normals, and
+    /// along the surface where they stick): a box resting on a stack then gives way, in the
+    /// solve, only where its contacts let it, as rapier's solver will have it, rather than as a
+    /// free body of its own small mass; the share of the reactions its contacts carry on to
+    /// what it rests on is not sent to it (rapier would pass it down to the fixed bodies; along
+    /// the surface, up to what friction under it can take), and its stage-1 support load is
+    /// blended from frame to frame (see
     /// [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)).
     /// Without it a body many times heavier than the box it rests on shares its slip and tilt
     /// with the light box every frame, and rapier then stops the box and not the body: a cube
-    /// ten times a box's mass walked 66 mm off the axis of a stack of two in 5 s (1.5 mm held).
+    /// ten times a box's mass walked 66 mm off the axis of a stack of two in 5 s (2.3 mm held).
     /// Default `true`; the classic presets have `false` (the rapier body free in the solve, as
     /// before). Cost: per touched rapier body and frame, a read of its solver contacts and of
     /// those of the bodies under it (at most four deep), and per substep a basis of at most
