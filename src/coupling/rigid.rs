@@ -395,7 +395,13 @@ fn held_now(
         *a = opening <= HELD_SEPARATING;
     }
     let (com, inv_mass, inv_inertia) = mp;
-    let holding = || points.iter().zip(active).filter(|(_, a)| *a).map(|(p, _)| p);
+    let holding = || {
+        points
+            .iter()
+            .zip(active)
+            .filter(|(_, a)| *a)
+            .map(|(p, _)| p)
+    };
     let normal = holding()
         .map(|p| p.normal)
         .sum::<Vector>()
@@ -644,12 +650,7 @@ impl RigidContacts {
                     let (com, inv_mass) = (mp.world_com, mp.effective_inv_mass);
                     let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
                     let (held, held_normal, held_friction) = if self.hold {
-                        held_now(
-                            ctx,
-                            &mut self.frame_bodies,
-                            h,
-                            (com, inv_mass, inv_inertia),
-                        )
+                        held_now(ctx, &mut self.frame_bodies, h, (com, inv_mass, inv_inertia))
                     } else {
                         (Held::default(), Vector::ZERO, 0.0)
                     };
@@ -874,8 +875,7 @@ impl RigidContacts {
                     .map(|p| -p.force.dot(n))
                     .sum();
                 let weight = ctx.gravity.length() / bd.inv_mass.max_element().max(1.0e-12);
-                let cap = bd.held_friction
-                    * ((weight + load.max(0.0)) * sp.dt + (-rn).max(0.0));
+                let cap = bd.held_friction * ((weight + load.max(0.0)) * sp.dt + (-rn).max(0.0));
                 let len = rt.length();
                 if len > cap {
                     fl += rt * (1.0 - cap / len);

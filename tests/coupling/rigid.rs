@@ -820,7 +820,6 @@ fn collision_with_a_free_box_balances_momentum_and_loses_energy() {
     assert!(ok, "see the numbers above");
 }
 
-
 /// rapier's own cube of half size `half` and `ratio` times a box's mass on `boxes` stacked boxes,
 /// as [`resting_on_boxes`] measures a pliant one.
 fn rapier_on_boxes(ratio: Real, boxes: usize, half: Real, box_half: Vector) -> Resting {
@@ -985,8 +984,9 @@ fn slide_on_stack(kind: Option<Kind>, v0: Real) -> SlidOn {
 /// under rapier's own box of that mass plus 5 mm.
 #[test]
 #[ignore = "fails: both fall off the stack (the top box moved: Impulse 195.6 mm, ShapeMatch 34.1 mm; \
-            rapier's own box slides 93.0 mm and the top box moves 10.3 mm); they fell off with the box free \
-            in the solve too"]
+            rapier's own box slides 93.0 mm and the top box moves 10.3 mm): the cube sinks into the top box \
+            from the first frames (Impulse: -0.23 m/s down after 3 frames) and the top box is kicked to \
+            0.9 m/s at frame 3; they fell off with the box free in the solve too"]
 fn ten_to_one_slides_on_a_stack() {
     let v0: Real = 1.0;
     let ideal = v0 * v0 / (2.0 * 0.5 * G);
