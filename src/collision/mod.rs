@@ -617,11 +617,17 @@ impl<'a> ColliderView<'a> {
         }
         let mut points = Vec::new();
         self.solver_contacts_of(body, max_gap, &mut points);
-        points.iter().any(|c| match c.other {
-            None => true,
-            Some(o) if o == from || o == body => false,
-            Some(o) => self.rests_on_fixed(o, body, max_gap, hops - 1),
-        })
+        if points.iter().any(|c| c.other.is_none()) {
+            return true;
+        }
+        // Each body under it once.
+        let mut others: Vec<RigidBodyHandle> = points.iter().filter_map(|c| c.other).collect();
+        others.sort_unstable_by_key(|h| h.into_raw_parts());
+        others.dedup();
+        others
+            .into_iter()
+            .filter(|&o| o != from && o != body)
+            .any(|o| self.rests_on_fixed(o, body, max_gap, hops - 1))
     }
 
     /// Whether `body` reacts to impulses (dynamic, and not a rapier soft-body frame).

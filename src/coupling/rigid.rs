@@ -375,13 +375,21 @@ fn held_now(
             view.solver_contacts_of(h, HELD_GAP, &mut points);
             // A kinematic body moves what rests on it: only fixed ones, and dynamic ones
             // resting on fixed ones, hold.
+            let mut verdicts: Vec<(RigidBodyHandle, bool)> = Vec::new();
             points.retain(|p| match p.other {
                 None => true,
-                Some(o) => match view.bodies().get(o) {
-                    Some(b) if b.is_dynamic() => view.rests_on_fixed(o, h, HELD_GAP, HELD_HOPS),
-                    Some(b) => b.is_fixed(),
-                    None => true,
-                },
+                Some(o) => {
+                    if let Some(&(_, v)) = verdicts.iter().find(|(k, _)| *k == o) {
+                        return v;
+                    }
+                    let v = match view.bodies().get(o) {
+                        Some(b) if b.is_dynamic() => view.rests_on_fixed(o, h, HELD_GAP, HELD_HOPS),
+                        Some(b) => b.is_fixed(),
+                        None => true,
+                    };
+                    verdicts.push((o, v));
+                    v
+                }
             });
             frames.push(FrameBody { handle: h, points });
             frames.len() - 1
