@@ -133,12 +133,13 @@
 //!   still balances where nothing holds (a collision in the air, gravity off), and the held
 //!   share goes to the fixed bodies, as in rapier. For a held body the stage-1 support is the
 //!   smaller of the last substep's impulse and the frame's mean (an impact in the last substep
-//!   is not support), and its load is blended from frame to frame (`M += (E - M) / 2`, the
+//!   is not support), and its load is blended from frame to frame (`M += (E - M) / 8`, the
 //!   difference pushed along the held directions only), so a compliant stack does not see its
 //!   load switched on and off as the contacts come and go. Without holds, a light box under a
 //!   heavy body shares the body's slip and tilt every frame and rapier then stops the box and
 //!   not the body: a cube ten times a box's mass on a stack of two or three walked 66 to 121 mm
-//!   off the axis in 5 s; held, 1.2 to 2.3 mm, with jitter under 0.2 mm.
+//!   off the axis in 5 s; held, under 2 mm, and twenty times under 3.2 mm, with jitter under
+//!   0.05 mm.
 //! - **Known limit.** The pliant body's inertia is invisible to rapier's step: its support is
 //!   one frame old, and rapier's stack sees it as an external force.
 //!

@@ -424,8 +424,10 @@ fn held_now(
 }
 
 /// The share of the change of a held body's support load taken per frame (see
-/// [`RigidContacts::blend_loads`]).
-const LOAD_BLEND: Real = 0.5;
+/// [`RigidContacts::blend_loads`]). Measured on a cube 20 times a box's mass on a stack of three
+/// boxes: 0.125, 3 mm off the axis in 5 s; 0.25, 3 mm; 0.5, 34 mm; 0.75, 148 mm; 1 (no
+/// blending), it falls off.
+const LOAD_BLEND: Real = 0.125;
 
 /// A blended load is forgotten once it is this small, as a fraction of the body's weight.
 const LOAD_FLOOR: Real = 1.0e-3;
@@ -526,12 +528,13 @@ impl RigidContacts {
     }
 
     /// Stage 1, for held bodies (see [`Held`]): the load on each body blended from frame to
-    /// frame, `M += LOAD_BLEND (E - M)` with `E` this frame's support forces (force, torque
-    /// about the centre of mass); the difference `M - E` is pushed in the directions the body
-    /// is held in only (it goes on to what holds it, and is never refunded). A body resting on
-    /// a compliant stack (rapier's stack of three sinks 21 mm under a load ten times a box) then
-    /// does not see its load switched on and off from frame to frame as its support comes and
-    /// goes, which has the stack breathe and the body lose its contacts every other frame.
+    /// frame, `M += LOAD_BLEND (E - M)` ([`LOAD_BLEND`] = 1/8) with `E` this frame's support
+    /// forces (force, torque about the centre of mass); the difference `M - E` is pushed in the
+    /// directions the body is held in only (it goes on to what holds it, and is never
+    /// refunded). A body resting on a compliant stack (rapier's stack of three sinks 21 mm
+    /// under a load ten times a box) then does not see its load switched on and off from frame
+    /// to frame as its support comes and goes, which has the stack breathe and the body lose its
+    /// contacts every other frame. A load left by a body that has gone decays by 7/8 a frame.
     fn blend_loads(&mut self, ctx: &mut StepContext<'_>) {
         let view = ctx.colliders;
         let mut est: Vec<Load> = Vec::new();

@@ -376,9 +376,9 @@ fn other_sizes_and_masses_rest_on_boxes() {
 /// and it sinks 11.8 / 21.5 mm as the stack's own contacts give (so here the sink is held to
 /// rapier's plus 2 mm rather than to 10 mm). With the rapier box free in pliant's solve (the
 /// classic `held_supports: false`) the cube walked off the axis: Impulse 66.1 / 80.7 mm,
-/// ShapeMatch 73.7 / 121.2 mm (jitter up to 15.7 mm); held (default), measured: Impulse 2.3 /
-/// 1.7 mm, ShapeMatch 2.0 / 1.2 mm, jitter <= 0.15 mm (the top box's <= 0.83 mm), sink 10.0 /
-/// 19.7 mm.
+/// ShapeMatch 73.7 / 121.2 mm (jitter up to 15.7 mm); held (default), measured: Impulse 0.95 /
+/// 1.75 mm, ShapeMatch 0.93 / 1.85 mm, jitter <= 0.003 mm (the top box's <= 0.015 mm), sink
+/// 10.0 / 19.7 mm.
 #[test]
 fn ten_to_one_on_stacks() {
     let mut ok = true;
@@ -883,26 +883,15 @@ fn twenty_to_one(boxes: usize) -> bool {
     ok
 }
 
-/// Variant: a cube twenty times a box's mass on one box and on a stack of two stays (measured:
-/// Impulse 0.2 / 15.0 mm off the axis, ShapeMatch 0.1 / 10.3 mm, jitter <= 0.03 mm; rapier's own
-/// box 0.4 / 1.4 mm; with the box free in pliant's solve, `held_supports: false`: 55 / 49 mm on
-/// one box, and both fell off the stack).
+/// Variant: a cube twenty times a box's mass on one box and on stacks of two and three stays
+/// (measured: Impulse 0.36 / 1.22 / 2.93 mm off the axis, ShapeMatch 0.35 / 1.80 / 3.18 mm,
+/// jitter <= 0.008 mm, the top box's <= 0.044 mm, sink 2.1 / 19.0 / 36.7 mm; rapier's own box
+/// 0.4 / 1.4 / 0.7 mm, sink 5.2 / 21.2 / 38.6 mm; with the box free in pliant's solve,
+/// `held_supports: false`: 55 / 49 mm on one box, and both fell off the stacks).
 #[test]
-fn twenty_to_one_on_a_box_and_a_stack() {
-    let ok = twenty_to_one(1) & twenty_to_one(2);
+fn twenty_to_one_on_boxes() {
+    let ok = twenty_to_one(1) & twenty_to_one(2) & twenty_to_one(3);
     assert!(ok, "a body did not stay (see the numbers above)");
-}
-
-/// Variant: a cube twenty times a box's mass on a stack of three (rapier's own box: 0.7 mm off
-/// the axis, sinks 38.6 mm).
-#[test]
-#[ignore = "fails: Impulse 34.1 mm off the axis, jitter 6.8 mm; ShapeMatch 28.1 mm, jitter 14.4 mm \
-            (the top box's jitter 3.2 / 3.6 mm); both fell off with the box free in the solve"]
-fn twenty_to_one_on_a_stack_of_three() {
-    assert!(
-        twenty_to_one(3),
-        "a body did not stay (see the numbers above)"
-    );
 }
 
 /// What a cube sliding on a stack did.
@@ -983,10 +972,11 @@ fn slide_on_stack(kind: Option<Kind>, v0: Real) -> SlidOn {
 /// mm of its face) after Coulomb's distance within 10 %, and the top box moves no more than
 /// under rapier's own box of that mass plus 5 mm.
 #[test]
-#[ignore = "fails: both fall off the stack (the top box moved: Impulse 195.6 mm, ShapeMatch 34.1 mm; \
+#[ignore = "fails: both fall off the stack (the top box moved: Impulse 1119.6 mm, ShapeMatch 176.0 mm; \
             rapier's own box slides 93.0 mm and the top box moves 10.3 mm): the cube sinks into the top box \
-            from the first frames (Impulse: -0.23 m/s down after 3 frames) and the top box is kicked to \
-            0.9 m/s at frame 3; they fell off with the box free in the solve too"]
+            from the first frames and the top box is kicked sideways (with the load blend at 1/2: \
+            -0.23 m/s down after 3 frames, the top box at 0.9 m/s at frame 3); they fell off with the \
+            box free in the solve too"]
 fn ten_to_one_slides_on_a_stack() {
     let v0: Real = 1.0;
     let ideal = v0 * v0 / (2.0 * 0.5 * G);

@@ -68,7 +68,7 @@ pub struct ShapeMatchParameters {
     /// [the coupling layer](crate::coupling#rigid-bodies-impulsebody-and-shapematchbody)).
     /// Without it a body many times heavier than the box it rests on shares its slip and tilt
     /// with the light box every frame, and rapier then stops the box and not the body: a cube
-    /// ten times a box's mass walked 66 mm off the axis of a stack of two in 5 s (2.3 mm held).
+    /// ten times a box's mass walked 66 mm off the axis of a stack of two in 5 s (0.95 mm held).
     /// Default `true`; the classic presets have `false` (the rapier body free in the solve, as
     /// before). Cost: per touched rapier body and frame, a read of its solver contacts and of
     /// those of the bodies under it (at most four deep), and per substep a basis of at most
