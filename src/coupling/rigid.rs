@@ -18,6 +18,14 @@
 //! as raise it, and momentum balances exactly: the pliant body gets `sum lambda`, the rapier body
 //! `-sum lambda`.
 //!
+//! **Held rapier bodies.** With `hold` (the bodies' `held_supports`), a dynamic rapier body
+//! resting on something is held in the solve by its own solver contacts of
+//! rapier's last step (see [`Held`]), along their normals and, where they stick, along the
+//! surface (up to what friction can take): the held part of the impulses it is sent goes on to
+//! what it rests on, not into its velocity, so the momentum balance above holds for what is free;
+//! its stage-1 support is the smaller of the last substep's impulse and the frame's mean, and
+//! its load is blended from frame to frame ([`RigidContacts::blend_loads`]).
+//!
 //! **Speculative contacts.** A body point within the body's contact margin of a collider, not
 //! yet touching it, has a contact too: its target normal velocity lets it close the gap within
 //! the substep and no more (one approaching fast enough to bounce is left to meet the surface
@@ -35,9 +43,12 @@
 use rapier3d::dynamics::RigidBodyHandle;
 use rapier3d::geometry::ColliderHandle;
 
-use crate::collision::PointContact;
+use crate::collision::{PointContact, SolverContactPoint};
 use crate::math::{cross_matrix, is_finite, Matrix, Real, Vector};
 use crate::world::StepContext;
+
+/// A holding contact sliding slower than this (m/s) holds along its surface too.
+const HELD_SLIP: Real = 1.0e-2;
 
 /// How a pliant body responds to a contact impulse.
 pub(crate) trait Responder {
@@ -109,14 +120,29 @@ struct BodyDelta {
     com: Vector,
     inv_mass: Vector,
     inv_inertia: Matrix,
+    /// The body's held directions (see [`Held`]).
+    held: Held,
+    /// The part of the body's velocity (linear, angular) its holds take off: the motion into
+    /// what holds it that rapier's next step stops.
+    held_fix: (Vector, Vector),
+    /// The mean normal of its holding contacts (from what holds it into it; zero if none).
+    held_normal: Vector,
+    /// The mean friction coefficient of its holding contacts.
+    held_friction: Real,
     dv: Vector,
     dw: Vector,
 }
 
 impl BodyDelta {
     fn k(&self, p: Vector) -> Matrix {
-        let rx = cross_matrix(p - self.com);
-        Matrix::from_diagonal(self.inv_mass) - rx * self.inv_inertia * rx
+        let r = p - self.com;
+        let rx = cross_matrix(r);
+        let mut k = Matrix::from_diagonal(self.inv_mass) - rx * self.inv_inertia * rx;
+        for &(ul, ua) in self.held.basis() {
+            let w = ul + ua.cross(r);
+            k -= outer(w, w);
+        }
+        k
     }
 
     fn velocity(&self, p: Vector) -> Vector {
@@ -125,9 +151,134 @@ impl BodyDelta {
 
     /// Applies `j` (the impulse on the rapier body) at `p`.
     fn apply(&mut self, j: Vector, p: Vector) {
+        let a = (p - self.com).cross(j);
         self.dv += self.inv_mass * j;
-        self.dw += self.inv_inertia * (p - self.com).cross(j);
+        self.dw += self.inv_inertia * a;
+        for &(ul, ua) in self.held.basis() {
+            let c = ul.dot(j) + ua.dot(a);
+            self.dv -= ul * c;
+            self.dw -= ua * c;
+        }
     }
+}
+
+fn outer(a: Vector, b: Vector) -> Matrix {
+    Matrix::from_cols(a * b.x, a * b.y, a * b.z)
+}
+
+/// The directions in which a dynamic rapier body is held by its own contacts: the solver
+/// contacts of rapier's last step with fixed bodies, or with dynamic ones resting on fixed ones
+/// (through at most [`HELD_HOPS`] others), each not opening, holding the body along its normal,
+/// and along the surface too where it has friction and slides slower than [`HELD_SLIP`]. As a
+/// solve of pliant's sees it, an impulse `f = (j, r x j)` on the body changes its velocity by
+/// `K_held f = A f - sum_k u_k (u_k . f)`, `A` its inverse mass and inertia, `u_k = A b_k` with
+/// `b_k` an `A`-orthonormal basis of the holding rows (at most six); the part of the body's
+/// velocity into what holds it (`sum_k u_k (b_k . V)`, which rapier's next step stops) is not
+/// seen; and of the impulses the solve sends the body, only the free part
+/// `f - sum_k b_k (u_k . f)` reaches it, plus what the holds take along the surface beyond what
+/// friction under the body can take: the held part is what rapier's contacts carry on to what
+/// the body rests on (down to the fixed bodies, which take it). A box resting flat on a stack is
+/// then, to a body on it, as heavy as the stack under it, as in rapier's own solve.
+#[derive(Clone, Copy, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct Held {
+    /// `u_k = A b_k`.
+    u: [(Vector, Vector); 6],
+    /// `b_k`.
+    b: [(Vector, Vector); 6],
+    n: usize,
+}
+
+impl Held {
+    fn basis(&self) -> &[(Vector, Vector)] {
+        &self.u[..self.n]
+    }
+
+    /// The held directions of a body of inverse mass `inv_mass` and inverse inertia
+    /// `inv_inertia` about `com`, from its holding contacts `contacts`: their normals first,
+    /// then the surface directions of those that stick (at most six independent rows).
+    fn new<'a>(
+        com: Vector,
+        inv_mass: Vector,
+        inv_inertia: Matrix,
+        contacts: impl Iterator<Item = &'a SolverContactPoint>,
+    ) -> Self {
+        let mut held = Held::default();
+        let a = |(l, w): (Vector, Vector)| (inv_mass * l, inv_inertia * w);
+        let dot = |(l1, w1): (Vector, Vector), (l2, w2): (Vector, Vector)| l1.dot(l2) + w1.dot(w2);
+        let add = |held: &mut Held, mut j: (Vector, Vector)| {
+            if held.n == 6 {
+                return;
+            }
+            let norm0 = dot(j, a(j));
+            if norm0 <= 0.0 || !norm0.is_finite() {
+                return;
+            }
+            // Modified Gram-Schmidt in the A inner product: <j, b_k>_A = j . u_k.
+            for k in 0..held.n {
+                let c = dot(j, held.u[k]);
+                j = (j.0 - held.b[k].0 * c, j.1 - held.b[k].1 * c);
+            }
+            let norm = dot(j, a(j));
+            if norm > HELD_INDEPENDENT * norm0 && norm.is_finite() {
+                let s = 1.0 / norm.sqrt();
+                let (ul, ua) = a(j);
+                held.b[held.n] = (j.0 * s, j.1 * s);
+                held.u[held.n] = (ul * s, ua * s);
+                held.n += 1;
+            }
+        };
+        // Normals first, then the surface directions of the contacts that stick.
+        let contacts: Vec<&SolverContactPoint> = contacts.collect();
+        for c in &contacts {
+            add(&mut held, (c.normal, (c.point - com).cross(c.normal)));
+        }
+        for c in &contacts {
+            if c.friction > 0.0 && c.slip < HELD_SLIP {
+                let (t1, t2) = c.normal.any_orthonormal_pair();
+                let r = c.point - com;
+                add(&mut held, (t1, r.cross(t1)));
+                add(&mut held, (t2, r.cross(t2)));
+            }
+        }
+        held
+    }
+
+    /// The held part `sum_k u_k (b_k . V)` of velocity `V = (linear, angular)`: what the holds
+    /// stop of it.
+    fn held_velocity(&self, v: (Vector, Vector)) -> (Vector, Vector) {
+        let (mut l, mut w) = (Vector::ZERO, Vector::ZERO);
+        for k in 0..self.n {
+            let (bl, ba) = self.b[k];
+            let c = bl.dot(v.0) + ba.dot(v.1);
+            l += self.u[k].0 * c;
+            w += self.u[k].1 * c;
+        }
+        (l, w)
+    }
+
+    /// Impulse `f = (linear, angular about the centre of mass)` less its held part
+    /// `sum_k b_k (u_k . f)`, the share the body's contacts carry on to what it rests on: what
+    /// is left moves the body as `K_held f` does.
+    fn free_part(&self, f: (Vector, Vector)) -> (Vector, Vector) {
+        let (mut l, mut w) = f;
+        for k in 0..self.n {
+            let (ul, ua) = self.u[k];
+            let c = ul.dot(f.0) + ua.dot(f.1);
+            l -= self.b[k].0 * c;
+            w -= self.b[k].1 * c;
+        }
+        (l, w)
+    }
+}
+
+/// A rapier body this body's contacts touched in the current frame.
+#[derive(Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct FrameBody {
+    handle: RigidBodyHandle,
+    /// Its solver contacts of rapier's last step with what rests on a fixed body.
+    points: Vec<SolverContactPoint>,
 }
 
 type Key = (u32, (u32, u32));
@@ -144,6 +295,20 @@ struct Cached {
     handle: Option<RigidBodyHandle>,
     point: Vector,
     lambda: Vector,
+    /// The sum of the contact's impulses over the substeps of the frame so far (N s).
+    #[cfg_attr(feature = "serde", serde(default))]
+    frame_sum: Vector,
+}
+
+/// The blended load on a held rapier body (see [`RigidContacts::blend_loads`]).
+#[derive(Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct Load {
+    handle: RigidBodyHandle,
+    /// Force (N).
+    force: Vector,
+    /// Torque about the centre of mass (N m).
+    torque: Vector,
 }
 
 /// A stage-1 support force.
@@ -183,6 +348,100 @@ impl SolveParams {
     }
 }
 
+/// A solver contact of rapier's last step holds a body (see [`Held`]) when its two surfaces are
+/// at most this far apart (m).
+const HELD_GAP: Real = 1.0e-3;
+
+/// A dynamic body a rapier body rests on holds it when it rests on a fixed body itself through
+/// at most this many further dynamic bodies (a stack of five).
+const HELD_HOPS: usize = 4;
+
+/// The held directions of rapier body `h` (centre of mass, inverse mass, inverse world
+/// inertia `mp`) for this substep: from its solver contacts of rapier's last step with what
+/// rests on a fixed body (read once per frame into `frames`), those not separating (a contact
+/// opening faster than [`HELD_SEPARATING`] holds nothing: a box rebounding from its support is
+/// stopped by the body on it as a free body). With the mean normal of the holding contacts.
+fn held_now(
+    ctx: &StepContext<'_>,
+    frames: &mut Vec<FrameBody>,
+    h: RigidBodyHandle,
+    mp: (Vector, Vector, Matrix),
+) -> (Held, Vector, Real) {
+    let view = ctx.colliders;
+    let k = match frames.iter().position(|f| f.handle == h) {
+        Some(k) => k,
+        None => {
+            let mut points = Vec::new();
+            view.solver_contacts_of(h, HELD_GAP, &mut points);
+            // A kinematic body moves what rests on it: only fixed ones, and dynamic ones
+            // resting on fixed ones, hold.
+            let mut verdicts: Vec<(RigidBodyHandle, bool)> = Vec::new();
+            points.retain(|p| match p.other {
+                None => true,
+                Some(o) => {
+                    if let Some(&(_, v)) = verdicts.iter().find(|(k, _)| *k == o) {
+                        return v;
+                    }
+                    let v = match view.bodies().get(o) {
+                        Some(b) if b.is_dynamic() => view.rests_on_fixed(o, h, HELD_GAP, HELD_HOPS),
+                        Some(b) => b.is_fixed(),
+                        None => true,
+                    };
+                    verdicts.push((o, v));
+                    v
+                }
+            });
+            frames.push(FrameBody { handle: h, points });
+            frames.len() - 1
+        }
+    };
+    let mut active = [false; MAX_HELD_POINTS];
+    let points = &frames[k].points;
+    for (a, p) in active.iter_mut().zip(points) {
+        let opening = (ctx.body_velocity_at(Some(h), p.point) - view.velocity_at(p.other, p.point))
+            .dot(p.normal);
+        *a = opening <= HELD_SEPARATING;
+    }
+    let (com, inv_mass, inv_inertia) = mp;
+    let holding = || {
+        points
+            .iter()
+            .zip(active)
+            .filter(|(_, a)| *a)
+            .map(|(p, _)| p)
+    };
+    let normal = holding()
+        .map(|p| p.normal)
+        .sum::<Vector>()
+        .normalize_or_zero();
+    let count = holding().count().max(1) as Real;
+    let friction = holding().map(|p| p.friction).sum::<Real>() / count;
+    (
+        Held::new(com, inv_mass, inv_inertia, holding()),
+        normal,
+        friction,
+    )
+}
+
+/// The share of the change of a held body's support load taken per frame (see
+/// [`RigidContacts::blend_loads`]). Measured on a cube 20 times a box's mass on a stack of three
+/// boxes: 0.125, 3 mm off the axis in 5 s; 0.25, 3 mm; 0.5, 34 mm; 0.75, 148 mm; 1 (no
+/// blending), it falls off.
+const LOAD_BLEND: Real = 0.125;
+
+/// A blended load is forgotten once it is this small, as a fraction of the body's weight.
+const LOAD_FLOOR: Real = 1.0e-3;
+
+/// A holding contact's row adds a held direction when at least this fraction of it (in the
+/// body's inverse-mass norm) is independent of those before.
+const HELD_INDEPENDENT: Real = 1.0e-4;
+
+/// Solver contacts considered per held body.
+const MAX_HELD_POINTS: usize = 16;
+
+/// A solver contact opening faster than this (m/s) holds nothing.
+const HELD_SEPARATING: Real = 1.0e-3;
+
 /// A velocity pass changing no impulse by more than this fraction of the largest one ends the
 /// solve.
 const CONVERGED: Real = 1.0e-4;
@@ -201,6 +460,19 @@ pub(crate) struct RigidContacts {
     cache_dt: Real,
     pub(crate) contacts: Vec<Contact>,
     bodies: Vec<BodyDelta>,
+    /// Whether the dynamic rapier bodies touched are held by their own contacts in the solve
+    /// (see [`Held`]); set by [`RigidContacts::begin_frame`].
+    #[cfg_attr(feature = "serde", serde(default))]
+    hold: bool,
+    /// The rapier bodies touched in this frame with their held directions.
+    #[cfg_attr(feature = "serde", serde(default))]
+    frame_bodies: Vec<FrameBody>,
+    /// The blended loads on held rapier bodies.
+    #[cfg_attr(feature = "serde", serde(default))]
+    loads: Vec<Load>,
+    /// Substeps solved in this frame.
+    #[cfg_attr(feature = "serde", serde(default))]
+    frame_substeps: u32,
     // scratch
     kmats: Vec<Matrix>,
     kn_self: Vec<Real>,
@@ -220,7 +492,23 @@ impl RigidContacts {
             if !view.is_reactive(Some(h)) || c.lambda == Vector::ZERO {
                 continue;
             }
-            let force = -c.lambda / self.cache_dt;
+            // Held bodies: the smaller of the last substep's impulse and the frame's mean (an
+            // impact in the last substep went on to what the body rests on, and is not support
+            // for the next frame).
+            let lambda = if self.hold && self.frame_substeps > 0 {
+                let mean = c.frame_sum / self.frame_substeps as Real;
+                if mean.length() < c.lambda.length() {
+                    mean
+                } else {
+                    c.lambda
+                }
+            } else {
+                c.lambda
+            };
+            if lambda == Vector::ZERO {
+                continue;
+            }
+            let force = -lambda / self.cache_dt;
             if !is_finite(force) {
                 continue;
             }
@@ -234,13 +522,107 @@ impl RigidContacts {
                 claimed: false,
             });
         }
+        if self.hold {
+            self.blend_loads(ctx);
+        }
+    }
+
+    /// Stage 1, for held bodies (see [`Held`]): the load on each body blended from frame to
+    /// frame, `M += LOAD_BLEND (E - M)` ([`LOAD_BLEND`] = 1/8) with `E` this frame's support
+    /// forces (force, torque about the centre of mass); the difference `M - E` is pushed in the
+    /// directions the body is held in only (it goes on to what holds it, and is never
+    /// refunded). A body resting on a compliant stack (rapier's stack of three sinks 21 mm
+    /// under a load ten times a box) then does not see its load switched on and off from frame
+    /// to frame as its support comes and goes, which has the stack breathe and the body lose its
+    /// contacts every other frame. A load left by a body that has gone decays by 7/8 a frame.
+    fn blend_loads(&mut self, ctx: &mut StepContext<'_>) {
+        let view = ctx.colliders;
+        let mut est: Vec<Load> = Vec::new();
+        for p in &self.prepaid {
+            let com = view.bodies()[p.handle].mass_properties().world_com;
+            let torque = (p.point - com).cross(p.force);
+            match est.iter_mut().find(|l| l.handle == p.handle) {
+                Some(l) => {
+                    l.force += p.force;
+                    l.torque += torque;
+                }
+                None => est.push(Load {
+                    handle: p.handle,
+                    force: p.force,
+                    torque,
+                }),
+            }
+        }
+        for l in &self.loads {
+            if !est.iter().any(|e| e.handle == l.handle) {
+                est.push(Load {
+                    handle: l.handle,
+                    force: Vector::ZERO,
+                    torque: Vector::ZERO,
+                });
+            }
+        }
+        let mut next = Vec::with_capacity(est.len());
+        for e in est {
+            if !view.is_reactive(Some(e.handle)) {
+                continue;
+            }
+            let m = self
+                .loads
+                .iter()
+                .find(|l| l.handle == e.handle)
+                .map_or((Vector::ZERO, Vector::ZERO), |l| (l.force, l.torque));
+            let blended = (
+                m.0 + (e.force - m.0) * LOAD_BLEND,
+                m.1 + (e.torque - m.1) * LOAD_BLEND,
+            );
+            let extra = (blended.0 - e.force, blended.1 - e.torque);
+            let Some(f) = self.frame_bodies.iter().find(|f| f.handle == e.handle) else {
+                continue;
+            };
+            let mp = view.bodies()[e.handle].mass_properties();
+            let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
+            let held = Held::new(
+                mp.world_com,
+                mp.effective_inv_mass,
+                inv_inertia,
+                f.points.iter(),
+            );
+            if held.n == 0 {
+                continue;
+            }
+            let free = held.free_part(extra);
+            let (hf, ht) = (extra.0 - free.0, extra.1 - free.1);
+            if is_finite(hf) && is_finite(ht) {
+                ctx.add_force(e.handle, hf);
+                ctx.add_torque(e.handle, ht);
+            }
+            let weight = ctx.gravity.length() / mp.effective_inv_mass.max_element().max(1.0e-12);
+            if blended.0.length() > LOAD_FLOOR * weight {
+                next.push(Load {
+                    handle: e.handle,
+                    force: blended.0,
+                    torque: blended.1,
+                });
+            }
+        }
+        self.loads = next;
     }
 
     /// Stage 3, before the first substep: the prepaid share of each substep of `dt_sub` out of a
     /// frame of `dt`.
-    pub(crate) fn begin_frame(&mut self, dt_sub: Real) {
+    ///
+    /// `hold`: whether the dynamic rapier bodies touched in this frame are held by their own
+    /// contacts of rapier's last step (see [`Held`]).
+    pub(crate) fn begin_frame(&mut self, dt_sub: Real, hold: bool) {
         for p in &mut self.prepaid {
             p.per_substep = -p.force * dt_sub;
+        }
+        self.hold = hold;
+        self.frame_bodies.clear();
+        self.frame_substeps = 0;
+        for c in &mut self.cache {
+            c.frame_sum = Vector::ZERO;
         }
     }
 
@@ -276,11 +658,29 @@ impl RigidContacts {
                 Some(k) => k,
                 None => {
                     let mp = view.bodies()[h].mass_properties();
+                    let (com, inv_mass) = (mp.world_com, mp.effective_inv_mass);
+                    let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
+                    let (held, held_normal, held_friction) = if self.hold {
+                        held_now(ctx, &mut self.frame_bodies, h, (com, inv_mass, inv_inertia))
+                    } else {
+                        (Held::default(), Vector::ZERO, 0.0)
+                    };
+                    let held_fix = if held.n > 0 {
+                        let b = &view.bodies()[h];
+                        let (dv, dw) = ctx.pending_velocity(h);
+                        held.held_velocity((b.linvel() + dv, b.angvel() + dw))
+                    } else {
+                        (Vector::ZERO, Vector::ZERO)
+                    };
                     self.bodies.push(BodyDelta {
                         handle: h,
-                        com: mp.world_com,
-                        inv_mass: mp.effective_inv_mass,
-                        inv_inertia: mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY),
+                        com,
+                        inv_mass,
+                        inv_inertia,
+                        held,
+                        held_fix,
+                        held_normal,
+                        held_friction,
                         dv: Vector::ZERO,
                         dw: Vector::ZERO,
                     });
@@ -290,7 +690,13 @@ impl RigidContacts {
         } else {
             None
         };
-        let v0 = v - ctx.body_velocity_at(c.body, c.point);
+        let mut v0 = v - ctx.body_velocity_at(c.body, c.point);
+        if let Some(b) = body {
+            let b = &self.bodies[b];
+            if b.held.n > 0 {
+                v0 += b.held_fix.0 + b.held_fix.1.cross(c.point - b.com);
+            }
+        }
         let vn0 = v0.dot(c.normal);
         let target = if -vn0 >= resting { -e * vn0 } else { 0.0 };
         let k = key(index, c.collider);
@@ -450,22 +856,79 @@ impl RigidContacts {
                 sums[b].0 += j;
                 sums[b].1 += (c.point - self.bodies[b].com).cross(j);
             }
+            let k = key(c.index, c.collider);
+            let before = match self.cache.binary_search_by_key(&k, |x| x.key) {
+                Ok(i) => self.cache[i].frame_sum,
+                Err(_) => Vector::ZERO,
+            };
             self.next.push(Cached {
-                key: key(c.index, c.collider),
+                key: k,
                 handle: c.handle,
                 point: c.point,
                 lambda: c.lambda,
+                frame_sum: before + c.lambda,
             });
         }
         for (bd, (lin, ang)) in self.bodies.iter().zip(sums) {
+            let (lin, ang) = if bd.held.n > 0 {
+                let (mut fl, fa) = bd.held.free_part((lin, ang));
+                // What the holds take along the surface, beyond what friction under the
+                // body can take (its weight, its stage-1 load and the pressing part of the
+                // held impulse), moves the body.
+                let n = bd.held_normal;
+                let r = lin - fl;
+                let rn = r.dot(n);
+                let rt = r - n * rn;
+                let load: Real = self
+                    .prepaid
+                    .iter()
+                    .filter(|p| p.handle == bd.handle)
+                    .map(|p| -p.force.dot(n))
+                    .sum();
+                let weight = ctx.gravity.length() / bd.inv_mass.max_element().max(1.0e-12);
+                let cap = bd.held_friction * ((weight + load.max(0.0)) * sp.dt + (-rn).max(0.0));
+                let len = rt.length();
+                if len > cap {
+                    fl += rt * (1.0 - cap / len);
+                }
+                (fl, fa)
+            } else {
+                (lin, ang)
+            };
             ctx.apply_impulse(bd.handle, lin);
             ctx.apply_torque_impulse(bd.handle, ang);
         }
         for p in &self.prepaid {
             if !p.claimed {
-                ctx.apply_impulse_at_point(p.handle, p.per_substep, p.point);
+                let held = match self.bodies.iter().find(|b| b.handle == p.handle) {
+                    Some(b) => Some((b.com, b.held)),
+                    None if self.hold && ctx.colliders.is_reactive(Some(p.handle)) => {
+                        let mp = ctx.colliders.bodies()[p.handle].mass_properties();
+                        let com = mp.world_com;
+                        let inv_inertia = mp.effective_world_inv_inertia.mul_mat(Matrix::IDENTITY);
+                        let (held, _, _) = held_now(
+                            ctx,
+                            &mut self.frame_bodies,
+                            p.handle,
+                            (com, mp.effective_inv_mass, inv_inertia),
+                        );
+                        Some((com, held))
+                    }
+                    None => None,
+                };
+                match held {
+                    // The stage-1 force went on to what holds the body: so does its refund.
+                    Some((com, held)) if held.n > 0 => {
+                        let ang = (p.point - com).cross(p.per_substep);
+                        let (lin, ang) = held.free_part((p.per_substep, ang));
+                        ctx.apply_impulse(p.handle, lin);
+                        ctx.apply_torque_impulse(p.handle, ang);
+                    }
+                    _ => ctx.apply_impulse_at_point(p.handle, p.per_substep, p.point),
+                }
             }
         }
+        self.frame_substeps += 1;
         self.next.sort_unstable_by_key(|c| c.key);
         std::mem::swap(&mut self.cache, &mut self.next);
         self.cache_dt = sp.dt;

@@ -374,10 +374,12 @@ fn other_sizes_and_masses_rest_on_boxes() {
 /// Variant: a cube ten times a box's mass on stacks of two and three boxes. rapier's own 0.5 m
 /// box of that mass on the same stacks (measured): 1.4 / 3.0 mm off the axis, jitter 0.001 mm,
 /// and it sinks 11.8 / 21.5 mm as the stack's own contacts give (so here the sink is held to
-/// rapier's plus 2 mm rather than to 10 mm).
+/// rapier's plus 2 mm rather than to 10 mm). With the rapier box free in pliant's solve (the
+/// classic `held_supports: false`) the cube walked off the axis: Impulse 66.1 / 80.7 mm,
+/// ShapeMatch 73.7 / 121.2 mm (jitter up to 15.7 mm); held (default), measured: Impulse 0.95 /
+/// 1.75 mm, ShapeMatch 0.93 / 1.85 mm, jitter <= 0.003 mm (the top box's <= 0.015 mm), sink
+/// 10.0 / 19.7 mm.
 #[test]
-#[ignore = "fails: Impulse 66.1 / 80.7 mm off the axis, jitter 1.75 / 1.35 mm, sink 10.7 / 20.5 mm on 2 / 3 boxes; \
-            ShapeMatch 73.7 / 121.2 mm, jitter 7.7 / 15.7 mm, sink 10.2 / 20.7 mm"]
 fn ten_to_one_on_stacks() {
     let mut ok = true;
     for kind in KINDS {
@@ -814,6 +816,194 @@ fn collision_with_a_free_box_balances_momentum_and_loses_energy() {
             );
             ok &= rel < 1e-6 && e_max <= e0 * (1.0 + 1e-5) && box_speed > 0.1;
         }
+    }
+    assert!(ok, "see the numbers above");
+}
+
+/// rapier's own cube of half size `half` and `ratio` times a box's mass on `boxes` stacked boxes,
+/// as [`resting_on_boxes`] measures a pliant one.
+fn rapier_on_boxes(ratio: Real, boxes: usize, half: Real, box_half: Vector) -> Resting {
+    let mut w = World::new();
+    ground(&mut w.physics);
+    let box_mass = 1000.0 * 8.0 * box_half.x * box_half.y * box_half.z;
+    let mut top = None;
+    for i in 0..boxes {
+        top = Some(rapier_box(
+            &mut w.physics,
+            box_half,
+            box_mass,
+            i as Real * 2.0 * box_half.y,
+        ));
+    }
+    let top = top.expect("at least one box");
+    let y0 = boxes as Real * 2.0 * box_half.y + half;
+    let (h, _) = w.physics.insert(
+        RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y0, 0.0)),
+        ColliderBuilder::cuboid(half, half, half).mass(ratio * box_mass),
+    );
+    let frames = (5.0 / DT) as usize;
+    let last = (1.0 / DT) as usize;
+    let (mut r, mut rb) = (Range::default(), Range::default());
+    for f in 0..frames {
+        w.step();
+        if f >= frames - last {
+            r.add(w.physics.bodies[h].translation());
+            rb.add(w.physics.bodies[top].translation());
+        }
+    }
+    let c = w.physics.bodies[h].translation();
+    let b = w.physics.bodies[top].translation();
+    Resting {
+        offset: Vector::new(c.x - b.x, 0.0, c.z - b.z).length(),
+        jitter: r.extent(),
+        box_jitter: rb.extent(),
+        drop: y0 - c.y,
+    }
+}
+
+/// A cube twenty times a box's mass on `boxes` stacked boxes, with rapier's own box of that
+/// mass: whether each kind stays (the thresholds of [`check_resting`], the sink held to
+/// rapier's own box on the same stack plus 2 mm).
+fn twenty_to_one(boxes: usize) -> bool {
+    let box_half = Vector::new(0.5, 0.25, 0.5);
+    let rapier = rapier_on_boxes(20.0, boxes, 0.25, box_half);
+    check_resting(&format!("rapier box 20:1 on {boxes} box(es)"), &rapier);
+    let mut ok = true;
+    for kind in KINDS {
+        let r = resting_on_boxes(kind, 20.0, boxes, 0.25, box_half);
+        let name = format!("{kind:?} 20:1 on {boxes} box(es)");
+        let sink_ok = r.drop < rapier.drop.max(0.0) + 0.002;
+        ok &= check_resting(&name, &Resting { drop: 0.0, ..r }) && sink_ok;
+        println!(
+            "    sink {:.2} mm (rapier's {:.2} mm + 2 mm allowed)",
+            r.drop * 1e3,
+            rapier.drop * 1e3
+        );
+    }
+    ok
+}
+
+/// Variant: a cube twenty times a box's mass on one box and on stacks of two and three stays
+/// (measured: Impulse 0.36 / 1.22 / 2.93 mm off the axis, ShapeMatch 0.35 / 1.80 / 3.18 mm,
+/// jitter <= 0.008 mm, the top box's <= 0.044 mm, sink 2.1 / 19.0 / 36.7 mm; rapier's own box
+/// 0.4 / 1.4 / 0.7 mm, sink 5.2 / 21.2 / 38.6 mm; with the box free in pliant's solve,
+/// `held_supports: false`: 55 / 49 mm on one box, and both fell off the stacks).
+#[test]
+fn twenty_to_one_on_boxes() {
+    let ok = twenty_to_one(1) & twenty_to_one(2) & twenty_to_one(3);
+    assert!(ok, "a body did not stay (see the numbers above)");
+}
+
+/// What a cube sliding on a stack did.
+struct SlidOn {
+    /// How far it slid relative to the top box (m).
+    slid: Real,
+    /// Its speed at the end (m/s).
+    speed: Real,
+    /// Its centre's height above the top box's top face at the end, less its half size (m).
+    height: Real,
+    /// How far the top box moved (m).
+    box_moved: Real,
+}
+
+/// A cube of half size 0.25 m and ten times a box's mass set down on the top box of a stack of
+/// two 1 x 0.5 x 1 m boxes 0.3 m off its axis, sliding at `v0` m/s towards the axis (mu 0.5
+/// everywhere); 3 s. `None`: rapier's own box of that mass.
+fn slide_on_stack(kind: Option<Kind>, v0: Real) -> SlidOn {
+    let mut w = World::new();
+    ground(&mut w.physics);
+    let box_half = Vector::new(0.5, 0.25, 0.5);
+    let box_mass = 1000.0 * 8.0 * box_half.x * box_half.y * box_half.z;
+    let mut top = None;
+    for i in 0..2 {
+        top = Some(rapier_box(
+            &mut w.physics,
+            box_half,
+            box_mass,
+            i as Real * 2.0 * box_half.y,
+        ));
+    }
+    let top = top.expect("two boxes");
+    let start = Vector::new(-0.3, 1.0 + 0.25, 0.0);
+    let mass = 10.0 * box_mass;
+    let read: Reader = match kind {
+        Some(kind) => {
+            let b = add(
+                &mut w,
+                kind,
+                Spec::new(cube(0.25), mass, Pose::from_translation(start))
+                    .friction(0.5)
+                    .linvel(Vector::new(v0, 0.0, 0.0)),
+            );
+            Box::new(move |w: &World| (b.com(w), b.linvel(w)))
+        }
+        None => {
+            let (h, _) = w.physics.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(start)
+                    .linvel(Vector::new(v0, 0.0, 0.0)),
+                ColliderBuilder::cuboid(0.25, 0.25, 0.25)
+                    .mass(mass)
+                    .friction(0.5),
+            );
+            Box::new(move |w: &World| {
+                let b = &w.physics.bodies[h];
+                (b.center_of_mass(), b.linvel())
+            })
+        }
+    };
+    let b0 = w.physics.bodies[top].translation();
+    for _ in 0..(3.0 / DT) as usize {
+        w.step();
+    }
+    let (c, v) = read(&w);
+    let b = w.physics.bodies[top].translation();
+    SlidOn {
+        slid: (c.x - b.x) - (start.x - b0.x),
+        speed: v.length(),
+        height: c.y - (b.y + box_half.y) - 0.25,
+        box_moved: (b - b0).length(),
+    }
+}
+
+/// Variant: a cube ten times a box's mass sliding at 1 m/s across the top box of a stack of two
+/// (mu 0.5: Coulomb's distance 102 mm; its drag, 0.5 of its weight, is 10/11 of what the
+/// friction under the top box can hold): it stops on the top box (speed < 0.01 m/s, within 10
+/// mm of its face) after Coulomb's distance within 10 %, and the top box moves no more than
+/// under rapier's own box of that mass plus 5 mm.
+#[test]
+#[ignore = "fails: both fall off the stack (the top box moved: Impulse 1119.6 mm, ShapeMatch 176.0 mm; \
+            rapier's own box slides 93.0 mm and the top box moves 10.3 mm): the cube sinks into the top box \
+            from the first frames and the top box is kicked sideways (with the load blend at 1/2: \
+            -0.23 m/s down after 3 frames, the top box at 0.9 m/s at frame 3); they fell off with the \
+            box free in the solve too"]
+fn ten_to_one_slides_on_a_stack() {
+    let v0: Real = 1.0;
+    let ideal = v0 * v0 / (2.0 * 0.5 * G);
+    let rapier = slide_on_stack(None, v0);
+    let show = |name: &str, r: &SlidOn| {
+        println!(
+            "  {name:<12} slid {:.1} mm ({:+.1} %), speed {:.4} m/s, height {:+.2} mm, top box moved {:.2} mm",
+            r.slid * 1e3,
+            pct(r.slid, ideal),
+            r.speed,
+            r.height * 1e3,
+            r.box_moved * 1e3
+        )
+    };
+    println!(
+        "10:1 cube sliding at {v0} m/s on a stack of two boxes (ideal {:.1} mm):",
+        ideal * 1e3
+    );
+    show("rapier box", &rapier);
+    let mut ok = true;
+    for kind in KINDS {
+        let r = slide_on_stack(Some(kind), v0);
+        show(&format!("{kind:?}"), &r);
+        ok &= r.speed < 0.01
+            && r.height.abs() < 0.01
+            && pct(r.slid, ideal).abs() < 10.0
+            && r.box_moved < rapier.box_moved + 0.005;
     }
     assert!(ok, "see the numbers above");
 }
