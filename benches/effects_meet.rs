@@ -4,9 +4,9 @@
 //!
 //! - *no self-collision*: the stage-3 time of the pipeline over the cloth's own time in it
 //!   (the surface pass must add nothing: target at most 1.02);
-//! - *self-collision, pass only*: the time of the contact passes (stage 3 less the cloth's own
-//!   step) over the cloth's own step time in the world without self-collision (target at most
-//!   1.0);
+//! - *self-collision, pass only*: the time of the cloth's self-collision pass (inside its own
+//!   step, [`ClothReport::self_collision`](pliant::cloth::ClothReport)) over the rest of the
+//!   same cloth's step, in the same frame (target at most 1.0);
 //! - *self-collision, whole*: the self-colliding cloth's stage 3 (its own substeps, one per
 //!   slice, and the passes) over the plain cloth's stage 3;
 //! - *two FEM cubes apart*: stage 3 over the two bodies' own time when their surfaces are far
@@ -16,7 +16,7 @@
 
 use std::time::Duration;
 
-use pliant::cloth::{ClothBuilder, ClothParameters};
+use pliant::cloth::{Cloth, ClothBuilder, ClothParameters};
 use pliant::fem::{FemBody, TetMesh};
 use pliant::prelude::*;
 
@@ -27,7 +27,7 @@ fn floor(w: &mut World) {
     );
 }
 
-fn cloth_world(self_collision: Option<Real>) -> World {
+fn cloth_world(self_collision: Option<Real>) -> (World, EffectHandle<Cloth>) {
     let mut w = World::new();
     floor(&mut w);
     let n = 64;
@@ -50,8 +50,8 @@ fn cloth_world(self_collision: Option<Real>) -> World {
     for (v, p) in cloth.velocities_mut().iter_mut().zip(&x) {
         v.z = 0.4 * (p.y * 12.0).sin() + 0.2 * (p.x * 7.0).cos();
     }
-    w.effects.insert(cloth);
-    w
+    let h = w.effects.insert(cloth);
+    (w, h)
 }
 
 fn fem_world() -> World {
@@ -78,8 +78,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let (frames, warmup) = (60, 10);
-    let mut plain = cloth_world(None);
-    let mut selfc = cloth_world(Some(0.008));
+    let (mut plain, _) = cloth_world(None);
+    let (mut selfc, cloth_h) = cloth_world(Some(0.008));
     let mut fem = fem_world();
     let (mut r_plain, mut r_self, mut r_fem) = (Vec::new(), Vec::new(), Vec::new());
     let (mut t_plain, mut t_pass, mut r_whole) = (Vec::new(), Vec::new(), Vec::new());
@@ -92,8 +92,9 @@ fn main() {
         }
         let cloth = own(&plain).as_secs_f64();
         r_plain.push(plain.timings().after_rigid.as_secs_f64() / cloth);
-        let pass = (selfc.timings().after_rigid.saturating_sub(own(&selfc))).as_secs_f64();
-        r_self.push(pass / cloth);
+        let report = *selfc.effects[cloth_h].report();
+        let pass = report.self_collision.time.as_secs_f64();
+        r_self.push(pass / (report.time.as_secs_f64() - pass));
         r_whole.push(
             selfc.timings().after_rigid.as_secs_f64() / plain.timings().after_rigid.as_secs_f64(),
         );
@@ -108,7 +109,7 @@ fn main() {
         median(t_plain)
     );
     println!(
-        "  64 x 64 cloth, self-collision: contact passes / cloth's step   {:.3}  (passes {:.2} ms)",
+        "  64 x 64 cloth, self-collision: its pass / the rest of its step  {:.3}  (pass {:.2} ms)",
         median(r_self),
         median(t_pass)
     );

@@ -59,13 +59,34 @@ fn intersecting_pairs(x: &[Vector], tris: &[[u32; 3]]) -> usize {
     count
 }
 
-/// A 41 x 41 cloth, 1 m square, hanging vertically with its lower edge `y0` above the floor.
-fn drop_cloth(self_collision: Option<Real>, frames: u32) -> (World, EffectHandle<Cloth>, Real) {
+/// A 41 x 41 cloth, 1 m square, hanging vertically with its lower edge 0.1 m above the floor.
+#[allow(dead_code)]
+fn drop_cloth(
+    self_collision: Option<Real>,
+    frames: u32,
+) -> (World, EffectHandle<Cloth>, Real, u32) {
+    drop_cloth_with(self_collision, frames, ClothParameters::default(), false)
+}
+
+/// [`drop_cloth`] with other parameters (`base`, its `self_collision` replaced) and, with
+/// `ball`, a fixed ball of radius 0.2 m under the cloth's middle so it folds over it.
+fn drop_cloth_with(
+    self_collision: Option<Real>,
+    frames: u32,
+    base: ClothParameters,
+    ball: bool,
+) -> (World, EffectHandle<Cloth>, Real, u32) {
     let mut w = World::new();
     w.physics.insert(
         RigidBodyBuilder::fixed(),
         ColliderBuilder::cuboid(5.0, 0.5, 5.0).translation(Vector::new(0.0, -0.5, 0.0)),
     );
+    if ball {
+        w.physics.insert(
+            RigidBodyBuilder::fixed(),
+            ColliderBuilder::ball(0.2).translation(Vector::new(0.0, 0.2, 0.1)),
+        );
+    }
     let n = 41;
     let s = 1.0 / (n - 1) as Real;
     let cloth = ClothBuilder::grid(
@@ -78,7 +99,7 @@ fn drop_cloth(self_collision: Option<Real>, frames: u32) -> (World, EffectHandle
     .total_mass(0.2)
     .parameters(ClothParameters {
         self_collision,
-        ..ClothParameters::default()
+        ..base
     })
     .build()
     .unwrap();
@@ -90,29 +111,71 @@ fn drop_cloth(self_collision: Option<Real>, frames: u32) -> (World, EffectHandle
         v.z = 0.4 * (p.y * 12.0).sin() + 0.2 * (p.x * 7.0).cos();
     }
     let h = w.effects.insert(cloth);
-    let mut max_strain: Real = 0.0;
+    let (mut max_strain, mut held): (Real, u32) = (0.0, 0);
     for _ in 0..frames {
         w.step();
         max_strain = max_strain.max(w.effects[h].report().max_strain);
+        held += w.effects[h].report().self_collision.held;
     }
-    (w, h, max_strain)
+    (w, h, max_strain, held)
 }
 
-#[test]
-#[ignore = "fails: 1238 intersecting triangle pairs after 3 s (1960 without self-collision), max strain 0.172 against 0.043 without: vertex-triangle contacts alone (no edge-edge yet) do not keep sharp folds apart and the pushes fight the bending"]
-fn cloth_dropped_vertically_folds_without_passing_through_itself() {
-    let (w, h, strain) = drop_cloth(Some(0.008), 180);
+/// Runs the drop with and without self-collision and checks the targets: no
+/// intersecting triangle pair at the end, max strain within 0.02 of the run without.
+fn check(label: &str, thickness: Real, base: ClothParameters, ball: bool) {
+    let (w, h, strain, held) = drop_cloth_with(Some(thickness), 180, base, ball);
     let c = &w.effects[h];
     let pairs = intersecting_pairs(c.positions(), c.triangles());
     let top = c.positions().iter().map(|p| p.y).fold(Real::MIN, Real::max);
-    let (w0, h0, strain0) = drop_cloth(None, 180);
+    let (w0, h0, strain0, _) = drop_cloth_with(None, 180, base, ball);
     let c0 = &w0.effects[h0];
     let pairs0 = intersecting_pairs(c0.positions(), c0.triangles());
+    let top0 = c0
+        .positions()
+        .iter()
+        .map(|p| p.y)
+        .fold(Real::MIN, Real::max);
     println!(
-        "self-collision: {pairs} intersecting triangle pairs, max strain {strain:.4}, pile top {top:.3} m, {:?}; without: {pairs0} pairs, max strain {strain0:.4}",
-        w.effects.surface_contacts()
+        "{label}: {pairs} intersecting triangle pairs, max strain {strain:.4}, top {top:.3} m, {held} substeps held, last frame {:?}; without: {pairs0} pairs, max strain {strain0:.4}, top {top0:.3} m",
+        c.report().self_collision
     );
     assert!(c.health().is_active());
-    assert_eq!(pairs, 0);
-    assert!(strain <= strain0 + 0.02, "strain {strain} vs {strain0}");
+    assert_eq!(pairs, 0, "{label}");
+    // The fail-safe of last resort (the free vertices held where they were) hides nothing.
+    assert_eq!(held, 0, "{label}: substeps held");
+    assert!(
+        strain <= strain0 + 0.02,
+        "{label}: strain {strain} vs {strain0}"
+    );
+}
+
+#[test]
+fn cloth_dropped_vertically_folds_without_passing_through_itself() {
+    check("implicit, t 8 mm", 0.008, ClothParameters::default(), false);
+}
+
+#[test]
+#[ignore = "fails: 0 intersecting pairs and max strain 0.402 (0.972 without), but only because the fail-safe held the free vertices in 161 of 180 substeps (the cloth hangs frozen, top at 0.51 m): after the impact zones converge, the check of the pairs inside zones keeps finding a collision (without that check 25 pairs intersect at 3 s)"]
+fn pbd_cloth_dropped_vertically_folds_without_passing_through_itself() {
+    let base = ClothParameters {
+        solver: pliant::cloth::ClothSolver::pbd(),
+        ..ClothParameters::default()
+    };
+    check("pbd, t 8 mm", 0.008, base, false);
+}
+
+#[test]
+#[ignore = "fails: 0 intersecting pairs, 0 substeps held, but max strain 0.750 against 0.420 without self-collision (target +0.02): collision impulses on single vertices at 3 mm"]
+fn thin_self_collision_holds() {
+    check("implicit, t 3 mm", 0.003, ClothParameters::default(), false);
+}
+
+#[test]
+fn cloth_dropped_onto_a_ball_folds_over_it_without_passing_through_itself() {
+    check(
+        "implicit on a ball, t 8 mm",
+        0.008,
+        ClothParameters::default(),
+        true,
+    );
 }

@@ -348,6 +348,7 @@ impl ClothBuilder {
             candidates: Vec::new(),
             clamps: Vec::new(),
             tethers: Default::default(),
+            self_contact: Default::default(),
             frame: None,
             sleep: crate::world::SleepState::default(),
             color: [200, 70, 60],

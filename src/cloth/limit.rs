@@ -19,13 +19,14 @@ use super::workspace::Workspace;
 use crate::math::{Real, Vector};
 
 /// `passes` Gauss–Seidel passes limiting the stretch springs to `1 + stretch` of their rest
-/// length, on `ws.delta` (`x = x~ + delta`), for the substep `h` (s). Pinned vertices
+/// length (and, with `compress`, to at least `1 - compress` of it), on `ws.delta` (`x = x~ + delta`), for the substep `h` (s). Pinned vertices
 /// (`inv_mass == 0`) do not move.
 pub(super) fn limit_strain(
     rest: &ClothRest,
     ws: &mut Workspace,
     inv_mass: &[Real],
     stretch: Real,
+    compress: Option<Real>,
     passes: u32,
     h: Real,
 ) {
@@ -56,15 +57,22 @@ pub(super) fn limit_strain(
             let d = ws.x_tilde[a] + ws.delta[a] - ws.x_tilde[b] - ws.delta[b];
             let len = d.length();
             let max = sp.rest_length * limit;
-            if len <= max {
+            let target = if len > max {
+                max
+            } else if let Some(c) = compress.filter(|&c| len < sp.rest_length * (1.0 - c)) {
+                if len <= 0.0 {
+                    continue;
+                }
+                sp.rest_length * (1.0 - c)
+            } else {
                 continue;
-            }
+            };
             let (wa, wb) = (weight(ws, a), weight(ws, b));
             let w = wa + wb;
             if w <= 0.0 {
                 continue;
             }
-            let corr = d * ((len - max) / (len * w));
+            let corr = d * ((len - target) / (len * w));
             ws.delta[a] -= corr * wa;
             ws.delta[b] += corr * wb;
             for i in [a, b] {

@@ -60,6 +60,11 @@
 //!      `thickness` from the collider's shape (parry's triangle–shape contact), by barycentric
 //!      weights, with the opposite impulse on a dynamic body.
 //!
+//!    - *self-collision* ([`ClothParameters::self_collision`], off by default): last in the
+//!      substep, the motion from the substep's start to its end is made free of
+//!      self-intersection (proximity impulses, continuous collisions, rigid impact zones; see
+//!      the parameter's docs).
+//!
 //!    Colliders are met where they were at the end of each substep (rewound from rapier's
 //!    end-of-frame pose by their velocity; with
 //!    [`ClothParameters::co_integrate`] a dynamic body's colliders also moved on by what the
@@ -128,6 +133,7 @@ mod params;
 mod pbd;
 pub mod reference;
 mod rest;
+mod self_contact;
 pub mod solve;
 mod state;
 mod step;
@@ -144,5 +150,6 @@ pub use params::{
     TriangleContacts, AUTO_SUBSTEPS_MAX,
 };
 pub use rest::{ClothRest, Spring, SpringKind, DEGENERATE_SPRING_RATIO};
+pub use self_contact::SelfCollisionReport;
 pub use solve::ImplicitReport;
 pub use state::{Cloth, ClothReport};

@@ -291,14 +291,25 @@ pub struct ClothParameters {
     /// How far (m) beyond the cloth's bounds a collider may start a frame and still be swept
     /// against it. Default `1.0` (a body at 60 m/s at 1/60 s). Cost: a larger broad-phase query.
     pub sweep_reach: Real,
-    /// Self-collision: `Some(t)` keeps any two parts of the cloth at least `t` metres apart
-    /// (a vertex from the triangles it is not a corner of), so a cloth that folds does not pass
-    /// through itself. Resolved by the pipeline's contact pass between effects' surfaces
-    /// ([`crate::coupling::resolve_surface_contacts`]), which then runs inside the frame, one
-    /// slice per substep. Keep `t` below the rest edge length (a vertex then stays clear of the
-    /// triangles of its neighbours in a flat cloth) and above the distance a vertex moves in a
-    /// substep for a crisp fold. Default `None` (off: the cloth pays nothing for it). Cost:
-    /// a hash-grid pass over the triangles and the vertices each substep.
+    /// Self-collision: `Some(t)`, the thickness `t` (m, finite, `> 0`), keeps a cloth that
+    /// folds from passing through itself. After each substep's solve and collider contacts,
+    /// the cloth's own pass (Bridson, Fedkiw and Anderson 2002) gives every vertex–triangle and
+    /// edge–edge pair closer than `t` at the substep's start an inelastic impulse with friction
+    /// ([`ContactParameters`]'s friction) that stops it approaching, then finds every pair
+    /// whose motion over the substep crosses (continuous collision detection: vertex–face and
+    /// edge–edge time of impact) and stops it with an impulse, runs the strain limit
+    /// ([`ClothParameters::stretch_limit`], here both ways: stretch and compression) so that
+    /// the impulses on single vertices do not leave their springs stretched or crushed, and
+    /// resolves what crosses after that again, with rigid impact zones as the fail-safe (the
+    /// vertices of pairs that still collide move as one rigid body over the substep). A cloth
+    /// that starts a substep free of self-intersection ends it free of self-intersection
+    /// (tested: a 41 x 41 cloth dropped into folds on the floor has no intersecting triangle
+    /// pair after 3 s). Keep `t` below the rest edge length (a flat cloth's vertices then stay
+    /// clear of their neighbours' triangles). Default `None` (off: the cloth pays nothing, and
+    /// steps bitwise as without the feature). Cost: a spatial hash of the triangles' swept
+    /// boxes, a proximity test per candidate pair, and time-of-impact tests per candidate
+    /// pair (mostly rejected by a sign test of the cubic's Bernstein coefficients), each
+    /// substep; see the `effects_meet` benchmark for the measured ratio to the cloth's step.
     pub self_collision: Option<Real>,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,

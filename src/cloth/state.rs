@@ -54,6 +54,9 @@ pub struct ClothReport {
     /// Deepest triangle overlap found before correction, `thickness - distance` (m): how far
     /// a collider's surface had come into a triangle's contact skin.
     pub max_overlap: Real,
+    /// What self-collision ([`ClothParameters::self_collision`]) did in the frame; all zero
+    /// when it is off.
+    pub self_collision: super::SelfCollisionReport,
     /// Wall time of the frame in [`Effect::after_rigid`].
     pub time: Duration,
 }
@@ -82,6 +85,7 @@ pub struct Cloth {
     pub(super) candidates: Vec<ColliderHandle>,
     pub(super) clamps: Vec<Clamp>,
     pub(super) tethers: super::tethers::Tethers,
+    pub(super) self_contact: super::self_contact::SelfContact,
     /// The frame in progress when stage 3 is cut into slices.
     pub(super) frame: Option<super::step::ClothFrame>,
     /// Asleep or awake, and for how long it has been still.
@@ -128,6 +132,7 @@ impl Cloth {
     /// non-finite value stops the cloth at the next step.
     pub fn positions_mut(&mut self) -> &mut [Vector] {
         self.sleep.wake();
+        self.self_contact.forget();
         &mut self.state.positions
     }
 
@@ -383,7 +388,7 @@ impl Effect for Cloth {
         if !self.life.is_active() {
             return None;
         }
-        let mut s = SurfaceMut::of_particles(
+        let s = SurfaceMut::of_particles(
             &mut self.state,
             self.life.saved(),
             &self.inv_mass,
@@ -391,8 +396,6 @@ impl Effect for Cloth {
             self.params.contact.thickness,
             self.params.contact.material.friction,
         );
-        s.self_contact = self.params.self_collision.is_some();
-        s.self_thickness = self.params.self_collision.unwrap_or(0.0);
         Some(s)
     }
 

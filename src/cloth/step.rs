@@ -21,7 +21,7 @@ const DIVERGED: f64 = 4.0;
 
 /// Gauss–Seidel passes of [`ClothParameters::stretch_limit`](super::ClothParameters::stretch_limit)
 /// per implicit substep.
-const STRAIN_PASSES: u32 = 4;
+pub(super) const STRAIN_PASSES: u32 = 4;
 
 impl Cloth {
     /// The substeps of a frame of `dt` (s), by
@@ -199,6 +199,9 @@ impl Cloth {
         let mut shifts = std::mem::take(&mut self.shifts);
         for s in slice.range(substeps) {
             let lag = (substeps - 1 - s) as Real * h;
+            if p.self_collision.is_some() {
+                self.self_contact.begin(&self.state.positions);
+            }
             for r in 0..inner {
                 let k = s * inner + r;
                 if p.co_integrate {
@@ -221,6 +224,11 @@ impl Cloth {
             }
             if !p.co_integrate {
                 self.contacts(ctx, report, h, lag);
+            }
+            // Self-collision once per contact substep, last (after the collider contacts), on
+            // the substep's whole motion, so it ends free of self-intersections.
+            if p.self_collision.is_some() {
+                self.resolve_self_collision(h, &mut report.self_collision);
             }
         }
         self.shifts = shifts;
@@ -449,6 +457,7 @@ impl Cloth {
                 &mut self.ws,
                 &self.inv_mass,
                 stretch,
+                None,
                 STRAIN_PASSES,
                 h,
             );

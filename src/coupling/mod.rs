@@ -230,6 +230,8 @@ mod surface_grid;
 mod surfaces;
 
 pub(crate) use mass_split::MassSplit;
+#[cfg(feature = "cloth")]
+pub(crate) use surface_grid::closest_on_triangle;
 
 pub use particles::{
     particle_candidates, resolve_particle_contacts, resolve_particle_contacts_at,

@@ -19,7 +19,7 @@ pub(super) struct Contact {
 
 /// Closest point of triangle `t` to `p`: the barycentric weights (Ericson, "Real-Time
 /// Collision Detection", 5.1.5).
-pub(super) fn closest_on_triangle(p: Vector, t: [Vector; 3]) -> [Real; 3] {
+pub(crate) fn closest_on_triangle(p: Vector, t: [Vector; 3]) -> [Real; 3] {
     let [a, b, c] = t;
     let (ab, ac, ap) = (b - a, c - a, p - a);
     let (d1, d2) = (ab.dot(ap), ac.dot(ap));

@@ -1,6 +1,9 @@
 //! Contacts between the surfaces effects publish ([`Effect::surface`](crate::Effect::surface)):
 //! one effect's vertices against another's triangles (cloth against a FEM body, two FEM
-//! bodies), and a cloth against itself, resolved with equal and opposite impulses.
+//! bodies), and a surface against itself when it asks for it ([`SurfaceMut::self_contact`]),
+//! resolved with equal and opposite impulses. (A cloth's self-collision does not come here: it
+//! runs inside the cloth's substeps, see
+//! [`ClothParameters::self_collision`](crate::cloth::ClothParameters::self_collision).)
 //!
 //! After each slice of stage 3 in which published surfaces are near each other (see
 //! [the coupling layer](crate::coupling#effects-against-effects)), the pipeline collects the
