@@ -21,6 +21,7 @@ use crate::par::{self, Grain};
 const BIG: usize = 512;
 /// Queries per task of the broad phase.
 const CHUNK: usize = 128;
+const CELL: Real = 1.5;
 
 /// The candidate pairs of a substep, in a fixed order (vertex–triangle by vertex, then
 /// edge–edge by first edge), and the ends they were found with.
@@ -31,6 +32,10 @@ pub(super) struct Candidates {
     x1: Vec<Vector>,
     /// How far (m) an end may move from `x1` before the pairs must be found again.
     slack: Real,
+    /// Whether the pairs were found around `x1` ([`Candidates::find`]'s `around`): they then
+    /// hold for any motion that keeps every vertex within the slack of `x1`, over any
+    /// number of substeps.
+    pub around: bool,
     /// Scratch: the vertices', triangles' and edges' boxes and the triangles' hash.
     vbox: Vec<(Vector, Vector)>,
     tbox: Vec<(Vector, Vector)>,
@@ -231,17 +236,30 @@ pub(super) struct Features<'a> {
 impl Candidates {
     /// The pairs of the motion from `f.x0` to `f.x1` that are closer than the thickness at
     /// the start or may come within `f.eps` on the way, with ends free to move by `slack` (m).
-    pub(super) fn find(&mut self, f: &Features<'_>, slack: Real) {
+    ///
+    /// With `around`, the pairs are instead every pair closer than the thickness, the
+    /// tolerance and twice the slack at `f.x1` (which `f.x0` must be within the slack of):
+    /// they then hold while every vertex stays within the slack of `f.x1`, for this substep
+    /// and the next ones (a cloth at rest or moving slowly searches once in many substeps).
+    pub(super) fn find(&mut self, f: &Features<'_>, slack: Real, around: bool) {
         self.searches += 1;
         let (x0, x1, inv_mass) = (f.x0, f.x1, f.inv_mass);
         let edges = &f.topology.edges;
-        let grow = Vector::splat((0.5 * f.thickness).max(slack + 0.5 * f.eps));
+        let grow = if around {
+            Vector::splat(0.5 * (f.thickness + f.eps) + slack)
+        } else {
+            Vector::splat((0.5 * f.thickness).max(slack + 0.5 * f.eps))
+        };
         self.vbox.clear();
-        self.vbox.extend(
-            x0.iter()
-                .zip(x1)
-                .map(|(a, b)| (a.min(*b) - grow, a.max(*b) + grow)),
-        );
+        if around {
+            self.vbox.extend(x1.iter().map(|b| (*b - grow, *b + grow)));
+        } else {
+            self.vbox.extend(
+                x0.iter()
+                    .zip(x1)
+                    .map(|(a, b)| (a.min(*b) - grow, a.max(*b) + grow)),
+            );
+        }
         let vbox = &self.vbox;
         let union = |v: &[u32]| {
             v.iter().fold(
@@ -258,7 +276,7 @@ impl Candidates {
             .iter()
             .map(|e| (x1[e[0] as usize] - x1[e[1] as usize]).length())
             .sum();
-        let cell = (length / edges.len().max(1) as Real)
+        let cell = (CELL * length / edges.len().max(1) as Real)
             .max(4.0 * grow.x)
             .max(1e-6);
         self.tris.rebuild(&self.tbox, cell);
@@ -274,6 +292,13 @@ impl Candidates {
                 return false;
             }
             let idx = v.map(|i| i as usize);
+            if around {
+                // Every point of either feature stays within the slack of where it is at
+                // `x1`, so the distance falls by at most twice the slack.
+                let p = idx.map(|i| x1[i] - x1[idx[0]]);
+                let d = closest(kind, p).1.length();
+                return d < (t + eps + 2.0 * slack) * 1.01 + 1e-6;
+            }
             let p = idx.map(|i| x0[i] - x0[idx[0]]);
             let d0 = closest(kind, p).1.length();
             if d0 < t {
@@ -349,6 +374,7 @@ impl Candidates {
         self.x1.clear();
         self.x1.extend_from_slice(x1);
         self.slack = slack;
+        self.around = around;
     }
 
     /// Whether the pairs still hold every pair that can come within the tolerance on the way

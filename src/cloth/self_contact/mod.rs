@@ -66,7 +66,8 @@ const TOLERANCE: Real = 0.01;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SelfCollisionReport {
-    /// Candidate pairs from the broad phase (its first search in each substep).
+    /// Candidate pairs at the start of each substep's pass (found then, or kept from the
+    /// last pass when no vertex has moved far since).
     pub candidates: usize,
     /// Broad-phase searches (one per substep, and one more each time impulses moved a
     /// vertex's end farther than the search allowed for).
@@ -209,7 +210,12 @@ impl SelfContact {
             all: true,
             before: Vec::new(),
         };
-        search.find(m, x);
+        // The pairs of the last pass hold if they were found around positions both ends of
+        // this motion are still near.
+        if !(search.cand.around && search.cand.holds(m.x0) && search.cand.holds(x)) {
+            search.find(m, x);
+        }
+        search.all = true;
         report.candidates += search.cand.pairs.len();
         // Proximity at the start positions.
         let cand = &search.cand;
@@ -219,9 +225,11 @@ impl SelfContact {
             proximity(p.kind, a, b, t).map(|c| (k, c))
         });
         report.proximities += near.len();
+        // The strain limit runs after collision impulses only (after the proximity impulses
+        // too it raised the ball test's max strain from 0.317 to 0.481).
         let mut moved = false;
         for (k, c) in &near {
-            moved |= apply(
+            apply(
                 m,
                 x,
                 &search.cand.pairs[*k],
@@ -338,7 +346,13 @@ impl Search<'_> {
             thickness: m.thickness,
             eps: TOLERANCE * m.thickness,
         };
-        self.cand.find(&f, SLACK * m.thickness);
+        // Around the end when the motion is small (it then starts within the slack of it).
+        let slack = SLACK * m.thickness;
+        let around =
+            m.x0.iter()
+                .zip(x)
+                .all(|(a, b)| (*a - *b).length_squared() <= 0.25 * slack * slack);
+        self.cand.find(&f, slack, around);
         self.all = true;
     }
 
