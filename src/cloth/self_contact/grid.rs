@@ -22,6 +22,8 @@ const BIG: usize = 512;
 /// Queries per task of the broad phase.
 const CHUNK: usize = 128;
 const CELL: Real = 1.5;
+/// A local update runs while fewer than one vertex in this many moved beyond the slack.
+const LOCAL: usize = 8;
 
 /// The candidate pairs of a substep, in a fixed order (vertex–triangle by vertex, then
 /// edge–edge by first edge), and the ends they were found with.
@@ -42,8 +44,13 @@ pub(super) struct Candidates {
     ebox: Vec<(Vector, Vector)>,
     u: Vec<Vector>,
     tris: BoxHash,
-    /// Searches run (for the report).
+    /// The triangles whose boxes in `tris` are out of date (moved since the search), as
+    /// flags and in order.
+    stale: Vec<bool>,
+    stale_list: Vec<u32>,
+    /// Searches and local updates run (for the report).
     pub searches: usize,
+    pub updates: usize,
 }
 
 /// A dense spatial hash of boxes: `start[h]..start[h + 1]` of `items` are the boxes of the
@@ -196,14 +203,24 @@ pub(super) struct Topology {
     pub edges: Vec<[u32; 2]>,
     start: Vec<u32>,
     owned: Vec<u32>,
+    /// Per triangle, bit `k`: it owns the vertex `t[k]` (the first triangle it appears in).
+    vertices: Vec<u8>,
 }
 
 impl Topology {
     pub(super) fn new(triangles: &[[u32; 3]]) -> Topology {
         let mut seen = std::collections::HashSet::new();
+        let mut vseen = std::collections::HashSet::new();
         let mut top = Topology::default();
         top.start.push(0);
         for t in triangles {
+            let mut bits = 0u8;
+            for k in 0..3 {
+                if vseen.insert(t[k]) {
+                    bits |= 1 << k;
+                }
+            }
+            top.vertices.push(bits);
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
                 if seen.insert((a.min(b), a.max(b))) {
@@ -233,7 +250,151 @@ pub(super) struct Features<'a> {
     pub eps: Real,
 }
 
+/// What the pair generator reads (see [`Candidates::find`]).
+struct Scan<'a> {
+    x0: &'a [Vector],
+    /// The ends the pairs are found with.
+    x1: &'a [Vector],
+    /// `x1 - x0`.
+    u: &'a [Vector],
+    inv_mass: &'a [Real],
+    triangles: &'a [[u32; 3]],
+    top: &'a Topology,
+    vbox: &'a [(Vector, Vector)],
+    tbox: &'a [(Vector, Vector)],
+    ebox: &'a [(Vector, Vector)],
+    thickness: Real,
+    eps: Real,
+    slack: Real,
+    around: bool,
+}
+
+fn meets((l, h): (Vector, Vector), (bl, bh): (Vector, Vector)) -> bool {
+    l.cmple(bh).all() && bl.cmple(h).all()
+}
+
+impl Scan<'_> {
+    /// The exact filter. Found for a substep: with every end within the slack of `x1`,
+    /// vertex `i` moves relative to the pair's first vertex by at most `|u_i - u_0| + 2
+    /// slack`, so a pair farther apart at the start than those motions allow cannot touch
+    /// (and one closer than the thickness there is a proximity). Found around `x1`: every
+    /// point of either feature stays within the slack of where it is at `x1`, so the distance
+    /// falls by at most twice the slack.
+    fn keep(&self, kind: Kind, v: [u32; 4]) -> bool {
+        if !v.iter().any(|&i| self.inv_mass[i as usize] > 0.0) {
+            return false;
+        }
+        let idx = v.map(|i| i as usize);
+        let (t, eps, slack) = (self.thickness, self.eps, self.slack);
+        if self.around {
+            let p = idx.map(|i| self.x1[i] - self.x1[idx[0]]);
+            let d = closest(kind, p).1.length();
+            return d < (t + eps + 2.0 * slack) * 1.01 + 1e-6;
+        }
+        let p = idx.map(|i| self.x0[i] - self.x0[idx[0]]);
+        let d0 = closest(kind, p).1.length();
+        if d0 < t {
+            return true;
+        }
+        let u = self.u;
+        let r = |k: usize| (u[idx[k]] - u[idx[0]]).length() + 2.0 * slack;
+        let reach = match kind {
+            Kind::VertexFace => r(1).max(r(2)).max(r(3)),
+            Kind::EdgeEdge => r(1) + r(2).max(r(3)),
+        };
+        // A hundredth more, and a micrometre, for rounding.
+        d0 < (eps + reach) * 1.01 + 1e-6
+    }
+
+    /// The pairs of the triangles `a` and `b` (whose boxes meet): the vertices each owns
+    /// against the other, and the edges each owns against the other's; with `only`, just
+    /// the pairs with a vertex it marks.
+    fn pairs_of(&self, a: usize, b: usize, only: Option<&[bool]>, out: &mut Vec<Pair>) {
+        let (ta, tb) = (self.triangles[a], self.triangles[b]);
+        let wanted = |v: &[u32; 4]| only.is_none_or(|m| v.iter().any(|&i| m[i as usize]));
+        for (s, bits, face, fb) in [
+            (ta, self.top.vertices[a], tb, self.tbox[b]),
+            (tb, self.top.vertices[b], ta, self.tbox[a]),
+        ] {
+            for (k, &v) in s.iter().enumerate() {
+                if bits & (1 << k) == 0 || face.contains(&v) || !meets(self.vbox[v as usize], fb) {
+                    continue;
+                }
+                let pv = [v, face[0], face[1], face[2]];
+                if wanted(&pv) && self.keep(Kind::VertexFace, pv) {
+                    out.push(Pair {
+                        kind: Kind::VertexFace,
+                        v: pv,
+                    });
+                }
+            }
+        }
+        let edges = &self.top.edges;
+        for &ea in self.top.owned(a) {
+            let (ia, eab) = (ea as usize, edges[ea as usize]);
+            for &eb in self.top.owned(b) {
+                let (ib, ebb) = (eb as usize, edges[eb as usize]);
+                if ebb.contains(&eab[0])
+                    || ebb.contains(&eab[1])
+                    || !meets(self.ebox[ia], self.ebox[ib])
+                {
+                    continue;
+                }
+                let pv = [eab[0], eab[1], ebb[0], ebb[1]];
+                if wanted(&pv) && self.keep(Kind::EdgeEdge, pv) {
+                    out.push(Pair {
+                        kind: Kind::EdgeEdge,
+                        v: pv,
+                    });
+                }
+            }
+        }
+    }
+}
+
 impl Candidates {
+    fn grow(f: &Features<'_>, slack: Real, around: bool) -> Real {
+        if around {
+            0.5 * (f.thickness + f.eps) + slack
+        } else {
+            (0.5 * f.thickness).max(slack + 0.5 * f.eps)
+        }
+    }
+
+    fn vertex_box(&self, x0: Vector, x1: Vector, g: Real) -> (Vector, Vector) {
+        let g = Vector::splat(g);
+        if self.around {
+            (x1 - g, x1 + g)
+        } else {
+            (x0.min(x1) - g, x0.max(x1) + g)
+        }
+    }
+
+    fn union(vbox: &[(Vector, Vector)], v: &[u32]) -> (Vector, Vector) {
+        v.iter().fold(
+            (Vector::splat(Real::MAX), Vector::splat(Real::MIN)),
+            |(l, h), &i| (l.min(vbox[i as usize].0), h.max(vbox[i as usize].1)),
+        )
+    }
+
+    fn scan<'a>(&'a self, f: &Features<'a>) -> Scan<'a> {
+        Scan {
+            x0: f.x0,
+            x1: &self.x1,
+            u: &self.u,
+            inv_mass: f.inv_mass,
+            triangles: f.triangles,
+            top: f.topology,
+            vbox: &self.vbox,
+            tbox: &self.tbox,
+            ebox: &self.ebox,
+            thickness: f.thickness,
+            eps: f.eps,
+            slack: self.slack,
+            around: self.around,
+        }
+    }
+
     /// The pairs of the motion from `f.x0` to `f.x1` that are closer than the thickness at
     /// the start or may come within `f.eps` on the way, with ends free to move by `slack` (m).
     ///
@@ -241,140 +402,139 @@ impl Candidates {
     /// tolerance and twice the slack at `f.x1` (which `f.x0` must be within the slack of):
     /// they then hold while every vertex stays within the slack of `f.x1`, for this substep
     /// and the next ones (a cloth at rest or moving slowly searches once in many substeps).
+    ///
+    /// Every triangle's box is tested against the hash of the triangles' boxes: for each
+    /// pair of triangles whose boxes meet (once, from the lower index), the vertices each
+    /// owns against the other, and the edges each owns against the other's (a vertex's and an
+    /// edge's box lie inside the box of the triangle that owns it, so no pair is missed).
     pub(super) fn find(&mut self, f: &Features<'_>, slack: Real, around: bool) {
         self.searches += 1;
-        let (x0, x1, inv_mass) = (f.x0, f.x1, f.inv_mass);
+        let (x0, x1) = (f.x0, f.x1);
+        self.slack = slack;
+        self.around = around;
+        self.x1.clear();
+        self.x1.extend_from_slice(x1);
+        self.u.clear();
+        self.u.extend(x0.iter().zip(x1).map(|(a, b)| *b - *a));
         let edges = &f.topology.edges;
-        let grow = if around {
-            Vector::splat(0.5 * (f.thickness + f.eps) + slack)
-        } else {
-            Vector::splat((0.5 * f.thickness).max(slack + 0.5 * f.eps))
-        };
-        self.vbox.clear();
-        if around {
-            self.vbox.extend(x1.iter().map(|b| (*b - grow, *b + grow)));
-        } else {
-            self.vbox.extend(
-                x0.iter()
-                    .zip(x1)
-                    .map(|(a, b)| (a.min(*b) - grow, a.max(*b) + grow)),
-            );
-        }
-        let vbox = &self.vbox;
-        let union = |v: &[u32]| {
-            v.iter().fold(
-                (Vector::splat(Real::MAX), Vector::splat(Real::MIN)),
-                |(l, h), &i| (l.min(vbox[i as usize].0), h.max(vbox[i as usize].1)),
-            )
-        };
+        let g = Self::grow(f, slack, around);
+        let vbox: Vec<(Vector, Vector)> = x0
+            .iter()
+            .zip(x1)
+            .map(|(a, b)| self.vertex_box(*a, *b, g))
+            .collect();
+        self.vbox = vbox;
         self.tbox.clear();
-        self.tbox.extend(f.triangles.iter().map(|t| union(t)));
+        self.tbox
+            .extend(f.triangles.iter().map(|t| Self::union(&self.vbox, t)));
         self.ebox.clear();
-        self.ebox.extend(edges.iter().map(|e| union(e)));
-        // Cell: the mean edge length, at least twice the margin.
+        self.ebox
+            .extend(edges.iter().map(|e| Self::union(&self.vbox, e)));
+        // Cell: 1.5 times the mean edge length (measured best), at least twice the margin.
         let length: Real = edges
             .iter()
             .map(|e| (x1[e[0] as usize] - x1[e[1] as usize]).length())
             .sum();
         let cell = (CELL * length / edges.len().max(1) as Real)
-            .max(4.0 * grow.x)
+            .max(4.0 * g)
             .max(1e-6);
         self.tris.rebuild(&self.tbox, cell);
-        // The exact filter: with every end within `slack` of `x1`, vertex `i` moves relative
-        // to the pair's first vertex by at most `|u_i - u_0| + 2 slack` (`u = x1 - x0`), so a
-        // pair farther apart at the start than those motions allow cannot touch.
-        self.u.clear();
-        self.u.extend(x0.iter().zip(x1).map(|(a, b)| *b - *a));
-        let u = &self.u;
-        let (t, eps) = (f.thickness, f.eps);
-        let keep = |kind: Kind, v: [u32; 4]| -> bool {
-            if !v.iter().any(|&i| inv_mass[i as usize] > 0.0) {
-                return false;
-            }
-            let idx = v.map(|i| i as usize);
-            if around {
-                // Every point of either feature stays within the slack of where it is at
-                // `x1`, so the distance falls by at most twice the slack.
-                let p = idx.map(|i| x1[i] - x1[idx[0]]);
-                let d = closest(kind, p).1.length();
-                return d < (t + eps + 2.0 * slack) * 1.01 + 1e-6;
-            }
-            let p = idx.map(|i| x0[i] - x0[idx[0]]);
-            let d0 = closest(kind, p).1.length();
-            if d0 < t {
-                return true;
-            }
-            let r = |k: usize| (u[idx[k]] - u[idx[0]]).length() + 2.0 * slack;
-            let reach = match kind {
-                Kind::VertexFace => r(1).max(r(2)).max(r(3)),
-                Kind::EdgeEdge => r(1) + r(2).max(r(3)),
-            };
-            // A hundredth more, and a micrometre, for rounding.
-            d0 < (eps + reach) * 1.01 + 1e-6
-        };
-        let (tris, tbox, ebox) = (&self.tris, &self.tbox, &self.ebox);
-        let n = x0.len();
-        let vf = par::filter_map(Grain::CHUNK, n.div_ceil(CHUNK), |chunk| {
+        self.stale.clear();
+        self.stale.resize(f.triangles.len(), false);
+        self.stale_list.clear();
+        let scan = self.scan(f);
+        let tris = &self.tris;
+        let nt = f.triangles.len();
+        let found = par::filter_map(Grain::CHUNK, nt.div_ceil(CHUNK), |chunk| {
             let mut out = Vec::new();
-            for v in chunk * CHUNK..n.min((chunk + 1) * CHUNK) {
-                let (lo, hi) = vbox[v];
-                let v = v as u32;
-                tris.for_each(tbox, lo, hi, |k| {
-                    let tr = f.triangles[k as usize];
-                    if tr.contains(&v) {
-                        return;
-                    }
-                    let pv = [v, tr[0], tr[1], tr[2]];
-                    if keep(Kind::VertexFace, pv) {
-                        out.push(Pair {
-                            kind: Kind::VertexFace,
-                            v: pv,
-                        });
-                    }
-                });
-            }
-            (!out.is_empty()).then_some(out)
-        });
-        // Edges against edges: each edge's box against the triangles' hash, then the edges
-        // the triangles found own (an edge's box lies inside its triangle's).
-        let m = edges.len();
-        let ee = par::filter_map(Grain::CHUNK, m.div_ceil(CHUNK), |chunk| {
-            let mut out = Vec::new();
-            for a in chunk * CHUNK..m.min((chunk + 1) * CHUNK) {
-                let (lo, hi) = ebox[a];
-                let ea = edges[a];
-                tris.for_each(tbox, lo, hi, |k| {
-                    for &b in f.topology.owned(k as usize) {
-                        if (b as usize) <= a {
-                            continue;
-                        }
-                        let eb = edges[b as usize];
-                        if eb.contains(&ea[0]) || eb.contains(&ea[1]) {
-                            continue;
-                        }
-                        let (blo, bhi) = ebox[b as usize];
-                        if !(lo.cmple(bhi).all() && blo.cmple(hi).all()) {
-                            continue;
-                        }
-                        let pv = [ea[0], ea[1], eb[0], eb[1]];
-                        if keep(Kind::EdgeEdge, pv) {
-                            out.push(Pair {
-                                kind: Kind::EdgeEdge,
-                                v: pv,
-                            });
-                        }
+            for a in chunk * CHUNK..nt.min((chunk + 1) * CHUNK) {
+                let (lo, hi) = scan.tbox[a];
+                tris.for_each(scan.tbox, lo, hi, |b| {
+                    if b as usize > a {
+                        scan.pairs_of(a, b as usize, None, &mut out);
                     }
                 });
             }
             (!out.is_empty()).then_some(out)
         });
         self.pairs.clear();
-        self.pairs.extend(vf.into_iter().flatten());
-        self.pairs.extend(ee.into_iter().flatten());
-        self.x1.clear();
-        self.x1.extend_from_slice(x1);
-        self.slack = slack;
-        self.around = around;
+        self.pairs.extend(found.into_iter().flatten());
+    }
+
+    /// Brings the pairs up to date with the ends `f.x1` when few vertices moved beyond the
+    /// slack (a search otherwise, or when the pairs were found around the ends): the pairs
+    /// with a vertex that moved are dropped and found again, from the triangles with such a
+    /// vertex, against the hash (for the triangles whose boxes it holds are still valid) and
+    /// against a small hash of the triangles whose boxes changed since the search.
+    pub(super) fn update(&mut self, f: &Features<'_>) {
+        let s2 = self.slack * self.slack;
+        let moved: Vec<bool> =
+            f.x1.iter()
+                .zip(&self.x1)
+                .map(|(a, b)| (*a - *b).length_squared() > s2)
+                .collect();
+        let count = moved.iter().filter(|&&m| m).count();
+        if self.around || self.x1.len() != f.x1.len() || count * LOCAL > f.x1.len() {
+            let (slack, around) = (self.slack, false);
+            self.find(f, slack, around);
+            return;
+        }
+        self.updates += 1;
+        let g = Self::grow(f, self.slack, false);
+        for i in (0..moved.len()).filter(|&i| moved[i]) {
+            self.x1[i] = f.x1[i];
+            self.u[i] = f.x1[i] - f.x0[i];
+            self.vbox[i] = self.vertex_box(f.x0[i], f.x1[i], g);
+        }
+        let affected: Vec<u32> = (0..f.triangles.len() as u32)
+            .filter(|&t| f.triangles[t as usize].iter().any(|&i| moved[i as usize]))
+            .collect();
+        for &t in &affected {
+            let t = t as usize;
+            self.tbox[t] = Self::union(&self.vbox, &f.triangles[t]);
+            for &e in f.topology.owned(t) {
+                self.ebox[e as usize] = Self::union(&self.vbox, &f.topology.edges[e as usize]);
+            }
+            if !std::mem::replace(&mut self.stale[t], true) {
+                self.stale_list.push(t as u32);
+            }
+        }
+        // Edges owned by an unaffected triangle but with a moved end cannot exist (an edge's
+        // ends are corners of its owner), so the boxes above are all that changed.
+        self.pairs
+            .retain(|p| !p.v.iter().any(|&i| moved[i as usize]));
+        let stale_boxes: Vec<(Vector, Vector)> = self
+            .stale_list
+            .iter()
+            .map(|&t| self.tbox[t as usize])
+            .collect();
+        let mut local = BoxHash::default();
+        local.rebuild(&stale_boxes, 1.0 / self.tris.inv);
+        let scan = self.scan(f);
+        let (tris, stale, list) = (&self.tris, &self.stale, &self.stale_list);
+        let is_affected = |t: usize| f.triangles[t].iter().any(|&i| moved[i as usize]);
+        let found = par::filter_map(Grain::CHUNK, affected.len().div_ceil(CHUNK), |chunk| {
+            let mut out = Vec::new();
+            for &a in &affected[chunk * CHUNK..affected.len().min((chunk + 1) * CHUNK)] {
+                let a = a as usize;
+                let (lo, hi) = scan.tbox[a];
+                // Triangles whose boxes in the hash are valid.
+                tris.for_each(scan.tbox, lo, hi, |b| {
+                    if !stale[b as usize] {
+                        scan.pairs_of(a, b as usize, Some(&moved), &mut out);
+                    }
+                });
+                // The others, with their boxes now; two affected ones from the lower index.
+                local.for_each(&stale_boxes, lo, hi, |k| {
+                    let b = list[k as usize] as usize;
+                    if b != a && (b > a || !is_affected(b)) {
+                        scan.pairs_of(a, b, Some(&moved), &mut out);
+                    }
+                });
+            }
+            (!out.is_empty()).then_some(out)
+        });
+        self.pairs.extend(found.into_iter().flatten());
     }
 
     /// Whether the pairs still hold every pair that can come within the tolerance on the way

@@ -69,9 +69,14 @@ pub struct SelfCollisionReport {
     /// Candidate pairs at the start of each substep's pass (found then, or kept from the
     /// last pass when no vertex has moved far since).
     pub candidates: usize,
-    /// Broad-phase searches (one per substep, and one more each time impulses moved a
-    /// vertex's end farther than the search allowed for).
+    /// Broad-phase searches (one per substep at most, none when the pairs of the last one
+    /// still hold, and one more each time impulses moved many vertices farther than the
+    /// search allowed for).
     pub searches: usize,
+    /// Local updates of the broad phase's pairs (instead of a search, when impulses moved
+    /// fewer than one vertex in eight beyond what the search allowed for: only the pairs of
+    /// the triangles with such a vertex are found again).
+    pub updates: usize,
     /// Pairs closer than the thickness at a substep's start (proximity impulses).
     pub proximities: usize,
     /// Continuous collisions answered with an impulse.
@@ -312,7 +317,9 @@ impl SelfContact {
         self.end.clear();
         self.end.extend_from_slice(x);
         report.searches += search.cand.searches;
+        report.updates += search.cand.updates;
         search.cand.searches = 0;
+        search.cand.updates = 0;
         self.cand = search.cand;
         report.time += start.elapsed();
     }
@@ -379,7 +386,17 @@ impl Search<'_> {
         eps: Real,
     ) -> Vec<(usize, Touch)> {
         if !self.cand.holds(x) {
-            self.find(m, x);
+            let f = Features {
+                x0: m.x0,
+                x1: x,
+                inv_mass: m.inv_mass,
+                triangles: m.triangles,
+                topology: self.topology,
+                thickness: m.thickness,
+                eps: TOLERANCE * m.thickness,
+            };
+            self.cand.update(&f);
+            self.all = true;
         }
         let (cand, dirty, all) = (&self.cand, &self.dirty, self.all);
         let hits: Vec<(usize, Touch)> = par::filter_map(Grain::ELEMENT, cand.pairs.len(), |k| {
