@@ -61,9 +61,9 @@
 //!      weights, with the opposite impulse on a dynamic body.
 //!
 //!    - *self-collision* ([`ClothParameters::self_collision`], off by default): last in the
-//!      substep, the motion from the substep's start to its end is made free of
-//!      self-intersection (proximity impulses, continuous collisions, rigid impact zones; see
-//!      the parameter's docs).
+//!      contact substep, the motion from where the last such pass left the cloth to the
+//!      substep's end is made free of self-intersection (proximity impulses, continuous
+//!      collisions, rigid impact zones; see the parameter's docs).
 //!
 //!    Colliders are met where they were at the end of each substep (rewound from rapier's
 //!    end-of-frame pose by their velocity; with

@@ -1,17 +1,19 @@
-//! The broad phase of cloth self-contact, per feature: every vertex's motion over the substep
-//! as a box (its start and end, grown by a margin); a dense spatial hash of the triangles'
-//! boxes queried with each vertex's box (vertex–triangle pairs) and one of the edges' boxes
-//! queried with each edge's box (edge–edge pairs); each pair reported once (in the cell that
-//! holds the low corner of the two boxes' overlap), pairs sharing a vertex and pairs of
-//! pinned vertices only skipped. Then an exact filter: a pair is kept only if its features
-//! are closer than the thickness at the substep's start (a proximity) or could come within
-//! the contact tolerance on the way, by a bound on the distance its vertices move relative to
-//! one another (most pairs of a flat or gently curved cloth are neither: their boxes meet
-//! only at a shared neighbour's corner).
+//! The broad phase of cloth self-contact: every vertex's motion over the substep as a box
+//! (its start and end, grown by a margin), a dense spatial hash of the triangles' boxes (the
+//! union of their vertices'), and one query per triangle: for each pair of triangles whose
+//! boxes meet (each reported once, from the cell that holds the low corner of the boxes'
+//! overlap), the vertices and edges each owns (a vertex or an edge is owned by the first
+//! triangle it appears in) against the other's triangle and owned edges, pairs sharing a
+//! vertex and pairs of pinned vertices only skipped. Then an exact filter: a pair is kept
+//! only if its features are closer than the thickness at the substep's start (a proximity)
+//! or could come within the contact tolerance on the way, by a bound on the distance its
+//! vertices move relative to one another (most pairs of a smooth sheet are neither: their
+//! boxes meet only where the triangles are neighbours).
 //!
-//! The pairs stay valid while every vertex's end stays within [`Candidates::slack`] of the end
-//! it was found with ([`Candidates::holds`]): the boxes and the bound include that slack, so
-//! impulses that move the ends a little do not need a new search.
+//! The pairs stay valid while every vertex's end stays within [`Candidates::holds`]'s slack
+//! of the end it was found with: the boxes and the bound include that slack, so impulses
+//! that move the ends a little do not need a new search, and [`Candidates::update`] finds
+//! again only the pairs of the triangles whose vertices moved farther.
 
 use super::ccd::{closest, Kind, Pair};
 use crate::math::{Real, Vector};
@@ -215,8 +217,8 @@ impl Topology {
         top.start.push(0);
         for t in triangles {
             let mut bits = 0u8;
-            for k in 0..3 {
-                if vseen.insert(t[k]) {
+            for (k, &v) in t.iter().enumerate() {
+                if vseen.insert(v) {
                     bits |= 1 << k;
                 }
             }

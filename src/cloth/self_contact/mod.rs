@@ -1,11 +1,22 @@
-//! Cloth self-collision ([`ClothParameters::self_collision`](super::ClothParameters)): after
-//! each substep's solve and collider contacts, the motion of every vertex from the substep's
-//! start `x0` (free of self-intersection) to its end `x1` is made free of self-intersection,
-//! following Bridson, Fedkiw and Anderson 2002 ("Robust treatment of collisions, contact and
-//! friction for cloth animation"):
+//! Cloth self-collision ([`ClothParameters::self_collision`](super::ClothParameters)): once
+//! per contact substep, after its solver steps and collider contacts, the motion of every
+//! vertex from `x0` (where the last pass left it, free of self-intersection; the substep's
+//! start on the first pass or after the positions were set by hand) to its end `x1` is made
+//! free of self-intersection, following Bridson, Fedkiw and Anderson 2002 ("Robust treatment
+//! of collisions, contact and friction for cloth animation"). Starting from the last pass's
+//! end rather than the substep's start puts whatever moved the cloth in between (the
+//! pipeline's contacts with other effects, between slices of the frame) into the motion
+//! checked: without it a FEM cube landing on a self-colliding cloth pushed layers through
+//! each other unseen, and the pass then fought the tangle with tens of thousands of impacts
+//! per frame.
 //!
-//! 1. **Broad phase** ([`grid`]): vertex–triangle and edge–edge pairs whose motion boxes,
-//!    grown by the thickness, meet (pairs sharing a vertex skipped).
+//! 1. **Broad phase** ([`grid`]): vertex–triangle and edge–edge pairs whose motion boxes
+//!    meet (pairs sharing a vertex skipped), kept only if an exact distance test says they
+//!    are closer than the thickness at `x0` or may touch on the way (most pairs of a smooth
+//!    sheet are neither). The pairs stay valid while impulses move each end by less than
+//!    [`SLACK`] thicknesses; beyond that a local update finds again only the pairs of the
+//!    triangles that moved. When the whole motion is that small, the pairs are found around
+//!    the end instead and kept for the next substeps while the cloth stays near it.
 //! 2. **Proximity** at `x0`: every pair closer than the thickness `t` whose relative normal
 //!    motion over the substep would not open the gap by a tenth of its overlap gets an
 //!    inelastic impulse that does, with Coulomb friction bounded by it (equal and opposite,
@@ -22,9 +33,9 @@
 //! 4. **Collisions again, then rigid impact zones** ([`zones`]): impulses for what the strain
 //!    limit made collide, then the vertices of pairs that still collide are merged into
 //!    zones that move rigidly, until no pair collides (pairs inside one zone cannot, and are
-//!    checked once at the end). If the zones do not converge, or that last check finds a
-//!    collision, every free vertex stays at `x0` for the substep (the fail-safe of last
-//!    resort, counted in [`SelfCollisionReport::held`]).
+//!    checked once at the end), for at most [`ZONE_PASSES`] passes. If the zones do not
+//!    converge, or that last check finds a collision, every free vertex stays at `x0` for the
+//!    substep (the fail-safe of last resort, counted in [`SelfCollisionReport::held`]).
 //!
 //! The impulses change positions and velocities together (`x1 += h dv`, `v += dv`), so what
 //! the pass does is a velocity change the next substep carries on, not a position fix the
