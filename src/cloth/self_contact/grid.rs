@@ -163,10 +163,18 @@ impl BoxHash {
 
     /// Calls `f` once for every box meeting `(lo, hi)` (each reported from the cell that holds
     /// the low corner of the overlap, so no box twice), in a fixed order.
-    fn for_each(&self, boxes: &[(Vector, Vector)], lo: Vector, hi: Vector, mut f: impl FnMut(u32)) {
+    ///
+    /// Only boxes of index `from` or above are reported.
+    fn for_each(
+        &self,
+        boxes: &[(Vector, Vector)],
+        (lo, hi): (Vector, Vector),
+        from: u32,
+        mut f: impl FnMut(u32),
+    ) {
         let meets = |i: u32| {
             let (blo, bhi) = boxes[i as usize];
-            lo.cmple(bhi).all() && blo.cmple(hi).all()
+            i >= from && lo.cmple(bhi).all() && blo.cmple(hi).all()
         };
         let (a, b, n) = self.span(lo, hi);
         if n > BIG {
@@ -180,7 +188,8 @@ impl BoxHash {
             for e in items {
                 // A box hashed twice into one bucket sits there twice in a row; a box is
                 // reported from the cell of the low corner of the overlap, `max(lo, box lo)`.
-                if e.index == last
+                if e.index < from
+                    || e.index == last
                     || a[0].max(e.low[0]) != c[0]
                     || a[1].max(e.low[1]) != c[1]
                     || a[2].max(e.low[2]) != c[2]
@@ -450,11 +459,8 @@ impl Candidates {
         let found = par::filter_map(Grain::CHUNK, nt.div_ceil(CHUNK), |chunk| {
             let mut out = Vec::new();
             for a in chunk * CHUNK..nt.min((chunk + 1) * CHUNK) {
-                let (lo, hi) = scan.tbox[a];
-                tris.for_each(scan.tbox, lo, hi, |b| {
-                    if b as usize > a {
-                        scan.pairs_of(a, b as usize, None, &mut out);
-                    }
+                tris.for_each(scan.tbox, scan.tbox[a], a as u32 + 1, |b| {
+                    scan.pairs_of(a, b as usize, None, &mut out);
                 });
             }
             (!out.is_empty()).then_some(out)
@@ -519,15 +525,15 @@ impl Candidates {
             let mut out = Vec::new();
             for &a in &affected[chunk * CHUNK..affected.len().min((chunk + 1) * CHUNK)] {
                 let a = a as usize;
-                let (lo, hi) = scan.tbox[a];
+                let bounds = scan.tbox[a];
                 // Triangles whose boxes in the hash are valid.
-                tris.for_each(scan.tbox, lo, hi, |b| {
+                tris.for_each(scan.tbox, bounds, 0, |b| {
                     if !stale[b as usize] {
                         scan.pairs_of(a, b as usize, Some(&moved), &mut out);
                     }
                 });
                 // The others, with their boxes now; two affected ones from the lower index.
-                local.for_each(&stale_boxes, lo, hi, |k| {
+                local.for_each(&stale_boxes, bounds, 0, |k| {
                     let b = list[k as usize] as usize;
                     if b != a && (b > a || !is_affected(b)) {
                         scan.pairs_of(a, b, Some(&moved), &mut out);
