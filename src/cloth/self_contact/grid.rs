@@ -351,7 +351,12 @@ impl Scan<'_> {
                 {
                     continue;
                 }
-                let pv = [eab[0], eab[1], ebb[0], ebb[1]];
+                // The edge of the lower index first, whichever triangle was queried.
+                let pv = if ia < ib {
+                    [eab[0], eab[1], ebb[0], ebb[1]]
+                } else {
+                    [ebb[0], ebb[1], eab[0], eab[1]]
+                };
                 if wanted(&pv) && self.keep(Kind::EdgeEdge, pv) {
                     out.push(Pair {
                         kind: Kind::EdgeEdge,
@@ -555,5 +560,136 @@ impl Candidates {
                 .iter()
                 .zip(&self.x1)
                 .all(|(a, b)| (*a - *b).length_squared() <= s2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::ccd::{proximity, time_of_impact};
+    use super::*;
+
+    /// A small deterministic generator (xorshift), values in `[-1, 1)`.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> Real {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            ((self.0 >> 40) as Real / (1u64 << 24) as Real) * 2.0 - 1.0
+        }
+        fn vec(&mut self, s: Real) -> Vector {
+            Vector::new(self.next(), self.next(), self.next()) * s
+        }
+    }
+
+    /// Every pair that is a proximity at `x0` or collides on the way to `x1`, by testing all
+    /// pairs.
+    fn relevant(
+        x0: &[Vector],
+        x1: &[Vector],
+        tris: &[[u32; 3]],
+        top: &Topology,
+        t: Real,
+        eps: Real,
+    ) -> Vec<Pair> {
+        let mut out = Vec::new();
+        let mut test = |kind: Kind, v: [u32; 4]| {
+            let (a, b) = (v.map(|i| x0[i as usize]), v.map(|i| x1[i as usize]));
+            if proximity(kind, a, b, t).is_some() || time_of_impact(kind, a, b, eps).is_some() {
+                out.push(Pair { kind, v });
+            }
+        };
+        for v in 0..x0.len() as u32 {
+            for tr in tris {
+                if !tr.contains(&v) {
+                    test(Kind::VertexFace, [v, tr[0], tr[1], tr[2]]);
+                }
+            }
+        }
+        for (i, ea) in top.edges.iter().enumerate() {
+            for eb in &top.edges[i + 1..] {
+                if !eb.contains(&ea[0]) && !eb.contains(&ea[1]) {
+                    test(Kind::EdgeEdge, [ea[0], ea[1], eb[0], eb[1]]);
+                }
+            }
+        }
+        out
+    }
+
+    fn missing(cand: &Candidates, want: &[Pair]) -> usize {
+        want.iter().filter(|p| !cand.pairs.contains(p)).count()
+    }
+
+    /// A crumpled 12 x 12 sheet moving at random: the search, a local update after some
+    /// ends moved beyond the slack, and a search around the end miss no pair that is a
+    /// proximity or a collision.
+    #[test]
+    fn searches_and_updates_miss_no_pair() {
+        let n = 12;
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let s = 0.02;
+        let mut x0 = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                // Folded over itself along x, so layers lie close.
+                let (u, v) = (i as Real * s, j as Real * s);
+                let fold = if u < 0.11 { u } else { 0.22 - u };
+                let z = if u < 0.11 { 0.0 } else { 0.012 };
+                x0.push(Vector::new(fold, v, z) + rng.vec(0.002));
+            }
+        }
+        let mut tris = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = (j * n + i) as u32;
+                tris.push([a, a + 1, a + n as u32 + 1]);
+                tris.push([a, a + n as u32 + 1, a + n as u32]);
+            }
+        }
+        let top = Topology::new(&tris);
+        let inv_mass = vec![1.0; x0.len()];
+        let (t, eps) = (0.008, 0.00008);
+        let slack = 0.45 * t;
+        let mut total = 0;
+        for round in 0..4 {
+            let x1: Vec<Vector> = x0.iter().map(|p| *p + rng.vec(0.01)).collect();
+            let f = Features {
+                x0: &x0,
+                x1: &x1,
+                inv_mass: &inv_mass,
+                triangles: &tris,
+                topology: &top,
+                thickness: t,
+                eps,
+            };
+            let mut cand = Candidates::default();
+            cand.find(&f, slack, false);
+            let want = relevant(&x0, &x1, &tris, &top, t, eps);
+            total += want.len();
+            assert_eq!(missing(&cand, &want), 0, "search, round {round}");
+            // A few ends moved beyond the slack.
+            let mut x2 = x1.clone();
+            for k in 0..6 {
+                x2[(k * 23 + round * 7) % x0.len()] += rng.vec(0.02);
+            }
+            let f2 = Features { x1: &x2, ..f };
+            cand.update(&f2);
+            assert_eq!(cand.updates, 1, "round {round}");
+            let want = relevant(&x0, &x2, &tris, &top, t, eps);
+            assert_eq!(missing(&cand, &want), 0, "update, round {round}");
+            // Around the end: a small motion, then others within the slack of the end.
+            let x3: Vec<Vector> = x1.iter().map(|p| *p + rng.vec(0.0009)).collect();
+            let f3 = Features {
+                x0: &x1,
+                x1: &x3,
+                ..f
+            };
+            cand.find(&f3, slack, true);
+            let x4: Vec<Vector> = x3.iter().map(|p| *p + rng.vec(0.0009)).collect();
+            let want = relevant(&x3, &x4, &tris, &top, t, eps);
+            assert!(cand.holds(&x3) && cand.holds(&x4));
+            assert_eq!(missing(&cand, &want), 0, "around, round {round}");
+        }
+        assert!(total > 100, "{total} relevant pairs");
     }
 }
