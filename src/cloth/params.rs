@@ -313,7 +313,7 @@ pub struct ClothParameters {
     /// rests: the pairs are kept while no vertex moves more than `0.45 t`), a distance test
     /// per pair of features whose boxes meet, and proximity and time-of-impact tests on the
     /// few that pass. Measured on the `effects_meet` benchmark's 64 x 64 cloth falling into
-    /// folds (2-core machine, loaded, three runs): the pass takes 2.8-3.7 times the cloth's
+    /// folds (2-core machine, loaded, five runs): the pass takes 2.5-3.7 times the cloth's
     /// own step.
     pub self_collision: Option<Real>,
     /// Multiplier on rapier's gravity. Default `1.0`.
