@@ -339,9 +339,14 @@ pub struct ClothParameters {
     /// mass-weighted mean of the solve's displacement to its exact value `h^2 g` (the springs'
     /// forces sum to zero), removing what the fixed iterations leave of the uniform mode, the
     /// slowest to converge. Free flight is then exact (to f32 rounding; 0.14 m/s short of
-    /// `g t` after 1 s without it, at 1 kg per vertex). Default `true`;
-    /// [`ClothParameters::classic`] `false`. Cost: one pass over the vertices per substep in
-    /// flight; nothing to catching or resting (it is off while anything touches the cloth).
+    /// `g t` after 1 s without it, at 1 kg per vertex). PBD: in such a substep the free
+    /// vertices' velocities are shifted uniformly so that their momentum is the predicted one
+    /// (`sum m (v + h g)`, damped): the constraints carry none, but the f32 rounding of every
+    /// position update, divided by `h`, did (a co-integrated PBD cloth hit by a ball drifted
+    /// 2.4e-4 of the ball's momentum, 3.8e-7 now). Default `true`;
+    /// [`ClothParameters::classic`] `false`. Cost: one pass (two for PBD) over the vertices
+    /// per substep in flight; nothing to catching or resting (it is off while anything touches
+    /// the cloth).
     pub exact_free_flight: bool,
     /// When the cloth falls asleep (no substeps, no contact search: one query of rapier's
     /// broad phase and a look at its pins' targets per frame; see [`crate::world::Sleep`]):

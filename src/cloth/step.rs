@@ -321,6 +321,13 @@ impl Cloth {
                     );
                 }
             }
+            // PBD in flight (no pin, no clamp): the momentum of the predicted velocities, which
+            // the cloth's own constraints must not change (see `exact_free_flight`).
+            let pbd_free = matches!(p.solver, ClothSolver::Pbd { .. })
+                && p.exact_free_flight
+                && pinned_v.is_empty()
+                && self.clamps.is_empty();
+            let predicted = pbd_free.then(|| self.free_momentum());
             // Velocities from the positions; pinned vertices move with their targets.
             if p.max_stiffness_ratio.is_some() {
                 self.displacement_velocities(h);
@@ -334,6 +341,9 @@ impl Cloth {
                 {
                     *v = (*x - *x0) / h;
                 }
+            }
+            if let Some(predicted) = predicted {
+                self.restore_free_momentum(predicted);
             }
             if let ClothSolver::Pbd { .. } = p.solver {
                 pbd::damp_springs(
@@ -367,6 +377,41 @@ impl Cloth {
             };
             if view.is_reactive(Some(body)) {
                 self.shadows.ensure(body, &view.bodies()[body]);
+            }
+        }
+    }
+
+    /// The free vertices' linear momentum (kg m/s, summed in f64) and mass (kg).
+    fn free_momentum(&self) -> (rapier3d::glamx::DVec3, f64) {
+        let (mut p, mut mass) = (rapier3d::glamx::DVec3::ZERO, 0.0f64);
+        for ((v, &w), &m) in self
+            .state
+            .velocities
+            .iter()
+            .zip(&self.inv_mass)
+            .zip(&self.rest.masses)
+        {
+            if w > 0.0 {
+                p += v.as_dvec3() * m as f64;
+                mass += m as f64;
+            }
+        }
+        (p, mass)
+    }
+
+    /// PBD in flight: shifts the free vertices' velocities uniformly so that their momentum is
+    /// `predicted` again (the constraints' corrections carry none; each position update rounds
+    /// in f32, and over `h` that rounding becomes momentum: without this, 2.4e-4 of the ball's
+    /// in the coupling suite's co-integrated PBD collision, 3.8e-7 with it).
+    fn restore_free_momentum(&mut self, (predicted, mass): (rapier3d::glamx::DVec3, f64)) {
+        let (now, _) = self.free_momentum();
+        if mass <= 0.0 {
+            return;
+        }
+        let shift = ((predicted - now) / mass).as_vec3();
+        for (v, &w) in self.state.velocities.iter_mut().zip(&self.inv_mass) {
+            if w > 0.0 {
+                *v += shift;
             }
         }
     }

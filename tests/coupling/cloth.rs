@@ -626,9 +626,10 @@ fn co_integrated_light_cloth_collision_adds_no_energy() {
     co_integrated_collisions(ClothSolver::implicit());
 }
 
-/// The same with PBD.
+/// The same with PBD. Measured: energy never above 12.500 / 50.000 J, momentum 3.8e-7 /
+/// 1.2e-7 relative (2.4e-4 / 3.0e-5 before `exact_free_flight` held the PBD cloth's momentum
+/// in flight: the f32 rounding of its positions, over the solver step, became momentum).
 #[test]
-#[ignore = "fails: energy never rises (12.500 / 50.000 J at 5 / 10 m/s), but momentum drifts 2.41e-4 / 2.99e-5 relative (target 1e-6)"]
 fn co_integrated_light_cloth_collision_adds_no_energy_pbd() {
     co_integrated_collisions(ClothSolver::pbd());
 }
