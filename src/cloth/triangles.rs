@@ -66,7 +66,9 @@ impl Cloth {
     /// Keeps every triangle `thickness` away from every candidate collider at the end of this
     /// substep (colliders met `lag` before rapier's end-of-frame pose). For each touching pair:
     /// the triangle point nearest the shape is moved out along the contact normal (positions
-    /// only, by barycentric weights scaled by the inverse masses), and an inelastic impulse
+    /// only, by barycentric weights scaled by the inverse masses; by the overlap less what the
+    /// dynamic body's queued impulses will move it within `h`, but always at least out of the
+    /// shape itself), and an inelastic impulse
     /// with Coulomb friction removes the approaching part of the relative velocity, shared
     /// between the triangle (generalised inverse mass `sum b_i^2 w_i`) and a dynamic body (its
     /// inverse mass matrix at the point), the opposite impulse going to the body.
@@ -179,7 +181,7 @@ impl Cloth {
                     verts,
                     (&mut self.state.positions, &mut self.state.velocities),
                     (&self.inv_mass, &self.rest.masses),
-                    (&c, overlap, lag, h),
+                    (&c, overlap, lag, h, t),
                 );
             }
         }
@@ -194,7 +196,7 @@ fn resolve_triangle(
     tri: [usize; 3],
     (positions, velocities): (&mut [Vector], &mut [Vector]),
     (inv_mass, masses): (&[Real], &[Real]),
-    (c, overlap, lag, h): (&query::Contact, Real, Real, Real),
+    (c, overlap, lag, h, t): (&query::Contact, Real, Real, Real, Real),
 ) {
     let x = &*positions;
     let bary = barycentric(x[tri[0]], x[tri[1]], x[tri[2]], c.point1);
@@ -233,6 +235,8 @@ fn resolve_triangle(
     // 56 m/s).
     let p_now: Vector = (0..3).map(|q| positions[tri[q]] * bary[q]).sum();
     let mut overlap = overlap - n.dot(p_now - c.point1);
+    // How far the shape is inside the triangle now (beyond the contact thickness `t`).
+    let cut = overlap - t;
     if let (true, Some(b)) = (target.reactive, target.body) {
         let rb = &ctx.colliders.bodies()[b];
         let mut queued = ctx.body_velocity_at(Some(b), point) - rb.velocity_at_point(point);
@@ -245,19 +249,21 @@ fn resolve_triangle(
     if overlap <= 0.0 {
         overlap = 0.0;
     }
+    // The queued motion may restore the thickness, but never the shape's own way out: the
+    // cloth leaves the shape at once. Counting on the queued velocity for that left a 10 kg box
+    // arriving at 4.4 m/s (7.7 cm into the cloth after rapier's step) 3.0 cm inside the
+    // default trampoline at the end of its first-contact frame.
+    let moved = overlap.max(cut);
     let mut impulse = Vector::ZERO;
     let v_before = tri.map(|i| velocities[i]);
-    // Position: an impulse that separates the pair by the overlap within the substep, shared
-    // by inverse masses; the cloth moves (and keeps the velocity of that move), the body
-    // receives the opposite impulse.
-    // Position: the triangle point moves out by the whole overlap (the rapier body cannot move
-    // before its next step). Velocity: the part of the overlap that the body's own share of
-    // the pair's inverse mass would have removed (`w_body / (w_tri + w_body)`) becomes an
-    // impulse, given to the cloth and, opposite, to the body: a light body is pushed back out
-    // of the cloth it sank into during rapier's step, a heavy one (whose share is ~0) does not
-    // kick the light vertices away from under it.
+    // Position: the triangle point moves out by `moved` (the rapier body cannot move before
+    // its next step), positions only. Velocity: the part of the overlap that the body's own
+    // share of the pair's inverse mass would have removed (`w_body / (w_tri + w_body)`)
+    // becomes an impulse, given to the cloth and, opposite, to the body: a light body is
+    // pushed back out of the cloth it sank into during rapier's step, a heavy one (whose share
+    // is ~0) does not kick the light vertices away from under it.
     for q in 0..3 {
-        positions[tri[q]] += n * (overlap * bary[q] * w[q] / w_tri);
+        positions[tri[q]] += n * (moved * bary[q] * w[q] / w_tri);
     }
     let w_body = w_n - w_tri;
     if w_body > 0.0 {

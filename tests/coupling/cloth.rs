@@ -333,13 +333,12 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.137 / 0.136 m above the cloth), cut 0.014 / 0.019 m, not at rest: 0.25 / 0.24 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket)"]
+#[ignore = "fails: caught (0.167 / 0.161 m above the cloth), cut 0.0001 / 0.0002 m, not at rest: 0.32 / 0.64 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket; 0.25 / 0.24 m/s, cut 0.014 / 0.019 m, while triangle contacts left the shape in the cloth for the queued velocity to take out)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 #[test]
-#[ignore = "fails: caught and at rest (0.011 / 0.032 m/s), but cut 0.0301 / 0.0316 m (limit 0.025), implicit / PBD"]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
 }
@@ -350,7 +349,7 @@ fn trampoline_box_corner_first() {
 }
 
 #[test]
-#[ignore = "fails: all caught, cuts 0.002-0.020 m, boxes at rest (implicit 0.032 / 0.033 m/s, PBD 0.046 / 0.038), the ball not (0.20 / 0.17 m/s)"]
+#[ignore = "fails: all caught, cuts <= 0.0035 m, boxes: implicit 0.043 / 0.031 m/s, PBD 0.046 / 0.066 (the corner box not at rest), the ball not (0.11 / 0.16 m/s)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -363,14 +362,14 @@ fn trampoline_all_together() {
 
 /// Variant: a 50 kg box (five times the issue's), dropped 1 m.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.0136 m, 0.051 m/s in the last second; PBD cut 0.0301 m, 0.091 m/s"]
+#[ignore = "fails: caught; implicit cut 0.0029 m, 0.181 m/s in the last second; PBD cut 0.0301 m, 0.091 m/s"]
 fn trampoline_heavy_box() {
     check_trampoline("50 kg box", &[cube(50.0, 0.15)]);
 }
 
 /// Variant: the ball and the 10 kg box at once, 1.2 m apart.
 #[test]
-#[ignore = "fails: implicit: box at rest (0.036 m/s), ball not (0.51 m/s), ball cut 0.0266 m; PBD: box 0.052 m/s, ball 0.30 m/s"]
+#[ignore = "fails: cuts <= 0.0002 m, boxes at rest (implicit 0.023 m/s, PBD 0.040), the ball not (0.19 / 0.19 m/s)"]
 fn trampoline_ball_and_box() {
     let mut b = ball();
     b.at = Vector::new(-0.6, 0.0, 0.0);
@@ -382,7 +381,7 @@ fn trampoline_ball_and_box() {
 /// Variant: the ball thrown sideways (1.5 m/s along x from x = -1 m) as it drops, so it lands
 /// off-centre and rolls across the cloth into the middle.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.031 m, 0.48 m/s in the last second; PBD cut 0.024 m, 0.81 m/s (no longer thrown off: it was at 82 m/s before the PBD clamp bound)"]
+#[ignore = "fails: caught; implicit cut 0.0016 m, 0.45 m/s in the last second; PBD cut 0.0006 m, 0.98 m/s (no longer thrown off: it was at 82 m/s before the PBD clamp bound)"]
 fn trampoline_ball_rolling_across() {
     let mut b = ball();
     b.at = Vector::new(-1.0, 0.0, 0.2);
@@ -599,7 +598,7 @@ fn a_cloth_held_by_one_edge_swings_down() {
 /// contacts: cloth plus ball conserve linear momentum (1e-6 relative) and lose energy.
 /// (`TRI=0` in the environment runs the same scene without triangle contacts.)
 #[test]
-#[ignore = "fails: momentum 6.89e-7 relative implicit (passes the 1e-6), 8.60e-6 PBD (fails it; 1.2e-1 before the balanced PBD weights), and energy peaks at 76.5 J (implicit) / 98.4 J (PBD) from 12.5 J: the unconverged solve of the 0.05 kg-per-vertex cloth (stiffness ratio 178 at one solver step per frame) leaves its springs stretched (54.1 J without triangle contacts, TRI=0); with automatic solver steps and co-integration the energy holds (co_integrated_light_cloth_collision_adds_no_energy)"]
+#[ignore = "fails: momentum 6.89e-7 relative implicit, 1.56e-7 PBD (both pass the 1e-6; PBD 1.2e-1 before the balanced PBD weights, 8.60e-6 before exact_free_flight held its momentum in flight), but energy peaks at 76.5 J (implicit) / 98.4 J (PBD) from 12.5 J: the unconverged solve of the 0.05 kg-per-vertex cloth (stiffness ratio 178 at one solver step per frame) leaves its springs stretched (54.1 J without triangle contacts, TRI=0); with automatic solver steps and co-integration the energy holds (co_integrated_light_cloth_collision_adds_no_energy)"]
 fn triangle_contacts_balance_momentum_and_add_no_energy() {
     let failures: Vec<String> = solvers()
         .into_iter()
