@@ -262,9 +262,12 @@ pub struct ClothParameters {
     /// is kept [`ContactParameters::thickness`] away from the collider's shape (parry's
     /// contact query between the triangle and the shape, for every rapier shape), so that a
     /// ball smaller than a cell cannot pass between vertices and a box's corner or edge does
-    /// not cut into a triangle's face. The triangle's point moves out by the overlap, its
-    /// vertices by barycentric weights `b_i` scaled by their inverse masses (the rapier body
-    /// cannot move before its next step); the part of the overlap that the body's share of the
+    /// not cut into a triangle's face. The triangle's point moves out by the overlap less what
+    /// the impulses already queued on a dynamic body will move it within the substep, but
+    /// never less than the depth the shape cuts into the triangle (the body's queued motion
+    /// may restore the thickness, not take the shape out of the cloth), its vertices by
+    /// barycentric weights `b_i` scaled by their inverse masses (the rapier body cannot move
+    /// before its next step); the part of the overlap that the body's share of the
     /// pair's inverse mass would have removed becomes an impulse, given to the vertices and,
     /// opposite, to a dynamic body (so a light body that sank in during rapier's step is pushed
     /// back out, and a heavy one does not kick the light vertices away from under it). An
@@ -280,10 +283,11 @@ pub struct ClothParameters {
     /// What it does to catching and resting (the coupling suite, `tests/coupling/cloth.rs`:
     /// 21 x 21 over 4 x 4 m pinned at its corners, bodies dropped 1 m, both solvers): at the
     /// defaults a 1 kg ball (r 0.15 m, cells 0.2 m), a 10 kg box and the box corner-first are
-    /// all caught, cutting 0.004–0.034 m into the cloth (the thickness is 0.02 m); with vertex
+    /// all caught, cutting at most 0.0044 m into the cloth (the thickness is 0.02 m; 0.03 m in
+    /// the impact frame while the queued motion was counted on to take the shape out); with vertex
     /// contacts only the implicit cloth lets the ball and the box through and the others cut
     /// 0.06–0.17 m. At the `trampoline` example's parameters all three are caught with cuts
-    /// of at most 0.017 m (0.06–0.19 m without). Drapes over a capsule, a hull and a box: no
+    /// of at most 0.018 m (0.06–0.19 m without). Drapes over a capsule, a hull and a box: no
     /// cut deeper than 0.017 m (0.07–0.20 m without). It does not damp: how long a body keeps
     /// bouncing is set by [`ClothParameters::spring_damping`] (and shortened by
     /// [`ClothParameters::stretch_limit`]).
