@@ -159,6 +159,7 @@ fn run_bodies(
         .map(|(b, _)| world.physics.bodies[*b].translation())
         .collect();
     let mut max_strain: Real = 0.0;
+    let trace = std::env::var_os("PLIANT_TRACE").is_some();
     for f in 0..frames {
         world.step();
         let c = &world.effects[cloth];
@@ -173,6 +174,23 @@ fn run_bodies(
             let (cut, _) = cut_into(world, c, *co);
             m[k].max_cut = m[k].max_cut.max(cut);
             m[k].max_spin = m[k].max_spin.max(body.angvel().length());
+            if trace {
+                let mid = c.positions().len() / 2;
+                let (cx, cv) = (c.positions()[mid], c.velocities()[mid]);
+                println!(
+                    "trace f {f} centre x {:.5} {:.4} {:.5} v {:.5} {:.4} {:.5}",
+                    cx.x, cx.y, cx.z, cv.x, cv.y, cv.z
+                );
+                let (v, w) = (body.linvel(), body.angvel());
+                // The bottom point's velocity (v + w x r, r straight down to the cloth).
+                let slip = v + w.cross(Vector::new(0.0, -0.15, 0.0));
+                println!(
+                    "trace f {f} body {k} y {:.4} x {:.4} z {:.4} vh {:.4} ({:.4}, {:.4}) vy {:.4} \
+                     w ({:.3}, {:.3}, {:.3}) slip ({:.4}, {:.4})",
+                    p.y, p.x, p.z, Vector::new(v.x, 0.0, v.z).length(), v.x, v.z, v.y,
+                    w.x, w.y, w.z, slip.x, slip.z
+                );
+            }
             if f + (1.0 / dt).round() as usize >= frames {
                 m[k].last_second_speed = m[k].last_second_speed.max((p - last[k]).length() / dt);
             }
