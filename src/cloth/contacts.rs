@@ -8,7 +8,7 @@ use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 
 use super::step::PinnedStep;
 use super::Cloth;
-use crate::collision::{body_inverse_mass_matrix, points_aabb};
+use crate::collision::points_aabb;
 use crate::coupling::{
     particle_candidates, resolve_particle_contacts_at, resolve_particle_contacts_swept,
     ContactStats, MassSplit,
@@ -212,24 +212,7 @@ impl Cloth {
             let vt_len = vt.length();
             let mut friction = Vector::ZERO;
             if vt_len > 1.0e-9 {
-                // The impulse that stops the sliding is shared with a dynamic body (its inverse
-                // mass matrix at the point, lever arm included): the vertex alone taking all of
-                // it made the body's contact point overshoot (a 1 kg ball's, r 0.15 m, moves
-                // 3.5 times what a 1 kg vertex does), so friction reversed the sliding each
-                // contact, larger, and a ball kept circling in its pocket.
-                let w_t = match (c.reactive, c.body) {
-                    (true, Some(b)) => {
-                        let dir = vt / vt_len;
-                        dir.dot(body_inverse_mass_matrix(&ctx.colliders.bodies()[b], at) * dir)
-                    }
-                    _ => 0.0,
-                };
-                let stop = if w_t > 0.0 {
-                    vt_len / (1.0 + m * w_t)
-                } else {
-                    vt_len
-                };
-                let dv = stop.min(c.friction * jn / m);
+                let dv = vt_len.min(c.friction * jn / m);
                 friction = -vt * (dv / vt_len);
                 self.state.velocities[i] += friction;
             }

@@ -159,6 +159,8 @@ fn run_bodies(
         .map(|(b, _)| world.physics.bodies[*b].translation())
         .collect();
     let mut max_strain: Real = 0.0;
+    // `PLIANT_TRACE=1`: per frame, the cloth's middle vertex and every body (height, place,
+    // horizontal velocity, spin, and the velocity of its lowest point for a ball of r 0.15 m).
     let trace = std::env::var_os("PLIANT_TRACE").is_some();
     for f in 0..frames {
         world.step();
@@ -351,7 +353,7 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.167 / 0.161 m above the cloth), cut 0.0001 / 0.0002 m, not at rest: 0.32 / 0.64 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket; 0.25 / 0.24 m/s, cut 0.014 / 0.019 m, while triangle contacts left the shape in the cloth for the queued velocity to take out)"]
+#[ignore = "fails: caught (0.167 / 0.161 m above the cloth), cut 0.0001 / 0.0002 m, not at rest: 0.32 / 0.64 m/s in the last second (implicit / PBD). Traced (PLIANT_TRACE=1, implicit): the first contact frame (6.2 m/s) gives the ball 0.21 m/s towards +x +z and 2.6 rad/s, mostly the triangle contacts (normal impulses 0.37 / 0.33 N s sideways, friction 0.025 N m s: Gauss-Seidel in index order, the -x -z triangles meet the whole approach) and one clamp and vertex contact whose normal the cloth's own 0.5 mm asymmetry tilts; then the ball rolls without slipping (slip 0.01 m/s at 0.9 m/s) in the sag bowl (period ~4.5 s, +-0.7 m), a mode nearly without loss; the later bounces feed it (0.45 to 0.9 m/s)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
