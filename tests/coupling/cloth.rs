@@ -358,6 +358,36 @@ fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
+/// Variant: the ball dropped off-centre (0.5 m along x, 0.3 m along z).
+#[test]
+#[ignore = "fails: caught (0.153 / 0.157 m above), no cut (0.0000 m), not at rest: 0.57 / 0.50 m/s in the last second (implicit / PBD), rolling in the sag bowl"]
+fn trampoline_ball_off_centre() {
+    let mut b = ball();
+    b.at = Vector::new(0.5, 0.0, 0.3);
+    check_trampoline("ball off-centre", &[b]);
+}
+
+/// Variant: a 5 kg ball (the r 0.15 m).
+#[test]
+#[ignore = "fails: caught (0.166 / 0.160 m above), cut 0.0001 m, not at rest: 0.22 / 0.24 m/s in the last second (implicit / PBD)"]
+fn trampoline_heavy_ball() {
+    let mut b = ball();
+    b.mass = 5.0;
+    check_trampoline("5 kg ball", &[b]);
+}
+
+/// Variant: a smaller ball (r 0.1 m, 1 kg).
+#[test]
+#[ignore = "fails: caught (0.100 / 0.113 m above), cut 0.0015 / 0.0011 m, not at rest: 0.47 / 1.18 m/s in the last second (implicit / PBD), spin up to 12 / 17 rad/s"]
+fn trampoline_small_ball() {
+    let b = Drop {
+        shape: Shape::Ball { r: 0.1 },
+        lowest: -0.1,
+        ..ball()
+    };
+    check_trampoline("ball r 0.1", &[b]);
+}
+
 #[test]
 fn trampoline_box() {
     check_trampoline("box", &[cube(10.0, 0.15)]);
