@@ -159,6 +159,9 @@ fn run_bodies(
         .map(|(b, _)| world.physics.bodies[*b].translation())
         .collect();
     let mut max_strain: Real = 0.0;
+    // `PLIANT_TRACE=1`: per frame, the cloth's middle vertex and every body (height, place,
+    // horizontal velocity, spin, and the velocity of its lowest point for a ball of r 0.15 m).
+    let trace = std::env::var_os("PLIANT_TRACE").is_some();
     for f in 0..frames {
         world.step();
         let c = &world.effects[cloth];
@@ -173,6 +176,23 @@ fn run_bodies(
             let (cut, _) = cut_into(world, c, *co);
             m[k].max_cut = m[k].max_cut.max(cut);
             m[k].max_spin = m[k].max_spin.max(body.angvel().length());
+            if trace {
+                let mid = c.positions().len() / 2;
+                let (cx, cv) = (c.positions()[mid], c.velocities()[mid]);
+                println!(
+                    "trace f {f} centre x {:.5} {:.4} {:.5} v {:.5} {:.4} {:.5}",
+                    cx.x, cx.y, cx.z, cv.x, cv.y, cv.z
+                );
+                let (v, w) = (body.linvel(), body.angvel());
+                // The bottom point's velocity (v + w x r, r straight down to the cloth).
+                let slip = v + w.cross(Vector::new(0.0, -0.15, 0.0));
+                println!(
+                    "trace f {f} body {k} y {:.4} x {:.4} z {:.4} vh {:.4} ({:.4}, {:.4}) vy {:.4} \
+                     w ({:.3}, {:.3}, {:.3}) slip ({:.4}, {:.4})",
+                    p.y, p.x, p.z, Vector::new(v.x, 0.0, v.z).length(), v.x, v.z, v.y,
+                    w.x, w.y, w.z, slip.x, slip.z
+                );
+            }
             if f + (1.0 / dt).round() as usize >= frames {
                 m[k].last_second_speed = m[k].last_second_speed.max((p - last[k]).length() / dt);
             }
@@ -333,9 +353,39 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.167 / 0.161 m above the cloth), cut 0.0001 / 0.0002 m, not at rest: 0.32 / 0.64 m/s in the last second (implicit / PBD; the ball keeps rolling in its pocket; 0.25 / 0.24 m/s, cut 0.014 / 0.019 m, while triangle contacts left the shape in the cloth for the queued velocity to take out)"]
+#[ignore = "fails: caught (0.167 / 0.161 m above the cloth), cut 0.0001 / 0.0002 m, not at rest: 0.32 / 0.64 m/s in the last second (implicit / PBD). Traced (PLIANT_TRACE=1, implicit): the first contact frame (6.2 m/s) gives the ball 0.21 m/s towards +x +z and 2.6 rad/s, mostly the triangle contacts (normal impulses 0.37 / 0.33 N s sideways, friction 0.025 N m s: Gauss-Seidel in index order, the -x -z triangles meet the whole approach) and one clamp and vertex contact whose normal the cloth's own 0.5 mm asymmetry tilts; then the ball rolls without slipping (slip 0.01 m/s at 0.9 m/s) in the sag bowl (period ~4.5 s, +-0.7 m), a mode nearly without loss; the later bounces feed it (0.45 to 0.9 m/s)"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
+}
+
+/// Variant: the ball dropped off-centre (0.5 m along x, 0.3 m along z).
+#[test]
+#[ignore = "fails: caught (0.153 / 0.157 m above), no cut (0.0000 m), not at rest: 0.57 / 0.50 m/s in the last second (implicit / PBD), rolling in the sag bowl"]
+fn trampoline_ball_off_centre() {
+    let mut b = ball();
+    b.at = Vector::new(0.5, 0.0, 0.3);
+    check_trampoline("ball off-centre", &[b]);
+}
+
+/// Variant: a 5 kg ball (the issue's r 0.15 m).
+#[test]
+#[ignore = "fails: caught (0.166 / 0.160 m above), cut 0.0001 m, not at rest: 0.22 / 0.24 m/s in the last second (implicit / PBD)"]
+fn trampoline_heavy_ball() {
+    let mut b = ball();
+    b.mass = 5.0;
+    check_trampoline("5 kg ball", &[b]);
+}
+
+/// Variant: a smaller ball (r 0.1 m, 1 kg).
+#[test]
+#[ignore = "fails: caught (0.100 / 0.113 m above), cut 0.0015 / 0.0011 m, not at rest: 0.47 / 1.18 m/s in the last second (implicit / PBD), spin up to 12 / 17 rad/s"]
+fn trampoline_small_ball() {
+    let b = Drop {
+        shape: Shape::Ball { r: 0.1 },
+        lowest: -0.1,
+        ..ball()
+    };
+    check_trampoline("ball r 0.1", &[b]);
 }
 
 #[test]
