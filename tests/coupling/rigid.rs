@@ -224,16 +224,9 @@ struct Resting {
     drop: Real,
 }
 
-/// A pliant cube of half size `half` and `ratio` times a box's mass resting on `boxes` stacked
-/// rapier boxes of half extents `box_half` (density 1000 kg/m³), for 5 s, the pliant body awake
-/// throughout (`Sleep::OFF`; asleep, its jitter would read 0 whatever the coupling does).
-fn resting_on_boxes(
-    kind: Kind,
-    ratio: Real,
-    boxes: usize,
-    half: Real,
-    box_half: Vector,
-) -> Resting {
+/// A world with the ground and `boxes` rapier boxes of half extents `box_half` (density 1000
+/// kg/m³) stacked on it: the world, the top box and a box's mass (kg).
+fn stacked_boxes(boxes: usize, box_half: Vector) -> (World, RigidBodyHandle, Real) {
     let mut w = World::new();
     ground(&mut w.physics);
     let box_mass = 1000.0 * 8.0 * box_half.x * box_half.y * box_half.z;
@@ -246,7 +239,20 @@ fn resting_on_boxes(
             i as Real * 2.0 * box_half.y,
         ));
     }
-    let top = top.expect("at least one box");
+    (w, top.expect("at least one box"), box_mass)
+}
+
+/// A pliant cube of half size `half` and `ratio` times a box's mass resting on `boxes` stacked
+/// rapier boxes of half extents `box_half` (density 1000 kg/m³), for 5 s, the pliant body awake
+/// throughout (`Sleep::OFF`; asleep, its jitter would read 0 whatever the coupling does).
+fn resting_on_boxes(
+    kind: Kind,
+    ratio: Real,
+    boxes: usize,
+    half: Real,
+    box_half: Vector,
+) -> Resting {
+    let (mut w, top, box_mass) = stacked_boxes(boxes, box_half);
     let y0 = boxes as Real * 2.0 * box_half.y + half;
     let body = add(
         &mut w,
@@ -823,19 +829,7 @@ fn collision_with_a_free_box_balances_momentum_and_loses_energy() {
 /// rapier's own cube of half size `half` and `ratio` times a box's mass on `boxes` stacked boxes,
 /// as [`resting_on_boxes`] measures a pliant one.
 fn rapier_on_boxes(ratio: Real, boxes: usize, half: Real, box_half: Vector) -> Resting {
-    let mut w = World::new();
-    ground(&mut w.physics);
-    let box_mass = 1000.0 * 8.0 * box_half.x * box_half.y * box_half.z;
-    let mut top = None;
-    for i in 0..boxes {
-        top = Some(rapier_box(
-            &mut w.physics,
-            box_half,
-            box_mass,
-            i as Real * 2.0 * box_half.y,
-        ));
-    }
-    let top = top.expect("at least one box");
+    let (mut w, top, box_mass) = stacked_boxes(boxes, box_half);
     let y0 = boxes as Real * 2.0 * box_half.y + half;
     let (h, _) = w.physics.insert(
         RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y0, 0.0)),
