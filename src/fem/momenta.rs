@@ -40,6 +40,17 @@ impl Momenta {
         v[k] = to32(to64(v[k]) + r / m[k] as f64);
     }
 
+    /// Takes the impulse `j` (N s) that the body gave away (to rapier bodies) off these momenta
+    /// as a uniform velocity change: `P - j`, `L - c x j` (`c` the centre of mass), so that
+    /// [`Momenta::correction`] and [`Momenta::settle`] keep it given and turn nothing.
+    pub(super) fn exchange(&mut self, j: Vector3<f64>) {
+        if self.mass <= 0.0 {
+            return;
+        }
+        self.p -= j;
+        self.l -= (self.first / self.mass).cross(&j);
+    }
+
     /// The mean velocity `P / M` (m/s).
     pub(super) fn mean_velocity(&self) -> Vector {
         if self.mass > 0.0 {

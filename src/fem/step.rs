@@ -10,7 +10,7 @@ use super::material::Material;
 use super::momenta::Momenta;
 use super::rest::FemRest;
 use super::stability::{check_energy, FrameBudget};
-use super::surface::SurfaceContacts;
+use super::surface::{Lean, LeanBody, SurfaceContacts};
 use super::viscosity::{Viscosity, ViscousGeometry};
 use crate::math::{Matrix, Real, Vector};
 use crate::par::{self, Grain};
@@ -40,6 +40,17 @@ pub(super) struct Scratch {
     /// The next substep takes the strain-rate damping's geometry anew (a frame's first).
     #[cfg_attr(feature = "serde", serde(default))]
     pub viscous_stale: bool,
+    /// The vertices rapier bodies lean on (the last substep's pushing surface contacts), the
+    /// bodies, per vertex (empty when none) its body plus one (0: none) and per body its
+    /// [`Group`].
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub leans: Vec<Lean>,
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub lean_bodies: Vec<LeanBody>,
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub carry: Vec<u32>,
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub groups: Vec<Group>,
 }
 
 impl Scratch {
@@ -307,7 +318,7 @@ impl FemBody {
             // the damping acts on the motion relative to the body's rigid motion only and the
             // internal forces exchange no momentum.
             let damp = 1.0 / (1.0 + dt * p.damping);
-            let start = Momenta::of(&state.positions, &rest.masses, &state.velocities);
+            let mut start = Momenta::of(&state.positions, &rest.masses, &state.velocities);
             let mean = start.mean_velocity();
             // Strain-rate damping from the substep's starting velocities.
             let viscosity = Viscosity::new(&p.material, p.strain_damping);
@@ -338,13 +349,74 @@ impl FemBody {
                 &[]
             };
             let visc_bound: &[Real] = &sc.viscous_bound;
+            // The vertices rapier bodies lean on move with the body along the contacts' normal:
+            // the common part of their viscous forces along it moves the body and them as one
+            // node (see `super::viscosity`).
+            sc.carry.clear();
+            sc.groups.clear();
+            if let Some(vz) = &viscosity {
+                sc.surface.leaning(&mut sc.leans, &mut sc.lean_bodies);
+                if !sc.leans.is_empty() {
+                    sc.carry.resize(state.positions.len(), 0);
+                    sc.groups.resize(sc.lean_bodies.len(), Group::default());
+                    for l in &sc.leans {
+                        let e = &mut sc.carry[l.vertex as usize];
+                        if *e == 0 {
+                            *e = l.body + 1;
+                            let g = &mut sc.groups[l.body as usize];
+                            g.vertex_mass += rest.masses[l.vertex as usize];
+                            let n = sc.lean_bodies[l.body as usize].normal;
+                            g.force +=
+                                n.dot(gather_tets(rest, out, visc, l.vertex as usize).viscous);
+                            g.momentum += rest.masses[l.vertex as usize]
+                                * n.dot(state.velocities[l.vertex as usize]);
+                        }
+                    }
+                    for (t, tet) in rest.tets.iter().enumerate() {
+                        let Some(b) = tet.iter().map(|&i| sc.carry[i as usize]).find(|&b| b > 0)
+                        else {
+                            continue;
+                        };
+                        let group = tet.map(|i| sc.carry[i as usize] == b);
+                        let n = sc.lean_bodies[b as usize - 1].normal;
+                        let g = &mut sc.groups[b as usize - 1];
+                        g.bound += vz.group_bound(&sc.viscous_geometry[t], group);
+                        g.stiffness += vz.group_stiffness(&sc.viscous_geometry[t], group, n);
+                    }
+                    for (g, lb) in sc.groups.iter_mut().zip(&sc.lean_bodies) {
+                        // The force with the body's velocity for the vertices' common one.
+                        let Some(vb) = sc.surface.body_velocity(
+                            ctx,
+                            lb.index as usize,
+                            lb.arm,
+                            p.surface.co_integrate,
+                        ) else {
+                            continue;
+                        };
+                        let slip = g.momentum / g.vertex_mass - lb.normal.dot(vb);
+                        let force = g.force + g.stiffness * slip;
+                        g.dv = force * (dt / (lb.mass + g.vertex_mass + dt * g.bound));
+                    }
+                }
+            }
+            let (carry, groups, lean_bodies) = (&sc.carry[..], &sc.groups[..], &sc.lean_bodies[..]);
             par::for_each_chunk(Grain::ELEMENT, &mut state.velocities, CHUNK, |c, chunk| {
                 for (k, v) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
                     let s = gather_tets(rest, out, visc, i);
                     // Strain-rate damping, limited per vertex (see `super::viscosity`).
                     let dv_visc = if viscosity.is_some() {
-                        s.viscous * (dt / (rest.masses[i] + dt * visc_bound[i]))
+                        let own = dt / (rest.masses[i] + dt * visc_bound[i]);
+                        match carry.get(i) {
+                            Some(&b) if b > 0 => {
+                                let (g, n) =
+                                    (&groups[b as usize - 1], lean_bodies[b as usize - 1].normal);
+                                let f_n = n.dot(s.viscous);
+                                let own_part = f_n - g.force * (rest.masses[i] / g.vertex_mass);
+                                (s.viscous - n * f_n) * own + n * (g.dv + own_part * own)
+                            }
+                            _ => s.viscous * own,
+                        }
                     } else {
                         Vector::ZERO
                     };
@@ -360,6 +432,25 @@ impl FemBody {
                     *v = mean + gravity * dt + u;
                 }
             });
+            // What the leaning vertices' viscous changes along the normal gave their bodies: the
+            // bodies' share of the same velocity change. It leaves the soft body as a uniform
+            // velocity change (the momentum correction keeps it given and turns nothing).
+            if !groups.is_empty() {
+                let mut total = rapier3d::na::Vector3::<f64>::zeros();
+                for (g, lb) in groups.iter().zip(lean_bodies) {
+                    let j = lb.normal * (lb.mass * g.dv);
+                    let m = lb.arm.cross(j);
+                    total += rapier3d::na::Vector3::new(j.x as f64, j.y as f64, j.z as f64);
+                    sc.surface.give_body(
+                        ctx,
+                        lb.index as usize,
+                        [j.x as f64, j.y as f64, j.z as f64],
+                        [m.x as f64, m.y as f64, m.z as f64],
+                        p.surface.co_integrate,
+                    );
+                }
+                start.exchange(total);
+            }
             let (c, dv, dw) = start.correction(
                 &state.positions,
                 &rest.masses,
@@ -435,6 +526,23 @@ pub(super) fn tet_pass(
             vsum,
         };
     });
+}
+
+/// A body leaning on the surface and the vertices under it, as one node along the contacts'
+/// normal for the strain-rate damping: their common velocity change `dv = dt F / (M + m + dt
+/// G_S)` (m/s) from the sum `F` (N) of the vertices' viscous forces along the normal, the
+/// body's mass `M` along it, the vertices' `m` and the group's bound `G_S` (N s/m).
+#[derive(Clone, Copy, Debug, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(super) struct Group {
+    vertex_mass: Real,
+    /// The vertices' momentum along the normal (N s).
+    momentum: Real,
+    force: Real,
+    bound: Real,
+    /// The group's viscous stiffness along the normal (N s/m).
+    stiffness: Real,
+    dv: Real,
 }
 
 /// What the incident corners of one vertex sum to.

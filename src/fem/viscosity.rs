@@ -138,6 +138,60 @@ impl Viscosity {
         }
     }
 
+    /// The stiffness bound (N s/m) of the corners `group` of one tet taken as one node (moving
+    /// together along a normal, as the vertices a rigid body leans on do): the per-corner
+    /// bound's form with the group's summed shape-function gradient `g_S`,
+    /// `v beta (lambda + 2 mu) |g_S| (|g_S| + sum of |g_b| over the other corners)`. The
+    /// gradients of a face's corners largely cancel, so this is far below the sum of their own
+    /// bounds.
+    pub fn group_bound(&self, geom: &ViscousGeometry, group: [bool; 4]) -> Real {
+        if geom.volume <= 0.0 {
+            return 0.0;
+        }
+        let it = geom.inv.transpose();
+        let g = [
+            -(it.x_axis + it.y_axis + it.z_axis),
+            it.x_axis,
+            it.y_axis,
+            it.z_axis,
+        ];
+        let (mut gs, mut others) = (Vector::ZERO, 0.0);
+        for c in 0..4 {
+            if group[c] {
+                gs += g[c];
+            } else {
+                others += g[c].length();
+            }
+        }
+        let l = gs.length();
+        geom.volume * self.modulus * l * (l + others)
+    }
+
+    /// The viscous stiffness (N s/m) of the corners `group` of one tet moving together along
+    /// the unit normal `n`: the group's force along `n` per unit of that common velocity,
+    /// `v (beta (lambda + mu) (n . g_S)² + beta mu |g_S|²)` (`g_S` the group's summed
+    /// shape-function gradient); below [`Viscosity::group_bound`].
+    pub fn group_stiffness(&self, geom: &ViscousGeometry, group: [bool; 4], n: Vector) -> Real {
+        if geom.volume <= 0.0 {
+            return 0.0;
+        }
+        let it = geom.inv.transpose();
+        let g = [
+            -(it.x_axis + it.y_axis + it.z_axis),
+            it.x_axis,
+            it.y_axis,
+            it.z_axis,
+        ];
+        let mut gs = Vector::ZERO;
+        for c in 0..4 {
+            if group[c] {
+                gs += g[c];
+            }
+        }
+        let ng = n.dot(gs);
+        geom.volume * ((self.lambda + self.mu) * ng * ng + self.mu * gs.length_squared())
+    }
+
     /// One tet's viscous corner forces (N) on its geometry `geom` from the edges of the
     /// velocities `vd`.
     #[inline]

@@ -108,6 +108,32 @@ pub(crate) struct SurfaceContacts {
     /// Per vertex: the velocity change of this substep's solve, added once at its end (so the
     /// f32 rounding of the many small changes is not taken on the whole velocity each time).
     delta: Vec<Vector>,
+    /// The last solve's contacts are this substep's (set at the end of a solve with contacts,
+    /// taken by [`SurfaceContacts::leaning`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    fresh: bool,
+}
+
+/// A vertex a rigid body leans on (see [`SurfaceContacts::leaning`]): the body, an index into
+/// the bodies list `leaning` fills.
+#[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(crate) struct Lean {
+    pub vertex: u32,
+    pub body: u32,
+}
+
+/// A body that leans on the surface (see [`SurfaceContacts::leaning`]): the `jn`-weighted mean
+/// normal `n` of its pushing contacts (from the surface to the body), their `jn`-weighted mean
+/// point relative to its centre of mass (m), its mass along `n` there (kg) and its index among
+/// the last solve's bodies.
+#[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(crate) struct LeanBody {
+    pub normal: Vector,
+    pub arm: Vector,
+    pub mass: Real,
+    pub index: u32,
 }
 
 fn barycentric(p: Vector, a: Vector, b: Vector, c: Vector) -> [Real; 3] {
@@ -400,6 +426,7 @@ impl SurfaceContacts {
                 }
             }
         }
+        self.fresh = true;
         if coint {
             self.project(x, inv_mass, params.push_out);
             for b in &self.bodies {
@@ -410,6 +437,125 @@ impl SurfaceContacts {
             }
         }
         self.contacts.len()
+    }
+
+    /// The vertices the rigid bodies lean on through the last solve's pushing contacts, if that
+    /// solve was the last substep's (once: a second call before the next solve finds none).
+    /// A body's mass along the mean normal `n` of its pushing contacts is taken at their mean
+    /// point: `1 / (n K n)`, `K` its inverse mass matrix there; its vertices are the corners of
+    /// its pushing contacts' triangles with a positive barycentric weight.
+    pub(crate) fn leaning(&mut self, leans: &mut Vec<Lean>, bodies: &mut Vec<LeanBody>) {
+        leans.clear();
+        bodies.clear();
+        if !std::mem::take(&mut self.fresh) {
+            return;
+        }
+        for (k, bd) in self.bodies.iter().enumerate() {
+            let (mut normal, mut point, mut total) = (Vector::ZERO, Vector::ZERO, 0.0);
+            for c in self.contacts.iter().filter(|c| c.body == k && c.jn > 0.0) {
+                normal += c.normal * c.jn;
+                point += c.point * c.jn;
+                total += c.jn;
+            }
+            if !(total > 0.0 && total.is_finite()) {
+                continue;
+            }
+            let n = normal.normalize_or_zero();
+            if n == Vector::ZERO {
+                continue;
+            }
+            let rn = (point / total - bd.com).cross(n);
+            let w = n.dot(bd.inv_mass * n) + rn.dot(bd.inv_inertia * rn);
+            if !(w > 0.0 && w.is_finite()) {
+                continue;
+            }
+            let b = bodies.len() as u32;
+            bodies.push(LeanBody {
+                normal: n,
+                arm: point / total - bd.com,
+                mass: 1.0 / w,
+                index: k as u32,
+            });
+            for c in self.contacts.iter().filter(|c| c.body == k && c.jn > 0.0) {
+                for i in 0..3 {
+                    if c.bary[i] > 0.0 {
+                        leans.push(Lean {
+                            vertex: c.tri[i],
+                            body: b,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    /// The velocity (m/s) of body `index` of the last solve (see [`LeanBody::index`]) at `arm`
+    /// from its centre of mass: rapier's with what is in the ledger and, co-integrated
+    /// (`coint`), what its shadow got this frame; `None` for a body no longer there.
+    pub(crate) fn body_velocity(
+        &self,
+        ctx: &StepContext<'_>,
+        index: usize,
+        arm: Vector,
+        coint: bool,
+    ) -> Option<Vector> {
+        let b = self.bodies.get(index)?;
+        ctx.colliders.bodies().get(b.handle)?;
+        let mut v = ctx.body_velocity_at(Some(b.handle), b.com + arm);
+        if let Some(s) = self
+            .shadows
+            .list
+            .iter()
+            .find(|s| coint && s.handle == b.handle)
+        {
+            v += s.dv + s.dw.cross(arm);
+        }
+        Some(v)
+    }
+
+    /// Gives body `index` of the last solve (see [`LeanBody::index`]) the impulse `lin` (N s)
+    /// and the angular impulse `ang` about its centre of mass (N m s) now: co-integrated
+    /// (`coint`) through its shadow, as the contacts' impulses are (the next solve sees its new
+    /// velocity, the impulse is queued at the end of the frame), else on the ledger.
+    pub(crate) fn give_body(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        index: usize,
+        lin: [f64; 3],
+        ang: [f64; 3],
+        coint: bool,
+    ) {
+        let Some(b) = self.bodies.get(index) else {
+            return;
+        };
+        if ctx.colliders.bodies().get(b.handle).is_none() {
+            return;
+        }
+        let (l, a) = (v64(lin), v64(ang));
+        if !(l.is_finite() && a.is_finite()) {
+            return;
+        }
+        match self
+            .shadows
+            .list
+            .iter_mut()
+            .find(|s| coint && s.handle == b.handle)
+        {
+            Some(s) => {
+                for k in 0..3 {
+                    s.lin[k] += lin[k];
+                    s.ang[k] += ang[k];
+                    s.contact_lin[k] += lin[k];
+                    s.contact_ang[k] += ang[k];
+                }
+                s.dv += b.inv_mass * l;
+                s.dw += b.inv_inertia * a;
+            }
+            None => {
+                ctx.apply_impulse(b.handle, l);
+                ctx.apply_torque_impulse(b.handle, a);
+            }
+        }
     }
 
     /// The largest mean normal pressure (Pa) on a boundary triangle over a frame of `frame_dt`
