@@ -391,6 +391,7 @@ impl FemBody {
                             lb.arm,
                             p.surface.co_integrate,
                         ) else {
+                            g.force = 0.0;
                             continue;
                         };
                         let slip = g.momentum / g.vertex_mass - lb.normal.dot(vb);
@@ -432,20 +433,20 @@ impl FemBody {
                     *v = mean + gravity * dt + u;
                 }
             });
-            // What the leaning vertices' viscous changes along the normal gave their bodies: the
-            // bodies' share of the same velocity change. It leaves the soft body as a uniform
-            // velocity change (the momentum correction keeps it given and turns nothing).
+            // Each leaning body takes its mass times its group's common velocity change, as an
+            // impulse through its centre of mass (with the torque of the contacts' mean point,
+            // a three-box stack on the block swayed 2-3 mm and grew at strain_damping 0.1 s;
+            // without, 0.9-1.2 mm). It leaves the soft body as a uniform velocity change (the
+            // momentum correction keeps it given and turns nothing).
             if !groups.is_empty() {
                 let mut total = rapier3d::na::Vector3::<f64>::zeros();
                 for (g, lb) in groups.iter().zip(lean_bodies) {
                     let j = lb.normal * (lb.mass * g.dv);
-                    let m = lb.arm.cross(j);
                     total += rapier3d::na::Vector3::new(j.x as f64, j.y as f64, j.z as f64);
                     sc.surface.give_body(
                         ctx,
                         lb.index as usize,
                         [j.x as f64, j.y as f64, j.z as f64],
-                        [m.x as f64, m.y as f64, m.z as f64],
                         p.surface.co_integrate,
                     );
                 }

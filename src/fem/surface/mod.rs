@@ -514,7 +514,7 @@ impl SurfaceContacts {
     }
 
     /// Gives body `index` of the last solve (see [`LeanBody::index`]) the impulse `lin` (N s)
-    /// and the angular impulse `ang` about its centre of mass (N m s) now: co-integrated
+    /// through its centre of mass now: co-integrated
     /// (`coint`) through its shadow, as the contacts' impulses are (the next solve sees its new
     /// velocity, the impulse is queued at the end of the frame), else on the ledger.
     pub(crate) fn give_body(
@@ -522,7 +522,6 @@ impl SurfaceContacts {
         ctx: &mut StepContext<'_>,
         index: usize,
         lin: [f64; 3],
-        ang: [f64; 3],
         coint: bool,
     ) {
         let Some(b) = self.bodies.get(index) else {
@@ -531,8 +530,8 @@ impl SurfaceContacts {
         if ctx.colliders.bodies().get(b.handle).is_none() {
             return;
         }
-        let (l, a) = (v64(lin), v64(ang));
-        if !(l.is_finite() && a.is_finite()) {
+        let l = v64(lin);
+        if !l.is_finite() {
             return;
         }
         match self
@@ -544,17 +543,11 @@ impl SurfaceContacts {
             Some(s) => {
                 for k in 0..3 {
                     s.lin[k] += lin[k];
-                    s.ang[k] += ang[k];
                     s.contact_lin[k] += lin[k];
-                    s.contact_ang[k] += ang[k];
                 }
                 s.dv += b.inv_mass * l;
-                s.dw += b.inv_inertia * a;
             }
-            None => {
-                ctx.apply_impulse(b.handle, l);
-                ctx.apply_torque_impulse(b.handle, a);
-            }
+            None => ctx.apply_impulse(b.handle, l),
         }
     }
 
