@@ -120,12 +120,17 @@ pub struct FemParameters {
     /// scenes). Resting and catching: this is what stops a heavy rapier body bouncing on the
     /// block (the block-and-body spring, 1.5–3 Hz for a box ten times the block's mass, is
     /// damped at about `beta w² / 2` per second); at `0.0` a 2560 kg box on a 256 kg, 500 kPa
-    /// block still rocks ±4 cm a second after landing. Above about `0.02` s it does little more
-    /// for a body much heavier than the vertices under it: each vertex's viscous velocity change
-    /// is limited by the vertex's own mass (a 256 kg box dropped 1 m at 4.25 m/s on a 256 kg,
-    /// 500 kPa block rebounds at 2.56 m/s at `0.0`, at 2.31 m/s at `0.02` and at `0.1`). Cost:
+    /// block still rocks ±4 cm a second after landing. The vertices a rapier body leans on
+    /// (the last substep's pushing surface contacts) and the body are one node for the common
+    /// part of those vertices' viscous force along the contacts' normal, limited with the
+    /// body's mass, so the damping reaches a body much heavier than the vertices under it (see
+    /// [`super::viscosity`]): a 256 kg box dropped 1 m on a 256 kg, 500 kPa block lifts off
+    /// again by 34 mm at `0.02`, 15 mm at `0.05`, 11 mm at `0.1` (285 mm when each vertex was
+    /// limited by its own mass alone); a 5120 kg box on it rests within 1.4 mm at `0.1`, 4.6 mm
+    /// at `0.02`. Higher values also damp every deformation more (a jelly wobbles less). Cost:
     /// one more parallel pass over the tets per substep and one per frame (the damping's
-    /// geometry, taken at the frame's first substep), and a wider gather; measured on the 1404-tet house of `fem_vs_rapier` at 15
+    /// geometry, taken at the frame's first substep), and a wider gather; while a body leans on
+    /// the block, one more serial pass over the tets per substep (not measured); measured on the 1404-tet house of `fem_vs_rapier` at 15
     /// substeps, the body's step takes about 1.4 times as long as with `0.0` (1.38-1.52 against
     /// 1.0-1.2 ms per frame; 2 cores, loaded machine).
     pub strain_damping: Real,

@@ -21,6 +21,22 @@
 //! The per-vertex scaling breaks the exact momentum balance; the step restores the body's
 //! linear and angular momentum afterwards with the rest of what damping took.
 //!
+//! A vertex's own mass is small beside a rapier body leaning on it, so limited by it the
+//! damping barely reached the body (a 256 kg box dropped 1 m on a 256 kg, 500 kPa block came
+//! back up 285 mm). The vertices `S` a body leans on (the corners of the last substep's
+//! pushing surface contacts) move with it along the contacts' mean normal `n`: the common part
+//! of their viscous forces along `n`, `F = sum_S n . f_i`, moves the body and them as one node,
+//! `dv = dt F' / (M + m_S + dt G_S)` (`M` the body's mass along `n` at the contacts' mean
+//! point, `m_S` the vertices', `G_S` the node's Gershgorin bound from the summed gradient
+//! `g_S` of each tet's corners in `S`, [`Viscosity::group_bound`]), with `F' = F + K_S
+//! (v_S - v_B)` the force at the body's normal velocity `v_B` for the vertices' mean `v_S`
+//! (`K_S` the node's own viscous stiffness, [`Viscosity::group_stiffness`]: a vertex that
+//! moves off the body does not kick it); what is left of each vertex's force (`n . f_i - m_i
+//! F / m_S` and the tangential part) keeps the per-vertex limit. The body takes `M dv` as an
+//! impulse through its centre of mass and the block gives it as a uniform velocity change, so
+//! the momentum of block and body is kept and the block is not turned (given at the contacts'
+//! point, it made a three-box stack sway).
+//!
 //! The geometry (`D_s⁻¹`, the volume `v` and the bounds `G`) is taken once per frame, at its
 //! first substep, and the substeps apply the damping matrix of that shape to their own
 //! velocities: the force stays linear in the velocities with one symmetric, positive

@@ -541,9 +541,9 @@ impl SurfaceContacts {
             .find(|s| coint && s.handle == b.handle)
         {
             Some(s) => {
-                for k in 0..3 {
-                    s.lin[k] += lin[k];
-                    s.contact_lin[k] += lin[k];
+                for (k, &x) in lin.iter().enumerate() {
+                    s.lin[k] += x;
+                    s.contact_lin[k] += x;
                 }
                 s.dv += b.inv_mass * l;
             }
