@@ -123,11 +123,10 @@ pub struct FemParameters {
     /// block still rocks ±4 cm a second after landing. The vertices a rapier body leans on
     /// (the last substep's pushing surface contacts) and the body are one node for the common
     /// part of those vertices' viscous force along the contacts' normal, limited with the
-    /// body's mass, so the damping reaches a body much heavier than the vertices under it (see
-    /// [`super::viscosity`]): a 256 kg box dropped 1 m on a 256 kg, 500 kPa block lifts off
-    /// again by 34 mm at `0.02`, 15 mm at `0.05`, 11 mm at `0.1` (285 mm when each vertex was
-    /// limited by its own mass alone); a 5120 kg box on it rests within 1.4 mm at `0.1`, 4.6 mm
-    /// at `0.02`. Higher values also damp every deformation more (a jelly wobbles less). Cost:
+    /// body's mass, so the damping reaches a body much heavier than the vertices under it (a
+    /// body lighter than the vertices' own limit keeps the per-vertex one): a 256 kg box dropped 1 m on a 256 kg, 500 kPa block lifts off
+    /// again by 46 mm at `0.02` (285 mm when each vertex was limited by its own mass alone); a
+    /// 5120 kg box on it rests within 4.6 mm (21 mm before). Higher values also damp every deformation more (a jelly wobbles less). Cost:
     /// one more parallel pass over the tets per substep and one per frame (the damping's
     /// geometry, taken at the frame's first substep), and a wider gather; while a body leans on
     /// the block, one more serial pass over the tets per substep (not measured); measured on the 1404-tet house of `fem_vs_rapier` at 15

@@ -384,6 +384,14 @@ impl FemBody {
                         g.stiffness += vz.group_stiffness(&sc.viscous_geometry[t], group, n);
                     }
                     for (g, lb) in sc.groups.iter_mut().zip(&sc.lean_bodies) {
+                        // A body whose vertices all lean on others first has no node; a body
+                        // lighter than what limits its vertices' own changes (`m_S + dt G_S`)
+                        // is reached by them already and keeps the per-vertex limit (as one
+                        // node, a 1.4 kg ball dropped on a jelly bounced off it and rolled
+                        // away, and a stack of 25.6 kg boxes swayed more).
+                        if g.vertex_mass <= 0.0 || lb.mass < g.vertex_mass + dt * g.bound {
+                            continue;
+                        }
                         // The force with the body's velocity for the vertices' common one.
                         let Some(vb) = sc.surface.body_velocity(
                             ctx,
@@ -391,12 +399,15 @@ impl FemBody {
                             lb.arm,
                             p.surface.co_integrate,
                         ) else {
-                            g.force = 0.0;
                             continue;
                         };
                         let slip = g.momentum / g.vertex_mass - lb.normal.dot(vb);
                         let force = g.force + g.stiffness * slip;
                         g.dv = force * (dt / (lb.mass + g.vertex_mass + dt * g.bound));
+                        g.active = g.dv.is_finite();
+                        if !g.active {
+                            g.dv = 0.0;
+                        }
                     }
                 }
             }
@@ -409,7 +420,7 @@ impl FemBody {
                     let dv_visc = if viscosity.is_some() {
                         let own = dt / (rest.masses[i] + dt * visc_bound[i]);
                         match carry.get(i) {
-                            Some(&b) if b > 0 => {
+                            Some(&b) if b > 0 && groups[b as usize - 1].active => {
                                 let (g, n) =
                                     (&groups[b as usize - 1], lean_bodies[b as usize - 1].normal);
                                 let f_n = n.dot(s.viscous);
@@ -440,7 +451,7 @@ impl FemBody {
             // momentum correction keeps it given and turns nothing).
             if !groups.is_empty() {
                 let mut total = rapier3d::na::Vector3::<f64>::zeros();
-                for (g, lb) in groups.iter().zip(lean_bodies) {
+                for (g, lb) in groups.iter().zip(lean_bodies).filter(|(g, _)| g.active) {
                     let j = lb.normal * (lb.mass * g.dv);
                     total += rapier3d::na::Vector3::new(j.x as f64, j.y as f64, j.z as f64);
                     sc.surface.give_body(
@@ -544,6 +555,9 @@ pub(super) struct Group {
     /// The group's viscous stiffness along the normal (N s/m).
     stiffness: Real,
     dv: Real,
+    /// The node takes part (else its vertices keep the per-vertex limit and the body gets
+    /// nothing).
+    active: bool,
 }
 
 /// What the incident corners of one vertex sum to.

@@ -201,8 +201,7 @@ fn box_on_block_500k_01_to_1() {
 #[test]
 #[ignore = "fails, awake (Sleep::OFF; it passes only by falling asleep): jitter 3.65 mm over the last second \
             (target 2 mm; 4.01 before the strain-rate damping reached the box): it still sinks and rocks (0.023 m/s \
-            at 5 s, tilt 0.022 rad), sink 272 mm, 102 mm off the axis, final gap 3.8 mm; at strain_damping 0.1 s \
-            4.30 mm"]
+            at 5 s, tilt 0.022 rad), sink 272 mm, 102 mm off the axis, final gap 3.8 mm"]
 fn box_on_block_50k_10_to_1() {
     ratio_case(5.0e4, 10.0).assert_rests("50 kPa 10 : 1");
 }
@@ -573,8 +572,7 @@ fn other_mass_ratios_rest_on_the_block() {
 #[test]
 #[ignore = "fails, awake (Sleep::OFF; it passes only by falling asleep): jitter 4.64 mm (21.08 mm before the \
             strain-rate damping reached the box): the bounce is damped by 2.5 s, then the box sinks slowly (7 mm over \
-            the last 1.5 s, 0.024 m/s at 5 s), 51 mm off the axis, sink 89 mm, final gap 4.9 mm; it passes at \
-            strain_damping 0.1 s (1.39 mm)"]
+            the last 1.5 s, 0.024 m/s at 5 s), 51 mm off the axis, sink 89 mm, final gap 4.9 mm"]
 fn box_on_block_500k_20_to_1() {
     ratio_case(5.0e5, 20.0).assert_rests("500 kPa 20 : 1");
 }
@@ -587,10 +585,9 @@ fn stack_of_two_boxes_rests() {
 
 /// Variant: a 1 : 1 box dropped from 1 m above the 500 kPa block (a catch, then rest).
 #[test]
-#[ignore = "fails: the block throws the box back up once after the catch (max gap 34.0 mm, counted from the \
+#[ignore = "fails: the block throws the box back up once after the catch (max gap 46.4 mm, counted from the \
             first contact within 12 mm; 285 mm before the strain-rate damping reached the box, out at 2.31 m/s), then \
-            it rests (jitter 0.00 mm, final gap 9.7 mm, 5 mm off the axis). At strain_damping 0.05 s the max gap is \
-            15.1 mm, at 0.1 s 11.4 mm (passes)"]
+            it rests (jitter 0.00 mm, final gap 9.7 mm, 10 mm off the axis)"]
 fn box_dropped_from_1_m_rests() {
     let (mut world, h) = block_world(params(5.0e5), HALF, [8, 4, 8]);
     let run = box_on_block(&mut world, h, 0.5, BLOCK_MASS, 1.0, 300);

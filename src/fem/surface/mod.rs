@@ -534,20 +534,19 @@ impl SurfaceContacts {
         if !l.is_finite() {
             return;
         }
-        match self
-            .shadows
-            .list
-            .iter_mut()
-            .find(|s| coint && s.handle == b.handle)
-        {
-            Some(s) => {
-                for (k, &x) in lin.iter().enumerate() {
-                    s.lin[k] += x;
-                    s.contact_lin[k] += x;
-                }
-                s.dv += b.inv_mass * l;
+        if coint {
+            // A frame's first substep: the body has no shadow of this frame yet.
+            let k = self
+                .shadows
+                .ensure(b.handle, &ctx.colliders.bodies()[b.handle]);
+            let s = &mut self.shadows.list[k];
+            for (k, &x) in lin.iter().enumerate() {
+                s.lin[k] += x;
+                s.contact_lin[k] += x;
             }
-            None => ctx.apply_impulse(b.handle, l),
+            s.dv += b.inv_mass * l;
+        } else {
+            ctx.apply_impulse(b.handle, l);
         }
     }
 
