@@ -35,7 +35,9 @@
 //! F / m_S` and the tangential part) keeps the per-vertex limit. The body takes `M dv` as an
 //! impulse through its centre of mass and the block gives it as a uniform velocity change, so
 //! the momentum of block and body is kept and the block is not turned (given at the contacts'
-//! point, it made a three-box stack sway).
+//! point, it made a three-box stack sway). A body lighter than `m_S + dt G_S` is reached by the
+//! vertices' own limited changes and keeps the per-vertex limit whole (as one node, a 1.4 kg
+//! ball dropped on a jelly bounced off it, and a stack of 25.6 kg boxes swayed more).
 //!
 //! The geometry (`D_s⁻¹`, the volume `v` and the bounds `G`) is taken once per frame, at its
 //! first substep, and the substeps apply the damping matrix of that shape to their own
