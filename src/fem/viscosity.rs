@@ -21,6 +21,24 @@
 //! The per-vertex scaling breaks the exact momentum balance; the step restores the body's
 //! linear and angular momentum afterwards with the rest of what damping took.
 //!
+//! A vertex's own mass is small beside a rapier body leaning on it, so limited by it the
+//! damping barely reached the body (a 256 kg box dropped 1 m on a 256 kg, 500 kPa block came
+//! back up 285 mm). The vertices `S` a body leans on (the corners of the last substep's
+//! pushing surface contacts) move with it along the contacts' mean normal `n`: the common part
+//! of their viscous forces along `n`, `F = sum_S n . f_i`, moves the body and them as one node,
+//! `dv = dt F' / (M + m_S + dt G_S)` (`M` the body's mass along `n` at the contacts' mean
+//! point, `m_S` the vertices', `G_S` the node's Gershgorin bound from the summed gradient
+//! `g_S` of each tet's corners in `S`, [`Viscosity::group_bound`]), with `F' = F + K_S
+//! (v_S - v_B)` the force at the body's normal velocity `v_B` for the vertices' mean `v_S`
+//! (`K_S` the node's own viscous stiffness, [`Viscosity::group_stiffness`]: a vertex that
+//! moves off the body does not kick it); what is left of each vertex's force (`n . f_i - m_i
+//! F / m_S` and the tangential part) keeps the per-vertex limit. The body takes `M dv` as an
+//! impulse through its centre of mass and the block gives it as a uniform velocity change, so
+//! the momentum of block and body is kept and the block is not turned (given at the contacts'
+//! point, it made a three-box stack sway). A body lighter than `m_S + dt G_S` is reached by the
+//! vertices' own limited changes and keeps the per-vertex limit whole (as one node, a 1.4 kg
+//! ball dropped on a jelly bounced off it, and a stack of 25.6 kg boxes swayed more).
+//!
 //! The geometry (`D_s⁻¹`, the volume `v` and the bounds `G`) is taken once per frame, at its
 //! first substep, and the substeps apply the damping matrix of that shape to their own
 //! velocities: the force stays linear in the velocities with one symmetric, positive
@@ -136,6 +154,60 @@ impl Viscosity {
             volume,
             bound: g.map(|gi| k * gi),
         }
+    }
+
+    /// The stiffness bound (N s/m) of the corners `group` of one tet taken as one node (moving
+    /// together along a normal, as the vertices a rigid body leans on do): the per-corner
+    /// bound's form with the group's summed shape-function gradient `g_S`,
+    /// `v beta (lambda + 2 mu) |g_S| (|g_S| + sum of |g_b| over the other corners)`. The
+    /// gradients of a face's corners largely cancel, so this is far below the sum of their own
+    /// bounds.
+    pub fn group_bound(&self, geom: &ViscousGeometry, group: [bool; 4]) -> Real {
+        if geom.volume <= 0.0 {
+            return 0.0;
+        }
+        let it = geom.inv.transpose();
+        let g = [
+            -(it.x_axis + it.y_axis + it.z_axis),
+            it.x_axis,
+            it.y_axis,
+            it.z_axis,
+        ];
+        let (mut gs, mut others) = (Vector::ZERO, 0.0);
+        for c in 0..4 {
+            if group[c] {
+                gs += g[c];
+            } else {
+                others += g[c].length();
+            }
+        }
+        let l = gs.length();
+        geom.volume * self.modulus * l * (l + others)
+    }
+
+    /// The viscous stiffness (N s/m) of the corners `group` of one tet moving together along
+    /// the unit normal `n`: the group's force along `n` per unit of that common velocity,
+    /// `v (beta (lambda + mu) (n . g_S)² + beta mu |g_S|²)` (`g_S` the group's summed
+    /// shape-function gradient); below [`Viscosity::group_bound`].
+    pub fn group_stiffness(&self, geom: &ViscousGeometry, group: [bool; 4], n: Vector) -> Real {
+        if geom.volume <= 0.0 {
+            return 0.0;
+        }
+        let it = geom.inv.transpose();
+        let g = [
+            -(it.x_axis + it.y_axis + it.z_axis),
+            it.x_axis,
+            it.y_axis,
+            it.z_axis,
+        ];
+        let mut gs = Vector::ZERO;
+        for c in 0..4 {
+            if group[c] {
+                gs += g[c];
+            }
+        }
+        let ng = n.dot(gs);
+        geom.volume * ((self.lambda + self.mu) * ng * ng + self.mu * gs.length_squared())
     }
 
     /// One tet's viscous corner forces (N) on its geometry `geom` from the edges of the
