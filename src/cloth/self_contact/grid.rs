@@ -1,5 +1,5 @@
-//! The broad phase of cloth self-contact: every vertex's motion over the substep as a box
-//! (its start and end, grown by a margin), a dense spatial hash of the triangles' boxes (the
+//! The broad phase of cloth self-contact: every vertex's motion over the substep, less the
+//! cloth's mean motion, as a box (its start and end, grown by a margin), a dense spatial hash of the triangles' boxes (the
 //! union of their vertices'), and one query per triangle: for each pair of triangles whose
 //! boxes meet (each reported once, from the cell that holds the low corner of the boxes'
 //! overlap), the vertices and edges each owns (a vertex or an edge is owned by the first
@@ -36,6 +36,12 @@ pub(super) struct Candidates {
     x1: Vec<Vector>,
     /// How far (m) an end may move from `x1` before the pairs must be found again.
     slack: Real,
+    /// The common motion (m) taken out of every vertex's motion box: the mean motion over the
+    /// substep (zero around the ends). Whether two features come close depends only on their
+    /// vertices' relative motion, which a common motion does not change, so the boxes of the
+    /// motions `x0 -> x1 - shift` meet wherever those of `x0 -> x1` had to; a cloth falling
+    /// or flying as a whole then has boxes about the size of its triangles, not of its flight.
+    shift: Vector,
     /// Whether the pairs were found around `x1` ([`Candidates::find`]'s `around`): they then
     /// hold for any motion that keeps every vertex within the slack of `x1`, over any
     /// number of substeps.
@@ -184,12 +190,13 @@ impl BoxHash {
         Self::cells(a, b, |c| {
             let h = hash(c) & self.mask;
             let items = &self.items[self.start[h] as usize..self.start[h + 1] as usize];
+            // A bucket's boxes are in index order: skip those below `from` at once.
+            let items = &items[items.partition_point(|e| e.index < from)..];
             let mut last = u32::MAX;
             for e in items {
                 // A box hashed twice into one bucket sits there twice in a row; a box is
                 // reported from the cell of the low corner of the overlap, `max(lo, box lo)`.
-                if e.index < from
-                    || e.index == last
+                if e.index == last
                     || a[0].max(e.low[0]) != c[0]
                     || a[1].max(e.low[1]) != c[1]
                     || a[2].max(e.low[2]) != c[2]
@@ -299,13 +306,8 @@ impl Scan<'_> {
         let (t, eps, slack) = (self.thickness, self.eps, self.slack);
         if self.around {
             let p = idx.map(|i| self.x1[i] - self.x1[idx[0]]);
-            let d = closest(kind, p).1.length();
-            return d < (t + eps + 2.0 * slack) * 1.01 + 1e-6;
-        }
-        let p = idx.map(|i| self.x0[i] - self.x0[idx[0]]);
-        let d0 = closest(kind, p).1.length();
-        if d0 < t {
-            return true;
+            let reach = (t + eps + 2.0 * slack) * 1.01 + 1e-6;
+            return closest(kind, p).1.length() < reach;
         }
         let u = self.u;
         let r = |k: usize| (u[idx[k]] - u[idx[0]]).length() + 2.0 * slack;
@@ -313,8 +315,11 @@ impl Scan<'_> {
             Kind::VertexFace => r(1).max(r(2)).max(r(3)),
             Kind::EdgeEdge => r(1) + r(2).max(r(3)),
         };
-        // A hundredth more, and a micrometre, for rounding.
-        d0 < (eps + reach) * 1.01 + 1e-6
+        // A hundredth more, and a micrometre, for rounding; closer than the thickness at the
+        // start is a proximity.
+        let reach = ((eps + reach) * 1.01 + 1e-6).max(t);
+        let p = idx.map(|i| self.x0[i] - self.x0[idx[0]]);
+        closest(kind, p).1.length() < reach
     }
 
     /// The pairs of the triangles `a` and `b` (whose boxes meet): the vertices each owns
@@ -324,11 +329,15 @@ impl Scan<'_> {
         let (ta, tb) = (self.triangles[a], self.triangles[b]);
         let wanted = |v: &[u32; 4]| only.is_none_or(|m| v.iter().any(|&i| m[i as usize]));
         for (s, bits, face, fb) in [
-            (ta, self.top.vertices[a], tb, self.tbox[b]),
-            (tb, self.top.vertices[b], ta, self.tbox[a]),
+            (ta, self.top.vertices[a], tb, b),
+            (tb, self.top.vertices[b], ta, a),
         ] {
-            for (k, &v) in s.iter().enumerate() {
-                if bits & (1 << k) == 0 || face.contains(&v) || !meets(self.vbox[v as usize], fb) {
+            let mut bits = bits;
+            while bits != 0 {
+                let k = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let v = s[k];
+                if face.contains(&v) || !meets(self.vbox[v as usize], self.tbox[fb]) {
                     continue;
                 }
                 let pv = [v, face[0], face[1], face[2]];
@@ -382,6 +391,7 @@ impl Candidates {
         if self.around {
             (x1 - g, x1 + g)
         } else {
+            let x1 = x1 - self.shift;
             (x0.min(x1) - g, x0.max(x1) + g)
         }
     }
@@ -432,6 +442,12 @@ impl Candidates {
         self.x1.extend_from_slice(x1);
         self.u.clear();
         self.u.extend(x0.iter().zip(x1).map(|(a, b)| *b - *a));
+        // The mean motion, summed in vertex order (the same for any thread count).
+        self.shift = if around || self.u.is_empty() {
+            Vector::ZERO
+        } else {
+            self.u.iter().copied().sum::<Vector>() / self.u.len() as Real
+        };
         let edges = &f.topology.edges;
         let g = Self::grow(f, slack, around);
         let vbox: Vec<(Vector, Vector)> = x0
@@ -620,7 +636,8 @@ mod tests {
         want.iter().filter(|p| !cand.pairs.contains(p)).count()
     }
 
-    /// A crumpled 12 x 12 sheet moving at random: the search, a local update after some
+    /// A crumpled 12 x 12 sheet moving at random (and, but in the first round, as a whole):
+    /// the search, a local update after some
     /// ends moved beyond the slack, and a search around the end miss no pair that is a
     /// proximity or a collision.
     #[test]
@@ -652,7 +669,10 @@ mod tests {
         let slack = 0.45 * t;
         let mut total = 0;
         for round in 0..4 {
-            let x1: Vec<Vector> = x0.iter().map(|p| *p + rng.vec(0.01)).collect();
+            // From the second round, with a common motion (taken out of the boxes) of up
+            // to 15 cm: several times the triangles' size.
+            let common = Vector::new(0.02, -0.05, 0.03) * round as Real;
+            let x1: Vec<Vector> = x0.iter().map(|p| *p + common + rng.vec(0.01)).collect();
             let f = Features {
                 x0: &x0,
                 x1: &x1,
