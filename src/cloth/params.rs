@@ -313,12 +313,13 @@ pub struct ClothParameters {
     /// length (a flat cloth's vertices then stay clear of their neighbours' triangles).
     /// Default `None` (off: the cloth pays nothing, and steps bitwise as without the
     /// feature); [`ClothParameters::classic`] `None`. Cost, per contact substep: a spatial
-    /// hash of the triangles' motion boxes and one query per triangle (none while the cloth
+    /// hash of the triangles' motion boxes (less the cloth's mean motion, so a cloth moving
+    /// as a whole costs no more than one at rest) and one query per triangle (none while the cloth
     /// rests: the pairs are kept while no vertex moves more than `0.45 t`), a distance test
     /// per pair of features whose boxes meet, and proximity and time-of-impact tests on the
     /// few that pass. Measured on the `effects_meet` benchmark's 64 x 64 cloth falling into
-    /// folds (2-core machine, loaded, five runs): the pass takes 2.5-3.7 times the cloth's
-    /// own step.
+    /// folds (2-core machine, loaded, five runs): the pass takes 1.5-2.15 times (median 2.13)
+    /// the cloth's own step.
     pub self_collision: Option<Real>,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
