@@ -166,13 +166,7 @@ impl Viscosity {
         if geom.volume <= 0.0 {
             return 0.0;
         }
-        let it = geom.inv.transpose();
-        let g = [
-            -(it.x_axis + it.y_axis + it.z_axis),
-            it.x_axis,
-            it.y_axis,
-            it.z_axis,
-        ];
+        let g = corner_gradients(geom);
         let (mut gs, mut others) = (Vector::ZERO, 0.0);
         for c in 0..4 {
             if group[c] {
@@ -193,13 +187,7 @@ impl Viscosity {
         if geom.volume <= 0.0 {
             return 0.0;
         }
-        let it = geom.inv.transpose();
-        let g = [
-            -(it.x_axis + it.y_axis + it.z_axis),
-            it.x_axis,
-            it.y_axis,
-            it.z_axis,
-        ];
+        let g = corner_gradients(geom);
         let mut gs = Vector::ZERO;
         for c in 0..4 {
             if group[c] {
@@ -225,4 +213,16 @@ impl Viscosity {
         let (f1, f2, f3) = (h.x_axis, h.y_axis, h.z_axis);
         [-(f1 + f2 + f3), f1, f2, f3]
     }
+}
+
+/// The shape-function gradients of a tet's four corners, from its inverse rest shape matrix:
+/// `-(sum of the rows)`, then the rows of `D_m^-T`.
+fn corner_gradients(geom: &ViscousGeometry) -> [Vector; 4] {
+    let it = geom.inv.transpose();
+    [
+        -(it.x_axis + it.y_axis + it.z_axis),
+        it.x_axis,
+        it.y_axis,
+        it.z_axis,
+    ]
 }

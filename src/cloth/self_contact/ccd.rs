@@ -257,19 +257,20 @@ pub(super) fn time_of_impact(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    /// A small deterministic generator (xorshift), values in `[-1, 1)`.
-    struct Rng(u64);
+    /// A small deterministic generator (xorshift), values in `[-1, 1)` (shared with the grid's
+    /// tests).
+    pub(in crate::cloth::self_contact) struct Rng(pub(in crate::cloth::self_contact) u64);
     impl Rng {
-        fn next(&mut self) -> Real {
+        pub(in crate::cloth::self_contact) fn next(&mut self) -> Real {
             self.0 ^= self.0 << 13;
             self.0 ^= self.0 >> 7;
             self.0 ^= self.0 << 17;
             ((self.0 >> 40) as Real / (1u64 << 24) as Real) * 2.0 - 1.0
         }
-        fn vec(&mut self, s: Real) -> Vector {
+        pub(in crate::cloth::self_contact) fn vec(&mut self, s: Real) -> Vector {
             Vector::new(self.next(), self.next(), self.next()) * s
         }
     }

@@ -581,22 +581,9 @@ impl Candidates {
 
 #[cfg(test)]
 mod tests {
+    use super::super::ccd::tests::Rng;
     use super::super::ccd::{proximity, time_of_impact};
     use super::*;
-
-    /// A small deterministic generator (xorshift), values in `[-1, 1)`.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> Real {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            ((self.0 >> 40) as Real / (1u64 << 24) as Real) * 2.0 - 1.0
-        }
-        fn vec(&mut self, s: Real) -> Vector {
-            Vector::new(self.next(), self.next(), self.next()) * s
-        }
-    }
 
     /// Every pair that is a proximity at `x0` or collides on the way to `x1`, by testing all
     /// pairs.
