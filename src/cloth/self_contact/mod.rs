@@ -352,18 +352,23 @@ struct Search<'a> {
     before: Vec<Vector>,
 }
 
+/// What the broad phase reads for the motion from `m.x0` to `x`.
+fn features<'b>(m: &Motion<'b>, x: &'b [Vector], topology: &'b Topology) -> Features<'b> {
+    Features {
+        x0: m.x0,
+        x1: x,
+        inv_mass: m.inv_mass,
+        triangles: m.triangles,
+        topology,
+        thickness: m.thickness,
+        eps: TOLERANCE * m.thickness,
+    }
+}
+
 impl Search<'_> {
     /// A new broad phase for the motion from `m.x0` to `x`.
     fn find(&mut self, m: &Motion<'_>, x: &[Vector]) {
-        let f = Features {
-            x0: m.x0,
-            x1: x,
-            inv_mass: m.inv_mass,
-            triangles: m.triangles,
-            topology: self.topology,
-            thickness: m.thickness,
-            eps: TOLERANCE * m.thickness,
-        };
+        let f = features(m, x, self.topology);
         // Around the end when the motion is small (it then starts within the slack of it).
         let slack = SLACK * m.thickness;
         let around =
@@ -397,15 +402,7 @@ impl Search<'_> {
         eps: Real,
     ) -> Vec<(usize, Touch)> {
         if !self.cand.holds(x) {
-            let f = Features {
-                x0: m.x0,
-                x1: x,
-                inv_mass: m.inv_mass,
-                triangles: m.triangles,
-                topology: self.topology,
-                thickness: m.thickness,
-                eps: TOLERANCE * m.thickness,
-            };
+            let f = features(m, x, self.topology);
             self.cand.update(&f);
             self.all = true;
         }
