@@ -448,14 +448,16 @@ pub struct ClothParameters {
     /// `max_stiffness_ratio` `Some(20)`: 7 solver steps per frame; a 1 kg ball, a 10 kg box
     /// and the box corner-first dropped 1 m, 10 s at 1/60 s): without it the box goes through
     /// with both solvers, the corner-first box and the ball through with PBD; with it all
-    /// three are caught by both solvers and no triangle is cut (0.0000 m), but they are not at
-    /// rest (0.25–1.40 m/s in the last second). No energy is gained (the box's scene: 331 J
-    /// at the drop, 188 J after 10 s, falling by about 1 J/s at the end), but the bounce of the heavy body
-    /// on the light cloth decays slowly: the triangle contacts carry the box, the clamps that
-    /// would put its mass into the solve find the vertices under its face already out of it,
-    /// so the cloth's [`ClothParameters::spring_damping`] (a rate on the vertices' own
-    /// masses) reaches the box only through the light vertices' momentum (at 1000 /s instead
-    /// of 100 the box still moves at 1.27 m/s). Not the default because on the default 1 kg-per-vertex cloth (one
+    /// three are caught by both solvers and no triangle is cut (0.0000 m). Without
+    /// [`ClothParameters::support_damping`] they are not at rest (0.25–1.40 m/s in the last
+    /// second; no energy is gained, the box's scene goes from 331 J at the drop to 188 J after
+    /// 10 s): the triangle contacts carry the box, the clamps that would put its mass into the
+    /// solve find the vertices under its face already out of it, so the cloth's
+    /// [`ClothParameters::spring_damping`] (a rate on the vertices' own masses) reaches the box
+    /// only through the light vertices' momentum (at 1000 /s instead of 100 the box still moves
+    /// at 1.27 m/s). With the default support damping the box and the box corner-first rest
+    /// (0.0017–0.0025 m/s), the ball does not (it rolls: 0.049 / 0.169 m/s, implicit / PBD).
+    /// Not the default because on the default 1 kg-per-vertex cloth (one
     /// solver step per frame) it rests worse: the ball 0.50 / 1.12 m/s in the last second
     /// (0.25 / 0.24 without), a 50 kg box 1.96 m/s (0.051) with the implicit solver.
     /// Default `false`, and [`ClothParameters::classic`] `false`. Cost: per solver step and
@@ -466,6 +468,29 @@ pub struct ClothParameters {
     /// ms without co-integration, on the 2-core test machine).
     #[cfg_attr(feature = "serde", serde(default))]
     pub co_integrate: bool,
+    /// Kelvin–Voigt damping time `beta` (s) of the cloth's stretching as felt by the bodies it
+    /// carries (co-integrated bodies only, [`ClothParameters::co_integrate`]; only on a cloth
+    /// with at least one fixed pin). A cloth whose stress is `k (e + beta de/dt)` and that is
+    /// light against the body on it follows the body quasi-statically, so it gives the body its
+    /// elastic force `F` plus `beta dF/dt`, and the reaction of the extra force reaches the
+    /// pins. Each frame, a body the cloth's contacts held in this frame and the last gets the
+    /// impulse `beta (F - F_prev)` (`F` the contacts' mean force over the frame), but only the
+    /// part that opposes the body's velocity relative to the fixed pins (their mean velocity
+    /// over the frame), and never more than stops that velocity along it: it only takes energy
+    /// out, and the fixed pins (the world) take the reaction.
+    ///
+    /// **It sets how long a heavy body bounces on a light cloth**:
+    /// [`ClothParameters::spring_damping`] is a rate on the vertices' own masses, so it cannot
+    /// reach a 10 kg box carried by a few grams per vertex (and a damping strong enough inside
+    /// the solve needs tens of solver steps per frame to converge). Measured on the coupling
+    /// suite's fabric trampoline (21 x 21 over 4 x 4 m pinned at its corners, 0.3 kg/m², a
+    /// 10 kg box of 0.3 m dropped 1 m, both solvers, speed in the last second of 10 s): `0`:
+    /// 1.23 / 1.17 m/s (implicit / PBD); `0.02`: 0.028 / 0.021; `0.05`: 0.0017 / 0.0020;
+    /// `0.15`: 0.0025 / 0.0011. A body rolling on the cloth (whose support hardly changes) is
+    /// not slowed by it. Default `0.05`; [`ClothParameters::classic`] `0`. Cost: a few vector
+    /// operations per carried body and frame.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub support_damping: Real,
 }
 
 /// The most substeps [`ClothParameters::max_stiffness_ratio`] adds to a frame.
@@ -527,6 +552,7 @@ impl Default for ClothParameters {
             predict_gravity: false,
             pbd_balanced: true,
             co_integrate: false,
+            support_damping: 0.05,
         }
     }
 }
@@ -550,6 +576,7 @@ impl ClothParameters {
             predict_gravity: false,
             pbd_balanced: false,
             co_integrate: false,
+            support_damping: 0.0,
             ..Self::default()
         }
     }
@@ -617,6 +644,12 @@ impl ClothParameters {
             x >= 0.0
         })?;
         check_substeps("substeps", self.substeps)?;
+        check_param(
+            "support_damping",
+            self.support_damping,
+            "finite and >= 0 (s)",
+            |x| x.is_finite() && x >= 0.0,
+        )?;
         if let Some(s) = self.stretch_limit {
             check_param("stretch_limit", s, ">= 0", |x| x >= 0.0)?;
         }

@@ -269,7 +269,7 @@ enum Setup {
     ExampleWithTriangles(ClothSolver),
     /// Default parameters at a fabric weight (0.3 kg/m², 12 g per interior vertex) with the
     /// automatic solver steps on (`max_stiffness_ratio` 20: 7 solver steps per frame) and the
-    /// bodies co-integrated (`co_integrate`).
+    /// bodies co-integrated (`co_integrate`, with the default `support_damping`).
     Fabric(ClothSolver),
 }
 
@@ -443,23 +443,45 @@ fn trampoline_ball_rolling_across() {
 /// corner-first on a 0.3 kg/m² trampoline with automatic solver steps, both solvers: caught,
 /// cut <= thickness + 5 mm, at rest within 10 s.
 #[test]
-#[ignore = "fails: caught (0.170 / 0.170 m above), no cut (0.0000 / 0.0000 m), but rolling: 0.25 / 0.30 m/s in the last second (implicit / PBD; 0.50 / 0.46 before contacts took their lever arm at the rewound centre of mass; without co_integrate implicit 1.61 m/s, PBD through)"]
+#[ignore = "fails: caught (0.170 m above), no cut (0.0000 m), but rolling: 0.049 / 0.169 m/s in the last second (implicit / PBD; 0.25 / 0.30 before support_damping, 0.50 / 0.46 before contacts took their lever arm at the rewound centre of mass; without co_integrate implicit 1.61 m/s, PBD through)"]
 fn fabric_trampoline_ball() {
     check_drops("fabric, ball", &[ball()], Setup::Fabric, true);
 }
 
 #[test]
-#[ignore = "fails: caught (0.174 / 0.171 m above), no cut (0.0000 m), but bouncing: 1.23 / 1.17 m/s in the last second (implicit / PBD; energy decays, 331 J to 188 J, but slowly: spring_damping 1000 still leaves 1.27 m/s; without co_integrate it goes through with both); measured this round: velocity-level dashpots after each solver step (beta k, up to 2400 N s/m per spring, held vertices counting with the box's mass share) leave it at 0.90-1.20 m/s, since the springs of the light vertices restore at once what the dashpots take; in-solve damping at 1e5 /s brings it to rest (0.0008 m/s) but its stiffness ratio asks for 64 solver steps: 34 ms per frame against 4.7"]
 fn fabric_trampoline_box() {
     check_drops("fabric, box", &[cube(10.0, 0.15)], Setup::Fabric, true);
 }
 
 #[test]
-#[ignore = "fails: caught (0.173 / 0.173 m above), no cut (0.0000 m), but bouncing: 1.17 / 1.40 m/s in the last second (implicit / PBD; without co_integrate the implicit cloth cut 0.0356 m and PBD let it through)"]
 fn fabric_trampoline_box_corner_first() {
     check_drops(
         "fabric, box corner-first",
         &[corner_cube(10.0, 0.15)],
+        Setup::Fabric,
+        true,
+    );
+}
+
+/// Variants of the fabric box: lighter and heavier boxes, a smaller one, each must be caught
+/// and come to rest within 10 s (the cloth's `support_damping` sets how fast).
+#[test]
+fn fabric_trampoline_boxes_of_other_sizes_rest() {
+    for (name, drop) in [
+        ("3 kg box", cube(3.0, 0.15)),
+        ("2 kg box of 0.2 m", cube(2.0, 0.1)),
+    ] {
+        check_drops(&format!("fabric, {name}"), &[drop], Setup::Fabric, true);
+    }
+}
+
+/// A 30 kg box on the 4.8 kg fabric trampoline (2.5 kg per vertex under it).
+#[test]
+#[ignore = "fails: implicit: the cloth tears (max strain 1.36) and the box falls 0.81 m below it; PBD caught and at rest (0.0061 m/s) but strained to 1.10. Without support_damping worse: implicit thrown (50.6 m/s, strain 1.59), PBD through"]
+fn fabric_trampoline_catches_a_30_kg_box() {
+    check_drops(
+        "fabric, 30 kg box",
+        &[cube(30.0, 0.15)],
         Setup::Fabric,
         true,
     );
