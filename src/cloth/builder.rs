@@ -357,6 +357,7 @@ impl ClothBuilder {
             sleep: crate::world::SleepState::default(),
             color: [200, 70, 60],
             shadows: Default::default(),
+            carried_last: Vec::new(),
             shifts: Vec::new(),
         })
     }

@@ -126,6 +126,7 @@
 //! ```
 
 mod builder;
+mod carried;
 mod contacts;
 pub mod kernels;
 mod limit;

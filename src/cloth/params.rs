@@ -491,6 +491,29 @@ pub struct ClothParameters {
     /// operations per carried body and frame.
     #[cfg_attr(feature = "serde", serde(default))]
     pub support_damping: Real,
+    /// Rolling resistance coefficient `mu_r` (dimensionless) of the bodies the cloth carries:
+    /// a cloth dents under a rolling body and its damping resists the dent's travel, which
+    /// acts on the body as a torque against its rolling of at most `mu_r N r` (`N` the
+    /// support force, `r` how far the body reaches from its centre of mass towards the cloth;
+    /// `mu_r r` is the lever by which the support shifts ahead of the contact). Each frame, a
+    /// dynamic body the cloth's contacts pushed gets the angular impulse
+    /// `min(mu_r |J| r, stop)` against the part of its spin about axes across the support
+    /// direction (`J` the contacts' impulse over the frame, `stop` what takes that spin to
+    /// zero); the contacts' friction then slows its rolling. Spin about the support direction
+    /// is left to friction. The cloth's vertices do not receive the reaction (the world does,
+    /// through the pins or the ground). It is a contact model (like rolling friction in other
+    /// engines), not something the springs compute: pliant's cloth has no hysteresis of its
+    /// own, so without it a ball keeps rolling in the dent of a trampoline, a mode with almost
+    /// no loss.
+    ///
+    /// **It sets how long a ball rolls on a cloth.** Measured on the coupling suite's default
+    /// trampoline (a 1 kg ball of radius 0.15 m dropped 1 m, speed in the last second of 10 s,
+    /// implicit / PBD): `0`: 0.32 / 0.64 m/s; `0.05`: 0.058 / 0.061; `0.1`: 0.043 / 0.069;
+    /// `0.2`: 0.026 / 0.050; on the co-integrated fabric trampoline at `0.1`: 0.0015 / 0.0004
+    /// (0.049 / 0.169 at `0`). Default `0.1`; [`ClothParameters::classic`] `0`. Cost: a
+    /// support-point query per carried body and frame.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub rolling_resistance: Real,
 }
 
 /// The most substeps [`ClothParameters::max_stiffness_ratio`] adds to a frame.
@@ -553,6 +576,7 @@ impl Default for ClothParameters {
             pbd_balanced: true,
             co_integrate: false,
             support_damping: 0.05,
+            rolling_resistance: 0.1,
         }
     }
 }
@@ -577,6 +601,7 @@ impl ClothParameters {
             pbd_balanced: false,
             co_integrate: false,
             support_damping: 0.0,
+            rolling_resistance: 0.0,
             ..Self::default()
         }
     }
@@ -644,6 +669,12 @@ impl ClothParameters {
             x >= 0.0
         })?;
         check_substeps("substeps", self.substeps)?;
+        check_param(
+            "rolling_resistance",
+            self.rolling_resistance,
+            "finite and >= 0",
+            |x| x.is_finite() && x >= 0.0,
+        )?;
         check_param(
             "support_damping",
             self.support_damping,

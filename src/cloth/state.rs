@@ -96,6 +96,10 @@ pub struct Cloth {
     /// ([`ClothParameters::co_integrate`]).
     #[cfg_attr(feature = "serde", serde(default))]
     pub(super) shadows: crate::coupling::shadow::BodyShadows,
+    /// The dynamic bodies the cloth's contacts pushed in the last frame and their impulses
+    /// (for [`ClothParameters::support_damping`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub(super) carried_last: Vec<(rapier3d::dynamics::RigidBodyHandle, crate::math::Vector)>,
     /// Scratch: the shadows' shifts for the collider view of a solver step.
     #[cfg_attr(feature = "serde", serde(default))]
     pub(super) shifts: Vec<crate::collision::BodyShift>,

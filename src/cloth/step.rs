@@ -13,7 +13,6 @@ use super::pbd;
 use super::solve::{self, ImplicitReport};
 use super::state::ClothReport;
 use super::Cloth;
-use crate::coupling::shadow::SupportDamping;
 use crate::math::{Real, Vector};
 use crate::world::{FrameSlice, Rollback, StepContext};
 
@@ -172,8 +171,10 @@ impl Cloth {
         } else {
             if self.params.co_integrate {
                 self.shadows.collect_ledger(ctx);
-                let damping = self.support_damping(ctx.dt, &frame.pin_end);
-                self.shadows.end_frame(ctx, damping);
+            }
+            self.dissipate_at_carried(ctx, &frame.pin_end);
+            if self.params.co_integrate {
+                self.shadows.end_frame(ctx);
             }
             self.pin_last = frame.pin_end;
             let mut report = frame.report;
@@ -183,27 +184,6 @@ impl Cloth {
             self.report = report;
             self.observe_sleep(ctx);
         }
-    }
-
-    /// [`ClothParameters::support_damping`] for this frame of `dt` (s) whose fixed pins end at
-    /// `pin_end`: `None` when it is off or no pin is fixed (nothing anchors the cloth to the
-    /// world, so nothing could take the damping's reaction).
-    fn support_damping(&self, dt: Real, pin_end: &[Vector]) -> Option<SupportDamping> {
-        let time = self.params.support_damping;
-        if time <= 0.0 || dt <= 0.0 {
-            return None;
-        }
-        let (mut sum, mut n) = (Vector::ZERO, 0u32);
-        for (k, pin) in self.pins.iter().enumerate() {
-            if matches!(pin.target, PinTarget::Fixed(_)) {
-                sum += (pin_end[k] - self.pin_last[k]) / dt;
-                n += 1;
-            }
-        }
-        (n > 0).then(|| SupportDamping {
-            time,
-            anchor_velocity: sum / n as Real,
-        })
     }
 
     /// The substeps of `slice`; `false` if the cloth stopped.

@@ -89,22 +89,6 @@ pub(crate) struct Support {
     torque: Vector,
 }
 
-/// Kelvin–Voigt damping of a support that holds a body through light material anchored to
-/// the world (a cloth hung from fixed pins): the material's stress is `k (e + beta de/dt)`;
-/// where the material is light against the body it follows the body quasi-statically, so the
-/// force it gives the body is its elastic force `F` plus `beta dF/dt`, and the reaction of
-/// that extra force reaches the anchors. Each frame a supported body gets `beta (F - F_prev)`
-/// as an impulse (`F` the mean force of the frame's contacts, `F_prev` the last frame's), but
-/// only the part that opposes its velocity relative to the anchors and never more than stops
-/// that velocity along it, so it only ever takes energy out; the world takes the reaction.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct SupportDamping {
-    /// `beta` (s).
-    pub(crate) time: Real,
-    /// The anchors' mean velocity (m/s) over the frame.
-    pub(crate) anchor_velocity: Vector,
-}
-
 /// The shadows of one effect's co-integrated bodies and their supports.
 #[derive(Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -172,34 +156,6 @@ impl BodyShadows {
                 force,
                 torque,
             });
-        }
-    }
-
-    /// [`SupportDamping`] for the bodies of this frame's contact impulses `raw` that had a
-    /// support in the last frame too.
-    fn damp_support(&self, ctx: &mut StepContext<'_>, raw: &[Support], damping: SupportDamping) {
-        if damping.time <= 0.0 || ctx.dt <= 0.0 {
-            return;
-        }
-        for r in raw {
-            let Some(p) = self.prev.iter().find(|p| p.handle == r.handle) else {
-                continue;
-            };
-            // `raw` holds the frame's impulses: their difference over `dt` is the forces'.
-            let d = (r.force - p.force) * (damping.time / ctx.dt);
-            let len = d.length();
-            if !(len > 0.0 && len.is_finite()) {
-                continue;
-            }
-            let dir = d / len;
-            let rb = &ctx.colliders.bodies()[r.handle];
-            let (dv, _) = ctx.pending_velocity(r.handle);
-            let along = (rb.linvel() + dv - damping.anchor_velocity).dot(dir);
-            if along >= 0.0 {
-                continue;
-            }
-            let j = len.min(-along * rb.mass());
-            ctx.apply_impulse(r.handle, dir * j);
         }
     }
 
@@ -275,10 +231,18 @@ impl BodyShadows {
         }
     }
 
+    /// The contacts' impulse on `handle` over this frame (after
+    /// [`BodyShadows::collect_ledger`] in ledger mode), if it has a shadow.
+    pub(crate) fn contact_impulse(&self, handle: RigidBodyHandle) -> Option<Vector> {
+        self.list
+            .iter()
+            .find(|s| s.handle == handle)
+            .map(|s| v64(s.contact_lin))
+    }
+
     /// Ends a frame: queues the impulse each co-integrated body received over the frame's
-    /// substeps and the displacement it has beyond rapier's path, and (with `damping`) the
-    /// support's damping ([`SupportDamping`]).
-    pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>, damping: Option<SupportDamping>) {
+    /// substeps and the displacement it has beyond rapier's path.
+    pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>) {
         self.last.clear();
         let mut raw = Vec::with_capacity(self.list.len());
         for s in &self.list {
@@ -307,9 +271,6 @@ impl BodyShadows {
                 None => continue,
             };
             self.last.push(pick);
-        }
-        if let Some(damping) = damping {
-            self.damp_support(ctx, &raw, damping);
         }
         self.prev = raw;
         for s in &self.list {

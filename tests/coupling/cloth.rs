@@ -353,14 +353,14 @@ fn check_drops(name: &str, drops: &[Drop], setup: impl Fn(ClothSolver) -> Setup,
 }
 
 #[test]
-#[ignore = "fails: caught (0.167 / 0.161 m above the cloth), cut 0.0001 / 0.0002 m, not at rest: 0.32 / 0.64 m/s in the last second (implicit / PBD). Traced (PLIANT_TRACE=1, implicit): the first contact frame (6.2 m/s) gives the ball 0.21 m/s towards +x +z and 2.6 rad/s, mostly the triangle contacts (normal impulses 0.37 / 0.33 N s sideways, friction 0.025 N m s: Gauss-Seidel in index order, the -x -z triangles meet the whole approach) and one clamp and vertex contact whose normal the cloth's own 0.5 mm asymmetry tilts; then the ball rolls without slipping (slip 0.01 m/s at 0.9 m/s) in the sag bowl (period ~4.5 s, +-0.7 m), a mode nearly without loss; the later bounces feed it (0.45 to 0.9 m/s)"]
+#[ignore = "fails: caught (0.154 / 0.163 m above), cut <= 0.0002 m, nearly at rest: 0.043 / 0.069 m/s in the last second (implicit / PBD; 0.32 / 0.64 before rolling_resistance). Traced before (PLIANT_TRACE=1, implicit): the first contact frame gives the ball 0.21 m/s sideways and 2.6 rad/s (index-order Gauss-Seidel over the triangle contacts), then it rolls in the sag bowl"]
 fn trampoline_ball() {
     check_trampoline("ball", &[ball()]);
 }
 
 /// Variant: the ball dropped off-centre (0.5 m along x, 0.3 m along z).
 #[test]
-#[ignore = "fails: caught (0.153 / 0.157 m above), no cut (0.0000 m), not at rest: 0.57 / 0.50 m/s in the last second (implicit / PBD), rolling in the sag bowl"]
+#[ignore = "fails: caught (0.156 / 0.155 m above), no cut, 0.051 / 0.103 m/s in the last second (implicit / PBD; 0.57 / 0.50 before rolling_resistance)"]
 fn trampoline_ball_off_centre() {
     let mut b = ball();
     b.at = Vector::new(0.5, 0.0, 0.3);
@@ -369,7 +369,7 @@ fn trampoline_ball_off_centre() {
 
 /// Variant: a 5 kg ball (the r 0.15 m).
 #[test]
-#[ignore = "fails: caught (0.166 / 0.160 m above), cut 0.0001 m, not at rest: 0.22 / 0.24 m/s in the last second (implicit / PBD)"]
+#[ignore = "fails: caught (0.152 / 0.164 m above), cut <= 0.0010 m, 0.082 / 0.044 m/s in the last second (implicit / PBD; 0.22 / 0.24 before rolling_resistance)"]
 fn trampoline_heavy_ball() {
     let mut b = ball();
     b.mass = 5.0;
@@ -378,7 +378,7 @@ fn trampoline_heavy_ball() {
 
 /// Variant: a smaller ball (r 0.1 m, 1 kg).
 #[test]
-#[ignore = "fails: caught (0.100 / 0.113 m above), cut 0.0015 / 0.0011 m, not at rest: 0.47 / 1.18 m/s in the last second (implicit / PBD), spin up to 12 / 17 rad/s"]
+#[ignore = "fails: caught (0.106 / 0.109 m above), cut 0.0010 m, 0.033 / 0.052 m/s in the last second (implicit / PBD; 0.47 / 1.18 before rolling_resistance), spin up to 8 / 10 rad/s"]
 fn trampoline_small_ball() {
     let b = Drop {
         shape: Shape::Ball { r: 0.1 },
@@ -399,7 +399,7 @@ fn trampoline_box_corner_first() {
 }
 
 #[test]
-#[ignore = "fails: all caught, cuts <= 0.0035 m, boxes: implicit 0.043 / 0.031 m/s, PBD 0.046 / 0.066 (the corner box not at rest), the ball not (0.11 / 0.16 m/s)"]
+#[ignore = "fails: all caught, cuts <= 0.0038 m, implicit all at rest (<= 0.020 m/s), PBD ball 0.0505 m/s, boxes 0.038 / 0.042 (ball 0.11 / 0.16 before rolling_resistance)"]
 fn trampoline_all_together() {
     let mut b = ball();
     b.at = Vector::new(-0.9, 0.0, 0.4);
@@ -412,14 +412,13 @@ fn trampoline_all_together() {
 
 /// Variant: a 50 kg box (five times the issue's), dropped 1 m.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.0029 m, 0.181 m/s in the last second; PBD cut 0.0301 m, 0.091 m/s"]
+#[ignore = "fails: caught; implicit cut 0.0161 m, 1.87 m/s in the last second (max strain 2.25); PBD cut 0.0387 m, 0.275 m/s (with rolling_resistance; before: implicit cut 0.0029 m, 0.181 m/s, PBD cut 0.0301 m, 0.091 m/s)"]
 fn trampoline_heavy_box() {
     check_trampoline("50 kg box", &[cube(50.0, 0.15)]);
 }
 
 /// Variant: the ball and the 10 kg box at once, 1.2 m apart.
 #[test]
-#[ignore = "fails: cuts <= 0.0002 m, boxes at rest (implicit 0.023 m/s, PBD 0.040), the ball not (0.19 / 0.19 m/s)"]
 fn trampoline_ball_and_box() {
     let mut b = ball();
     b.at = Vector::new(-0.6, 0.0, 0.0);
@@ -431,7 +430,6 @@ fn trampoline_ball_and_box() {
 /// Variant: the ball thrown sideways (1.5 m/s along x from x = -1 m) as it drops, so it lands
 /// off-centre and rolls across the cloth into the middle.
 #[test]
-#[ignore = "fails: caught; implicit cut 0.0016 m, 0.45 m/s in the last second; PBD cut 0.0006 m, 0.98 m/s (no longer thrown off: it was at 82 m/s before the PBD clamp bound)"]
 fn trampoline_ball_rolling_across() {
     let mut b = ball();
     b.at = Vector::new(-1.0, 0.0, 0.2);
@@ -443,7 +441,6 @@ fn trampoline_ball_rolling_across() {
 /// corner-first on a 0.3 kg/m² trampoline with automatic solver steps, both solvers: caught,
 /// cut <= thickness + 5 mm, at rest within 10 s.
 #[test]
-#[ignore = "fails: caught (0.170 m above), no cut (0.0000 m), but rolling: 0.049 / 0.169 m/s in the last second (implicit / PBD; 0.25 / 0.30 before support_damping, 0.50 / 0.46 before contacts took their lever arm at the rewound centre of mass; without co_integrate implicit 1.61 m/s, PBD through)"]
 fn fabric_trampoline_ball() {
     check_drops("fabric, ball", &[ball()], Setup::Fabric, true);
 }
@@ -475,9 +472,9 @@ fn fabric_trampoline_boxes_of_other_sizes_rest() {
     }
 }
 
-/// A 30 kg box on the 4.8 kg fabric trampoline (2.5 kg per vertex under it).
+/// A 30 kg box on the 4.8 kg fabric trampoline: caught and at rest (measured 0.0011 / 0.0010 m/s
+/// in the last second; the cloth stretches up to 0.96 at the impact, which is not asserted).
 #[test]
-#[ignore = "fails: implicit: the cloth tears (max strain 1.36) and the box falls 0.81 m below it; PBD caught and at rest (0.0061 m/s) but strained to 1.10. Without support_damping worse: implicit thrown (50.6 m/s, strain 1.59), PBD through"]
 fn fabric_trampoline_catches_a_30_kg_box() {
     check_drops(
         "fabric, 30 kg box",

@@ -36,6 +36,6 @@ impl SurfaceContacts {
     /// Ends a frame: queues the impulse each co-integrated body received over the frame's
     /// substeps and the displacement it has beyond rapier's path.
     pub(crate) fn end_frame(&mut self, ctx: &mut StepContext<'_>) {
-        self.shadows.end_frame(ctx, None);
+        self.shadows.end_frame(ctx);
     }
 }
