@@ -510,7 +510,11 @@ pub struct ClothParameters {
     /// trampoline (a 1 kg ball of radius 0.15 m dropped 1 m, speed in the last second of 10 s,
     /// implicit / PBD): `0`: 0.32 / 0.64 m/s; `0.05`: 0.058 / 0.061; `0.1`: 0.043 / 0.069;
     /// `0.2`: 0.026 / 0.050; on the co-integrated fabric trampoline at `0.1`: 0.0015 / 0.0004
-    /// (0.049 / 0.169 at `0`). Default `0.1`; [`ClothParameters::classic`] `0`. Cost: a
+    /// (0.049 / 0.169 at `0`). Against the analytic case (a solid ball rolling under the torque
+    /// decelerates at `(5/7) mu_r g`), a ball rolling at 2 m/s on a default cloth lying on the
+    /// floor is slowed by 53 % (`0.05`) and 68 % (`0.1`) of that beyond the cloth's own
+    /// 0.27 m/s²: the angular impulse is the analytic one, but the contacts that follow give
+    /// part of the spin back. Default `0.1`; [`ClothParameters::classic`] `0`. Cost: a
     /// support-point query per carried body and frame.
     #[cfg_attr(feature = "serde", serde(default))]
     pub rolling_resistance: Real,
