@@ -33,6 +33,15 @@ mod matched;
 
 use coupling::{box_on_block, simulate, trampoline, Drop, Knobs, Run, BLOCK_MASS};
 
+/// pliant's settings for a cloth that is light against its stiffness (the 4 kg trampoline:
+/// 10 g per vertex, stiffness ratio about 900 at one solver step): automatic solver steps
+/// (`max_stiffness_ratio` 20) and the touching bodies co-integrated inside them (which also
+/// switches on the default `support_damping`).
+fn light_cloth(p: &mut pliant::cloth::ClothParameters) {
+    p.max_stiffness_ratio = Some(20.0);
+    p.co_integrate = true;
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let seconds = if quick { 2.0 } else { 5.0 };
@@ -64,17 +73,35 @@ fn main() {
     for (scene, make, drops) in scenes {
         let mut pliant_holds_all_rapier_holds = true;
         let mut pliant_as_still = true;
+        let light_cloth_row = scene == "trampoline";
+        let (mut light_holds, mut light_still) = (true, true);
         for drop in drops {
-            let mut held = [false; 2];
-            let mut jitter = [0.0; 2];
-            for (k, rapier) in [false, true].into_iter().enumerate() {
-                let o = simulate(make(drop, rapier, Knobs::default()), frames);
+            let mut held = [false; 3];
+            let mut jitter = [0.0; 3];
+            // pliant at its defaults, rapier, and (trampoline) pliant with its light-cloth
+            // settings: automatic solver steps and co-integrated bodies.
+            let mut sims = vec![
+                ("pliant", false, Knobs::default()),
+                ("rapier soft body", true, Knobs::default()),
+            ];
+            if light_cloth_row {
+                sims.push((
+                    "pliant, light-cloth settings",
+                    false,
+                    Knobs {
+                        cloth: light_cloth,
+                        ..Knobs::default()
+                    },
+                ));
+            }
+            for (k, (label, rapier, knobs)) in sims.into_iter().enumerate() {
+                let o = simulate(make(drop, rapier, knobs), frames);
                 held[k] = !o.lost && !o.stopped;
                 jitter[k] = o.jitter;
                 println!(
                     "| {scene} | {} | {} | {} | {:.4} | {:.4} | {:.3} | {:.2} |",
                     drop.name(),
-                    if rapier { "rapier soft body" } else { "pliant" },
+                    label,
                     match (o.lost, o.stopped) {
                         (_, true) => "stopped",
                         (true, false) => "NO",
@@ -93,8 +120,21 @@ fn main() {
             if jitter[0] > jitter[1].max(0.002) {
                 pliant_as_still = false;
             }
+            if held[1] && !held[2] {
+                light_holds = false;
+            }
+            if jitter[2] > jitter[1].max(0.002) {
+                light_still = false;
+            }
         }
         verdicts.push((scene, pliant_holds_all_rapier_holds, pliant_as_still));
+        if light_cloth_row {
+            verdicts.push((
+                "trampoline (pliant's light-cloth settings)",
+                light_holds,
+                light_still,
+            ));
+        }
     }
     // Part 2: each side's contact knobs against cost.
     println!();
