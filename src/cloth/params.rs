@@ -458,8 +458,11 @@ pub struct ClothParameters {
     /// at 1.27 m/s). With the default support damping the box and the box corner-first rest
     /// (0.0017–0.0025 m/s), the ball does not (it rolls: 0.049 / 0.169 m/s, implicit / PBD).
     /// Not the default because on the default 1 kg-per-vertex cloth (one
-    /// solver step per frame) it rests worse: the ball 0.50 / 1.12 m/s in the last second
-    /// (0.25 / 0.24 without), a 50 kg box 1.96 m/s (0.051) with the implicit solver.
+    /// solver step per frame) it rests worse (coupling suite, speed in the last second of
+    /// 10 s, implicit / PBD, with the default rolling resistance and support damping): the ball
+    /// 0.24 / 0.22 m/s (0.043 / 0.069 without), the 10 kg box 0.085 / 0.072 (0.018 / 0.037),
+    /// the ball rolling across 0.24 / 0.22 (0.040 / 0.047); only the 50 kg box rests better
+    /// (0.0018 / 0.057, against 1.87 / 0.28).
     /// Default `false`, and [`ClothParameters::classic`] `false`. Cost: per solver step and
     /// touching body, a few vector operations, and the contact queries of such a body
     /// transform the query point once more; with several solver steps per substep, the
