@@ -39,11 +39,25 @@ fn inside_any_tet(body: &FemBody, p: Vector, margin: Real) -> bool {
 /// A 0.3 m FEM cube dropped from 0.5 m onto a 2 x 2 m cloth pinned at its corners is caught:
 /// it ends above the cloth, at rest, with no cloth vertex inside it.
 #[test]
-#[ignore = "fails: caught (no cloth vertex inside, bottom 0.61 m after 4 s) but bouncing on the light cloth (fastest vertex 1.83 m/s after 4 s, \
-            0.90 m/s after 10 s; a rapier box of the cube's 5.4 kg on the same 1 kg cloth also still moves at 0.66 m/s after 10 s: \
-            the light-cloth rest problem of the fabric trampoline tests in tests/coupling/cloth.rs), and the cloth wraps its sides \
-            (lowest gap -0.044 m by this measure)"]
 fn fem_cube_is_caught_by_a_pinned_cloth() {
+    fem_cube_on_a_pinned_cloth(200.0);
+}
+
+/// Variant: a lighter (1.35 kg) cube on the same 1 kg cloth.
+#[test]
+fn a_lighter_fem_cube_is_caught_by_a_pinned_cloth() {
+    fem_cube_on_a_pinned_cloth(50.0);
+}
+
+/// Variant: a heavier (13.5 kg) cube on the same 1 kg cloth.
+#[test]
+#[ignore = "fails: caught (lowest gap 0.010 m, no cloth vertex inside, bottom 0.641 m) but not at rest after 4 s: fastest vertex 0.26 m/s (limit 0.1)"]
+fn a_heavier_fem_cube_is_caught_by_a_pinned_cloth() {
+    fem_cube_on_a_pinned_cloth(500.0);
+}
+
+/// The cube of `density` (kg/m³) on the cloth, 4 s: caught, no cloth vertex inside, at rest.
+fn fem_cube_on_a_pinned_cloth(density: Real) {
     let mut w = World::new();
     ground(&mut w);
     let n = 21;
@@ -70,7 +84,7 @@ fn fem_cube_is_caught_by_a_pinned_cloth() {
             [3, 3, 3],
             Vector::new(0.05, 1.65, 0.0),
         ))
-        .density(200.0)
+        .density(density)
         .build()
         .unwrap(),
     );
@@ -109,7 +123,7 @@ fn fem_cube_is_caught_by_a_pinned_cloth() {
         .map(|v| v.length())
         .fold(0.0, Real::max);
     println!(
-        "cube on cloth: lowest gap {lowest_gap:.4} m, cloth vertices inside {inside}, cube bottom {:.3} m, speed {speed:.3} m/s, {:?}",
+        "cube of density {density} on cloth: lowest gap {lowest_gap:.4} m, cloth vertices inside {inside}, cube bottom {:.3} m, speed {speed:.3} m/s, {:?}",
         f.positions().iter().map(|p| p.y).fold(Real::MAX, Real::min),
         w.effects.surface_contacts()
     );
@@ -395,10 +409,6 @@ fn cloth_falls_onto_a_fem_block_and_drapes_over_it() {
 /// A shape-matching box (a subdivided cube's particles) dropped onto a pinned cloth is caught:
 /// no particle ends below the cloth under it.
 #[test]
-#[ignore = "fails since the cloth's default spring damping (100 /s) landed: the box sinks 0.0274 m \
-            through the cloth under it (limit 0.02; 0.0055 m with spring_damping 0, 0.0150 m with \
-            stretch_limit None, +0.0046 m with both off and the classic air drag): the damping \
-            inside the cloth's substep takes back part of the contact pass's velocity change"]
 fn shape_matching_box_is_caught_by_a_pinned_cloth() {
     use pliant::rigid::ShapeMatchBody;
     let mut w = World::new();

@@ -489,9 +489,15 @@ pub struct ClothParameters {
     /// suite's fabric trampoline (21 x 21 over 4 x 4 m pinned at its corners, 0.3 kg/m², a
     /// 10 kg box of 0.3 m dropped 1 m, both solvers, speed in the last second of 10 s): `0`:
     /// 1.23 / 1.17 m/s (implicit / PBD); `0.02`: 0.028 / 0.021; `0.05`: 0.0017 / 0.0020;
-    /// `0.15`: 0.0025 / 0.0011. A body rolling on the cloth (whose support hardly changes) is
-    /// not slowed by it. Default `0.05`; [`ClothParameters::classic`] `0`. Cost: a few vector
-    /// operations per carried body and frame.
+    /// `0.1`: 0.0024 / 0.0017; `0.15`: 0.0025 / 0.0011. A body rolling on the cloth (whose
+    /// support hardly changes) is not slowed by it (see
+    /// [`ClothParameters::rolling_resistance`]). Without co-integration it is not applied: the
+    /// frame's impulses then reach the body after rapier's step, and damping their changes made
+    /// the default trampoline's box bounce more (0.0089 -> 0.17 m/s in the last second).
+    /// Default `0.1` (the same as the contact pass between effects,
+    /// [`SurfaceContactParameters::support_damping`](crate::coupling::SurfaceContactParameters::support_damping));
+    /// [`ClothParameters::classic`] `0`. Cost: a few vector operations per carried body and
+    /// frame.
     #[cfg_attr(feature = "serde", serde(default))]
     pub support_damping: Real,
     /// Rolling resistance coefficient `mu_r` (dimensionless) of the bodies the cloth carries:
@@ -582,7 +588,7 @@ impl Default for ClothParameters {
             predict_gravity: false,
             pbd_balanced: true,
             co_integrate: false,
-            support_damping: 0.05,
+            support_damping: 0.1,
             rolling_resistance: 0.1,
         }
     }

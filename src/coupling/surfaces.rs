@@ -121,6 +121,31 @@ pub struct SurfaceContactParameters {
     /// of one substep then costs up to this many times its own step), and the contact pass
     /// runs once per slice. At least 1, at most 64.
     pub max_slices: u32,
+    /// Kelvin–Voigt damping time `beta` (s) of a support between two surfaces: a free body
+    /// (a surface with no pinned vertex, such as a FEM cube) carried by a surface anchored to
+    /// the world (one with pinned vertices, such as a cloth hung from its corners). The
+    /// anchored surface's effect damps its own deformation, but a light cloth cannot take a
+    /// heavy body's momentum through its vertices: a 5.4 kg FEM cube on a 1 kg pinned cloth
+    /// bounced for more than 10 s. A support of stress `k (e + beta de/dt)` that is light
+    /// against the body gives it its elastic force `F` plus `beta dF/dt`, whose reaction
+    /// reaches the pins. Each frame the carried body gets `beta (J - J_prev) / dt` (`J` the
+    /// pass's impulse on it over the frame, `J_prev` the last frame's), as one velocity change
+    /// of all its free vertices (its mean motion, no deformation), but only the part that
+    /// opposes the body's mean velocity relative to the anchored surface's pinned vertices,
+    /// and never more than stops it: it only takes energy out, and the world takes the
+    /// reaction. Measured on a 5.4 kg FEM cube (0.3 m, density 200) dropped 0.5 m onto a 1 kg
+    /// cloth of 21 x 21 over 2 x 2 m pinned at its corners, its fastest vertex after 4 s: `0`:
+    /// 2.19 m/s; `0.05`: 0.74; `0.07` to `0.5`: 0.074 (at rest, no cloth vertex inside);
+    /// `1.0`: 0.67 (a damping impulse of `beta / dt` times the change is then a hammer blow).
+    /// Default `0.1` (as the cloth's support damping for rapier bodies); `0` switches it off.
+    /// Cost: a pass over the carried body's vertices per frame.
+    #[cfg_attr(feature = "serde", serde(default = "default_support_damping"))]
+    pub support_damping: Real,
+}
+
+#[cfg(feature = "serde")]
+fn default_support_damping() -> Real {
+    0.1
 }
 
 impl Default for SurfaceContactParameters {
@@ -128,6 +153,7 @@ impl Default for SurfaceContactParameters {
         Self {
             iterations: 4,
             max_slices: 8,
+            support_damping: 0.1,
         }
     }
 }
@@ -143,7 +169,13 @@ impl SurfaceContactParameters {
         })?;
         check_param("max_slices", self.max_slices as Real, "in 1..=64", |x| {
             (1.0..=64.0).contains(&x)
-        })
+        })?;
+        check_param(
+            "support_damping",
+            self.support_damping,
+            "finite and >= 0 (s)",
+            |x| x.is_finite() && x >= 0.0,
+        )
     }
 }
 
@@ -160,11 +192,14 @@ pub struct SurfaceContactStats {
 /// Cost: nothing beyond building the hash grid when no two surfaces come near.
 ///
 /// `touched` is set to one flag per surface: whether the pass moved any of its vertices (so the
-/// effect can tell its own energy checks that the change came from outside).
+/// effect can tell its own energy checks that the change came from outside). `exchanged`
+/// gains, per ordered pair of different surfaces `(a, b)` that touched, the impulse (N s) the
+/// pass's velocity changes gave `a`'s free vertices in its contacts with `b`.
 pub fn resolve_surface_contacts(
     surfaces: &mut [SurfaceMut<'_>],
     params: &SurfaceContactParameters,
     touched: &mut Vec<bool>,
+    exchanged: &mut Vec<((usize, usize), Vector)>,
 ) -> SurfaceContactStats {
     touched.clear();
     touched.resize(surfaces.len(), false);
@@ -231,6 +266,24 @@ pub fn resolve_surface_contacts(
             surfaces[k.a].velocities[k.v] += impulse * im_v;
             for ((&i, &w), &im) in k.tri.iter().zip(&k.w).zip(&im_t) {
                 surfaces[k.b].velocities[i] -= impulse * (w * im);
+            }
+            if k.a != k.b {
+                // The momentum each side's free vertices received.
+                let on_a = if im_v > 0.0 { impulse } else { Vector::ZERO };
+                let on_b: Vector = k
+                    .tri
+                    .iter()
+                    .zip(&k.w)
+                    .zip(&im_t)
+                    .filter(|(_, &im)| im > 0.0)
+                    .map(|((_, &w), _)| -impulse * w)
+                    .sum();
+                for (key, j) in [((k.a, k.b), on_a), ((k.b, k.a), on_b)] {
+                    match exchanged.iter_mut().find(|(p, _)| *p == key) {
+                        Some((_, e)) => *e += j,
+                        None => exchanged.push((key, j)),
+                    }
+                }
             }
         }
     }
@@ -310,13 +363,22 @@ mod tests {
             },
         ];
         let mut touched = Vec::new();
+        let mut exchanged = Vec::new();
+        let v_before = surfaces[0].velocities[0];
         let stats = resolve_surface_contacts(
             &mut surfaces,
             &SurfaceContactParameters::default(),
             &mut touched,
+            &mut exchanged,
         );
         assert_eq!(touched, [true, true]);
         assert_eq!(stats.contacts, 1);
+        // What the pass reports exchanging: equal and opposite, and the vertex's momentum change.
+        let on = |key| exchanged.iter().find(|(k, _)| *k == key).unwrap().1;
+        let (on_vertex, on_sheet) = (on((0, 1)), on((1, 0)));
+        assert!((on_vertex + on_sheet).length() < 1e-6 * on_vertex.length());
+        let dv = (surfaces[0].velocities[0] - v_before) * m_p;
+        assert!((on_vertex - dv).length() < 1e-5 * dv.length().max(1e-6));
         let p1 = surfaces[0].velocities[0] * m_p
             + surfaces[1].velocities.iter().sum::<Vector>() * m_sheet;
         println!("momentum before {p0:?} after {p1:?}");

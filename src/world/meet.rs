@@ -99,8 +99,21 @@ impl EffectSet {
             }
         }
         let mut touched = Vec::new();
-        let stats = resolve_surface_contacts(&mut surfaces, &self.surface_params, &mut touched);
+        let mut exchanged = Vec::new();
+        let stats = resolve_surface_contacts(
+            &mut surfaces,
+            &self.surface_params,
+            &mut touched,
+            &mut exchanged,
+        );
         drop(surfaces);
+        for ((a, b), j) in exchanged {
+            let key = (published[a], published[b]);
+            match self.exchanged.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, e)) => *e += j,
+                None => self.exchanged.push((key, j)),
+            }
+        }
         self.surface_stats.contacts += stats.contacts;
         self.surface_stats.max_depth = self.surface_stats.max_depth.max(stats.max_depth);
         for (i, _) in published.into_iter().zip(touched).filter(|(_, t)| *t) {
@@ -108,6 +121,86 @@ impl EffectSet {
                 e.surface_moved();
             }
         }
+    }
+
+    /// [`SurfaceContactParameters::support_damping`] at the end of stage 3: each free body
+    /// (a surface without pinned vertices) that a surface with pinned vertices carried in this
+    /// frame and the last gets `beta (J - J_prev) / dt` as one velocity change of its free
+    /// vertices, where that opposes its mean velocity relative to the pinned vertices, at
+    /// most stopping it. The frame's impulses are kept for the next frame.
+    pub(super) fn damp_supports(&mut self, dt: Real) {
+        let beta = self.surface_params.support_damping;
+        let now = std::mem::take(&mut self.exchanged);
+        if beta > 0.0 && dt > 0.0 {
+            for &((carried, anchor), j) in &now {
+                let Some(&(_, j_prev)) = self
+                    .exchanged_last
+                    .iter()
+                    .find(|(k, _)| *k == (carried, anchor))
+                else {
+                    continue;
+                };
+                self.damp_support(carried, anchor, (j - j_prev) * (beta / dt));
+            }
+        }
+        self.exchanged_last = now;
+    }
+
+    /// Gives slot `carried`'s surface the impulse `d` (N s) where it opposes its mean velocity
+    /// relative to the pinned vertices of slot `anchor`'s surface (skipped unless `carried`
+    /// has no pinned vertex and `anchor` has one), as one velocity change of its vertices.
+    fn damp_support(&mut self, carried: usize, anchor: usize, d: Vector) {
+        let len = d.length();
+        if !(len > 0.0 && len.is_finite()) {
+            return;
+        }
+        let dir = d / len;
+        let pinned_velocity = {
+            let Some(s) = self.slots[anchor]
+                .effect
+                .as_deref_mut()
+                .and_then(|e| e.surface())
+            else {
+                return;
+            };
+            let (mut sum, mut n) = (Vector::ZERO, 0u32);
+            for (v, &w) in s.velocities.iter().zip(s.inverse_masses) {
+                if w <= 0.0 {
+                    sum += *v;
+                    n += 1;
+                }
+            }
+            if n == 0 {
+                return;
+            }
+            sum / n as Real
+        };
+        let Some(e) = self.slots[carried].effect.as_deref_mut() else {
+            return;
+        };
+        {
+            let Some(s) = e.surface() else { return };
+            if s.inverse_masses.iter().any(|&w| w <= 0.0) {
+                return;
+            }
+            let (mut p, mut m) = (Vector::ZERO, 0.0);
+            for (v, &w) in s.velocities.iter().zip(s.inverse_masses) {
+                p += *v / w;
+                m += 1.0 / w;
+            }
+            if m.is_nan() || m <= 0.0 {
+                return;
+            }
+            let along = (p / m - pinned_velocity).dot(dir);
+            if along >= 0.0 {
+                return;
+            }
+            let dv = dir * (len.min(-along * m) / m);
+            for v in s.velocities.iter_mut() {
+                *v += dv;
+            }
+        }
+        e.surface_moved();
     }
 
     /// The knobs of the contact pass between effects' surfaces (see

@@ -90,6 +90,11 @@ pub struct EffectSet {
     /// Per slot: the published surface's positions at the start of the running slice of
     /// stage 3.
     pub(super) previous: Vec<Vec<Vector>>,
+    /// The impulse the contact pass gave each surface (receiving slot, touching slot) over
+    /// this frame's slices, and over the last frame (for
+    /// [`SurfaceContactParameters::support_damping`]).
+    pub(super) exchanged: Vec<((usize, usize), Vector)>,
+    pub(super) exchanged_last: Vec<((usize, usize), Vector)>,
 }
 
 pub(super) fn check_dt(dt: Real) -> Result<bool> {
@@ -275,6 +280,7 @@ impl EffectSet {
         let start = Instant::now();
         let (count, meets) = self.plan_slices(view.dt, view.gravity);
         self.surface_stats = SurfaceContactStats::default();
+        self.exchanged.clear();
         for index in 0..count {
             let slice = FrameSlice { index, count };
             if meets {
@@ -285,6 +291,7 @@ impl EffectSet {
                 self.meet(count > 1);
             }
         }
+        self.damp_supports(view.dt);
         self.immerse(view.dt, view.gravity);
         self.apply_ledger(view.bodies, Stage::AfterRigid);
         self.timings.after_rigid = start.elapsed();

@@ -64,6 +64,8 @@ impl EffectSet {
             surface_stats: self.surface_stats,
             // Refilled at the start of every slice that meets: nothing to carry.
             previous: Vec::new(),
+            exchanged: Vec::new(),
+            exchanged_last: self.exchanged_last.clone(),
         })
     }
 
