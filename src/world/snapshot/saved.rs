@@ -130,6 +130,9 @@ pub struct SavedEffectSet {
     saved_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
     rapier_stepped: bool,
     surface_params: SurfaceContactParameters,
+    /// The contact pass's impulses of the last frame (its support damping's `J_prev`).
+    #[serde(default)]
+    exchanged_last: Vec<((usize, usize), Vector)>,
 }
 
 impl EffectSet {
@@ -148,6 +151,7 @@ impl EffectSet {
             saved_forces: self.saved_forces.clone(),
             rapier_stepped: self.rapier_stepped,
             surface_params: self.surface_params,
+            exchanged_last: self.exchanged_last.clone(),
         })
     }
 
@@ -173,6 +177,7 @@ impl EffectSet {
             saved_forces: saved.saved_forces,
             rapier_stepped: saved.rapier_stepped,
             surface_params: saved.surface_params,
+            exchanged_last: saved.exchanged_last,
             ..EffectSet::default()
         })
     }
