@@ -1,29 +1,33 @@
 //! The broad phase of cloth self-contact: every vertex's motion over the substep, less the
-//! cloth's mean motion, as a box (its start and end, grown by a margin), a dense spatial hash of the triangles' boxes (the
-//! union of their vertices'), and one query per triangle: for each pair of triangles whose
-//! boxes meet (each reported once, from the cell that holds the low corner of the boxes'
-//! overlap), the vertices and edges each owns (a vertex or an edge is owned by the first
-//! triangle it appears in) against the other's triangle and owned edges, pairs sharing a
-//! vertex and pairs of pinned vertices only skipped. Then an exact filter: a pair is kept
-//! only if its features are closer than the thickness at the substep's start (a proximity)
-//! or could come within the contact tolerance on the way, by a bound on the distance its
-//! vertices move relative to one another (most pairs of a smooth sheet are neither: their
-//! boxes meet only where the triangles are neighbours).
+//! cloth's mean motion, as a box (its start and end, grown by a margin), the triangles' boxes
+//! (the union of their vertices') refit into a tree of patches built once from the rest shape
+//! ([`bvh`](super::bvh)), and the tree tested against itself: the patches whose normal cone
+//! and outline show they are flat are skipped (they cannot touch themselves), and for each
+//! pair of triangles whose boxes meet (each visited once), the vertices and edges each owns
+//! (a vertex or an edge is owned by the first triangle it appears in) against the other's
+//! triangle and owned edges, pairs sharing a vertex and pairs of pinned vertices only skipped.
+//! Then an exact filter: a pair is kept only if its features are closer than the thickness
+//! at the substep's start (a proximity) or could come within the contact tolerance on the
+//! way, by a bound on the distance its vertices move relative to one another (most pairs of
+//! a smooth sheet are neither: their boxes meet only where the triangles are neighbours).
 //!
 //! The pairs stay valid while every vertex's end stays within [`Candidates::holds`]'s slack
 //! of the end it was found with: the boxes and the bound include that slack, so impulses
 //! that move the ends a little do not need a new search, and [`Candidates::update`] finds
-//! again only the pairs of the triangles whose vertices moved farther.
+//! again only the pairs of the triangles whose vertices moved farther. The skipped patches
+//! are tested again ([`Candidates::verify`]) at every detection after the pass moved their
+//! vertices, and searched when no longer flat.
 
+use super::bvh::{triangle_normals, Cone, Tree, LEAF, MIN_SKIP};
 use super::ccd::{closest, Kind, Pair};
+use super::stars::Stars;
 use crate::math::{Real, Vector};
 use crate::par::{self, Grain};
 
-/// Boxes spanning more cells than this are kept out of the hash and tested against every query.
-const BIG: usize = 512;
-/// Queries per task of the broad phase.
+/// Work items of a search, at least (the tree is split until then).
+const TASKS: usize = 64;
+/// Triangles per task of a local update.
 const CHUNK: usize = 128;
-const CELL: Real = 1.5;
 /// A local update runs while fewer than one vertex in this many moved beyond the slack.
 const LOCAL: usize = 8;
 
@@ -46,171 +50,34 @@ pub(super) struct Candidates {
     /// hold for any motion that keeps every vertex within the slack of `x1`, over any
     /// number of substeps.
     pub around: bool,
-    /// Scratch: the vertices', triangles' and edges' boxes and the triangles' hash.
+    /// Scratch: the vertices', triangles', edges' and tree nodes' boxes.
     vbox: Vec<(Vector, Vector)>,
     tbox: Vec<(Vector, Vector)>,
     ebox: Vec<(Vector, Vector)>,
+    nbox: Vec<(Vector, Vector)>,
+    /// The triangles' and the tree nodes' boxes of the start and the end and mean motions.
+    tmb: Vec<Sweep>,
+    nmb: Vec<Sweep>,
     u: Vec<Vector>,
-    tris: BoxHash,
-    /// The triangles whose boxes in `tris` are out of date (moved since the search), as
-    /// flags and in order.
-    stale: Vec<bool>,
-    stale_list: Vec<u32>,
+    /// The triangles' control normals and the nodes' normal cones over the motion, with
+    /// their smallest heights (m).
+    tnormal: Vec<([Vector; 3], Real)>,
+    ncone: Vec<(Cone, Real)>,
+    /// Per vertex: whether its star has been flat since the search (the pairs of two
+    /// triangles sharing such a vertex are skipped).
+    flat: Vec<bool>,
+    /// Per vertex: whether a local update found its pairs again since the search (all of
+    /// them, skipping nothing).
+    refound: Vec<bool>,
+    /// The patches (tree nodes) skipped as flat, and the ends they were last found flat with.
+    culled: Vec<u32>,
+    verified: Vec<Vector>,
+    /// Patches skipped at the searches, and those searched after all (for the report).
+    pub skipped: usize,
+    pub unskipped: usize,
     /// Searches and local updates run (for the report).
     pub searches: usize,
     pub updates: usize,
-}
-
-/// A dense spatial hash of boxes: `start[h]..start[h + 1]` of `items` are the boxes of the
-/// cells hashed to `h`, in box order; boxes over more than [`BIG`] cells are in `big`.
-#[derive(Clone, Debug, Default)]
-struct BoxHash {
-    inv: Real,
-    fill: Vec<u32>,
-    mask: usize,
-    start: Vec<u32>,
-    items: Vec<Entry>,
-    big: Vec<u32>,
-}
-
-/// A box in a bucket, stored there whole so that a query reads its buckets in sequence.
-#[derive(Clone, Copy, Debug, Default)]
-struct Entry {
-    lo: Vector,
-    hi: Vector,
-    /// The cell of the box's low corner.
-    low: [i32; 3],
-    index: u32,
-}
-
-fn hash(c: [i32; 3]) -> usize {
-    (c[0].wrapping_mul(73_856_093) ^ c[1].wrapping_mul(19_349_663) ^ c[2].wrapping_mul(83_492_791))
-        as u32 as usize
-}
-
-impl BoxHash {
-    fn key(&self, p: Vector) -> [i32; 3] {
-        // Offset by a fraction of a cell, so that a sheet in a coordinate plane (a cloth built
-        // flat at z = 0) does not lie on cell boundaries.
-        (p * self.inv + Vector::splat(0.371)).to_array().map(|x| {
-            // `floor` without a libm call (coordinates are far inside `i32`).
-            let i = x as i32;
-            i - (x < i as Real) as i32
-        })
-    }
-
-    fn span(&self, lo: Vector, hi: Vector) -> ([i32; 3], [i32; 3], usize) {
-        let (a, b) = (self.key(lo), self.key(hi));
-        let n = (0..3).map(|k| (b[k] - a[k] + 1) as usize).product();
-        (a, b, n)
-    }
-
-    fn cells(a: [i32; 3], b: [i32; 3], mut f: impl FnMut([i32; 3])) {
-        for x in a[0]..=b[0] {
-            for y in a[1]..=b[1] {
-                for z in a[2]..=b[2] {
-                    f([x, y, z]);
-                }
-            }
-        }
-    }
-
-    /// Hashes `boxes` with cells of `cell` (m), reusing the buffers.
-    fn rebuild(&mut self, boxes: &[(Vector, Vector)], cell: Real) {
-        self.inv = 1.0 / cell;
-        self.big.clear();
-        let mut count = 0;
-        for (i, &(lo, hi)) in boxes.iter().enumerate() {
-            let n = self.span(lo, hi).2;
-            if n > BIG {
-                self.big.push(i as u32);
-            } else {
-                count += n;
-            }
-        }
-        // As many buckets as entries.
-        let mask = count.next_power_of_two().max(2) - 1;
-        self.mask = mask;
-        self.start.clear();
-        self.start.resize(mask + 2, 0);
-        for &(lo, hi) in boxes {
-            let (a, b, n) = self.span(lo, hi);
-            if n > BIG {
-                continue;
-            }
-            Self::cells(a, b, |c| self.start[(hash(c) & mask) + 1] += 1);
-        }
-        for h in 1..self.start.len() {
-            self.start[h] += self.start[h - 1];
-        }
-        self.fill.clear();
-        self.fill.extend_from_slice(&self.start);
-        self.items.clear();
-        self.items
-            .resize(self.start[mask + 1] as usize, Entry::default());
-        for (i, &(lo, hi)) in boxes.iter().enumerate() {
-            let (a, b, n) = self.span(lo, hi);
-            if n > BIG {
-                continue;
-            }
-            let e = Entry {
-                lo,
-                hi,
-                low: a,
-                index: i as u32,
-            };
-            Self::cells(a, b, |c| {
-                let h = hash(c) & mask;
-                self.items[self.fill[h] as usize] = e;
-                self.fill[h] += 1;
-            });
-        }
-    }
-
-    /// Calls `f` once for every box meeting `(lo, hi)` (each reported from the cell that holds
-    /// the low corner of the overlap, so no box twice), in a fixed order.
-    ///
-    /// Only boxes of index `from` or above are reported.
-    fn for_each(
-        &self,
-        boxes: &[(Vector, Vector)],
-        (lo, hi): (Vector, Vector),
-        from: u32,
-        mut f: impl FnMut(u32),
-    ) {
-        let meets = |i: u32| {
-            let (blo, bhi) = boxes[i as usize];
-            i >= from && lo.cmple(bhi).all() && blo.cmple(hi).all()
-        };
-        let (a, b, n) = self.span(lo, hi);
-        if n > BIG {
-            (0..boxes.len() as u32).filter(|&i| meets(i)).for_each(f);
-            return;
-        }
-        Self::cells(a, b, |c| {
-            let h = hash(c) & self.mask;
-            let items = &self.items[self.start[h] as usize..self.start[h + 1] as usize];
-            // A bucket's boxes are in index order: skip those below `from` at once.
-            let items = &items[items.partition_point(|e| e.index < from)..];
-            let mut last = u32::MAX;
-            for e in items {
-                // A box hashed twice into one bucket sits there twice in a row; a box is
-                // reported from the cell of the low corner of the overlap, `max(lo, box lo)`.
-                if e.index == last
-                    || a[0].max(e.low[0]) != c[0]
-                    || a[1].max(e.low[1]) != c[1]
-                    || a[2].max(e.low[2]) != c[2]
-                {
-                    continue;
-                }
-                last = e.index;
-                if lo.cmple(e.hi).all() && e.lo.cmple(hi).all() {
-                    f(e.index);
-                }
-            }
-        });
-        self.big.iter().copied().filter(|&i| meets(i)).for_each(f);
-    }
 }
 
 /// The cloth's unique edges (each once, in order of first appearance in the triangles) and
@@ -223,10 +90,15 @@ pub(super) struct Topology {
     owned: Vec<u32>,
     /// Per triangle, bit `k`: it owns the vertex `t[k]` (the first triangle it appears in).
     vertices: Vec<u8>,
+    /// The patches of triangles, from the rest shape.
+    tree: Tree,
+    /// The triangles around each vertex.
+    stars: Stars,
 }
 
 impl Topology {
-    pub(super) fn new(triangles: &[[u32; 3]]) -> Topology {
+    /// The topology of `triangles`, its tree built from the rest positions `rest`.
+    pub(super) fn new(triangles: &[[u32; 3]], rest: &[Vector]) -> Topology {
         let mut seen = std::collections::HashSet::new();
         let mut vseen = std::collections::HashSet::new();
         let mut top = Topology::default();
@@ -248,6 +120,8 @@ impl Topology {
             }
             top.start.push(top.owned.len() as u32);
         }
+        top.tree = Tree::new(triangles, rest);
+        top.stars = Stars::new(triangles, rest.len());
         top
     }
 
@@ -287,6 +161,14 @@ struct Scan<'a> {
     around: bool,
 }
 
+/// Which pairs [`Scan::pairs_of`] gives: all, those with a vertex marked, or those without.
+#[derive(Clone, Copy)]
+enum Filter<'a> {
+    All,
+    Only(&'a [bool]),
+    Except(&'a [bool]),
+}
+
 fn meets((l, h): (Vector, Vector), (bl, bh): (Vector, Vector)) -> bool {
     l.cmple(bh).all() && bl.cmple(h).all()
 }
@@ -322,12 +204,16 @@ impl Scan<'_> {
         closest(kind, p).1.length() < reach
     }
 
-    /// The pairs of the triangles `a` and `b` (whose boxes meet): the vertices each owns
-    /// against the other, and the edges each owns against the other's; with `only`, just
-    /// the pairs with a vertex it marks.
-    fn pairs_of(&self, a: usize, b: usize, only: Option<&[bool]>, out: &mut Vec<Pair>) {
+    /// The pairs of the triangles `a` and `b` (whose boxes meet) that `filter` lets through:
+    /// the vertices each owns against the other, and the edges each owns against the
+    /// other's.
+    fn pairs_of(&self, a: usize, b: usize, filter: Filter<'_>, out: &mut Vec<Pair>) {
         let (ta, tb) = (self.triangles[a], self.triangles[b]);
-        let wanted = |v: &[u32; 4]| only.is_none_or(|m| v.iter().any(|&i| m[i as usize]));
+        let wanted = |v: &[u32; 4]| match filter {
+            Filter::All => true,
+            Filter::Only(m) => v.iter().any(|&i| m[i as usize]),
+            Filter::Except(m) => !v.iter().any(|&i| m[i as usize]),
+        };
         for (s, bits, face, fb) in [
             (ta, self.top.vertices[a], tb, b),
             (tb, self.top.vertices[b], ta, a),
@@ -428,11 +314,15 @@ impl Candidates {
     /// tolerance and twice the slack at `f.x1` (which `f.x0` must be within the slack of):
     /// they then hold while every vertex stays within the slack of `f.x1`, for this substep
     /// and the next ones (a cloth at rest or moving slowly searches once in many substeps).
+    /// No patch is skipped then (flatness holds for one motion, not for any within the slack).
     ///
-    /// Every triangle's box is tested against the hash of the triangles' boxes: for each
-    /// pair of triangles whose boxes meet (once, from the lower index), the vertices each
-    /// owns against the other, and the edges each owns against the other's (a vertex's and an
-    /// edge's box lie inside the box of the triangle that owns it, so no pair is missed).
+    /// The tree of triangle patches is refit to the boxes and tested against itself: a
+    /// patch's self-test skipped if it is flat ([`Tree::flat`]), otherwise its two halves'
+    /// self-tests and the test of one half against the other, which descends wherever the
+    /// boxes meet, down to the leaves' triangles: for each pair of triangles whose boxes
+    /// meet (once), the vertices each owns against the other, and the edges each owns
+    /// against the other's (a vertex's and an edge's box lie inside the box of the triangle
+    /// that owns it, so no pair is missed).
     pub(super) fn find(&mut self, f: &Features<'_>, slack: Real, around: bool) {
         self.searches += 1;
         let (x0, x1) = (f.x0, f.x1);
@@ -462,39 +352,288 @@ impl Candidates {
         self.ebox.clear();
         self.ebox
             .extend(edges.iter().map(|e| Self::union(&self.vbox, e)));
-        // Cell: 1.5 times the mean edge length (measured best), at least twice the margin.
-        let length: Real = edges
-            .iter()
-            .map(|e| (x1[e[0] as usize] - x1[e[1] as usize]).length())
-            .sum();
-        let cell = (CELL * length / edges.len().max(1) as Real)
-            .max(4.0 * g)
-            .max(1e-6);
-        self.tris.rebuild(&self.tbox, cell);
-        self.stale.clear();
-        self.stale.resize(f.triangles.len(), false);
-        self.stale_list.clear();
-        let scan = self.scan(f);
-        let tris = &self.tris;
-        let nt = f.triangles.len();
-        let found = par::filter_map(Grain::CHUNK, nt.div_ceil(CHUNK), |chunk| {
-            let mut out = Vec::new();
-            for a in chunk * CHUNK..nt.min((chunk + 1) * CHUNK) {
-                tris.for_each(scan.tbox, scan.tbox[a], a as u32 + 1, |b| {
-                    scan.pairs_of(a, b as usize, None, &mut out);
-                });
+        let tree = &f.topology.tree;
+        self.tmb.clear();
+        self.tmb.extend(f.triangles.iter().map(|t| {
+            let p0 = t.map(|i| x0[i as usize]);
+            let p1 = t.map(|i| x1[i as usize]);
+            let b1 = (p1[0].min(p1[1]).min(p1[2]), p1[0].max(p1[1]).max(p1[2]));
+            if around {
+                Sweep {
+                    b0: b1,
+                    b1,
+                    c: Vector::ZERO,
+                }
+            } else {
+                Sweep {
+                    b0: (p0[0].min(p0[1]).min(p0[2]), p0[0].max(p0[1]).max(p0[2])),
+                    b1,
+                    c: (p1[0] - p0[0] + p1[1] - p0[1] + p1[2] - p0[2]) / 3.0,
+                }
             }
-            (!out.is_empty()).then_some(out)
-        });
+        }));
+        self.refit_sweeps(tree);
+        self.culled.clear();
+        self.verified.clear();
+        self.refound.clear();
+        self.refound.resize(x0.len(), false);
+        if !around {
+            self.tnormal
+                .resize(f.triangles.len(), ([Vector::ZERO; 3], 0.0));
+            let tris = f.triangles;
+            par::fill(Grain::ELEMENT, &mut self.tnormal, |t| {
+                let tr = tris[t];
+                triangle_normals(tr.map(|i| x0[i as usize]), tr.map(|i| x1[i as usize]))
+            });
+            self.ncone.resize(tree.nodes.len(), (Cone::default(), 0.0));
+            if !tree.nodes.is_empty() {
+                Self::refit_cones(tree, &self.tnormal, &mut self.ncone, 0);
+            }
+            self.flat.resize(x0.len(), false);
+            let (stars, normals) = (&f.topology.stars, &self.tnormal);
+            let reach = f.thickness * 1.01 + 1e-6;
+            par::fill(Grain::ELEMENT, &mut self.flat, |v| {
+                stars.flat(v, normals, [x0, x1], reach)
+            });
+        } else {
+            self.flat.clear();
+            self.flat.resize(x0.len(), false);
+        }
         self.pairs.clear();
-        self.pairs.extend(found.into_iter().flatten());
+        if tree.nodes.is_empty() {
+            return;
+        }
+        let walk = Walk {
+            tree,
+            tmb: &self.tmb,
+            nmb: &self.nmb,
+            g,
+            ncone: &self.ncone,
+            flat: &self.flat,
+            except: None,
+            scan: self.scan(f),
+            skip: !around,
+            reach: f.thickness * 1.01 + 1e-6,
+            x: [x0, x1],
+        };
+        let (tasks, mut culled) = walk.tasks();
+        let found = par::filter_map(Grain::CHUNK, tasks.len(), |k| {
+            let mut out = (Vec::new(), Vec::new());
+            match tasks[k] {
+                Task::Own(n) => walk.own(n as usize, &mut out.0, &mut out.1),
+                Task::Cross(a, b) => walk.cross(a as usize, b as usize, &mut out.0),
+            }
+            (!out.0.is_empty() || !out.1.is_empty()).then_some(out)
+        });
+        for (p, c) in found {
+            self.pairs.extend(p);
+            culled.extend(c);
+        }
+        self.skipped += culled
+            .iter()
+            .map(|&n| tree.nodes[n as usize].len())
+            .sum::<usize>();
+        if !around {
+            self.verified.extend_from_slice(x1);
+        }
+        self.culled = culled;
+    }
+
+    /// The nodes' sweeps from the triangles' (children after parents, so bottom-up in
+    /// reverse).
+    fn refit_sweeps(&mut self, tree: &Tree) {
+        self.nmb.resize(tree.nodes.len(), Sweep::default());
+        for n in (0..tree.nodes.len()).rev() {
+            let node = tree.nodes[n];
+            self.nmb[n] = if node.is_leaf() {
+                let t = tree.triangles(n);
+                let first = self.tmb[t[0] as usize];
+                let mut m = t[1..]
+                    .iter()
+                    .fold(first, |m, &t| m.union(&self.tmb[t as usize], 1.0));
+                m.c /= t.len() as Real;
+                m
+            } else {
+                let (l, r) = (node.left as usize, node.right as usize);
+                let w = tree.nodes[l].len() as Real / node.len() as Real;
+                let mut m = self.nmb[l];
+                m.c *= w;
+                m.union(&self.nmb[r], 1.0 - w)
+            };
+        }
+    }
+
+    /// The nodes' boxes from the triangles' (children after parents, so bottom-up in reverse).
+    fn refit_boxes(&mut self, tree: &Tree) {
+        let empty = (Vector::splat(Real::MAX), Vector::splat(Real::MIN));
+        self.nbox.clear();
+        self.nbox.resize(tree.nodes.len(), empty);
+        for n in (0..tree.nodes.len()).rev() {
+            let node = tree.nodes[n];
+            self.nbox[n] = if node.is_leaf() {
+                tree.triangles(n).iter().fold(empty, |(l, h), &t| {
+                    let (bl, bh) = self.tbox[t as usize];
+                    (l.min(bl), h.max(bh))
+                })
+            } else {
+                let (a, b) = (
+                    self.nbox[node.left as usize],
+                    self.nbox[node.right as usize],
+                );
+                (a.0.min(b.0), a.1.max(b.1))
+            };
+        }
+    }
+
+    /// The cones and heights of node `n` and of the nodes under it that may be skipped
+    /// (of [`bvh::MIN_SKIP`](super::bvh) triangles or more), from the triangles' normals: a
+    /// node too small for its halves to be skipped takes its cone from its triangles at once.
+    fn refit_cones(
+        tree: &Tree,
+        tnormal: &[([Vector; 3], Real)],
+        ncone: &mut [(Cone, Real)],
+        n: usize,
+    ) -> (Cone, Real) {
+        let node = tree.nodes[n];
+        let c = if node.is_leaf() || node.len() <= 2 * (MIN_SKIP - 1) {
+            let t = tree.triangles(n);
+            let normals = t.iter().flat_map(|&t| tnormal[t as usize].0);
+            let h = t
+                .iter()
+                .fold(Real::MAX, |h, &t| h.min(tnormal[t as usize].1));
+            (Cone::of(normals), h)
+        } else {
+            let a = Self::refit_cones(tree, tnormal, ncone, node.left as usize);
+            let b = Self::refit_cones(tree, tnormal, ncone, node.right as usize);
+            (a.0.merge(b.0), a.1.min(b.1))
+        };
+        ncone[n] = c;
+        c
+    }
+
+    /// Tests the skipped patches again with the current ends `f.x1` when vertices moved since
+    /// they were last found flat: a patch no longer flat is searched (its own pairs added,
+    /// flat parts of it skipped again). `true` if pairs were added.
+    pub(super) fn verify(&mut self, f: &Features<'_>) -> bool {
+        if self.verified.len() != f.x1.len() {
+            return false;
+        }
+        let changed: Vec<bool> =
+            f.x1.iter()
+                .zip(&self.verified)
+                .map(|(a, b)| a != b)
+                .collect();
+        if !changed.contains(&true) {
+            return false;
+        }
+        let tree = &f.topology.tree;
+        let stars = &f.topology.stars;
+        let tris = f.triangles;
+        let reach = f.thickness * 1.01 + 1e-6;
+        let mut touched = vec![false; tris.len()];
+        for (t, tr) in tris.iter().enumerate() {
+            if tr.iter().any(|&i| changed[i as usize]) {
+                touched[t] = true;
+                self.tnormal[t] =
+                    triangle_normals(tr.map(|i| f.x0[i as usize]), tr.map(|i| f.x1[i as usize]));
+            }
+        }
+        // The stars no longer flat.
+        let mut lost = Vec::new();
+        for v in 0..f.x1.len() {
+            if self.flat[v]
+                && stars.triangles(v).any(|t| touched[t as usize])
+                && !stars.flat(v, &self.tnormal, [f.x0, f.x1], reach)
+            {
+                self.flat[v] = false;
+                lost.push(v as u32);
+            }
+        }
+        let mut out = Vec::new();
+        self.unskipped += lost.len();
+        if !lost.is_empty() {
+            let scan = self.scan(f);
+            // The pairs of two triangles around a lost vertex that were skipped for it: not
+            // skipped for another shared vertex still flat, not inside one skipped patch (its
+            // test below covers them), once (for the lowest lost vertex they share).
+            let mut patch = vec![u32::MAX; tris.len()];
+            for &n in &self.culled {
+                for &t in tree.triangles(n as usize) {
+                    patch[t as usize] = n;
+                }
+            }
+            let mut was_lost = vec![false; f.x1.len()];
+            for &v in &lost {
+                was_lost[v as usize] = true;
+            }
+            for &v in &lost {
+                let star: Vec<u32> = stars.triangles(v as usize).collect();
+                for (k, &a) in star.iter().enumerate() {
+                    for &b in &star[k + 1..] {
+                        let (a, b) = (a as usize, b as usize);
+                        if patch[a] != u32::MAX && patch[a] == patch[b] {
+                            continue;
+                        }
+                        let (ta, tb) = (tris[a], tris[b]);
+                        let shared = ta.iter().filter(|w| tb.contains(w));
+                        if shared.clone().any(|&w| self.flat[w as usize])
+                            || shared.filter(|&&w| was_lost[w as usize]).min() != Some(&v)
+                        {
+                            continue;
+                        }
+                        scan.pairs_of(a, b, Filter::Except(&self.refound), &mut out);
+                    }
+                }
+            }
+        }
+        let culled = std::mem::take(&mut self.culled);
+        let mut keep = Vec::with_capacity(culled.len());
+        let mut redo = Vec::new();
+        for &n in &culled {
+            let n = n as usize;
+            if !tree.triangles(n).iter().any(|&t| touched[t as usize]) {
+                keep.push(n as u32);
+                continue;
+            }
+            Self::refit_cones(tree, &self.tnormal, &mut self.ncone, n);
+            let (cone, height) = self.ncone[n];
+            if tree.flat(n, cone, height, reach, [f.x0, f.x1]) {
+                keep.push(n as u32);
+            } else {
+                redo.push(n);
+            }
+        }
+        self.unskipped += redo.len();
+        if !redo.is_empty() {
+            let walk = Walk {
+                tree,
+                tmb: &self.tmb,
+                nmb: &self.nmb,
+                g: Self::grow(f, self.slack, false),
+                ncone: &self.ncone,
+                flat: &self.flat,
+                except: Some(&self.refound),
+                scan: self.scan(f),
+                skip: true,
+                reach,
+                x: [f.x0, f.x1],
+            };
+            for n in redo {
+                walk.own(n, &mut out, &mut keep);
+            }
+        }
+        self.culled = keep;
+        self.verified.clear();
+        self.verified.extend_from_slice(f.x1);
+        let added = !out.is_empty();
+        self.pairs.extend(out);
+        added
     }
 
     /// Brings the pairs up to date with the ends `f.x1` when few vertices moved beyond the
     /// slack (a search otherwise, or when the pairs were found around the ends): the pairs
     /// with a vertex that moved are dropped and found again, from the triangles with such a
-    /// vertex, against the hash (for the triangles whose boxes it holds are still valid) and
-    /// against a small hash of the triangles whose boxes changed since the search.
+    /// vertex, against the tree refit to the new boxes (no patch skipped).
     pub(super) fn update(&mut self, f: &Features<'_>) {
         let s2 = self.slack * self.slack;
         let moved: Vec<bool> =
@@ -511,6 +650,7 @@ impl Candidates {
         self.updates += 1;
         let g = Self::grow(f, self.slack, false);
         for i in (0..moved.len()).filter(|&i| moved[i]) {
+            self.refound[i] = true;
             self.x1[i] = f.x1[i];
             self.u[i] = f.x1[i] - f.x0[i];
             self.vbox[i] = self.vertex_box(f.x0[i], f.x1[i], g);
@@ -524,42 +664,44 @@ impl Candidates {
             for &e in f.topology.owned(t) {
                 self.ebox[e as usize] = Self::union(&self.vbox, &f.topology.edges[e as usize]);
             }
-            if !std::mem::replace(&mut self.stale[t], true) {
-                self.stale_list.push(t as u32);
-            }
         }
         // Edges owned by an unaffected triangle but with a moved end cannot exist (an edge's
         // ends are corners of its owner), so the boxes above are all that changed.
         self.pairs
             .retain(|p| !p.v.iter().any(|&i| moved[i as usize]));
-        let stale_boxes: Vec<(Vector, Vector)> = self
-            .stale_list
-            .iter()
-            .map(|&t| self.tbox[t as usize])
-            .collect();
-        let mut local = BoxHash::default();
-        local.rebuild(&stale_boxes, 1.0 / self.tris.inv);
+        let tree = &f.topology.tree;
+        self.refit_boxes(tree);
         let scan = self.scan(f);
-        let (tris, stale, list) = (&self.tris, &self.stale, &self.stale_list);
+        let nbox = &self.nbox;
         let is_affected = |t: usize| f.triangles[t].iter().any(|&i| moved[i as usize]);
         let found = par::filter_map(Grain::CHUNK, affected.len().div_ceil(CHUNK), |chunk| {
             let mut out = Vec::new();
+            let mut stack = Vec::new();
             for &a in &affected[chunk * CHUNK..affected.len().min((chunk + 1) * CHUNK)] {
                 let a = a as usize;
                 let bounds = scan.tbox[a];
-                // Triangles whose boxes in the hash are valid.
-                tris.for_each(scan.tbox, bounds, 0, |b| {
-                    if !stale[b as usize] {
-                        scan.pairs_of(a, b as usize, Some(&moved), &mut out);
+                stack.clear();
+                stack.push(0u32);
+                while let Some(n) = stack.pop() {
+                    let n = n as usize;
+                    if !meets(nbox[n], bounds) {
+                        continue;
                     }
-                });
-                // The others, with their boxes now; two affected ones from the lower index.
-                local.for_each(&stale_boxes, bounds, 0, |k| {
-                    let b = list[k as usize] as usize;
-                    if b != a && (b > a || !is_affected(b)) {
-                        scan.pairs_of(a, b, Some(&moved), &mut out);
+                    let node = tree.nodes[n];
+                    if !node.is_leaf() {
+                        // Right first, so the left is visited first.
+                        stack.push(node.right);
+                        stack.push(node.left);
+                        continue;
                     }
-                });
+                    for &b in tree.triangles(n) {
+                        let b = b as usize;
+                        // Two affected ones from the lower index.
+                        if b != a && (b > a || !is_affected(b)) && meets(scan.tbox[b], bounds) {
+                            scan.pairs_of(a, b, Filter::Only(&moved), &mut out);
+                        }
+                    }
+                }
             }
             (!out.is_empty()).then_some(out)
         });
@@ -576,6 +718,218 @@ impl Candidates {
                 .iter()
                 .zip(&self.x1)
                 .all(|(a, b)| (*a - *b).length_squared() <= s2)
+    }
+}
+
+/// The box of the start positions and that of the end positions of some vertices, and a
+/// motion `c` typical of them (their mean): the box of their motions less a common motion
+/// `c'` lies in `b0` joined with `b1 - c'`. Two sets of features can only meet on the way
+/// if those boxes meet, for any `c'` (a common motion changes no distance); the test takes
+/// the mean of the two sets' motions, so that parts of the cloth moving alike (a part still
+/// falling while another has landed) have boxes the size of their triangles.
+#[derive(Clone, Copy, Debug, Default)]
+struct Sweep {
+    b0: (Vector, Vector),
+    b1: (Vector, Vector),
+    c: Vector,
+}
+
+impl Sweep {
+    /// Both sets' boxes, and `self.c + w o.c`.
+    fn union(mut self, o: &Sweep, w: Real) -> Sweep {
+        self.b0 = (self.b0.0.min(o.b0.0), self.b0.1.max(o.b0.1));
+        self.b1 = (self.b1.0.min(o.b1.0), self.b1.1.max(o.b1.1));
+        self.c += o.c * w;
+        self
+    }
+
+    /// The box of the motions less `c`, grown by `g` (m).
+    fn relative(&self, c: Vector, g: Real) -> (Vector, Vector) {
+        let g = Vector::splat(g);
+        (
+            self.b0.0.min(self.b1.0 - c) - g,
+            self.b0.1.max(self.b1.1 - c) + g,
+        )
+    }
+
+    /// Whether the boxes, less the mean of the two motions and grown by `g` (m), meet.
+    fn meets(&self, o: &Sweep, g: Real) -> bool {
+        let c = 0.5 * (self.c + o.c);
+        let lo = |m: &Sweep| m.b0.0.min(m.b1.0 - c);
+        let hi = |m: &Sweep| m.b0.1.max(m.b1.1 - c);
+        let g2 = Vector::splat(2.0 * g);
+        (lo(self) - g2).cmple(hi(o)).all() && lo(o).cmple(hi(self) + g2).all()
+    }
+}
+
+/// A work item of a search: a node's own pairs, or the pairs between two nodes.
+#[derive(Clone, Copy)]
+enum Task {
+    Own(u32),
+    Cross(u32, u32),
+}
+
+/// The tree's self-test.
+struct Walk<'a> {
+    tree: &'a Tree,
+    tmb: &'a [Sweep],
+    nmb: &'a [Sweep],
+    /// How much (m) the boxes are grown.
+    g: Real,
+    ncone: &'a [(Cone, Real)],
+    flat: &'a [bool],
+    /// Vertices whose pairs are not wanted (found again already by a local update).
+    except: Option<&'a [bool]>,
+    scan: Scan<'a>,
+    /// Whether flat patches are skipped.
+    skip: bool,
+    /// The distance (m) features of a flat patch must keep (the thickness, and rounding).
+    reach: Real,
+    x: [&'a [Vector]; 2],
+}
+
+impl Walk<'_> {
+    fn flat(&self, n: usize) -> bool {
+        self.skip && {
+            let (cone, height) = self.ncone[n];
+            self.tree.flat(n, cone, height, self.reach, self.x)
+        }
+    }
+
+    /// The work of the whole tree split into at least [`TASKS`] items where it can be (the
+    /// same split for any thread count), and the patches skipped on the way.
+    fn tasks(&self) -> (Vec<Task>, Vec<u32>) {
+        let nodes = &self.tree.nodes;
+        let mut tasks = vec![Task::Own(0)];
+        let mut culled = Vec::new();
+        loop {
+            let mut next = Vec::with_capacity(3 * tasks.len());
+            let mut grew = false;
+            for &task in &tasks {
+                match task {
+                    Task::Own(n) if !nodes[n as usize].is_leaf() => {
+                        grew = true;
+                        let node = nodes[n as usize];
+                        if self.flat(n as usize) {
+                            culled.push(n);
+                        } else {
+                            next.extend([
+                                Task::Own(node.left),
+                                Task::Own(node.right),
+                                Task::Cross(node.left, node.right),
+                            ]);
+                        }
+                    }
+                    Task::Cross(a, b) => {
+                        let (na, nb) = (nodes[a as usize], nodes[b as usize]);
+                        if !self.nmb[a as usize].meets(&self.nmb[b as usize], self.g) {
+                            grew = true;
+                        } else if na.is_leaf() && nb.is_leaf() {
+                            next.push(task);
+                        } else {
+                            grew = true;
+                            if nb.is_leaf() || (!na.is_leaf() && na.len() >= nb.len()) {
+                                next.extend([Task::Cross(na.left, b), Task::Cross(na.right, b)]);
+                            } else {
+                                next.extend([Task::Cross(a, nb.left), Task::Cross(a, nb.right)]);
+                            }
+                        }
+                    }
+                    _ => next.push(task),
+                }
+            }
+            tasks = next;
+            if !grew || tasks.len() >= TASKS {
+                return (tasks, culled);
+            }
+        }
+    }
+
+    /// The pairs inside node `n` into `out`, the flat patches skipped into `culled`.
+    fn own(&self, n: usize, out: &mut Vec<Pair>, culled: &mut Vec<u32>) {
+        let node = self.tree.nodes[n];
+        if node.is_leaf() {
+            let t = self.tree.triangles(n);
+            let c = self.nmb[n].c;
+            let mut r = [(Vector::ZERO, Vector::ZERO); LEAF];
+            for (r, &a) in r.iter_mut().zip(t) {
+                *r = self.tmb[a as usize].relative(c, self.g);
+            }
+            for (k, &a) in t.iter().enumerate() {
+                for (j, &b) in t.iter().enumerate().skip(k + 1) {
+                    if meets(r[k], r[j]) {
+                        self.pair(a as usize, b as usize, out);
+                    }
+                }
+            }
+            return;
+        }
+        if self.flat(n) {
+            culled.push(n as u32);
+            return;
+        }
+        self.own(node.left as usize, out, culled);
+        self.own(node.right as usize, out, culled);
+        self.cross(node.left as usize, node.right as usize, out);
+    }
+
+    /// The pairs of the triangles `a` and `b` (whose boxes meet) into `out`, unless they
+    /// share a vertex whose star is flat.
+    fn pair(&self, a: usize, b: usize, out: &mut Vec<Pair>) {
+        let (ta, tb) = (self.scan.triangles[a], self.scan.triangles[b]);
+        if ta.iter().any(|&v| self.flat[v as usize] && tb.contains(&v)) {
+            return;
+        }
+        self.scan
+            .pairs_of(a, b, self.except.map_or(Filter::All, Filter::Except), out);
+    }
+
+    /// The pairs between nodes `a` and `b` (disjoint) into `out`.
+    fn cross(&self, a: usize, b: usize, out: &mut Vec<Pair>) {
+        if !self.nmb[a].meets(&self.nmb[b], self.g) {
+            return;
+        }
+        let (na, nb) = (self.tree.nodes[a], self.tree.nodes[b]);
+        match (na.is_leaf(), nb.is_leaf()) {
+            (true, true) => {
+                // The triangles' boxes less the mean of the two leaves' motions, once each.
+                let c = 0.5 * (self.nmb[a].c + self.nmb[b].c);
+                let (ta, tb) = (self.tree.triangles(a), self.tree.triangles(b));
+                let mut rb = [(Vector::ZERO, Vector::ZERO); LEAF];
+                for (r, &t) in rb.iter_mut().zip(tb) {
+                    *r = self.tmb[t as usize].relative(c, 2.0 * self.g);
+                }
+                let bb = self.nmb[b].relative(c, 2.0 * self.g);
+                for &ta in ta {
+                    let ra = self.tmb[ta as usize].relative(c, 0.0);
+                    if !meets(ra, bb) {
+                        continue;
+                    }
+                    for (r, &tb) in rb.iter().zip(tb) {
+                        if meets(ra, *r) {
+                            self.pair(ta as usize, tb as usize, out);
+                        }
+                    }
+                }
+            }
+            (false, true) => {
+                self.cross(na.left as usize, b, out);
+                self.cross(na.right as usize, b, out);
+            }
+            (true, false) => {
+                self.cross(a, nb.left as usize, out);
+                self.cross(a, nb.right as usize, out);
+            }
+            (false, false) => {
+                if na.len() >= nb.len() {
+                    self.cross(na.left as usize, b, out);
+                    self.cross(na.right as usize, b, out);
+                } else {
+                    self.cross(a, nb.left as usize, out);
+                    self.cross(a, nb.right as usize, out);
+                }
+            }
+        }
     }
 }
 
@@ -650,7 +1004,7 @@ mod tests {
                 tris.push([a, a + n as u32 + 1, a + n as u32]);
             }
         }
-        let top = Topology::new(&tris);
+        let top = Topology::new(&tris, &x0);
         let inv_mass = vec![1.0; x0.len()];
         let (t, eps) = (0.008, 0.00008);
         let slack = 0.45 * t;
@@ -698,5 +1052,120 @@ mod tests {
             assert_eq!(missing(&cand, &want), 0, "around, round {round}");
         }
         assert!(total > 100, "{total} relevant pairs");
+    }
+
+    /// A smooth 16 x 16 sheet folded over itself (two flat layers 12 mm apart and the crease),
+    /// the upper layer pushed down through the lower one by a smooth bump: the search skips
+    /// the flat patches and the pairs of flat stars, yet misses no pair that is a proximity
+    /// or a collision; nor after the ends move within the slack (patches and stars tested
+    /// again), nor after a local update and more such motion.
+    #[test]
+    fn skipped_flat_parts_miss_no_pair() {
+        let n = 16;
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let s = 0.02;
+        let mut rest = Vec::new();
+        let mut x0 = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let (u, v) = (i as Real * s, j as Real * s);
+                rest.push(Vector::new(u, v, 0.0));
+                let fold = if u < 0.15 { u } else { 0.30 - u };
+                let z = if u < 0.15 { 0.0 } else { 0.012 };
+                x0.push(Vector::new(fold, v, z));
+            }
+        }
+        let mut tris = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = (j * n + i) as u32;
+                tris.push([a, a + 1, a + n as u32 + 1]);
+                tris.push([a, a + n as u32 + 1, a + n as u32]);
+            }
+        }
+        let top = Topology::new(&tris, &rest);
+        let inv_mass = vec![1.0; x0.len()];
+        let (t, eps) = (0.005, 0.00005);
+        let slack = 0.45 * t;
+        let (mut total, mut skipped, mut unskipped) = (0, 0, 0);
+        for round in 0..4 {
+            // A common motion, the bump on the upper layer (deeper each round), and a little
+            // noise.
+            let common = Vector::new(0.03, -0.02, 0.01) * round as Real;
+            let depth = 0.006 * (round + 1) as Real;
+            let x1: Vec<Vector> = x0
+                .iter()
+                .zip(&rest)
+                .map(|(p, r)| {
+                    let (u, v) = (r.x, r.y);
+                    let bump = if u > 0.15 {
+                        let d = ((u - 0.22).powi(2) + (v - 0.15).powi(2)) / (0.06 * 0.06);
+                        -depth * (-d).exp()
+                    } else {
+                        0.0
+                    };
+                    *p + common + Vector::new(0.0, 0.0, bump) + rng.vec(0.0002)
+                })
+                .collect();
+            let f = Features {
+                x0: &x0,
+                x1: &x1,
+                inv_mass: &inv_mass,
+                triangles: &tris,
+                topology: &top,
+                thickness: t,
+                eps,
+            };
+            let mut cand = Candidates::default();
+            cand.find(&f, slack, false);
+            skipped += cand.skipped + cand.flat.iter().filter(|&&f| f).count();
+            let want = relevant(&x0, &x1, &tris, &top, t, eps);
+            total += want.len();
+            assert_eq!(missing(&cand, &want), 0, "search, round {round}");
+            // Ends moved within the slack: bent stars and patches are searched.
+            let x2: Vec<Vector> = x1.iter().map(|p| *p + rng.vec(0.0012)).collect();
+            assert!(cand.holds(&x2));
+            let f2 = Features { x1: &x2, ..f };
+            cand.verify(&f2);
+            let want = relevant(&x0, &x2, &tris, &top, t, eps);
+            assert_eq!(missing(&cand, &want), 0, "verify, round {round}");
+            // A few ends beyond the slack (a local update), then more motion within it.
+            let mut x3 = x2.clone();
+            for k in 0..6 {
+                x3[(k * 37 + round * 11) % x0.len()] += rng.vec(0.01);
+            }
+            let f3 = Features { x1: &x3, ..f };
+            cand.update(&f3);
+            assert_eq!(cand.updates, 1, "round {round}");
+            cand.verify(&f3);
+            let want = relevant(&x0, &x3, &tris, &top, t, eps);
+            assert_eq!(missing(&cand, &want), 0, "update, round {round}");
+            let x4: Vec<Vector> = x3.iter().map(|p| *p + rng.vec(0.0012)).collect();
+            let f4 = Features { x1: &x4, ..f };
+            if !cand.holds(&x4) {
+                cand.update(&f4);
+            }
+            cand.verify(&f4);
+            let want = relevant(&x0, &x4, &tris, &top, t, eps);
+            assert_eq!(
+                missing(&cand, &want),
+                0,
+                "verify after update, round {round}"
+            );
+            // No pair twice.
+            let mut sorted: Vec<(bool, [u32; 4])> = cand
+                .pairs
+                .iter()
+                .map(|p| (p.kind == Kind::EdgeEdge, p.v))
+                .collect();
+            sorted.sort_unstable();
+            let len = sorted.len();
+            sorted.dedup();
+            assert_eq!(sorted.len(), len, "duplicate pairs, round {round}");
+            unskipped += cand.unskipped;
+        }
+        println!("{total} relevant pairs, {skipped} triangles and stars skipped, {unskipped} searched again");
+        assert!(total > 100, "{total} relevant pairs");
+        assert!(skipped > 500, "{skipped} skipped");
     }
 }

@@ -43,8 +43,10 @@
 //! collected in pair order; the impulses serial), so results are bitwise the same for any
 //! thread count.
 
+mod bvh;
 mod ccd;
 mod grid;
+mod stars;
 mod zones;
 
 use std::time::{Duration, Instant};
@@ -121,6 +123,8 @@ pub(super) struct SelfContact {
 /// What one substep's pass reads.
 pub(super) struct Motion<'a> {
     pub x0: &'a [Vector],
+    /// The rest positions (the broad phase's patches are built from them).
+    pub rest: &'a [Vector],
     pub inv_mass: &'a [Real],
     pub masses: &'a [Real],
     pub triangles: &'a [[u32; 3]],
@@ -214,7 +218,7 @@ impl SelfContact {
     ) {
         let start = Instant::now();
         if self.topology.edges.is_empty() {
-            self.topology = Topology::new(m.triangles);
+            self.topology = Topology::new(m.triangles, m.rest);
         }
         let x_in = x.to_vec();
         let t = m.thickness;
@@ -331,6 +335,8 @@ impl SelfContact {
         report.updates += search.cand.updates;
         search.cand.searches = 0;
         search.cand.updates = 0;
+        search.cand.skipped = 0;
+        search.cand.unskipped = 0;
         self.cand = search.cand;
         report.time += start.elapsed();
     }
@@ -401,9 +407,13 @@ impl Search<'_> {
         zones: Option<&Zones>,
         eps: Real,
     ) -> Vec<(usize, Touch)> {
+        let f = features(m, x, self.topology);
         if !self.cand.holds(x) {
-            let f = features(m, x, self.topology);
             self.cand.update(&f);
+            self.all = true;
+        }
+        // Flat patches the pass has bent since they were skipped are searched.
+        if self.cand.verify(&f) {
             self.all = true;
         }
         let (cand, dirty, all) = (&self.cand, &self.dirty, self.all);
@@ -440,6 +450,7 @@ impl super::Cloth {
         let x0 = std::mem::take(&mut self.self_contact.x0);
         let m = Motion {
             x0: &x0,
+            rest: &self.rest.rest_positions,
             inv_mass: &self.inv_mass,
             masses: &self.rest.masses,
             triangles: &self.rest.triangles,
