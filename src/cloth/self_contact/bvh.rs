@@ -145,6 +145,9 @@ pub(super) struct Node {
     pub left: u32,
     pub right: u32,
     edges: (u32, u32),
+    /// Whether the outline passes through a vertex more than once (the patch is never
+    /// skipped: the outline test does not look at edges meeting at a vertex).
+    pinched: bool,
 }
 
 impl Node {
@@ -210,12 +213,20 @@ impl Tree {
             i = j;
         }
         let end = self.outline.len() as u32;
+        let mut ends: Vec<u32> = self.outline[start as usize..]
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        ends.sort_unstable();
+        let pinched = ends.chunk_by(|a, b| a == b).any(|c| c.len() > 2);
         self.nodes.push(Node {
             lo: lo as u32,
             hi: hi as u32,
             left: u32::MAX,
             right: u32::MAX,
             edges: (start, end),
+            pinched,
         });
         if hi - lo <= LEAF {
             return id;
@@ -254,10 +265,15 @@ impl Tree {
 
     /// Whether the node may be skipped: larger than [`MIN_SKIP`], its cone narrower than
     /// [`MAX_CONE`] with `cos(angle) * height > reach`, and its outline, projected along the
-    /// cone's axis, crossing itself neither at `x0` nor at `x1`.
+    /// cone's axis, crossing itself neither at `x0` nor at `x1` (nor passing through a vertex
+    /// twice).
     pub fn flat(&self, n: usize, cone: Cone, height: Real, reach: Real, x: [&[Vector]; 2]) -> bool {
         let node = self.nodes[n];
-        if node.len() < MIN_SKIP || cone.angle >= MAX_CONE || cone.angle.cos() * height <= reach {
+        if node.len() < MIN_SKIP
+            || node.pinched
+            || cone.angle >= MAX_CONE
+            || cone.angle.cos() * height <= reach
+        {
             return false;
         }
         let edges = &self.outline[node.edges.0 as usize..node.edges.1 as usize];
