@@ -257,6 +257,15 @@ impl Tree {
         id
     }
 
+    /// Each triangle's position in [`Tree::order`].
+    pub fn positions(&self) -> Vec<u32> {
+        let mut pos = vec![0; self.order.len()];
+        for (k, &t) in self.order.iter().enumerate() {
+            pos[t as usize] = k as u32;
+        }
+        pos
+    }
+
     /// The node's triangles.
     pub fn triangles(&self, n: usize) -> &[u32] {
         let node = self.nodes[n];

@@ -94,6 +94,12 @@ pub(super) struct Topology {
     tree: Tree,
     /// The triangles around each vertex.
     stars: Stars,
+    /// Per edge, the corners opposite it in its (one or two) triangles (`u32::MAX` if none).
+    apex: Vec<[u32; 2]>,
+    /// The triangle that owns each vertex and each edge.
+    vowner: Vec<u32>,
+    eowner: Vec<u32>,
+    index: std::collections::HashMap<(u32, u32), u32>,
 }
 
 impl Topology {
@@ -122,7 +128,58 @@ impl Topology {
         }
         top.tree = Tree::new(triangles, rest);
         top.stars = Stars::new(triangles, rest.len());
+        let index: std::collections::HashMap<(u32, u32), u32> = top
+            .edges
+            .iter()
+            .enumerate()
+            .map(|(i, e)| ((e[0].min(e[1]), e[0].max(e[1])), i as u32))
+            .collect();
+        top.apex = vec![[u32::MAX; 2]; top.edges.len()];
+        top.vowner = vec![u32::MAX; rest.len()];
+        top.eowner = vec![u32::MAX; top.edges.len()];
+        for (ti, t) in triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+                let e = index[&(a.min(b), a.max(b))] as usize;
+                let slot = &mut top.apex[e];
+                if slot[0] == u32::MAX {
+                    slot[0] = c;
+                } else {
+                    slot[1] = c;
+                }
+                if top.eowner[e] == u32::MAX {
+                    top.eowner[e] = ti as u32;
+                }
+                if top.vowner[a as usize] == u32::MAX {
+                    top.vowner[a as usize] = ti as u32;
+                }
+            }
+        }
+        top.index = index;
         top
+    }
+
+    /// The edge joining `a` and `b`.
+    fn edge(&self, a: u32, b: u32) -> Option<u32> {
+        self.index.get(&(a.min(b), a.max(b))).copied()
+    }
+
+    /// A flat star holding the vertex `v` and the triangle `t` (`v` not a corner of it):
+    /// `t`'s corners joined to `v` by an edge.
+    fn star_of_vertex_face(&self, v: u32, t: [u32; 3], flat: &[bool]) -> bool {
+        t.iter()
+            .any(|&w| flat[w as usize] && self.stars.joined(w as usize, v))
+    }
+
+    /// The stars holding both edges `a` and `b` (by index): vertices that are an end or
+    /// the opposite corner of each.
+    fn stars_of_edges(&self, a: usize, b: usize) -> impl Iterator<Item = u32> + '_ {
+        let (ea, eb) = (self.edges[a], self.edges[b]);
+        let (pa, pb) = (self.apex[a], self.apex[b]);
+        let sb = [eb[0], eb[1], pb[0], pb[1]];
+        [ea[0], ea[1], pa[0], pa[1]]
+            .into_iter()
+            .filter(move |&w| w != u32::MAX && sb.contains(&w))
     }
 
     fn owned(&self, t: usize) -> &[u32] {
@@ -159,6 +216,8 @@ struct Scan<'a> {
     eps: Real,
     slack: Real,
     around: bool,
+    /// Per vertex, whether its star is flat: pairs inside a flat star are skipped.
+    flat: Option<&'a [bool]>,
 }
 
 /// Which pairs [`Scan::pairs_of`] gives: all, those with a vertex marked, or those without.
@@ -227,6 +286,12 @@ impl Scan<'_> {
                     continue;
                 }
                 let pv = [v, face[0], face[1], face[2]];
+                if self
+                    .flat
+                    .is_some_and(|flat| self.top.star_of_vertex_face(v, face, flat))
+                {
+                    continue;
+                }
                 if wanted(&pv) && self.keep(Kind::VertexFace, pv) {
                     out.push(Pair {
                         kind: Kind::VertexFace,
@@ -243,6 +308,12 @@ impl Scan<'_> {
                 if ebb.contains(&eab[0])
                     || ebb.contains(&eab[1])
                     || !meets(self.ebox[ia], self.ebox[ib])
+                {
+                    continue;
+                }
+                if self
+                    .flat
+                    .is_some_and(|flat| self.top.stars_of_edges(ia, ib).any(|w| flat[w as usize]))
                 {
                     continue;
                 }
@@ -304,6 +375,7 @@ impl Candidates {
             eps: f.eps,
             slack: self.slack,
             around: self.around,
+            flat: None,
         }
     }
 
@@ -411,7 +483,10 @@ impl Candidates {
             ncone: &self.ncone,
             flat: &self.flat,
             except: None,
-            scan: self.scan(f),
+            scan: Scan {
+                flat: (!self.around).then_some(&self.flat[..]),
+                ..self.scan(f)
+            },
             skip: !around,
             reach: f.thickness * 1.01 + 1e-6,
             x: [x0, x1],
@@ -553,35 +628,89 @@ impl Candidates {
         self.unskipped += lost.len();
         if !lost.is_empty() {
             let scan = self.scan(f);
-            // The pairs of two triangles around a lost vertex that were skipped for it: not
-            // skipped for another shared vertex still flat, not inside one skipped patch (its
-            // test below covers them), once (for the lowest lost vertex they share).
-            let mut patch = vec![u32::MAX; tris.len()];
-            for &n in &self.culled {
-                for &t in tree.triangles(n as usize) {
-                    patch[t as usize] = n;
-                }
-            }
+            let top = f.topology;
+            // The pairs inside a lost star that were skipped for it: not inside another star
+            // still flat, nor inside one skipped patch (its test below covers them), nor with
+            // a vertex a local update found the pairs of again; once (for the lowest star
+            // lost now holding them).
+            let pos = tree.positions();
+            let covered = |a: u32, b: u32| {
+                self.culled.iter().any(|&n| {
+                    let node = tree.nodes[n as usize];
+                    let r = node.lo..node.hi;
+                    r.contains(&pos[a as usize]) && r.contains(&pos[b as usize])
+                })
+            };
             let mut was_lost = vec![false; f.x1.len()];
             for &v in &lost {
                 was_lost[v as usize] = true;
             }
+            let first = |mut stars: Vec<u32>, v: u32| {
+                !stars.iter().any(|&w| self.flat[w as usize]) && {
+                    stars.retain(|&w| was_lost[w as usize]);
+                    stars.iter().min() == Some(&v)
+                }
+            };
             for &v in &lost {
                 let star: Vec<u32> = stars.triangles(v as usize).collect();
-                for (k, &a) in star.iter().enumerate() {
-                    for &b in &star[k + 1..] {
-                        let (a, b) = (a as usize, b as usize);
-                        if patch[a] != u32::MAX && patch[a] == patch[b] {
+                let mut verts: Vec<u32> = star.iter().flat_map(|&t| tris[t as usize]).collect();
+                verts.sort_unstable();
+                verts.dedup();
+                let mut edges: Vec<u32> = star
+                    .iter()
+                    .flat_map(|&t| {
+                        let t = tris[t as usize];
+                        [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]
+                    })
+                    .filter_map(|(a, b)| top.edge(a, b))
+                    .collect();
+                edges.sort_unstable();
+                edges.dedup();
+                for &p in &verts {
+                    for &t in &star {
+                        let face = tris[t as usize];
+                        if face.contains(&p) || covered(top.vowner[p as usize], t) {
                             continue;
                         }
-                        let (ta, tb) = (tris[a], tris[b]);
-                        let shared = ta.iter().filter(|w| tb.contains(w));
-                        if shared.clone().any(|&w| self.flat[w as usize])
-                            || shared.filter(|&&w| was_lost[w as usize]).min() != Some(&v)
+                        let holding: Vec<u32> = face
+                            .iter()
+                            .copied()
+                            .filter(|&w| stars.joined(w as usize, p))
+                            .collect();
+                        let pv = [p, face[0], face[1], face[2]];
+                        if first(holding, v)
+                            && !pv.iter().any(|&i| self.refound[i as usize])
+                            && meets(scan.vbox[p as usize], scan.tbox[t as usize])
+                            && scan.keep(Kind::VertexFace, pv)
+                        {
+                            out.push(Pair {
+                                kind: Kind::VertexFace,
+                                v: pv,
+                            });
+                        }
+                    }
+                }
+                for (k, &ea) in edges.iter().enumerate() {
+                    for &eb in &edges[k + 1..] {
+                        let (ia, ib) = (ea as usize, eb as usize);
+                        let (e1, e2) = (top.edges[ia], top.edges[ib]);
+                        if e2.contains(&e1[0])
+                            || e2.contains(&e1[1])
+                            || covered(top.eowner[ia], top.eowner[ib])
                         {
                             continue;
                         }
-                        scan.pairs_of(a, b, Filter::Except(&self.refound), &mut out);
+                        let pv = [e1[0], e1[1], e2[0], e2[1]];
+                        if first(top.stars_of_edges(ia, ib).collect(), v)
+                            && !pv.iter().any(|&i| self.refound[i as usize])
+                            && meets(scan.ebox[ia], scan.ebox[ib])
+                            && scan.keep(Kind::EdgeEdge, pv)
+                        {
+                            out.push(Pair {
+                                kind: Kind::EdgeEdge,
+                                v: pv,
+                            });
+                        }
                     }
                 }
             }
@@ -613,7 +742,10 @@ impl Candidates {
                 ncone: &self.ncone,
                 flat: &self.flat,
                 except: Some(&self.refound),
-                scan: self.scan(f),
+                scan: Scan {
+                    flat: (!self.around).then_some(&self.flat[..]),
+                    ..self.scan(f)
+                },
                 skip: true,
                 reach,
                 x: [f.x0, f.x1],

@@ -74,6 +74,13 @@ impl Stars {
             .map(|&(t, _)| t)
     }
 
+    /// Whether the vertices `w` and `v` are joined by an edge (`v` is in the star of `w`).
+    pub(super) fn joined(&self, w: usize, v: u32) -> bool {
+        self.tris[self.start[w] as usize..self.start[w + 1] as usize]
+            .iter()
+            .any(|&(_, o)| o.contains(&v))
+    }
+
     /// Whether the star of `v` is flat over the motion from `x0` to `x1` (see the module
     /// docs): `normals` are the triangles' unit control normals and smallest heights (m),
     /// `reach` the distance (m) its features must keep.
