@@ -11,12 +11,17 @@
 //! per frame.
 //!
 //! 1. **Broad phase** ([`grid`]): vertex–triangle and edge–edge pairs whose motion boxes
-//!    meet (pairs sharing a vertex skipped), kept only if an exact distance test says they
-//!    are closer than the thickness at `x0` or may touch on the way (most pairs of a smooth
-//!    sheet are neither). The pairs stay valid while impulses move each end by less than
-//!    [`SLACK`] thicknesses; beyond that a local update finds again only the pairs of the
-//!    triangles that moved. When the whole motion is that small, the pairs are found around
-//!    the end instead and kept for the next substeps while the cloth stays near it.
+//!    meet (pairs sharing a vertex skipped), found by testing a tree of triangle patches
+//!    ([`bvh`], built once from the rest shape, refit each search) against itself, kept
+//!    only if an exact distance test says they are closer than the thickness at `x0` or may
+//!    touch on the way (most pairs of a smooth sheet are neither). Parts of the cloth that
+//!    are flat over the substep are skipped: patches whose normal cone and outline show they
+//!    cannot touch themselves ([`bvh`]), and the pairs inside a vertex's flat star
+//!    ([`stars`]); both are tested again whenever the pass moves their vertices. The pairs
+//!    stay valid while impulses move each end by less than [`SLACK`] thicknesses; beyond
+//!    that a local update finds again only the pairs of the triangles that moved. When the
+//!    whole motion is that small, the pairs are found around the end instead (nothing
+//!    skipped) and kept for the next substeps while the cloth stays near it.
 //! 2. **Proximity** at `x0`: every pair closer than the thickness `t` whose relative normal
 //!    motion over the substep would not open the gap by a tenth of its overlap gets an
 //!    inelastic impulse that does, with Coulomb friction bounded by it (equal and opposite,
