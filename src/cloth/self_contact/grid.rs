@@ -412,25 +412,28 @@ impl Candidates {
         };
         let edges = &f.topology.edges;
         let g = Self::grow(f, slack, around);
-        let vbox: Vec<(Vector, Vector)> = x0
-            .iter()
-            .zip(x1)
-            .map(|(a, b)| self.vertex_box(*a, *b, g))
-            .collect();
+        let empty = (Vector::ZERO, Vector::ZERO);
+        let mut vbox = std::mem::take(&mut self.vbox);
+        vbox.resize(x0.len(), empty);
+        par::fill(Grain::ELEMENT, &mut vbox, |i| {
+            self.vertex_box(x0[i], x1[i], g)
+        });
         self.vbox = vbox;
-        self.tbox.clear();
-        self.tbox
-            .extend(f.triangles.iter().map(|t| Self::union(&self.vbox, t)));
-        self.ebox.clear();
-        self.ebox
-            .extend(edges.iter().map(|e| Self::union(&self.vbox, e)));
-        let tree = &f.topology.tree;
-        self.tmb.clear();
-        self.tmb.extend(f.triangles.iter().map(|t| {
+        let nt = f.triangles.len();
+        let (mut tbox, mut tmb) = (
+            std::mem::take(&mut self.tbox),
+            std::mem::take(&mut self.tmb),
+        );
+        tbox.resize(nt, empty);
+        tmb.resize(nt, Sweep::default());
+        let vb = &self.vbox;
+        par::for_each2(Grain::ELEMENT, &mut tbox, &mut tmb, |k, tb, m| {
+            let t = f.triangles[k];
+            *tb = Self::union(vb, &t);
             let p0 = t.map(|i| x0[i as usize]);
             let p1 = t.map(|i| x1[i as usize]);
             let b1 = (p1[0].min(p1[1]).min(p1[2]), p1[0].max(p1[1]).max(p1[2]));
-            if around {
+            *m = if around {
                 Sweep {
                     b0: b1,
                     b1,
@@ -442,8 +445,14 @@ impl Candidates {
                     b1,
                     c: (p1[0] - p0[0] + p1[1] - p0[1] + p1[2] - p0[2]) / 3.0,
                 }
-            }
-        }));
+            };
+        });
+        (self.tbox, self.tmb) = (tbox, tmb);
+        let mut ebox = std::mem::take(&mut self.ebox);
+        ebox.resize(edges.len(), empty);
+        par::fill(Grain::ELEMENT, &mut ebox, |e| Self::union(vb, &edges[e]));
+        self.ebox = ebox;
+        let tree = &f.topology.tree;
         self.refit_sweeps(tree);
         self.culled.clear();
         self.verified.clear();
@@ -593,33 +602,39 @@ impl Candidates {
         if self.verified.len() != f.x1.len() {
             return false;
         }
-        let changed: Vec<bool> =
-            f.x1.iter()
-                .zip(&self.verified)
-                .map(|(a, b)| a != b)
-                .collect();
-        if !changed.contains(&true) {
+        let changed: Vec<u32> = (0..f.x1.len() as u32)
+            .filter(|&i| f.x1[i as usize] != self.verified[i as usize])
+            .collect();
+        if changed.is_empty() {
             return false;
         }
         let tree = &f.topology.tree;
         let stars = &f.topology.stars;
         let tris = f.triangles;
         let reach = f.thickness * 1.01 + 1e-6;
+        // The triangles with a vertex that moved, and the vertices of those (whose stars
+        // changed), in order.
         let mut touched = vec![false; tris.len()];
-        for (t, tr) in tris.iter().enumerate() {
-            if tr.iter().any(|&i| changed[i as usize]) {
-                touched[t] = true;
-                self.tnormal[t] =
-                    triangle_normals(tr.map(|i| f.x0[i as usize]), tr.map(|i| f.x1[i as usize]));
+        let mut check = Vec::new();
+        for &v in &changed {
+            for t in stars.triangles(v as usize) {
+                if !std::mem::replace(&mut touched[t as usize], true) {
+                    let tr = tris[t as usize];
+                    self.tnormal[t as usize] = triangle_normals(
+                        tr.map(|i| f.x0[i as usize]),
+                        tr.map(|i| f.x1[i as usize]),
+                    );
+                    check.extend(tr);
+                }
             }
         }
+        check.sort_unstable();
+        check.dedup();
         // The stars no longer flat.
         let mut lost = Vec::new();
-        for v in 0..f.x1.len() {
-            if self.flat[v]
-                && stars.triangles(v).any(|t| touched[t as usize])
-                && !stars.flat(v, &self.tnormal, [f.x0, f.x1], reach)
-            {
+        for &v in &check {
+            let v = v as usize;
+            if self.flat[v] && !stars.flat(v, &self.tnormal, [f.x0, f.x1], reach) {
                 self.flat[v] = false;
                 lost.push(v as u32);
             }

@@ -244,7 +244,7 @@ impl SelfContact {
         report.candidates += search.cand.pairs.len();
         // Proximity at the start positions.
         let cand = &search.cand;
-        let near: Vec<(usize, Touch)> = par::filter_map(Grain::ELEMENT, cand.pairs.len(), |k| {
+        let near: Vec<(usize, Touch)> = filter_map(cand.pairs.len(), |k| {
             let p = &cand.pairs[k];
             let (a, b) = ends(m, x, p);
             proximity(p.kind, a, b, t).map(|c| (k, c))
@@ -347,6 +347,20 @@ impl SelfContact {
     }
 }
 
+/// Below this many pairs the narrow phases run on the calling thread: a pair's test takes
+/// tens of nanoseconds, less than waking the workers costs for a few thousand of them (the
+/// detections after the first test only the pairs whose vertices moved, usually few).
+const SERIAL_PAIRS: usize = 4096;
+
+/// [`par::filter_map`] over `n` pairs, serial below [`SERIAL_PAIRS`] (the same results).
+fn filter_map<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Vec<T> {
+    if n < SERIAL_PAIRS {
+        (0..n).filter_map(f).collect()
+    } else {
+        par::filter_map(Grain::ELEMENT, n, f)
+    }
+}
+
 /// The pair's vertices at the substep's start and at `x`.
 fn ends(m: &Motion<'_>, x: &[Vector], p: &Pair) -> ([Vector; 4], [Vector; 4]) {
     (p.v.map(|i| m.x0[i as usize]), p.v.map(|i| x[i as usize]))
@@ -422,14 +436,18 @@ impl Search<'_> {
             self.all = true;
         }
         let (cand, dirty, all) = (&self.cand, &self.dirty, self.all);
-        let hits: Vec<(usize, Touch)> = par::filter_map(Grain::ELEMENT, cand.pairs.len(), |k| {
+        // The pairs to test (in pair order): after the first detection, only those with a
+        // vertex that moved, usually few.
+        let test: Vec<u32> = (0..cand.pairs.len() as u32)
+            .filter(|&k| {
+                let p = &cand.pairs[k as usize];
+                (all || p.v.iter().any(|&i| dirty[i as usize]))
+                    && !zones.is_some_and(|z| z.same(p.v))
+            })
+            .collect();
+        let hits: Vec<(usize, Touch)> = filter_map(test.len(), |j| {
+            let k = test[j] as usize;
             let p = &cand.pairs[k];
-            if !all && !p.v.iter().any(|&i| dirty[i as usize]) {
-                return None;
-            }
-            if zones.is_some_and(|z| z.same(p.v)) {
-                return None;
-            }
             let (a, b) = ends(m, x, p);
             time_of_impact(p.kind, a, b, eps).map(|c| (k, c))
         });
