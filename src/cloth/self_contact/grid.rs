@@ -71,6 +71,8 @@ pub(super) struct Candidates {
     refound: Vec<bool>,
     /// The patches (tree nodes) skipped as flat, and the ends they were last found flat with.
     culled: Vec<u32>,
+    /// Per node, whether it is in `culled` as the search left it.
+    flat_node: Vec<bool>,
     verified: Vec<Vector>,
     /// Patches skipped at the searches, and those searched after all (for the report).
     pub skipped: usize,
@@ -470,11 +472,45 @@ impl Candidates {
             if !tree.nodes.is_empty() {
                 Self::refit_cones(tree, &self.tnormal, &mut self.ncone, 0);
             }
+            // The flat patches first (top-down, stopping at the first flat node): the stars
+            // of vertices inside them are not needed (left "not flat", which skips nothing).
+            let reach = f.thickness * 1.01 + 1e-6;
+            let mut culled = Vec::new();
+            let mut stack = vec![0u32];
+            while let Some(n) = stack.pop() {
+                let (n, node) = (n as usize, tree.nodes[n as usize]);
+                if node.is_leaf() {
+                    continue;
+                }
+                let (cone, height) = self.ncone[n];
+                if tree.flat(n, cone, height, reach, [x0, x1]) {
+                    culled.push(n as u32);
+                } else {
+                    stack.extend([node.right, node.left]);
+                }
+            }
+            let mut need = vec![false; x0.len()];
+            let mut inside = vec![false; f.triangles.len()];
+            self.flat_node.clear();
+            self.flat_node.resize(tree.nodes.len(), false);
+            for &n in &culled {
+                self.flat_node[n as usize] = true;
+                for &t in tree.triangles(n as usize) {
+                    inside[t as usize] = true;
+                }
+            }
+            for (t, tr) in f.triangles.iter().enumerate() {
+                if !inside[t] {
+                    for &v in tr {
+                        need[v as usize] = true;
+                    }
+                }
+            }
+            self.culled = culled;
             self.flat.resize(x0.len(), false);
             let (stars, normals) = (&f.topology.stars, &self.tnormal);
-            let reach = f.thickness * 1.01 + 1e-6;
             par::fill(Grain::ELEMENT, &mut self.flat, |v| {
-                stars.flat(v, normals, [x0, x1], reach)
+                need[v] && stars.flat(v, normals, [x0, x1], reach)
             });
         } else {
             self.flat.clear();
@@ -499,6 +535,7 @@ impl Candidates {
             skip: !around,
             reach: f.thickness * 1.01 + 1e-6,
             x: [x0, x1],
+            culled: (!around).then_some(&self.flat_node[..]),
         };
         let (tasks, mut culled) = walk.tasks();
         let found = par::filter_map(Grain::CHUNK, tasks.len(), |k| {
@@ -513,6 +550,8 @@ impl Candidates {
             self.pairs.extend(p);
             culled.extend(c);
         }
+        // Found flat before the walk (which skipped them again without listing them).
+        culled.extend(std::mem::take(&mut self.culled));
         self.skipped += culled
             .iter()
             .map(|&n| tree.nodes[n as usize].len())
@@ -764,6 +803,7 @@ impl Candidates {
                 skip: true,
                 reach,
                 x: [f.x0, f.x1],
+                culled: None,
             };
             for n in redo {
                 walk.own(n, &mut out, &mut keep);
@@ -933,13 +973,22 @@ struct Walk<'a> {
     /// The distance (m) features of a flat patch must keep (the thickness, and rounding).
     reach: Real,
     x: [&'a [Vector]; 2],
+    /// Per node, whether it was found flat (and listed) before the walk, if it was.
+    culled: Option<&'a [bool]>,
 }
 
 impl Walk<'_> {
-    fn flat(&self, n: usize) -> bool {
-        self.skip && {
-            let (cone, height) = self.ncone[n];
-            self.tree.flat(n, cone, height, self.reach, self.x)
+    /// Whether node `n` is flat, and whether to list it.
+    fn flat(&self, n: usize) -> (bool, bool) {
+        if !self.skip {
+            return (false, false);
+        }
+        match self.culled {
+            Some(c) => (c[n], false),
+            None => {
+                let (cone, height) = self.ncone[n];
+                (self.tree.flat(n, cone, height, self.reach, self.x), true)
+            }
         }
     }
 
@@ -957,8 +1006,11 @@ impl Walk<'_> {
                     Task::Own(n) if !nodes[n as usize].is_leaf() => {
                         grew = true;
                         let node = nodes[n as usize];
-                        if self.flat(n as usize) {
-                            culled.push(n);
+                        let (flat, list) = self.flat(n as usize);
+                        if flat {
+                            if list {
+                                culled.push(n);
+                            }
                         } else {
                             next.extend([
                                 Task::Own(node.left),
@@ -1011,8 +1063,11 @@ impl Walk<'_> {
             }
             return;
         }
-        if self.flat(n) {
-            culled.push(n as u32);
+        let (flat, list) = self.flat(n);
+        if flat {
+            if list {
+                culled.push(n as u32);
+            }
             return;
         }
         self.own(node.left as usize, out, culled);
