@@ -155,7 +155,7 @@ fn cloth_dropped_vertically_folds_without_passing_through_itself() {
 }
 
 #[test]
-#[ignore = "fails: 0 intersecting pairs and max strain 0.577 (0.969 without), but only because the fail-safe held the free vertices in 160 of 180 substeps (the cloth hangs frozen, top at 0.45 m)"]
+#[ignore = "fails: 0 intersecting pairs, but the fail-safe held the free vertices in 151 of 180 substeps (top at 0.289 m) and max strain 1.463 (0.968 without)"]
 fn pbd_cloth_dropped_vertically_folds_without_passing_through_itself() {
     let base = ClothParameters {
         solver: pliant::cloth::ClothSolver::pbd(),
@@ -165,13 +165,15 @@ fn pbd_cloth_dropped_vertically_folds_without_passing_through_itself() {
 }
 
 #[test]
-#[ignore = "fails: 0 intersecting pairs, but 1 substep held and max strain 0.452 against 0.420 without self-collision (target +0.02): impulses on single vertices at 3 mm"]
+#[ignore = "fails: 0 intersecting pairs, but 1 substep held and max strain 0.556 against 0.420 without self-collision (target +0.02; 0.452 with the pairs in the order of the broad phase before the patch tree): impulses on single vertices at 3 mm"]
 fn thin_self_collision_holds() {
     check("implicit, t 3 mm", 0.003, ClothParameters::default(), false);
 }
 
+/// Passes since the patch tree's broad phase (0 pairs, 0 held, max strain 0.229 against
+/// 0.235 without); the peak strain depends on the order of the pairs' impulses (0.340, 0.445
+/// and 0.326 with earlier orders), so it is fragile.
 #[test]
-#[ignore = "fails: 0 intersecting pairs, 0 substeps held, but max strain 0.340 against 0.235 without self-collision (target +0.02; 0.445 and 0.326 before the last two changes to the pairs' order: the peak is chaotic): the pass's impulses (once per contact substep, on the frame's motion) stretch the springs next to the vertices they stop"]
 fn cloth_dropped_onto_a_ball_folds_over_it_without_passing_through_itself() {
     check(
         "implicit on a ball, t 8 mm",

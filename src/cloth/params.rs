@@ -312,14 +312,19 @@ pub struct ClothParameters {
     /// floor has no intersecting triangle pair after 3 s). Keep `t` below the rest edge
     /// length (a flat cloth's vertices then stay clear of their neighbours' triangles).
     /// Default `None` (off: the cloth pays nothing, and steps bitwise as without the
-    /// feature); [`ClothParameters::classic`] `None`. Cost, per contact substep: a spatial
-    /// hash of the triangles' motion boxes (less the cloth's mean motion, so a cloth moving
-    /// as a whole costs no more than one at rest) and one query per triangle (none while the cloth
-    /// rests: the pairs are kept while no vertex moves more than `0.45 t`), a distance test
-    /// per pair of features whose boxes meet, and proximity and time-of-impact tests on the
-    /// few that pass. Measured on the `effects_meet` benchmark's 64 x 64 cloth falling into
-    /// folds (2-core machine, loaded, five runs): the pass takes 1.5-2.15 times (median 2.13)
-    /// the cloth's own step.
+    /// feature); [`ClothParameters::classic`] `None`. Cost, per contact substep: a tree of
+    /// triangle patches (built once from the rest shape) refit to the triangles' motion
+    /// boxes (less the mean motion of the parts compared, so a cloth moving as a whole costs
+    /// no more than one at rest) and to their normal cones over the motion, one test of the
+    /// tree against itself that skips the patches and the vertex stars flat enough that they
+    /// cannot touch themselves (98 % of the triangles of the benchmark's gently waving sheet
+    /// in its first frames, about 70 % while it folds on the floor), a distance
+    /// test per pair of features whose boxes meet elsewhere (none while the cloth rests: the
+    /// pairs are kept while no vertex moves more than `0.45 t`), and proximity and
+    /// time-of-impact tests on the few that pass. Measured on the `effects_meet`
+    /// benchmark's 64 x 64 cloth falling into folds (2-core machine shared with other
+    /// builds, load 2-3.6, ten runs): the pass takes 1.21-1.38 times (median 1.29) the rest
+    /// of the cloth's own step (2.13 before the tree).
     pub self_collision: Option<Real>,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
