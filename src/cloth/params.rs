@@ -323,8 +323,8 @@ pub struct ClothParameters {
     /// pairs are kept while no vertex moves more than `0.45 t`), and proximity and
     /// time-of-impact tests on the few that pass. Measured on the `effects_meet`
     /// benchmark's 64 x 64 cloth falling into folds (2-core machine shared with other
-    /// builds, load 2-3.6, ten runs): the pass takes 1.21-1.38 times (median 1.29) the rest
-    /// of the cloth's own step (2.13 before the tree).
+    /// builds, load 2-3.6, fifteen runs): the pass takes 1.21-1.45 times (median 1.30) the
+    /// rest of the cloth's own step (2.13 before the tree).
     pub self_collision: Option<Real>,
     /// Multiplier on rapier's gravity. Default `1.0`.
     pub gravity_scale: Real,
