@@ -11,12 +11,17 @@
 //! per frame.
 //!
 //! 1. **Broad phase** ([`grid`]): vertex–triangle and edge–edge pairs whose motion boxes
-//!    meet (pairs sharing a vertex skipped), kept only if an exact distance test says they
-//!    are closer than the thickness at `x0` or may touch on the way (most pairs of a smooth
-//!    sheet are neither). The pairs stay valid while impulses move each end by less than
-//!    [`SLACK`] thicknesses; beyond that a local update finds again only the pairs of the
-//!    triangles that moved. When the whole motion is that small, the pairs are found around
-//!    the end instead and kept for the next substeps while the cloth stays near it.
+//!    meet (pairs sharing a vertex skipped), found by testing a tree of triangle patches
+//!    ([`bvh`], built once from the rest shape, refit each search) against itself, kept
+//!    only if an exact distance test says they are closer than the thickness at `x0` or may
+//!    touch on the way (most pairs of a smooth sheet are neither). Parts of the cloth that
+//!    are flat over the substep are skipped: patches whose normal cone and outline show they
+//!    cannot touch themselves ([`bvh`]), and the pairs inside a vertex's flat star
+//!    ([`stars`]); both are tested again whenever the pass moves their vertices. The pairs
+//!    stay valid while impulses move each end by less than [`SLACK`] thicknesses; beyond
+//!    that a local update finds again only the pairs of the triangles that moved. When the
+//!    whole motion is that small, the pairs are found around the end instead (nothing
+//!    skipped) and kept for the next substeps while the cloth stays near it.
 //! 2. **Proximity** at `x0`: every pair closer than the thickness `t` whose relative normal
 //!    motion over the substep would not open the gap by a tenth of its overlap gets an
 //!    inelastic impulse that does, with Coulomb friction bounded by it (equal and opposite,
@@ -43,8 +48,10 @@
 //! collected in pair order; the impulses serial), so results are bitwise the same for any
 //! thread count.
 
+mod bvh;
 mod ccd;
 mod grid;
+mod stars;
 mod zones;
 
 use std::time::{Duration, Instant};
@@ -121,6 +128,8 @@ pub(super) struct SelfContact {
 /// What one substep's pass reads.
 pub(super) struct Motion<'a> {
     pub x0: &'a [Vector],
+    /// The rest positions (the broad phase's patches are built from them).
+    pub rest: &'a [Vector],
     pub inv_mass: &'a [Real],
     pub masses: &'a [Real],
     pub triangles: &'a [[u32; 3]],
@@ -214,7 +223,7 @@ impl SelfContact {
     ) {
         let start = Instant::now();
         if self.topology.edges.is_empty() {
-            self.topology = Topology::new(m.triangles);
+            self.topology = Topology::new(m.triangles, m.rest);
         }
         let x_in = x.to_vec();
         let t = m.thickness;
@@ -235,7 +244,7 @@ impl SelfContact {
         report.candidates += search.cand.pairs.len();
         // Proximity at the start positions.
         let cand = &search.cand;
-        let near: Vec<(usize, Touch)> = par::filter_map(Grain::ELEMENT, cand.pairs.len(), |k| {
+        let near: Vec<(usize, Touch)> = filter_map(cand.pairs.len(), |k| {
             let p = &cand.pairs[k];
             let (a, b) = ends(m, x, p);
             proximity(p.kind, a, b, t).map(|c| (k, c))
@@ -331,8 +340,24 @@ impl SelfContact {
         report.updates += search.cand.updates;
         search.cand.searches = 0;
         search.cand.updates = 0;
+        search.cand.skipped = 0;
+        search.cand.unskipped = 0;
         self.cand = search.cand;
         report.time += start.elapsed();
+    }
+}
+
+/// Below this many pairs the narrow phases run on the calling thread: a pair's test takes
+/// tens of nanoseconds, less than waking the workers costs for a few thousand of them (the
+/// detections after the first test only the pairs whose vertices moved, usually few).
+const SERIAL_PAIRS: usize = 4096;
+
+/// [`par::filter_map`] over `n` pairs, serial below [`SERIAL_PAIRS`] (the same results).
+fn filter_map<T: Send>(n: usize, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Vec<T> {
+    if n < SERIAL_PAIRS {
+        (0..n).filter_map(f).collect()
+    } else {
+        par::filter_map(Grain::ELEMENT, n, f)
     }
 }
 
@@ -401,20 +426,28 @@ impl Search<'_> {
         zones: Option<&Zones>,
         eps: Real,
     ) -> Vec<(usize, Touch)> {
+        let f = features(m, x, self.topology);
         if !self.cand.holds(x) {
-            let f = features(m, x, self.topology);
             self.cand.update(&f);
             self.all = true;
         }
+        // Flat patches the pass has bent since they were skipped are searched.
+        if self.cand.verify(&f) {
+            self.all = true;
+        }
         let (cand, dirty, all) = (&self.cand, &self.dirty, self.all);
-        let hits: Vec<(usize, Touch)> = par::filter_map(Grain::ELEMENT, cand.pairs.len(), |k| {
+        // The pairs to test (in pair order): after the first detection, only those with a
+        // vertex that moved, usually few.
+        let test: Vec<u32> = (0..cand.pairs.len() as u32)
+            .filter(|&k| {
+                let p = &cand.pairs[k as usize];
+                (all || p.v.iter().any(|&i| dirty[i as usize]))
+                    && !zones.is_some_and(|z| z.same(p.v))
+            })
+            .collect();
+        let hits: Vec<(usize, Touch)> = filter_map(test.len(), |j| {
+            let k = test[j] as usize;
             let p = &cand.pairs[k];
-            if !all && !p.v.iter().any(|&i| dirty[i as usize]) {
-                return None;
-            }
-            if zones.is_some_and(|z| z.same(p.v)) {
-                return None;
-            }
             let (a, b) = ends(m, x, p);
             time_of_impact(p.kind, a, b, eps).map(|c| (k, c))
         });
@@ -440,6 +473,7 @@ impl super::Cloth {
         let x0 = std::mem::take(&mut self.self_contact.x0);
         let m = Motion {
             x0: &x0,
+            rest: &self.rest.rest_positions,
             inv_mass: &self.inv_mass,
             masses: &self.rest.masses,
             triangles: &self.rest.triangles,
