@@ -472,8 +472,9 @@ fn fabric_trampoline_boxes_of_other_sizes_rest() {
     }
 }
 
-/// A 30 kg box on the 4.8 kg fabric trampoline: caught and at rest (measured 0.0011 / 0.0010 m/s
-/// in the last second; the cloth stretches up to 0.96 at the impact, which is not asserted).
+/// A 30 kg box on the 4.8 kg fabric trampoline: caught and at rest (measured 0.0005 / 0.0022 m/s
+/// in the last second; the cloth stretches up to 0.78 / 0.86 at the impact, which is not
+/// asserted).
 #[test]
 fn fabric_trampoline_catches_a_30_kg_box() {
     check_drops(

@@ -1179,6 +1179,49 @@ mod tests {
         want.iter().filter(|p| !cand.pairs.contains(p)).count()
     }
 
+    /// The features of a sheet at `x0` that does not move, with thickness and tolerance
+    /// `(t, eps)`.
+    fn at_rest<'a>(
+        x0: &'a [Vector],
+        inv_mass: &'a [Real],
+        triangles: &'a [[u32; 3]],
+        topology: &'a Topology,
+        (thickness, eps): (Real, Real),
+    ) -> Features<'a> {
+        Features {
+            x0,
+            x1: x0,
+            inv_mass,
+            triangles,
+            topology,
+            thickness,
+            eps,
+        }
+    }
+
+    /// A search of `f` with `slack`, checked to miss no pair against all pairs tested; the
+    /// candidates and how many pairs the check wanted.
+    fn searched(f: &Features<'_>, slack: Real, round: usize) -> (Candidates, usize) {
+        let mut cand = Candidates::default();
+        cand.find(f, slack, false);
+        let want = relevant(f.x0, f.x1, f.triangles, f.topology, f.thickness, f.eps);
+        assert_eq!(missing(&cand, &want), 0, "search, round {round}");
+        (cand, want.len())
+    }
+
+    /// The triangles of an `n` x `n` grid of vertices (row by row), two per cell.
+    fn grid_triangles(n: usize) -> Vec<[u32; 3]> {
+        let mut tris = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = (j * n + i) as u32;
+                tris.push([a, a + 1, a + n as u32 + 1]);
+                tris.push([a, a + n as u32 + 1, a + n as u32]);
+            }
+        }
+        tris
+    }
+
     /// A crumpled 12 x 12 sheet moving at random (and, but in the first round, as a whole):
     /// the search, a local update after some
     /// ends moved beyond the slack, and a search around the end miss no pair that is a
@@ -1198,38 +1241,21 @@ mod tests {
                 x0.push(Vector::new(fold, v, z) + rng.vec(0.002));
             }
         }
-        let mut tris = Vec::new();
-        for j in 0..n - 1 {
-            for i in 0..n - 1 {
-                let a = (j * n + i) as u32;
-                tris.push([a, a + 1, a + n as u32 + 1]);
-                tris.push([a, a + n as u32 + 1, a + n as u32]);
-            }
-        }
+        let tris = grid_triangles(n);
         let top = Topology::new(&tris, &x0);
         let inv_mass = vec![1.0; x0.len()];
         let (t, eps) = (0.008, 0.00008);
         let slack = 0.45 * t;
+        let base = at_rest(&x0, &inv_mass, &tris, &top, (t, eps));
         let mut total = 0;
         for round in 0..4 {
             // From the second round, with a common motion (taken out of the boxes) of up
             // to 15 cm: several times the triangles' size.
             let common = Vector::new(0.02, -0.05, 0.03) * round as Real;
             let x1: Vec<Vector> = x0.iter().map(|p| *p + common + rng.vec(0.01)).collect();
-            let f = Features {
-                x0: &x0,
-                x1: &x1,
-                inv_mass: &inv_mass,
-                triangles: &tris,
-                topology: &top,
-                thickness: t,
-                eps,
-            };
-            let mut cand = Candidates::default();
-            cand.find(&f, slack, false);
-            let want = relevant(&x0, &x1, &tris, &top, t, eps);
-            total += want.len();
-            assert_eq!(missing(&cand, &want), 0, "search, round {round}");
+            let f = Features { x1: &x1, ..base };
+            let (mut cand, n) = searched(&f, slack, round);
+            total += n;
             // A few ends moved beyond the slack.
             let mut x2 = x1.clone();
             for k in 0..6 {
@@ -1277,18 +1303,12 @@ mod tests {
                 x0.push(Vector::new(fold, v, z));
             }
         }
-        let mut tris = Vec::new();
-        for j in 0..n - 1 {
-            for i in 0..n - 1 {
-                let a = (j * n + i) as u32;
-                tris.push([a, a + 1, a + n as u32 + 1]);
-                tris.push([a, a + n as u32 + 1, a + n as u32]);
-            }
-        }
+        let tris = grid_triangles(n);
         let top = Topology::new(&tris, &rest);
         let inv_mass = vec![1.0; x0.len()];
         let (t, eps) = (0.005, 0.00005);
         let slack = 0.45 * t;
+        let base = at_rest(&x0, &inv_mass, &tris, &top, (t, eps));
         let (mut total, mut skipped, mut unskipped) = (0, 0, 0);
         for round in 0..4 {
             // A common motion, the bump on the upper layer (deeper each round), and a little
@@ -1309,21 +1329,10 @@ mod tests {
                     *p + common + Vector::new(0.0, 0.0, bump) + rng.vec(0.0002)
                 })
                 .collect();
-            let f = Features {
-                x0: &x0,
-                x1: &x1,
-                inv_mass: &inv_mass,
-                triangles: &tris,
-                topology: &top,
-                thickness: t,
-                eps,
-            };
-            let mut cand = Candidates::default();
-            cand.find(&f, slack, false);
+            let f = Features { x1: &x1, ..base };
+            let (mut cand, n) = searched(&f, slack, round);
             skipped += cand.skipped + cand.flat.iter().filter(|&&f| f).count();
-            let want = relevant(&x0, &x1, &tris, &top, t, eps);
-            total += want.len();
-            assert_eq!(missing(&cand, &want), 0, "search, round {round}");
+            total += n;
             // Ends moved within the slack: bent stars and patches are searched.
             let x2: Vec<Vector> = x1.iter().map(|p| *p + rng.vec(0.0012)).collect();
             assert!(cand.holds(&x2));
