@@ -264,18 +264,31 @@ fn resting_on_boxes(
         )
         .awake(),
     );
+    let resting = rest_on_stack(&mut w, top, y0, |w| body.com(w));
+    assert!(body.health(&w).is_active(), "{kind:?} stopped");
+    resting
+}
+
+/// Steps `w` for 5 s and measures the body whose centre `at` reads, started at height `y0` on
+/// the stack whose top box is `top`: its offset from the box's axis and its sink at the end,
+/// and its and the box's jitter over the last second.
+fn rest_on_stack(
+    w: &mut World,
+    top: RigidBodyHandle,
+    y0: Real,
+    at: impl Fn(&World) -> Vector,
+) -> Resting {
     let frames = (5.0 / DT) as usize;
     let last = (1.0 / DT) as usize;
     let (mut r, mut rb) = (Range::default(), Range::default());
     for f in 0..frames {
         w.step();
         if f >= frames - last {
-            r.add(body.com(&w));
+            r.add(at(w));
             rb.add(w.physics.bodies[top].translation());
         }
     }
-    assert!(body.health(&w).is_active(), "{kind:?} stopped");
-    let c = body.com(&w);
+    let c = at(w);
     let b = w.physics.bodies[top].translation();
     Resting {
         offset: Vector::new(c.x - b.x, 0.0, c.z - b.z).length(),
@@ -835,24 +848,7 @@ fn rapier_on_boxes(ratio: Real, boxes: usize, half: Real, box_half: Vector) -> R
         RigidBodyBuilder::dynamic().translation(Vector::new(0.0, y0, 0.0)),
         ColliderBuilder::cuboid(half, half, half).mass(ratio * box_mass),
     );
-    let frames = (5.0 / DT) as usize;
-    let last = (1.0 / DT) as usize;
-    let (mut r, mut rb) = (Range::default(), Range::default());
-    for f in 0..frames {
-        w.step();
-        if f >= frames - last {
-            r.add(w.physics.bodies[h].translation());
-            rb.add(w.physics.bodies[top].translation());
-        }
-    }
-    let c = w.physics.bodies[h].translation();
-    let b = w.physics.bodies[top].translation();
-    Resting {
-        offset: Vector::new(c.x - b.x, 0.0, c.z - b.z).length(),
-        jitter: r.extent(),
-        box_jitter: rb.extent(),
-        drop: y0 - c.y,
-    }
+    rest_on_stack(&mut w, top, y0, |w| w.physics.bodies[h].translation())
 }
 
 /// A cube twenty times a box's mass on `boxes` stacked boxes, with rapier's own box of that
